@@ -1,0 +1,5 @@
+//! `headcal`: the robot bridge and the command-line jobs.
+
+mod link;
+
+fn main() {}

@@ -1,0 +1,193 @@
+//! The model-based estimator: weighted nonlinear least squares over every pose, solved by
+//! Levenberg-Marquardt from a global grid start, with the covariance of the result.
+//!
+//! With the paper's Gaussian noise this is the maximum-likelihood estimator, which reaches the
+//! Cramér-Rao bound once the noise is small against the model's curvature.
+
+use super::model::{MeasurementModel, PoseData};
+use super::{Estimate, EstimateError, matrix_to_rows};
+use crate::Joints;
+use nalgebra::{Matrix3, Matrix4, Vector4};
+
+/// Tuning of the estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LmOptions {
+    /// Half-width of the box of offsets searched for a start (radians). The paper assumes
+    /// every start-up angle below 30 degrees (0.52 rad).
+    pub prior_half_width: f64,
+    /// Spacing of the start grid (radians).
+    pub grid_step: f64,
+    /// A warm start (e.g. the previous estimate); the grid is searched too unless `grid` is off.
+    pub initial: Option<Joints>,
+    /// Whether to search the grid for a start.
+    pub grid: bool,
+    pub max_iterations: usize,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            prior_half_width: 0.7,
+            grid_step: 0.14,
+            initial: None,
+            grid: true,
+            max_iterations: 100,
+        }
+    }
+}
+
+impl LmOptions {
+    /// Starts from `initial` only: cheap tracking of an estimate pose by pose.
+    pub fn warm(initial: Joints) -> Self {
+        LmOptions {
+            initial: Some(initial),
+            grid: false,
+            ..LmOptions::default()
+        }
+    }
+}
+
+/// Estimates the offsets (and psi, with the full matrix) from every pose.
+pub fn estimate_offsets(
+    model: &MeasurementModel,
+    poses: &[PoseData],
+    options: &LmOptions,
+) -> Result<Estimate, EstimateError> {
+    let need = 2;
+    if poses.len() < need {
+        return Err(EstimateError::TooFewPoses {
+            got: poses.len(),
+            need,
+        });
+    }
+    let mut starts: Vec<Joints> = Vec::new();
+    if let Some(init) = options.initial {
+        starts.push(init);
+    }
+    if options.grid || starts.is_empty() {
+        starts.extend(grid_starts(model, poses, options, 2));
+    }
+    let mut best: Option<(Vector4<f64>, f64, usize)> = None;
+    for s in starts {
+        let (psi, _) = model.profile_psi(s, poses);
+        let x0 = Vector4::new(s.tilt, s.swing, s.pan, psi);
+        let (x, cost, it) = levenberg_marquardt(model, poses, x0, options.max_iterations);
+        if !cost.is_finite() || x.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        if best.as_ref().is_none_or(|b| cost < b.1) {
+            best = Some((x, cost, it));
+        }
+    }
+    let (x, cost, iterations) = best.ok_or(EstimateError::NonFinite)?;
+    let normal = model.normal(&x, poses, false);
+    let covariance = marginal_covariance(&normal.h)?;
+    let offsets = Joints::new(x[0], x[1], x[2]);
+    Ok(Estimate {
+        offsets,
+        psi: model.full_matrix.then(|| wrap(x[3])),
+        covariance: matrix_to_rows(&covariance),
+        sigma: Joints::new(
+            covariance[(0, 0)].sqrt(),
+            covariance[(1, 1)].sqrt(),
+            covariance[(2, 2)].sqrt(),
+        ),
+        chi_square: cost,
+        dof: normal.residuals.saturating_sub(model.parameter_count()),
+        iterations,
+    })
+}
+
+/// Inverts the information matrix and keeps the offsets' block (psi marginalised).
+pub(crate) fn marginal_covariance(h: &Matrix4<f64>) -> Result<Matrix3<f64>, EstimateError> {
+    let eig = h.symmetric_eigenvalues();
+    let (lo, hi) = eig
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
+    if !(condition < 1e12) {
+        return Err(EstimateError::NotIdentifiable { condition });
+    }
+    let inv = h
+        .cholesky()
+        .ok_or(EstimateError::NotIdentifiable { condition })?
+        .inverse();
+    Ok(inv.fixed_view::<3, 3>(0, 0).into_owned())
+}
+
+fn levenberg_marquardt(
+    model: &MeasurementModel,
+    poses: &[PoseData],
+    mut x: Vector4<f64>,
+    max_iterations: usize,
+) -> (Vector4<f64>, f64, usize) {
+    let mut n = model.normal(&x, poses, false);
+    let mut lambda = 1e-3;
+    let mut it = 0;
+    while it < max_iterations {
+        it += 1;
+        let mut a = n.h;
+        for i in 0..4 {
+            a[(i, i)] += lambda * n.h[(i, i)].max(1e-9);
+        }
+        let Some(delta) = a.cholesky().map(|c| c.solve(&(-n.g))) else {
+            lambda *= 10.0;
+            continue;
+        };
+        let candidate = x + delta;
+        let cost = model.normal(&candidate, poses, true).cost;
+        if cost.is_finite() && cost <= n.cost {
+            let decrease = n.cost - cost;
+            x = candidate;
+            n = model.normal(&x, poses, false);
+            lambda = (lambda / 3.0).max(1e-12);
+            if delta.norm() < 1e-12 || decrease <= 1e-14 * (1.0 + n.cost) {
+                break;
+            }
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e12 {
+                break;
+            }
+        }
+    }
+    (x, n.cost, it)
+}
+
+/// The best few points of a grid over the offsets' prior box (psi profiled out).
+fn grid_starts(
+    model: &MeasurementModel,
+    poses: &[PoseData],
+    options: &LmOptions,
+    keep: usize,
+) -> Vec<Joints> {
+    let w = options.prior_half_width;
+    let steps = ((2.0 * w / options.grid_step).round() as usize).max(1);
+    let at = |i: usize| -w + 2.0 * w * i as f64 / steps as f64;
+    let mut scored: Vec<(f64, Joints)> = Vec::with_capacity((steps + 1).pow(3));
+    for i in 0..=steps {
+        for j in 0..=steps {
+            for k in 0..=steps {
+                let o = Joints::new(at(i), at(j), at(k));
+                let (_, cost) = model.profile_psi(o, poses);
+                scored.push((cost, o));
+            }
+        }
+    }
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<Joints> = Vec::new();
+    for (_, o) in scored {
+        if out.iter().all(|p| (*p - o).max_abs() > 2.5 * options.grid_step) {
+            out.push(o);
+            if out.len() == keep {
+                break;
+            }
+        }
+    }
+    out
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    a - t * ((a + std::f64::consts::PI) / t).floor()
+}

@@ -1,0 +1,65 @@
+//! # headcal-core
+//!
+//! Vestibular calibration of a three-joint robot neck (Santos & Bernardino, "Vestibular
+//! Calibration of a Humanoid Robot's Head"): find the joints' unknown start-up offsets from
+//! the inertial sensor on the head, and say how sure we are.
+//!
+//! The crate has no I/O, no clock, no threads and no OS randomness. Time and measurements
+//! come in as arguments; randomness comes only from the simulator's seeded [`rng::Rng`]. The
+//! same code runs natively, in wasm, against the simulator and against a real robot.
+//!
+//! ## Conventions (stated once, used everywhere)
+//! - **Units**: angles in radians, time in seconds, specific force in m/s².
+//! - **Joints**: in chain order `[tilt, swing, pan]` (iCub: neck pitch, roll, yaw), as a
+//!   [`Joints`] value. The joint axes are configuration ([`HeadModel::axes`]); the default
+//!   is the paper's `0R3 = ROTy(tilt) · ROTx(swing) · ROTz(pan)`.
+//! - **Rotations**: `ROTa(θ)` is the right-handed (counter-clockwise seen from +a) rotation
+//!   about axis a; matrices map vectors of the child frame into the parent frame, so
+//!   `aRb · v_b = v_a`, and chains compose to the right.
+//! - **Frames**: `{G}` earth (X north, Y west, Z up); `{0}` body (Z up, rotated about the
+//!   vertical by the unknown azimuth `psi`: `GR0 = ROTz(psi)`); `{3}` head, after the pan
+//!   joint; `{S}` the IMU, mounted by `3RS` ([`HeadModel::mount`], iCub `ROTz(pi)`).
+//!   The IMU reports `GRS = GR0 · 0R3(q) · 3RS` (paper eq. 4).
+//! - **Gravity**: row 3 of `GRS` is the *up* direction written in the sensor frame. An
+//!   accelerometer at rest measures the specific force `+g·up`, so its normalised reading is
+//!   the same row. The head is upright exactly when that row equals row 3 of `3RS`.
+//! - **Offsets**: encoders read the displacement `e` from the power-up pose. The true joint
+//!   angle is `q = e + theta0`, where `theta0` (the power-up angle) is the unknown that
+//!   calibration finds. The zero pose is therefore the encoder displacement `e = -theta0`.
+//! - **Joint limits** ([`JointLimits`]) bound the *commanded encoder displacement*, the only
+//!   thing known before calibration.
+//! - **Noise**: the paper's model is zero-mean Gaussian noise of variance 0.0034 on every
+//!   entry of the reported matrix, independent between samples ([`NoiseModel`]).
+//!
+//! ## Map of the crate
+//! - [`kinematics`]: the chain, the IMU model and its analytic Jacobians.
+//! - [`imu`]: readings, their validation and averaging of K samples per pose.
+//! - [`estimate`]: the model-based estimator (Levenberg-Marquardt), the Cramér-Rao bound,
+//!   the paper's pan equations and pose design.
+//! - [`methods`]: the four calibration methods as planners.
+//! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
+//! - [`sim`]: the simulated head, also the test harness.
+//! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
+//! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
+
+pub mod estimate;
+pub mod experiment;
+pub mod imu;
+pub mod joints;
+pub mod kinematics;
+pub mod methods;
+pub mod procedure;
+pub mod protocol;
+pub mod rng;
+pub mod sim;
+
+pub use estimate::{Estimate, EstimateError, NoiseModel};
+pub use imu::{ImuError, ImuKind, ImuReading, PoseMeasurement, Validation};
+pub use joints::{JointLimits, Joints, LimitError};
+pub use kinematics::{Axis, HeadModel};
+pub use methods::{Method, MethodConfig};
+pub use procedure::{
+    Calibration, CalibrationReport, Command, Event, IterationEvent, Observation,
+    ObservationError, Verdict,
+};
+pub use sim::{SimConfig, SimTiming, SimulatedHead};

@@ -1,0 +1,263 @@
+//! The calibration methods, each a [`Planner`]: given every pose measured so far, it says
+//! where to move next (or to finish) and what it now believes the offsets are. The
+//! [`Calibration`](crate::Calibration) state machine runs any of them.
+
+mod broyden;
+mod broyden_safe;
+mod designed;
+mod systematic;
+
+pub use broyden::PaperBroyden;
+pub use broyden_safe::SafeBroyden;
+pub use designed::Designed;
+pub use systematic::{Systematic, default_probe_poses};
+
+use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
+use crate::{
+    Estimate, EstimateError, HeadModel, ImuKind, JointLimits, Joints, NoiseModel, PoseMeasurement,
+    Validation, Verdict,
+};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// The four methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's systematic approach (III-A): probe poses, a 12-coefficient fit, Newton.
+    Systematic,
+    /// The paper's Broyden method (III-B, Algorithm 1), faithfully.
+    Broyden,
+    /// Broyden made safe and convergent under noise, with the model-based estimate (ours).
+    BroydenSafe,
+    /// Probe poses designed to minimise the bound, model-based estimate (ours).
+    Designed,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method::Systematic,
+        Method::Broyden,
+        Method::BroydenSafe,
+        Method::Designed,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Systematic => "systematic",
+            Method::Broyden => "broyden",
+            Method::BroydenSafe => "broyden-safe",
+            Method::Designed => "designed",
+        }
+    }
+
+    /// A one-line description for menus and help.
+    pub fn description(self) -> &'static str {
+        match self {
+            Method::Systematic => "paper III-A: probe poses, 12-coefficient fit, Newton",
+            Method::Broyden => "paper III-B: Broyden's method, 10 iterations, as published",
+            Method::BroydenSafe => {
+                "Broyden with trust radius, limits, step rejection, Jacobian rebuild, model-based estimate"
+            }
+            Method::Designed => "probe poses that minimise the Cramér-Rao bound, model-based estimate",
+        }
+    }
+
+    /// The planner that implements this method.
+    pub fn planner(self, config: &MethodConfig) -> Box<dyn Planner + Send> {
+        match self {
+            Method::Systematic => Box::new(Systematic::new(config)),
+            Method::Broyden => Box::new(PaperBroyden::new(config)),
+            Method::BroydenSafe => Box::new(SafeBroyden::new(config)),
+            Method::Designed => Box::new(Designed::new(config)),
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown method name.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("unknown method {0:?} (expected systematic, broyden, broyden-safe or designed)")]
+pub struct UnknownMethod(pub String);
+
+impl FromStr for Method {
+    type Err = UnknownMethod;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownMethod(s.to_string()))
+    }
+}
+
+/// Everything a method needs to know about the robot and the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MethodConfig {
+    pub head: HeadModel,
+    /// Limits on commanded encoder displacements.
+    pub limits: JointLimits,
+    pub imu: ImuKind,
+    /// The noise the estimators and the bound assume.
+    pub noise: NoiseModel,
+    pub validation: Validation,
+    /// IMU samples averaged per pose (the paper: 1).
+    pub samples_per_pose: usize,
+    /// Moves allowed (the paper's budget: 10 moves, 11 poses).
+    pub max_moves: usize,
+    /// The systematic method's probe poses `(tilt, swing)` displacements; empty: the default.
+    pub probe_poses: Vec<[f64; 2]>,
+    /// Largest step of the safeguarded Broyden (radians, Euclidean norm).
+    pub trust_radius: f64,
+    /// A move that ends further than this from its target raises a warning (radians).
+    pub motion_tolerance: f64,
+    /// Samples refused before the calibration gives up.
+    pub max_rejected_samples: usize,
+    /// Seconds without a sample before a stall is reported.
+    pub sample_timeout_s: f64,
+    /// Seconds without the end of a move before a stall is reported.
+    pub move_timeout_s: f64,
+    /// Half-width of the box the start-up offsets are assumed to lie in (radians).
+    pub prior_half_width: f64,
+}
+
+impl Default for MethodConfig {
+    fn default() -> Self {
+        MethodConfig {
+            head: HeadModel::icub(),
+            limits: JointLimits::paper(),
+            imu: ImuKind::Orientation,
+            noise: NoiseModel::paper(),
+            validation: Validation::default(),
+            samples_per_pose: 1,
+            max_moves: 10,
+            probe_poses: Vec::new(),
+            trust_radius: 0.35,
+            motion_tolerance: 0.01,
+            max_rejected_samples: 50,
+            sample_timeout_s: 2.0,
+            move_timeout_s: 30.0,
+            prior_half_width: 0.7,
+        }
+    }
+}
+
+impl MethodConfig {
+    /// The measurement model the model-based estimator uses for this IMU.
+    pub fn measurement_model(&self) -> MeasurementModel {
+        MeasurementModel {
+            head: self.head,
+            full_matrix: self.imu == ImuKind::Orientation,
+        }
+    }
+
+    /// Standard deviation of one component of the averaged upright residual.
+    pub fn residual_sigma(&self) -> f64 {
+        (self.noise.entry_variance(self.imu) / self.samples_per_pose.max(1) as f64).sqrt()
+    }
+
+    /// The residual norm below which the head counts as upright: 3 sigma of a 2-D Gaussian
+    /// (exceeded by chance in about 1% of poses).
+    pub fn noise_floor(&self) -> f64 {
+        3.0 * self.residual_sigma()
+    }
+
+    /// The model-based estimate from every pose (global start, plus `warm` if given).
+    pub fn model_estimate(
+        &self,
+        poses: &[PoseMeasurement],
+        warm: Option<Joints>,
+    ) -> Result<Estimate, EstimateError> {
+        let data: Vec<PoseData> = poses
+            .iter()
+            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .collect();
+        let options = LmOptions {
+            prior_half_width: self.prior_half_width,
+            initial: warm,
+            ..LmOptions::default()
+        };
+        estimate_offsets(&self.measurement_model(), &data, &options)
+    }
+
+    /// The model-based estimate tracked from `warm` only (cheap, for per-pose display).
+    pub fn tracked_estimate(
+        &self,
+        poses: &[PoseMeasurement],
+        warm: Joints,
+    ) -> Result<Estimate, EstimateError> {
+        let data: Vec<PoseData> = poses
+            .iter()
+            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .collect();
+        estimate_offsets(&self.measurement_model(), &data, &LmOptions::warm(warm))
+    }
+}
+
+/// What a planner believes now.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanEstimate {
+    pub offsets: Joints,
+    pub sigma: Option<Joints>,
+    pub psi: Option<f64>,
+}
+
+impl From<&Estimate> for PlanEstimate {
+    fn from(e: &Estimate) -> Self {
+        PlanEstimate {
+            offsets: e.offsets,
+            sigma: Some(e.sigma),
+            psi: e.psi,
+        }
+    }
+}
+
+/// Where to go next.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Step {
+    MoveTo(Joints),
+    Finish,
+}
+
+/// A planner's answer after a pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub step: Step,
+    pub estimate: Option<PlanEstimate>,
+    /// `Running` while moving on; final when `step` is `Finish`.
+    pub verdict: Verdict,
+}
+
+/// A calibration method: one trait for every solver.
+pub trait Planner {
+    fn method(&self) -> Method;
+    /// Called after each pose with every pose measured so far (the last is new) and the
+    /// moves made; returns the next step.
+    fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan;
+}
+
+/// The verdict of a final check at the estimated zero: upright within the noise floor?
+pub(crate) fn verify_verdict(config: &MethodConfig, last: &PoseMeasurement, what: &str) -> Verdict {
+    let r = config.head.upright_residual(&last.up_vector());
+    let norm = r[0].hypot(r[1]);
+    let floor = config.noise_floor();
+    if norm <= floor {
+        Verdict::Converged {
+            reason: format!(
+                "{what}: upright at the estimated zero (residual {norm:.4} within the noise floor {floor:.4})"
+            ),
+        }
+    } else {
+        Verdict::NotConverged {
+            reason: format!(
+                "{what}: not upright at the estimated zero (residual {norm:.4} above the noise floor {floor:.4})"
+            ),
+        }
+    }
+}

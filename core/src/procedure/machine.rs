@@ -1,0 +1,370 @@
+//! The state machine itself: samples in, commands and events out.
+
+use super::report::{CalibrationReport, IterationEvent, SensorEntries};
+use super::{Command, Event, Observation, ObservationError, Verdict};
+use crate::estimate::{MeasurementModel, cramer_rao_bound};
+use crate::imu::PoseAccumulator;
+use crate::methods::{Plan, PlanEstimate, Planner, Step};
+use crate::{ImuError, ImuKind, Joints, Method, MethodConfig, PoseMeasurement};
+use std::collections::VecDeque;
+
+#[derive(Clone, Debug, PartialEq)]
+enum State {
+    Sampling { wanted: usize },
+    Moving { target: Joints },
+    Done,
+}
+
+/// One calibration run, driven from outside (see the [module docs](super)).
+pub struct Calibration {
+    config: MethodConfig,
+    planner: Box<dyn Planner + Send>,
+    state: State,
+    poses: Vec<PoseMeasurement>,
+    acc: PoseAccumulator,
+    commands: VecDeque<Command>,
+    events: VecDeque<Event>,
+    moves: usize,
+    samples: usize,
+    rejected: usize,
+    start_time: Option<f64>,
+    last_time: f64,
+    last_activity: f64,
+    stall_reported: bool,
+    estimate: Option<PlanEstimate>,
+    bound: Option<Joints>,
+    residual_history: Vec<f64>,
+    report: Option<CalibrationReport>,
+}
+
+impl std::fmt::Debug for Calibration {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Calibration")
+            .field("method", &self.planner.method())
+            .field("state", &self.state)
+            .field("poses", &self.poses.len())
+            .field("moves", &self.moves)
+            .finish()
+    }
+}
+
+impl Calibration {
+    /// A calibration by `method`. The first command samples the pose the head is in now.
+    pub fn new(method: Method, config: MethodConfig) -> Self {
+        let planner = method.planner(&config);
+        Calibration::with_planner(planner, config)
+    }
+
+    /// A calibration driven by any planner (for methods defined outside the core).
+    pub fn with_planner(planner: Box<dyn Planner + Send>, config: MethodConfig) -> Self {
+        let wanted = config.samples_per_pose.max(1);
+        let mut commands = VecDeque::new();
+        commands.push_back(Command::Sample { count: wanted });
+        Calibration {
+            acc: PoseAccumulator::new(config.imu),
+            config,
+            planner,
+            state: State::Sampling { wanted },
+            poses: Vec::new(),
+            commands,
+            events: VecDeque::new(),
+            moves: 0,
+            samples: 0,
+            rejected: 0,
+            start_time: None,
+            last_time: 0.0,
+            last_activity: 0.0,
+            stall_reported: false,
+            estimate: None,
+            bound: None,
+            residual_history: Vec::new(),
+            report: None,
+        }
+    }
+
+    pub fn method(&self) -> Method {
+        self.planner.method()
+    }
+
+    pub fn config(&self) -> &MethodConfig {
+        &self.config
+    }
+
+    /// The next thing the driver must do, if any.
+    pub fn poll_command(&mut self) -> Option<Command> {
+        self.commands.pop_front()
+    }
+
+    /// The next event to show, if any.
+    pub fn poll_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.state == State::Done
+    }
+
+    /// The final report, once finished.
+    pub fn report(&self) -> Option<&CalibrationReport> {
+        self.report.as_ref()
+    }
+
+    /// Poses measured so far.
+    pub fn poses(&self) -> &[PoseMeasurement] {
+        &self.poses
+    }
+
+    /// The command in progress: the target of the move, if moving.
+    pub fn moving_to(&self) -> Option<Joints> {
+        match self.state {
+            State::Moving { target } => Some(target),
+            _ => None,
+        }
+    }
+
+    /// Whether samples are wanted now.
+    pub fn is_sampling(&self) -> bool {
+        matches!(self.state, State::Sampling { .. })
+    }
+
+    fn touch(&mut self, now: f64) {
+        if self.start_time.is_none() {
+            self.start_time = Some(now);
+        }
+        self.last_time = self.last_time.max(now);
+        self.last_activity = now;
+        self.stall_reported = false;
+    }
+
+    /// One IMU sample with its encoders. Refused samples change nothing.
+    pub fn handle_observation(&mut self, now: f64, obs: Observation) -> Result<(), ObservationError> {
+        let wanted = match self.state {
+            State::Done => return Err(ObservationError::Finished),
+            State::Moving { .. } => return Err(ObservationError::NotSampling),
+            State::Sampling { wanted } => wanted,
+        };
+        if let Err(e) = self.validate(&obs) {
+            self.rejected += 1;
+            if self.rejected > self.config.max_rejected_samples {
+                let reason = format!(
+                    "{} IMU samples refused (last: {e}); check the IMU and its configuration",
+                    self.rejected
+                );
+                self.fail(now, reason);
+            }
+            return Err(e.into());
+        }
+        self.touch(now);
+        self.acc.push(obs.encoders, &obs.imu, now);
+        self.samples += 1;
+        if self.acc.len() >= wanted {
+            self.complete_pose(now);
+        }
+        Ok(())
+    }
+
+    fn validate(&self, obs: &Observation) -> Result<(), ImuError> {
+        let got = obs.imu.kind();
+        if got != self.config.imu {
+            return Err(ImuError::WrongKind {
+                expected: self.config.imu,
+                got,
+            });
+        }
+        self.config.validation.check(&obs.imu)?;
+        self.config
+            .validation
+            .check_encoders(obs.encoders, &self.config.limits)
+    }
+
+    /// The move commanded last has finished at `encoders` (what the encoders read).
+    pub fn handle_motion_done(&mut self, now: f64, encoders: Joints) -> Result<(), ObservationError> {
+        let target = match self.state {
+            State::Done => return Err(ObservationError::Finished),
+            State::Sampling { .. } => return Err(ObservationError::NotMoving),
+            State::Moving { target } => target,
+        };
+        if let Err(e) = self
+            .config
+            .validation
+            .check_encoders(encoders, &self.config.limits)
+        {
+            return Err(e.into());
+        }
+        self.touch(now);
+        let miss = (encoders - target).max_abs();
+        if miss > self.config.motion_tolerance {
+            self.events.push_back(Event::Warning {
+                message: format!(
+                    "motion stopped {:.2} degrees short of its target ({target:.3}); using the encoders reached",
+                    miss.to_degrees()
+                ),
+            });
+        }
+        let wanted = self.config.samples_per_pose.max(1);
+        self.state = State::Sampling { wanted };
+        self.commands.push_back(Command::Sample { count: wanted });
+        Ok(())
+    }
+
+    /// When to call [`Calibration::handle_timeout`] next (driver's clock), if at all.
+    pub fn poll_timeout(&self) -> Option<f64> {
+        if self.stall_reported || self.start_time.is_none() {
+            return None;
+        }
+        match self.state {
+            State::Sampling { .. } => Some(self.last_activity + self.config.sample_timeout_s),
+            State::Moving { .. } => Some(self.last_activity + self.config.move_timeout_s),
+            State::Done => None,
+        }
+    }
+
+    /// Reports a stall when the deadline from [`Calibration::poll_timeout`] has passed.
+    pub fn handle_timeout(&mut self, now: f64) {
+        let Some(deadline) = self.poll_timeout() else {
+            return;
+        };
+        if now < deadline {
+            return;
+        }
+        let waiting_for = match self.state {
+            State::Sampling { wanted } => format!(
+                "IMU samples ({} of {wanted} received at this pose)",
+                self.acc.len()
+            ),
+            State::Moving { target } => format!("the move to {target:.3} to finish"),
+            State::Done => return,
+        };
+        self.stall_reported = true;
+        self.events.push_back(Event::Stalled {
+            waiting_for,
+            since: self.last_activity,
+        });
+    }
+
+    /// Stops the calibration: the next command is [`Command::Stop`].
+    pub fn abort(&mut self) {
+        if self.state == State::Done {
+            return;
+        }
+        self.commands.clear();
+        self.commands.push_back(Command::Stop);
+        self.finish(Verdict::Aborted);
+    }
+
+    fn fail(&mut self, now: f64, reason: String) {
+        self.touch(now);
+        self.commands.clear();
+        self.commands.push_back(Command::Stop);
+        self.finish(Verdict::Failed { reason });
+    }
+
+    fn complete_pose(&mut self, now: f64) {
+        let m = self.acc.finish().expect("samples were pushed");
+        self.acc = PoseAccumulator::new(self.config.imu);
+        self.poses.push(m);
+        let plan = self.planner.plan(&self.poses, self.moves);
+        self.apply_plan(now, plan);
+    }
+
+    fn apply_plan(&mut self, now: f64, plan: Plan) {
+        let last = self.poses.last().expect("a pose was measured");
+        let residual = self.config.head.upright_residual(&last.up_vector());
+        let residual_norm = residual[0].hypot(residual[1]);
+        self.residual_history.push(residual_norm);
+        if let Some(e) = plan.estimate.clone() {
+            self.bound = self.bound_at(e.offsets);
+            self.estimate = Some(e);
+        }
+        let mut verdict = plan.verdict;
+        let mut next = None;
+        if let Step::MoveTo(target) = plan.step {
+            if self.moves >= self.config.max_moves {
+                verdict = Verdict::NotConverged {
+                    reason: format!(
+                        "move budget of {} spent before the method finished",
+                        self.config.max_moves
+                    ),
+                };
+            } else if let Err(e) = self.config.limits.check(target) {
+                verdict = Verdict::Failed {
+                    reason: format!("refused a move outside the joint limits: {e}"),
+                };
+            } else {
+                next = Some(target);
+            }
+        }
+        self.events.push_back(Event::Iteration(IterationEvent {
+            iteration: self.poses.len() - 1,
+            encoders: last.encoders,
+            entries: SensorEntries::of(last),
+            residual,
+            residual_norm,
+            estimate: self.estimate.as_ref().map(|e| e.offsets),
+            sigma: self.estimate.as_ref().and_then(|e| e.sigma),
+            bound: self.bound,
+            next,
+            verdict: verdict.clone(),
+            moves: self.moves,
+            time: now,
+        }));
+        match next {
+            Some(target) => {
+                self.moves += 1;
+                self.state = State::Moving { target };
+                self.commands.push_back(Command::MoveTo { target });
+            }
+            None => {
+                if !verdict.is_final() {
+                    verdict = Verdict::NotConverged {
+                        reason: "the method stopped without a verdict".into(),
+                    };
+                }
+                self.finish(verdict);
+            }
+        }
+    }
+
+    /// The bound's 1-sigma for the poses so far, at the given offsets.
+    fn bound_at(&self, offsets: Joints) -> Option<Joints> {
+        let model = MeasurementModel {
+            head: self.config.head,
+            full_matrix: self.config.imu == ImuKind::Orientation,
+        };
+        let var = self.config.noise.entry_variance(self.config.imu);
+        if var <= 0.0 {
+            return None;
+        }
+        let poses: Vec<(Joints, f64)> = self
+            .poses
+            .iter()
+            .map(|p| (p.encoders, p.samples as f64 / var))
+            .collect();
+        let c = cramer_rao_bound(&model, offsets, &poses).ok()?;
+        Some(Joints::new(c[(0, 0)].sqrt(), c[(1, 1)].sqrt(), c[(2, 2)].sqrt()))
+    }
+
+    fn finish(&mut self, verdict: Verdict) {
+        self.state = State::Done;
+        let offsets = self.estimate.as_ref().map(|e| e.offsets);
+        let report = CalibrationReport {
+            method: self.planner.method(),
+            verdict,
+            offsets,
+            sigma: self.estimate.as_ref().and_then(|e| e.sigma),
+            bound: self.bound,
+            zero_pose: offsets.map(|o| -o),
+            psi: self.estimate.as_ref().and_then(|e| e.psi),
+            iterations: self.poses.len(),
+            moves: self.moves,
+            samples: self.samples,
+            rejected_samples: self.rejected,
+            robot_seconds: self.start_time.map_or(0.0, |t| self.last_time - t),
+            residual_history: self.residual_history.clone(),
+            poses: self.poses.clone(),
+        };
+        self.events
+            .push_back(Event::Finished(Box::new(report.clone())));
+        self.report = Some(report);
+    }
+}

@@ -1,0 +1,121 @@
+//! The calibration procedure as a sans-IO state machine, in the style of `quinn-proto`.
+//!
+//! A [`Calibration`] never touches a robot or a clock. Its driver (the bridge, the console,
+//! a test on virtual time) loops:
+//!
+//! 1. `poll_command()` until `None`, carrying out each [`Command`]:
+//!    - [`Command::MoveTo`]: move the joints to the encoder displacement, wait until settled,
+//!      then call `handle_motion_done(now, encoders)` with the encoders actually reached;
+//!    - [`Command::Sample`]: feed that many IMU samples to `handle_observation(now, obs)`
+//!      (a refused sample is not counted; feed another);
+//!    - [`Command::Stop`]: stop all motion at once.
+//! 2. `poll_event()` until `None`, showing each [`Event`] (one [`IterationEvent`] per pose).
+//! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
+//!    stalled IMU stream or a move that never finishes.
+//!
+//! `abort()` may be called at any time: the next command is `Stop` and the procedure ends
+//! with [`Verdict::Aborted`]. When [`Calibration::is_finished`], [`Calibration::report`]
+//! holds the [`CalibrationReport`]. Stepping one iteration at a time is driving until the
+//! next [`Event::Iteration`].
+
+mod machine;
+mod report;
+
+pub use machine::Calibration;
+pub use report::{CalibrationReport, IterationEvent, SensorEntries};
+
+use crate::{ImuError, ImuReading, Joints};
+use serde::{Deserialize, Serialize};
+
+/// What the driver must do next.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Command {
+    /// Move to this encoder displacement (radians), settle, then `handle_motion_done`.
+    MoveTo { target: Joints },
+    /// Take `count` IMU samples at the current pose and feed each to `handle_observation`.
+    Sample { count: usize },
+    /// Stop all motion now.
+    Stop,
+}
+
+/// One IMU sample with the encoders read at the same time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    pub encoders: Joints,
+    pub imu: ImuReading,
+}
+
+/// Why an input was not taken. The procedure's state is unchanged by a refused input.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ObservationError {
+    /// The sample failed validation (bad data from the robot).
+    #[error("sample refused: {0}")]
+    Invalid(#[from] ImuError),
+    /// No samples are wanted now (the driver's bug, or a late sample): it was dropped.
+    #[error("no samples are wanted now")]
+    NotSampling,
+    /// No motion was commanded (the driver's bug).
+    #[error("no motion is in progress")]
+    NotMoving,
+    /// The procedure has ended.
+    #[error("the calibration has finished")]
+    Finished,
+}
+
+/// How a calibration stands, with its reason in words.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Verdict {
+    /// Still running.
+    Running { reason: String },
+    /// Finished, and the data agree with the result (upright at the noise floor).
+    Converged { reason: String },
+    /// Finished, but the result cannot be trusted; the reason says why.
+    NotConverged { reason: String },
+    /// Stopped by `abort()`.
+    Aborted,
+    /// Stopped: no result could be produced; the reason says why.
+    Failed { reason: String },
+}
+
+impl Verdict {
+    pub fn running(reason: impl Into<String>) -> Self {
+        Verdict::Running {
+            reason: reason.into(),
+        }
+    }
+
+    pub fn is_final(&self) -> bool {
+        !matches!(self, Verdict::Running { .. })
+    }
+
+    pub fn is_success(&self) -> bool {
+        matches!(self, Verdict::Converged { .. })
+    }
+
+    /// The reason in words.
+    pub fn reason(&self) -> &str {
+        match self {
+            Verdict::Running { reason }
+            | Verdict::Converged { reason }
+            | Verdict::NotConverged { reason }
+            | Verdict::Failed { reason } => reason,
+            Verdict::Aborted => "aborted",
+        }
+    }
+}
+
+/// Something the driver should show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Event {
+    /// A pose was measured and the method decided what to do next.
+    Iteration(IterationEvent),
+    /// Something noteworthy that does not stop the procedure (e.g. a motor stopped short).
+    Warning { message: String },
+    /// No progress: the IMU stream or a move has stalled since `since` (driver's clock).
+    Stalled { waiting_for: String, since: f64 },
+    /// The procedure ended.
+    Finished(Box<CalibrationReport>),
+}

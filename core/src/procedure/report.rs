@@ -1,0 +1,87 @@
+//! What a calibration tells its driver: one event per pose, and the final report.
+
+use super::Verdict;
+use crate::{Joints, Method, PoseMeasurement};
+use serde::{Deserialize, Serialize};
+
+/// The entries of `GRS` the paper tracks in its Table III. `r13`, `r23` need the full matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorEntries {
+    pub r31: f64,
+    pub r32: f64,
+    pub r13: Option<f64>,
+    pub r23: Option<f64>,
+    pub r33: f64,
+}
+
+impl SensorEntries {
+    pub fn of(m: &PoseMeasurement) -> Self {
+        let (r13, r23) = match m.orientation {
+            Some(o) => (Some(o[0][2]), Some(o[1][2])),
+            None => (None, None),
+        };
+        SensorEntries {
+            r31: m.up[0],
+            r32: m.up[1],
+            r13,
+            r23,
+            r33: m.up[2],
+        }
+    }
+}
+
+/// One pose measured, and what the method made of it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IterationEvent {
+    /// Pose index: 0 is the start pose.
+    pub iteration: usize,
+    /// Mean encoders while sampling (radians).
+    pub encoders: Joints,
+    /// Table III's entries at this pose.
+    pub entries: SensorEntries,
+    /// Upright residual (head-frame up, first two components); zero when upright.
+    pub residual: [f64; 2],
+    pub residual_norm: f64,
+    /// The method's current estimate of the offsets.
+    pub estimate: Option<Joints>,
+    /// Its 1-sigma uncertainty, where the method computes one.
+    pub sigma: Option<Joints>,
+    /// The Cramér-Rao bound's 1-sigma for the poses visited so far, at the estimate.
+    pub bound: Option<Joints>,
+    /// Where the method moves next, if anywhere.
+    pub next: Option<Joints>,
+    pub verdict: Verdict,
+    /// Moves commanded so far.
+    pub moves: usize,
+    /// Driver's clock at the last sample.
+    pub time: f64,
+}
+
+/// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    pub method: Method,
+    pub verdict: Verdict,
+    /// Start-up offsets `theta0`: true angle = encoder + offset (radians). `None` when the
+    /// procedure stopped before any estimate.
+    pub offsets: Option<Joints>,
+    /// 1-sigma uncertainty of the offsets, where the method computes one.
+    pub sigma: Option<Joints>,
+    /// The Cramér-Rao bound's 1-sigma for the poses visited, at the estimate.
+    pub bound: Option<Joints>,
+    /// Encoder displacement of the true zero pose (`-offsets`).
+    pub zero_pose: Option<Joints>,
+    /// The body's azimuth, when the full matrix was used.
+    pub psi: Option<f64>,
+    /// Poses measured (the start pose included).
+    pub iterations: usize,
+    pub moves: usize,
+    pub samples: usize,
+    pub rejected_samples: usize,
+    /// Driver's time from the first input to the last (robot time spent).
+    pub robot_seconds: f64,
+    /// Upright residual norm at each pose.
+    pub residual_history: Vec<f64>,
+    /// Every pose's averaged measurement, for replay.
+    pub poses: Vec<PoseMeasurement>,
+}
