@@ -1,5 +1,19 @@
-//! `headcal`: the robot bridge and the command-line jobs.
+//! `headcal`: the robot bridge (`serve`) and the command-line jobs (`calibrate`,
+//! `experiment`, `replay`).
 
+mod cli;
 mod link;
 
-fn main() {}
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("headcal: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -35,18 +35,50 @@ pub struct PaperRow {
 /// Table I (the systematic/Newton method), rows in [`PAPER_CONFIGS`] order (the third row's
 /// label in the paper is a typo for (π/12, π/6)).
 pub const TABLE_I: [PaperRow; 4] = [
-    PaperRow { mae: Joints::new(0.0509, 0.0629, 0.1067), failures: 1, trials: 10 },
-    PaperRow { mae: Joints::new(0.0493, 0.0431, 0.0706), failures: 0, trials: 10 },
-    PaperRow { mae: Joints::new(0.0436, 0.0902, 0.1460), failures: 1, trials: 10 },
-    PaperRow { mae: Joints::new(0.0593, 0.0298, 0.1233), failures: 1, trials: 10 },
+    PaperRow {
+        mae: Joints::new(0.0509, 0.0629, 0.1067),
+        failures: 1,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0493, 0.0431, 0.0706),
+        failures: 0,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0436, 0.0902, 0.1460),
+        failures: 1,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0593, 0.0298, 0.1233),
+        failures: 1,
+        trials: 10,
+    },
 ];
 
 /// Table II (Broyden; its caption is a typo), rows in [`PAPER_CONFIGS`] order.
 pub const TABLE_II: [PaperRow; 4] = [
-    PaperRow { mae: Joints::new(0.0812, 0.0309, 0.1334), failures: 1, trials: 10 },
-    PaperRow { mae: Joints::new(0.0778, 0.0709, 0.1404), failures: 1, trials: 10 },
-    PaperRow { mae: Joints::new(0.0177, 0.0228, 0.0807), failures: 0, trials: 10 },
-    PaperRow { mae: Joints::new(0.0222, 0.0179, 0.0692), failures: 2, trials: 10 },
+    PaperRow {
+        mae: Joints::new(0.0812, 0.0309, 0.1334),
+        failures: 1,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0778, 0.0709, 0.1404),
+        failures: 1,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0177, 0.0228, 0.0807),
+        failures: 0,
+        trials: 10,
+    },
+    PaperRow {
+        mae: Joints::new(0.0222, 0.0179, 0.0692),
+        failures: 2,
+        trials: 10,
+    },
 ];
 
 /// The paper's published row for a method and configuration index, where it has one.
@@ -152,7 +184,11 @@ fn bound_at_truth(
         .map(|p| (p.encoders, p.samples as f64 / var))
         .collect();
     let c = cramer_rao_bound(&model, truth, &visited).ok()?;
-    Some(Joints::new(c[(0, 0)].sqrt(), c[(1, 1)].sqrt(), c[(2, 2)].sqrt()))
+    Some(Joints::new(
+        c[(0, 0)].sqrt(),
+        c[(1, 1)].sqrt(),
+        c[(2, 2)].sqrt(),
+    ))
 }
 
 /// Wraps an angle to (-π, π].
@@ -218,6 +254,20 @@ impl Tally {
                 self.bound_sq[i] += b.get(i).powi(2);
             }
         }
+    }
+
+    /// Adds another tally's trials (from a parallel chunk).
+    pub fn merge(&mut self, o: &Tally) {
+        self.trials += o.trials;
+        self.failures += o.failures;
+        for i in 0..3 {
+            self.abs[i] += o.abs[i];
+            self.sq[i] += o.sq[i];
+            self.bound_sq[i] += o.bound_sq[i];
+        }
+        self.bound_n += o.bound_n;
+        self.moves += o.moves;
+        self.seconds += o.seconds;
     }
 
     pub fn result(&self, method: Method, config: StartConfig) -> MethodResult {
@@ -313,7 +363,12 @@ pub fn basin_cell(exp: &ExperimentConfig, method: Method, tilt: f64, swing: f64,
 }
 
 /// A basin map over `tilts` x `swings` with `exp.trials` trials per cell.
-pub fn basin_map(exp: &ExperimentConfig, method: Method, tilts: &[f64], swings: &[f64]) -> BasinMap {
+pub fn basin_map(
+    exp: &ExperimentConfig,
+    method: Method,
+    tilts: &[f64],
+    swings: &[f64],
+) -> BasinMap {
     let success = swings
         .iter()
         .enumerate()

@@ -125,8 +125,7 @@ impl Validation {
                 let orthogonality = (m.transpose() * m - Matrix3::identity()).norm();
                 let determinant = m.determinant();
                 let (lo, hi) = self.determinant_range;
-                if orthogonality > self.orthogonality_tolerance
-                    || !(lo..=hi).contains(&determinant)
+                if orthogonality > self.orthogonality_tolerance || !(lo..=hi).contains(&determinant)
                 {
                     return Err(ImuError::NotRotation {
                         orthogonality,
@@ -321,11 +320,16 @@ mod tests {
         }
         assert!(worst < v.orthogonality_tolerance);
         let scaled = ImuReading::from_matrix(&(Matrix3::identity() * 2.0));
-        assert!(matches!(v.check(&scaled), Err(ImuError::NotRotation { .. })));
-        let reflection = ImuReading::from_matrix(&Matrix3::from_diagonal(&Vector3::new(
-            1.0, 1.0, -1.0,
-        )));
-        assert!(matches!(v.check(&reflection), Err(ImuError::NotRotation { .. })));
+        assert!(matches!(
+            v.check(&scaled),
+            Err(ImuError::NotRotation { .. })
+        ));
+        let reflection =
+            ImuReading::from_matrix(&Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0)));
+        assert!(matches!(
+            v.check(&reflection),
+            Err(ImuError::NotRotation { .. })
+        ));
         let mut nan = Matrix3::identity();
         nan[(1, 2)] = f64::NAN;
         assert_eq!(

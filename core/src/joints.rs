@@ -46,7 +46,11 @@ impl Joints {
     }
 
     pub fn zip(self, o: Joints, f: impl Fn(f64, f64) -> f64) -> Self {
-        Joints::new(f(self.tilt, o.tilt), f(self.swing, o.swing), f(self.pan, o.pan))
+        Joints::new(
+            f(self.tilt, o.tilt),
+            f(self.swing, o.swing),
+            f(self.pan, o.pan),
+        )
     }
 
     /// Largest absolute component.

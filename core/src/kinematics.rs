@@ -179,7 +179,10 @@ impl HeadModel {
         let (up, jac) = self.up_in_sensor_with_jacobian(q);
         let h = m * up;
         let jh = m * jac;
-        ([h.x, h.y], [[jh[(0, 0)], jh[(0, 1)]], [jh[(1, 0)], jh[(1, 1)]]])
+        (
+            [h.x, h.y],
+            [[jh[(0, 0)], jh[(0, 1)]], [jh[(1, 0)], jh[(1, 1)]]],
+        )
     }
 }
 
@@ -256,7 +259,10 @@ mod tests {
                     let fd_up = (model.up_in_sensor(Joints::from_array(a))
                         - model.up_in_sensor(Joints::from_array(b)))
                         / (2.0 * h);
-                    assert!((fd_up - jac.column(j)).norm() < 1e-8, "row-3 jacobian joint {j}");
+                    assert!(
+                        (fd_up - jac.column(j)).norm() < 1e-8,
+                        "row-3 jacobian joint {j}"
+                    );
                 }
             }
         }

@@ -59,7 +59,7 @@ pub use joints::{JointLimits, Joints, LimitError};
 pub use kinematics::{Axis, HeadModel};
 pub use methods::{Method, MethodConfig};
 pub use procedure::{
-    Calibration, CalibrationReport, Command, Event, IterationEvent, Observation,
-    ObservationError, Verdict,
+    Calibration, CalibrationReport, Command, Event, IterationEvent, Observation, ObservationError,
+    Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};

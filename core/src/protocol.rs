@@ -4,7 +4,9 @@
 //!
 //! Units: radians, seconds, m/s². Joint values are encoder displacements from power-up.
 
-use crate::{CalibrationReport, HeadModel, ImuKind, ImuReading, JointLimits, Joints, NoiseModel, Observation};
+use crate::{
+    CalibrationReport, HeadModel, ImuKind, ImuReading, JointLimits, Joints, NoiseModel, Observation,
+};
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks. A hello with another major version is refused.
@@ -77,20 +79,42 @@ pub enum ClientMessage {
         #[serde(default)]
         token: Option<String>,
     },
-    Subscribe { id: u64, streams: Vec<Subscription> },
-    Unsubscribe { id: u64, streams: Vec<StreamKind> },
+    Subscribe {
+        id: u64,
+        streams: Vec<Subscription>,
+    },
+    Unsubscribe {
+        id: u64,
+        streams: Vec<StreamKind>,
+    },
     /// Move to an absolute encoder displacement (radians). Answered by `ack`, then `move_done`.
-    Move { id: u64, target: Joints },
+    Move {
+        id: u64,
+        target: Joints,
+    },
     /// Stop all motion now. Allowed for the controller; always answered.
-    Stop { id: u64 },
+    Stop {
+        id: u64,
+    },
     /// Take `count` IMU samples at rest. Answered by `samples`.
-    Sample { id: u64, count: usize },
+    Sample {
+        id: u64,
+        count: usize,
+    },
     /// Set the encoder offsets from a calibration, so that the encoders read true angles.
-    ApplyZero { id: u64, offsets: Joints },
+    ApplyZero {
+        id: u64,
+        offsets: Joints,
+    },
     /// Records a finished calibration's report in the session's recording.
-    Report { id: u64, report: Box<CalibrationReport> },
+    Report {
+        id: u64,
+        report: Box<CalibrationReport>,
+    },
     /// Liveness (also keeps the watchdog fed during long moves).
-    Ping { id: u64 },
+    Ping {
+        id: u64,
+    },
 }
 
 impl ClientMessage {
@@ -156,9 +180,15 @@ pub enum ServerMessage {
         role: Role,
     },
     /// A command was accepted (a move has started, a subscription is active).
-    Ack { id: u64 },
+    Ack {
+        id: u64,
+    },
     /// A move ended: at rest at `encoders`; `reached` is false when it stopped short.
-    MoveDone { id: u64, encoders: Joints, reached: bool },
+    MoveDone {
+        id: u64,
+        encoders: Joints,
+        reached: bool,
+    },
     /// The answer to `sample`: the samples, their mean and RMS spread per entry.
     Samples {
         id: u64,
@@ -167,15 +197,39 @@ pub enum ServerMessage {
         spread: f64,
     },
     /// Motion stopped (answer to `stop`, or the watchdog).
-    Stopped { id: Option<u64>, encoders: Joints, reason: String },
-    ZeroApplied { id: u64, offsets: Joints },
-    Pong { id: u64, time: f64 },
+    Stopped {
+        id: Option<u64>,
+        encoders: Joints,
+        reason: String,
+    },
+    ZeroApplied {
+        id: u64,
+        offsets: Joints,
+    },
+    Pong {
+        id: u64,
+        time: f64,
+    },
     /// Stream data.
-    Imu { time: f64, observation: Observation },
-    Encoders { time: f64, encoders: Joints },
-    Motion { time: f64, moving: bool, target: Option<Joints>, encoders: Joints },
+    Imu {
+        time: f64,
+        observation: Observation,
+    },
+    Encoders {
+        time: f64,
+        encoders: Joints,
+    },
+    Motion {
+        time: f64,
+        moving: bool,
+        target: Option<Joints>,
+        encoders: Joints,
+    },
     /// Something the operator must know: an IMU stall, control taken or released.
-    Status { state: String, message: String },
+    Status {
+        state: String,
+        message: String,
+    },
     Error {
         /// The id of the request it answers, when known.
         id: Option<u64>,
@@ -202,7 +256,8 @@ mod tests {
             }
         );
         let hello: ClientMessage =
-            serde_json::from_str(r#"{"type":"hello","version":1,"client":"t","role":"observe"}"#).unwrap();
+            serde_json::from_str(r#"{"type":"hello","version":1,"client":"t","role":"observe"}"#)
+                .unwrap();
         assert!(matches!(hello, ClientMessage::Hello { token: None, .. }));
         let e = ServerMessage::Error {
             id: Some(3),
@@ -210,7 +265,10 @@ mod tests {
             message: "x".into(),
         };
         let s = serde_json::to_string(&e).unwrap();
-        assert_eq!(s, r#"{"type":"error","id":3,"code":"limit_exceeded","message":"x"}"#);
+        assert_eq!(
+            s,
+            r#"{"type":"error","id":3,"code":"limit_exceeded","message":"x"}"#
+        );
         assert!(serde_json::from_str::<ClientMessage>(r#"{"type":"move","id":1}"#).is_err());
     }
 }

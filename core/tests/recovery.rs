@@ -22,11 +22,23 @@ fn every_method_recovers_offsets_exactly_without_noise() {
             let mut head = SimulatedHead::new(sim_config);
             let mut cal = Calibration::new(method, config);
             let report = sim::run(&mut cal, &mut head);
-            let est = report.offsets.unwrap_or_else(|| panic!("{method} seed {seed}: no estimate: {:?}", report.verdict));
+            let est = report.offsets.unwrap_or_else(|| {
+                panic!("{method} seed {seed}: no estimate: {:?}", report.verdict)
+            });
             let err = (est - truth).max_abs();
-            println!("{method} seed {seed}: err {err:.2e} moves {} verdict {:?}", report.moves, report.verdict);
-            assert!(err < 1e-9, "{method} seed {seed}: error {err:e}, truth {truth}, estimate {est}");
-            assert!(report.verdict.is_success(), "{method} seed {seed}: {:?}", report.verdict);
+            println!(
+                "{method} seed {seed}: err {err:.2e} moves {} verdict {:?}",
+                report.moves, report.verdict
+            );
+            assert!(
+                err < 1e-9,
+                "{method} seed {seed}: error {err:e}, truth {truth}, estimate {est}"
+            );
+            assert!(
+                report.verdict.is_success(),
+                "{method} seed {seed}: {:?}",
+                report.verdict
+            );
         }
     }
 }

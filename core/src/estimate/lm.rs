@@ -101,9 +101,9 @@ pub fn estimate_offsets(
 /// Inverts the information matrix and keeps the offsets' block (psi marginalised).
 pub(crate) fn marginal_covariance(h: &Matrix4<f64>) -> Result<Matrix3<f64>, EstimateError> {
     let eig = h.symmetric_eigenvalues();
-    let (lo, hi) = eig
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+        (lo.min(v), hi.max(v))
+    });
     let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
     if !(condition < 1e12) {
         return Err(EstimateError::NotIdentifiable { condition });
@@ -177,7 +177,10 @@ fn grid_starts(
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut out: Vec<Joints> = Vec::new();
     for (_, o) in scored {
-        if out.iter().all(|p| (*p - o).max_abs() > 2.5 * options.grid_step) {
+        if out
+            .iter()
+            .all(|p| (*p - o).max_abs() > 2.5 * options.grid_step)
+        {
             out.push(o);
             if out.len() == keep {
                 break;

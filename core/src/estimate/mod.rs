@@ -113,7 +113,9 @@ pub enum EstimateError {
     #[error("too few poses: {got} (need at least {need})")]
     TooFewPoses { got: usize, need: usize },
     /// The poses do not determine every offset (e.g. pan with no tilt anywhere).
-    #[error("the poses do not determine the offsets (information matrix condition {condition:.1e})")]
+    #[error(
+        "the poses do not determine the offsets (information matrix condition {condition:.1e})"
+    )]
     NotIdentifiable { condition: f64 },
     /// The iteration produced a non-finite value.
     #[error("the estimate diverged to a non-finite value")]

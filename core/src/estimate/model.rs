@@ -56,7 +56,12 @@ impl MeasurementModel {
     }
 
     /// Weighted cost and normal equations at offsets `x[0..3]` and azimuth `x[3]`.
-    pub(crate) fn normal(&self, x: &Vector4<f64>, poses: &[PoseData], want_cost_only: bool) -> Normal {
+    pub(crate) fn normal(
+        &self,
+        x: &Vector4<f64>,
+        poses: &[PoseData],
+        want_cost_only: bool,
+    ) -> Normal {
         let offsets = Joints::new(x[0], x[1], x[2]);
         let mut h = Matrix4::zeros();
         let mut g = Vector4::zeros();
@@ -75,7 +80,12 @@ impl MeasurementModel {
                 let r = m - rz * a;
                 cost += p.weight * r.norm_squared();
                 // d(prediction)/dx; the residual's derivative is its negative.
-                let cols = [rz * da[0], rz * da[1], rz * da[2], rot_derivative(Axis::Z, x[3]) * a];
+                let cols = [
+                    rz * da[0],
+                    rz * da[1],
+                    rz * da[2],
+                    rot_derivative(Axis::Z, x[3]) * a,
+                ];
                 for i in 0..4 {
                     g[i] -= p.weight * cols[i].dot(&r);
                     for j in i..4 {
@@ -130,7 +140,8 @@ impl MeasurementModel {
             constant += p.weight * (m.norm_squared() + 3.0);
         }
         let psi = (c[(1, 0)] - c[(0, 1)]).atan2(c[(0, 0)] + c[(1, 1)]);
-        let tr = psi.cos() * (c[(0, 0)] + c[(1, 1)]) + psi.sin() * (c[(1, 0)] - c[(0, 1)]) + c[(2, 2)];
+        let tr =
+            psi.cos() * (c[(0, 0)] + c[(1, 1)]) + psi.sin() * (c[(1, 0)] - c[(0, 1)]) + c[(2, 2)];
         (psi, (constant - 2.0 * tr).max(0.0))
     }
 }

@@ -69,7 +69,12 @@ mod tests {
         assert!((ls.unwrap() - truth.pan).abs() < 1e-12);
         let e = Joints::new(-0.2, 0.1, 0.3);
         let up2 = head.up_in_sensor(truth + e);
-        let ls2 = pan_least_squares(&head, truth.tilt, truth.swing, &[(e, up2, 2.0), (Joints::ZERO, up, 1.0)]);
+        let ls2 = pan_least_squares(
+            &head,
+            truth.tilt,
+            truth.swing,
+            &[(e, up2, 2.0), (Joints::ZERO, up, 1.0)],
+        );
         assert!((ls2.unwrap() - truth.pan).abs() < 1e-12);
     }
 }

@@ -27,8 +27,18 @@ pub(crate) fn residual_of(config: &MethodConfig, m: &PoseMeasurement) -> Vector2
 }
 
 /// Pan from the start pose (eqs 29-31 generalised to any chain; equal for the paper's).
-pub(crate) fn pan_from_start(config: &MethodConfig, start: &PoseMeasurement, tilt0: f64, swing0: f64) -> Option<f64> {
-    pan_least_squares(&config.head, tilt0, swing0, &[(start.encoders, start.up_vector(), 1.0)])
+pub(crate) fn pan_from_start(
+    config: &MethodConfig,
+    start: &PoseMeasurement,
+    tilt0: f64,
+    swing0: f64,
+) -> Option<f64> {
+    pan_least_squares(
+        &config.head,
+        tilt0,
+        swing0,
+        &[(start.encoders, start.up_vector(), 1.0)],
+    )
 }
 
 /// Planner of the paper's Broyden method.
@@ -66,11 +76,12 @@ impl Planner for PaperBroyden {
         // displacement from power-up.
         let tilt0 = -last.encoders.tilt;
         let swing0 = -last.encoders.swing;
-        let estimate = pan_from_start(&self.config, &poses[0], tilt0, swing0).map(|pan0| PlanEstimate {
-            offsets: Joints::new(tilt0, swing0, pan0),
-            sigma: None,
-            psi: None,
-        });
+        let estimate =
+            pan_from_start(&self.config, &poses[0], tilt0, swing0).map(|pan0| PlanEstimate {
+                offsets: Joints::new(tilt0, swing0, pan0),
+                sigma: None,
+                psi: None,
+            });
         if moves >= self.config.max_moves {
             return Plan {
                 step: Step::Finish,
@@ -78,7 +89,12 @@ impl Planner for PaperBroyden {
                 verdict: verify_verdict(&self.config, last, "broyden"),
             };
         }
-        let Some(step) = self.b.try_inverse().map(|bi| bi * -r).filter(|s| s.iter().all(|v| v.is_finite())) else {
+        let Some(step) = self
+            .b
+            .try_inverse()
+            .map(|bi| bi * -r)
+            .filter(|s| s.iter().all(|v| v.is_finite()))
+        else {
             return Plan {
                 step: Step::Finish,
                 estimate,
@@ -91,7 +107,11 @@ impl Planner for PaperBroyden {
         Plan {
             step: Step::MoveTo(target),
             estimate,
-            verdict: Verdict::running(format!("iteration {} of {}", moves + 1, self.config.max_moves)),
+            verdict: Verdict::running(format!(
+                "iteration {} of {}",
+                moves + 1,
+                self.config.max_moves
+            )),
         }
     }
 }

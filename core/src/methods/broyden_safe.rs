@@ -24,7 +24,10 @@ const PROBE: f64 = 0.15;
 enum Phase {
     Loop,
     /// Probing joint 0 then joint 1 from a base pose to rebuild `B`.
-    Probe { base: usize, joint: usize },
+    Probe {
+        base: usize,
+        joint: usize,
+    },
     Verify,
 }
 
@@ -84,7 +87,10 @@ impl SafeBroyden {
             Some(e) => {
                 self.phase = Phase::Verify;
                 let target = self.config.limits.clamp(-e.offsets);
-                self.plan_move(target, format!("{why}; moving to the estimated zero to verify"))
+                self.plan_move(
+                    target,
+                    format!("{why}; moving to the estimated zero to verify"),
+                )
             }
             None => Plan {
                 step: Step::Finish,
@@ -98,7 +104,11 @@ impl SafeBroyden {
 
     fn condition(&self) -> f64 {
         let sv = self.b.singular_values();
-        if sv[1] > 0.0 { sv[0] / sv[1] } else { f64::INFINITY }
+        if sv[1] > 0.0 {
+            sv[0] / sv[1]
+        } else {
+            f64::INFINITY
+        }
     }
 }
 
@@ -139,7 +149,10 @@ impl Planner for SafeBroyden {
             }
             if joint == 0 && moves + 2 < self.config.max_moves {
                 self.phase = Phase::Probe { base, joint: 1 };
-                let target = self.config.limits.clamp(poses[base].encoders + Joints::new(0.0, PROBE, 0.0));
+                let target = self
+                    .config
+                    .limits
+                    .clamp(poses[base].encoders + Joints::new(0.0, PROBE, 0.0));
                 return self.plan_move(target, "rebuilding the Jacobian: probing swing".into());
             }
             self.phase = Phase::Loop;
@@ -163,7 +176,10 @@ impl Planner for SafeBroyden {
             self.trust = (self.trust * 1.5).min(self.config.trust_radius);
         }
         if rn <= floor {
-            return self.verify_or_finish(poses, &format!("upright within the noise floor ({rn:.4} <= {floor:.4})"));
+            return self.verify_or_finish(
+                poses,
+                &format!("upright within the noise floor ({rn:.4} <= {floor:.4})"),
+            );
         }
         // Keep one move for the verification at the estimated zero.
         if moves + 1 >= self.config.max_moves {
@@ -183,7 +199,10 @@ impl Planner for SafeBroyden {
                 return self.verify_or_finish(poses, "steps keep raising the residual");
             }
             let best_pose = poses[self.best].encoders;
-            let target = self.config.limits.clamp(best_pose + (last.encoders - best_pose) * 0.5);
+            let target = self
+                .config
+                .limits
+                .clamp(best_pose + (last.encoders - best_pose) * 0.5);
             return self.plan_move(
                 target,
                 format!("step rejected: residual rose from {best_r:.4} to {rn:.4}; backtracking, trust radius {:.3} rad", self.trust),
@@ -192,15 +211,29 @@ impl Planner for SafeBroyden {
 
         // Rebuild a degraded Jacobian: from the model when there is one, else by probing.
         let cond = self.condition();
-        if !(cond <= MAX_CONDITION) || self.b.determinant() * analytic_jacobian(&self.config, Joints::ZERO).determinant() <= 0.0 {
+        if !(cond <= MAX_CONDITION)
+            || self.b.determinant() * analytic_jacobian(&self.config, Joints::ZERO).determinant()
+                <= 0.0
+        {
             match &self.estimate {
                 Some(e) => {
                     self.b = analytic_jacobian(&self.config, last.encoders + e.offsets);
                 }
                 None if moves + 3 < self.config.max_moves => {
-                    self.phase = Phase::Probe { base: n - 1, joint: 0 };
-                    let target = self.config.limits.clamp(last.encoders + Joints::new(PROBE, 0.0, 0.0));
-                    return self.plan_move(target, format!("Jacobian degraded (condition {cond:.1}); probing tilt to rebuild it"));
+                    self.phase = Phase::Probe {
+                        base: n - 1,
+                        joint: 0,
+                    };
+                    let target = self
+                        .config
+                        .limits
+                        .clamp(last.encoders + Joints::new(PROBE, 0.0, 0.0));
+                    return self.plan_move(
+                        target,
+                        format!(
+                            "Jacobian degraded (condition {cond:.1}); probing tilt to rebuild it"
+                        ),
+                    );
                 }
                 None => self.b = analytic_jacobian(&self.config, Joints::ZERO),
             }
@@ -226,7 +259,10 @@ impl Planner for SafeBroyden {
         }
         self.plan_move(
             target,
-            format!("residual {rn:.4} (noise floor {floor:.4}); step {:.3} rad", (target - base).norm()),
+            format!(
+                "residual {rn:.4} (noise floor {floor:.4}); step {:.3} rad",
+                (target - base).norm()
+            ),
         )
     }
 }

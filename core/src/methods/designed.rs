@@ -72,7 +72,11 @@ impl Planner for Designed {
             return Plan {
                 step: Step::MoveTo(target),
                 estimate: self.estimate.clone(),
-                verdict: Verdict::running(format!("designed probe pose {} of {}", moves + 1, self.config.max_moves - 1)),
+                verdict: Verdict::running(format!(
+                    "designed probe pose {} of {}",
+                    moves + 1,
+                    self.config.max_moves - 1
+                )),
             };
         }
         self.update_estimate(poses, true);

@@ -60,7 +60,9 @@ impl Method {
             Method::BroydenSafe => {
                 "Broyden with trust radius, limits, step rejection, Jacobian rebuild, model-based estimate"
             }
-            Method::Designed => "probe poses that minimise the Cramér-Rao bound, model-based estimate",
+            Method::Designed => {
+                "probe poses that minimise the Cramér-Rao bound, model-based estimate"
+            }
         }
     }
 

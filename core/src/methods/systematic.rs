@@ -104,19 +104,27 @@ impl Systematic {
             .iter()
             .map(|m| {
                 let d = m.encoders - start;
-                ([d.tilt, d.swing], self.config.head.upright_residual(&m.up_vector()))
+                (
+                    [d.tilt, d.swing],
+                    self.config.head.upright_residual(&m.up_vector()),
+                )
             })
             .collect();
         let c = fit_coefficients(&points).ok_or("the probe poses do not determine the fit")?;
-        let [a, b] = newton_zero(&c).ok_or("Newton's method on the fitted model did not converge")?;
+        let [a, b] =
+            newton_zero(&c).ok_or("Newton's method on the fitted model did not converge")?;
         // The zero is at start + (a, b): offsets = -(start + (a, b)).
         let tilt0 = -(start.tilt + a);
         let swing0 = -(start.swing + b);
         let var = self.config.noise.entry_variance(self.config.imu).max(1e-12);
-        let pan_poses: Vec<_> = if self.pan_over_all_poses { poses } else { &poses[..1] }
-            .iter()
-            .map(|m| (m.encoders, m.up_vector(), m.samples as f64 / var))
-            .collect();
+        let pan_poses: Vec<_> = if self.pan_over_all_poses {
+            poses
+        } else {
+            &poses[..1]
+        }
+        .iter()
+        .map(|m| (m.encoders, m.up_vector(), m.samples as f64 / var))
+        .collect();
         let pan0 = pan_least_squares(&self.config.head, tilt0, swing0, &pan_poses)
             .ok_or("pan is unobservable: no tilt at the start pose")?;
         Ok(Joints::new(tilt0, swing0, pan0))

@@ -137,7 +137,11 @@ impl Calibration {
     }
 
     /// One IMU sample with its encoders. Refused samples change nothing.
-    pub fn handle_observation(&mut self, now: f64, obs: Observation) -> Result<(), ObservationError> {
+    pub fn handle_observation(
+        &mut self,
+        now: f64,
+        obs: Observation,
+    ) -> Result<(), ObservationError> {
         let wanted = match self.state {
             State::Done => return Err(ObservationError::Finished),
             State::Moving { .. } => return Err(ObservationError::NotSampling),
@@ -178,7 +182,11 @@ impl Calibration {
     }
 
     /// The move commanded last has finished at `encoders` (what the encoders read).
-    pub fn handle_motion_done(&mut self, now: f64, encoders: Joints) -> Result<(), ObservationError> {
+    pub fn handle_motion_done(
+        &mut self,
+        now: f64,
+        encoders: Joints,
+    ) -> Result<(), ObservationError> {
         let target = match self.state {
             State::Done => return Err(ObservationError::Finished),
             State::Sampling { .. } => return Err(ObservationError::NotMoving),
@@ -341,7 +349,11 @@ impl Calibration {
             .map(|p| (p.encoders, p.samples as f64 / var))
             .collect();
         let c = cramer_rao_bound(&model, offsets, &poses).ok()?;
-        Some(Joints::new(c[(0, 0)].sqrt(), c[(1, 1)].sqrt(), c[(2, 2)].sqrt()))
+        Some(Joints::new(
+            c[(0, 0)].sqrt(),
+            c[(1, 1)].sqrt(),
+            c[(2, 2)].sqrt(),
+        ))
     }
 
     fn finish(&mut self, verdict: Verdict) {

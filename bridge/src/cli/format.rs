@@ -1,0 +1,60 @@
+//! Human-readable output shared by the command-line jobs.
+
+use headcal_core::{CalibrationReport, Event, Joints};
+
+/// One line of progress for an event (stderr), or nothing.
+pub fn progress_line(event: &Event) -> Option<String> {
+    match event {
+        Event::Iteration(it) => {
+            let est = it
+                .estimate
+                .map(|e| format!("estimate [{:.3}] deg", e.to_degrees()))
+                .unwrap_or_else(|| "no estimate yet".into());
+            Some(format!(
+                "pose {:>2}  residual {:.4}  {est}  ({})",
+                it.iteration,
+                it.residual_norm,
+                it.verdict.reason()
+            ))
+        }
+        Event::Warning { message } => Some(format!("warning: {message}")),
+        Event::Stalled { waiting_for, .. } => Some(format!("stalled: waiting for {waiting_for}")),
+        Event::Finished(_) => None,
+    }
+}
+
+fn joints_line(label: &str, j: Joints) -> String {
+    let d = j.to_degrees();
+    format!(
+        "{label:<14} tilt {:>9.4} deg  swing {:>9.4} deg  pan {:>9.4} deg   ({:.5}, {:.5}, {:.5}) rad",
+        d.tilt, d.swing, d.pan, j.tilt, j.swing, j.pan
+    )
+}
+
+/// Prints a report for a person (stdout).
+pub fn print_report(report: &CalibrationReport, truth: Option<Joints>) {
+    println!("method         {}", report.method);
+    println!("verdict        {}", report.verdict.reason());
+    match report.offsets {
+        Some(o) => println!("{}", joints_line("offsets", o)),
+        None => println!("offsets        none"),
+    }
+    if let Some(s) = report.sigma {
+        println!("{}", joints_line("1-sigma", s));
+    }
+    if let Some(b) = report.bound {
+        println!("{}", joints_line("bound (CRB)", b));
+    }
+    if let (Some(t), Some(o)) = (truth, report.offsets) {
+        println!("{}", joints_line("truth", t));
+        println!("{}", joints_line("error", o - t));
+    }
+    println!(
+        "cost           {} poses, {} moves, {} samples ({} refused), {:.1} s robot time",
+        report.iterations,
+        report.moves,
+        report.samples,
+        report.rejected_samples,
+        report.robot_seconds
+    );
+}

@@ -1,0 +1,41 @@
+//! The command line. Each subcommand lives in its own module; `anyhow` only at this edge.
+//! Exit codes: 0 success, 1 runtime failure, 2 bad arguments (clap), 3 calibration did not
+//! converge.
+
+mod calibrate;
+mod experiment;
+mod format;
+mod replay;
+mod serve;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Vestibular calibration of a robot neck.
+#[derive(Debug, Parser)]
+#[command(name = "headcal", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Serve the console and the WebSocket protocol, driving a robot link.
+    Serve(serve::ServeArgs),
+    /// Calibrate a robot headlessly (the simulator, or a robot through a bridge).
+    Calibrate(calibrate::CalibrateArgs),
+    /// Reproduce the paper's experiment, or map convergence basins.
+    Experiment(experiment::ExperimentArgs),
+    /// Re-run an estimator on a recorded session.
+    Replay(replay::ReplayArgs),
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Serve(a) => serve::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Experiment(a) => experiment::run(a),
+        Command::Replay(a) => replay::run(a),
+    }
+}
