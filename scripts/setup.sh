@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs what headcal's builds and tests need, only where it is missing:
+# the wasm32 target, wasm-pack, wasm-bindgen-cli (the exact version in Cargo.lock),
+# Chromium and ChromeDriver. Safe to run again; prints what it does.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_wasm=1; need_browser=1
+for a in "$@"; do
+  case "$a" in
+    --no-browser) need_browser=0 ;;
+    --no-wasm) need_wasm=0 ;;
+  esac
+done
+
+if [ "$need_wasm" = 1 ]; then
+  if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+    echo "setup: adding the wasm32-unknown-unknown target"
+    rustup target add wasm32-unknown-unknown
+  fi
+  if ! command -v wasm-pack >/dev/null 2>&1; then
+    echo "setup: installing wasm-pack (a few minutes)"
+    cargo install wasm-pack --locked
+  fi
+  # The CLI must match the wasm-bindgen crate in Cargo.lock exactly. Without --locked: a
+  # locked dependency is missing from the registry mirror.
+  want=$(awk '/^name = "wasm-bindgen"$/{getline; gsub(/"/,"",$3); print $3; exit}' Cargo.lock)
+  have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
+  if [ -n "$want" ] && [ "$have" != "$want" ]; then
+    echo "setup: installing wasm-bindgen-cli $want (have: ${have:-none}; several minutes)"
+    cargo install wasm-bindgen-cli --version "$want" --force
+  fi
+fi
+
+if [ "$need_browser" = 1 ]; then
+  if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+    echo "setup: installing chromium and chromium-driver"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq chromium chromium-driver >/dev/null
+  fi
+fi
+echo "setup: ready"
