@@ -1,0 +1,167 @@
+//! The live link's logic without the socket: the bridge's protocol (`headcal_core::protocol`,
+//! docs/protocol.md) mapped to and from the console's [`RobotRequest`]/[`RobotInput`], and the
+//! reconnect backoff. The WebSocket itself lives in `socket.rs` (wasm only).
+
+use crate::robot::{RobotInput, RobotRequest};
+use headcal_core::protocol::{
+    ClientMessage, PROTOCOL_VERSION, Role, ServerMessage, StreamKind, Subscription,
+};
+
+/// Numbers requests and translates messages for one connection.
+#[derive(Clone, Debug, Default)]
+pub struct Protocol {
+    next_id: u64,
+    pub token: Option<String>,
+}
+
+impl Protocol {
+    pub fn new(token: Option<String>) -> Self {
+        Protocol { next_id: 1, token }
+    }
+
+    fn id(&mut self) -> u64 {
+        let id = self.next_id;
+        self.next_id += 1;
+        id
+    }
+
+    /// The first messages on a fresh socket: hello as the controller, then the IMU and
+    /// encoder streams the stillness check and the 3D view need.
+    pub fn opening(&mut self) -> Vec<ClientMessage> {
+        vec![
+            ClientMessage::Hello {
+                version: PROTOCOL_VERSION,
+                client: "headcal-web".into(),
+                role: Role::Control,
+                token: self.token.clone(),
+            },
+            ClientMessage::Subscribe {
+                id: self.id(),
+                streams: vec![
+                    Subscription {
+                        stream: StreamKind::Imu,
+                        rate_hz: 20.0,
+                    },
+                    Subscription {
+                        stream: StreamKind::Encoders,
+                        rate_hz: 30.0,
+                    },
+                ],
+            },
+        ]
+    }
+
+    pub fn encode(&mut self, request: &RobotRequest) -> ClientMessage {
+        let id = self.id();
+        match *request {
+            RobotRequest::Move { target } => ClientMessage::Move { id, target },
+            RobotRequest::Sample { count } => ClientMessage::Sample { id, count },
+            RobotRequest::Stop => ClientMessage::Stop { id },
+            RobotRequest::ApplyZero { offsets } => ClientMessage::ApplyZero { id, offsets },
+        }
+    }
+
+    /// What a server message means to the console; `None` for acks and pongs.
+    pub fn decode(&self, message: ServerMessage) -> Option<RobotInput> {
+        Some(match message {
+            ServerMessage::Hello {
+                session,
+                robot,
+                role,
+                ..
+            } => RobotInput::Connected {
+                session,
+                robot: Some(robot),
+                controller: role == Role::Control,
+            },
+            ServerMessage::Ack { .. } | ServerMessage::Pong { .. } => return None,
+            ServerMessage::MoveDone {
+                encoders, reached, ..
+            } => RobotInput::MoveDone { encoders, reached },
+            ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
+            ServerMessage::Stopped {
+                encoders, reason, ..
+            } => RobotInput::Stopped { encoders, reason },
+            ServerMessage::ZeroApplied { offsets, .. } => RobotInput::ZeroApplied { offsets },
+            ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
+            ServerMessage::Encoders { encoders, .. } => RobotInput::Encoders(encoders),
+            ServerMessage::Motion { encoders, .. } => RobotInput::Encoders(encoders),
+            ServerMessage::Status { .. } => return None,
+            ServerMessage::Error { code, message, .. } => RobotInput::Error {
+                message: format!(
+                    "bridge error ({}): {message}",
+                    serde_json::to_string(&code)
+                        .unwrap_or_default()
+                        .trim_matches('"')
+                ),
+            },
+        })
+    }
+}
+
+/// Parses one text frame from the bridge.
+pub fn parse(text: &str) -> Result<ServerMessage, String> {
+    serde_json::from_str(text).map_err(|e| format!("unreadable message from the bridge: {e}"))
+}
+
+/// Reconnect delays: 0.5 s doubling to 8 s, so a restarting bridge is found quickly and a
+/// dead one is not hammered.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Backoff {
+    pub attempt: u32,
+}
+
+impl Backoff {
+    pub fn next_delay(&mut self) -> f64 {
+        let d = (0.5 * 2f64.powi(self.attempt.min(4) as i32)).min(8.0);
+        self.attempt += 1;
+        d
+    }
+
+    pub fn reset(&mut self) {
+        self.attempt = 0;
+    }
+}
+
+/// The bridge's WebSocket URL for a page served from `host` (`ws://host/ws`).
+pub fn default_url(protocol: &str, host: &str) -> String {
+    let scheme = if protocol == "https:" { "wss" } else { "ws" };
+    format!("{scheme}://{host}/ws")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use headcal_core::Joints;
+
+    #[test]
+    fn requests_get_fresh_ids_and_round_trip() {
+        let mut p = Protocol::new(Some("abc".into()));
+        let open = p.opening();
+        assert!(matches!(&open[0], ClientMessage::Hello { token: Some(t), .. } if t == "abc"));
+        let a = p.encode(&RobotRequest::Stop);
+        let b = p.encode(&RobotRequest::Move {
+            target: Joints::ZERO,
+        });
+        assert_ne!(a.id(), b.id());
+        let json = serde_json::to_string(&b).unwrap();
+        assert!(json.contains("\"type\":\"move\""));
+        let m = parse(r#"{"type":"move_done","id":3,"encoders":{"tilt":0.1,"swing":0,"pan":0},"reached":true}"#).unwrap();
+        assert!(matches!(
+            p.decode(m),
+            Some(RobotInput::MoveDone { reached: true, .. })
+        ));
+        assert!(parse("nonsense").is_err());
+    }
+
+    #[test]
+    fn backoff_doubles_and_caps() {
+        let mut b = Backoff::default();
+        let d: Vec<f64> = (0..7).map(|_| b.next_delay()).collect();
+        assert_eq!(d, vec![0.5, 1.0, 2.0, 4.0, 8.0, 8.0, 8.0]);
+        assert_eq!(
+            default_url("http:", "127.0.0.1:8080"),
+            "ws://127.0.0.1:8080/ws"
+        );
+    }
+}

@@ -1,0 +1,244 @@
+//! The console's two robots behind one vocabulary: what the console asks of a robot
+//! ([`RobotRequest`]) and what comes back ([`RobotInput`]). The live client maps these to the
+//! bridge's protocol; [`OfflineRobot`] answers them itself with the core's simulated head, on
+//! the page's clock, moving smoothly so the 3D view has something honest to show.
+
+use headcal_core::protocol::RobotDescription;
+use headcal_core::sim::{SimConfig, SimulatedHead};
+use headcal_core::{Joints, Observation};
+use std::collections::VecDeque;
+
+/// Something the console asks the robot to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RobotRequest {
+    Move {
+        target: Joints,
+    },
+    Sample {
+        count: usize,
+    },
+    /// Stop all motion now (also the big red button).
+    Stop,
+    ApplyZero {
+        offsets: Joints,
+    },
+}
+
+/// Something the robot (or the link to it) reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RobotInput {
+    Connected {
+        session: String,
+        robot: Option<RobotDescription>,
+        controller: bool,
+    },
+    Disconnected {
+        reason: String,
+    },
+    MoveDone {
+        encoders: Joints,
+        reached: bool,
+    },
+    Samples(Vec<Observation>),
+    /// One sample of the continuous IMU stream (the stillness check and the 3D view).
+    Imu {
+        time: f64,
+        observation: Observation,
+    },
+    Encoders(Joints),
+    Stopped {
+        encoders: Joints,
+        reason: String,
+    },
+    ZeroApplied {
+        offsets: Joints,
+    },
+    Error {
+        message: String,
+    },
+}
+
+/// A move in progress: linear in joint space, at a fixed speed.
+#[derive(Clone, Copy, Debug)]
+struct Motion {
+    from: Joints,
+    to: Joints,
+    start: f64,
+    duration: f64,
+}
+
+/// The simulated head on real (page) time: moves take time, settle, then answer.
+pub struct OfflineRobot {
+    head: SimulatedHead,
+    motion: Option<Motion>,
+    /// Samples still owed for a `Sample` request, with when the next is due.
+    sampling: Option<(usize, f64, Vec<Observation>)>,
+    last_stream: f64,
+    out: VecDeque<RobotInput>,
+    /// Joint speed (rad/s); faster than a real neck so the demo does not drag.
+    pub speed: f64,
+    pub settle: f64,
+    pub sample_period: f64,
+    pub stream_period: f64,
+}
+
+impl OfflineRobot {
+    pub fn new(config: SimConfig) -> Self {
+        OfflineRobot {
+            head: SimulatedHead::new(config),
+            motion: None,
+            sampling: None,
+            last_stream: f64::NEG_INFINITY,
+            out: VecDeque::new(),
+            speed: 1.2,
+            settle: 0.15,
+            sample_period: 0.01,
+            stream_period: 0.05,
+        }
+    }
+
+    pub fn config(&self) -> &SimConfig {
+        self.head.config()
+    }
+
+    pub fn true_offsets(&self) -> Joints {
+        self.head.true_offsets()
+    }
+
+    pub fn is_moving(&self) -> bool {
+        self.motion.is_some()
+    }
+
+    /// Where the encoders are now, mid-move included.
+    pub fn encoders(&self, now: f64) -> Joints {
+        match self.motion {
+            Some(m) => {
+                let k = ((now - m.start) / m.duration.max(1e-9)).clamp(0.0, 1.0);
+                let s = k * k * (3.0 - 2.0 * k);
+                m.from + (m.to - m.from) * s
+            }
+            None => self.head.encoders(),
+        }
+    }
+
+    pub fn handle(&mut self, now: f64, request: RobotRequest) {
+        match request {
+            RobotRequest::Move { target } => {
+                let from = self.encoders(now);
+                if let Err(e) = self.head.config().limits.check(target) {
+                    self.out.push_back(RobotInput::Error {
+                        message: format!("move refused: {e}"),
+                    });
+                    return;
+                }
+                let duration = (target - from).max_abs() / self.speed + self.settle;
+                self.motion = Some(Motion {
+                    from,
+                    to: target,
+                    start: now,
+                    duration,
+                });
+            }
+            RobotRequest::Sample { count } => {
+                self.sampling = Some((count, now, Vec::with_capacity(count)));
+            }
+            RobotRequest::Stop => {
+                let here = self.encoders(now);
+                self.head.set_encoders(here);
+                self.motion = None;
+                self.sampling = None;
+                self.out.push_back(RobotInput::Stopped {
+                    encoders: here,
+                    reason: "stop requested".into(),
+                });
+            }
+            RobotRequest::ApplyZero { offsets } => {
+                self.out.push_back(RobotInput::ZeroApplied { offsets });
+            }
+        }
+    }
+
+    /// Advances to `now`; returns what the robot reports.
+    pub fn tick(&mut self, now: f64) -> Vec<RobotInput> {
+        if let Some(m) = self.motion {
+            let here = self.encoders(now);
+            self.head.set_encoders(here);
+            if now >= m.start + m.duration {
+                self.motion = None;
+                let reached = self.head.move_to(m.to).unwrap_or(here);
+                self.out.push_back(RobotInput::MoveDone {
+                    encoders: reached,
+                    reached: true,
+                });
+            }
+        }
+        if let Some((count, mut due, mut got)) = self.sampling.take() {
+            while got.len() < count && due <= now {
+                got.push(self.head.sample());
+                due += self.sample_period;
+            }
+            if got.len() >= count {
+                self.out.push_back(RobotInput::Samples(got));
+            } else {
+                self.sampling = Some((count, due, got));
+            }
+        }
+        if now - self.last_stream >= self.stream_period {
+            self.last_stream = now;
+            self.out.push_back(RobotInput::Imu {
+                time: now,
+                observation: self.head.sample(),
+            });
+        }
+        self.out.drain(..).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_move_takes_time_then_reports_done() {
+        let mut r = OfflineRobot::new(SimConfig::default());
+        r.handle(
+            0.0,
+            RobotRequest::Move {
+                target: Joints::new(0.6, 0.0, 0.0),
+            },
+        );
+        assert!(
+            r.tick(0.1)
+                .iter()
+                .all(|i| !matches!(i, RobotInput::MoveDone { .. }))
+        );
+        let mid = r.encoders(0.3).tilt;
+        assert!(mid > 0.0 && mid < 0.6);
+        let done = r.tick(2.0);
+        assert!(
+            done.iter()
+                .any(|i| matches!(i, RobotInput::MoveDone { .. }))
+        );
+        r.handle(2.0, RobotRequest::Sample { count: 5 });
+        let s = r.tick(2.1);
+        assert!(
+            s.iter()
+                .any(|i| matches!(i, RobotInput::Samples(v) if v.len() == 5))
+        );
+    }
+
+    #[test]
+    fn stop_freezes_mid_move() {
+        let mut r = OfflineRobot::new(SimConfig::default());
+        r.handle(
+            0.0,
+            RobotRequest::Move {
+                target: Joints::new(0.6, 0.0, 0.0),
+            },
+        );
+        r.handle(0.2, RobotRequest::Stop);
+        let here = r.encoders(0.2);
+        assert!(!r.is_moving());
+        assert_eq!(r.encoders(5.0), here);
+    }
+}

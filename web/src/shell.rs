@@ -1,0 +1,1 @@
+//! (wasm shell, in progress)

@@ -1,0 +1,182 @@
+//! The technician's guided workflow: numbered steps, each saying what it waits for.
+//! Derived from the [`App`] on every frame, never stored, so it cannot disagree with it.
+
+use crate::app::{App, Connection, RunState, Verify};
+use headcal_core::Verdict;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepState {
+    Done,
+    /// The step to do now.
+    Current,
+    /// Waiting for an earlier step.
+    Pending,
+    Failed,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorkflowStep {
+    pub number: usize,
+    pub title: &'static str,
+    pub state: StepState,
+    /// What it waits for, or what came of it.
+    pub detail: String,
+}
+
+pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
+    let mut out = Vec::new();
+    let mut blocked = false;
+    let mut push = |title: &'static str, done: Option<bool>, detail: String| {
+        let state = match (blocked, done) {
+            (true, _) => StepState::Pending,
+            (false, Some(true)) => StepState::Done,
+            (false, Some(false)) => StepState::Failed,
+            (false, None) => StepState::Current,
+        };
+        if state != StepState::Done {
+            blocked = true;
+        }
+        out.push(WorkflowStep {
+            number: out.len() + 1,
+            title,
+            state,
+            detail,
+        });
+    };
+
+    let conn = match &app.connection {
+        Connection::Connected {
+            controller: true, ..
+        } => Some(true),
+        Connection::Failed { .. } => Some(false),
+        _ => None,
+    };
+    push("Connect", conn, app.connection.label());
+
+    let s = app.imu_status(now);
+    let imu_detail = if !s.live {
+        "waiting for the IMU stream".to_string()
+    } else {
+        format!(
+            "{} · spread {:.3} (noise {:.3}){}",
+            if s.still {
+                "live and still"
+            } else {
+                "live, head NOT still"
+            },
+            s.spread,
+            s.expected,
+            if s.encoder_motion > 1e-3 {
+                " · encoders moving"
+            } else {
+                ""
+            }
+        )
+    };
+    push("IMU live, head still", s.still.then_some(true), imu_detail);
+
+    let l = app.config.limits;
+    let limits = format!(
+        "tilt {:.0}…{:.0}°, swing {:.0}…{:.0}°, pan {:.0}…{:.0}°",
+        l.min.tilt.to_degrees(),
+        l.max.tilt.to_degrees(),
+        l.min.swing.to_degrees(),
+        l.max.swing.to_degrees(),
+        l.min.pan.to_degrees(),
+        l.max.pan.to_degrees()
+    );
+    let ws = app.workspace_clear && app.limits_confirmed;
+    let ws_detail = match (app.workspace_clear, app.limits_confirmed) {
+        (true, true) => format!("confirmed · {limits}"),
+        (false, _) => "tick: nothing within reach of the head".to_string(),
+        (true, false) => format!("tick to confirm the limits: {limits}"),
+    };
+    push(
+        "Workspace clear, limits confirmed",
+        ws.then_some(true),
+        ws_detail,
+    );
+
+    let started = app.run != RunState::Idle;
+    push(
+        "Choose a method",
+        started.then_some(true),
+        format!("{} — {}", app.method.name(), app.method.description()),
+    );
+
+    let (run_done, run_detail) = match (&app.report, app.run) {
+        (Some(r), _) => (
+            Some(r.verdict.is_success()),
+            crate::app::verdict_text(&r.verdict),
+        ),
+        (None, RunState::Idle) => (None, "press Run (or Step)".to_string()),
+        (None, _) => (
+            None,
+            app.last_iteration().map_or("starting…".to_string(), |i| {
+                format!("iteration {} · {}", i.iteration, i.verdict.reason())
+            }),
+        ),
+    };
+    push("Run the calibration", run_done, run_detail);
+
+    let (v_done, v_detail) = match &app.verify {
+        None => (
+            None,
+            "press Verify: moves to the zero pose and checks r33 ≈ 1".to_string(),
+        ),
+        Some(Verify::Moving { .. }) => (None, "moving to the estimated zero pose…".to_string()),
+        Some(Verify::Sampling { count }) => (None, format!("sampling {count} readings…")),
+        Some(Verify::Done(r)) => (
+            Some(r.pass),
+            format!(
+                "r33 {:.4} · residual {:.4} {} floor {:.4}",
+                r.r33,
+                r.residual,
+                if r.residual <= r.floor { "≤" } else { ">" },
+                r.floor
+            ),
+        ),
+    };
+    push("Verify at the zero pose", v_done, v_detail);
+
+    let zero = app.zero_applied.map(|_| true);
+    push(
+        "Apply the zero",
+        zero,
+        if zero.is_some() {
+            "offsets written to the robot".into()
+        } else {
+            "press Apply zero".into()
+        },
+    );
+    push(
+        "Export",
+        app.exported.then_some(true),
+        if app.exported {
+            "report saved".into()
+        } else {
+            "download or copy the report".into()
+        },
+    );
+    out
+}
+
+/// Whether a report's verdict lets the technician go on.
+pub fn trusted(v: &Verdict) -> bool {
+    v.is_success()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::Mode;
+
+    #[test]
+    fn a_fresh_console_waits_on_step_one() {
+        let app = App::new(Mode::Live);
+        let s = steps(&app, 0.0);
+        assert_eq!(s.len(), 8);
+        assert_eq!(s[0].state, StepState::Current);
+        assert!(s[1..].iter().all(|x| x.state == StepState::Pending));
+    }
+}
