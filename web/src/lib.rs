@@ -18,6 +18,7 @@
 
 pub mod app;
 pub mod basin;
+pub mod bench;
 pub mod export;
 pub mod live;
 pub mod monitor;

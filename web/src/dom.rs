@@ -1,1 +1,0 @@
-//! (wasm shell, in progress)
