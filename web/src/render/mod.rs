@@ -6,6 +6,8 @@
 
 mod readback;
 
+pub use readback::sleep_ms;
+
 use crate::scene::{Camera, HeadScene, Mesh, Vertex, build_mesh, palette};
 use web_sys::HtmlCanvasElement;
 use wgpu::util::DeviceExt;

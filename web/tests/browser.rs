@@ -1,0 +1,223 @@
+//! The console in a real browser (`wasm-pack test --headless --chrome web`): the page it
+//! builds, its state transitions when driven by clicks on a fake clock, the live link's
+//! reaction to an unreachable bridge, and the renderer's pixels on WebGL2 and WebGPU.
+#![cfg(target_arch = "wasm32")]
+
+use headcal_core::{HeadModel, Joints};
+use headcal_web::render::{Backend, Renderer};
+use headcal_web::scene::{Camera, HeadScene, head_center_world, palette};
+use headcal_web::shell::Console;
+use serde_json::Value;
+use wasm_bindgen::JsCast;
+use wasm_bindgen_test::*;
+
+wasm_bindgen_test_configure!(run_in_browser);
+
+fn doc() -> web_sys::Document {
+    web_sys::window().unwrap().document().unwrap()
+}
+
+fn click(id: &str) {
+    let el: web_sys::HtmlElement = doc().get_element_by_id(id).unwrap_or_else(|| panic!("#{id}")).dyn_into().unwrap();
+    el.click();
+}
+
+fn tick_box(id: &str) {
+    let el: web_sys::HtmlInputElement = doc().get_element_by_id(id).unwrap().dyn_into().unwrap();
+    el.set_checked(true);
+    // A real change event bubbles to the console's delegated listener.
+    let init = web_sys::EventInit::new();
+    init.set_bubbles(true);
+    el.dispatch_event(&web_sys::Event::new_with_event_init_dict("change", &init).unwrap()).unwrap();
+}
+
+fn disabled(id: &str) -> bool {
+    doc().get_element_by_id(id).unwrap().has_attribute("disabled")
+}
+
+fn state(c: &Console) -> Value {
+    serde_json::from_str(&c.state()).unwrap()
+}
+
+/// Frames at 60 Hz on a fake clock until `until` holds (at most `max_s` of fake time).
+fn run_frames(c: &Console, t: &mut f64, max_s: f64, until: impl Fn(&Value) -> bool) -> Value {
+    let end = *t + max_s * 1000.0;
+    while *t < end {
+        *t += 1000.0 / 60.0;
+        c.frame(*t);
+        let s = state(c);
+        if until(&s) {
+            return s;
+        }
+    }
+    panic!("not reached within {max_s} s: {}", c.state());
+}
+
+fn fresh_root(id: &str) {
+    if let Some(old) = doc().get_element_by_id(id) {
+        old.remove();
+    }
+    let d = doc().create_element("div").unwrap();
+    d.set_id(id);
+    doc().body().unwrap().append_child(&d).unwrap();
+}
+
+#[wasm_bindgen_test]
+fn builds_the_console_page() {
+    fresh_root("t-dom");
+    let c = Console::new();
+    c.mount("t-dom").unwrap();
+    c.frame(16.0);
+    let d = doc();
+    assert_eq!(d.query_selector_all("#steps li").unwrap().length(), 8, "eight workflow steps");
+    assert_eq!(d.query_selector_all("#method option").unwrap().length(), 4, "four methods");
+    for id in ["stop", "step", "run", "pause", "abort", "verify", "apply", "dl-json", "copy", "view", "conn", "basin-start"] {
+        assert!(d.get_element_by_id(id).is_some(), "#{id} exists");
+    }
+    assert!(!disabled("stop"), "STOP is always available");
+    assert!(disabled("run") && disabled("step"), "nothing moves before the checks pass");
+    assert!(d.get_element_by_id("run").unwrap().get_attribute("title").unwrap().contains("not connected"));
+    assert_eq!(d.get_element_by_id("conn").unwrap().get_attribute("data-state").unwrap(), "disconnected");
+    c.destroy();
+}
+
+#[wasm_bindgen_test]
+fn offline_connect_step_then_abort() {
+    fresh_root("t-flow");
+    let c = Console::new();
+    c.mount("t-flow").unwrap();
+    let mut t = 0.0;
+    click("sim-start");
+    let s = run_frames(&c, &mut t, 3.0, |s| s["connected"] == true);
+    assert_eq!(s["mode"], "offline");
+    // Connected and still, but the workspace is not confirmed: still blocked.
+    run_frames(&c, &mut t, 3.0, |_| doc().get_element_by_id("steps").unwrap().inner_html().contains("live and still"));
+    assert!(disabled("run"));
+    tick_box("ws-clear");
+    tick_box("limits-ok");
+    c.frame(t);
+    assert!(!disabled("run") && !disabled("step"));
+    click("step");
+    let s = run_frames(&c, &mut t, 10.0, |s| s["run"] == "paused");
+    assert_eq!(s["iterations"], 1);
+    assert!(s["truth"].is_null(), "truth hidden mid-run");
+    click("step");
+    run_frames(&c, &mut t, 20.0, |s| s["iterations"] == 2 && s["run"] == "paused");
+    assert!(doc().get_element_by_id("table3").unwrap().inner_html().matches("<tr>").count() >= 3);
+    click("run");
+    run_frames(&c, &mut t, 20.0, |s| s["robot_moving"] == true);
+    click("abort");
+    let s = run_frames(&c, &mut t, 1.0, |s| s["run"] == "finished");
+    assert_eq!(s["report"]["verdict"]["status"], "aborted");
+    assert_eq!(s["robot_moving"], false, "Abort stops the head");
+    c.destroy();
+}
+
+#[wasm_bindgen_test]
+async fn an_unreachable_bridge_is_shown_and_retried() {
+    fresh_root("t-live");
+    let c = Console::new();
+    c.mount("t-live").unwrap();
+    click("mode-live");
+    c.frame(0.0);
+    let url: web_sys::HtmlInputElement = doc().get_element_by_id("url-in").unwrap().dyn_into().unwrap();
+    url.set_value("ws://127.0.0.1:59999/ws");
+    click("connect");
+    c.frame(1.0);
+    assert!(state(&c)["connection"].as_str().unwrap().contains("connecting"));
+    let mut reconnecting = false;
+    for _ in 0..300 {
+        headcal_web::render::sleep_ms(20).await;
+        c.frame(web_sys::window().unwrap().performance().unwrap().now());
+        let pill = doc().get_element_by_id("conn").unwrap();
+        if pill.get_attribute("data-state").as_deref() == Some("reconnecting") {
+            assert!(pill.text_content().unwrap().contains("unreachable"), "{:?}", pill.text_content());
+            reconnecting = true;
+            break;
+        }
+    }
+    assert!(reconnecting, "{}", c.state());
+    assert!(disabled("run"));
+    click("disconnect");
+    c.frame(web_sys::window().unwrap().performance().unwrap().now());
+    assert_eq!(doc().get_element_by_id("conn").unwrap().get_attribute("data-state").unwrap(), "disconnected");
+    c.destroy();
+}
+
+#[wasm_bindgen_test]
+fn refusals_are_logged_not_silent() {
+    fresh_root("t-err");
+    let c = Console::new();
+    c.mount("t-err").unwrap();
+    click("verify");
+    c.frame(16.0);
+    // A disabled button does nothing; the title says why.
+    assert!(doc().get_element_by_id("verify").unwrap().get_attribute("title").unwrap().contains("run a calibration first"));
+    click("stop");
+    c.frame(32.0);
+    let log = doc().get_element_by_id("log").unwrap().text_content().unwrap();
+    assert!(log.contains("STOP sent") && log.contains("no robot connected"), "{log}");
+    assert!(!Console::has_panicked());
+    c.destroy();
+}
+
+const W: u32 = 256;
+const H: u32 = 192;
+
+async fn render_head(backend: Backend) -> (String, Vec<u8>, (f64, f64)) {
+    let canvas: web_sys::HtmlCanvasElement = doc().create_element("canvas").unwrap().dyn_into().unwrap();
+    canvas.set_width(W);
+    canvas.set_height(H);
+    doc().body().unwrap().append_child(&canvas).unwrap();
+    let mut r = Renderer::new(canvas.clone(), backend, false).await.expect("a renderer");
+    let pose = Joints::new(0.35, -0.25, 0.6);
+    let scene = HeadScene { up_in_sensor: Some([0.1, 0.2, 0.97]), ..HeadScene::at(pose) };
+    let cam = Camera::default();
+    let px = r.render_to_pixels(&scene, &cam, W, H).await.expect("pixels");
+    canvas.remove();
+    let at = cam.project(head_center_world(&HeadModel::icub(), pose), W, H).unwrap();
+    (r.backend_name.clone(), px, at)
+}
+
+fn pixel(px: &[u8], x: f64, y: f64) -> [f64; 3] {
+    let i = ((y as u32).min(H - 1) * W + (x as u32).min(W - 1)) as usize * 4;
+    [px[i] as f64 / 255.0, px[i + 1] as f64 / 255.0, px[i + 2] as f64 / 255.0]
+}
+
+fn check_pixels(px: &[u8], at: (f64, f64)) {
+    assert_eq!(px.len(), (W * H * 4) as usize);
+    // The head's centre shows the head's orange (shaded, so compare hue, not value).
+    let c = pixel(px, at.0, at.1);
+    assert!(c[0] > 0.35 && c[0] > c[1] * 1.2 && c[1] > c[2] * 1.5, "head colour at {at:?}: {c:?}");
+    // The corners are background.
+    let bg = palette::BACKGROUND;
+    for (x, y) in [(1.0, 1.0), (W as f64 - 2.0, 1.0)] {
+        let p = pixel(px, x, y);
+        for k in 0..3 {
+            assert!((p[k] - bg[k]).abs() < 0.03, "background at ({x},{y}): {p:?}");
+        }
+    }
+    // Background elsewhere: most of the frame is background, the head a good part of it.
+    let total = (W * H) as usize;
+    let head = (0..total)
+        .filter(|i| {
+            let (r, g, b) = (px[i * 4] as f64, px[i * 4 + 1] as f64, px[i * 4 + 2] as f64);
+            r > 90.0 && r > g * 1.2 && g > b * 1.5
+        })
+        .count();
+    assert!(head > total / 100 && head < total / 3, "head pixels: {head} of {total}");
+}
+
+#[wasm_bindgen_test]
+async fn renders_the_head_on_webgl2() {
+    let (backend, px, at) = render_head(Backend::WebGl2).await;
+    assert_eq!(backend, "WebGL2");
+    check_pixels(&px, at);
+}
+
+#[wasm_bindgen_test]
+async fn renders_the_head_on_webgpu() {
+    let (backend, px, at) = render_head(Backend::WebGpu).await;
+    assert_eq!(backend, "WebGPU");
+    check_pixels(&px, at);
+}
