@@ -60,23 +60,33 @@ pub fn estimate_offsets(
             need,
         });
     }
+    let mut best: Option<(Vector4<f64>, f64, usize)> = None;
     let mut starts: Vec<Joints> = Vec::new();
     if let Some(init) = options.initial {
         starts.push(init);
     }
-    if options.grid || starts.is_empty() {
+    // A warm start whose fit is as good as the noise allows is the global minimum for all
+    // practical purposes (a wrong basin leaves residuals far above the noise): skip the grid.
+    let dof = (poses.len() * model.residuals_per_pose()).saturating_sub(model.parameter_count());
+    let mut need_grid = options.grid || starts.is_empty();
+    if let (true, Some(init)) = (need_grid, options.initial) {
+        if let Some(found) = refine(model, poses, init, options) {
+            if dof > 0 && found.1 <= WARM_FIT_RATIO * dof as f64 {
+                need_grid = false;
+            }
+            best = Some(found);
+        }
+        starts.clear();
+    }
+    if need_grid {
         starts.extend(grid_starts(model, poses, options, 2));
     }
-    let mut best: Option<(Vector4<f64>, f64, usize)> = None;
     for s in starts {
-        let (psi, _) = model.profile_psi(s, poses);
-        let x0 = Vector4::new(s.tilt, s.swing, s.pan, psi);
-        let (x, cost, it) = levenberg_marquardt(model, poses, x0, options.max_iterations);
-        if !cost.is_finite() || x.iter().any(|v| !v.is_finite()) {
+        let Some(found) = refine(model, poses, s, options) else {
             continue;
-        }
-        if best.as_ref().is_none_or(|b| cost < b.1) {
-            best = Some((x, cost, it));
+        };
+        if best.as_ref().is_none_or(|b| found.1 < b.1) {
+            best = Some(found);
         }
     }
     let (x, cost, iterations) = best.ok_or(EstimateError::NonFinite)?;
@@ -99,20 +109,43 @@ pub fn estimate_offsets(
 }
 
 /// Inverts the information matrix and keeps the offsets' block (psi marginalised).
+/// Refuses a matrix whose condition number (estimated from its Cholesky factor) passes 1e12.
 pub(crate) fn marginal_covariance(h: &Matrix4<f64>) -> Result<Matrix3<f64>, EstimateError> {
-    let eig = h.symmetric_eigenvalues();
-    let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
-        (lo.min(v), hi.max(v))
+    let chol = h.cholesky().ok_or(EstimateError::NotIdentifiable {
+        condition: f64::INFINITY,
+    })?;
+    let l = chol.l_dirty();
+    let (lo, hi) = (0..4).fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+        let d = l[(i, i)] * l[(i, i)];
+        (lo.min(d), hi.max(d))
     });
     let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
-    if !(condition < 1e12) {
+    if condition.is_nan() || condition > 1e12 {
         return Err(EstimateError::NotIdentifiable { condition });
     }
-    let inv = h
-        .cholesky()
-        .ok_or(EstimateError::NotIdentifiable { condition })?
-        .inverse();
-    Ok(inv.fixed_view::<3, 3>(0, 0).into_owned())
+    let inv = chol.inverse();
+    let c = inv.fixed_view::<3, 3>(0, 0).into_owned();
+    if c.iter().all(|v| v.is_finite()) && (0..3).all(|i| c[(i, i)] > 0.0) {
+        Ok(c)
+    } else {
+        Err(EstimateError::NotIdentifiable { condition })
+    }
+}
+
+/// Chi-square per degree of freedom under which a warm start's fit is accepted as global.
+const WARM_FIT_RATIO: f64 = 3.0;
+
+/// LM from one start (psi profiled first); `None` when it diverges.
+fn refine(
+    model: &MeasurementModel,
+    poses: &[PoseData],
+    s: Joints,
+    options: &LmOptions,
+) -> Option<(Vector4<f64>, f64, usize)> {
+    let (psi, _) = model.profile_psi(s, poses);
+    let x0 = Vector4::new(s.tilt, s.swing, s.pan, psi);
+    let (x, cost, it) = levenberg_marquardt(model, poses, x0, options.max_iterations);
+    (cost.is_finite() && x.iter().all(|v| v.is_finite())).then_some((x, cost, it))
 }
 
 fn levenberg_marquardt(

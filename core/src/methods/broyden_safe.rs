@@ -5,11 +5,14 @@
 //! secant updates only over steps long enough to rise above the noise; the Jacobian rebuilt
 //! when its condition degrades (from the model fitted to every pose so far, or from two small
 //! probe moves before there is one); K-sample averaging (the procedure's); a stop at the noise
-//! floor. The offsets are the model-based estimate over every pose, and the run ends with a
-//! move to that zero and a verifying measurement. When it cannot converge it says why.
+//! floor. The loop only brings the head upright; the offsets are the model-based estimate over
+//! every pose. Moves left after the loop go to designed probe poses until the uncertainty
+//! reaches its target, and the run ends with a move to the estimated zero and a verifying
+//! measurement. When the loop cannot converge it says why.
 
 use super::broyden::{analytic_jacobian, broyden_update, residual_of};
-use super::{MethodConfig, Plan, PlanEstimate, Planner, Step, verify_verdict};
+use super::model_based::{ModelTracker, ProbeDesign};
+use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
 use crate::{Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{Matrix2, Vector2};
 
@@ -22,12 +25,15 @@ const PROBE: f64 = 0.15;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
+    /// The closed loop towards upright.
     Loop,
     /// Probing joint 0 then joint 1 from a base pose to rebuild `B`.
     Probe {
         base: usize,
         joint: usize,
     },
+    /// Upright (or stuck): designed probes to pin the offsets down.
+    Refine,
     Verify,
 }
 
@@ -41,8 +47,10 @@ pub struct SafeBroyden {
     best: usize,
     rejections: usize,
     phase: Phase,
-    estimate: Option<PlanEstimate>,
-    note: Option<String>,
+    tracker: ModelTracker,
+    design: ProbeDesign,
+    /// Why the loop ended, for the final verdict.
+    loop_outcome: Option<String>,
 }
 
 impl SafeBroyden {
@@ -54,100 +62,80 @@ impl SafeBroyden {
             best: 0,
             rejections: 0,
             phase: Phase::Loop,
-            estimate: None,
-            note: None,
-        }
-    }
-
-    fn update_estimate(&mut self, poses: &[PoseMeasurement], global: bool) {
-        if poses.len() < 2 {
-            return;
-        }
-        let warm = self.estimate.as_ref().map(|e| e.offsets);
-        let result = match (global, warm) {
-            (false, Some(w)) => self.config.tracked_estimate(poses, w),
-            _ => self.config.model_estimate(poses, warm),
-        };
-        if let Ok(e) = result {
-            self.estimate = Some(PlanEstimate::from(&e));
+            tracker: ModelTracker::default(),
+            design: ProbeDesign::new(config),
+            loop_outcome: None,
         }
     }
 
     fn plan_move(&self, target: Joints, reason: String) -> Plan {
         Plan {
             step: Step::MoveTo(target),
-            estimate: self.estimate.clone(),
+            estimate: self.tracker.estimate().cloned(),
             verdict: Verdict::running(reason),
         }
     }
 
-    fn verify_or_finish(&mut self, poses: &[PoseMeasurement], why: &str) -> Plan {
-        self.update_estimate(poses, true);
-        match &self.estimate {
+    /// Ends the loop: designed probes while moves are left and the estimate is imprecise,
+    /// then the move to the estimated zero.
+    fn refine(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
+        self.phase = Phase::Refine;
+        let outcome = self.loop_outcome.clone().unwrap_or_default();
+        if moves + 1 < self.config.max_moves && !self.tracker.precise_enough(&self.config) {
+            let guess = self.tracker.estimate().map(|e| e.offsets);
+            let target = self.design.next(&self.config, poses, guess);
+            return self.plan_move(
+                target,
+                format!("{outcome}; designed probe to pin the offsets down"),
+            );
+        }
+        self.tracker.update(&self.config, poses, true);
+        match self.tracker.estimate() {
             Some(e) => {
                 self.phase = Phase::Verify;
                 let target = self.config.limits.clamp(-e.offsets);
                 self.plan_move(
                     target,
-                    format!("{why}; moving to the estimated zero to verify"),
+                    format!("{outcome}; moving to the estimated zero to verify"),
                 )
             }
             None => Plan {
                 step: Step::Finish,
                 estimate: None,
                 verdict: Verdict::NotConverged {
-                    reason: format!("{why}, but the poses do not determine the offsets"),
+                    reason: format!("{outcome}, but the poses do not determine the offsets"),
                 },
             },
         }
     }
 
+    fn end_loop(&mut self, poses: &[PoseMeasurement], moves: usize, outcome: String) -> Plan {
+        self.loop_outcome = Some(outcome);
+        self.refine(poses, moves)
+    }
+
     fn condition(&self) -> f64 {
         let sv = self.b.singular_values();
-        if sv[1] > 0.0 {
-            sv[0] / sv[1]
-        } else {
-            f64::INFINITY
-        }
-    }
-}
-
-impl Planner for SafeBroyden {
-    fn method(&self) -> Method {
-        Method::BroydenSafe
+        let (hi, lo) = (sv.max(), sv.min());
+        if lo > 0.0 { hi / lo } else { f64::INFINITY }
     }
 
-    fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
+    /// One step of the safeguarded loop.
+    fn closed_loop(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
         let n = poses.len();
         let last = &poses[n - 1];
         let r = residual_of(&self.config, last);
         let floor = self.config.noise_floor();
         let sigma_r = self.config.residual_sigma();
 
-        if self.phase == Phase::Verify {
-            self.update_estimate(poses, true);
-            let mut verdict = verify_verdict(&self.config, last, "broyden-safe");
-            if let (Some(note), Verdict::NotConverged { reason }) = (&self.note, &mut verdict) {
-                reason.push_str(&format!("; {note}"));
-            }
-            return Plan {
-                step: Step::Finish,
-                estimate: self.estimate.clone(),
-                verdict,
-            };
-        }
-        self.update_estimate(poses, self.estimate.is_none());
-
-        // Probe moves that rebuild B by finite differences.
         if let Phase::Probe { base, joint } = self.phase {
             let rb = residual_of(&self.config, &poses[base]);
             let d = last.encoders - poses[base].encoders;
             let h = if joint == 0 { d.tilt } else { d.swing };
             if h.abs() > 1e-6 {
-                let col = (r - rb) / h;
-                self.b.set_column(joint, &col);
+                self.b.set_column(joint, &((r - rb) / h));
             }
-            if joint == 0 && moves + 2 < self.config.max_moves {
+            if joint == 0 {
                 self.phase = Phase::Probe { base, joint: 1 };
                 let target = self
                     .config
@@ -162,9 +150,7 @@ impl Planner for SafeBroyden {
             let d = last.encoders - prev.encoders;
             let s = Vector2::new(d.tilt, d.swing);
             if s.norm() > 4.0 * sigma_r {
-                let mut candidate = self.b;
-                broyden_update(&mut candidate, s, r - residual_of(&self.config, prev));
-                self.b = candidate;
+                broyden_update(&mut self.b, s, r - residual_of(&self.config, prev));
             }
         }
 
@@ -176,27 +162,29 @@ impl Planner for SafeBroyden {
             self.trust = (self.trust * 1.5).min(self.config.trust_radius);
         }
         if rn <= floor {
-            return self.verify_or_finish(
+            return self.end_loop(
                 poses,
-                &format!("upright within the noise floor ({rn:.4} <= {floor:.4})"),
+                moves,
+                format!("upright within the noise floor ({rn:.4} <= {floor:.4})"),
             );
         }
         // Keep one move for the verification at the estimated zero.
         if moves + 1 >= self.config.max_moves {
-            self.note = Some(format!(
-                "move budget spent with the residual at {:.4}, above the noise floor {floor:.4}",
-                best_r.min(rn)
-            ));
-            return self.verify_or_finish(poses, "move budget spent");
+            return self.end_loop(
+                poses,
+                moves,
+                format!("move budget spent with the residual at {:.4}, above the noise floor {floor:.4}", best_r.min(rn)),
+            );
         }
-        if n > 1 && rn > best_r + 2.0 * sigma_r && self.best != n - 1 {
+        if n > 1 && self.best != n - 1 && rn > best_r + 2.0 * sigma_r {
             self.rejections += 1;
             self.trust *= 0.5;
             if self.rejections >= MAX_REJECTIONS {
-                self.note = Some(format!(
-                    "the residual rose after {MAX_REJECTIONS} backtracked steps: the Jacobian does not match the head (check the joint axes, the mount, or an obstruction)"
-                ));
-                return self.verify_or_finish(poses, "steps keep raising the residual");
+                return self.end_loop(
+                    poses,
+                    moves,
+                    format!("the residual rose after {MAX_REJECTIONS} backtracked steps: the Jacobian does not match the head (check the joint axes, the mount, or an obstruction)"),
+                );
             }
             let best_pose = poses[self.best].encoders;
             let target = self
@@ -211,14 +199,10 @@ impl Planner for SafeBroyden {
 
         // Rebuild a degraded Jacobian: from the model when there is one, else by probing.
         let cond = self.condition();
-        if !(cond <= MAX_CONDITION)
-            || self.b.determinant() * analytic_jacobian(&self.config, Joints::ZERO).determinant()
-                <= 0.0
-        {
-            match &self.estimate {
-                Some(e) => {
-                    self.b = analytic_jacobian(&self.config, last.encoders + e.offsets);
-                }
+        let b0 = analytic_jacobian(&self.config, Joints::ZERO);
+        if cond.is_nan() || cond > MAX_CONDITION || self.b.determinant() * b0.determinant() <= 0.0 {
+            match self.tracker.estimate() {
+                Some(e) => self.b = analytic_jacobian(&self.config, last.encoders + e.offsets),
                 None if moves + 3 < self.config.max_moves => {
                     self.phase = Phase::Probe {
                         base: n - 1,
@@ -235,27 +219,26 @@ impl Planner for SafeBroyden {
                         ),
                     );
                 }
-                None => self.b = analytic_jacobian(&self.config, Joints::ZERO),
+                None => self.b = b0,
             }
         }
 
         let base = poses[self.best].encoders;
         let rb = residual_of(&self.config, &poses[self.best]);
         let Some(mut step) = self.b.try_inverse().map(|bi| bi * -rb) else {
-            return self.verify_or_finish(poses, "the Jacobian is singular");
+            return self.end_loop(poses, moves, "the Jacobian is singular".into());
         };
         if step.norm() > self.trust {
             step *= self.trust / step.norm();
         }
         let wanted = base + Joints::new(step[0], step[1], 0.0);
         let target = self.config.limits.clamp(wanted);
-        if (target - wanted).max_abs() > 1e-9 {
-            if (target - base).norm() < 1e-3 {
-                self.note = Some(format!(
-                    "blocked by a joint limit at {target:.3}: the zero lies beyond the limits, or the offset is larger than assumed"
-                ));
-                return self.verify_or_finish(poses, "blocked by a joint limit");
-            }
+        if (target - wanted).max_abs() > 1e-9 && (target - base).norm() < 1e-3 {
+            return self.end_loop(
+                poses,
+                moves,
+                format!("blocked by a joint limit at {target:.3}: the zero lies beyond the limits, or the offset is larger than assumed"),
+            );
         }
         self.plan_move(
             target,
@@ -264,5 +247,42 @@ impl Planner for SafeBroyden {
                 (target - base).norm()
             ),
         )
+    }
+}
+
+impl Planner for SafeBroyden {
+    fn method(&self) -> Method {
+        Method::BroydenSafe
+    }
+
+    fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
+        let first_estimate = self.tracker.estimate().is_none();
+        match self.phase {
+            Phase::Verify => {
+                self.tracker.update(&self.config, poses, true);
+                let mut verdict =
+                    verify_verdict(&self.config, &poses[poses.len() - 1], "broyden-safe");
+                if let (
+                    Some(outcome),
+                    Verdict::Converged { reason } | Verdict::NotConverged { reason },
+                ) = (&self.loop_outcome, &mut verdict)
+                {
+                    reason.push_str(&format!("; closed loop: {outcome}"));
+                }
+                Plan {
+                    step: Step::Finish,
+                    estimate: self.tracker.estimate().cloned(),
+                    verdict,
+                }
+            }
+            Phase::Refine => {
+                self.tracker.update(&self.config, poses, first_estimate);
+                self.refine(poses, moves)
+            }
+            Phase::Loop | Phase::Probe { .. } => {
+                self.tracker.update(&self.config, poses, first_estimate);
+                self.closed_loop(poses, moves)
+            }
+        }
     }
 }

@@ -1,45 +1,29 @@
 //! Designed poses (ours): each probe pose is the one, inside the joint limits, that most
 //! shrinks the Cramér-Rao bound given the poses so far at the current estimate. The offsets
-//! are the model-based estimate over every pose; the run ends by moving to the estimated zero
-//! and verifying that the head is upright there.
+//! are the model-based estimate over every pose; the run ends, when the budget is spent or
+//! the uncertainty reaches its target, by moving to the estimated zero and verifying that the
+//! head is upright there.
 
-use super::{MethodConfig, Plan, PlanEstimate, Planner, Step, verify_verdict};
-use crate::estimate::PoseDesigner;
-use crate::{Joints, Method, PoseMeasurement, Verdict};
-
-/// Candidate grid levels per joint for the design.
-const LEVELS: usize = 5;
+use super::model_based::{ModelTracker, ProbeDesign};
+use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
+use crate::{Method, PoseMeasurement, Verdict};
 
 /// Planner of the designed-pose method.
 #[derive(Clone, Debug)]
 pub struct Designed {
     config: MethodConfig,
-    designer: PoseDesigner,
-    estimate: Option<PlanEstimate>,
+    design: ProbeDesign,
+    tracker: ModelTracker,
     verifying: bool,
 }
 
 impl Designed {
     pub fn new(config: &MethodConfig) -> Self {
         Designed {
-            designer: PoseDesigner::new(config.measurement_model(), &config.limits, LEVELS),
+            design: ProbeDesign::new(config),
             config: config.clone(),
-            estimate: None,
+            tracker: ModelTracker::default(),
             verifying: false,
-        }
-    }
-
-    fn update_estimate(&mut self, poses: &[PoseMeasurement], global: bool) {
-        if poses.len() < 2 {
-            return;
-        }
-        let warm = self.estimate.as_ref().map(|e| e.offsets);
-        let result = match (global, warm) {
-            (false, Some(w)) => self.config.tracked_estimate(poses, w),
-            _ => self.config.model_estimate(poses, warm),
-        };
-        if let Ok(e) = result {
-            self.estimate = Some(PlanEstimate::from(&e));
         }
     }
 }
@@ -51,41 +35,35 @@ impl Planner for Designed {
 
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
         let last = &poses[poses.len() - 1];
+        let first_estimate = self.tracker.estimate().is_none();
         if self.verifying {
-            self.update_estimate(poses, true);
+            self.tracker.update(&self.config, poses, true);
             return Plan {
                 step: Step::Finish,
-                estimate: self.estimate.clone(),
+                estimate: self.tracker.estimate().cloned(),
                 verdict: verify_verdict(&self.config, last, "designed"),
             };
         }
-        self.update_estimate(poses, self.estimate.is_none());
-        if moves + 1 < self.config.max_moves {
-            let var = self.config.noise.entry_variance(self.config.imu).max(1e-12);
-            let weight = self.config.samples_per_pose.max(1) as f64 / var;
-            let visited: Vec<(Joints, f64)> = poses
-                .iter()
-                .map(|p| (p.encoders, p.samples as f64 / var))
-                .collect();
-            let guess = self.estimate.as_ref().map_or(Joints::ZERO, |e| e.offsets);
-            let target = self.designer.next(guess, &visited, weight);
+        self.tracker.update(&self.config, poses, first_estimate);
+        if moves + 1 < self.config.max_moves && !self.tracker.precise_enough(&self.config) {
+            let guess = self.tracker.estimate().map(|e| e.offsets);
             return Plan {
-                step: Step::MoveTo(target),
-                estimate: self.estimate.clone(),
+                step: Step::MoveTo(self.design.next(&self.config, poses, guess)),
+                estimate: self.tracker.estimate().cloned(),
                 verdict: Verdict::running(format!(
-                    "designed probe pose {} of {}",
+                    "designed probe pose {} of at most {}",
                     moves + 1,
                     self.config.max_moves - 1
                 )),
             };
         }
-        self.update_estimate(poses, true);
-        match &self.estimate {
+        self.tracker.update(&self.config, poses, true);
+        match self.tracker.estimate() {
             Some(e) => {
                 self.verifying = true;
                 Plan {
                     step: Step::MoveTo(self.config.limits.clamp(-e.offsets)),
-                    estimate: self.estimate.clone(),
+                    estimate: Some(e.clone()),
                     verdict: Verdict::running("moving to the estimated zero to verify"),
                 }
             }

@@ -5,6 +5,7 @@
 mod broyden;
 mod broyden_safe;
 mod designed;
+mod model_based;
 mod systematic;
 
 pub use broyden::PaperBroyden;
@@ -127,6 +128,9 @@ pub struct MethodConfig {
     pub move_timeout_s: f64,
     /// Half-width of the box the start-up offsets are assumed to lie in (radians).
     pub prior_half_width: f64,
+    /// The model-based methods stop probing once every joint's 1-sigma is below this
+    /// (radians); the default, about 0.1 degrees, is the iCub's encoder tick.
+    pub target_sigma: f64,
 }
 
 impl Default for MethodConfig {
@@ -146,6 +150,7 @@ impl Default for MethodConfig {
             sample_timeout_s: 2.0,
             move_timeout_s: 30.0,
             prior_half_width: 0.7,
+            target_sigma: 0.0017,
         }
     }
 }

@@ -8,13 +8,13 @@ use crate::estimate::pan_least_squares;
 use crate::{Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
-/// The default probe poses: the start pose and a ring of nine at 0.45 rad around it, so that
+/// The default probe poses: the start pose and a ring of nine at 0.6 rad around it (the paper does not give its poses; this ring reproduces Table I within its spread), so that
 /// with the move to the zero the run spends the paper's budget of 10 moves and 11 poses.
 pub fn default_probe_poses() -> Vec<[f64; 2]> {
     let mut v = vec![[0.0, 0.0]];
     for k in 0..9 {
         let a = k as f64 * std::f64::consts::TAU / 9.0;
-        v.push([0.45 * a.cos(), 0.45 * a.sin()]);
+        v.push([0.6 * a.cos(), 0.6 * a.sin()]);
     }
     v
 }
