@@ -1,0 +1,137 @@
+//! Statistics with fixed seeds: the model-based estimator reaches the Cramér-Rao bound, the
+//! paper's Broyden diverges as often as the paper's noise makes it, ours does not.
+
+use headcal_core::estimate::{
+    LmOptions, MeasurementModel, PoseData, cramer_rao_bound, estimate_offsets,
+};
+use headcal_core::experiment::{self, ExperimentConfig, PAPER_CONFIGS, StartConfig};
+use headcal_core::rng::Rng;
+use headcal_core::sim::{SimConfig, SimulatedHead};
+use headcal_core::{HeadModel, Joints, Method, NoiseModel, PoseMeasurement};
+
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+
+/// Eleven poses spread over the limits (a fixed design, not the designed method's).
+fn poses() -> Vec<Joints> {
+    let mut v = vec![Joints::ZERO];
+    for k in 0..10 {
+        let a = k as f64 * std::f64::consts::TAU / 10.0;
+        v.push(Joints::new(
+            0.7 * a.cos(),
+            0.7 * a.sin(),
+            if k % 2 == 0 { 0.8 } else { -0.8 },
+        ));
+    }
+    v
+}
+
+#[test]
+fn estimator_rmse_is_the_cramer_rao_bound_over_2000_trials() {
+    let trials = 2000;
+    let noise = NoiseModel::paper();
+    let model = MeasurementModel {
+        head: HeadModel::icub(),
+        full_matrix: true,
+    };
+    let design = poses();
+    let weight = 1.0 / noise.orientation_variance;
+    let mut sq = [0.0; 3];
+    let mut bound_sq = [0.0; 3];
+    let mut rng = Rng::new(2024);
+    for _ in 0..trials {
+        let (t, s) = PAPER_CONFIGS[rng.next_u64() as usize % 4];
+        let sim_config = SimConfig::paper_trial(t, s, &mut rng);
+        let truth = sim_config.offsets;
+        let mut head = SimulatedHead::new(sim_config);
+        let data: Vec<PoseData> = design
+            .iter()
+            .map(|&e| {
+                head.set_encoders(e);
+                let obs = head.sample();
+                PoseData::from_measurement(
+                    &PoseMeasurement::new(e, &obs.imu, 0.0),
+                    &noise,
+                    obs.imu.kind(),
+                )
+            })
+            .collect();
+        let est = estimate_offsets(&model, &data, &LmOptions::default()).expect("identifiable");
+        let visited: Vec<(Joints, f64)> = design.iter().map(|&e| (e, weight)).collect();
+        let crb = cramer_rao_bound(&model, truth, &visited).unwrap();
+        let err = est.offsets - truth;
+        for i in 0..3 {
+            sq[i] += experiment::wrap_angle(err.get(i)).powi(2);
+            bound_sq[i] += crb[(i, i)];
+        }
+    }
+    for (i, name) in Joints::NAMES.iter().enumerate() {
+        let ratio = (sq[i] / bound_sq[i]).sqrt();
+        println!("{name}: RMSE/CRB = {ratio:.3}");
+        assert!((0.85..=1.15).contains(&ratio), "{name}: RMSE/CRB {ratio}");
+    }
+}
+
+fn run(method: Method, trials: usize, seed: u64) -> Vec<experiment::MethodResult> {
+    let exp = ExperimentConfig {
+        trials,
+        seed,
+        methods: vec![method],
+        ..ExperimentConfig::default()
+    };
+    PAPER_CONFIGS
+        .iter()
+        .enumerate()
+        .map(|(ci, &(tilt, swing))| {
+            let start = StartConfig { tilt, swing };
+            experiment::run_configuration(&exp, method, ci, start, 0..trials).result(method, start)
+        })
+        .collect()
+}
+
+#[test]
+fn paper_broyden_diverges_about_one_run_in_eight_and_ours_does_not() {
+    let trials = 250;
+    let paper = run(Method::Broyden, trials, 7);
+    let ours = run(Method::BroydenSafe, trials, 7);
+    let paper_failures: usize = paper.iter().map(|r| r.failures).sum();
+    let rate = paper_failures as f64 / (4 * trials) as f64;
+    println!("paper Broyden failure rate {rate:.3}");
+    assert!(
+        (0.05..=0.25).contains(&rate),
+        "paper Broyden failure rate {rate}"
+    );
+    for (p, o) in paper.iter().zip(&ours) {
+        println!(
+            "{:?}: broyden-safe failures {} / {}; MAE {} vs {}",
+            o.config, o.failures, o.trials, o.mae, p.mae
+        );
+        assert!(
+            o.failures * 200 <= o.trials,
+            "broyden-safe failures {} of {}",
+            o.failures,
+            o.trials
+        );
+        for i in 0..3 {
+            assert!(
+                o.mae.get(i) <= p.mae.get(i),
+                "broyden-safe MAE worse than broyden on joint {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn designed_method_reaches_the_bound_with_no_failure() {
+    for r in run(Method::Designed, 150, 11) {
+        assert_eq!(r.failures, 0);
+        for i in 0..3 {
+            let ratio = r.rmse.get(i) / r.crb.get(i);
+            assert!(
+                (0.8..=1.2).contains(&ratio),
+                "{:?} joint {i}: RMSE/CRB {ratio}",
+                r.config
+            );
+        }
+    }
+}
