@@ -244,9 +244,9 @@ impl PoseAccumulator {
                 [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, up.x, up.y, up.z]
             }
         };
-        for i in 0..9 {
-            self.sum[i] += values[i];
-            self.sum_sq[i] += values[i] * values[i];
+        for ((sum, sum_sq), v) in self.sum.iter_mut().zip(&mut self.sum_sq).zip(values) {
+            *sum += v;
+            *sum_sq += v * v;
         }
         self.encoders = self.encoders + encoders;
         self.n += 1;
@@ -302,6 +302,8 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
     use crate::{HeadModel, NoiseModel};
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
 
     #[test]
     fn paper_noise_passes_validation_and_garbage_does_not() {

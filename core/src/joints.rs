@@ -205,6 +205,8 @@ impl Default for JointLimits {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
 
     #[test]
     fn limits_refuse_out_of_range_and_nan() {

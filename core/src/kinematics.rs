@@ -198,6 +198,8 @@ pub fn paper_r31_r32(q: Joints) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
 
     fn random_joints(rng: &mut Rng, half: f64) -> Joints {
         Joints::new(

@@ -1,4 +1,4 @@
-//! # headcal-core
+#![doc = include_str!("../README.md")]
 //!
 //! Vestibular calibration of a three-joint robot neck (Santos & Bernardino, "Vestibular
 //! Calibration of a Humanoid Robot's Head"): find the joints' unknown start-up offsets from

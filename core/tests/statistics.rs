@@ -12,6 +12,10 @@ use headcal_core::{HeadModel, Joints, Method, NoiseModel, PoseMeasurement};
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
+/// Trials are divided by this in wasm: a browser test must not block its page for long (the
+/// test runner's WebDriver calls time out), and the full counts run natively.
+const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
+
 /// Eleven poses spread over the limits (a fixed design, not the designed method's).
 fn poses() -> Vec<Joints> {
     let mut v = vec![Joints::ZERO];
@@ -27,8 +31,8 @@ fn poses() -> Vec<Joints> {
 }
 
 #[test]
-fn estimator_rmse_is_the_cramer_rao_bound_over_2000_trials() {
-    let trials = 2000;
+fn estimator_rmse_is_the_cramer_rao_bound_over_2000_trials_natively() {
+    let trials = 2000 / WASM_DIVISOR;
     let noise = NoiseModel::paper();
     let model = MeasurementModel {
         head: HeadModel::icub(),
@@ -91,7 +95,7 @@ fn run(method: Method, trials: usize, seed: u64) -> Vec<experiment::MethodResult
 
 #[test]
 fn paper_broyden_diverges_about_one_run_in_eight_and_ours_does_not() {
-    let trials = 250;
+    let trials = 240 / WASM_DIVISOR;
     let paper = run(Method::Broyden, trials, 7);
     let ours = run(Method::BroydenSafe, trials, 7);
     let paper_failures: usize = paper.iter().map(|r| r.failures).sum();
@@ -123,7 +127,7 @@ fn paper_broyden_diverges_about_one_run_in_eight_and_ours_does_not() {
 
 #[test]
 fn designed_method_reaches_the_bound_with_no_failure() {
-    for r in run(Method::Designed, 150, 11) {
+    for r in run(Method::Designed, 160 / WASM_DIVISOR, 11) {
         assert_eq!(r.failures, 0);
         for i in 0..3 {
             let ratio = r.rmse.get(i) / r.crb.get(i);

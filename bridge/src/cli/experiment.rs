@@ -146,8 +146,7 @@ fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
     let mut cpu_per_method: Vec<(Method, f64, usize)> = Vec::new();
     for &m in &exp.methods {
         let (mut secs, mut n) = (0.0, 0);
-        for ci in 0..PAPER_CONFIGS.len() {
-            let (tilt, swing) = PAPER_CONFIGS[ci];
+        for (ci, &(tilt, swing)) in PAPER_CONFIGS.iter().enumerate() {
             let mut merged = Tally::default();
             for ((tm, tci, _), (tally, s, k)) in tasks.iter().zip(&tallies) {
                 if *tm == m && *tci == ci {

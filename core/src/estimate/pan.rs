@@ -56,6 +56,8 @@ pub fn pan_least_squares(
 mod tests {
     use super::*;
     use crate::kinematics::paper_r31_r32;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
 
     #[test]
     fn least_squares_pan_equals_the_paper_on_one_pose_and_recovers_truth() {

@@ -107,6 +107,8 @@ impl Verdict {
 }
 
 /// Something the driver should show.
+// One event per pose: boxing the iteration would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Event {
