@@ -31,7 +31,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// IMU samples averaged per pose.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::positive)]
     pub samples: usize,
     /// The simulated head's true offsets in degrees, "tilt,swing,pan" (default: random
     /// within ±30 degrees from the seed).
@@ -75,9 +75,6 @@ pub fn parse_degrees(s: &str) -> Result<Joints, String> {
 }
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
-    if args.samples == 0 {
-        bail!("--samples must be at least 1");
-    }
     if let Some(url) = &args.connect {
         bail!("calibrating through a bridge ({url}) is not implemented yet");
     }

@@ -25,18 +25,18 @@ pub enum Which {
 #[derive(Debug, clap::Args)]
 pub struct PaperArgs {
     /// Trials per configuration and method.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = super::positive)]
     pub trials: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// IMU samples averaged per pose (the paper: 1).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::positive)]
     pub samples: usize,
     /// Methods to run, comma-separated (default: all four).
     #[arg(long, value_delimiter = ',')]
     pub methods: Vec<Method>,
     /// Worker threads (default: the machine's cores).
-    #[arg(long)]
+    #[arg(long, value_parser = super::positive)]
     pub jobs: Option<usize>,
     /// One JSON object on stdout instead of the tables.
     #[arg(long)]
@@ -51,19 +51,19 @@ pub struct BasinArgs {
     #[arg(long, default_value = "broyden")]
     pub method: Method,
     /// Trials per cell.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = super::positive)]
     pub trials: usize,
     /// Cells per axis.
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 7, value_parser = super::positive)]
     pub grid: usize,
     /// Largest start tilt and swing (radians); the grid spans [0, max].
     #[arg(long, default_value_t = 1.0)]
     pub max: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::positive)]
     pub samples: usize,
-    #[arg(long)]
+    #[arg(long, value_parser = super::positive)]
     pub jobs: Option<usize>,
     #[arg(long)]
     pub json: bool,
@@ -105,9 +105,6 @@ fn parallel<T: Send, R: Send>(tasks: Vec<T>, jobs: usize, f: impl Fn(T) -> R + S
 }
 
 fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
-    if a.trials == 0 || a.samples == 0 {
-        bail!("--trials and --samples must be at least 1");
-    }
     let exp = ExperimentConfig {
         trials: a.trials,
         seed: a.seed,
@@ -261,8 +258,11 @@ fn config_label(c: StartConfig) -> String {
 }
 
 fn run_basin(a: BasinArgs) -> anyhow::Result<ExitCode> {
-    if a.trials == 0 || a.grid == 0 || a.samples == 0 || !(a.max.is_finite() && a.max > 0.0) {
-        bail!("--trials, --grid and --samples must be at least 1 and --max positive");
+    if !(a.max.is_finite() && a.max > 0.0 && a.max < std::f64::consts::FRAC_PI_2) {
+        bail!(
+            "--max must be a positive angle below pi/2 rad, got {}",
+            a.max
+        );
     }
     let exp = ExperimentConfig {
         trials: a.trials,

@@ -31,6 +31,15 @@ pub enum Command {
     Replay(replay::ReplayArgs),
 }
 
+/// A count that must be at least 1 (clap reports a bad value with exit code 2).
+pub fn positive(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Serve(a) => serve::run(a),

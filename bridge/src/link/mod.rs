@@ -1,3 +1,4 @@
+#![allow(dead_code)] // Used by `serve`, which the bridge work is building.
 //! Robot links: one trait over the IMU and the neck motors, with a simulated backend and real
 //! robots behind it. A link is polled from one robot thread; it never blocks for long.
 
