@@ -252,3 +252,24 @@ fn a_move_outside_the_limits_is_never_commanded() {
     }
     panic!("did not finish");
 }
+
+#[test]
+fn systematic_refuses_fewer_than_six_probe_poses() {
+    let config = MethodConfig {
+        probe_poses: vec![[0.0, 0.0], [0.3, 0.0], [0.0, 0.3]],
+        ..MethodConfig::default()
+    };
+    let mut cal = Calibration::new(Method::Systematic, config);
+    let mut h = head();
+    let mut now = 0.0;
+    let Some(Event::Iteration(it)) = step(&mut cal, &mut h, &mut now) else {
+        panic!("an iteration")
+    };
+    assert!(matches!(it.verdict, Verdict::Failed { .. }));
+    assert!(
+        it.verdict.reason().contains("at least 6"),
+        "{}",
+        it.verdict.reason()
+    );
+    assert!(cal.is_finished());
+}

@@ -139,3 +139,33 @@ fn designed_method_reaches_the_bound_with_no_failure() {
         }
     }
 }
+
+#[test]
+fn weighted_least_squares_pan_beats_equations_29_to_31() {
+    let trials = 400 / WASM_DIVISOR;
+    let mut sq = [0.0; 2];
+    let mut rng = Rng::new(99);
+    for _ in 0..trials {
+        let sim_config = SimConfig::paper_trial(PI12, PI12, &mut rng);
+        let truth = sim_config.offsets.pan;
+        for (k, all) in [false, true].into_iter().enumerate() {
+            let config = headcal_core::MethodConfig {
+                pan_over_all_poses: all,
+                ..Default::default()
+            };
+            let mut head = SimulatedHead::new(sim_config.clone());
+            let mut cal = headcal_core::Calibration::new(Method::Systematic, config);
+            let report = headcal_core::sim::run(&mut cal, &mut head);
+            let err = experiment::wrap_angle(report.offsets.expect("estimate").pan - truth);
+            sq[k] += err.min(0.5).powi(2);
+        }
+    }
+    let (paper, wls) = (
+        (sq[0] / trials as f64).sqrt(),
+        (sq[1] / trials as f64).sqrt(),
+    );
+    println!("pan RMSE: eqs 29-31 {paper:.4}, weighted least squares {wls:.4}");
+    assert!(wls < 0.8 * paper, "WLS pan {wls} vs eqs 29-31 {paper}");
+}
+
+const PI12: f64 = std::f64::consts::PI / 12.0;

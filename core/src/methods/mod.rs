@@ -11,7 +11,7 @@ mod systematic;
 pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
-pub use systematic::{Systematic, default_probe_poses};
+pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::{
@@ -114,8 +114,13 @@ pub struct MethodConfig {
     pub samples_per_pose: usize,
     /// Moves allowed (the paper's budget: 10 moves, 11 poses).
     pub max_moves: usize,
-    /// The systematic method's probe poses `(tilt, swing)` displacements; empty: the default.
+    /// The systematic method's probe poses, `(tilt, swing)` displacements from the start
+    /// pose, the start itself first; at least 6 (eqs 17-18 have 6 coefficients each); empty:
+    /// [`default_probe_poses`].
     pub probe_poses: Vec<[f64; 2]>,
+    /// The systematic method's pan: weighted least squares over every probe pose (Section
+    /// III-C's suggestion) instead of eqs 29-31 at the start pose (the paper's default).
+    pub pan_over_all_poses: bool,
     /// Largest step of the safeguarded Broyden (radians, Euclidean norm).
     pub trust_radius: f64,
     /// A move that ends further than this from its target raises a warning (radians).
@@ -144,6 +149,7 @@ impl Default for MethodConfig {
             samples_per_pose: 1,
             max_moves: 10,
             probe_poses: Vec::new(),
+            pan_over_all_poses: false,
             trust_radius: 0.35,
             motion_tolerance: 0.01,
             max_rejected_samples: 50,

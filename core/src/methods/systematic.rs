@@ -73,14 +73,15 @@ pub(crate) fn newton_zero(c: &[[f64; 6]; 2]) -> Option<[f64; 2]> {
     None
 }
 
+/// The fewest probe poses the 6-coefficient fits of eqs 17-18 need.
+pub const MIN_PROBE_POSES: usize = 6;
+
 /// Planner of the systematic method.
 #[derive(Clone, Debug)]
 pub struct Systematic {
     config: MethodConfig,
     probes: Vec<[f64; 2]>,
     estimate: Option<PlanEstimate>,
-    /// Pan by weighted least squares over all probe poses (III-C) instead of eqs 29-31.
-    pub pan_over_all_poses: bool,
 }
 
 impl Systematic {
@@ -94,7 +95,6 @@ impl Systematic {
             config: config.clone(),
             probes,
             estimate: None,
-            pan_over_all_poses: false,
         }
     }
 
@@ -117,7 +117,7 @@ impl Systematic {
         let tilt0 = -(start.tilt + a);
         let swing0 = -(start.swing + b);
         let var = self.config.noise.entry_variance(self.config.imu).max(1e-12);
-        let pan_poses: Vec<_> = if self.pan_over_all_poses {
+        let pan_poses: Vec<_> = if self.config.pan_over_all_poses {
             poses
         } else {
             &poses[..1]
@@ -139,6 +139,19 @@ impl Planner for Systematic {
     fn plan(&mut self, poses: &[PoseMeasurement], _moves: usize) -> Plan {
         let n = poses.len();
         let start = poses[0].encoders;
+        let valid = |p: &[f64; 2]| p.iter().all(|v| v.is_finite());
+        if self.probes.len() < MIN_PROBE_POSES || !self.probes.iter().all(valid) {
+            return Plan {
+                step: Step::Finish,
+                estimate: None,
+                verdict: Verdict::Failed {
+                    reason: format!(
+                        "the systematic method needs at least {MIN_PROBE_POSES} finite probe poses, got {}",
+                        self.probes.len()
+                    ),
+                },
+            };
+        }
         if n < self.probes.len() {
             let [a, b] = self.probes[n];
             return Plan {
