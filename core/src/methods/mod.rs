@@ -5,12 +5,13 @@
 mod broyden;
 mod broyden_safe;
 mod designed;
+mod model_based;
 mod systematic;
 
 pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
-pub use systematic::{Systematic, default_probe_poses};
+pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::{
@@ -113,8 +114,13 @@ pub struct MethodConfig {
     pub samples_per_pose: usize,
     /// Moves allowed (the paper's budget: 10 moves, 11 poses).
     pub max_moves: usize,
-    /// The systematic method's probe poses `(tilt, swing)` displacements; empty: the default.
+    /// The systematic method's probe poses, `(tilt, swing)` displacements from the start
+    /// pose, the start itself first; at least 6 (eqs 17-18 have 6 coefficients each); empty:
+    /// [`default_probe_poses`].
     pub probe_poses: Vec<[f64; 2]>,
+    /// The systematic method's pan: weighted least squares over every probe pose (Section
+    /// III-C's suggestion) instead of eqs 29-31 at the start pose (the paper's default).
+    pub pan_over_all_poses: bool,
     /// Largest step of the safeguarded Broyden (radians, Euclidean norm).
     pub trust_radius: f64,
     /// A move that ends further than this from its target raises a warning (radians).
@@ -127,6 +133,9 @@ pub struct MethodConfig {
     pub move_timeout_s: f64,
     /// Half-width of the box the start-up offsets are assumed to lie in (radians).
     pub prior_half_width: f64,
+    /// The model-based methods stop probing once every joint's 1-sigma is below this
+    /// (radians); the default, about 0.1 degrees, is the iCub's encoder tick.
+    pub target_sigma: f64,
 }
 
 impl Default for MethodConfig {
@@ -140,12 +149,14 @@ impl Default for MethodConfig {
             samples_per_pose: 1,
             max_moves: 10,
             probe_poses: Vec::new(),
+            pan_over_all_poses: false,
             trust_radius: 0.35,
             motion_tolerance: 0.01,
             max_rejected_samples: 50,
             sample_timeout_s: 2.0,
             move_timeout_s: 30.0,
             prior_half_width: 0.7,
+            target_sigma: 0.0017,
         }
     }
 }
