@@ -12,8 +12,58 @@ use serde::{Deserialize, Serialize};
 /// The protocol version this build speaks. A hello with another major version is refused.
 pub const PROTOCOL_VERSION: u32 = 1;
 
-/// Largest text frame a peer accepts (bytes).
+/// Largest text frame a peer accepts (bytes). A larger frame is answered with
+/// [`ErrorCode::TooLarge`] and the connection kept, up to [`HARD_MAX_MESSAGE_BYTES`].
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
+
+/// Frames larger than this are not read at all: the bridge closes the connection (WebSocket
+/// close code 1009), because it cannot skip such a frame without reading it.
+pub const HARD_MAX_MESSAGE_BYTES: usize = 1024 * 1024;
+
+/// Largest `count` of one `sample` request. A calibration that averages more samples per pose
+/// sends several requests; this keeps every `samples` reply well under a megabyte.
+pub const MAX_SAMPLES_PER_REQUEST: usize = 100;
+
+/// The limits a bridge applies to one connection, announced in its hello so that clients can
+/// pace themselves (and feed the watchdog in time).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SessionLimits {
+    /// Largest text frame answered normally (bytes).
+    pub max_message_bytes: usize,
+    /// Sustained client messages per second; bursts up to twice this are allowed.
+    pub max_messages_per_s: f64,
+    /// During a move, the controller must send something (a `ping` will do) at least this
+    /// often (seconds of wall time), or the bridge stops the head.
+    pub watchdog_s: f64,
+    /// Largest `count` of one `sample` request.
+    pub max_samples: usize,
+}
+
+impl Default for SessionLimits {
+    fn default() -> Self {
+        SessionLimits {
+            max_message_bytes: MAX_MESSAGE_BYTES,
+            max_messages_per_s: 200.0,
+            watchdog_s: 1.0,
+            max_samples: MAX_SAMPLES_PER_REQUEST,
+        }
+    }
+}
+
+/// A fault the simulated robot can be told to show (tests and demos only: the bridge refuses
+/// `inject` unless it was started with `--allow-faults`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Fault {
+    /// The IMU stream stops for `seconds` (robot time).
+    ImuStall { seconds: f64 },
+    /// The next move stops after `fraction` (0 to 1) of its way.
+    StopShort { fraction: f64 },
+    /// The robot link drops: every later poll fails until the bridge restarts.
+    LinkDrop,
+    /// Clears every pending fault (a dropped link stays dropped).
+    Clear,
+}
 
 /// The robot as the bridge describes it in its hello.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -96,7 +146,8 @@ pub enum ClientMessage {
     Stop {
         id: u64,
     },
-    /// Take `count` IMU samples at rest. Answered by `samples`.
+    /// Take `count` IMU samples at rest (1 to [`MAX_SAMPLES_PER_REQUEST`]). Answered by
+    /// `samples`.
     Sample {
         id: u64,
         count: usize,
@@ -115,6 +166,22 @@ pub enum ClientMessage {
     Ping {
         id: u64,
     },
+    /// Asks for control after the hello (e.g. an observer taking over once the controller
+    /// left). Answered by `role`, or an error (`unauthorized`, `control_taken`).
+    RequestControl {
+        id: u64,
+        token: String,
+    },
+    /// Gives control back; the head is stopped first. Answered by `role`.
+    ReleaseControl {
+        id: u64,
+    },
+    /// Test and demo only: makes the simulated robot show a fault. Answered by `ack`, or
+    /// `unsupported` when the bridge was not started with `--allow-faults`.
+    Inject {
+        id: u64,
+        fault: Fault,
+    },
 }
 
 impl ClientMessage {
@@ -129,7 +196,10 @@ impl ClientMessage {
             | ClientMessage::Sample { id, .. }
             | ClientMessage::ApplyZero { id, .. }
             | ClientMessage::Report { id, .. }
-            | ClientMessage::Ping { id } => Some(*id),
+            | ClientMessage::Ping { id }
+            | ClientMessage::RequestControl { id, .. }
+            | ClientMessage::ReleaseControl { id }
+            | ClientMessage::Inject { id, .. } => Some(*id),
         }
     }
 }
@@ -138,9 +208,10 @@ impl ClientMessage {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorCode {
-    /// Not JSON, not an object, unknown type, wrong field types.
+    /// Not JSON, not an object, unknown type, wrong field types, a binary frame, or a value
+    /// out of its range (a `count` of 0, a rate that is not positive).
     BadMessage,
-    /// The frame is larger than [`MAX_MESSAGE_BYTES`] or binary.
+    /// The frame is larger than [`MAX_MESSAGE_BYTES`].
     TooLarge,
     /// The hello's version is not supported.
     UnsupportedVersion,
@@ -162,6 +233,9 @@ pub enum ErrorCode {
     RobotError,
     /// Too many messages too fast.
     RateLimited,
+    /// The bridge does not offer this (fault injection on a bridge started without
+    /// `--allow-faults`, or on a real robot).
+    Unsupported,
     /// A bug in the bridge; the connection stays open.
     Internal,
 }
@@ -177,6 +251,19 @@ pub enum ServerMessage {
         /// Feature names: "imu", "encoders", "motion", "sample", "apply_zero", "record".
         capabilities: Vec<String>,
         robot: RobotDescription,
+        role: Role,
+        /// The limits this connection is held to.
+        limits: SessionLimits,
+        /// The offsets set by the last `apply_zero` (zero when none): every encoder value in
+        /// this protocol, limits included, is the raw displacement plus this.
+        zero: Joints,
+        /// The bridge's clock now (seconds, robot time), the clock of every `time` field.
+        time: f64,
+    },
+    /// Your role changed: the answer to `request_control` / `release_control` (with its
+    /// id), or control taken away (no id).
+    Role {
+        id: Option<u64>,
         role: Role,
     },
     /// A command was accepted (a move has started, a subscription is active).
@@ -225,7 +312,8 @@ pub enum ServerMessage {
         target: Option<Joints>,
         encoders: Joints,
     },
-    /// Something the operator must know: an IMU stall, control taken or released.
+    /// Something the operator must know. `state` is one of `imu_stalled`, `imu_ok`,
+    /// `control_taken`, `control_free`, `link_lost`, `watchdog`, `zero_applied`, `shutdown`.
     Status {
         state: String,
         message: String,
@@ -270,5 +358,35 @@ mod tests {
             r#"{"type":"error","id":3,"code":"limit_exceeded","message":"x"}"#
         );
         assert!(serde_json::from_str::<ClientMessage>(r#"{"type":"move","id":1}"#).is_err());
+    }
+
+    #[test]
+    fn control_and_fault_messages_round_trip() {
+        let m: ClientMessage = serde_json::from_str(
+            r#"{"type":"inject","id":4,"fault":{"kind":"imu_stall","seconds":2.5}}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            m,
+            ClientMessage::Inject {
+                id: 4,
+                fault: Fault::ImuStall { seconds: 2.5 }
+            }
+        );
+        let m: ClientMessage =
+            serde_json::from_str(r#"{"type":"request_control","id":5,"token":"abc"}"#).unwrap();
+        assert_eq!(m.id(), Some(5));
+        let r = ServerMessage::Role {
+            id: None,
+            role: Role::Observe,
+        };
+        assert_eq!(
+            serde_json::to_string(&r).unwrap(),
+            r#"{"type":"role","id":null,"role":"observe"}"#
+        );
+        let limits = SessionLimits::default();
+        let back: SessionLimits =
+            serde_json::from_str(&serde_json::to_string(&limits).unwrap()).unwrap();
+        assert_eq!(back, limits);
     }
 }
