@@ -2,7 +2,10 @@
 //! `experiment`, `replay`).
 
 mod cli;
+mod client;
 mod link;
+mod robot;
+mod server;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -6,6 +6,10 @@ use headcal_core::{Joints, Observation};
 
 /// A link failure. Each says what happened on the robot side.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[allow(
+    dead_code,
+    reason = "the simulator never times out; real links (YARP) do"
+)]
 pub enum LinkError {
     /// The robot (or a port of it) is gone: connection refused, reset or closed.
     #[error("robot link lost: {0}")]
@@ -43,3 +47,5 @@ pub trait HeadLink: Send {
     /// Stops all motion now.
     fn stop(&mut self) -> Result<(), LinkError>;
 }
+
+pub mod sim;

@@ -1,0 +1,273 @@
+//! The HTTP side: reading one request head, serving the console's static files, and the
+//! WebSocket upgrade's checks (path, Origin) and answer. Only what a browser loading the
+//! console needs: `GET`/`HEAD`, no keep-alive, no ranges.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::path::{Component, Path, PathBuf};
+
+/// Largest request head read (bytes); a longer one is refused with 431.
+const MAX_HEAD: usize = 16 * 1024;
+
+/// One parsed request head.
+#[derive(Debug)]
+pub struct Request {
+    pub method: String,
+    /// The path without the query.
+    pub path: String,
+    /// Header names lower-cased.
+    pub headers: Vec<(String, String)>,
+}
+
+impl Request {
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// Whether this is a WebSocket upgrade request.
+    pub fn is_upgrade(&self) -> bool {
+        self.header("upgrade")
+            .is_some_and(|v| v.eq_ignore_ascii_case("websocket"))
+    }
+}
+
+/// A request that could not be read; the answer is an HTTP status.
+#[derive(Debug)]
+pub enum HeadError {
+    /// The peer closed or timed out before a full head: nothing to answer.
+    Gone,
+    /// Malformed or too large: answer with this status.
+    Bad(u16, &'static str),
+}
+
+/// Reads a request head (up to the blank line). Bytes after it are not read: a WebSocket
+/// client sends nothing before the server's answer.
+pub fn read_head(stream: &mut TcpStream) -> Result<Request, HeadError> {
+    let mut buf = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 1024];
+    loop {
+        if buf.len() >= MAX_HEAD {
+            return Err(HeadError::Bad(431, "request head too large"));
+        }
+        let n = match stream.read(&mut chunk) {
+            Ok(0) | Err(_) => return Err(HeadError::Gone),
+            Ok(n) => n,
+        };
+        buf.extend_from_slice(&chunk[..n]);
+        let mut headers = [httparse::EMPTY_HEADER; 64];
+        let mut req = httparse::Request::new(&mut headers);
+        match req.parse(&buf) {
+            Ok(httparse::Status::Complete(_)) => {
+                let path = req.path.unwrap_or("/");
+                let path = path.split(['?', '#']).next().unwrap_or("/").to_string();
+                return Ok(Request {
+                    method: req.method.unwrap_or("").to_string(),
+                    path,
+                    headers: req
+                        .headers
+                        .iter()
+                        .map(|h| {
+                            (
+                                h.name.to_ascii_lowercase(),
+                                String::from_utf8_lossy(h.value).trim().to_string(),
+                            )
+                        })
+                        .collect(),
+                });
+            }
+            Ok(httparse::Status::Partial) => continue,
+            Err(_) => return Err(HeadError::Bad(400, "malformed request")),
+        }
+    }
+}
+
+/// Writes a complete response and closes the exchange.
+pub fn respond(
+    stream: &mut TcpStream,
+    status: u16,
+    content_type: &str,
+    body: &[u8],
+    head_only: bool,
+) {
+    let reason = match status {
+        200 => "OK",
+        400 => "Bad Request",
+        403 => "Forbidden",
+        404 => "Not Found",
+        405 => "Method Not Allowed",
+        426 => "Upgrade Required",
+        431 => "Request Header Fields Too Large",
+        503 => "Service Unavailable",
+        _ => "Error",
+    };
+    let head = format!(
+        "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    let _ = stream.write_all(head.as_bytes());
+    if !head_only {
+        let _ = stream.write_all(body);
+    }
+    let _ = stream.flush();
+}
+
+/// Answers with a short plain-text error.
+pub fn respond_error(stream: &mut TcpStream, status: u16, text: &str) {
+    respond(
+        stream,
+        status,
+        "text/plain; charset=utf-8",
+        format!("{status}: {text}\n").as_bytes(),
+        false,
+    );
+}
+
+/// The MIME type for a file name. `application/wasm` matters: browsers refuse to stream-
+/// compile a module served as anything else.
+pub fn mime_type(path: &Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
+        "html" | "htm" => "text/html; charset=utf-8",
+        "js" | "mjs" => "text/javascript; charset=utf-8",
+        "wasm" => "application/wasm",
+        "css" => "text/css; charset=utf-8",
+        "json" | "map" => "application/json",
+        "svg" => "image/svg+xml",
+        "png" => "image/png",
+        "jpg" | "jpeg" => "image/jpeg",
+        "ico" => "image/x-icon",
+        "txt" | "md" => "text/plain; charset=utf-8",
+        "ts" => "text/plain; charset=utf-8",
+        _ => "application/octet-stream",
+    }
+}
+
+/// Maps a URL path to a file under the console's root, or `None`. Only the console's own
+/// files are reachable: `/` and `/index.html`, and what lies under `web/pkg/` (also as
+/// `/pkg/`) and `assets/`. The root usually is the repository, so nothing else of it (the
+/// sources, `.git`, the recordings under `data/`) is ever served.
+pub fn static_path(root: &Path, url_path: &str) -> Option<PathBuf> {
+    let decoded = percent_decode(url_path)?;
+    let rel = decoded.trim_start_matches('/');
+    let rel = if rel.is_empty() { "index.html" } else { rel };
+    let rel = match rel.strip_prefix("pkg/") {
+        Some(rest) => format!("web/pkg/{rest}"),
+        None => rel.to_string(),
+    };
+    let allowed = rel == "index.html" || rel.starts_with("web/pkg/") || rel.starts_with("assets/");
+    if !allowed {
+        return None;
+    }
+    let rel_path = Path::new(&rel);
+    if rel_path
+        .components()
+        .any(|c| !matches!(c, Component::Normal(_)))
+    {
+        return None;
+    }
+    Some(root.join(rel_path))
+}
+
+/// Decodes `%XX` escapes; `None` for invalid ones or a NUL.
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = s.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    if out.contains(&0) {
+        return None;
+    }
+    String::from_utf8(out).ok()
+}
+
+/// Serves one static-file request.
+pub fn serve_static(stream: &mut TcpStream, root: &Path, req: &Request) {
+    let head_only = req.method == "HEAD";
+    if req.method != "GET" && !head_only {
+        return respond_error(stream, 405, "only GET and HEAD are served");
+    }
+    if req.path == "/ws" {
+        return respond_error(stream, 426, "/ws is the WebSocket endpoint");
+    }
+    let not_found = |stream: &mut TcpStream| {
+        respond_error(
+            stream,
+            404,
+            &format!(
+                "{} not found (the console serves /, /index.html, /web/pkg/…, /pkg/… and /assets/… from {}; build the console with scripts/build-web.sh or pass --web DIR)",
+                req.path,
+                root.display()
+            ),
+        )
+    };
+    let Some(path) = static_path(root, &req.path) else {
+        return not_found(stream);
+    };
+    match std::fs::read(&path) {
+        Ok(body) => respond(stream, 200, mime_type(&path), &body, head_only),
+        Err(_) => not_found(stream),
+    }
+}
+
+/// Whether the upgrade's Origin is acceptable: absent (not a browser), or one of ours.
+pub fn origin_allowed(req: &Request, allowed: &[String]) -> bool {
+    match req.header("origin") {
+        None => true,
+        Some(o) => {
+            let o = o.trim_end_matches('/');
+            allowed.iter().any(|a| a.eq_ignore_ascii_case(o))
+        }
+    }
+}
+
+/// The 101 answer to a valid upgrade request, or the status to refuse it with.
+pub fn upgrade_response(req: &Request) -> Result<String, (u16, &'static str)> {
+    if req.method != "GET" {
+        return Err((405, "the WebSocket handshake is a GET"));
+    }
+    if req.header("sec-websocket-version") != Some("13") {
+        return Err((400, "Sec-WebSocket-Version 13 is required"));
+    }
+    let Some(key) = req.header("sec-websocket-key") else {
+        return Err((400, "Sec-WebSocket-Key is missing"));
+    };
+    let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
+    Ok(format!(
+        "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_console_files_are_reachable() {
+        let root = Path::new("/srv");
+        assert_eq!(
+            static_path(root, "/"),
+            Some(PathBuf::from("/srv/index.html"))
+        );
+        assert_eq!(
+            static_path(root, "/pkg/headcal_web_bg.wasm"),
+            Some(PathBuf::from("/srv/web/pkg/headcal_web_bg.wasm"))
+        );
+        assert_eq!(static_path(root, "/web/pkg/../../Cargo.toml"), None);
+        assert_eq!(static_path(root, "/web/pkg/%2e%2e/x"), None);
+        assert_eq!(static_path(root, "/Cargo.toml"), None);
+        assert_eq!(static_path(root, "/.git/config"), None);
+        assert_eq!(static_path(root, "/data/session.jsonl"), None);
+        assert_eq!(mime_type(Path::new("a.wasm")), "application/wasm");
+    }
+}

@@ -1,0 +1,314 @@
+//! One connection: the HTTP request, then (for `/ws`) the WebSocket session. The session
+//! enforces what needs no robot: the hello first, the token, frame size, message rate, and
+//! JSON that parses. Valid messages go to the robot thread; its answers come back through
+//! a bounded outbox that this thread writes out.
+
+use super::Shared;
+use super::http::{self, HeadError};
+use super::hub::{Outgoing, ToHub};
+use super::limits::{RateLimiter, token_matches};
+use headcal_core::protocol::{
+    ClientMessage, ErrorCode, HARD_MAX_MESSAGE_BYTES, PROTOCOL_VERSION, Role, ServerMessage,
+};
+use std::io::ErrorKind;
+use std::net::TcpStream;
+use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::time::{Duration, Instant};
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::protocol::{CloseFrame, Role as WsRole, WebSocketConfig};
+use tungstenite::{Message, WebSocket};
+
+/// Messages queued for one client before it counts as too slow.
+pub const OUTBOX_CAPACITY: usize = 4096;
+/// How long a read waits before the thread looks at its outbox: the added latency of a
+/// reply, at worst.
+const POLL: Duration = Duration::from_millis(1);
+/// Hellos with a wrong token before the connection is closed.
+const MAX_BAD_HELLOS: u32 = 3;
+
+/// Serves one accepted TCP connection to its end.
+pub fn serve_connection(mut stream: TcpStream, shared: &Shared, hub: Sender<ToHub>) {
+    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
+    let _ = stream.set_write_timeout(Some(Duration::from_secs(5)));
+    let _ = stream.set_nodelay(true);
+    let req = match http::read_head(&mut stream) {
+        Ok(r) => r,
+        Err(HeadError::Gone) => return,
+        Err(HeadError::Bad(status, text)) => return http::respond_error(&mut stream, status, text),
+    };
+    if !req.is_upgrade() {
+        return http::serve_static(&mut stream, &shared.options.web_dir, &req);
+    }
+    if req.path != "/ws" {
+        return http::respond_error(&mut stream, 404, "the WebSocket endpoint is /ws");
+    }
+    if !http::origin_allowed(&req, &shared.allowed_origins) {
+        return http::respond_error(
+            &mut stream,
+            403,
+            "this Origin may not open the bridge's WebSocket (see --allow-origin)",
+        );
+    }
+    let answer = match http::upgrade_response(&req) {
+        Ok(a) => a,
+        Err((status, text)) => return http::respond_error(&mut stream, status, text),
+    };
+    if std::io::Write::write_all(&mut stream, answer.as_bytes()).is_err() {
+        return;
+    }
+    let config = WebSocketConfig::default()
+        .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
+        .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
+    if stream.set_read_timeout(Some(POLL)).is_err() {
+        return;
+    }
+    let ws = WebSocket::from_raw_socket(stream, WsRole::Server, Some(config));
+    let id = shared.new_session_id();
+    let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
+    let mut session = Session {
+        id,
+        shared,
+        hub,
+        out: Some(out_tx),
+        joined: false,
+        bad_hellos: 0,
+        limiter: RateLimiter::new(shared.options.limits.max_messages_per_s),
+    };
+    session.run(ws, out_rx);
+}
+
+struct Session<'a> {
+    id: u64,
+    shared: &'a Shared,
+    hub: Sender<ToHub>,
+    /// Handed to the robot thread at the hello.
+    out: Option<mpsc::SyncSender<Outgoing>>,
+    joined: bool,
+    bad_hellos: u32,
+    limiter: RateLimiter,
+}
+
+/// What to do after a frame.
+enum Next {
+    Go,
+    Close(CloseCode, &'static str),
+}
+
+impl Session<'_> {
+    fn run(&mut self, mut ws: WebSocket<TcpStream>, outbox: Receiver<Outgoing>) {
+        let close = 'session: loop {
+            match ws.read() {
+                Ok(message) => {
+                    if let Next::Close(code, why) = self.on_frame(&mut ws, message) {
+                        break 'session Some((code, why));
+                    }
+                }
+                Err(tungstenite::Error::Io(e))
+                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                Err(tungstenite::Error::Capacity(_)) => {
+                    break 'session Some((CloseCode::Size, "frame over the hard size limit"));
+                }
+                Err(_) => break 'session None,
+            }
+            loop {
+                match outbox.try_recv() {
+                    Ok(Outgoing::Text(t)) => {
+                        if ws.write(Message::text(t.as_ref())).is_err() {
+                            break 'session None;
+                        }
+                    }
+                    Ok(Outgoing::Close(why)) => break 'session Some((CloseCode::Away, why)),
+                    Err(TryRecvError::Empty) => break,
+                    // The robot thread dropped us (too slow, or it ended).
+                    Err(TryRecvError::Disconnected) if self.joined => {
+                        break 'session Some((CloseCode::Policy, "dropped by the bridge"));
+                    }
+                    Err(TryRecvError::Disconnected) => break,
+                }
+            }
+            match ws.flush() {
+                Ok(()) => {}
+                Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => {}
+                Err(_) => break 'session None,
+            }
+        };
+        if self.joined {
+            let _ = self.hub.send(ToHub::Leave { session: self.id });
+        }
+        if let Some((code, why)) = close {
+            let _ = ws.close(Some(CloseFrame {
+                code,
+                reason: why.into(),
+            }));
+            // Give the close frame a moment to go out; the peer may already be gone.
+            let deadline = Instant::now() + Duration::from_millis(200);
+            while Instant::now() < deadline {
+                match ws.read() {
+                    Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => {}
+                    Ok(_) => {}
+                    Err(_) => break,
+                }
+            }
+        }
+    }
+
+    fn reply(ws: &mut WebSocket<TcpStream>, msg: &ServerMessage) {
+        if let Ok(s) = serde_json::to_string(msg) {
+            let _ = ws.write(Message::text(s));
+        }
+    }
+
+    fn error(ws: &mut WebSocket<TcpStream>, id: Option<u64>, code: ErrorCode, message: String) {
+        Self::reply(ws, &ServerMessage::Error { id, code, message });
+    }
+
+    fn on_frame(&mut self, ws: &mut WebSocket<TcpStream>, message: Message) -> Next {
+        if self.joined {
+            // Any frame is a sign of life for the watchdog.
+            let _ = self.hub.send(ToHub::Heard { session: self.id });
+        }
+        let text = match message {
+            Message::Text(t) => t,
+            Message::Binary(_) => {
+                Self::error(
+                    ws,
+                    None,
+                    ErrorCode::BadMessage,
+                    "binary frames are not part of the protocol: send JSON text".into(),
+                );
+                return Next::Go;
+            }
+            Message::Close(_) => return Next::Close(CloseCode::Normal, "bye"),
+            Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => return Next::Go,
+        };
+        let limits = &self.shared.options.limits;
+        if text.len() > limits.max_message_bytes {
+            Self::error(
+                ws,
+                None,
+                ErrorCode::TooLarge,
+                format!(
+                    "message of {} bytes is over the limit of {} bytes",
+                    text.len(),
+                    limits.max_message_bytes
+                ),
+            );
+            return Next::Go;
+        }
+        if !self.limiter.allow(Instant::now()) {
+            Self::error(
+                ws,
+                request_id(&text),
+                ErrorCode::RateLimited,
+                format!(
+                    "over {} messages per second: message dropped",
+                    limits.max_messages_per_s
+                ),
+            );
+            return Next::Go;
+        }
+        let parsed: ClientMessage = match serde_json::from_str(&text) {
+            Ok(m) => m,
+            Err(e) => {
+                Self::error(
+                    ws,
+                    request_id(&text),
+                    ErrorCode::BadMessage,
+                    format!("not a valid message: {e}"),
+                );
+                return Next::Go;
+            }
+        };
+        match parsed {
+            ClientMessage::Hello {
+                version,
+                client,
+                role,
+                token,
+            } => self.on_hello(ws, version, client, role, token),
+            other if !self.joined => {
+                Self::error(
+                    ws,
+                    other.id(),
+                    ErrorCode::NoHello,
+                    "send a hello first".into(),
+                );
+                Next::Go
+            }
+            other => {
+                let _ = self.hub.send(ToHub::Message {
+                    session: self.id,
+                    message: other,
+                });
+                Next::Go
+            }
+        }
+    }
+
+    fn on_hello(
+        &mut self,
+        ws: &mut WebSocket<TcpStream>,
+        version: u32,
+        client: String,
+        role: Role,
+        token: Option<String>,
+    ) -> Next {
+        if self.joined {
+            Self::error(
+                ws,
+                None,
+                ErrorCode::NoHello,
+                "hello was already accepted".into(),
+            );
+            return Next::Go;
+        }
+        if version != PROTOCOL_VERSION {
+            Self::error(
+                ws,
+                None,
+                ErrorCode::UnsupportedVersion,
+                format!("this bridge speaks protocol version {PROTOCOL_VERSION}, not {version}"),
+            );
+            return Next::Go;
+        }
+        if role == Role::Control && !token_matches(token.as_deref(), &self.shared.options.token) {
+            self.bad_hellos += 1;
+            Self::error(
+                ws,
+                None,
+                ErrorCode::Unauthorized,
+                "control needs the token printed by `headcal serve`".into(),
+            );
+            if self.bad_hellos >= MAX_BAD_HELLOS {
+                return Next::Close(CloseCode::Policy, "too many bad tokens");
+            }
+            return Next::Go;
+        }
+        let Some(out) = self.out.take() else {
+            return Next::Go;
+        };
+        let client: String = client.chars().take(100).collect();
+        if self
+            .hub
+            .send(ToHub::Join {
+                session: self.id,
+                client,
+                want_control: role == Role::Control,
+                out,
+            })
+            .is_err()
+        {
+            return Next::Close(CloseCode::Away, "the bridge is shutting down");
+        }
+        self.joined = true;
+        Next::Go
+    }
+}
+
+/// The `id` of a message that did not parse as a whole, when it has a readable one.
+fn request_id(text: &str) -> Option<u64> {
+    serde_json::from_str::<serde_json::Value>(text)
+        .ok()?
+        .get("id")?
+        .as_u64()
+}
