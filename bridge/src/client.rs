@@ -1,1 +1,393 @@
-//! placeholder
+//! A blocking client of the bridge protocol, and the calibration driver over it: the core's
+//! [`Calibration`] state machine with the bridge as its robot (`headcal calibrate
+//! --connect`). The robot's description in the bridge's hello configures the method, so the
+//! same command works for any robot behind any bridge.
+
+use headcal_core::protocol::{
+    ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
+    SessionLimits,
+};
+use headcal_core::{
+    Calibration, CalibrationReport, Command, Event, Joints, Method, MethodConfig, ObservationError,
+};
+use std::collections::VecDeque;
+use std::io::ErrorKind;
+use std::net::{TcpStream, ToSocketAddrs};
+use std::time::{Duration, Instant};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::{Message, WebSocket};
+
+/// Why talking to a bridge failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// The URL is not `ws://host:port/path`, or the host cannot be reached.
+    #[error("cannot connect to {url}: {message}")]
+    Connect { url: String, message: String },
+    /// The WebSocket failed (the bridge closed, the network broke).
+    #[error("connection to the bridge failed: {0}")]
+    WebSocket(#[from] tungstenite::Error),
+    /// The bridge refused a request.
+    #[error("the bridge refused: {code:?}: {message}")]
+    Refused { code: ErrorCode, message: String },
+    /// The bridge sent something this client does not expect (a version mismatch, a bug).
+    #[error("unexpected answer from the bridge: {0}")]
+    Protocol(String),
+    /// No answer in time.
+    #[error("no answer from the bridge within {0:?}")]
+    Timeout(Duration),
+}
+
+/// What the bridge said in its hello.
+#[derive(Clone, Debug)]
+pub struct Session {
+    pub session: String,
+    pub robot: RobotDescription,
+    pub role: Role,
+    pub limits: SessionLimits,
+    pub zero: Joints,
+}
+
+/// One connection to a bridge.
+pub struct BridgeClient {
+    ws: WebSocket<TcpStream>,
+    next_id: u64,
+    pub session: Session,
+    /// Messages received while waiting for something else, oldest first.
+    pending: VecDeque<ServerMessage>,
+    /// Called with every `status` (stalls, watchdog) while waiting.
+    pub on_status: Option<Box<dyn FnMut(&str, &str)>>,
+}
+
+impl BridgeClient {
+    /// Connects, says hello and waits for the bridge's hello.
+    pub fn connect(url: &str, role: Role, token: Option<&str>) -> Result<Self, ClientError> {
+        let fail = |m: String| ClientError::Connect {
+            url: url.to_string(),
+            message: m,
+        };
+        let request = url.into_client_request().map_err(|e| fail(e.to_string()))?;
+        let uri = request.uri();
+        if uri.scheme_str() != Some("ws") {
+            return Err(fail("only ws:// URLs are supported".into()));
+        }
+        let host = uri.host().ok_or_else(|| fail("no host".into()))?;
+        let port = uri.port_u16().unwrap_or(80);
+        let addr = (host.trim_matches(['[', ']']), port)
+            .to_socket_addrs()
+            .map_err(|e| fail(e.to_string()))?
+            .next()
+            .ok_or_else(|| fail("host has no address".into()))?;
+        let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
+            .map_err(|e| fail(e.to_string()))?;
+        let _ = stream.set_nodelay(true);
+        let (ws, _) = tungstenite::client(request, stream).map_err(|e| fail(e.to_string()))?;
+        let mut client = BridgeClient {
+            ws,
+            next_id: 1,
+            session: Session {
+                session: String::new(),
+                robot: placeholder_robot(),
+                role: Role::Observe,
+                limits: SessionLimits::default(),
+                zero: Joints::ZERO,
+            },
+            pending: VecDeque::new(),
+            on_status: None,
+        };
+        client.send(&ClientMessage::Hello {
+            version: PROTOCOL_VERSION,
+            client: format!("headcal-cli {}", env!("CARGO_PKG_VERSION")),
+            role,
+            token: token.map(str::to_string),
+        })?;
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            match client.recv_until(deadline)? {
+                ServerMessage::Hello {
+                    session,
+                    robot,
+                    role,
+                    limits,
+                    zero,
+                    ..
+                } => {
+                    client.session = Session {
+                        session,
+                        robot,
+                        role,
+                        limits,
+                        zero,
+                    };
+                    return Ok(client);
+                }
+                ServerMessage::Error { code, message, .. } => {
+                    return Err(ClientError::Refused { code, message });
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// A fresh request id.
+    pub fn id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id
+    }
+
+    pub fn send(&mut self, msg: &ClientMessage) -> Result<(), ClientError> {
+        let text = serde_json::to_string(msg).map_err(|e| ClientError::Protocol(e.to_string()))?;
+        self.ws.send(Message::text(text))?;
+        Ok(())
+    }
+
+    /// The next message, waiting until `deadline`.
+    pub fn recv_until(&mut self, deadline: Instant) -> Result<ServerMessage, ClientError> {
+        if let Some(m) = self.pending.pop_front() {
+            return Ok(m);
+        }
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(ClientError::Timeout(Duration::ZERO));
+            }
+            self.ws
+                .get_mut()
+                .set_read_timeout(Some(left.max(Duration::from_millis(1))))
+                .map_err(tungstenite::Error::Io)?;
+            match self.ws.read() {
+                Ok(Message::Text(t)) => {
+                    let msg: ServerMessage = serde_json::from_str(&t)
+                        .map_err(|e| ClientError::Protocol(format!("{e}: {t}")))?;
+                    if let ServerMessage::Status { state, message } = &msg
+                        && let Some(f) = self.on_status.as_mut()
+                    {
+                        f(state, message);
+                    }
+                    return Ok(msg);
+                }
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(e))
+                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+
+    /// Waits for the answer to request `id` that `pick` accepts, keeping other messages for
+    /// later, and pinging every `ping_every` so the bridge's watchdog stays fed. An `error`
+    /// for `id` becomes [`ClientError::Refused`].
+    pub fn wait_for<T>(
+        &mut self,
+        id: u64,
+        timeout: Duration,
+        ping_every: Option<Duration>,
+        mut pick: impl FnMut(&ServerMessage) -> Option<T>,
+    ) -> Result<T, ClientError> {
+        let deadline = Instant::now() + timeout;
+        let mut kept = VecDeque::new();
+        let mut next_ping = ping_every.map(|p| Instant::now() + p);
+        let result = loop {
+            let until = next_ping.map_or(deadline, |p| p.min(deadline));
+            let msg = match self.recv_until(until) {
+                Ok(m) => m,
+                Err(ClientError::Timeout(_)) if Instant::now() < deadline => {
+                    if let Some(p) = ping_every {
+                        let pid = self.id();
+                        self.send(&ClientMessage::Ping { id: pid })?;
+                        next_ping = Some(Instant::now() + p);
+                    }
+                    continue;
+                }
+                Err(ClientError::Timeout(_)) => break Err(ClientError::Timeout(timeout)),
+                Err(e) => break Err(e),
+            };
+            if let ServerMessage::Error {
+                id: Some(eid),
+                code,
+                message,
+            } = &msg
+                && *eid == id
+            {
+                break Err(ClientError::Refused {
+                    code: *code,
+                    message: message.clone(),
+                });
+            }
+            if let Some(v) = pick(&msg) {
+                break Ok(v);
+            }
+            if !matches!(
+                msg,
+                ServerMessage::Pong { .. } | ServerMessage::Status { .. }
+            ) {
+                kept.push_back(msg);
+            }
+        };
+        kept.extend(self.pending.drain(..));
+        self.pending = kept;
+        result
+    }
+
+    /// Moves and waits until the head is at rest: the encoders reached and whether the
+    /// target was.
+    pub fn move_to(&mut self, target: Joints) -> Result<(Joints, bool), ClientError> {
+        let id = self.id();
+        self.send(&ClientMessage::Move { id, target })?;
+        let ping = Duration::from_secs_f64((self.session.limits.watchdog_s / 3.0).max(0.02));
+        self.wait_for(id, Duration::from_secs(120), Some(ping), |m| match m {
+            ServerMessage::MoveDone {
+                id: d,
+                encoders,
+                reached,
+            } if *d == id => Some((*encoders, *reached)),
+            _ => None,
+        })
+    }
+
+    /// Takes `count` samples (at most the session's `max_samples`).
+    pub fn sample(&mut self, count: usize) -> Result<Vec<headcal_core::Observation>, ClientError> {
+        let id = self.id();
+        self.send(&ClientMessage::Sample { id, count })?;
+        self.wait_for(id, Duration::from_secs(60), None, |m| match m {
+            ServerMessage::Samples { id: d, samples, .. } if *d == id => Some(samples.clone()),
+            _ => None,
+        })
+    }
+
+    /// Sends a request and waits for its `ack`.
+    pub fn request_ack(
+        &mut self,
+        make: impl FnOnce(u64) -> ClientMessage,
+    ) -> Result<(), ClientError> {
+        let id = self.id();
+        self.send(&make(id))?;
+        self.wait_for(id, Duration::from_secs(10), None, |m| match m {
+            ServerMessage::Ack { id: d } | ServerMessage::ZeroApplied { id: d, .. } if *d == id => {
+                Some(())
+            }
+            ServerMessage::Stopped { id: Some(d), .. } if *d == id => Some(()),
+            _ => None,
+        })
+    }
+
+    pub fn close(mut self) {
+        let _ = self.ws.close(None);
+        let _ = self.ws.flush();
+    }
+}
+
+fn placeholder_robot() -> RobotDescription {
+    RobotDescription {
+        name: String::new(),
+        link: String::new(),
+        head: Default::default(),
+        limits: Default::default(),
+        speed_limit: Joints::ZERO,
+        imu: Default::default(),
+        imu_rate_hz: 0.0,
+        encoder_resolution: 0.0,
+        noise: Default::default(),
+    }
+}
+
+/// The method configuration for the robot a bridge describes.
+pub fn method_config(robot: &RobotDescription, samples_per_pose: usize) -> MethodConfig {
+    MethodConfig {
+        head: robot.head,
+        limits: robot.limits,
+        imu: robot.imu,
+        noise: robot.noise,
+        samples_per_pose,
+        ..MethodConfig::default()
+    }
+}
+
+/// Runs one calibration by `method` against the robot behind `client`, calling `on_event`
+/// for each event. The calibration's clock is the client's wall clock.
+pub fn calibrate(
+    client: &mut BridgeClient,
+    method: Method,
+    samples_per_pose: usize,
+    mut on_event: impl FnMut(&Event),
+) -> Result<CalibrationReport, ClientError> {
+    let config = method_config(&client.session.robot, samples_per_pose);
+    let mut calibration = Calibration::new(method, config);
+    let start = Instant::now();
+    let now = || start.elapsed().as_secs_f64();
+    let max = client.session.limits.max_samples.max(1);
+    loop {
+        while let Some(e) = calibration.poll_event() {
+            on_event(&e);
+        }
+        if calibration.is_finished() {
+            break;
+        }
+        calibration.handle_timeout(now());
+        let Some(command) = calibration.poll_command() else {
+            calibration.abort();
+            continue;
+        };
+        match command {
+            Command::MoveTo { target } => match client.move_to(target) {
+                Ok((encoders, _)) => {
+                    // A refusal here is the core saying the encoders are implausible: it
+                    // has raised its own event.
+                    let _ = calibration.handle_motion_done(now(), encoders);
+                }
+                Err(ClientError::Refused { code, message }) => {
+                    on_event(&Event::Warning {
+                        message: format!("move refused ({code:?}): {message}; aborting"),
+                    });
+                    calibration.abort();
+                }
+                Err(e) => {
+                    calibration.abort();
+                    let _ = client.request_ack(|id| ClientMessage::Stop { id });
+                    return Err(e);
+                }
+            },
+            Command::Sample { count } => {
+                let (mut taken, mut refused, mut stalls) = (0usize, 0usize, 0usize);
+                while taken < count && !calibration.is_finished() {
+                    let batch = match client.sample((count - taken).min(max)) {
+                        Ok(b) => b,
+                        Err(ClientError::Refused {
+                            code: ErrorCode::ImuStalled,
+                            message,
+                        }) if stalls < 3 => {
+                            stalls += 1;
+                            on_event(&Event::Warning {
+                                message: format!("{message}; asking again"),
+                            });
+                            continue;
+                        }
+                        Err(e) => {
+                            calibration.abort();
+                            return Err(e);
+                        }
+                    };
+                    for obs in batch {
+                        match calibration.handle_observation(now(), obs) {
+                            Ok(()) => taken += 1,
+                            Err(ObservationError::Finished) => break,
+                            Err(_) => refused += 1,
+                        }
+                    }
+                    if refused > 10 * count + 100 {
+                        calibration.abort();
+                    }
+                }
+            }
+            Command::Stop => {
+                let _ = client.request_ack(|id| ClientMessage::Stop { id });
+            }
+        }
+    }
+    while let Some(e) = calibration.poll_event() {
+        on_event(&e);
+    }
+    calibration
+        .report()
+        .cloned()
+        .ok_or_else(|| ClientError::Protocol("the calibration ended without a report".into()))
+}

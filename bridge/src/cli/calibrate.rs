@@ -7,6 +7,9 @@ use headcal_core::sim::{self, SimConfig, SimTiming, SimulatedHead};
 use headcal_core::{Calibration, ImuKind, Joints, Method, MethodConfig, NoiseModel};
 use std::process::ExitCode;
 
+use crate::client::{self, BridgeClient};
+use headcal_core::protocol::{ClientMessage, Role};
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Robot {
     /// The core's simulated head on virtual time.
@@ -43,6 +46,9 @@ pub struct CalibrateArgs {
     /// Print the report as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// With --connect: on success, set the bridge's encoder zero from the result.
+    #[arg(long)]
+    pub apply_zero: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -79,7 +85,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         bail!("--samples must be at least 1");
     }
     if let Some(url) = &args.connect {
-        bail!("calibrating through a bridge ({url}) is not implemented yet");
+        return run_connected(url, &args);
     }
     let mut sim_config = SimConfig::random(args.seed, 30f64.to_radians());
     if let Some(o) = args.offsets {
@@ -109,6 +115,67 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         );
     } else {
         print_report(&report, Some(truth));
+    }
+    Ok(if report.verdict.is_success() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(3)
+    })
+}
+
+/// `--connect`: the same procedure with the bridge as the robot. The method is configured
+/// from the robot the bridge describes (limits, IMU, noise); `--seed`, `--offsets` and
+/// `--imu` describe a simulated head and do not apply.
+fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let token = args
+        .token
+        .as_deref()
+        .context("--connect needs --token (printed by `headcal serve`)")?;
+    let mut bridge = BridgeClient::connect(url, Role::Control, Some(token))
+        .with_context(|| format!("connecting to {url}"))?;
+    if bridge.session.role != Role::Control {
+        bail!("another client controls the robot behind {url}");
+    }
+    bridge.on_status = Some(Box::new(|state, message| {
+        eprintln!("bridge: {state}: {message}");
+    }));
+    eprintln!(
+        "connected to {} ({}, session {}): calibrating by {}",
+        bridge.session.robot.name, bridge.session.robot.link, bridge.session.session, args.method
+    );
+    let report = client::calibrate(&mut bridge, args.method, args.samples, |e| {
+        if let Some(line) = progress_line(e) {
+            eprintln!("{line}");
+        }
+    })
+    .context("calibrating through the bridge")?;
+    let report_msg = report.clone();
+    bridge
+        .request_ack(|id| ClientMessage::Report {
+            id,
+            report: Box::new(report_msg),
+        })
+        .context("storing the report in the bridge's recording")?;
+    if args.apply_zero {
+        match report.offsets {
+            Some(offsets) if report.verdict.is_success() => {
+                bridge
+                    .request_ack(|id| ClientMessage::ApplyZero { id, offsets })
+                    .context("applying the zero")?;
+                eprintln!("zero applied: the encoders now read true angles");
+            }
+            _ => eprintln!("not applying the zero: the calibration did not converge"),
+        }
+    }
+    bridge.close();
+    if args.json {
+        let out = serde_json::json!({ "report": report });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).context("serialising the report")?
+        );
+    } else {
+        print_report(&report, None);
     }
     Ok(if report.verdict.is_success() {
         ExitCode::SUCCESS
