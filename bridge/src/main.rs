@@ -4,6 +4,7 @@
 mod cli;
 mod client;
 mod link;
+mod replay;
 mod robot;
 mod server;
 

@@ -143,6 +143,12 @@ fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
         "connected to {} ({}, session {}): calibrating by {}",
         bridge.session.robot.name, bridge.session.robot.link, bridge.session.session, args.method
     );
+    if bridge.session.zero != Joints::ZERO {
+        eprintln!(
+            "note: the bridge has a zero applied ({:.4} rad): the offsets found are relative to it",
+            bridge.session.zero
+        );
+    }
     let report = client::calibrate(&mut bridge, args.method, args.samples, |e| {
         if let Some(line) = progress_line(e) {
             eprintln!("{line}");
