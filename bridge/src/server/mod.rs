@@ -83,6 +83,7 @@ impl Shared {
 /// A running server.
 pub struct Server {
     local: SocketAddr,
+    shared: Arc<Shared>,
     hub_tx: mpsc::Sender<hub::ToHub>,
     hub: Option<JoinHandle<()>>,
 }
@@ -128,12 +129,14 @@ impl Server {
             connections: AtomicUsize::new(0),
         });
         let accept_tx = hub_tx.clone();
+        let accept_shared = shared.clone();
         std::thread::Builder::new()
             .name("accept".into())
-            .spawn(move || accept_loop(listener, shared, accept_tx))
+            .spawn(move || accept_loop(listener, accept_shared, accept_tx))
             .map_err(ServeError::Thread)?;
         Ok(Server {
             local,
+            shared,
             hub_tx,
             hub: Some(hub),
         })
@@ -148,10 +151,17 @@ impl Server {
         ShutdownHandle(self.hub_tx.clone())
     }
 
-    /// Waits until the robot thread has stopped the head and ended (after a shutdown).
+    /// Waits until the robot thread has stopped the head and ended (after a shutdown), then
+    /// up to a second for the connections to send their last messages and close.
     pub fn wait(mut self) {
         if let Some(h) = self.hub.take() {
             let _ = h.join();
+        }
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(1);
+        while self.shared.connections.load(Ordering::SeqCst) > 0
+            && std::time::Instant::now() < deadline
+        {
+            std::thread::sleep(std::time::Duration::from_millis(10));
         }
     }
 }

@@ -1,0 +1,393 @@
+//! `headcal serve --robot sim` as a real process, talked to over real sockets.
+
+mod common;
+
+use common::{BIN, Bridge, SECS, joints, temp_dir};
+use serde_json::json;
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::process::Command;
+use std::time::Duration;
+
+/// A plain HTTP GET: (status, headers+body text).
+fn http_get(addr: &str, path: &str) -> (u16, String, Vec<u8>) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut buf = Vec::new();
+    s.read_to_end(&mut buf).unwrap();
+    let split = buf.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    let head = String::from_utf8_lossy(&buf[..split]).to_string();
+    let status = head[9..12].parse().unwrap();
+    (status, head, buf[split + 4..].to_vec())
+}
+
+#[test]
+fn hello_version_check_and_static_files() {
+    let web = temp_dir("web");
+    std::fs::write(
+        web.join("index.html"),
+        "<!doctype html><title>headcal</title>",
+    )
+    .unwrap();
+    std::fs::create_dir_all(web.join("web/pkg")).unwrap();
+    std::fs::write(web.join("web/pkg/headcal_web_bg.wasm"), b"\0asm\x01\0\0\0").unwrap();
+    std::fs::write(web.join("Cargo.toml"), "secret").unwrap();
+    let bridge = Bridge::start(&["--web", web.to_str().unwrap()]);
+
+    let (status, head, body) = http_get(&bridge.addr, "/?token=x");
+    assert_eq!(status, 200);
+    assert!(head.contains("text/html"), "{head}");
+    assert!(String::from_utf8_lossy(&body).contains("headcal"));
+    let (status, head, _) = http_get(&bridge.addr, "/pkg/headcal_web_bg.wasm");
+    assert_eq!(status, 200);
+    assert!(head.contains("Content-Type: application/wasm"), "{head}");
+    let (status, _, _) = http_get(&bridge.addr, "/web/pkg/headcal_web_bg.wasm");
+    assert_eq!(status, 200);
+    for path in [
+        "/Cargo.toml",
+        "/web/pkg/../../Cargo.toml",
+        "/nothing.js",
+        "/data/x.jsonl",
+    ] {
+        let (status, _, body) = http_get(&bridge.addr, path);
+        assert_eq!(status, 404, "{path}");
+        assert!(String::from_utf8_lossy(&body).contains("not found"));
+    }
+
+    let mut ws = bridge.connect();
+    let r = ws.request(json!({"type":"ping"}));
+    assert_eq!(r["code"], "no_hello", "{r}");
+    ws.send(json!({"type":"hello","version":2,"client":"t","role":"observe"}));
+    let r = ws.expect(SECS(5), "version error", |v| v["type"] == "error");
+    assert_eq!(r["code"], "unsupported_version");
+    let hello = ws.hello("observe", None);
+    assert_eq!(hello["type"], "hello");
+    assert_eq!(hello["version"], 1);
+    assert_eq!(hello["role"], "observe");
+    assert_eq!(hello["robot"]["link"], "sim");
+    assert_eq!(hello["robot"]["imu_rate_hz"], 100.0);
+    assert!(hello["session"].as_str().is_some_and(|s| !s.is_empty()));
+    assert!(hello["limits"]["watchdog_s"].as_f64().unwrap() > 0.0);
+    let caps: Vec<&str> = hello["capabilities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c.as_str())
+        .collect();
+    assert!(
+        caps.contains(&"imu") && caps.contains(&"record"),
+        "{caps:?}"
+    );
+    ws.send(json!({"type":"hello","version":1,"client":"t","role":"observe"}));
+    let r = ws.expect(SECS(5), "second hello refused", |v| v["type"] == "error");
+    assert_eq!(r["code"], "no_hello");
+    assert!(ws.alive());
+}
+
+#[test]
+fn full_calibration_over_the_protocol_matches_the_truth() {
+    let bridge = Bridge::start(&["--time-scale", "10", "--sim-seed", "7"]);
+    // An observer watches the whole run: it must see the motion but may not command.
+    let mut observer = bridge.observer();
+    let r =
+        observer.request(json!({"type":"subscribe","streams":[{"stream":"motion","rate_hz":20}]}));
+    assert_eq!(r["type"], "ack");
+    let out = Command::new(BIN)
+        .args([
+            "calibrate",
+            "--connect",
+            &bridge.url(),
+            "--token",
+            &bridge.token,
+        ])
+        .args(["--method", "designed", "--samples", "10", "--json"])
+        .output()
+        .expect("run headcal calibrate");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "calibrate failed: {stderr}");
+    assert!(stderr.contains("pose  1"), "progress on stderr: {stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report on stdout");
+    let report = &v["report"];
+    assert_eq!(report["verdict"]["status"], "converged", "{report}");
+    let found = joints(&report["offsets"]);
+    let sigma = joints(&report["sigma"]);
+    let truth = bridge.truth_offsets();
+    for i in 0..3 {
+        // Four sigma, plus the encoder tick the estimator does not model.
+        let tol = 4.0 * sigma[i] + 0.0015;
+        assert!(
+            (found[i] - truth[i]).abs() <= tol,
+            "joint {i}: found {} truth {} sigma {}",
+            found[i],
+            truth[i],
+            sigma[i]
+        );
+    }
+    let seen = observer.expect(SECS(5), "motion stream", |m| m["type"] == "motion");
+    assert!(seen["encoders"].is_object());
+
+    // The session was recorded, and replaying it re-estimates the same offsets.
+    let recs = bridge.recordings();
+    assert_eq!(recs.len(), 1, "{recs:?}");
+    let text = std::fs::read_to_string(&recs[0]).unwrap();
+    assert!(text.lines().next().unwrap().contains("\"kind\":\"start\""));
+    assert!(text.contains("\"kind\":\"samples\"") && text.contains("\"type\":\"report\""));
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(&recs[0])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let again = joints(&r["reestimate"]["estimate"]["offsets"]);
+    for i in 0..3 {
+        assert!(
+            (again[i] - found[i]).abs() <= 0.1 * sigma[i],
+            "replay {again:?} vs {found:?}"
+        );
+    }
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(&recs[0])
+        .args(["--method", "designed", "--samples", "10", "--json"])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(r["stopped_early"].is_null(), "{r}");
+    assert_eq!(joints(&r["report"]["offsets"]), found);
+}
+
+#[test]
+fn a_second_client_is_an_observer_until_control_is_free() {
+    let bridge = Bridge::start(&["--time-scale", "10"]);
+    let mut first = bridge.controller();
+    let mut second = bridge.connect();
+    let hello = second.hello("control", Some(&bridge.token));
+    assert_eq!(hello["role"], "observe");
+    let e = second.expect(SECS(5), "control_taken", |v| v["type"] == "error");
+    assert_eq!(e["code"], "control_taken");
+    let r = second.request(json!({"type":"move","target":{"tilt":0.1,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["code"], "not_controller");
+    let r = second.request(json!({"type":"subscribe","streams":[{"stream":"imu","rate_hz":100}]}));
+    assert_eq!(r["type"], "ack");
+    let imu = second.expect(SECS(5), "imu stream", |v| v["type"] == "imu");
+    assert_eq!(imu["observation"]["imu"]["kind"], "orientation");
+    let r = second.request(json!({"type":"request_control","token":bridge.token}));
+    assert_eq!(r["code"], "control_taken");
+    assert!(first.alive());
+    drop(first);
+    second.expect(SECS(5), "control_free", |v| {
+        v["type"] == "status" && v["state"] == "control_free"
+    });
+    let r = second.request(json!({"type":"request_control","token":"wrong-token"}));
+    assert_eq!(r["code"], "unauthorized");
+    let r = second.request(json!({"type":"request_control","token":bridge.token}));
+    assert_eq!(r["type"], "role");
+    assert_eq!(r["role"], "control");
+    let r = second.request(json!({"type":"sample","count":3}));
+    assert_eq!(r["type"], "samples", "{r}");
+    assert_eq!(r["samples"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn a_wrong_token_and_a_foreign_origin_are_refused() {
+    let bridge = Bridge::start(&[]);
+    let mut ws = bridge.connect();
+    let r = ws.hello("control", Some("not-the-token"));
+    assert_eq!(r["type"], "error");
+    assert_eq!(r["code"], "unauthorized");
+    let r = ws.hello("control", None);
+    assert_eq!(r["code"], "unauthorized");
+    // Still usable: an observer needs no token.
+    let r = ws.hello("observe", None);
+    assert_eq!(r["type"], "hello");
+    let r = ws.request(json!({"type":"stop"}));
+    assert_eq!(r["code"], "not_controller");
+
+    match bridge.connect_with(Some("http://evil.example")) {
+        Err(tungstenite::Error::Http(resp)) => assert_eq!(resp.status(), 403),
+        Err(e) => panic!("expected HTTP 403, got {e}"),
+        Ok(_) => panic!("a foreign Origin was let in"),
+    }
+    let port = bridge.addr.rsplit(':').next().unwrap();
+    assert!(
+        bridge
+            .connect_with(Some(&format!("http://evil.example:{port}")))
+            .is_err()
+    );
+    let own = format!("http://{}", bridge.addr);
+    let mut ws = bridge
+        .connect_with(Some(&own))
+        .expect("own origin is let in");
+    assert_eq!(ws.hello("control", Some(&bridge.token))["role"], "control");
+}
+
+#[test]
+fn a_controller_that_disconnects_mid_move_stops_the_head() {
+    let bridge = Bridge::start(&["--time-scale", "2"]);
+    let mut observer = bridge.observer();
+    let mut ctl = bridge.controller();
+    // 1 rad at 0.5 rad/s: 2 s of robot time, 1 s of wall time.
+    let r = ctl.request(json!({"type":"move","target":{"tilt":1.0,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["type"], "ack", "{r}");
+    std::thread::sleep(Duration::from_millis(200));
+    drop(ctl);
+    let stopped = observer.expect(SECS(5), "stopped", |v| v["type"] == "stopped");
+    let s = observer.expect(SECS(5), "watchdog status", |v| {
+        v["type"] == "status" && v["state"] == "watchdog"
+    });
+    assert!(
+        s["message"].as_str().unwrap().contains("disconnected"),
+        "{s}"
+    );
+    let tilt = joints(&stopped["encoders"])[0];
+    assert!(tilt > 0.05 && tilt < 0.8, "stopped at tilt {tilt}");
+    std::thread::sleep(Duration::from_millis(500));
+    let r =
+        observer.request(json!({"type":"subscribe","streams":[{"stream":"motion","rate_hz":50}]}));
+    assert_eq!(r["type"], "ack");
+    let m = observer.expect(SECS(5), "motion at rest", |v| {
+        v["type"] == "motion" && v["moving"] == false
+    });
+    assert!(joints(&m["encoders"])[0] < 0.8, "{m}");
+}
+
+#[test]
+fn a_silent_controller_mid_move_trips_the_watchdog() {
+    let bridge = Bridge::start(&["--watchdog", "0.3"]);
+    let mut ctl = bridge.controller();
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.8,"pan":0.0}}));
+    assert_eq!(r["type"], "ack");
+    // Say nothing: the bridge stops the head after 0.3 s and the move ends short.
+    let s = ctl.expect(SECS(5), "watchdog", |v| {
+        v["type"] == "status" && v["state"] == "watchdog"
+    });
+    assert!(s["message"].as_str().unwrap().contains("silent"), "{s}");
+    let done = ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
+    assert_eq!(done["reached"], false);
+    assert!(joints(&done["encoders"])[1] < 0.5, "{done}");
+    // A controller that pings keeps its move going to the end.
+    let id = ctl.id();
+    ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.0,"swing":0.3,"pan":0.0}}));
+    let done = loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let pid = ctl.id();
+        ctl.send(json!({"type":"ping","id":pid}));
+        if let Some(v) = ctl.recv(Duration::from_millis(10))
+            && v["type"] == "move_done"
+        {
+            break v;
+        }
+        if let Some(v) = ctl.recv(Duration::from_millis(10))
+            && v["type"] == "move_done"
+        {
+            break v;
+        }
+    };
+    assert_eq!(done["reached"], true, "{done}");
+}
+
+#[test]
+fn injected_faults_are_reported() {
+    let bridge = Bridge::start(&["--time-scale", "10", "--allow-faults"]);
+    let mut ctl = bridge.controller();
+    let r = ctl.request(json!({"type":"inject","fault":{"kind":"imu_stall","seconds":5.0}}));
+    assert_eq!(r["type"], "ack", "{r}");
+    let id = ctl.id();
+    ctl.send(json!({"type":"sample","id":id,"count":5}));
+    let s = ctl.expect(SECS(5), "imu_stalled", |v| {
+        v["type"] == "status" && v["state"] == "imu_stalled"
+    });
+    assert!(
+        s["message"].as_str().unwrap().contains("sampling paused"),
+        "{s}"
+    );
+    ctl.expect(SECS(5), "imu_ok", |v| {
+        v["type"] == "status" && v["state"] == "imu_ok"
+    });
+    let r = ctl.reply(id);
+    assert_eq!(
+        r["type"], "samples",
+        "sampling resumes after the stall: {r}"
+    );
+
+    let r = ctl.request(json!({"type":"inject","fault":{"kind":"stop_short","fraction":0.5}}));
+    assert_eq!(r["type"], "ack");
+    let id = ctl.id();
+    ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.4,"swing":0.0,"pan":0.0}}));
+    let done = ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
+    assert_eq!(done["reached"], false);
+    assert!((joints(&done["encoders"])[0] - 0.2).abs() < 0.01, "{done}");
+
+    let r = ctl.request(json!({"type":"inject","fault":{"kind":"link_drop"}}));
+    assert_eq!(r["type"], "ack");
+    ctl.expect(SECS(5), "link_lost", |v| {
+        v["type"] == "status" && v["state"] == "link_lost"
+    });
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.1,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["code"], "robot_error");
+    assert!(ctl.alive());
+
+    let plain = Bridge::start(&[]);
+    let mut ctl = plain.controller();
+    let r = ctl.request(json!({"type":"inject","fault":{"kind":"link_drop"}}));
+    assert_eq!(r["code"], "unsupported");
+}
+
+#[test]
+fn moves_past_a_limit_are_refused() {
+    let bridge = Bridge::start(&["--time-scale", "10"]);
+    let mut ctl = bridge.controller();
+    for target in [
+        json!({"tilt":1.5,"swing":0.0,"pan":0.0}),
+        json!({"tilt":0.0,"swing":-1.01,"pan":0.0}),
+        json!({"tilt":0.0,"swing":0.0,"pan":1e308}),
+    ] {
+        let r = ctl.request(json!({"type":"move","target":target}));
+        assert_eq!(r["type"], "error", "{r}");
+        assert_eq!(r["code"], "limit_exceeded", "{r}");
+    }
+    let r = ctl.request(json!({"type":"apply_zero","offsets":{"tilt":10.0,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["code"], "limit_exceeded");
+    // Inside the limits it moves; a second move while moving is busy.
+    let id = ctl.id();
+    ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.5,"swing":0.0,"pan":0.0}}));
+    assert_eq!(ctl.reply(id)["type"], "ack");
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["code"], "busy");
+    let done = ctl.expect(SECS(5), "move_done", |v| {
+        v["type"] == "move_done" && v["id"] == id
+    });
+    assert_eq!(done["reached"], true);
+    // apply_zero shifts the frame: the limits move with it.
+    let r = ctl.request(json!({"type":"apply_zero","offsets":{"tilt":0.5,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["type"], "zero_applied");
+    let r = ctl.request(json!({"type":"move","target":{"tilt":1.4,"swing":0.0,"pan":0.0}}));
+    assert_eq!(
+        r["type"], "ack",
+        "1.4 is inside [-0.5, 1.5] after the zero: {r}"
+    );
+}
+
+#[test]
+fn ctrl_c_stops_the_head_and_exits_cleanly() {
+    let mut bridge = Bridge::start(&[]);
+    let mut observer = bridge.observer();
+    let mut ctl = bridge.controller();
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.8,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["type"], "ack");
+    std::thread::sleep(Duration::from_millis(200));
+    let status = bridge.interrupt();
+    assert!(status.success(), "{status:?}");
+    let s = observer.expect(SECS(5), "shutdown", |v| {
+        v["type"] == "status" && v["state"] == "shutdown"
+    });
+    assert!(s["message"].as_str().unwrap().contains("stopped"));
+    let lines = bridge.lines.lock().unwrap().join("\n");
+    assert!(lines.contains("stopped; the head is at rest"), "{lines}");
+}
