@@ -47,6 +47,9 @@ pub struct Session {
     pub zero: Joints,
 }
 
+/// Called with a `status` message's state and text.
+pub type StatusHook = Box<dyn FnMut(&str, &str)>;
+
 /// One connection to a bridge.
 pub struct BridgeClient {
     ws: WebSocket<TcpStream>,
@@ -55,7 +58,7 @@ pub struct BridgeClient {
     /// Messages received while waiting for something else, oldest first.
     pending: VecDeque<ServerMessage>,
     /// Called with every `status` (stalls, watchdog) while waiting.
-    pub on_status: Option<Box<dyn FnMut(&str, &str)>>,
+    pub on_status: Option<StatusHook>,
 }
 
 impl BridgeClient {

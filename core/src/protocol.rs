@@ -243,6 +243,10 @@ pub enum ErrorCode {
 /// Messages from the bridge to a client.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "messages are built, serialised and dropped one at a time; boxing the hello would only complicate every client's patterns"
+)]
 pub enum ServerMessage {
     Hello {
         version: u32,
