@@ -2,6 +2,7 @@
 //! Exit codes: 0 success, 1 runtime failure, 2 bad arguments (clap), 3 calibration did not
 //! converge.
 
+mod bench;
 mod calibrate;
 mod experiment;
 mod format;
@@ -29,6 +30,8 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Re-run an estimator on a recorded session.
     Replay(replay::ReplayArgs),
+    /// Measure a running bridge: command latency and IMU streaming to many clients.
+    Bench(bench::BenchArgs),
 }
 
 /// A count that must be at least 1 (clap reports a bad value with exit code 2).
@@ -46,5 +49,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Experiment(a) => experiment::run(a),
         Command::Replay(a) => replay::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }

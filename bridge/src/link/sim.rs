@@ -13,7 +13,8 @@ use std::sync::{Arc, Mutex};
 /// Pending faults, shared between the link and whoever injects them.
 #[derive(Debug, Default)]
 struct Faults {
-    /// No IMU samples before this robot time.
+    /// No IMU samples in `[imu_stall_from, imu_stall_until)` (robot time).
+    imu_stall_from: f64,
     imu_stall_until: f64,
     /// The next move stops after this fraction of its way.
     stop_short: Option<f64>,
@@ -158,12 +159,13 @@ impl HeadLink for SimLink {
     }
 
     fn poll(&mut self, now: f64) -> Result<(), LinkError> {
-        let (stall_until, dropped) = {
+        let ((stall_from, stall_until), dropped) = {
             let mut f = self.faults.0.lock().unwrap_or_else(|p| p.into_inner());
             if let Some(s) = f.stall_request.take() {
+                f.imu_stall_from = now;
                 f.imu_stall_until = now + s;
             }
-            (f.imu_stall_until, f.link_dropped)
+            ((f.imu_stall_from, f.imu_stall_until), f.link_dropped)
         };
         if dropped {
             return Err(LinkError::Disconnected("simulated link drop".into()));
@@ -179,7 +181,7 @@ impl HeadLink for SimLink {
         while self.next_sample <= now {
             let t = self.next_sample;
             self.next_sample += self.period;
-            if t < stall_until {
+            if (stall_from..stall_until).contains(&t) {
                 continue;
             }
             self.place_at(t);
@@ -290,8 +292,14 @@ mod tests {
         l.take_imu();
         f.inject(Fault::ImuStall { seconds: 0.5 }).unwrap();
         l.poll(0.4).unwrap();
+        let before = l.take_imu().len();
+        assert!(
+            (39..=40).contains(&before),
+            "samples before the stall are kept: {before}"
+        );
+        l.poll(0.8).unwrap();
         assert!(l.take_imu().is_empty());
-        l.poll(0.6).unwrap();
+        l.poll(1.0).unwrap();
         assert!(!l.take_imu().is_empty());
         f.inject(Fault::StopShort { fraction: 0.5 }).unwrap();
         l.start_move(Joints::new(0.4, 0.0, 0.0), Joints::splat(1.0))
