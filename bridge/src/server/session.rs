@@ -182,17 +182,12 @@ impl Session<'_> {
             Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => return Next::Go,
         };
         let limits = &self.shared.options.limits;
+        // Size first (a huge frame is not even looked into), then the rate, then the JSON.
         if text.len() > limits.max_message_bytes {
-            Self::error(
-                ws,
-                None,
-                ErrorCode::TooLarge,
-                format!(
-                    "message of {} bytes is over the limit of {} bytes",
-                    text.len(),
-                    limits.max_message_bytes
-                ),
-            );
+            let r = parse_frame(&text, limits.max_message_bytes).err();
+            if let Some(r) = r {
+                Self::error(ws, r.id, r.code, r.message);
+            }
             return Next::Go;
         }
         if !self.limiter.allow(Instant::now()) {
@@ -207,15 +202,10 @@ impl Session<'_> {
             );
             return Next::Go;
         }
-        let parsed: ClientMessage = match serde_json::from_str(&text) {
+        let parsed = match parse_frame(&text, limits.max_message_bytes) {
             Ok(m) => m,
-            Err(e) => {
-                Self::error(
-                    ws,
-                    request_id(&text),
-                    ErrorCode::BadMessage,
-                    format!("not a valid message: {e}"),
-                );
+            Err(r) => {
+                Self::error(ws, r.id, r.code, r.message);
                 return Next::Go;
             }
         };
@@ -305,10 +295,85 @@ impl Session<'_> {
     }
 }
 
+/// Why a text frame was not taken, as the error reply will say.
+#[derive(Debug)]
+struct Refusal {
+    id: Option<u64>,
+    code: ErrorCode,
+    message: String,
+}
+
+/// A text frame as a client message, or the error to answer it with. Never panics, whatever
+/// the text (the property test below feeds it arbitrary strings).
+fn parse_frame(text: &str, max_bytes: usize) -> Result<ClientMessage, Refusal> {
+    if text.len() > max_bytes {
+        return Err(Refusal {
+            id: None,
+            code: ErrorCode::TooLarge,
+            message: format!(
+                "message of {} bytes is over the limit of {max_bytes} bytes",
+                text.len()
+            ),
+        });
+    }
+    serde_json::from_str(text).map_err(|e| Refusal {
+        id: request_id(text),
+        code: ErrorCode::BadMessage,
+        message: format!("not a valid message: {e}"),
+    })
+}
+
 /// The `id` of a message that did not parse as a whole, when it has a readable one.
 fn request_id(text: &str) -> Option<u64> {
     serde_json::from_str::<serde_json::Value>(text)
         .ok()?
         .get("id")?
         .as_u64()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn any_text_parses_or_is_refused_with_a_code(text in "\\PC{0,200}") {
+            match parse_frame(&text, 64) {
+                Ok(m) => prop_assert!(serde_json::to_string(&m).is_ok()),
+                Err(r) => prop_assert!(matches!(r.code, ErrorCode::BadMessage | ErrorCode::TooLarge)),
+            }
+        }
+
+        #[test]
+        fn truncated_messages_are_bad_and_keep_their_id_when_readable(cut in 1usize..60, id in 0u64..1000) {
+            let full = format!(r#"{{"type":"move","id":{id},"target":{{"tilt":0.1,"swing":0.2,"pan":0.3}}}}"#);
+            let cut = cut.min(full.len() - 1);
+            let r = parse_frame(&full[..cut], 1 << 16).expect_err("a cut message is not valid");
+            prop_assert_eq!(r.code, ErrorCode::BadMessage);
+            prop_assert!(r.id.is_none() || r.id == Some(id));
+        }
+
+        #[test]
+        fn wrong_types_in_known_messages_are_bad(v in prop_oneof![
+            Just("null".to_string()), Just("\"x\"".to_string()), Just("[]".to_string()),
+            Just("-1".to_string()), Just("1e999".to_string()), Just("1.5".to_string()),
+            any::<i64>().prop_filter("negative", |n| *n < 0).prop_map(|n| n.to_string()),
+        ]) {
+            for t in [
+                format!(r#"{{"type":"sample","id":1,"count":{v}}}"#),
+                format!(r#"{{"type":"ping","id":{v}}}"#),
+                format!(r#"{{"type":"move","id":1,"target":{{"tilt":{v},"swing":0,"pan":0}}}}"#),
+            ] {
+                let r = parse_frame(&t, 1 << 16);
+                prop_assert!(r.is_err(), "{} parsed", t);
+            }
+        }
+    }
+
+    #[test]
+    fn oversized_frames_are_too_large() {
+        let r = parse_frame(&"x".repeat(100), 64).unwrap_err();
+        assert_eq!(r.code, ErrorCode::TooLarge);
+    }
 }
