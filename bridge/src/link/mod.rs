@@ -1,4 +1,3 @@
-#![allow(dead_code)] // Used by `serve`, which the bridge work is building.
 //! Robot links: one trait over the IMU and the neck motors, with a simulated backend and real
 //! robots behind it. A link is polled from one robot thread; it never blocks for long.
 
@@ -7,6 +6,10 @@ use headcal_core::{Joints, Observation};
 
 /// A link failure. Each says what happened on the robot side.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[allow(
+    dead_code,
+    reason = "the simulator never times out; real links (YARP) do"
+)]
 pub enum LinkError {
     /// The robot (or a port of it) is gone: connection refused, reset or closed.
     #[error("robot link lost: {0}")]
@@ -44,3 +47,5 @@ pub trait HeadLink: Send {
     /// Stops all motion now.
     fn stop(&mut self) -> Result<(), LinkError>;
 }
+
+pub mod sim;
