@@ -577,6 +577,24 @@ impl App {
                 self.imu.push(now, observation);
             }
             RobotInput::Encoders(e) => self.encoders = e,
+            RobotInput::Role { controller } => {
+                if let Connection::Connected { session, .. } = &self.connection {
+                    self.connection = Connection::Connected {
+                        session: session.clone(),
+                        controller,
+                    };
+                }
+                if !controller {
+                    if self.is_busy() {
+                        self.fail_run(now, "control was taken by another client".into());
+                    }
+                    self.say(
+                        now,
+                        Level::Warn,
+                        "observing only: another client controls the robot",
+                    );
+                }
+            }
             RobotInput::Stopped { encoders, reason } => {
                 self.encoders = encoders;
                 if self.is_busy() {
@@ -584,6 +602,10 @@ impl App {
                 }
             }
             RobotInput::ZeroApplied { offsets } => {
+                // From now on encoders read true angles, limits included.
+                let shift = offsets - self.zero_applied.unwrap_or(Joints::ZERO);
+                self.config.limits.min = self.config.limits.min + shift;
+                self.config.limits.max = self.config.limits.max + shift;
                 self.zero_applied = Some(offsets);
                 self.say(now, Level::Info, "zero applied on the robot");
             }
@@ -670,6 +692,16 @@ impl App {
             Some(Verify::Moving { .. } | Verify::Sampling { .. })
         ) {
             self.verify = None;
+        }
+    }
+
+    /// What to add to the encoders to draw the true angles: nothing once the zero is
+    /// applied (the encoders then read true angles), else the newest estimate.
+    pub fn view_offset(&self) -> Joints {
+        if self.zero_applied.is_some() {
+            Joints::ZERO
+        } else {
+            self.estimate().unwrap_or(Joints::ZERO)
         }
     }
 

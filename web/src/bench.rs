@@ -9,7 +9,11 @@ pub fn calibrations(n: usize) -> usize {
     let mut its = 0;
     for seed in 0..n as u64 {
         let sim = SimConfig::random(seed + 1, 30f64.to_radians());
-        let config = MethodConfig { samples_per_pose: 10, limits: sim.limits, ..MethodConfig::default() };
+        let config = MethodConfig {
+            samples_per_pose: 10,
+            limits: sim.limits,
+            ..MethodConfig::default()
+        };
         let mut head = SimulatedHead::new(sim);
         let mut c = Calibration::new(Method::Designed, config);
         its += sim::run(&mut c, &mut head).iterations;

@@ -51,6 +51,11 @@ impl Protocol {
         ]
     }
 
+    /// Keeps the bridge's watchdog fed while the head moves (it stops a silent controller).
+    pub fn ping(&mut self) -> ClientMessage {
+        ClientMessage::Ping { id: self.id() }
+    }
+
     pub fn encode(&mut self, request: &RobotRequest) -> ClientMessage {
         let id = self.id();
         match *request {
@@ -72,6 +77,9 @@ impl Protocol {
             } => RobotInput::Connected {
                 session,
                 robot: Some(robot),
+                controller: role == Role::Control,
+            },
+            ServerMessage::Role { role, .. } => RobotInput::Role {
                 controller: role == Role::Control,
             },
             ServerMessage::Ack { .. } | ServerMessage::Pong { .. } => return None,

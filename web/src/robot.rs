@@ -46,6 +46,10 @@ pub enum RobotInput {
         observation: Observation,
     },
     Encoders(Joints),
+    /// Control was granted (true) or lost to another client (false).
+    Role {
+        controller: bool,
+    },
     Stopped {
         encoders: Joints,
         reason: String,
@@ -75,6 +79,8 @@ pub struct OfflineRobot {
     sampling: Option<(usize, f64, Vec<Observation>)>,
     last_stream: f64,
     out: VecDeque<RobotInput>,
+    /// Set by `ApplyZero`: encoders read raw + zero, as the bridge does.
+    zero: Joints,
     /// Joint speed (rad/s); faster than a real neck so the demo does not drag.
     pub speed: f64,
     pub settle: f64,
@@ -90,6 +96,7 @@ impl OfflineRobot {
             sampling: None,
             last_stream: f64::NEG_INFINITY,
             out: VecDeque::new(),
+            zero: Joints::ZERO,
             speed: 1.2,
             settle: 0.15,
             sample_period: 0.01,
@@ -109,8 +116,12 @@ impl OfflineRobot {
         self.motion.is_some()
     }
 
-    /// Where the encoders are now, mid-move included.
+    /// Where the encoders are now, mid-move included (in the applied zero's frame).
     pub fn encoders(&self, now: f64) -> Joints {
+        self.raw_encoders(now) + self.zero
+    }
+
+    fn raw_encoders(&self, now: f64) -> Joints {
         match self.motion {
             Some(m) => {
                 let k = ((now - m.start) / m.duration.max(1e-9)).clamp(0.0, 1.0);
@@ -124,7 +135,8 @@ impl OfflineRobot {
     pub fn handle(&mut self, now: f64, request: RobotRequest) {
         match request {
             RobotRequest::Move { target } => {
-                let from = self.encoders(now);
+                let target = target - self.zero;
+                let from = self.raw_encoders(now);
                 if let Err(e) = self.head.config().limits.check(target) {
                     self.out.push_back(RobotInput::Error {
                         message: format!("move refused: {e}"),
@@ -143,16 +155,17 @@ impl OfflineRobot {
                 self.sampling = Some((count, now, Vec::with_capacity(count)));
             }
             RobotRequest::Stop => {
-                let here = self.encoders(now);
+                let here = self.raw_encoders(now);
                 self.head.set_encoders(here);
                 self.motion = None;
                 self.sampling = None;
                 self.out.push_back(RobotInput::Stopped {
-                    encoders: here,
+                    encoders: here + self.zero,
                     reason: "stop requested".into(),
                 });
             }
             RobotRequest::ApplyZero { offsets } => {
+                self.zero = offsets;
                 self.out.push_back(RobotInput::ZeroApplied { offsets });
             }
         }
@@ -161,20 +174,20 @@ impl OfflineRobot {
     /// Advances to `now`; returns what the robot reports.
     pub fn tick(&mut self, now: f64) -> Vec<RobotInput> {
         if let Some(m) = self.motion {
-            let here = self.encoders(now);
+            let here = self.raw_encoders(now);
             self.head.set_encoders(here);
             if now >= m.start + m.duration {
                 self.motion = None;
                 let reached = self.head.move_to(m.to).unwrap_or(here);
                 self.out.push_back(RobotInput::MoveDone {
-                    encoders: reached,
+                    encoders: reached + self.zero,
                     reached: true,
                 });
             }
         }
         if let Some((count, mut due, mut got)) = self.sampling.take() {
             while got.len() < count && due <= now {
-                got.push(self.head.sample());
+                got.push(self.sample());
                 due += self.sample_period;
             }
             if got.len() >= count {
@@ -185,12 +198,19 @@ impl OfflineRobot {
         }
         if now - self.last_stream >= self.stream_period {
             self.last_stream = now;
+            let observation = self.sample();
             self.out.push_back(RobotInput::Imu {
                 time: now,
-                observation: self.head.sample(),
+                observation,
             });
         }
         self.out.drain(..).collect()
+    }
+
+    fn sample(&mut self) -> Observation {
+        let mut o = self.head.sample();
+        o.encoders = o.encoders + self.zero;
+        o
     }
 }
 

@@ -46,7 +46,9 @@ pub fn install_panic_hook() {
 }
 
 fn perf_now() -> f64 {
-    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.now())
 }
 
 /// Frame timing, for `stats()` and docs/benchmarks.md.
@@ -68,7 +70,8 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 fn p95(v: &[f64]) -> Option<f64> {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
-    s.get(((s.len() as f64 * 0.95) as usize).min(s.len().saturating_sub(1))).copied()
+    s.get(((s.len() as f64 * 0.95) as usize).min(s.len().saturating_sub(1)))
+        .copied()
 }
 
 struct Inner {
@@ -111,7 +114,10 @@ impl Console {
     #[wasm_bindgen(constructor)]
     pub fn new() -> Console {
         install_panic_hook();
-        Console { inner: Rc::default(), raf: Rc::default() }
+        Console {
+            inner: Rc::default(),
+            raf: Rc::default(),
+        }
     }
 
     /// Builds the page in `root_id` without the frame loop or the 3D view (tests drive
@@ -121,13 +127,31 @@ impl Console {
         let params = web_sys::window()
             .and_then(|w| w.location().search().ok())
             .and_then(|s| web_sys::UrlSearchParams::new_with_str(&s).ok());
-        let get = |k: &str| params.as_ref().and_then(|p| p.get(k)).filter(|v| !v.is_empty());
+        let get = |k: &str| {
+            params
+                .as_ref()
+                .and_then(|p| p.get(k))
+                .filter(|v| !v.is_empty())
+        };
         let token = get("token");
         let location = web_sys::window().map(|w| w.location());
         let url = get("ws").unwrap_or_else(|| {
-            let proto = location.as_ref().and_then(|l| l.protocol().ok()).unwrap_or_default();
-            let host = location.as_ref().and_then(|l| l.host().ok()).unwrap_or_default();
-            crate::live::default_url(&proto, if host.is_empty() { "127.0.0.1:8080" } else { &host })
+            let proto = location
+                .as_ref()
+                .and_then(|l| l.protocol().ok())
+                .unwrap_or_default();
+            let host = location
+                .as_ref()
+                .and_then(|l| l.host().ok())
+                .unwrap_or_default();
+            crate::live::default_url(
+                &proto,
+                if host.is_empty() {
+                    "127.0.0.1:8080"
+                } else {
+                    &host
+                },
+            )
         });
         dom.set_input("url-in", &url);
         if let Some(t) = &token {
@@ -139,7 +163,15 @@ impl Console {
             app.method = m;
         }
         view::fill_methods(&dom, app.method);
-        app.say(0.0, Level::Info, if live { "live mode: connect to the bridge" } else { "offline demo: start the simulated head" });
+        app.say(
+            0.0,
+            Level::Info,
+            if live {
+                "live mode: connect to the bridge"
+            } else {
+                "offline demo: start the simulated head"
+            },
+        );
         *self.inner.borrow_mut() = Some(Inner {
             app,
             dom,
@@ -186,7 +218,9 @@ impl Console {
                     }
                     Err(e) => {
                         inner.backend = "unavailable".into();
-                        inner.app.say(0.0, Level::Error, format!("3D view unavailable: {e}"));
+                        inner
+                            .app
+                            .say(0.0, Level::Error, format!("3D view unavailable: {e}"));
                     }
                 }
             }
@@ -206,7 +240,8 @@ impl Console {
             };
             if alive {
                 if let Some(cb) = raf.borrow().as_ref() {
-                    let _ = web_sys::window().map(|w| w.request_animation_frame(cb.as_ref().unchecked_ref()));
+                    let _ = web_sys::window()
+                        .map(|w| w.request_animation_frame(cb.as_ref().unchecked_ref()));
                 }
             }
         }));
@@ -243,7 +278,9 @@ impl Console {
     /// The state a test or a script may check, as JSON.
     pub fn state(&self) -> String {
         let g = self.inner.borrow();
-        let Some(i) = g.as_ref() else { return "null".into() };
+        let Some(i) = g.as_ref() else {
+            return "null".into();
+        };
         let a = &i.app;
         serde_json::json!({
             "mode": format!("{:?}", a.mode).to_lowercase(),
@@ -265,7 +302,9 @@ impl Console {
     /// Frame timing so far, as JSON (docs/benchmarks.md).
     pub fn stats(&self) -> String {
         let g = self.inner.borrow();
-        let Some(i) = g.as_ref() else { return "null".into() };
+        let Some(i) = g.as_ref() else {
+            return "null".into();
+        };
         let s = &i.stats;
         let iv: Vec<f64> = s.intervals.iter().copied().collect();
         serde_json::json!({
@@ -355,7 +394,12 @@ impl Inner {
             }
             _ => {
                 while let Some(r) = self.app.poll_request() {
-                    self.app.handle(now, RobotInput::Error { message: format!("no robot connected: {r:?} not sent") });
+                    self.app.handle(
+                        now,
+                        RobotInput::Error {
+                            message: format!("no robot connected: {r:?} not sent"),
+                        },
+                    );
                 }
             }
         }
@@ -369,23 +413,38 @@ impl Inner {
             Some(r) if self.app.mode == Mode::Offline => r.encoders(now),
             _ => self.app.encoders,
         };
-        let k = if self.app.mode == Mode::Offline { 1.0 } else { 1.0 - (-dt * 14.0).exp() };
+        let k = if self.app.mode == Mode::Offline {
+            1.0
+        } else {
+            1.0 - (-dt * 14.0).exp()
+        };
         self.shown_encoders = self.shown_encoders + (target - self.shown_encoders) * k;
-        self.shown_angles = self.shown_encoders + self.app.estimate().unwrap_or(Joints::ZERO);
+        self.shown_angles = self.shown_encoders + self.app.view_offset();
         if let Some(obs) = &self.app.imu.last {
             let u = obs.imu.up();
             let a = 1.0 - (-dt * 6.0).exp();
             let prev = self.up.unwrap_or([u.x, u.y, u.z]);
-            self.up = Some([prev[0] + (u.x - prev[0]) * a, prev[1] + (u.y - prev[1]) * a, prev[2] + (u.z - prev[2]) * a]);
+            self.up = Some([
+                prev[0] + (u.x - prev[0]) * a,
+                prev[1] + (u.y - prev[1]) * a,
+                prev[2] + (u.z - prev[2]) * a,
+            ]);
         }
-        let Some(r) = self.renderer.as_mut() else { return };
+        let Some(r) = self.renderer.as_mut() else {
+            return;
+        };
         let (w, h) = self.dom.canvas_pixels();
         if self.dom.canvas.width() != w || self.dom.canvas.height() != h {
             self.dom.canvas.set_width(w);
             self.dom.canvas.set_height(h);
         }
         r.resize(w, h);
-        let scene = HeadScene { head: self.app.config.head, angles: self.shown_angles, up_in_sensor: self.up, ghost: true };
+        let scene = HeadScene {
+            head: self.app.config.head,
+            angles: self.shown_angles,
+            up_in_sensor: self.up,
+            ghost: true,
+        };
         match r.render(&scene, &self.camera) {
             Ok(()) => {
                 if self.stats.first_frame_ms.is_none() {
@@ -403,7 +462,11 @@ impl Inner {
     fn ui(&mut self, now: f64, e: UiEvent) {
         match e {
             UiEvent::Action(a) => self.action(now, &a),
-            UiEvent::Field { name, value, checked } => self.field(now, &name, &value, checked),
+            UiEvent::Field {
+                name,
+                value,
+                checked,
+            } => self.field(now, &name, &value, checked),
             UiEvent::Orbit { dx, dy } => self.camera.orbit(dx, dy),
             UiEvent::Zoom { delta } => self.camera.zoom(delta),
         }
@@ -425,7 +488,11 @@ impl Inner {
             }
             "mode-offline" | "mode-live" => {
                 if !refuse_busy(app) {
-                    let mode = if a == "mode-live" { Mode::Live } else { Mode::Offline };
+                    let mode = if a == "mode-live" {
+                        Mode::Live
+                    } else {
+                        Mode::Offline
+                    };
                     if mode != app.mode {
                         if let Some(mut l) = self.live.take() {
                             l.disconnect(now, app);
@@ -486,7 +553,13 @@ impl Inner {
             "dl-json" | "dl-config" | "copy" => self.export(now, a),
             "basin-start" => {
                 let half = self.basin_range_deg.to_radians();
-                self.basin = Some(BasinJob::new(app.method, self.basin_n, half, self.basin_trials, self.seed));
+                self.basin = Some(BasinJob::new(
+                    app.method,
+                    self.basin_n,
+                    half,
+                    self.basin_trials,
+                    self.seed,
+                ));
                 self.basin_running = true;
                 Ok(())
             }
@@ -536,9 +609,16 @@ impl Inner {
             "dl-json" => download("headcal-report.json", "application/json", &json)?,
             "dl-config" => download("headcal-neck.ini", "text/plain", &snippet)?,
             _ => {
-                let clip = web_sys::window().ok_or("no window")?.navigator().clipboard();
+                let clip = web_sys::window()
+                    .ok_or("no window")?
+                    .navigator()
+                    .clipboard();
                 let _ = clip.write_text(&snippet);
-                self.app.say(now, Level::Info, "configuration snippet copied to the clipboard");
+                self.app.say(
+                    now,
+                    Level::Info,
+                    "configuration snippet copied to the clipboard",
+                );
             }
         }
         self.app.exported = true;
@@ -554,8 +634,14 @@ fn download(name: &str, mime: &str, text: &str) -> Result<(), String> {
     opts.set_type(mime);
     let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts).map_err(err)?;
     let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
-    let doc = web_sys::window().and_then(|w| w.document()).ok_or("no document")?;
-    let a: web_sys::HtmlAnchorElement = doc.create_element("a").map_err(err)?.dyn_into().map_err(|_| "not an anchor")?;
+    let doc = web_sys::window()
+        .and_then(|w| w.document())
+        .ok_or("no document")?;
+    let a: web_sys::HtmlAnchorElement = doc
+        .create_element("a")
+        .map_err(err)?
+        .dyn_into()
+        .map_err(|_| "not an anchor")?;
     a.set_href(&url);
     a.set_download(name);
     a.click();

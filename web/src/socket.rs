@@ -39,21 +39,43 @@ impl Socket {
             handlers.push(c);
         };
         let q = inbox.clone();
-        on("open", Box::new(move |_| q.borrow_mut().push_back(SocketEvent::Open)));
+        on(
+            "open",
+            Box::new(move |_| q.borrow_mut().push_back(SocketEvent::Open)),
+        );
         let q = inbox.clone();
-        on("message", Box::new(move |e| {
-            if let Some(text) = e.dyn_ref::<MessageEvent>().and_then(|m| m.data().as_string()) {
-                q.borrow_mut().push_back(SocketEvent::Message(text));
-            }
-        }));
+        on(
+            "message",
+            Box::new(move |e| {
+                if let Some(text) = e
+                    .dyn_ref::<MessageEvent>()
+                    .and_then(|m| m.data().as_string())
+                {
+                    q.borrow_mut().push_back(SocketEvent::Message(text));
+                }
+            }),
+        );
         let q = inbox.clone();
-        on("close", Box::new(move |e| {
-            let (code, reason) = e.dyn_ref::<CloseEvent>().map_or((0, String::new()), |c| (c.code(), c.reason()));
-            q.borrow_mut().push_back(SocketEvent::Closed { code, reason });
-        }));
+        on(
+            "close",
+            Box::new(move |e| {
+                let (code, reason) = e
+                    .dyn_ref::<CloseEvent>()
+                    .map_or((0, String::new()), |c| (c.code(), c.reason()));
+                q.borrow_mut()
+                    .push_back(SocketEvent::Closed { code, reason });
+            }),
+        );
         let q = inbox.clone();
-        on("error", Box::new(move |_| q.borrow_mut().push_back(SocketEvent::Error)));
-        Ok(Socket { ws, inbox, _handlers: handlers })
+        on(
+            "error",
+            Box::new(move |_| q.borrow_mut().push_back(SocketEvent::Error)),
+        );
+        Ok(Socket {
+            ws,
+            inbox,
+            _handlers: handlers,
+        })
     }
 
     fn is_open(&self) -> bool {
@@ -77,6 +99,7 @@ pub struct LiveLink {
     /// A refusal that retrying cannot fix (bad token, wrong protocol version).
     fatal: Option<String>,
     was_connected: bool,
+    last_ping: f64,
 }
 
 impl LiveLink {
@@ -89,6 +112,7 @@ impl LiveLink {
             retry_at: None,
             fatal: None,
             was_connected: false,
+            last_ping: 0.0,
         }
     }
 
@@ -98,7 +122,9 @@ impl LiveLink {
         match Socket::open(&self.url) {
             Ok(s) => {
                 self.socket = Some(s);
-                app.connection = Connection::Connecting { attempt: self.backoff.attempt };
+                app.connection = Connection::Connecting {
+                    attempt: self.backoff.attempt,
+                };
             }
             Err(e) => {
                 app.say(now, Level::Error, e.clone());
@@ -111,7 +137,12 @@ impl LiveLink {
         self.socket = None;
         self.retry_at = None;
         if self.was_connected {
-            app.handle(now, RobotInput::Disconnected { reason: "disconnected by the user".into() });
+            app.handle(
+                now,
+                RobotInput::Disconnected {
+                    reason: "disconnected by the user".into(),
+                },
+            );
         }
         self.was_connected = false;
         app.connection = Connection::Disconnected;
@@ -123,10 +154,20 @@ impl LiveLink {
         match self.socket.as_ref().filter(|s| s.is_open()) {
             Some(s) => {
                 if let Err(e) = s.ws.send_with_str(&text) {
-                    app.handle(now, RobotInput::Error { message: format!("send failed: {e:?}") });
+                    app.handle(
+                        now,
+                        RobotInput::Error {
+                            message: format!("send failed: {e:?}"),
+                        },
+                    );
                 }
             }
-            None => app.handle(now, RobotInput::Error { message: format!("not connected: {request:?} was not sent") }),
+            None => app.handle(
+                now,
+                RobotInput::Error {
+                    message: format!("not connected: {request:?} was not sent"),
+                },
+            ),
         }
     }
 
@@ -140,7 +181,8 @@ impl LiveLink {
                 SocketEvent::Open => {
                     for m in self.protocol.opening() {
                         if let Some(s) = &self.socket {
-                            let _ = s.ws.send_with_str(&serde_json::to_string(&m).unwrap_or_default());
+                            let _ =
+                                s.ws.send_with_str(&serde_json::to_string(&m).unwrap_or_default());
                         }
                     }
                 }
@@ -151,9 +193,18 @@ impl LiveLink {
                 SocketEvent::Error => {}
                 SocketEvent::Closed { code, reason } => {
                     self.socket = None;
-                    let why = if reason.is_empty() { format!("closed (code {code})") } else { format!("{reason} (code {code})") };
+                    let why = if reason.is_empty() {
+                        format!("closed (code {code})")
+                    } else {
+                        format!("{reason} (code {code})")
+                    };
                     if self.was_connected {
-                        app.handle(now, RobotInput::Disconnected { reason: why.clone() });
+                        app.handle(
+                            now,
+                            RobotInput::Disconnected {
+                                reason: why.clone(),
+                            },
+                        );
                     }
                     self.was_connected = false;
                     if let Some(f) = self.fatal.clone() {
@@ -162,10 +213,27 @@ impl LiveLink {
                         let attempt = self.backoff.attempt;
                         let at = now + self.backoff.next_delay();
                         self.retry_at = Some(at);
-                        let reason = if code == 1006 { "bridge unreachable".to_string() } else { why };
-                        app.connection = Connection::Reconnecting { attempt, retry_at: at, reason };
+                        let reason = if code == 1006 {
+                            "bridge unreachable".to_string()
+                        } else {
+                            why
+                        };
+                        app.connection = Connection::Reconnecting {
+                            attempt,
+                            retry_at: at,
+                            reason,
+                        };
                     }
                 }
+            }
+        }
+        // The bridge stops a head whose controller is silent for a second: keep talking.
+        if self.was_connected && now - self.last_ping > 0.3 {
+            self.last_ping = now;
+            let ping = self.protocol.ping();
+            if let Some(s) = self.socket.as_ref().filter(|s| s.is_open()) {
+                let _ =
+                    s.ws.send_with_str(&serde_json::to_string(&ping).unwrap_or_default());
             }
         }
         if self.retry_at.is_some_and(|t| now >= t) {
@@ -174,7 +242,12 @@ impl LiveLink {
     }
 
     fn message(&mut self, now: f64, msg: ServerMessage, app: &mut App) {
-        if let ServerMessage::Error { code: ErrorCode::Unauthorized | ErrorCode::UnsupportedVersion, message, .. } = &msg {
+        if let ServerMessage::Error {
+            code: ErrorCode::Unauthorized | ErrorCode::UnsupportedVersion,
+            message,
+            ..
+        } = &msg
+        {
             self.fatal = Some(format!("refused by the bridge: {message}"));
         }
         if matches!(msg, ServerMessage::Hello { .. }) {

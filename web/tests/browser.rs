@@ -18,7 +18,11 @@ fn doc() -> web_sys::Document {
 }
 
 fn click(id: &str) {
-    let el: web_sys::HtmlElement = doc().get_element_by_id(id).unwrap_or_else(|| panic!("#{id}")).dyn_into().unwrap();
+    let el: web_sys::HtmlElement = doc()
+        .get_element_by_id(id)
+        .unwrap_or_else(|| panic!("#{id}"))
+        .dyn_into()
+        .unwrap();
     el.click();
 }
 
@@ -28,11 +32,15 @@ fn tick_box(id: &str) {
     // A real change event bubbles to the console's delegated listener.
     let init = web_sys::EventInit::new();
     init.set_bubbles(true);
-    el.dispatch_event(&web_sys::Event::new_with_event_init_dict("change", &init).unwrap()).unwrap();
+    el.dispatch_event(&web_sys::Event::new_with_event_init_dict("change", &init).unwrap())
+        .unwrap();
 }
 
 fn disabled(id: &str) -> bool {
-    doc().get_element_by_id(id).unwrap().has_attribute("disabled")
+    doc()
+        .get_element_by_id(id)
+        .unwrap()
+        .has_attribute("disabled")
 }
 
 fn state(c: &Console) -> Value {
@@ -69,15 +77,51 @@ fn builds_the_console_page() {
     c.mount("t-dom").unwrap();
     c.frame(16.0);
     let d = doc();
-    assert_eq!(d.query_selector_all("#steps li").unwrap().length(), 8, "eight workflow steps");
-    assert_eq!(d.query_selector_all("#method option").unwrap().length(), 4, "four methods");
-    for id in ["stop", "step", "run", "pause", "abort", "verify", "apply", "dl-json", "copy", "view", "conn", "basin-start"] {
+    assert_eq!(
+        d.query_selector_all("#steps li").unwrap().length(),
+        8,
+        "eight workflow steps"
+    );
+    assert_eq!(
+        d.query_selector_all("#method option").unwrap().length(),
+        4,
+        "four methods"
+    );
+    for id in [
+        "stop",
+        "step",
+        "run",
+        "pause",
+        "abort",
+        "verify",
+        "apply",
+        "dl-json",
+        "copy",
+        "view",
+        "conn",
+        "basin-start",
+    ] {
         assert!(d.get_element_by_id(id).is_some(), "#{id} exists");
     }
     assert!(!disabled("stop"), "STOP is always available");
-    assert!(disabled("run") && disabled("step"), "nothing moves before the checks pass");
-    assert!(d.get_element_by_id("run").unwrap().get_attribute("title").unwrap().contains("not connected"));
-    assert_eq!(d.get_element_by_id("conn").unwrap().get_attribute("data-state").unwrap(), "disconnected");
+    assert!(
+        disabled("run") && disabled("step"),
+        "nothing moves before the checks pass"
+    );
+    assert!(
+        d.get_element_by_id("run")
+            .unwrap()
+            .get_attribute("title")
+            .unwrap()
+            .contains("not connected")
+    );
+    assert_eq!(
+        d.get_element_by_id("conn")
+            .unwrap()
+            .get_attribute("data-state")
+            .unwrap(),
+        "disconnected"
+    );
     c.destroy();
 }
 
@@ -91,7 +135,13 @@ fn offline_connect_step_then_abort() {
     let s = run_frames(&c, &mut t, 3.0, |s| s["connected"] == true);
     assert_eq!(s["mode"], "offline");
     // Connected and still, but the workspace is not confirmed: still blocked.
-    run_frames(&c, &mut t, 3.0, |_| doc().get_element_by_id("steps").unwrap().inner_html().contains("live and still"));
+    run_frames(&c, &mut t, 3.0, |_| {
+        doc()
+            .get_element_by_id("steps")
+            .unwrap()
+            .inner_html()
+            .contains("live and still")
+    });
     assert!(disabled("run"));
     tick_box("ws-clear");
     tick_box("limits-ok");
@@ -102,8 +152,18 @@ fn offline_connect_step_then_abort() {
     assert_eq!(s["iterations"], 1);
     assert!(s["truth"].is_null(), "truth hidden mid-run");
     click("step");
-    run_frames(&c, &mut t, 20.0, |s| s["iterations"] == 2 && s["run"] == "paused");
-    assert!(doc().get_element_by_id("table3").unwrap().inner_html().matches("<tr>").count() >= 3);
+    run_frames(&c, &mut t, 20.0, |s| {
+        s["iterations"] == 2 && s["run"] == "paused"
+    });
+    assert!(
+        doc()
+            .get_element_by_id("table3")
+            .unwrap()
+            .inner_html()
+            .matches("<tr>")
+            .count()
+            >= 3
+    );
     click("run");
     run_frames(&c, &mut t, 20.0, |s| s["robot_moving"] == true);
     click("abort");
@@ -120,18 +180,31 @@ async fn an_unreachable_bridge_is_shown_and_retried() {
     c.mount("t-live").unwrap();
     click("mode-live");
     c.frame(0.0);
-    let url: web_sys::HtmlInputElement = doc().get_element_by_id("url-in").unwrap().dyn_into().unwrap();
+    let url: web_sys::HtmlInputElement = doc()
+        .get_element_by_id("url-in")
+        .unwrap()
+        .dyn_into()
+        .unwrap();
     url.set_value("ws://127.0.0.1:59999/ws");
     click("connect");
     c.frame(1.0);
-    assert!(state(&c)["connection"].as_str().unwrap().contains("connecting"));
+    assert!(
+        state(&c)["connection"]
+            .as_str()
+            .unwrap()
+            .contains("connecting")
+    );
     let mut reconnecting = false;
     for _ in 0..300 {
         headcal_web::render::sleep_ms(20).await;
         c.frame(web_sys::window().unwrap().performance().unwrap().now());
         let pill = doc().get_element_by_id("conn").unwrap();
         if pill.get_attribute("data-state").as_deref() == Some("reconnecting") {
-            assert!(pill.text_content().unwrap().contains("unreachable"), "{:?}", pill.text_content());
+            assert!(
+                pill.text_content().unwrap().contains("unreachable"),
+                "{:?}",
+                pill.text_content()
+            );
             reconnecting = true;
             break;
         }
@@ -140,7 +213,14 @@ async fn an_unreachable_bridge_is_shown_and_retried() {
     assert!(disabled("run"));
     click("disconnect");
     c.frame(web_sys::window().unwrap().performance().unwrap().now());
-    assert_eq!(doc().get_element_by_id("conn").unwrap().get_attribute("data-state").unwrap(), "disconnected");
+    assert_eq!(
+        doc()
+            .get_element_by_id("conn")
+            .unwrap()
+            .get_attribute("data-state")
+            .unwrap(),
+        "disconnected"
+    );
     c.destroy();
 }
 
@@ -152,11 +232,25 @@ fn refusals_are_logged_not_silent() {
     click("verify");
     c.frame(16.0);
     // A disabled button does nothing; the title says why.
-    assert!(doc().get_element_by_id("verify").unwrap().get_attribute("title").unwrap().contains("run a calibration first"));
+    assert!(
+        doc()
+            .get_element_by_id("verify")
+            .unwrap()
+            .get_attribute("title")
+            .unwrap()
+            .contains("run a calibration first")
+    );
     click("stop");
     c.frame(32.0);
-    let log = doc().get_element_by_id("log").unwrap().text_content().unwrap();
-    assert!(log.contains("STOP sent") && log.contains("no robot connected"), "{log}");
+    let log = doc()
+        .get_element_by_id("log")
+        .unwrap()
+        .text_content()
+        .unwrap();
+    assert!(
+        log.contains("STOP sent") && log.contains("no robot connected"),
+        "{log}"
+    );
     assert!(!Console::has_panicked());
     c.destroy();
 }
@@ -165,36 +259,57 @@ const W: u32 = 256;
 const H: u32 = 192;
 
 async fn render_head(backend: Backend) -> (String, Vec<u8>, (f64, f64)) {
-    let canvas: web_sys::HtmlCanvasElement = doc().create_element("canvas").unwrap().dyn_into().unwrap();
+    let canvas: web_sys::HtmlCanvasElement =
+        doc().create_element("canvas").unwrap().dyn_into().unwrap();
     canvas.set_width(W);
     canvas.set_height(H);
     doc().body().unwrap().append_child(&canvas).unwrap();
-    let mut r = Renderer::new(canvas.clone(), backend, false).await.expect("a renderer");
+    let mut r = Renderer::new(canvas.clone(), backend, false)
+        .await
+        .expect("a renderer");
     let pose = Joints::new(0.35, -0.25, 0.6);
-    let scene = HeadScene { up_in_sensor: Some([0.1, 0.2, 0.97]), ..HeadScene::at(pose) };
+    let scene = HeadScene {
+        up_in_sensor: Some([0.1, 0.2, 0.97]),
+        ..HeadScene::at(pose)
+    };
     let cam = Camera::default();
-    let px = r.render_to_pixels(&scene, &cam, W, H).await.expect("pixels");
+    let px = r
+        .render_to_pixels(&scene, &cam, W, H)
+        .await
+        .expect("pixels");
     canvas.remove();
-    let at = cam.project(head_center_world(&HeadModel::icub(), pose), W, H).unwrap();
+    let at = cam
+        .project(head_center_world(&HeadModel::icub(), pose), W, H)
+        .unwrap();
     (r.backend_name.clone(), px, at)
 }
 
 fn pixel(px: &[u8], x: f64, y: f64) -> [f64; 3] {
     let i = ((y as u32).min(H - 1) * W + (x as u32).min(W - 1)) as usize * 4;
-    [px[i] as f64 / 255.0, px[i + 1] as f64 / 255.0, px[i + 2] as f64 / 255.0]
+    [
+        px[i] as f64 / 255.0,
+        px[i + 1] as f64 / 255.0,
+        px[i + 2] as f64 / 255.0,
+    ]
 }
 
 fn check_pixels(px: &[u8], at: (f64, f64)) {
     assert_eq!(px.len(), (W * H * 4) as usize);
     // The head's centre shows the head's orange (shaded, so compare hue, not value).
     let c = pixel(px, at.0, at.1);
-    assert!(c[0] > 0.35 && c[0] > c[1] * 1.2 && c[1] > c[2] * 1.5, "head colour at {at:?}: {c:?}");
+    assert!(
+        c[0] > 0.35 && c[0] > c[1] * 1.2 && c[1] > c[2] * 1.5,
+        "head colour at {at:?}: {c:?}"
+    );
     // The corners are background.
     let bg = palette::BACKGROUND;
     for (x, y) in [(1.0, 1.0), (W as f64 - 2.0, 1.0)] {
         let p = pixel(px, x, y);
         for k in 0..3 {
-            assert!((p[k] - bg[k]).abs() < 0.03, "background at ({x},{y}): {p:?}");
+            assert!(
+                (p[k] - bg[k]).abs() < 0.03,
+                "background at ({x},{y}): {p:?}"
+            );
         }
     }
     // Background elsewhere: most of the frame is background, the head a good part of it.
@@ -205,7 +320,10 @@ fn check_pixels(px: &[u8], at: (f64, f64)) {
             r > 90.0 && r > g * 1.2 && g > b * 1.5
         })
         .count();
-    assert!(head > total / 100 && head < total / 3, "head pixels: {head} of {total}");
+    assert!(
+        head > total / 100 && head < total / 3,
+        "head pixels: {head} of {total}"
+    );
 }
 
 #[wasm_bindgen_test]

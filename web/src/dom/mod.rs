@@ -19,9 +19,18 @@ const TEMPLATE: &str = include_str!("template.html");
 #[derive(Clone, Debug, PartialEq)]
 pub enum UiEvent {
     Action(String),
-    Field { name: String, value: String, checked: bool },
-    Orbit { dx: f64, dy: f64 },
-    Zoom { delta: f64 },
+    Field {
+        name: String,
+        value: String,
+        checked: bool,
+    },
+    Orbit {
+        dx: f64,
+        dy: f64,
+    },
+    Zoom {
+        delta: f64,
+    },
 }
 
 pub type Events = Rc<RefCell<VecDeque<UiEvent>>>;
@@ -60,7 +69,9 @@ impl Dom {
             let style = doc.create_element("style")?;
             style.set_id("hc-style");
             style.set_text_content(Some(STYLE));
-            doc.query_selector("head")?.ok_or("no head")?.append_child(&style)?;
+            doc.query_selector("head")?
+                .ok_or("no head")?
+                .append_child(&style)?;
         }
         root.set_inner_html(TEMPLATE);
         root.class_list().add_1("hc-root")?;
@@ -73,7 +84,9 @@ impl Dom {
 
         let q = events.clone();
         let on_click = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
-            let Some(t) = e.target().and_then(|t| t.dyn_into::<Element>().ok()) else { return };
+            let Some(t) = e.target().and_then(|t| t.dyn_into::<Element>().ok()) else {
+                return;
+            };
             if let Ok(Some(b)) = t.closest("[data-action]") {
                 let disabled = b.has_attribute("disabled");
                 if let (Some(a), false) = (b.get_attribute("data-action"), disabled) {
@@ -87,8 +100,12 @@ impl Dom {
         for kind in ["change", "input"] {
             let q = events.clone();
             let on_change = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
-                let Some(t) = e.target().and_then(|t| t.dyn_into::<Element>().ok()) else { return };
-                let Some(name) = t.get_attribute("data-field") else { return };
+                let Some(t) = e.target().and_then(|t| t.dyn_into::<Element>().ok()) else {
+                    return;
+                };
+                let Some(name) = t.get_attribute("data-field") else {
+                    return;
+                };
                 let (value, checked) = if let Some(i) = t.dyn_ref::<HtmlInputElement>() {
                     (i.value(), i.checked())
                 } else if let Some(s) = t.dyn_ref::<web_sys::HtmlSelectElement>() {
@@ -96,7 +113,11 @@ impl Dom {
                 } else {
                     return;
                 };
-                q.borrow_mut().push_back(UiEvent::Field { name, value, checked });
+                q.borrow_mut().push_back(UiEvent::Field {
+                    name,
+                    value,
+                    checked,
+                });
             });
             root.add_event_listener_with_callback(kind, on_change.as_ref().unchecked_ref())?;
             listeners.push(on_change);
@@ -115,11 +136,16 @@ impl Dom {
         listeners.push(down);
         let (d, q) = (drag.clone(), events.clone());
         let moved = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
-            let Some(p) = e.dyn_ref::<web_sys::PointerEvent>() else { return };
+            let Some(p) = e.dyn_ref::<web_sys::PointerEvent>() else {
+                return;
+            };
             let mut g = d.borrow_mut();
             if let Some((x, y)) = *g {
                 let (nx, ny) = (p.client_x() as f64, p.client_y() as f64);
-                q.borrow_mut().push_back(UiEvent::Orbit { dx: nx - x, dy: ny - y });
+                q.borrow_mut().push_back(UiEvent::Orbit {
+                    dx: nx - x,
+                    dy: ny - y,
+                });
                 *g = Some((nx, ny));
             }
         });
@@ -133,7 +159,8 @@ impl Dom {
         let wheel = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
             if let Some(w) = e.dyn_ref::<web_sys::WheelEvent>() {
                 e.prevent_default();
-                q.borrow_mut().push_back(UiEvent::Zoom { delta: w.delta_y() });
+                q.borrow_mut()
+                    .push_back(UiEvent::Zoom { delta: w.delta_y() });
             }
         });
         let opts = web_sys::AddEventListenerOptions::new();
@@ -216,7 +243,9 @@ impl Dom {
     pub fn show(&self, id: &str, shown: bool) {
         if self.changed(format!("{id}#shown"), if shown { "1" } else { "0" }) {
             if let Some(e) = self.el(id).and_then(|e| e.dyn_into::<HtmlElement>().ok()) {
-                let _ = e.style().set_property("display", if shown { "" } else { "none" });
+                let _ = e
+                    .style()
+                    .set_property("display", if shown { "" } else { "none" });
             }
         }
     }
@@ -229,14 +258,19 @@ impl Dom {
     }
 
     pub fn set_input(&self, id: &str, value: &str) {
-        if let Some(i) = self.el(id).and_then(|e| e.dyn_into::<HtmlInputElement>().ok()) {
+        if let Some(i) = self
+            .el(id)
+            .and_then(|e| e.dyn_into::<HtmlInputElement>().ok())
+        {
             i.set_value(value);
         }
     }
 
     /// The canvas's size in device pixels: CSS size times the device-pixel ratio.
     pub fn canvas_pixels(&self) -> (u32, u32) {
-        let dpr = web_sys::window().map_or(1.0, |w| w.device_pixel_ratio()).clamp(1.0, 3.0);
+        let dpr = web_sys::window()
+            .map_or(1.0, |w| w.device_pixel_ratio())
+            .clamp(1.0, 3.0);
         let w = (self.canvas.client_width() as f64 * dpr).round().max(1.0) as u32;
         let h = (self.canvas.client_height() as f64 * dpr).round().max(1.0) as u32;
         (w.min(4096), h.min(4096))
@@ -249,5 +283,8 @@ impl Dom {
 
 /// Escapes text for `inner_html`.
 pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }

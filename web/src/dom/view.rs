@@ -21,7 +21,12 @@ pub fn fill_methods(dom: &Dom, current: Method) {
     let mut html = String::new();
     for m in Method::ALL {
         let sel = if m == current { " selected" } else { "" };
-        let _ = write!(html, "<option value=\"{}\"{sel}>{}</option>", m.name(), label(m));
+        let _ = write!(
+            html,
+            "<option value=\"{}\"{sel}>{}</option>",
+            m.name(),
+            label(m)
+        );
     }
     dom.set_html("method", &html);
 }
@@ -43,31 +48,57 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.show("setup-live", live);
 
     let conn_class = match &app.connection {
-        Connection::Connected { controller: true, .. } => "hc-pill ok",
-        Connection::Connected { .. } | Connection::Connecting { .. } | Connection::Reconnecting { .. } => "hc-pill warn",
+        Connection::Connected {
+            controller: true, ..
+        } => "hc-pill ok",
+        Connection::Connected { .. }
+        | Connection::Connecting { .. }
+        | Connection::Reconnecting { .. } => "hc-pill warn",
         Connection::Failed { .. } => "hc-pill bad",
         Connection::Disconnected => "hc-pill",
     };
     let mut conn = app.connection.label();
-    if let Connection::Reconnecting { retry_at, attempt, .. } = &app.connection {
-        let _ = write!(conn, " in {:.0} s (attempt {})", (retry_at - now).max(0.0).ceil(), attempt + 1);
+    if let Connection::Reconnecting {
+        retry_at, attempt, ..
+    } = &app.connection
+    {
+        let _ = write!(
+            conn,
+            " in {:.0} s (attempt {})",
+            (retry_at - now).max(0.0).ceil(),
+            attempt + 1
+        );
     }
     dom.set_class("conn", conn_class);
     dom.set_text("conn", &conn);
     dom.set_attr("conn", "title", &conn);
-    dom.set_attr("conn", "data-state", match &app.connection {
-        Connection::Disconnected => "disconnected",
-        Connection::Connecting { .. } => "connecting",
-        Connection::Connected { .. } => "connected",
-        Connection::Reconnecting { .. } => "reconnecting",
-        Connection::Failed { .. } => "failed",
-    });
+    dom.set_attr(
+        "conn",
+        "data-state",
+        match &app.connection {
+            Connection::Disconnected => "disconnected",
+            Connection::Connecting { .. } => "connecting",
+            Connection::Connected { .. } => "connected",
+            Connection::Reconnecting { .. } => "reconnecting",
+            Connection::Failed { .. } => "failed",
+        },
+    );
     dom.set_text("backend", &format!("3D: {}", info.backend));
 
     let connected = app.connection.is_connected();
-    dom.enable("sim-start", (app.is_busy()).then_some("a run is in progress"));
-    dom.enable("connect", (connected || matches!(app.connection, Connection::Connecting { .. })).then_some("already connected"));
-    dom.enable("disconnect", (matches!(app.connection, Connection::Disconnected)).then_some("not connected"));
+    dom.enable(
+        "sim-start",
+        (app.is_busy()).then_some("a run is in progress"),
+    );
+    dom.enable(
+        "connect",
+        (connected || matches!(app.connection, Connection::Connecting { .. }))
+            .then_some("already connected"),
+    );
+    dom.enable(
+        "disconnect",
+        (matches!(app.connection, Connection::Disconnected)).then_some("not connected"),
+    );
 
     // Workflow.
     let mut html = String::new();
@@ -78,38 +109,86 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
             StepState::Pending => "pending",
             StepState::Failed => "failed",
         };
-        let mark = if s.state == StepState::Done { "✓".to_string() } else { s.number.to_string() };
-        let _ = write!(html, "<li class=\"{class}\" data-step=\"{}\"><span class=\"n\">{mark}</span><div><div class=\"t\">{}</div><div class=\"d\">{}</div></div></li>", s.number, esc(s.title), esc(&s.detail));
+        let mark = if s.state == StepState::Done {
+            "✓".to_string()
+        } else {
+            s.number.to_string()
+        };
+        let _ = write!(
+            html,
+            "<li class=\"{class}\" data-step=\"{}\"><span class=\"n\">{mark}</span><div><div class=\"t\">{}</div><div class=\"d\">{}</div></div></li>",
+            s.number,
+            esc(s.title),
+            esc(&s.detail)
+        );
     }
     dom.set_html("steps", &html);
     let l = app.config.limits;
-    dom.set_text("limits", &format!(
-        "limits (encoder): tilt [{:.1}, {:.1}]° · swing [{:.1}, {:.1}]° · pan [{:.1}, {:.1}]°",
-        l.min.tilt.to_degrees(), l.max.tilt.to_degrees(), l.min.swing.to_degrees(), l.max.swing.to_degrees(), l.min.pan.to_degrees(), l.max.pan.to_degrees()
-    ));
+    dom.set_text(
+        "limits",
+        &format!(
+            "limits (encoder): tilt [{:.1}, {:.1}]° · swing [{:.1}, {:.1}]° · pan [{:.1}, {:.1}]°",
+            l.min.tilt.to_degrees(),
+            l.max.tilt.to_degrees(),
+            l.min.swing.to_degrees(),
+            l.max.swing.to_degrees(),
+            l.min.pan.to_degrees(),
+            l.max.pan.to_degrees()
+        ),
+    );
 
     // Controls: Step/Run need the checks, Pause a run, Abort anything under way.
     let blocked = app.motion_blocked(now);
     let idle = matches!(app.run, RunState::Idle | RunState::Finished);
     let start_block = if idle { blocked.as_deref() } else { None };
-    dom.enable("step", start_block.or((app.run == RunState::Stepping).then_some("stepping…")));
-    dom.enable("run", start_block.or((app.run == RunState::Running).then_some("running…")));
-    dom.enable("pause", (!matches!(app.run, RunState::Running | RunState::Stepping)).then_some("nothing running"));
-    dom.enable("abort", (!app.is_calibrating()).then_some("no calibration under way"));
+    dom.enable(
+        "step",
+        start_block.or((app.run == RunState::Stepping).then_some("stepping…")),
+    );
+    dom.enable(
+        "run",
+        start_block.or((app.run == RunState::Running).then_some("running…")),
+    );
+    dom.enable(
+        "pause",
+        (!matches!(app.run, RunState::Running | RunState::Stepping)).then_some("nothing running"),
+    );
+    dom.enable(
+        "abort",
+        (!app.is_calibrating()).then_some("no calibration under way"),
+    );
     dom.enable("method", (!idle).then_some("a calibration is under way"));
-    dom.enable("samples-in", (!idle).then_some("a calibration is under way"));
+    dom.enable(
+        "samples-in",
+        (!idle).then_some("a calibration is under way"),
+    );
     dom.set_text("method-desc", app.method.description());
     dom.set_attr("view", "data-run", &format!("{:?}", app.run).to_lowercase());
 
     // Verdict.
     let (vclass, vtext) = match (&app.report, app.last_iteration()) {
-        (Some(r), _) => (verdict_class(&r.verdict), crate::app::verdict_text(&r.verdict)),
-        (None, Some(it)) => ("hc-verdict warn", format!("iteration {} · {}", it.iteration, crate::app::verdict_text(&it.verdict))),
-        (None, None) => ("hc-verdict", match (&blocked, app.run) {
-            (Some(why), _) => format!("Waiting: {why}."),
-            (None, RunState::Idle) => "Ready: press Run, or Step for one iteration at a time.".into(),
-            _ => "Starting…".into(),
-        }),
+        (Some(r), _) => (
+            verdict_class(&r.verdict),
+            crate::app::verdict_text(&r.verdict),
+        ),
+        (None, Some(it)) => (
+            "hc-verdict warn",
+            format!(
+                "iteration {} · {}",
+                it.iteration,
+                crate::app::verdict_text(&it.verdict)
+            ),
+        ),
+        (None, None) => (
+            "hc-verdict",
+            match (&blocked, app.run) {
+                (Some(why), _) => format!("Waiting: {why}."),
+                (None, RunState::Idle) => {
+                    "Ready: press Run, or Step for one iteration at a time.".into()
+                }
+                _ => "Starting…".into(),
+            },
+        ),
     };
     dom.set_class("verdict", vclass);
     dom.set_text("verdict", &vtext);
@@ -123,10 +202,18 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     ));
 
     // Plots and Table III: only when the iteration count changes.
-    let version = format!("{}:{}:{}", app.iterations.len(), app.report.is_some(), app.started_at.unwrap_or(-1.0));
+    let version = format!(
+        "{}:{}:{}",
+        app.iterations.len(),
+        app.report.is_some(),
+        app.started_at.unwrap_or(-1.0)
+    );
     if dom.changed("iterations#version".into(), &version) {
         dom.set_html("chart-joints", &plots::joints_chart(&app.iterations));
-        dom.set_html("chart-residual", &plots::residual_chart(&app.iterations, app.config.noise_floor()));
+        dom.set_html(
+            "chart-residual",
+            &plots::residual_chart(&app.iterations, app.config.noise_floor()),
+        );
         dom.set_html("table3", &table3(app));
     }
 
@@ -148,17 +235,36 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 }
 
 fn table3(app: &App) -> String {
-    let mut h = String::from("<thead><tr><th>it</th><th>tilt°</th><th>swing°</th><th>pan°</th><th>r31</th><th>r32</th><th>r13</th><th>r23</th><th>r33</th><th>|residual|</th><th>moves</th><th>verdict</th></tr></thead><tbody>");
+    let mut h = String::from(
+        "<thead><tr><th>it</th><th>tilt°</th><th>swing°</th><th>pan°</th><th>r31</th><th>r32</th><th>r13</th><th>r23</th><th>r33</th><th>|residual|</th><th>moves</th><th>verdict</th></tr></thead><tbody>",
+    );
     for it in app.iterations.iter().rev() {
         let e = it.encoders.to_degrees();
         let x = &it.entries;
         let v = match &it.verdict {
             Verdict::Running { .. } => "<span class=\"hint\">running</span>".to_string(),
             Verdict::Converged { .. } => "<span class=\"ok\">converged</span>".to_string(),
-            other => format!("<span class=\"bad\">{}</span>", esc(&crate::app::verdict_text(other))),
+            other => format!(
+                "<span class=\"bad\">{}</span>",
+                esc(&crate::app::verdict_text(other))
+            ),
         };
-        let _ = write!(h, "<tr><td>{}</td><td>{:+.2}</td><td>{:+.2}</td><td>{:+.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td title=\"{}\">{v}</td></tr>",
-            it.iteration, e.tilt, e.swing, e.pan, opt(Some(x.r31), 4), opt(Some(x.r32), 4), opt(x.r13, 4), opt(x.r23, 4), opt(Some(x.r33), 4), it.residual_norm, it.moves, esc(it.verdict.reason()));
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{:+.2}</td><td>{:+.2}</td><td>{:+.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td title=\"{}\">{v}</td></tr>",
+            it.iteration,
+            e.tilt,
+            e.swing,
+            e.pan,
+            opt(Some(x.r31), 4),
+            opt(Some(x.r32), 4),
+            opt(x.r13, 4),
+            opt(x.r23, 4),
+            opt(Some(x.r33), 4),
+            it.residual_norm,
+            it.moves,
+            esc(it.verdict.reason())
+        );
     }
     if app.iterations.is_empty() {
         h.push_str("<tr><td colspan=\"12\" class=\"hint\" style=\"text-align:left\">No iterations yet.</td></tr>");
@@ -170,9 +276,12 @@ fn table3(app: &App) -> String {
 fn results(dom: &Dom, app: &App, now: f64) {
     let report = app.report.as_ref();
     let est = app.estimate();
-    let sigma = report.and_then(|r| r.sigma).or_else(|| app.last_iteration().and_then(|i| i.sigma));
+    let sigma = report
+        .and_then(|r| r.sigma)
+        .or_else(|| app.last_iteration().and_then(|i| i.sigma));
     let truth = app.truth();
-    let mut h = String::from("<thead><tr><th>joint</th><th>offset (deg ± 1σ)</th><th>rad ± 1σ</th>");
+    let mut h =
+        String::from("<thead><tr><th>joint</th><th>offset (deg ± 1σ)</th><th>rad ± 1σ</th>");
     if truth.is_some() {
         h.push_str("<th>truth</th><th>error</th>");
     }
@@ -180,9 +289,14 @@ fn results(dom: &Dom, app: &App, now: f64) {
     for (k, name) in JOINTS.iter().enumerate() {
         let v = est.map(|e| e.get(k));
         let s = sigma.map(|s| s.get(k));
-        let _ = write!(h, "<tr><td>{name}</td><td id=\"est-{name}\" data-rad=\"{}\" data-sigma=\"{}\">{}</td><td>{}</td>",
-            v.map_or(String::new(), |x| format!("{x}")), s.map_or(String::new(), |x| format!("{x}")),
-            v.map_or("—".into(), |x| deg(x, s)), v.map_or("—".into(), |x| rad(x, s)));
+        let _ = write!(
+            h,
+            "<tr><td>{name}</td><td id=\"est-{name}\" data-rad=\"{}\" data-sigma=\"{}\">{}</td><td>{}</td>",
+            v.map_or(String::new(), |x| format!("{x}")),
+            s.map_or(String::new(), |x| format!("{x}")),
+            v.map_or("—".into(), |x| deg(x, s)),
+            v.map_or("—".into(), |x| rad(x, s))
+        );
         if let Some(t) = truth {
             let err = v.map(|x| x - t.get(k));
             let within = match (err, s) {
@@ -190,8 +304,13 @@ fn results(dom: &Dom, app: &App, now: f64) {
                 (Some(_), Some(_)) => "bad",
                 _ => "",
             };
-            let _ = write!(h, "<td id=\"truth-{name}\" data-rad=\"{}\">{}</td><td class=\"{within}\">{}</td>",
-                t.get(k), deg(t.get(k), None), err.map_or("—".into(), |e| format!("{:+.3}°", e.to_degrees())));
+            let _ = write!(
+                h,
+                "<td id=\"truth-{name}\" data-rad=\"{}\">{}</td><td class=\"{within}\">{}</td>",
+                t.get(k),
+                deg(t.get(k), None),
+                err.map_or("—".into(), |e| format!("{:+.3}°", e.to_degrees()))
+            );
         }
         h.push_str("</tr>");
     }
@@ -204,25 +323,54 @@ fn results(dom: &Dom, app: &App, now: f64) {
         None if app.is_calibrating() => "running".into(),
         None => "no result yet".into(),
     };
-    let _ = write!(m, "<span>status</span><span id=\"result-status\">{}</span>", esc(&status));
-    let moves = report.map(|r| r.moves).or_else(|| app.last_iteration().map(|i| i.moves)).unwrap_or(0);
+    let _ = write!(
+        m,
+        "<span>status</span><span id=\"result-status\">{}</span>",
+        esc(&status)
+    );
+    let moves = report
+        .map(|r| r.moves)
+        .or_else(|| app.last_iteration().map(|i| i.moves))
+        .unwrap_or(0);
     let poses = report.map(|r| r.iterations).unwrap_or(app.iterations.len());
-    let _ = write!(m, "<span>moves · poses</span><span>{moves} · {poses}</span>");
+    let _ = write!(
+        m,
+        "<span>moves · poses</span><span>{moves} · {poses}</span>"
+    );
     let elapsed = match (app.started_at, app.finished_at) {
         (Some(s), Some(f)) => f - s,
         (Some(s), None) => now - s,
         _ => 0.0,
     };
-    let robot = report.map_or(String::new(), |r| format!(" (robot {:.1} s)", r.robot_seconds));
+    let robot = report.map_or(String::new(), |r| {
+        format!(" (robot {:.1} s)", r.robot_seconds)
+    });
     let _ = write!(m, "<span>time</span><span>{elapsed:.1} s{robot}</span>");
     if let Some(b) = report.and_then(|r| r.bound) {
-        let _ = write!(m, "<span>bound (1σ)</span><span>{:.3}° {:.3}° {:.3}°</span>", b.tilt.to_degrees(), b.swing.to_degrees(), b.pan.to_degrees());
+        let _ = write!(
+            m,
+            "<span>bound (1σ)</span><span>{:.3}° {:.3}° {:.3}°</span>",
+            b.tilt.to_degrees(),
+            b.swing.to_degrees(),
+            b.pan.to_degrees()
+        );
     }
     if let Some(Verify::Done(v)) = &app.verify {
-        let _ = write!(m, "<span>verify</span><span class=\"{}\">r33 {:.4} · residual {:.4} / floor {:.4}</span>", if v.pass { "ok" } else { "bad" }, v.r33, v.residual, v.floor);
+        let _ = write!(
+            m,
+            "<span>verify</span><span class=\"{}\">r33 {:.4} · residual {:.4} / floor {:.4}</span>",
+            if v.pass { "ok" } else { "bad" },
+            v.r33,
+            v.residual,
+            v.floor
+        );
     }
     if let Some(z) = app.zero_applied {
-        let _ = write!(m, "<span>zero applied</span><span class=\"ok\">{}</span>", esc(&format!("{:.3}", z.to_degrees())));
+        let _ = write!(
+            m,
+            "<span>zero applied</span><span class=\"ok\">{}</span>",
+            esc(&format!("{:.3}", z.to_degrees()))
+        );
     }
     dom.set_html("meta", &m);
 
@@ -238,16 +386,28 @@ fn results(dom: &Dom, app: &App, now: f64) {
     };
     dom.enable("verify", verify_block);
     let passed = matches!(app.verify, Some(Verify::Done(v)) if v.pass);
-    dom.enable("apply", (!passed).then_some("verify first").or((app.zero_applied.is_some()).then_some("already applied")));
+    dom.enable(
+        "apply",
+        (!passed)
+            .then_some("verify first")
+            .or((app.zero_applied.is_some()).then_some("already applied")),
+    );
     for id in ["dl-json", "dl-config", "copy"] {
         dom.enable(id, report.is_none().then_some("no report yet"));
     }
-    let snippet = report.map_or("The robot's configuration snippet appears here after a run.".to_string(), crate::export::config_snippet);
+    let snippet = report.map_or(
+        "The robot's configuration snippet appears here after a run.".to_string(),
+        crate::export::config_snippet,
+    );
     dom.set_text("snippet", &snippet);
 }
 
 fn log(dom: &Dom, app: &App) {
-    let key = format!("{}:{}", app.log.len(), app.log.last().map_or(0.0, |l| l.time));
+    let key = format!(
+        "{}:{}",
+        app.log.len(),
+        app.log.last().map_or(0.0, |l| l.time)
+    );
     if !dom.changed("log#version".into(), &key) {
         return;
     }
@@ -258,20 +418,42 @@ fn log(dom: &Dom, app: &App) {
             Level::Warn => "warn",
             Level::Error => "bad",
         };
-        let _ = write!(h, "<div class=\"{c}\"><span class=\"t\">{:7.1}s</span>{}</div>", l.time, esc(&l.text));
+        let _ = write!(
+            h,
+            "<div class=\"{c}\"><span class=\"t\">{:7.1}s</span>{}</div>",
+            l.time,
+            esc(&l.text)
+        );
     }
     dom.set_html("log", &h);
 }
 
 fn basin(dom: &Dom, info: &ViewInfo) {
     dom.enable("basin-start", info.basin_running.then_some("computing"));
-    dom.enable("basin-stop", (!info.basin_running).then_some("not computing"));
+    dom.enable(
+        "basin-stop",
+        (!info.basin_running).then_some("not computing"),
+    );
     let Some(job) = info.basin else { return };
-    dom.set_attr("basin-bar", "style", &format!("width:{:.1}%", job.progress() * 100.0));
+    dom.set_attr(
+        "basin-bar",
+        "style",
+        &format!("width:{:.1}%", job.progress() * 100.0),
+    );
     let status = if job.is_done() {
         format!("{}: done, {} trials.", job.method.name(), job.total())
     } else {
-        format!("{}: {:.0}% of {} trials{}", job.method.name(), job.progress() * 100.0, job.total(), if info.basin_running { "…" } else { " (stopped)" })
+        format!(
+            "{}: {:.0}% of {} trials{}",
+            job.method.name(),
+            job.progress() * 100.0,
+            job.total(),
+            if info.basin_running {
+                "…"
+            } else {
+                " (stopped)"
+            }
+        )
     };
     dom.set_text("basin-status", &status);
     let key = format!("{:.3}", job.progress());

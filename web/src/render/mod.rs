@@ -64,7 +64,11 @@ pub struct Renderer {
 impl Renderer {
     /// A renderer for `canvas`. With `present` false the canvas only anchors the adapter
     /// (WebGL2 needs a surface to find one) and frames go to offscreen textures.
-    pub async fn new(canvas: HtmlCanvasElement, backend: Backend, present: bool) -> Result<Self, String> {
+    pub async fn new(
+        canvas: HtmlCanvasElement,
+        backend: Backend,
+        present: bool,
+    ) -> Result<Self, String> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = match backend {
             Backend::Auto => wgpu::Backends::BROWSER_WEBGPU | wgpu::Backends::GL,
@@ -246,7 +250,11 @@ impl Renderer {
                 self.device
                     .create_texture(&wgpu::TextureDescriptor {
                         label: Some(label),
-                        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                        size: wgpu::Extent3d {
+                            width,
+                            height,
+                            depth_or_array_layers: 1,
+                        },
                         mip_level_count: 1,
                         sample_count: SAMPLES,
                         dimension: wgpu::TextureDimension::D2,
@@ -269,24 +277,34 @@ impl Renderer {
     fn upload(&mut self, mesh: &Mesh, camera: &Camera, aspect: f64) -> (u32, u32) {
         let vp = camera.view_projection(aspect);
         let m: Vec<f32> = vp.as_slice().iter().map(|&v| v as f32).collect();
-        self.queue.write_buffer(&self.uniforms, 0, bytemuck::cast_slice(&m));
+        self.queue
+            .write_buffer(&self.uniforms, 0, bytemuck::cast_slice(&m));
         let mut all = mesh.opaque.clone();
         all.extend_from_slice(&mesh.translucent);
         let bytes: &[u8] = bytemuck::cast_slice(&all);
         if bytes.len() as u64 > self.capacity {
             self.capacity = (bytes.len() as u64).next_power_of_two();
-            self.vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("vertices"),
-                contents: &vec![0u8; self.capacity as usize],
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-            });
+            self.vertices = self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("vertices"),
+                    contents: &vec![0u8; self.capacity as usize],
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                });
         }
         self.queue.write_buffer(&self.vertices, 0, bytes);
         (mesh.opaque.len() as u32, mesh.translucent.len() as u32)
     }
 
     /// Encodes one frame of `scene` into `view` (the resolve target).
-    fn encode(&mut self, scene: &HeadScene, camera: &Camera, view: &wgpu::TextureView, width: u32, height: u32) -> wgpu::CommandEncoder {
+    fn encode(
+        &mut self,
+        scene: &HeadScene,
+        camera: &Camera,
+        view: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+    ) -> wgpu::CommandEncoder {
         let mesh = build_mesh(scene);
         let (n_opaque, n_ghost) = self.upload(&mesh, camera, width as f64 / height as f64);
         let mut encoder = self.device.create_command_encoder(&Default::default());
@@ -300,7 +318,12 @@ impl Renderer {
                     depth_slice: None,
                     resolve_target: Some(view),
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color { r: bg[0], g: bg[1], b: bg[2], a: 1.0 }),
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: 1.0,
+                        }),
                         store: wgpu::StoreOp::Discard,
                     },
                 })],
@@ -335,13 +358,18 @@ impl Renderer {
         };
         let (w, h) = (config.width, config.height);
         let frame = match surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(f) | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
+            wgpu::CurrentSurfaceTexture::Success(f)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
                 surface.configure(&self.device, config);
                 return Ok(());
             }
-            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => return Ok(()),
-            wgpu::CurrentSurfaceTexture::Validation => return Err("surface validation error".into()),
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
+                return Ok(());
+            }
+            wgpu::CurrentSurfaceTexture::Validation => {
+                return Err("surface validation error".into());
+            }
         };
         let view = frame.texture.create_view(&Default::default());
         let encoder = self.encode(scene, camera, &view, w, h);

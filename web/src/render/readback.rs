@@ -28,13 +28,23 @@ pub async fn sleep_ms(ms: i32) {
 
 impl Renderer {
     /// Renders `scene` at `width` x `height` (width a multiple of 64) and returns RGBA8 rows.
-    pub async fn render_to_pixels(&mut self, scene: &HeadScene, camera: &Camera, width: u32, height: u32) -> Result<Vec<u8>, String> {
+    pub async fn render_to_pixels(
+        &mut self,
+        scene: &HeadScene,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<u8>, String> {
         if self.format != FORMAT {
             return Err("offscreen rendering needs a renderer made with present = false".into());
         }
         let texture = self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -66,12 +76,18 @@ impl Renderer {
                     rows_per_image: Some(height),
                 },
             },
-            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
         );
         self.queue.submit([encoder.finish()]);
         let done: Rc<RefCell<Option<Result<(), wgpu::BufferAsyncError>>>> = Rc::default();
         let flag = done.clone();
-        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| *flag.borrow_mut() = Some(r));
+        buffer
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |r| *flag.borrow_mut() = Some(r));
         for _ in 0..1000 {
             let _ = self.device.poll(wgpu::PollType::Poll);
             if let Some(r) = done.borrow_mut().take() {
