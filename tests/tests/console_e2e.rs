@@ -19,7 +19,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 fn artifacts() -> PathBuf {
@@ -60,7 +63,16 @@ struct Bridge {
 
 fn start_bridge() -> Bridge {
     let mut child = Command::new(headcal_binary())
-        .args(["serve", "--robot", "sim", "--listen", "127.0.0.1:0", "--no-record", "--time-scale", "3"])
+        .args([
+            "serve",
+            "--robot",
+            "sim",
+            "--listen",
+            "127.0.0.1:0",
+            "--no-record",
+            "--time-scale",
+            "3",
+        ])
         .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
         .arg(root())
         .stdout(Stdio::piped())
@@ -76,7 +88,9 @@ fn start_bridge() -> Bridge {
     });
     let (mut addr, mut token, mut truth) = (None, None, None);
     while addr.is_none() || token.is_none() || truth.is_none() {
-        let line = rx.recv_timeout(Duration::from_secs(20)).expect("headcal serve printed its address");
+        let line = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("headcal serve printed its address");
         if let Some(a) = line.strip_prefix("headcal: listening on ") {
             addr = Some(a.trim().to_string());
         } else if let Some(t) = line.strip_prefix("headcal: control token ") {
@@ -85,11 +99,20 @@ fn start_bridge() -> Bridge {
             truth = Some(serde_json::from_str(t).expect("truth JSON"));
         }
     }
-    Bridge { _child: Reaper(child), addr: addr.unwrap(), token: token.unwrap(), truth: truth.unwrap() }
+    Bridge {
+        _child: Reaper(child),
+        addr: addr.unwrap(),
+        token: token.unwrap(),
+        truth: truth.unwrap(),
+    }
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 async fn browser() -> (Reaper, Client) {
@@ -111,7 +134,7 @@ async fn browser() -> (Reaper, Client) {
             "binary": "/usr/bin/chromium",
             "args": ["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                      "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                     "--no-first-run", "--disable-quic", "--window-size=1600,1300"]
+                     "--no-first-run", "--disable-quic", "--window-size=1600,1900"]
         }
     });
     let caps = caps.as_object().unwrap().clone().into_iter().collect();
@@ -124,7 +147,9 @@ async fn browser() -> (Reaper, Client) {
 }
 
 async fn js(c: &Client, script: &str) -> Value {
-    c.execute(script, vec![]).await.unwrap_or_else(|e| panic!("{script}: {e}"))
+    c.execute(script, vec![])
+        .await
+        .unwrap_or_else(|e| panic!("{script}: {e}"))
 }
 
 async fn state(c: &Client) -> Value {
@@ -154,7 +179,12 @@ async fn wait_state(c: &Client, what: &str, secs: u64, cond: impl Fn(&Value) -> 
 }
 
 async fn enabled(c: &Client, id: &str) -> bool {
-    js(c, &format!("return !document.getElementById('{id}').disabled")).await == json!(true)
+    js(
+        c,
+        &format!("return !document.getElementById('{id}').disabled"),
+    )
+    .await
+        == json!(true)
 }
 
 async fn wait_enabled(c: &Client, id: &str, secs: u64) {
@@ -170,7 +200,12 @@ async fn wait_enabled(c: &Client, id: &str, secs: u64) {
 }
 
 async fn click(c: &Client, id: &str) {
-    c.find(Locator::Id(id)).await.unwrap_or_else(|e| panic!("#{id}: {e}")).click().await.unwrap();
+    c.find(Locator::Id(id))
+        .await
+        .unwrap_or_else(|e| panic!("#{id}: {e}"))
+        .click()
+        .await
+        .unwrap();
 }
 
 async fn shot(c: &Client, name: &str) -> PathBuf {
@@ -182,17 +217,28 @@ async fn shot(c: &Client, name: &str) -> PathBuf {
 
 /// The estimate, its sigma and the truth the page shows, per joint (radians).
 async fn displayed(c: &Client) -> Vec<(f64, f64, Option<f64>)> {
-    let v = js(c, r#"return ['tilt','swing','pan'].map(j => {
+    let v = js(
+        c,
+        r#"return ['tilt','swing','pan'].map(j => {
         const e = document.getElementById('est-' + j), t = document.getElementById('truth-' + j);
         return [e.dataset.rad, e.dataset.sigma, t ? t.dataset.rad : null, e.textContent];
-    })"#).await;
+    })"#,
+    )
+    .await;
     v.as_array()
         .unwrap()
         .iter()
         .map(|r| {
             let f = |x: &Value| x.as_str().and_then(|s| s.parse::<f64>().ok());
-            assert!(r[3].as_str().unwrap().contains('±'), "the uncertainty is displayed: {r}");
-            (f(&r[0]).expect("estimate shown"), f(&r[1]).expect("sigma shown"), f(&r[2]))
+            assert!(
+                r[3].as_str().unwrap().contains('±'),
+                "the uncertainty is displayed: {r}"
+            );
+            (
+                f(&r[0]).expect("estimate shown"),
+                f(&r[1]).expect("sigma shown"),
+                f(&r[2]),
+            )
         })
         .collect()
 }
@@ -201,8 +247,15 @@ fn check_within(shown: &[(f64, f64, Option<f64>)], truth: [f64; 3], what: &str) 
     for (k, (est, sigma, _)) in shown.iter().enumerate() {
         let err = (est - truth[k]).abs();
         // 3 displayed sigmas: a 1-sigma band is missed by chance one time in three.
-        assert!(err <= 3.0 * sigma + 1e-4, "{what} joint {k}: estimate {est} truth {} sigma {sigma}", truth[k]);
-        assert!(*sigma < 0.05, "{what} joint {k}: sigma {sigma} rad is not a usable result");
+        assert!(
+            err <= 3.0 * sigma + 1e-4,
+            "{what} joint {k}: estimate {est} truth {} sigma {sigma}",
+            truth[k]
+        );
+        assert!(
+            *sigma < 0.05,
+            "{what} joint {k}: sigma {sigma} rad is not a usable result"
+        );
     }
 }
 
@@ -213,15 +266,19 @@ fn observe_motion(addr: &str) -> Arc<Mutex<Vec<(Instant, bool)>>> {
     let url = format!("ws://{addr}/ws");
     let (mut ws, _) = tungstenite::connect(url.as_str()).expect("observer connects");
     let hello = json!({"type":"hello","version":1,"client":"e2e observer","role":"observe"});
-    ws.send(tungstenite::Message::text(hello.to_string())).unwrap();
+    ws.send(tungstenite::Message::text(hello.to_string()))
+        .unwrap();
     let sub = json!({"type":"subscribe","id":1,"streams":[{"stream":"motion","rate_hz":20.0}]});
-    ws.send(tungstenite::Message::text(sub.to_string())).unwrap();
+    ws.send(tungstenite::Message::text(sub.to_string()))
+        .unwrap();
     std::thread::spawn(move || {
         while let Ok(m) = ws.read() {
             if let Ok(text) = m.to_text() {
                 if let Ok(v) = serde_json::from_str::<Value>(text) {
                     if v["type"] == "motion" {
-                        sink.lock().unwrap().push((Instant::now(), v["moving"] == json!(true)));
+                        sink.lock()
+                            .unwrap()
+                            .push((Instant::now(), v["moving"] == json!(true)));
                     }
                 }
             }
@@ -266,14 +323,27 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
         if let Some(ms) = st["first_frame_ms"].as_f64() {
             break (ms, st["backend"].clone());
         }
-        assert!(Instant::now() < deadline, "no frame drawn: {st} {}", state(&c).await);
+        assert!(
+            Instant::now() < deadline,
+            "no frame drawn: {st} {}",
+            state(&c).await
+        );
         tokio::time::sleep(Duration::from_millis(50)).await;
     };
     report["first_frame_ms_since_navigation"] = json!(first.0);
     report["backend"] = first.1.clone();
     report["load_to_first_frame_seen_by_test_ms"] = json!(t0.elapsed().as_millis());
-    for (id, v) in [("truth-tilt-in", "10"), ("truth-swing-in", "-12"), ("truth-pan-in", "20")] {
-        c.find(Locator::Id(id)).await.unwrap().send_keys(v).await.unwrap();
+    for (id, v) in [
+        ("truth-tilt-in", "10"),
+        ("truth-swing-in", "-12"),
+        ("truth-pan-in", "20"),
+    ] {
+        c.find(Locator::Id(id))
+            .await
+            .unwrap()
+            .send_keys(v)
+            .await
+            .unwrap();
     }
     click(&c, "sim-start").await;
     wait_state(&c, "the simulated head", 10, |s| s["connected"] == true).await;
@@ -282,10 +352,17 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     click(&c, "limits-ok").await;
     wait_enabled(&c, "run", 10).await;
     click(&c, "run").await;
-    let s = wait_state(&c, "the offline run to finish", 90, |s| s["run"] == "finished").await;
+    let s = wait_state(&c, "the offline run to finish", 90, |s| {
+        s["run"] == "finished"
+    })
+    .await;
     assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
     let shown = displayed(&c).await;
-    let truth = [10f64.to_radians(), (-12f64).to_radians(), 20f64.to_radians()];
+    let truth = [
+        10f64.to_radians(),
+        (-12f64).to_radians(),
+        20f64.to_radians(),
+    ];
     for (k, (_, _, t)) in shown.iter().enumerate() {
         assert!((t.expect("truth shown after the run") - truth[k]).abs() < 1e-9);
     }
@@ -294,7 +371,11 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     click(&c, "verify").await;
     let deadline = Instant::now() + Duration::from_secs(30);
     while !enabled(&c, "apply").await {
-        assert!(Instant::now() < deadline, "verify did not pass: {}", state(&c).await);
+        assert!(
+            Instant::now() < deadline,
+            "verify did not pass: {}",
+            state(&c).await
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     click(&c, "apply").await;
@@ -306,7 +387,11 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     // Basin explorer: a coarse map computed across frames while the page stays live.
     click(&c, "basin-start").await;
     tokio::time::sleep(Duration::from_secs(4)).await;
-    let progress = js(&c, "return document.getElementById('basin-bar').style.width").await;
+    let progress = js(
+        &c,
+        "return document.getElementById('basin-bar').style.width",
+    )
+    .await;
     report["basin_progress_after_4s"] = progress.clone();
     assert_ne!(progress, json!("0%"), "the basin map advances");
     shot(&c, "console-basin").await;
@@ -314,7 +399,9 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
 
     // ---- Live, through the bridge: the page opened as headcal serve prints it.
     let observer = observe_motion(&bridge.addr);
-    c.goto(&format!("http://{}/?token={}", bridge.addr, bridge.token)).await.unwrap();
+    c.goto(&format!("http://{}/?token={}", bridge.addr, bridge.token))
+        .await
+        .unwrap();
     let s = wait_state(&c, "the live console", 30, |s| !s.is_null()).await;
     assert_eq!(s["mode"], "live");
     click(&c, "connect").await;
@@ -325,10 +412,17 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     click(&c, "limits-ok").await;
     wait_enabled(&c, "run", 15).await;
     click(&c, "run").await;
-    let s = wait_state(&c, "the live run to finish", 120, |s| s["run"] == "finished").await;
+    let s = wait_state(&c, "the live run to finish", 120, |s| {
+        s["run"] == "finished"
+    })
+    .await;
     assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
     let t = &bridge.truth["offsets"];
-    let truth = [t["tilt"].as_f64().unwrap(), t["swing"].as_f64().unwrap(), t["pan"].as_f64().unwrap()];
+    let truth = [
+        t["tilt"].as_f64().unwrap(),
+        t["swing"].as_f64().unwrap(),
+        t["pan"].as_f64().unwrap(),
+    ];
     let shown = displayed(&c).await;
     check_within(&shown, truth, "live");
     report["live"] = json!({ "shown": shown, "truth": truth, "stats": stats(&c).await });
@@ -339,7 +433,10 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     click(&c, "run").await;
     let deadline = Instant::now() + Duration::from_secs(30);
     while !observer.lock().unwrap().iter().rev().take(1).any(|m| m.1) {
-        assert!(Instant::now() < deadline, "the head never moved in the second run");
+        assert!(
+            Instant::now() < deadline,
+            "the head never moved in the second run"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     click(&c, "abort").await;
@@ -350,11 +447,23 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     let log = observer.lock().unwrap().clone();
     let after: Vec<_> = log.iter().filter(|m| m.0 > aborted_at).collect();
     let stopped = after.iter().find(|m| !m.1).map(|m| m.0 - aborted_at);
-    assert!(stopped.is_some_and(|d| d < Duration::from_millis(1000)), "head still moving after abort: {after:?}");
-    assert!(after.iter().filter(|m| m.0 > aborted_at + Duration::from_millis(1000)).all(|m| !m.1));
+    assert!(
+        stopped.is_some_and(|d| d < Duration::from_millis(1000)),
+        "head still moving after abort: {after:?}"
+    );
+    assert!(
+        after
+            .iter()
+            .filter(|m| m.0 > aborted_at + Duration::from_millis(1000))
+            .all(|m| !m.1)
+    );
     report["abort_to_stopped_ms"] = json!(stopped.unwrap().as_millis());
     shot(&c, "console-live-aborted").await;
 
-    std::fs::write(artifacts().join("console-e2e.json"), serde_json::to_string_pretty(&report).unwrap()).unwrap();
+    std::fs::write(
+        artifacts().join("console-e2e.json"),
+        serde_json::to_string_pretty(&report).unwrap(),
+    )
+    .unwrap();
     c.close().await.unwrap();
 }

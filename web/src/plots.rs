@@ -6,10 +6,10 @@ use headcal_core::IterationEvent;
 use std::fmt::Write;
 
 const W: f64 = 460.0;
-const H: f64 = 200.0;
+const H: f64 = 215.0;
 const L: f64 = 52.0;
 const R: f64 = 12.0;
-const T: f64 = 14.0;
+const T: f64 = 30.0;
 const B: f64 = 30.0;
 
 pub struct Series<'a> {
@@ -194,11 +194,11 @@ impl Chart<'_> {
                 svg,
                 "<line x1=\"{lx}\" x2=\"{}\" y1=\"{}\" y2=\"{}\" stroke=\"{}\" stroke-width=\"2\"{dash}/><text x=\"{}\" y=\"{}\" class=\"legend\">{}</text>",
                 lx + 16.0,
-                T + 6.0,
-                T + 6.0,
+                13.0,
+                13.0,
                 s.color,
                 lx + 20.0,
-                T + 10.0,
+                17.0,
                 esc(s.name)
             );
             lx += 30.0 + 6.5 * s.name.chars().count() as f64;

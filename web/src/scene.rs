@@ -67,7 +67,9 @@ pub mod palette {
 /// Where the head box sits in the head frame `{3}`.
 pub const HEAD_CENTER: [f64; 3] = [0.0, 0.0, 0.28];
 const HEAD_HALF: [f64; 3] = [0.17, 0.15, 0.14];
-const IMU_AT: [f64; 3] = [0.0, 0.0, 0.44];
+/// The IMU sits in a pod on the head's left side, so the gravity arrow hanging from it
+/// stays in view instead of running through the head.
+const IMU_AT: [f64; 3] = [0.0, 0.21, 0.30];
 
 /// A rigid placement: rotation then translation.
 #[derive(Clone, Copy, Debug)]
@@ -312,14 +314,14 @@ pub fn build_mesh(scene: &HeadScene) -> Mesh {
         );
     }
 
-    // The IMU frame on top of the head, rotated by the mount 3RS.
+    // The IMU frame on its pod, rotated by the mount 3RS.
     let imu = pose.apply(Vector3::from(IMU_AT));
     let r0s = pose.r * model.mount_matrix();
     push_box(
         o,
         pose,
-        Vector3::from(IMU_AT) - Vector3::new(0.0, 0.0, 0.015),
-        [0.03, 0.03, 0.015],
+        Vector3::new(0.0, 0.175, 0.30),
+        [0.035, 0.03, 0.035],
         palette::FACE,
     );
     for (k, color) in [palette::AXIS_X, palette::AXIS_Y, palette::AXIS_Z]
@@ -375,10 +377,10 @@ pub struct Camera {
 impl Default for Camera {
     fn default() -> Self {
         Camera {
-            yaw: 0.75,
+            yaw: 0.95,
             pitch: 0.32,
-            distance: 2.3,
-            target: [0.0, 0.0, -0.12],
+            distance: 1.85,
+            target: [0.0, 0.05, -0.05],
             fov_y: 0.75,
         }
     }

@@ -280,8 +280,7 @@ fn results(dom: &Dom, app: &App, now: f64) {
         .and_then(|r| r.sigma)
         .or_else(|| app.last_iteration().and_then(|i| i.sigma));
     let truth = app.truth();
-    let mut h =
-        String::from("<thead><tr><th>joint</th><th>offset (deg ± 1σ)</th><th>rad ± 1σ</th>");
+    let mut h = String::from("<thead><tr><th>joint</th><th>offset ± 1σ</th>");
     if truth.is_some() {
         h.push_str("<th>truth</th><th>error</th>");
     }
@@ -289,13 +288,14 @@ fn results(dom: &Dom, app: &App, now: f64) {
     for (k, name) in JOINTS.iter().enumerate() {
         let v = est.map(|e| e.get(k));
         let s = sigma.map(|s| s.get(k));
+        // Degrees for people, radians (what the robot's configuration takes) beneath.
         let _ = write!(
             h,
-            "<tr><td>{name}</td><td id=\"est-{name}\" data-rad=\"{}\" data-sigma=\"{}\">{}</td><td>{}</td>",
+            "<tr><td>{name}</td><td id=\"est-{name}\" data-rad=\"{}\" data-sigma=\"{}\"><div class=\"big\">{}</div><div class=\"hint mono\">{}</div></td>",
             v.map_or(String::new(), |x| format!("{x}")),
             s.map_or(String::new(), |x| format!("{x}")),
             v.map_or("—".into(), |x| deg(x, s)),
-            v.map_or("—".into(), |x| rad(x, s))
+            v.map_or(String::new(), |x| rad(x, s))
         );
         if let Some(t) = truth {
             let err = v.map(|x| x - t.get(k));
@@ -306,9 +306,9 @@ fn results(dom: &Dom, app: &App, now: f64) {
             };
             let _ = write!(
                 h,
-                "<td id=\"truth-{name}\" data-rad=\"{}\">{}</td><td class=\"{within}\">{}</td>",
+                "<td id=\"truth-{name}\" data-rad=\"{}\">{:+.3}°</td><td class=\"{within}\" title=\"estimate minus truth; green within 3σ\">{}</td>",
                 t.get(k),
-                deg(t.get(k), None),
+                t.get(k).to_degrees(),
                 err.map_or("—".into(), |e| format!("{:+.3}°", e.to_degrees()))
             );
         }
