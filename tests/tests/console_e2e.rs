@@ -273,14 +273,15 @@ fn observe_motion(addr: &str) -> Arc<Mutex<Vec<(Instant, bool)>>> {
         .unwrap();
     std::thread::spawn(move || {
         while let Ok(m) = ws.read() {
-            if let Ok(text) = m.to_text() {
-                if let Ok(v) = serde_json::from_str::<Value>(text) {
-                    if v["type"] == "motion" {
-                        sink.lock()
-                            .unwrap()
-                            .push((Instant::now(), v["moving"] == json!(true)));
-                    }
-                }
+            let motion = m
+                .to_text()
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(t).ok())
+                .filter(|v| v["type"] == "motion");
+            if let Some(v) = motion {
+                sink.lock()
+                    .unwrap()
+                    .push((Instant::now(), v["moving"] == json!(true)));
             }
         }
     });

@@ -96,11 +96,14 @@ struct Inner {
     last_now: Option<f64>,
 }
 
+/// The frame callback, kept alive here and re-armed by itself every frame.
+type FrameLoop = Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>>;
+
 /// The console: `new()`, then `start(root_id)`; `destroy()` stops it.
 #[wasm_bindgen]
 pub struct Console {
     inner: Rc<RefCell<Option<Inner>>>,
-    raf: Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>>,
+    raf: FrameLoop,
 }
 
 impl Default for Console {
