@@ -76,7 +76,7 @@ fn start_bridge() -> Bridge {
         .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
         .arg(root())
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(Stdio::inherit())
         .spawn()
         .expect("start headcal serve");
     let out = BufReader::new(child.stdout.take().unwrap());
@@ -264,7 +264,21 @@ fn observe_motion(addr: &str) -> Arc<Mutex<Vec<(Instant, bool)>>> {
     let log = Arc::new(Mutex::new(Vec::new()));
     let sink = log.clone();
     let url = format!("ws://{addr}/ws");
-    let (mut ws, _) = tungstenite::connect(url.as_str()).expect("observer connects");
+    // A few tries: the bridge may be busy closing the page's previous connections.
+    let mut ws = None;
+    for _ in 0..20 {
+        match tungstenite::connect(url.as_str()) {
+            Ok((w, _)) => {
+                ws = Some(w);
+                break;
+            }
+            Err(e) => {
+                eprintln!("observer: {e}; retrying");
+                std::thread::sleep(Duration::from_millis(250));
+            }
+        }
+    }
+    let mut ws = ws.expect("the observer connects to the bridge");
     let hello = json!({"type":"hello","version":1,"client":"e2e observer","role":"observe"});
     ws.send(tungstenite::Message::text(hello.to_string()))
         .unwrap();
