@@ -475,6 +475,13 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     report["abort_to_stopped_ms"] = json!(stopped.unwrap().as_millis());
     shot(&c, "console-live-aborted").await;
 
+    // The core's step time in wasm (release build, in this page): `bench_core(n)` runs n
+    // designed-pose calibrations on the simulated head, as the native example does.
+    let b = js(&c, "return window.headcal.constructor.bench_core(20)").await;
+    let (ms, its) = (b[0].as_f64().unwrap(), b[1].as_f64().unwrap());
+    report["wasm_core"] =
+        json!({ "calibrations": 20, "ms": ms, "iterations": its, "ms_per_iteration": ms / its });
+    println!("console-bench: {}", serde_json::to_string(&report).unwrap());
     std::fs::write(
         artifacts().join("console-e2e.json"),
         serde_json::to_string_pretty(&report).unwrap(),
