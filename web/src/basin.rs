@@ -108,7 +108,7 @@ impl BasinJob {
                 let y = t + (self.swings.len() - 1 - r) as f64 * cw;
                 let _ = write!(
                     s,
-                    "<rect x=\"{:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{fill}\"><title>tilt {:.0}°, swing {:.0}°: {}</title></rect>",
+                    "<rect x=\"{:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{fill}\" stroke=\"#171b22\" stroke-width=\"1\"><title>tilt {:.0}°, swing {:.0}°: {}</title></rect>",
                     l + c as f64 * cw,
                     cw + 0.3,
                     cw + 0.3,

@@ -380,7 +380,7 @@ impl Default for Camera {
             yaw: 0.95,
             pitch: 0.32,
             distance: 1.85,
-            target: [0.0, 0.05, -0.05],
+            target: [0.0, 0.05, 0.06],
             fov_y: 0.75,
         }
     }

@@ -190,7 +190,7 @@ impl Console {
             basin_running: false,
             basin_n: 9,
             basin_trials: 4,
-            basin_range_deg: 45.0,
+            basin_range_deg: 60.0,
             truth_in: Default::default(),
             seed: 1,
             stats: Stats::default(),

@@ -369,7 +369,12 @@ fn results(dom: &Dom, app: &App, now: f64) {
         let _ = write!(
             m,
             "<span>zero applied</span><span class=\"ok\">{}</span>",
-            esc(&format!("{:.3}", z.to_degrees()))
+            esc(&format!(
+                "{:+.3}° {:+.3}° {:+.3}°",
+                z.tilt.to_degrees(),
+                z.swing.to_degrees(),
+                z.pan.to_degrees()
+            ))
         );
     }
     dom.set_html("meta", &m);
