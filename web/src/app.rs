@@ -577,6 +577,16 @@ impl App {
                 self.imu.push(now, observation);
             }
             RobotInput::Encoders(e) => self.encoders = e,
+            RobotInput::Status { state, message } => {
+                // These mean the head was stopped or cannot be trusted to move now.
+                let fatal = matches!(state.as_str(), "watchdog" | "link_lost" | "shutdown");
+                let warn = fatal || state == "imu_stalled";
+                let level = if warn { Level::Error } else { Level::Info };
+                self.say(now, level, format!("bridge: {state}: {message}"));
+                if fatal && self.is_busy() {
+                    self.fail_run(now, format!("the bridge reports {state}: {message}"));
+                }
+            }
             RobotInput::Role { controller } => {
                 if let Connection::Connected { session, .. } = &self.connection {
                     self.connection = Connection::Connected {
@@ -864,5 +874,31 @@ mod tests {
             },
         );
         assert!(app.log.iter().any(|l| l.text.contains("disconnected")));
+    }
+
+    #[test]
+    fn the_bridge_watchdog_ends_a_run() {
+        let (mut app, mut robot, mut t) = ready();
+        app.run_all(t).unwrap();
+        drive(&mut app, &mut robot, &mut t, |a, _| {
+            !a.iterations.is_empty()
+        });
+        app.handle(
+            t,
+            RobotInput::Status {
+                state: "watchdog".into(),
+                message: "controller silent: head stopped".into(),
+            },
+        );
+        assert_eq!(app.run, RunState::Finished);
+        assert!(app.log.iter().any(|l| l.text.contains("bridge: watchdog")));
+        app.handle(
+            t,
+            RobotInput::Status {
+                state: "imu_ok".into(),
+                message: "back".into(),
+            },
+        );
+        assert_eq!(app.log.last().unwrap().level, Level::Info);
     }
 }

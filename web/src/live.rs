@@ -94,7 +94,7 @@ impl Protocol {
             ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
             ServerMessage::Encoders { encoders, .. } => RobotInput::Encoders(encoders),
             ServerMessage::Motion { encoders, .. } => RobotInput::Encoders(encoders),
-            ServerMessage::Status { .. } => return None,
+            ServerMessage::Status { state, message } => RobotInput::Status { state, message },
             ServerMessage::Error { code, message, .. } => RobotInput::Error {
                 message: format!(
                     "bridge error ({}): {message}",
@@ -160,6 +160,10 @@ mod tests {
             Some(RobotInput::MoveDone { reached: true, .. })
         ));
         assert!(parse("nonsense").is_err());
+        let m = parse(r#"{"type":"status","state":"watchdog","message":"stopped"}"#).unwrap();
+        assert!(
+            matches!(p.decode(m), Some(RobotInput::Status { state, .. }) if state == "watchdog")
+        );
     }
 
     #[test]

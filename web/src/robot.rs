@@ -50,6 +50,11 @@ pub enum RobotInput {
     Role {
         controller: bool,
     },
+    /// The bridge's broadcast state (`imu_stalled`, `watchdog`, `link_lost`, ...).
+    Status {
+        state: String,
+        message: String,
+    },
     Stopped {
         encoders: Joints,
         reason: String,

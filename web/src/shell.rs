@@ -594,7 +594,8 @@ impl Inner {
             }
             "samples" => {
                 if let Ok(n) = value.parse::<usize>() {
-                    app.config.samples_per_pose = n.clamp(1, 200);
+                    // The bridge takes at most 100 samples per request.
+                    app.config.samples_per_pose = n.clamp(1, 100);
                 }
             }
             "basin-n" => self.basin_n = value.parse().unwrap_or(9),
