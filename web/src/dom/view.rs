@@ -127,7 +127,7 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.set_text(
         "limits",
         &format!(
-            "limits (encoder): tilt [{:.1}, {:.1}]° · swing [{:.1}, {:.1}]° · pan [{:.1}, {:.1}]°",
+            "joint limits (encoder):\n  tilt  [{:+.1}, {:+.1}]°\n  swing [{:+.1}, {:+.1}]°\n  pan   [{:+.1}, {:+.1}]°",
             l.min.tilt.to_degrees(),
             l.max.tilt.to_degrees(),
             l.min.swing.to_degrees(),
