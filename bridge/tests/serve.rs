@@ -300,13 +300,16 @@ fn injected_faults_are_reported() {
     assert_eq!(r["type"], "ack", "{r}");
     let id = ctl.id();
     ctl.send(json!({"type":"sample","id":id,"count":5}));
-    let s = ctl.expect(SECS(5), "imu_stalled", |v| {
-        v["type"] == "status" && v["state"] == "imu_stalled"
+    // Whether the stall is noticed before or after the request, the controller is told that
+    // its sampling is paused.
+    ctl.expect(SECS(5), "imu_stalled, sampling paused", |v| {
+        v["type"] == "status"
+            && v["state"] == "imu_stalled"
+            && v["message"]
+                .as_str()
+                .unwrap_or("")
+                .contains("sampling paused")
     });
-    assert!(
-        s["message"].as_str().unwrap().contains("sampling paused"),
-        "{s}"
-    );
     ctl.expect(SECS(5), "imu_ok", |v| {
         v["type"] == "status" && v["state"] == "imu_ok"
     });

@@ -20,8 +20,6 @@ struct Faults {
     stop_short: Option<f64>,
     /// Every poll fails from now on.
     link_dropped: bool,
-    /// A stall of this many seconds, to start at the next poll (injection has no clock).
-    stall_request: Option<f64>,
 }
 
 /// Injects faults into a running [`SimLink`] from another thread.
@@ -34,15 +32,17 @@ pub struct FaultHandle(Arc<Mutex<Faults>>);
 pub struct FaultError(pub String);
 
 impl FaultHandle {
-    /// Arms `fault`; it takes effect at the link's next poll.
-    pub fn inject(&self, fault: Fault) -> Result<(), FaultError> {
+    /// Arms `fault` at robot time `now`: an IMU stall covers the samples from `now` on, even
+    /// those the link generates at its next poll.
+    pub fn inject(&self, fault: Fault, now: f64) -> Result<(), FaultError> {
         let mut f = self.0.lock().unwrap_or_else(|p| p.into_inner());
         match fault {
             Fault::ImuStall { seconds } => {
                 if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
                     return Err(FaultError("seconds must be within (0, 3600]".into()));
                 }
-                f.stall_request = Some(seconds);
+                f.imu_stall_from = now;
+                f.imu_stall_until = now + seconds;
             }
             Fault::StopShort { fraction } => {
                 if !(fraction.is_finite() && (0.0..=1.0).contains(&fraction)) {
@@ -54,7 +54,6 @@ impl FaultHandle {
             Fault::Clear => {
                 f.imu_stall_until = 0.0;
                 f.stop_short = None;
-                f.stall_request = None;
             }
         }
         Ok(())
@@ -160,11 +159,7 @@ impl HeadLink for SimLink {
 
     fn poll(&mut self, now: f64) -> Result<(), LinkError> {
         let ((stall_from, stall_until), dropped) = {
-            let mut f = self.faults.0.lock().unwrap_or_else(|p| p.into_inner());
-            if let Some(s) = f.stall_request.take() {
-                f.imu_stall_from = now;
-                f.imu_stall_until = now + s;
-            }
+            let f = self.faults.0.lock().unwrap_or_else(|p| p.into_inner());
             ((f.imu_stall_from, f.imu_stall_until), f.link_dropped)
         };
         if dropped {
@@ -290,7 +285,7 @@ mod tests {
         let (mut l, f) = link();
         l.poll(0.0).unwrap();
         l.take_imu();
-        f.inject(Fault::ImuStall { seconds: 0.5 }).unwrap();
+        f.inject(Fault::ImuStall { seconds: 0.5 }, 0.4).unwrap();
         l.poll(0.4).unwrap();
         let before = l.take_imu().len();
         assert!(
@@ -301,7 +296,7 @@ mod tests {
         assert!(l.take_imu().is_empty());
         l.poll(1.0).unwrap();
         assert!(!l.take_imu().is_empty());
-        f.inject(Fault::StopShort { fraction: 0.5 }).unwrap();
+        f.inject(Fault::StopShort { fraction: 0.5 }, 1.0).unwrap();
         l.start_move(Joints::new(0.4, 0.0, 0.0), Joints::splat(1.0))
             .unwrap();
         l.poll(5.0).unwrap();
@@ -310,8 +305,11 @@ mod tests {
             l.start_move(Joints::new(1.5, 0.0, 0.0), Joints::splat(1.0))
                 .is_err()
         );
-        assert!(f.inject(Fault::ImuStall { seconds: f64::NAN }).is_err());
-        f.inject(Fault::LinkDrop).unwrap();
+        assert!(
+            f.inject(Fault::ImuStall { seconds: f64::NAN }, 1.0)
+                .is_err()
+        );
+        f.inject(Fault::LinkDrop, 5.0).unwrap();
         assert!(l.poll(5.1).is_err());
     }
 }

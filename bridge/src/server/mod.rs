@@ -8,6 +8,7 @@ mod hub;
 mod limits;
 mod recorder;
 mod session;
+mod writer;
 
 pub use hub::HubOptions;
 pub use limits::new_token;

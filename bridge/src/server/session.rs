@@ -1,18 +1,21 @@
 //! One connection: the HTTP request, then (for `/ws`) the WebSocket session. The session
 //! enforces what needs no robot: the hello first, the token, frame size, message rate, and
-//! JSON that parses. Valid messages go to the robot thread; its answers come back through
-//! a bounded outbox that this thread writes out.
+//! JSON that parses. Valid messages go to the robot thread; its answers go into a bounded
+//! outbox that the connection's writer thread ([`super::writer`]) sends out.
 
 use super::Shared;
 use super::http::{self, HeadError};
 use super::hub::{Outgoing, ToHub};
 use super::limits::{RateLimiter, token_matches};
+use super::writer::{self, Duplex};
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, HARD_MAX_MESSAGE_BYTES, PROTOCOL_VERSION, Role, ServerMessage,
 };
 use std::io::ErrorKind;
 use std::net::TcpStream;
-use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Sender};
 use std::time::{Duration, Instant};
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::{CloseFrame, Role as WsRole, WebSocketConfig};
@@ -20,9 +23,8 @@ use tungstenite::{Message, WebSocket};
 
 /// Messages queued for one client before it counts as too slow.
 pub const OUTBOX_CAPACITY: usize = 4096;
-/// How long a read waits before the thread looks at its outbox: the added latency of a
-/// reply, at worst.
-const POLL: Duration = Duration::from_millis(1);
+/// A connection that has not said hello by then is closed (it holds two threads).
+const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
 /// Hellos with a wrong token before the connection is closed.
 const MAX_BAD_HELLOS: u32 = 3;
 
@@ -59,22 +61,40 @@ pub fn serve_connection(mut stream: TcpStream, shared: &Shared, hub: Sender<ToHu
     let config = WebSocketConfig::default()
         .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
         .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
-    if stream.set_read_timeout(Some(POLL)).is_err() {
+    let (Ok(write_half), Ok(kill)) = (stream.try_clone(), stream.try_clone()) else {
+        return;
+    };
+    if stream.set_read_timeout(Some(HELLO_TIMEOUT)).is_err() {
         return;
     }
-    let ws = WebSocket::from_raw_socket(stream, WsRole::Server, Some(config));
-    let id = shared.new_session_id();
     let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
+    let closing = Arc::new(AtomicBool::new(false));
+    let writer_closing = closing.clone();
+    let spawned = std::thread::Builder::new()
+        .name("conn-write".into())
+        .spawn(move || writer::run(write_half, out_rx, writer_closing));
+    if spawned.is_err() {
+        return;
+    }
+    let duplex = Duplex {
+        stream,
+        out: out_tx.clone(),
+    };
+    let ws = WebSocket::from_raw_socket(duplex, WsRole::Server, Some(config));
+    let id = shared.new_session_id();
     let mut session = Session {
         id,
         shared,
         hub,
         out: Some(out_tx),
+        socket: Some(kill),
         joined: false,
         bad_hellos: 0,
         limiter: RateLimiter::new(shared.options.limits.max_messages_per_s),
+        closing,
+        started: Instant::now(),
     };
-    session.run(ws, out_rx);
+    session.run(ws);
 }
 
 struct Session<'a> {
@@ -83,9 +103,14 @@ struct Session<'a> {
     hub: Sender<ToHub>,
     /// Handed to the robot thread at the hello.
     out: Option<mpsc::SyncSender<Outgoing>>,
+    /// Handed to the robot thread at the hello, to cut the connection.
+    socket: Option<TcpStream>,
     joined: bool,
     bad_hellos: u32,
     limiter: RateLimiter,
+    /// Set by the writer once it has sent a close frame.
+    closing: Arc<AtomicBool>,
+    started: Instant,
 }
 
 /// What to do after a frame.
@@ -95,41 +120,34 @@ enum Next {
 }
 
 impl Session<'_> {
-    fn run(&mut self, mut ws: WebSocket<TcpStream>, outbox: Receiver<Outgoing>) {
+    fn run(&mut self, mut ws: WebSocket<Duplex>) {
         let close = 'session: loop {
-            match ws.read() {
-                Ok(message) => {
-                    if let Next::Close(code, why) = self.on_frame(&mut ws, message) {
-                        break 'session Some((code, why));
-                    }
-                }
+            let outcome = match ws.read() {
+                Ok(message) => match self.on_frame(&mut ws, message) {
+                    Next::Close(code, why) => Some(Some((code, why))),
+                    Next::Go => None,
+                },
                 Err(tungstenite::Error::Io(e))
-                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) =>
+                {
+                    if self.closing.load(Ordering::SeqCst) {
+                        Some(None)
+                    } else if !self.joined && self.started.elapsed() >= HELLO_TIMEOUT {
+                        Some(Some((CloseCode::Policy, "no hello in time")))
+                    } else {
+                        None
+                    }
+                }
                 Err(tungstenite::Error::Capacity(_)) => {
-                    break 'session Some((CloseCode::Size, "frame over the hard size limit"));
+                    Some(Some((CloseCode::Size, "frame over the hard size limit")))
                 }
-                Err(_) => break 'session None,
+                Err(_) => Some(None),
+            };
+            if ws.flush().is_err() {
+                break 'session None;
             }
-            loop {
-                match outbox.try_recv() {
-                    Ok(Outgoing::Text(t)) => {
-                        if ws.write(Message::text(t.as_ref())).is_err() {
-                            break 'session None;
-                        }
-                    }
-                    Ok(Outgoing::Close(why)) => break 'session Some((CloseCode::Away, why)),
-                    Err(TryRecvError::Empty) => break,
-                    // The robot thread dropped us (too slow, or it ended).
-                    Err(TryRecvError::Disconnected) if self.joined => {
-                        break 'session Some((CloseCode::Policy, "dropped by the bridge"));
-                    }
-                    Err(TryRecvError::Disconnected) => break,
-                }
-            }
-            match ws.flush() {
-                Ok(()) => {}
-                Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => {}
-                Err(_) => break 'session None,
+            if let Some(close) = outcome {
+                break 'session close;
             }
         };
         if self.joined {
@@ -140,29 +158,29 @@ impl Session<'_> {
                 code,
                 reason: why.into(),
             }));
-            // Give the close frame a moment to go out; the peer may already be gone.
+            let _ = ws.flush();
+            // Give the peer a moment to answer the close; it may already be gone.
+            let _ = ws
+                .get_mut()
+                .stream
+                .set_read_timeout(Some(Duration::from_millis(200)));
             let deadline = Instant::now() + Duration::from_millis(200);
-            while Instant::now() < deadline {
-                match ws.read() {
-                    Err(tungstenite::Error::Io(e)) if e.kind() == ErrorKind::WouldBlock => {}
-                    Ok(_) => {}
-                    Err(_) => break,
-                }
-            }
+            while Instant::now() < deadline && ws.read().is_ok() {}
         }
+        let _ = ws.get_mut().stream.shutdown(std::net::Shutdown::Read);
     }
 
-    fn reply(ws: &mut WebSocket<TcpStream>, msg: &ServerMessage) {
+    fn reply(ws: &mut WebSocket<Duplex>, msg: &ServerMessage) {
         if let Ok(s) = serde_json::to_string(msg) {
             let _ = ws.write(Message::text(s));
         }
     }
 
-    fn error(ws: &mut WebSocket<TcpStream>, id: Option<u64>, code: ErrorCode, message: String) {
+    fn error(ws: &mut WebSocket<Duplex>, id: Option<u64>, code: ErrorCode, message: String) {
         Self::reply(ws, &ServerMessage::Error { id, code, message });
     }
 
-    fn on_frame(&mut self, ws: &mut WebSocket<TcpStream>, message: Message) -> Next {
+    fn on_frame(&mut self, ws: &mut WebSocket<Duplex>, message: Message) -> Next {
         if self.joined {
             // Any frame is a sign of life for the watchdog.
             let _ = self.hub.send(ToHub::Heard { session: self.id });
@@ -237,7 +255,7 @@ impl Session<'_> {
 
     fn on_hello(
         &mut self,
-        ws: &mut WebSocket<TcpStream>,
+        ws: &mut WebSocket<Duplex>,
         version: u32,
         client: String,
         role: Role,
@@ -274,7 +292,7 @@ impl Session<'_> {
             }
             return Next::Go;
         }
-        let Some(out) = self.out.take() else {
+        let (Some(out), Some(socket)) = (self.out.take(), self.socket.take()) else {
             return Next::Go;
         };
         let client: String = client.chars().take(100).collect();
@@ -285,12 +303,15 @@ impl Session<'_> {
                 client,
                 want_control: role == Role::Control,
                 out,
+                socket,
             })
             .is_err()
         {
             return Next::Close(CloseCode::Away, "the bridge is shutting down");
         }
         self.joined = true;
+        // Observers may stay quiet for hours: no read timeout from now on.
+        let _ = ws.get_mut().stream.set_read_timeout(None);
         Next::Go
     }
 }
@@ -360,11 +381,15 @@ mod tests {
             Just("-1".to_string()), Just("1e999".to_string()), Just("1.5".to_string()),
             any::<i64>().prop_filter("negative", |n| *n < 0).prop_map(|n| n.to_string()),
         ]) {
-            for t in [
+            // None of these is a valid count or id; the non-numbers are no valid angle.
+            let mut texts = vec![
                 format!(r#"{{"type":"sample","id":1,"count":{v}}}"#),
                 format!(r#"{{"type":"ping","id":{v}}}"#),
-                format!(r#"{{"type":"move","id":1,"target":{{"tilt":{v},"swing":0,"pan":0}}}}"#),
-            ] {
+            ];
+            if v.parse::<f64>().is_err() || v == "1e999" {
+                texts.push(format!(r#"{{"type":"move","id":1,"target":{{"tilt":{v},"swing":0,"pan":0}}}}"#));
+            }
+            for t in texts {
                 let r = parse_frame(&t, 1 << 16);
                 prop_assert!(r.is_err(), "{} parsed", t);
             }

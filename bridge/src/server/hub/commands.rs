@@ -108,9 +108,10 @@ impl Hub {
             }
             ClientMessage::Report { id, .. } => self.send(session, &ServerMessage::Ack { id }),
             ClientMessage::Inject { id, fault } => {
+                let now = self.now();
                 let result = match (&self.faults, self.opts.allow_faults) {
                     (Some(f), true) => f
-                        .inject(fault)
+                        .inject(fault, now)
                         .map_err(|e| (ErrorCode::BadMessage, e.to_string())),
                     _ => Err((
                         ErrorCode::Unsupported,
@@ -245,7 +246,20 @@ impl Hub {
             session,
             count,
             got: Vec::with_capacity(count),
+            since: self.now(),
         });
+        if self.imu.stalled {
+            let silent = self.now() - self.imu.last;
+            self.send(
+                session,
+                &status(
+                    "imu_stalled",
+                    format!(
+                        "no IMU sample for {silent:.2} s; sampling paused until the stream is back"
+                    ),
+                ),
+            );
+        }
     }
 
     /// Answers the pending `sample` with its samples, their mean and spread.

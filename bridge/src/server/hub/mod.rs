@@ -15,6 +15,7 @@ use headcal_core::protocol::{
 use headcal_core::{JointLimits, Joints, Observation};
 use serde_json::json;
 use std::collections::BTreeMap;
+use std::net::{Shutdown, TcpStream};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
@@ -38,6 +39,8 @@ pub enum ToHub {
         client: String,
         want_control: bool,
         out: SyncSender<Outgoing>,
+        /// The connection's socket, to cut it when the client must be dropped.
+        socket: TcpStream,
     },
     /// A parsed message after the hello.
     Message {
@@ -56,6 +59,8 @@ pub enum ToHub {
 pub enum Outgoing {
     /// A serialised [`ServerMessage`] (shared between clients of a broadcast).
     Text(Arc<str>),
+    /// Bytes the session's own WebSocket wrote (its error replies, pongs, close frames).
+    Raw(Vec<u8>),
     /// Close the connection with this reason.
     Close(&'static str),
 }
@@ -84,6 +89,7 @@ impl Clock {
 
 struct Client {
     out: SyncSender<Outgoing>,
+    socket: TcpStream,
     name: String,
     role: Role,
     subs: Subscriptions,
@@ -105,6 +111,8 @@ struct PendingSample {
     session: u64,
     count: usize,
     got: Vec<Observation>,
+    /// The request's time: only samples taken from then on count.
+    since: f64,
 }
 
 /// The IMU stream's health.
@@ -225,7 +233,8 @@ impl Hub {
                 client,
                 want_control,
                 out,
-            } => self.join(session, client, want_control, out),
+                socket,
+            } => self.join(session, client, want_control, out, socket),
             ToHub::Message { session, message } => {
                 if let Some(c) = self.clients.get_mut(&session) {
                     c.last_heard = Instant::now();
@@ -261,7 +270,14 @@ impl Hub {
         self.link.encoders() + self.zero
     }
 
-    fn join(&mut self, session: u64, name: String, want_control: bool, out: SyncSender<Outgoing>) {
+    fn join(
+        &mut self,
+        session: u64,
+        name: String,
+        want_control: bool,
+        out: SyncSender<Outgoing>,
+        socket: TcpStream,
+    ) {
         let taken = want_control && self.controller.is_some();
         let role = if want_control && !taken {
             Role::Control
@@ -272,6 +288,7 @@ impl Hub {
             session,
             Client {
                 out,
+                socket,
                 name,
                 role: Role::Observe,
                 subs: Subscriptions::default(),
@@ -425,7 +442,9 @@ impl Hub {
             Ok(()) => {}
             Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
                 // Removed first, so that what `release` broadcasts cannot come back here.
-                self.clients.remove(&session);
+                if let Some(c) = self.clients.remove(&session) {
+                    let _ = c.socket.shutdown(Shutdown::Both);
+                }
                 self.release(session, "the controller stopped reading");
             }
         }
@@ -552,7 +571,9 @@ impl Hub {
             time: t,
             observation: obs,
         });
-        if let Some(s) = self.sampling.as_mut() {
+        if let Some(s) = self.sampling.as_mut()
+            && t >= s.since
+        {
             s.got.push(obs);
             if s.got.len() >= s.count {
                 self.finish_sample();
@@ -649,7 +670,12 @@ impl Hub {
             "the bridge is stopping; the head is stopped".into(),
         ));
         for c in self.clients.values() {
-            let _ = c.out.try_send(Outgoing::Close("the bridge is stopping"));
+            if c.out
+                .try_send(Outgoing::Close("the bridge is stopping"))
+                .is_err()
+            {
+                let _ = c.socket.shutdown(Shutdown::Both);
+            }
         }
         if self.dropped > 0 {
             eprintln!(
