@@ -394,3 +394,87 @@ fn ctrl_c_stops_the_head_and_exits_cleanly() {
     let lines = bridge.lines.lock().unwrap().join("\n");
     assert!(lines.contains("stopped; the head is at rest"), "{lines}");
 }
+
+#[test]
+fn the_robot_config_file_sets_limits_speed_and_imu() {
+    let dir = temp_dir("config");
+    let path = dir.join("robot.toml");
+    std::fs::write(
+        &path,
+        r#"name = "test head"
+settle_s = 0.1
+
+[limits.min]
+tilt = -0.5
+swing = -0.4
+pan = -0.3
+
+[limits.max]
+tilt = 0.5
+swing = 0.4
+pan = 0.3
+
+[speed_limit]
+tilt = 2.0
+swing = 2.0
+pan = 2.0
+
+[imu]
+kind = "accelerometer"
+rate_hz = 50.0
+noise = { orientation_variance = 0.0034, accel_std = 0.5, gravity = 9.81 }
+"#,
+    )
+    .unwrap();
+    let bridge = Bridge::start(&["--config", path.to_str().unwrap(), "--time-scale", "5"]);
+    let mut ctl = bridge.connect();
+    let hello = ctl.hello("control", Some(&bridge.token));
+    assert_eq!(hello["robot"]["name"], "test head");
+    assert_eq!(hello["robot"]["imu"], "accelerometer");
+    assert_eq!(hello["robot"]["imu_rate_hz"], 50.0);
+    assert_eq!(joints(&hello["robot"]["limits"]["max"]), [0.5, 0.4, 0.3]);
+    assert_eq!(joints(&hello["robot"]["speed_limit"]), [2.0, 2.0, 2.0]);
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.0,"pan":0.35}}));
+    assert_eq!(r["code"], "limit_exceeded", "{r}");
+    let r = ctl.request(json!({"type":"sample","count":2}));
+    assert_eq!(r["samples"][0]["imu"]["kind"], "specific_force", "{r}");
+
+    // A bad file is refused at start with a clear message.
+    std::fs::write(
+        &path,
+        "[speed_limit]\ntilt = -1.0\nswing = 1.0\npan = 1.0\n",
+    )
+    .unwrap();
+    let out = Command::new(BIN)
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--config",
+            path.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("speed_limit"));
+    // The built-in defaults print as a config that loads back.
+    let out = Command::new(BIN)
+        .args(["serve", "--print-config"])
+        .output()
+        .unwrap();
+    std::fs::write(&path, &out.stdout).unwrap();
+    let out = Command::new(BIN)
+        .args([
+            "serve",
+            "--print-config",
+            "--config",
+            path.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
