@@ -23,6 +23,9 @@ use tungstenite::{Message, WebSocket};
 
 /// Messages queued for one client before it counts as too slow.
 pub const OUTBOX_CAPACITY: usize = 4096;
+/// How often at most a connection tells the robot thread it heard from its client (valid
+/// messages reach it anyway; this is for frames that do not).
+const HEARD_EVERY: Duration = Duration::from_millis(50);
 /// A connection that has not said hello by then is closed (it holds two threads).
 const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
 /// Hellos with a wrong token before the connection is closed.
@@ -93,6 +96,7 @@ pub fn serve_connection(mut stream: TcpStream, shared: &Shared, hub: Sender<ToHu
         limiter: RateLimiter::new(shared.options.limits.max_messages_per_s),
         closing,
         started: Instant::now(),
+        last_heard_sent: Instant::now(),
     };
     session.run(ws);
 }
@@ -111,6 +115,7 @@ struct Session<'a> {
     /// Set by the writer once it has sent a close frame.
     closing: Arc<AtomicBool>,
     started: Instant,
+    last_heard_sent: Instant,
 }
 
 /// What to do after a frame.
@@ -181,8 +186,10 @@ impl Session<'_> {
     }
 
     fn on_frame(&mut self, ws: &mut WebSocket<Duplex>, message: Message) -> Next {
-        if self.joined {
-            // Any frame is a sign of life for the watchdog.
+        if self.joined && self.last_heard_sent.elapsed() >= HEARD_EVERY {
+            // Any frame is a sign of life for the watchdog; telling the robot thread at most
+            // every HEARD_EVERY keeps a flood of frames from flooding it too.
+            self.last_heard_sent = Instant::now();
             let _ = self.hub.send(ToHub::Heard { session: self.id });
         }
         let text = match message {

@@ -193,7 +193,7 @@ pub fn run(
             Err(RecvTimeoutError::Timeout) => {}
         }
         if Instant::now() >= next_tick {
-            hub.step();
+            hub.step_guarded();
             next_tick = Instant::now() + TICK;
         }
     }
@@ -223,6 +223,16 @@ impl Hub {
                     "the bridge hit a bug handling this message; the head was stopped".into(),
                 );
             }
+        }
+    }
+
+    /// One tick; a panic in it (a bug) stops the head and reports the link as lost, so that
+    /// nothing moves on a robot thread in an unknown state.
+    fn step_guarded(&mut self) {
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.step()));
+        if outcome.is_err() {
+            let _ = self.link.stop();
+            self.on_link_lost("internal error in the robot thread (a bridge bug)".into());
         }
     }
 
