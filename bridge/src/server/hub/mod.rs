@@ -4,16 +4,17 @@
 //! moves and samples, and watch for a silent controller or a stalled IMU.
 
 mod commands;
+mod lease;
 mod streams;
+mod tick;
 
 use super::recorder::Recorder;
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
 use headcal_core::protocol::{
-    ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage, SessionLimits, StreamKind,
+    ErrorCode, RobotDescription, Role, ServerMessage, SessionLimits, StreamKind,
 };
 use headcal_core::{JointLimits, Joints, Observation};
-use serde_json::json;
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
 use std::path::PathBuf;
@@ -280,146 +281,6 @@ impl Hub {
         self.link.encoders() + self.zero
     }
 
-    fn join(
-        &mut self,
-        session: u64,
-        name: String,
-        want_control: bool,
-        out: SyncSender<Outgoing>,
-        socket: TcpStream,
-    ) {
-        let taken = want_control && self.controller.is_some();
-        let role = if want_control && !taken {
-            Role::Control
-        } else {
-            Role::Observe
-        };
-        self.clients.insert(
-            session,
-            Client {
-                out,
-                socket,
-                name,
-                role: Role::Observe,
-                subs: Subscriptions::default(),
-                last_heard: Instant::now(),
-            },
-        );
-        let mut capabilities: Vec<String> = ["imu", "encoders", "motion", "sample", "apply_zero"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        if self.opts.data_dir.is_some() {
-            capabilities.push("record".into());
-        }
-        if self.opts.allow_faults {
-            capabilities.push("faults".into());
-        }
-        let hello = ServerMessage::Hello {
-            version: PROTOCOL_VERSION,
-            session: session_name(session),
-            capabilities,
-            robot: self.description(),
-            role,
-            limits: self.opts.limits,
-            zero: self.zero,
-            time: self.now(),
-        };
-        self.send(session, &hello);
-        if role == Role::Control {
-            self.grant(session);
-        } else if taken {
-            self.error(
-                session,
-                None,
-                ErrorCode::ControlTaken,
-                "another client holds control: you are an observer (request_control later)".into(),
-            );
-        }
-        if self.link_lost.is_some() {
-            let message = self.link_lost.clone().unwrap_or_default();
-            self.send(session, &status("link_lost", message));
-        } else if self.imu.stalled {
-            self.send(
-                session,
-                &status("imu_stalled", "the IMU stream has stopped".into()),
-            );
-        }
-    }
-
-    /// Gives control to `session` and starts its recording.
-    fn grant(&mut self, session: u64) {
-        self.controller = Some(session);
-        let name = match self.clients.get_mut(&session) {
-            Some(c) => {
-                c.role = Role::Control;
-                c.name.clone()
-            }
-            None => return,
-        };
-        if let Some(dir) = &self.opts.data_dir {
-            match Recorder::create(dir, &session_name(session)) {
-                Ok(mut r) => {
-                    r.write(
-                        self.clock.now(),
-                        "start",
-                        json!({
-                            "session": session_name(session),
-                            "client": name,
-                            "protocol": PROTOCOL_VERSION,
-                            "robot": self.description(),
-                            "zero": self.zero,
-                        }),
-                    );
-                    eprintln!(
-                        "headcal: recording session {} to {}",
-                        session_name(session),
-                        r.path().display()
-                    );
-                    self.recorder = Some(r);
-                }
-                Err(e) => eprintln!("headcal: cannot record session: {e}"),
-            }
-        }
-        self.broadcast(&status(
-            "control_taken",
-            format!("{name} ({}) has control", session_name(session)),
-        ));
-    }
-
-    /// Takes control from `session` (stopping the head if it moves) and ends its recording.
-    fn release(&mut self, session: u64, reason: &str) {
-        if self.controller != Some(session) {
-            return;
-        }
-        if self.link.is_moving() {
-            self.stop_head(None, &format!("watchdog: {reason} during a move"));
-            self.broadcast(&status(
-                "watchdog",
-                format!("{reason} during a move: the head was stopped"),
-            ));
-        }
-        self.sampling = None;
-        self.controller = None;
-        if let Some(c) = self.clients.get_mut(&session) {
-            c.role = Role::Observe;
-        }
-        let now = self.now();
-        if let Some(r) = self.recorder.as_mut() {
-            r.write(now, "end", json!({ "reason": reason }));
-        }
-        self.recorder = None;
-        self.broadcast(&status(
-            "control_free",
-            format!("control released ({reason})"),
-        ));
-    }
-
-    fn leave(&mut self, session: u64) {
-        self.clients.remove(&session);
-        self.release(session, "the controller disconnected");
-    }
-
     /// Stops the head and tells everyone; `id` is the `stop` request's, if any.
     fn stop_head(&mut self, id: Option<u64>, reason: &str) {
         if let Some(m) = self.motion.as_mut() {
@@ -535,127 +396,6 @@ impl Hub {
                 ErrorCode::RobotError,
                 format!("robot link lost while sampling: {why}"),
             );
-        }
-    }
-
-    /// One tick: advance the link, stream, finish moves and samples, run the watchdog.
-    fn step(&mut self) {
-        let now = self.now();
-        if self.link_lost.is_none() {
-            if let Err(e) = self.link.poll(now) {
-                self.on_link_lost(e.to_string());
-            }
-        }
-        if self.link_lost.is_some() {
-            return;
-        }
-        for (t, mut obs) in self.link.take_imu() {
-            obs.encoders = obs.encoders + self.zero;
-            self.on_imu(t, obs);
-        }
-        self.check_imu(now);
-        self.check_motion();
-        self.watchdog();
-        let encoders = self.encoders();
-        let moving = self.link.is_moving();
-        let target = self.motion.as_ref().map(|m| m.target + self.zero);
-        self.stream(StreamKind::Encoders, now, || ServerMessage::Encoders {
-            time: now,
-            encoders,
-        });
-        self.stream(StreamKind::Motion, now, || ServerMessage::Motion {
-            time: now,
-            moving,
-            target,
-            encoders,
-        });
-    }
-
-    fn on_imu(&mut self, t: f64, obs: Observation) {
-        self.imu.last = t;
-        if self.imu.stalled {
-            self.imu.stalled = false;
-            self.broadcast(&status("imu_ok", "the IMU stream is back".into()));
-        }
-        self.stream(StreamKind::Imu, t, || ServerMessage::Imu {
-            time: t,
-            observation: obs,
-        });
-        if let Some(s) = self.sampling.as_mut()
-            && t >= s.since
-        {
-            s.got.push(obs);
-            if s.got.len() >= s.count {
-                self.finish_sample();
-            }
-        }
-    }
-
-    fn check_imu(&mut self, now: f64) {
-        let silent = now - self.imu.last;
-        if !self.imu.stalled && silent > self.imu.after {
-            self.imu.stalled = true;
-            let pending = if self.sampling.is_some() {
-                "; sampling paused"
-            } else {
-                ""
-            };
-            self.broadcast(&status(
-                "imu_stalled",
-                format!("no IMU sample for {silent:.2} s{pending}"),
-            ));
-        }
-        if self.imu.stalled && silent > SAMPLE_GIVE_UP_S {
-            if let Some(s) = self.sampling.take() {
-                self.error(
-                    s.session,
-                    Some(s.id),
-                    ErrorCode::ImuStalled,
-                    format!(
-                        "no IMU sample for {silent:.1} s: sampling abandoned ({} of {} taken)",
-                        s.got.len(),
-                        s.count
-                    ),
-                );
-            }
-        }
-    }
-
-    fn check_motion(&mut self) {
-        if self.link.is_moving() {
-            return;
-        }
-        let Some(m) = self.motion.take() else { return };
-        let raw = self.link.encoders();
-        let reached = (raw - m.target).max_abs() <= REACHED_TOLERANCE + self.raw.encoder_resolution;
-        let msg = ServerMessage::MoveDone {
-            id: m.id,
-            encoders: raw + self.zero,
-            reached,
-        };
-        if self.controller == Some(m.session) {
-            self.record_reply(&msg);
-        }
-        self.send(m.session, &msg);
-    }
-
-    /// Stops the head when the controller has been silent for too long during a move.
-    fn watchdog(&mut self) {
-        if !self.link.is_moving() || self.motion.as_ref().is_none_or(|m| m.stopped) {
-            return;
-        }
-        let limit = Duration::from_secs_f64(self.opts.limits.watchdog_s.max(0.05));
-        let silent = match self.controller.and_then(|c| self.clients.get(&c)) {
-            Some(c) => c.last_heard.elapsed() > limit,
-            None => true,
-        };
-        if silent {
-            let why = format!(
-                "the controller was silent for over {:.1} s during a move",
-                limit.as_secs_f64()
-            );
-            self.stop_head(None, &format!("watchdog: {why}"));
-            self.broadcast(&status("watchdog", format!("{why}: the head was stopped")));
         }
     }
 
