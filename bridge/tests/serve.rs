@@ -54,6 +54,20 @@ fn hello_version_check_and_static_files() {
         assert!(String::from_utf8_lossy(&body).contains("not found"));
     }
 
+    // /ws without an upgrade, other methods, and a runaway request head.
+    let (status, _, _) = http_get(&bridge.addr, "/ws");
+    assert_eq!(status, 426);
+    let mut s = TcpStream::connect(&bridge.addr).unwrap();
+    write!(s, "POST / HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let mut buf = String::new();
+    s.read_to_string(&mut buf).unwrap();
+    assert!(buf.starts_with("HTTP/1.1 405"), "{buf}");
+    let mut s = TcpStream::connect(&bridge.addr).unwrap();
+    let _ = write!(s, "GET / HTTP/1.1\r\nX: {}\r\n", "a".repeat(20_000));
+    let mut buf = String::new();
+    let _ = s.read_to_string(&mut buf);
+    assert!(buf.starts_with("HTTP/1.1 431"), "{buf}");
+
     let mut ws = bridge.connect();
     let r = ws.request(json!({"type":"ping"}));
     assert_eq!(r["code"], "no_hello", "{r}");
@@ -219,6 +233,23 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
         bridge
             .connect_with(Some(&format!("http://evil.example:{port}")))
             .is_err()
+    );
+    // The command-line client reports a refused token and fails.
+    let out = Command::new(BIN)
+        .args([
+            "calibrate",
+            "--connect",
+            &bridge.url(),
+            "--token",
+            "wrong-token",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("Unauthorized"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     let own = format!("http://{}", bridge.addr);
     let mut ws = bridge
