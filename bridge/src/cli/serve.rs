@@ -124,6 +124,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     println!("headcal: open http://{addr}/?token={token}");
     println!("headcal: control token {token}");
     let stop = server.shutdown_handle();
+    // Ctrl-C, SIGTERM and SIGHUP all stop the head before the process ends.
     ctrlc::set_handler(move || stop.shutdown()).context("installing the Ctrl-C handler")?;
     server.wait();
     println!("headcal: stopped; the head is at rest");
