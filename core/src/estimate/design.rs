@@ -10,7 +10,11 @@ use nalgebra::Matrix4;
 /// A grid of `levels` values per joint spanning the limits (`levels >= 2`).
 pub fn design_candidates(limits: &JointLimits, levels: usize) -> Vec<Joints> {
     let levels = levels.max(2);
-    let at = |i: usize, lo: f64, hi: f64| lo + (hi - lo) * i as f64 / (levels - 1) as f64;
+    // Clamped: with asymmetric limits the last level can round one ulp past `hi`, and the
+    // procedure then refuses its own move.
+    let at = |i: usize, lo: f64, hi: f64| {
+        (lo + (hi - lo) * i as f64 / (levels - 1) as f64).clamp(lo, hi)
+    };
     let mut out = Vec::with_capacity(levels.pow(3));
     for i in 0..levels {
         for j in 0..levels {
