@@ -100,7 +100,7 @@ fn hello_version_check_and_static_files() {
 
 #[test]
 fn full_calibration_over_the_protocol_matches_the_truth() {
-    let bridge = Bridge::start(&["--time-scale", "10", "--sim-seed", "7"]);
+    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "7"]);
     // An observer watches the whole run: it must see the motion but may not command.
     let mut observer = bridge.observer();
     let r =
@@ -174,6 +174,43 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
+
+    // Applying the zero makes the encoders read true angles: a second calibration through
+    // the bridge then finds offsets of zero.
+    let run = |extra: &[&str]| {
+        let out = Command::new(BIN)
+            .args([
+                "calibrate",
+                "--connect",
+                &bridge.url(),
+                "--token",
+                &bridge.token,
+            ])
+            .args(["--method", "designed", "--samples", "10", "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            joints(&v["report"]["offsets"]),
+            joints(&v["report"]["sigma"]),
+        )
+    };
+    let (first, _) = run(&["--apply-zero"]);
+    let (second, sigma) = run(&[]);
+    for i in 0..3 {
+        assert!(
+            second[i].abs() <= 4.0 * sigma[i] + 0.0015 + (first[i] - truth[i]).abs(),
+            "after the zero, joint {i} offset {} (sigma {})",
+            second[i],
+            sigma[i]
+        );
+    }
 }
 
 #[test]
