@@ -113,6 +113,9 @@ pub struct RobotConfig {
     pub encoder_resolution: f64,
     pub imu: ImuConfig,
     pub sim: SimSection,
+    /// Settings of a real robot's link backend (e.g. YARP port names), left for that
+    /// backend to read and check; the simulator ignores them.
+    pub link: toml::Table,
 }
 
 impl Default for RobotConfig {
@@ -134,6 +137,7 @@ impl RobotConfig {
             encoder_resolution: 0.087f64.to_radians(),
             imu: ImuConfig::default(),
             sim: SimSection::default(),
+            link: toml::Table::new(),
         }
     }
 
@@ -243,6 +247,8 @@ mod tests {
             RobotConfig::parse("[speed_limit]\ntilt = 0.0\nswing = 1.0\npan = 1.0\n", "t").is_err()
         );
         assert!(RobotConfig::parse("nonsense = 1\n", "t").is_err());
+        let c = RobotConfig::parse("[link]\nremote = \"/icub/head\"\n", "t").unwrap();
+        assert_eq!(c.link["remote"].as_str(), Some("/icub/head"));
         assert!(
             RobotConfig::parse("mount = [[1.0,0.0,0.0],[0.0,1.0,0.0],[0.0,0.0,2.0]]\n", "t")
                 .is_err()
