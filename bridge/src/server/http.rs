@@ -114,6 +114,22 @@ pub fn respond(
     let _ = stream.flush();
 }
 
+/// Closes after an error answer without losing it: closing a socket with unread input sends
+/// a reset, which can make the peer drop the answer unread. So: end our side, then read and
+/// discard what the peer still sends (at most 1 MiB or half a second).
+pub fn drain_and_close(stream: &mut TcpStream) {
+    let _ = stream.shutdown(std::net::Shutdown::Write);
+    let _ = stream.set_read_timeout(Some(std::time::Duration::from_millis(500)));
+    let mut sink = [0u8; 8192];
+    let mut total = 0;
+    while total < (1 << 20) {
+        match stream.read(&mut sink) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => total += n,
+        }
+    }
+}
+
 /// Answers with a short plain-text error.
 pub fn respond_error(stream: &mut TcpStream, status: u16, text: &str) {
     respond(

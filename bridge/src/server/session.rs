@@ -39,7 +39,10 @@ pub fn serve_connection(mut stream: TcpStream, shared: &Shared, hub: Sender<ToHu
     let req = match http::read_head(&mut stream) {
         Ok(r) => r,
         Err(HeadError::Gone) => return,
-        Err(HeadError::Bad(status, text)) => return http::respond_error(&mut stream, status, text),
+        Err(HeadError::Bad(status, text)) => {
+            http::respond_error(&mut stream, status, text);
+            return http::drain_and_close(&mut stream);
+        }
     };
     if !req.is_upgrade() {
         return http::serve_static(&mut stream, &shared.options.web_dir, &req);
