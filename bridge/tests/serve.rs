@@ -546,3 +546,33 @@ noise = { orientation_variance = 0.0034, accel_std = 0.5, gravity = 9.81 }
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn a_client_that_does_not_read_cannot_stall_the_others() {
+    // 5000 IMU messages per second for a client that never reads: its socket buffers and
+    // outbox fill, and the bridge must go on serving everyone else on time.
+    let mut bridge = Bridge::start(&["--time-scale", "50"]);
+    let mut lazy = bridge.observer();
+    let r = lazy.request(json!({"type":"subscribe","streams":[
+        {"stream":"imu","rate_hz":100},{"stream":"encoders","rate_hz":100},{"stream":"motion","rate_hz":100}]}));
+    assert_eq!(r["type"], "ack");
+    let mut ctl = bridge.controller();
+    let start = std::time::Instant::now();
+    let mut worst = Duration::ZERO;
+    while start.elapsed() < Duration::from_secs(4) {
+        let t0 = std::time::Instant::now();
+        assert!(ctl.alive(), "the controller is still served");
+        worst = worst.max(t0.elapsed());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(worst < Duration::from_secs(1), "slowest ping {worst:?}");
+    let r = ctl.request(json!({"type":"sample","count":10}));
+    assert_eq!(r["type"], "samples");
+    drop(lazy);
+    assert!(bridge.interrupt().success());
+    let errors = bridge.errors.lock().unwrap().join("\n");
+    assert!(
+        errors.contains("stream messages dropped"),
+        "the lazy client's outbox filled: {errors}"
+    );
+}

@@ -35,7 +35,9 @@ pub struct Bridge {
     /// The simulator's truth: `{"offsets":{…},"psi":…,"seed":…}`.
     pub truth: Value,
     pub data: PathBuf,
+    /// Its stdout and stderr, line by line.
     pub lines: Arc<Mutex<Vec<String>>>,
+    pub errors: Arc<Mutex<Vec<String>>>,
 }
 
 impl Bridge {
@@ -54,10 +56,19 @@ impl Bridge {
             .arg(&data)
             .args(extra)
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .expect("start headcal serve");
         let stdout = child.stdout.take().expect("stdout");
+        let stderr = child.stderr.take().expect("stderr");
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let err_sink = errors.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines() {
+                let Ok(line) = line else { break };
+                err_sink.lock().unwrap().push(line);
+            }
+        });
         let lines = Arc::new(Mutex::new(Vec::new()));
         let (tx, rx) = std::sync::mpsc::channel();
         let sink = lines.clone();
@@ -90,6 +101,7 @@ impl Bridge {
             truth: truth.unwrap(),
             data,
             lines,
+            errors,
         }
     }
 
