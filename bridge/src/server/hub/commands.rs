@@ -6,9 +6,12 @@ use super::super::limits::token_matches;
 use super::{Hub, PendingMove, PendingSample, status};
 use headcal_core::imu::PoseAccumulator;
 use headcal_core::protocol::{ClientMessage, ErrorCode, Role, ServerMessage};
-use headcal_core::{ImuReading, Observation};
+use headcal_core::{ImuReading, JointLimits, Joints, Observation};
 use serde_json::json;
 use std::f64::consts::PI;
+
+/// How far past a joint limit a target may lie and still be taken, clamped (radians).
+const LIMIT_SLACK: f64 = 1e-9;
 
 impl Hub {
     pub(super) fn command(&mut self, session: u64, message: ClientMessage) {
@@ -156,7 +159,7 @@ impl Hub {
         );
     }
 
-    fn start_move(&mut self, session: u64, id: u64, target: headcal_core::Joints) {
+    fn start_move(&mut self, session: u64, id: u64, target: Joints) {
         if let Some(why) = self.link_lost.clone() {
             return self.error(
                 session,
@@ -165,7 +168,16 @@ impl Hub {
                 format!("robot link lost: {why}"),
             );
         }
-        if let Err(e) = self.limits().check(target) {
+        // Limits go to clients as JSON and come back in their targets; a decimal round trip
+        // may move a value by an ulp, so a target on the limit may sit a hair outside it.
+        // Such targets are taken and clamped (below): a nanoradian is no safety margin.
+        let limits = self.limits();
+        let slack = Joints::splat(LIMIT_SLACK);
+        let widened = JointLimits {
+            min: limits.min - slack,
+            max: limits.max + slack,
+        };
+        if let Err(e) = widened.check(target) {
             return self.error(
                 session,
                 Some(id),
@@ -189,7 +201,7 @@ impl Hub {
                 "a sample request is in progress".into(),
             );
         }
-        let raw = target - self.zero;
+        let raw = self.raw.limits.clamp(target - self.zero);
         if let Err(e) = self.link.start_move(raw, self.raw.speed_limit) {
             return self.error(
                 session,
