@@ -174,6 +174,20 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
+    // Another method follows the recording only while it asks for poses it visited.
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(&recs[0])
+        .args(["--method", "systematic", "--json"])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        r["stopped_early"]
+            .as_str()
+            .is_some_and(|s| s.contains("never visited")),
+        "{r}"
+    );
 
     // Applying the zero makes the encoders read true angles: a second calibration through
     // the bridge then finds offsets of zero.
