@@ -189,6 +189,9 @@ impl Session<'_> {
     }
 
     fn on_frame(&mut self, ws: &mut WebSocket<Duplex>, message: Message) -> Next {
+        if !self.joined && self.started.elapsed() >= HELLO_TIMEOUT {
+            return Next::Close(CloseCode::Policy, "no hello in time");
+        }
         if self.joined && self.last_heard_sent.elapsed() >= HEARD_EVERY {
             // Any frame is a sign of life for the watchdog; telling the robot thread at most
             // every HEARD_EVERY keeps a flood of frames from flooding it too.
