@@ -273,9 +273,37 @@ impl BridgeClient {
         })
     }
 
+    /// Closes, and waits (up to two seconds) until the bridge has closed the TCP connection
+    /// too: the bridge closes it only after its robot thread has processed the departure,
+    /// so control is free when this returns (a next `headcal calibrate` finds it so).
     pub fn close(mut self) {
         let _ = self.ws.close(None);
         let _ = self.ws.flush();
+        let deadline = Instant::now() + Duration::from_secs(2);
+        // The close handshake first (tungstenite ends it with `ConnectionClosed`)...
+        while Instant::now() < deadline {
+            let _ = self
+                .ws
+                .get_mut()
+                .set_read_timeout(Some(Duration::from_millis(100)));
+            match self.ws.read() {
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(e))
+                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                Err(_) => break,
+            }
+        }
+        // ...then the end of the stream.
+        let stream = self.ws.get_mut();
+        let mut buf = [0u8; 1024];
+        while Instant::now() < deadline {
+            match std::io::Read::read(stream, &mut buf) {
+                Ok(0) => break,
+                Ok(_) => {}
+                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                Err(_) => break,
+            }
+        }
     }
 }
 
