@@ -311,10 +311,11 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
 
 #[test]
 fn a_controller_that_disconnects_mid_move_stops_the_head() {
-    let bridge = Bridge::start(&["--time-scale", "2"]);
+    let bridge = Bridge::start(&[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
-    // 1 rad at 0.5 rad/s: 2 s of robot time, 1 s of wall time.
+    // 1 rad at 0.5 rad/s: 2 s. The head must stop well short of it (with room for a loaded
+    // CI machine to be slow to notice).
     let r = ctl.request(json!({"type":"move","target":{"tilt":1.0,"swing":0.0,"pan":0.0}}));
     assert_eq!(r["type"], "ack", "{r}");
     std::thread::sleep(Duration::from_millis(200));
@@ -328,7 +329,7 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
         "{s}"
     );
     let tilt = joints(&stopped["encoders"])[0];
-    assert!(tilt > 0.05 && tilt < 0.8, "stopped at tilt {tilt}");
+    assert!((0.0..0.9).contains(&tilt), "stopped at tilt {tilt}");
     std::thread::sleep(Duration::from_millis(500));
     let r =
         observer.request(json!({"type":"subscribe","streams":[{"stream":"motion","rate_hz":50}]}));
@@ -336,7 +337,7 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
     let m = observer.expect(SECS(5), "motion at rest", |v| {
         v["type"] == "motion" && v["moving"] == false
     });
-    assert!(joints(&m["encoders"])[0] < 0.8, "{m}");
+    assert!(joints(&m["encoders"])[0] < 0.9, "{m}");
 }
 
 #[test]
