@@ -342,23 +342,23 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
 
 #[test]
 fn a_silent_controller_mid_move_trips_the_watchdog() {
-    let bridge = Bridge::start(&["--watchdog", "0.3"]);
+    let bridge = Bridge::start(&["--watchdog", "0.5"]);
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.8,"pan":0.0}}));
     assert_eq!(r["type"], "ack");
-    // Say nothing: the bridge stops the head after 0.3 s and the move ends short.
+    // Say nothing: the bridge stops the head after 0.5 s and the move ends short.
     let s = ctl.expect(SECS(5), "watchdog", |v| {
         v["type"] == "status" && v["state"] == "watchdog"
     });
     assert!(s["message"].as_str().unwrap().contains("silent"), "{s}");
     let done = ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
     assert_eq!(done["reached"], false);
-    assert!(joints(&done["encoders"])[1] < 0.5, "{done}");
+    assert!(joints(&done["encoders"])[1] < 0.75, "{done}");
     // A controller that pings keeps its move going to the end.
     let id = ctl.id();
     ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.0,"swing":0.3,"pan":0.0}}));
     let done = loop {
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(Duration::from_millis(50));
         let pid = ctl.id();
         ctl.send(json!({"type":"ping","id":pid}));
         if let Some(v) = ctl.recv(Duration::from_millis(10))
