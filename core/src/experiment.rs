@@ -139,6 +139,8 @@ pub struct TrialOutcome {
     /// Estimate minus truth (pan wrapped to (-π, π]); `None` when there was no estimate.
     pub error: Option<Joints>,
     pub success: bool,
+    /// Whether the method's own verdict was "converged" (its online diagnosis).
+    pub converged: bool,
     /// The bound's 1-sigma at the truth for the poses visited.
     pub bound: Option<Joints>,
     pub moves: usize,
@@ -163,6 +165,7 @@ pub fn run_trial(method: Method, config: &MethodConfig, sim_config: SimConfig) -
     TrialOutcome {
         error,
         success,
+        converged: report.verdict.is_success(),
         bound,
         moves: report.moves,
         robot_seconds: report.robot_seconds,
@@ -211,6 +214,8 @@ pub struct MethodResult {
     pub config: StartConfig,
     pub trials: usize,
     pub failures: usize,
+    /// Trials whose own verdict was not "converged" (false alarms where it succeeded).
+    pub not_converged: usize,
     /// Mean absolute error over the successful trials (radians).
     pub mae: Joints,
     /// Root-mean-square error over the successful trials (radians).
@@ -226,6 +231,7 @@ pub struct MethodResult {
 pub struct Tally {
     trials: usize,
     failures: usize,
+    not_converged: usize,
     abs: [f64; 3],
     sq: [f64; 3],
     bound_sq: [f64; 3],
@@ -237,6 +243,7 @@ pub struct Tally {
 impl Tally {
     pub fn add(&mut self, t: &TrialOutcome) {
         self.trials += 1;
+        self.not_converged += usize::from(!t.converged);
         self.moves += t.moves as f64;
         self.seconds += t.robot_seconds;
         match t.error {
@@ -260,6 +267,7 @@ impl Tally {
     pub fn merge(&mut self, o: &Tally) {
         self.trials += o.trials;
         self.failures += o.failures;
+        self.not_converged += o.not_converged;
         for i in 0..3 {
             self.abs[i] += o.abs[i];
             self.sq[i] += o.sq[i];
@@ -279,6 +287,7 @@ impl Tally {
             config,
             trials: self.trials,
             failures: self.failures,
+            not_converged: self.not_converged,
             mae: Joints::from_array(self.abs.map(|v| v / ok)),
             rmse: Joints::from_array(self.sq.map(|v| (v / ok).sqrt())),
             crb: Joints::from_array(self.bound_sq.map(|v| (v / bn).sqrt())),

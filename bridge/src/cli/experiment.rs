@@ -226,13 +226,14 @@ fn print_tables(exp: &ExperimentConfig, results: &[MethodResult]) {
                 })
                 .unwrap_or(("—".into(), "—".into()));
             println!(
-                "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>7.1}  {:>22} {:>6}",
+                "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7.1}  {:>22} {:>6}",
                 label,
                 triple(r.mae),
                 triple(r.rmse),
                 triple(r.crb),
                 format!("{:.2} {:.2} {:.2}", ratio.tilt, ratio.swing, ratio.pan),
                 format!("{}/{}", r.failures, r.trials),
+                format!("{}/{}", r.not_converged, r.trials),
                 r.mean_moves,
                 paper.0,
                 paper.1

@@ -86,7 +86,7 @@ impl Planner for PaperBroyden {
             return Plan {
                 step: Step::Finish,
                 estimate,
-                verdict: verify_verdict(&self.config, last, "broyden"),
+                verdict: verify_verdict(&self.config, last, None, "broyden"),
             };
         }
         let Some(step) = self

@@ -260,8 +260,12 @@ impl Planner for SafeBroyden {
         match self.phase {
             Phase::Verify => {
                 self.tracker.update(&self.config, poses, true);
-                let mut verdict =
-                    verify_verdict(&self.config, &poses[poses.len() - 1], "broyden-safe");
+                let mut verdict = verify_verdict(
+                    &self.config,
+                    &poses[poses.len() - 1],
+                    self.tracker.estimate().and_then(|e| e.sigma),
+                    "broyden-safe",
+                );
                 if let (
                     Some(outcome),
                     Verdict::Converged { reason } | Verdict::NotConverged { reason },

@@ -41,7 +41,12 @@ impl Planner for Designed {
             return Plan {
                 step: Step::Finish,
                 estimate: self.tracker.estimate().cloned(),
-                verdict: verify_verdict(&self.config, last, "designed"),
+                verdict: verify_verdict(
+                    &self.config,
+                    last,
+                    self.tracker.estimate().and_then(|e| e.sigma),
+                    "designed",
+                ),
             };
         }
         self.tracker.update(&self.config, poses, first_estimate);

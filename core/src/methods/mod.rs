@@ -255,21 +255,30 @@ pub trait Planner {
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan;
 }
 
-/// The verdict of a final check at the estimated zero: upright within the noise floor?
-pub(crate) fn verify_verdict(config: &MethodConfig, last: &PoseMeasurement, what: &str) -> Verdict {
+/// The verdict of a final check at the estimated zero: upright within the noise? The
+/// threshold is 3.5 sigma of the residual there (the sample noise and, where the method has
+/// one, the estimate's own uncertainty), which a correct result exceeds by chance in about
+/// 0.2% of runs.
+pub(crate) fn verify_verdict(
+    config: &MethodConfig,
+    last: &PoseMeasurement,
+    sigma: Option<Joints>,
+    what: &str,
+) -> Verdict {
     let r = config.head.upright_residual(&last.up_vector());
     let norm = r[0].hypot(r[1]);
-    let floor = config.noise_floor();
-    if norm <= floor {
+    let estimate_var = sigma.map_or(0.0, |s| (s.tilt.powi(2) + s.swing.powi(2)) / 2.0);
+    let threshold = 3.5 * (config.residual_sigma().powi(2) + estimate_var).sqrt();
+    if norm <= threshold {
         Verdict::Converged {
             reason: format!(
-                "{what}: upright at the estimated zero (residual {norm:.4} within the noise floor {floor:.4})"
+                "{what}: upright at the estimated zero (residual {norm:.4} within the noise, threshold {threshold:.4})"
             ),
         }
     } else {
         Verdict::NotConverged {
             reason: format!(
-                "{what}: not upright at the estimated zero (residual {norm:.4} above the noise floor {floor:.4})"
+                "{what}: not upright at the estimated zero (residual {norm:.4} above the noise, threshold {threshold:.4})"
             ),
         }
     }

@@ -186,7 +186,7 @@ impl Planner for Systematic {
         Plan {
             step: Step::Finish,
             estimate: self.estimate.clone(),
-            verdict: verify_verdict(&self.config, &poses[n - 1], "systematic"),
+            verdict: verify_verdict(&self.config, &poses[n - 1], None, "systematic"),
         }
     }
 }
