@@ -201,13 +201,14 @@ fn print_tables(exp: &ExperimentConfig, results: &[MethodResult]) {
     for &m in &exp.methods {
         println!("\n{} — {}", m.name(), m.description());
         println!(
-            "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>7}  {:>22} {:>6}",
+            "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7}  {:>22} {:>6}",
             "config",
             "MAE tilt/swing/pan",
             "RMSE tilt/swing/pan",
             "CRB tilt/swing/pan",
             "RMSE/CRB",
             "failures",
+            "flagged",
             "moves",
             "paper MAE",
             "paper"
