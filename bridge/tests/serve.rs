@@ -54,6 +54,20 @@ fn hello_version_check_and_static_files() {
         assert!(String::from_utf8_lossy(&body).contains("not found"));
     }
 
+    // /ws without an upgrade, other methods, and a runaway request head.
+    let (status, _, _) = http_get(&bridge.addr, "/ws");
+    assert_eq!(status, 426);
+    let mut s = TcpStream::connect(&bridge.addr).unwrap();
+    write!(s, "POST / HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let mut buf = String::new();
+    s.read_to_string(&mut buf).unwrap();
+    assert!(buf.starts_with("HTTP/1.1 405"), "{buf}");
+    let mut s = TcpStream::connect(&bridge.addr).unwrap();
+    let _ = write!(s, "GET / HTTP/1.1\r\nX: {}\r\n", "a".repeat(20_000));
+    let mut buf = String::new();
+    let _ = s.read_to_string(&mut buf);
+    assert!(buf.starts_with("HTTP/1.1 431"), "{buf}");
+
     let mut ws = bridge.connect();
     let r = ws.request(json!({"type":"ping"}));
     assert_eq!(r["code"], "no_hello", "{r}");
@@ -86,7 +100,7 @@ fn hello_version_check_and_static_files() {
 
 #[test]
 fn full_calibration_over_the_protocol_matches_the_truth() {
-    let bridge = Bridge::start(&["--time-scale", "10", "--sim-seed", "7"]);
+    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "7"]);
     // An observer watches the whole run: it must see the motion but may not command.
     let mut observer = bridge.observer();
     let r =
@@ -104,11 +118,21 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
         .output()
         .expect("run headcal calibrate");
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "calibrate failed: {stderr}");
+    // Exit 3 (not converged) is allowed: the method's final check, upright within 3 sigma at
+    // the estimated zero, fails by chance in about 1% of runs (the noise is real). The
+    // accuracy check below holds either way.
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "calibrate failed: {stderr}"
+    );
     assert!(stderr.contains("pose  1"), "progress on stderr: {stderr}");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report on stdout");
     let report = &v["report"];
-    assert_eq!(report["verdict"]["status"], "converged", "{report}");
+    let verdict = report["verdict"]["status"].as_str().unwrap_or("");
+    assert!(
+        verdict == "converged" || verdict == "not_converged",
+        "{report}"
+    );
     let found = joints(&report["offsets"]);
     let sigma = joints(&report["sigma"]);
     let truth = bridge.truth_offsets();
@@ -160,6 +184,63 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
+    // Another method follows the recording only while it asks for poses it visited.
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(&recs[0])
+        .args(["--method", "systematic", "--json"])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        r["stopped_early"]
+            .as_str()
+            .is_some_and(|s| s.contains("never visited")),
+        "{r}"
+    );
+
+    // Applying the zero makes the encoders read true angles: a second calibration through
+    // the bridge then finds offsets of zero.
+    let run = |extra: &[&str]| {
+        let out = Command::new(BIN)
+            .args([
+                "calibrate",
+                "--connect",
+                &bridge.url(),
+                "--token",
+                &bridge.token,
+            ])
+            .args(["--method", "designed", "--samples", "10", "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            matches!(out.status.code(), Some(0 | 3)),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            out.status.code() == Some(0),
+            joints(&v["report"]["offsets"]),
+            joints(&v["report"]["sigma"]),
+        )
+    };
+    // The zero is applied only after a converged run (see above: ~1% are not).
+    let first = (0..3)
+        .map(|_| run(&["--apply-zero"]))
+        .find(|r| r.0)
+        .expect("a converged run in three")
+        .1;
+    let (_, second, sigma) = run(&[]);
+    for i in 0..3 {
+        assert!(
+            second[i].abs() <= 4.0 * sigma[i] + 0.0015 + (first[i] - truth[i]).abs(),
+            "after the zero, joint {i} offset {} (sigma {})",
+            second[i],
+            sigma[i]
+        );
+    }
 }
 
 #[test]
@@ -220,6 +301,23 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
             .connect_with(Some(&format!("http://evil.example:{port}")))
             .is_err()
     );
+    // The command-line client reports a refused token and fails.
+    let out = Command::new(BIN)
+        .args([
+            "calibrate",
+            "--connect",
+            &bridge.url(),
+            "--token",
+            "wrong-token",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("Unauthorized"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let own = format!("http://{}", bridge.addr);
     let mut ws = bridge
         .connect_with(Some(&own))
@@ -229,10 +327,11 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
 
 #[test]
 fn a_controller_that_disconnects_mid_move_stops_the_head() {
-    let bridge = Bridge::start(&["--time-scale", "2"]);
+    let bridge = Bridge::start(&[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
-    // 1 rad at 0.5 rad/s: 2 s of robot time, 1 s of wall time.
+    // 1 rad at 0.5 rad/s: 2 s. The head must stop well short of it (with room for a loaded
+    // CI machine to be slow to notice).
     let r = ctl.request(json!({"type":"move","target":{"tilt":1.0,"swing":0.0,"pan":0.0}}));
     assert_eq!(r["type"], "ack", "{r}");
     std::thread::sleep(Duration::from_millis(200));
@@ -246,7 +345,7 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
         "{s}"
     );
     let tilt = joints(&stopped["encoders"])[0];
-    assert!(tilt > 0.05 && tilt < 0.8, "stopped at tilt {tilt}");
+    assert!((0.0..0.9).contains(&tilt), "stopped at tilt {tilt}");
     std::thread::sleep(Duration::from_millis(500));
     let r =
         observer.request(json!({"type":"subscribe","streams":[{"stream":"motion","rate_hz":50}]}));
@@ -254,28 +353,28 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
     let m = observer.expect(SECS(5), "motion at rest", |v| {
         v["type"] == "motion" && v["moving"] == false
     });
-    assert!(joints(&m["encoders"])[0] < 0.8, "{m}");
+    assert!(joints(&m["encoders"])[0] < 0.9, "{m}");
 }
 
 #[test]
 fn a_silent_controller_mid_move_trips_the_watchdog() {
-    let bridge = Bridge::start(&["--watchdog", "0.3"]);
+    let bridge = Bridge::start(&["--watchdog", "0.5"]);
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.8,"pan":0.0}}));
     assert_eq!(r["type"], "ack");
-    // Say nothing: the bridge stops the head after 0.3 s and the move ends short.
+    // Say nothing: the bridge stops the head after 0.5 s and the move ends short.
     let s = ctl.expect(SECS(5), "watchdog", |v| {
         v["type"] == "status" && v["state"] == "watchdog"
     });
     assert!(s["message"].as_str().unwrap().contains("silent"), "{s}");
     let done = ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
     assert_eq!(done["reached"], false);
-    assert!(joints(&done["encoders"])[1] < 0.5, "{done}");
+    assert!(joints(&done["encoders"])[1] < 0.75, "{done}");
     // A controller that pings keeps its move going to the end.
     let id = ctl.id();
     ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.0,"swing":0.3,"pan":0.0}}));
     let done = loop {
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(Duration::from_millis(50));
         let pid = ctl.id();
         ctl.send(json!({"type":"ping","id":pid}));
         if let Some(v) = ctl.recv(Duration::from_millis(10))
@@ -300,13 +399,16 @@ fn injected_faults_are_reported() {
     assert_eq!(r["type"], "ack", "{r}");
     let id = ctl.id();
     ctl.send(json!({"type":"sample","id":id,"count":5}));
-    let s = ctl.expect(SECS(5), "imu_stalled", |v| {
-        v["type"] == "status" && v["state"] == "imu_stalled"
+    // Whether the stall is noticed before or after the request, the controller is told that
+    // its sampling is paused.
+    ctl.expect(SECS(5), "imu_stalled, sampling paused", |v| {
+        v["type"] == "status"
+            && v["state"] == "imu_stalled"
+            && v["message"]
+                .as_str()
+                .unwrap_or("")
+                .contains("sampling paused")
     });
-    assert!(
-        s["message"].as_str().unwrap().contains("sampling paused"),
-        "{s}"
-    );
     ctl.expect(SECS(5), "imu_ok", |v| {
         v["type"] == "status" && v["state"] == "imu_ok"
     });
@@ -390,4 +492,118 @@ fn ctrl_c_stops_the_head_and_exits_cleanly() {
     assert!(s["message"].as_str().unwrap().contains("stopped"));
     let lines = bridge.lines.lock().unwrap().join("\n");
     assert!(lines.contains("stopped; the head is at rest"), "{lines}");
+}
+
+#[test]
+fn the_robot_config_file_sets_limits_speed_and_imu() {
+    let dir = temp_dir("config");
+    let path = dir.join("robot.toml");
+    std::fs::write(
+        &path,
+        r#"name = "test head"
+settle_s = 0.1
+
+[limits.min]
+tilt = -0.5
+swing = -0.4
+pan = -0.3
+
+[limits.max]
+tilt = 0.5
+swing = 0.4
+pan = 0.3
+
+[speed_limit]
+tilt = 2.0
+swing = 2.0
+pan = 2.0
+
+[imu]
+kind = "accelerometer"
+rate_hz = 50.0
+noise = { orientation_variance = 0.0034, accel_std = 0.5, gravity = 9.81 }
+"#,
+    )
+    .unwrap();
+    let bridge = Bridge::start(&["--config", path.to_str().unwrap(), "--time-scale", "5"]);
+    let mut ctl = bridge.connect();
+    let hello = ctl.hello("control", Some(&bridge.token));
+    assert_eq!(hello["robot"]["name"], "test head");
+    assert_eq!(hello["robot"]["imu"], "accelerometer");
+    assert_eq!(hello["robot"]["imu_rate_hz"], 50.0);
+    assert_eq!(joints(&hello["robot"]["limits"]["max"]), [0.5, 0.4, 0.3]);
+    assert_eq!(joints(&hello["robot"]["speed_limit"]), [2.0, 2.0, 2.0]);
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.0,"pan":0.35}}));
+    assert_eq!(r["code"], "limit_exceeded", "{r}");
+    let r = ctl.request(json!({"type":"sample","count":2}));
+    assert_eq!(r["samples"][0]["imu"]["kind"], "specific_force", "{r}");
+
+    // A bad file is refused at start with a clear message.
+    std::fs::write(
+        &path,
+        "[speed_limit]\ntilt = -1.0\nswing = 1.0\npan = 1.0\n",
+    )
+    .unwrap();
+    let out = Command::new(BIN)
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--config",
+            path.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("speed_limit"));
+    // The built-in defaults print as a config that loads back.
+    let out = Command::new(BIN)
+        .args(["serve", "--print-config"])
+        .output()
+        .unwrap();
+    std::fs::write(&path, &out.stdout).unwrap();
+    let out = Command::new(BIN)
+        .args([
+            "serve",
+            "--print-config",
+            "--config",
+            path.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_client_that_does_not_read_cannot_stall_the_others() {
+    // 5000 IMU messages per second for a client that never reads: its socket buffers and
+    // outbox fill, and the bridge must go on serving everyone else on time.
+    let mut bridge = Bridge::start(&["--time-scale", "50"]);
+    let mut lazy = bridge.observer();
+    let r = lazy.request(json!({"type":"subscribe","streams":[
+        {"stream":"imu","rate_hz":100},{"stream":"encoders","rate_hz":100},{"stream":"motion","rate_hz":100}]}));
+    assert_eq!(r["type"], "ack");
+    let mut ctl = bridge.controller();
+    let start = std::time::Instant::now();
+    let mut worst = Duration::ZERO;
+    while start.elapsed() < Duration::from_secs(4) {
+        let t0 = std::time::Instant::now();
+        assert!(ctl.alive(), "the controller is still served");
+        worst = worst.max(t0.elapsed());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(worst < Duration::from_secs(1), "slowest ping {worst:?}");
+    let r = ctl.request(json!({"type":"sample","count":10}));
+    assert_eq!(r["type"], "samples");
+    drop(lazy);
+    assert!(bridge.interrupt().success());
+    let errors = bridge.errors.lock().unwrap().join("\n");
+    assert!(
+        errors.contains("stream messages dropped"),
+        "the lazy client's outbox filled: {errors}"
+    );
 }

@@ -201,13 +201,14 @@ fn print_tables(exp: &ExperimentConfig, results: &[MethodResult]) {
     for &m in &exp.methods {
         println!("\n{} — {}", m.name(), m.description());
         println!(
-            "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>7}  {:>22} {:>6}",
+            "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7}  {:>22} {:>6}",
             "config",
             "MAE tilt/swing/pan",
             "RMSE tilt/swing/pan",
             "CRB tilt/swing/pan",
             "RMSE/CRB",
             "failures",
+            "flagged",
             "moves",
             "paper MAE",
             "paper"
@@ -226,13 +227,14 @@ fn print_tables(exp: &ExperimentConfig, results: &[MethodResult]) {
                 })
                 .unwrap_or(("—".into(), "—".into()));
             println!(
-                "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>7.1}  {:>22} {:>6}",
+                "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7.1}  {:>22} {:>6}",
                 label,
                 triple(r.mae),
                 triple(r.rmse),
                 triple(r.crb),
                 format!("{:.2} {:.2} {:.2}", ratio.tilt, ratio.swing, ratio.pan),
                 format!("{}/{}", r.failures, r.trials),
+                format!("{}/{}", r.not_converged, r.trials),
                 r.mean_moves,
                 paper.0,
                 paper.1
