@@ -271,7 +271,9 @@ impl Console {
             }
             i.dom.root.set_inner_html("");
         }
-        self.raf.borrow_mut().take();
+        // The frame callback is left alone: the browser may still hold one pending call,
+        // which finds no console and stops re-arming (dropping it here would make that call
+        // hit a freed closure).
     }
 
     pub fn has_panicked() -> bool {

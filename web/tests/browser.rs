@@ -339,3 +339,49 @@ async fn renders_the_head_on_webgpu() {
     assert_eq!(backend, "WebGPU");
     check_pixels(&px, at);
 }
+
+#[wasm_bindgen_test]
+async fn start_draws_frames_and_follows_the_canvas_size() {
+    fresh_root("t-start");
+    let root: web_sys::HtmlElement = doc()
+        .get_element_by_id("t-start")
+        .unwrap()
+        .dyn_into()
+        .unwrap();
+    root.style().set_property("width", "900px").unwrap();
+    let c = Console::new();
+    c.start("t-start").unwrap();
+    let canvas: web_sys::HtmlCanvasElement =
+        doc().get_element_by_id("view").unwrap().dyn_into().unwrap();
+    let dpr = web_sys::window().unwrap().device_pixel_ratio();
+    let expect =
+        |canvas: &web_sys::HtmlCanvasElement| (canvas.client_width() as f64 * dpr).round() as u32;
+    let mut drawn = false;
+    for _ in 0..500 {
+        headcal_web::render::sleep_ms(20).await;
+        let stats: Value = serde_json::from_str(&c.stats()).unwrap();
+        if stats["first_frame_ms"].is_number() {
+            drawn = true;
+            break;
+        }
+    }
+    assert!(drawn, "the frame loop drew a first frame: {}", c.stats());
+    assert_eq!(
+        canvas.width(),
+        expect(&canvas),
+        "canvas backing store = CSS size x DPR"
+    );
+    let before = canvas.width();
+    root.style().set_property("width", "640px").unwrap();
+    for _ in 0..50 {
+        headcal_web::render::sleep_ms(20).await;
+        if canvas.width() != before {
+            break;
+        }
+    }
+    assert_ne!(canvas.width(), before, "the canvas follows a resize");
+    assert_eq!(canvas.width(), expect(&canvas));
+    let s = state(&c);
+    assert!(s["backend"] == "WebGL2" || s["backend"] == "WebGPU", "{s}");
+    c.destroy();
+}
