@@ -28,21 +28,27 @@ pub fn install_panic_hook() {
         std::panic::set_hook(Box::new(|info| {
             PANICKED.store(true, Ordering::SeqCst);
             let text = format!("headcal console crashed — reload the page. The robot's bridge stops the head when the console goes silent.\n\n{info}");
-            web_sys::console::error_1(&text.clone().into());
-            if let Some(doc) = web_sys::window().and_then(|w| w.document()) {
-                let el = doc.get_element_by_id("hc-panic").or_else(|| {
-                    let e = doc.create_element("div").ok()?;
-                    e.set_id("hc-panic");
-                    e.set_attribute("role", "alert").ok()?;
-                    doc.body()?.append_child(&e).ok()?;
-                    Some(e)
-                });
-                if let Some(el) = el {
-                    el.set_text_content(Some(&text));
-                }
-            }
+            show_error(&text);
         }));
     });
+}
+
+/// Puts `text` in a banner over the page (and in the browser console).
+pub fn show_error(text: &str) {
+    web_sys::console::error_1(&text.into());
+    let Some(doc) = web_sys::window().and_then(|w| w.document()) else {
+        return;
+    };
+    let el = doc.get_element_by_id("hc-panic").or_else(|| {
+        let e = doc.create_element("div").ok()?;
+        e.set_id("hc-panic");
+        e.set_attribute("role", "alert").ok()?;
+        doc.body()?.append_child(&e).ok()?;
+        Some(e)
+    });
+    if let Some(el) = el {
+        el.set_text_content(Some(text));
+    }
 }
 
 fn perf_now() -> f64 {

@@ -385,3 +385,13 @@ async fn start_draws_frames_and_follows_the_canvas_size() {
     assert!(s["backend"] == "WebGL2" || s["backend"] == "WebGPU", "{s}");
     c.destroy();
 }
+
+#[wasm_bindgen_test]
+fn errors_show_in_a_banner_on_the_page() {
+    // What the panic hook calls: a test cannot panic without ending the module.
+    headcal_web::shell::show_error("boom: a test error");
+    let el = doc().get_element_by_id("hc-panic").expect("a banner");
+    assert_eq!(el.get_attribute("role").as_deref(), Some("alert"));
+    assert!(el.text_content().unwrap().contains("boom"));
+    el.remove();
+}
