@@ -5,9 +5,10 @@
 //! observer on the bridge sees it), and saves screenshots and timings under
 //! tests/artifacts/.
 //!
-//! Needs the built console (scripts/build-web.sh), Chromium and ChromeDriver
-//! (scripts/setup.sh). Without them it says so and passes, unless HEADCAL_E2E_REQUIRED=1
-//! (scripts/test-web.sh sets it), where a missing piece fails the test.
+//! It takes a minute and a half of a browser, so plain `cargo test` skips it (and says so);
+//! scripts/test-web.sh runs it with HEADCAL_E2E_REQUIRED=1, where a missing piece (the
+//! built console from scripts/build-web.sh, Chromium, ChromeDriver from scripts/setup.sh)
+//! fails the test. HEADCAL_E2E=1 runs it when everything is there and skips otherwise.
 
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
@@ -316,8 +317,13 @@ fn prerequisites() -> Result<(), String> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn console_calibrates_offline_and_live_in_headless_chromium() {
+    let required = std::env::var("HEADCAL_E2E_REQUIRED").as_deref() == Ok("1");
+    if !required && std::env::var("HEADCAL_E2E").as_deref() != Ok("1") {
+        eprintln!("SKIPPED console end-to-end test: set HEADCAL_E2E=1 or run scripts/test-web.sh");
+        return;
+    }
     if let Err(why) = prerequisites() {
-        if std::env::var("HEADCAL_E2E_REQUIRED").as_deref() == Ok("1") {
+        if required {
             panic!("end-to-end test cannot run: {why}");
         }
         eprintln!("SKIPPED console end-to-end test: {why}");
