@@ -43,3 +43,4 @@ pub trait HeadLink: Send {
     /// Stops all motion now.
     fn stop(&mut self) -> Result<(), LinkError>;
 }
+pub mod yarp;

@@ -1,0 +1,143 @@
+//! YARP 3.x's classic control-board RPC (`ControlBoardVocabs.h`; replies as observed on
+//! YARP 3.12.3, issue 5): `[get] [axes]` -> `[is] [axes] 6 [tsta] n t [ok]`,
+//! `[get] [encs]` -> `[is] [encs] (..6 doubles..) [tsta] n t [ok]`, `[set] [pos] j deg`
+//! -> `[ok]`, `[set] [vel] j v`, `[get] [don] j`, `[set] [sto] j`; unknown -> `[fail]`.
+
+use super::bottle::{Value, to_text};
+use super::error::YarpError;
+
+fn v(s: &str) -> Value {
+    Value::vocab(s)
+}
+
+pub fn get_axes() -> Vec<Value> {
+    vec![v("get"), v("axes")]
+}
+
+pub fn get_encoders() -> Vec<Value> {
+    vec![v("get"), v("encs")]
+}
+
+pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
+    vec![v("set"), v("vel"), Value::Int32(axis as i32), Value::Float64(deg_s)]
+}
+
+pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
+    vec![v("set"), v("pos"), Value::Int32(axis as i32), Value::Float64(deg)]
+}
+
+pub fn motion_done(axis: usize) -> Vec<Value> {
+    vec![v("get"), v("don"), Value::Int32(axis as i32)]
+}
+
+pub fn stop(axis: usize) -> Vec<Value> {
+    vec![v("set"), v("sto"), Value::Int32(axis as i32)]
+}
+
+/// Checks that a reply ends in `[ok]`; `[fail]` is a refusal.
+pub fn check_ok<'a>(what: &str, reply: &'a [Value]) -> Result<&'a [Value], YarpError> {
+    match reply.last() {
+        Some(last) if last.is_vocab("ok") => Ok(reply),
+        _ if reply.iter().any(|x| x.is_vocab("fail")) => Err(YarpError::Refused {
+            what: what.to_string(),
+            reply: to_text(reply),
+        }),
+        _ => Err(YarpError::protocol(
+            what,
+            format!("reply ({}) does not end in [ok]", to_text(reply)),
+        )),
+    }
+}
+
+/// The value of a `[get]` reply: `[is] [<what>] value ... [ok]`.
+fn get_value<'a>(what: &str, reply: &'a [Value], key: &str) -> Result<&'a Value, YarpError> {
+    let reply = check_ok(what, reply)?;
+    match reply {
+        [is, k, value, ..] if is.is_vocab("is") && k.is_vocab(key) => Ok(value),
+        _ => Err(YarpError::protocol(
+            what,
+            format!("expected [is] [{key}] ..., got ({})", to_text(reply)),
+        )),
+    }
+}
+
+pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
+    get_value(what, reply, "axes")?
+        .as_int()
+        .filter(|&n| (0..=1024).contains(&n))
+        .map(|n| n as usize)
+        .ok_or_else(|| YarpError::protocol(what, "axis count is not a small integer"))
+}
+
+pub fn parse_encoders(what: &str, reply: &[Value]) -> Result<Vec<f64>, YarpError> {
+    numbers(what, get_value(what, reply, "encs")?)
+}
+
+pub fn parse_flag(what: &str, reply: &[Value]) -> Result<bool, YarpError> {
+    flag(get_value(what, reply, "don")?)
+        .ok_or_else(|| YarpError::protocol(what, "motion-done flag is not a boolean"))
+}
+
+/// A list of finite numbers.
+pub fn numbers(what: &str, v: &Value) -> Result<Vec<f64>, YarpError> {
+    let list = v
+        .as_list()
+        .ok_or_else(|| YarpError::protocol(what, format!("expected a list, got {v}")))?;
+    list.iter()
+        .map(|x| x.as_f64().filter(|f| f.is_finite()))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| YarpError::protocol(what, "list holds a non-number or a non-finite value"))
+}
+
+/// A boolean as YARP writes one: an int (0 or 1) or the vocab `[ok]` / `[fail]`.
+pub fn flag(v: &Value) -> Option<bool> {
+    match v {
+        Value::Int32(_) | Value::Int64(_) => v.as_int().map(|i| i != 0),
+        _ if v.is_vocab("ok") => Some(true),
+        _ if v.is_vocab("fail") => Some(false),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tsta_ok() -> Vec<Value> {
+        vec![v("tsta"), Value::Int32(3), Value::Float64(17.5), v("ok")]
+    }
+
+    #[test]
+    fn replies_as_observed_on_3_12() {
+        // Issue 5: `[is] [axes] 6 [tsta] n t [ok]`.
+        let mut r = vec![v("is"), v("axes"), Value::Int32(6)];
+        r.extend(tsta_ok());
+        assert_eq!(parse_axes("t", &r).unwrap(), 6);
+        // `[is] [encs] (..6 doubles..) [tsta] n t [ok]`.
+        let mut r = vec![
+            v("is"),
+            v("encs"),
+            Value::List((0..6).map(|i| Value::Float64(f64::from(i))).collect()),
+        ];
+        r.extend(tsta_ok());
+        assert_eq!(parse_encoders("t", &r).unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!(check_ok("t", &[v("ok")]).is_ok());
+    }
+
+    #[test]
+    fn fail_is_a_refusal_and_garbage_a_protocol_error() {
+        assert!(matches!(
+            check_ok("t", &[v("fail")]),
+            Err(YarpError::Refused { .. })
+        ));
+        assert!(matches!(
+            parse_axes("t", &[v("is"), v("encs"), Value::Int32(6), v("ok")]),
+            Err(YarpError::Protocol { .. })
+        ));
+        assert!(parse_encoders("t", &[v("is"), v("encs"), Value::Int32(1), v("ok")]).is_err());
+        let nan = Value::List(vec![Value::Float64(f64::NAN)]);
+        assert!(parse_encoders("t", &[v("is"), v("encs"), nan, v("ok")]).is_err());
+        assert!(parse_flag("t", &[v("is"), v("don"), Value::Int32(1), v("ok")]).unwrap());
+        assert!(check_ok("t", &[]).is_err());
+    }
+}

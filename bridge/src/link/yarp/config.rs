@@ -1,0 +1,148 @@
+//! How to find and drive the robot: name server, robot prefix, port names, joint mapping,
+//! limits and timeouts. Serde, so the bridge's configuration file can hold it.
+
+use super::bottle::Generation;
+use super::imu::ImuFormat;
+use headcal_core::{JointLimits, Joints, NoiseModel};
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+/// Where the robot is and how to talk to it. Port names may contain `{robot}`, replaced by
+/// [`YarpConfig::robot`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct YarpConfig {
+    /// The YARP name server, `host:port` (YARP's default port is 10000; `yarp where`
+    /// prints it).
+    pub name_server: String,
+    /// The robot prefix: `/icub` for a real iCub, `/icubSim` for the simulator.
+    pub robot: String,
+    /// `None`: detect from which RPC port the name server knows.
+    pub generation: Option<Generation>,
+    /// The 3.x classic control-board RPC port.
+    pub rpc_v3: String,
+    /// The 4.x thrift control-board RPC port.
+    pub rpc_v4: String,
+    /// The encoder stream (a vector of doubles, degrees).
+    pub state: String,
+    /// The IMU's streaming port.
+    pub imu_port: String,
+    pub imu_format: ImuFormat,
+    /// Prefix of the names this bridge connects as (each connection gets its own name:
+    /// YARP drops an older input that reuses a sender name).
+    pub local: String,
+    /// YARP axis of each chain joint (tilt, swing, pan). iCub: 0 pitch, 1 roll, 2 yaw.
+    pub axes: [usize; 3],
+    /// Sign of each chain joint relative to its YARP axis (+1 or -1).
+    pub signs: [f64; 3],
+    /// Limits on commanded encoder displacement (radians); the link refuses moves outside.
+    pub limits: JointLimits,
+    /// Largest joint speed (rad/s); faster requests are slowed to it.
+    pub speed_limit: Joints,
+    /// The IMU's nominal rate (Hz), for the description.
+    pub imu_rate_hz: f64,
+    /// The noise the estimators assume for this IMU.
+    pub noise: NoiseModel,
+    /// Connecting to the name server or a port (s).
+    pub connect_timeout_s: f64,
+    /// Waiting for an RPC reply (s).
+    pub reply_timeout_s: f64,
+    /// Longest silence of a stream before the link fails (s).
+    pub stream_timeout_s: f64,
+    /// Longest a move may take before the link stops the head and fails (s).
+    pub move_timeout_s: f64,
+    /// How often a move's completion is asked for (s).
+    pub motion_check_s: f64,
+    /// How often a failed link tries to reconnect (s).
+    pub reconnect_s: f64,
+}
+
+impl Default for YarpConfig {
+    fn default() -> Self {
+        YarpConfig {
+            name_server: "127.0.0.1:10000".into(),
+            robot: "/icub".into(),
+            generation: None,
+            rpc_v3: "{robot}/head/rpc:i".into(),
+            rpc_v4: "{robot}/head/nws/rpc:i".into(),
+            state: "{robot}/head/state:o".into(),
+            imu_port: "{robot}/head/inertials/measures:o".into(),
+            imu_format: ImuFormat::MultipleAnalogSensors { sensor: 0 },
+            local: "/headcal".into(),
+            axes: [0, 1, 2],
+            signs: [1.0, 1.0, 1.0],
+            // Inside the iCub 2 neck's range (pitch about -40..30 deg, roll -20..20,
+            // yaw -45..45), with a margin.
+            limits: JointLimits {
+                min: Joints::new(-0.6, -0.33, -0.7),
+                max: Joints::new(0.45, 0.33, 0.7),
+            },
+            speed_limit: Joints::splat(0.35),
+            imu_rate_hz: 100.0,
+            noise: NoiseModel::paper(),
+            connect_timeout_s: 2.0,
+            reply_timeout_s: 1.0,
+            stream_timeout_s: 1.0,
+            move_timeout_s: 30.0,
+            motion_check_s: 0.05,
+            reconnect_s: 1.0,
+        }
+    }
+}
+
+pub(crate) fn secs(s: f64) -> Duration {
+    Duration::from_secs_f64(if s.is_finite() && s > 0.0 { s } else { 0.001 })
+}
+
+impl YarpConfig {
+    /// A port name with `{robot}` filled in.
+    pub fn port(&self, template: &str) -> String {
+        template.replace("{robot}", &self.robot)
+    }
+
+    /// Checks what would make the link unsafe or unusable, before connecting.
+    pub fn validate(&self) -> Result<(), String> {
+        if !self.limits.is_valid() {
+            return Err("joint limits are not finite with min <= max".into());
+        }
+        if !self.speed_limit.is_finite() || self.speed_limit.to_array().iter().any(|&s| s <= 0.0) {
+            return Err("speed limits must be finite and positive".into());
+        }
+        if self.signs.iter().any(|&s| s != 1.0 && s != -1.0) {
+            return Err("joint signs must be +1 or -1".into());
+        }
+        let mut a = self.axes;
+        a.sort_unstable();
+        if a[0] == a[1] || a[1] == a[2] {
+            return Err("the three joints must map to three different YARP axes".into());
+        }
+        for t in [
+            self.connect_timeout_s,
+            self.reply_timeout_s,
+            self.stream_timeout_s,
+            self.move_timeout_s,
+            self.motion_check_s,
+            self.reconnect_s,
+        ] {
+            if !(t.is_finite() && t > 0.0) {
+                return Err("timeouts must be positive".into());
+            }
+        }
+        if !self.robot.starts_with('/') || !self.local.starts_with('/') {
+            return Err("port prefixes start with '/'".into());
+        }
+        Ok(())
+    }
+
+    pub(crate) fn connect_timeout(&self) -> Duration {
+        secs(self.connect_timeout_s)
+    }
+
+    pub(crate) fn reply_timeout(&self) -> Duration {
+        secs(self.reply_timeout_s)
+    }
+
+    pub(crate) fn stream_timeout(&self) -> Duration {
+        secs(self.stream_timeout_s)
+    }
+}

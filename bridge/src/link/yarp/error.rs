@@ -1,0 +1,55 @@
+//! What can go wrong talking to a YARP robot, said so that an operator can act on it.
+
+use std::time::Duration;
+
+/// A YARP failure. The link maps each to a `LinkError` kind; the text
+/// always names the port involved.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum YarpError {
+    /// Nothing listens where the robot should be (connection refused, no route).
+    #[error("cannot reach {what}: {reason}")]
+    Unreachable { what: String, reason: String },
+    /// The name server does not know this port: the robot (or that part of it) is not
+    /// running, or the robot prefix is wrong.
+    #[error("the YARP name server does not know {0}")]
+    NotRegistered(String),
+    /// The connection closed or was reset.
+    #[error("{0} closed the connection")]
+    Closed(String),
+    /// No answer within the time allowed.
+    #[error("{what} did not answer within {after:?}")]
+    Timeout { what: String, after: Duration },
+    /// The peer sent bytes that are not the YARP binary protocol (the peer's fault).
+    #[error("{what} sent malformed data: {detail}")]
+    Protocol { what: String, detail: String },
+    /// The robot answered, but refused (`[fail]`, a non-ok return value).
+    #[error("{what} refused: {reply}")]
+    Refused { what: String, reply: String },
+}
+
+impl YarpError {
+    pub fn protocol(what: &str, detail: impl std::fmt::Display) -> Self {
+        YarpError::Protocol {
+            what: what.to_string(),
+            detail: detail.to_string(),
+        }
+    }
+
+    /// Maps an I/O error on `what` to the matching variant.
+    pub fn io(what: &str, e: &std::io::Error, timeout: Duration) -> Self {
+        use std::io::ErrorKind::*;
+        match e.kind() {
+            WouldBlock | TimedOut => YarpError::Timeout {
+                what: what.to_string(),
+                after: timeout,
+            },
+            UnexpectedEof | ConnectionReset | ConnectionAborted | BrokenPipe => {
+                YarpError::Closed(what.to_string())
+            }
+            _ => YarpError::Unreachable {
+                what: what.to_string(),
+                reason: e.to_string(),
+            },
+        }
+    }
+}

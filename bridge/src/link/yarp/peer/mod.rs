@@ -1,0 +1,289 @@
+//! A YARP robot in-process, for tests and demos without a robot: a name server, the head's
+//! control board in either generation (3.x vocab RPC or 4.x thrift), its encoder stream,
+//! and an IMU (multiple-analog-sensors or legacy `/inertial`) whose accelerometer follows
+//! the commanded head pose. All over the binary carrier, on 127.0.0.1.
+//!
+//! Faults can be injected while it runs: a port vanishes, replies come late, a stream
+//! falls silent. It records every RPC request, every handshake it refused (the text
+//! carrier among them) and every request that was not canonically encoded.
+
+mod name_server;
+mod port;
+mod robot;
+mod rpc;
+
+pub use robot::{AXES, Robot};
+
+use super::bottle::{self, Generation, ListStyle, Value};
+use super::imu::ImuFormat;
+use super::name::Contact;
+use headcal_core::Joints;
+use port::{PortServer, Service};
+use std::collections::{HashMap, HashSet};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+/// What the peer plays.
+#[derive(Clone, Debug)]
+pub struct PeerConfig {
+    pub generation: Generation,
+    pub robot: String,
+    pub imu_format: ImuFormat,
+    /// The IMU port's name (`{robot}` is replaced).
+    pub imu_port: String,
+    /// True neck offsets (radians, chain order).
+    pub offsets: Joints,
+    /// Accelerometer noise per component (m/s²).
+    pub accel_std: f64,
+    pub seed: u64,
+    /// Stream periods: IMU and encoders.
+    pub imu_period: Duration,
+    pub state_period: Duration,
+    /// The name server's TCP port (0: any free one).
+    pub name_server_port: u16,
+}
+
+impl Default for PeerConfig {
+    fn default() -> Self {
+        PeerConfig {
+            generation: Generation::V3,
+            robot: "/icub".into(),
+            imu_format: ImuFormat::MultipleAnalogSensors { sensor: 0 },
+            imu_port: "{robot}/head/inertials/measures:o".into(),
+            offsets: Joints::new(0.12, -0.08, 0.1),
+            accel_std: 0.05,
+            seed: 7,
+            imu_period: Duration::from_millis(10),
+            state_period: Duration::from_millis(10),
+            name_server_port: 0,
+        }
+    }
+}
+
+/// Which of the peer's ports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeerPort {
+    Rpc,
+    State,
+    Imu,
+}
+
+/// State shared by the peer's threads.
+pub struct Shared {
+    robot: Mutex<Robot>,
+    registry: Mutex<HashMap<String, Contact>>,
+    reply_delay: Mutex<Duration>,
+    silent: Mutex<HashSet<String>>,
+    log: Mutex<Vec<(Instant, String)>>,
+    bad_handshakes: AtomicUsize,
+    violations: AtomicUsize,
+    counter: AtomicI32,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl Shared {
+    fn register(&self, c: Contact) {
+        lock(&self.registry).insert(c.name.clone(), c);
+    }
+
+    fn unregister(&self, name: &str) {
+        lock(&self.registry).remove(name);
+    }
+
+    fn lookup(&self, name: &str) -> Option<Contact> {
+        lock(&self.registry).get(name).cloned()
+    }
+
+    fn count_bad_handshake(&self) {
+        self.bad_handshakes.fetch_add(1, Ordering::SeqCst);
+    }
+
+    fn count_violation(&self) {
+        self.violations.fetch_add(1, Ordering::SeqCst);
+    }
+
+    fn reply_delay(&self) -> Duration {
+        *lock(&self.reply_delay)
+    }
+
+    fn is_silent(&self, port: &str) -> bool {
+        lock(&self.silent).contains(port)
+    }
+
+    fn with_robot<R>(&self, f: impl FnOnce(&mut Robot) -> R) -> R {
+        f(&mut lock(&self.robot))
+    }
+
+    fn handle(&self, generation: Generation, req: &[Value]) -> Vec<Value> {
+        lock(&self.log).push((Instant::now(), bottle::to_text(req)));
+        let n = self.counter.fetch_add(1, Ordering::SeqCst);
+        self.with_robot(|r| rpc::handle(generation, req, r, n))
+    }
+}
+
+/// A running peer. Dropping it closes everything.
+pub struct Peer {
+    config: PeerConfig,
+    shared: Arc<Shared>,
+    name_server: name_server::NameServer,
+    ports: Vec<(PeerPort, PortServer)>,
+}
+
+impl Peer {
+    pub fn start(config: PeerConfig) -> std::io::Result<Peer> {
+        let shared = Arc::new(Shared {
+            robot: Mutex::new(Robot::new(config.offsets, config.accel_std, config.seed)),
+            registry: Mutex::new(HashMap::new()),
+            reply_delay: Mutex::new(Duration::ZERO),
+            silent: Mutex::new(HashSet::new()),
+            log: Mutex::new(Vec::new()),
+            bad_handshakes: AtomicUsize::new(0),
+            violations: AtomicUsize::new(0),
+            counter: AtomicI32::new(0),
+        });
+        let name_server = name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
+        let g = config.generation;
+        let robot = &config.robot;
+        let (rpc_name, style) = match g {
+            Generation::V3 => (format!("{robot}/head/rpc:i"), ListStyle::Bottle),
+            Generation::V4 => (format!("{robot}/head/nws/rpc:i"), ListStyle::Wire),
+        };
+        let rpc = PortServer::open(&rpc_name, Service::Rpc { generation: g, style }, Arc::clone(&shared))?;
+        let state = PortServer::open(
+            &format!("{robot}/head/state:o"),
+            Service::Stream {
+                period: config.state_period,
+                make: Box::new(move |r: &mut Robot| {
+                    let encs: Vec<Value> = r.encoders().iter().map(|&d| Value::Float64(d)).collect();
+                    // A Vector<double>, stamped with an envelope as the real port does.
+                    (Some("0 0.0".into()), bottle::encode(&encs, g, ListStyle::Bottle))
+                }),
+            },
+            Arc::clone(&shared),
+        )?;
+        let format = config.imu_format;
+        let imu = PortServer::open(
+            &config.imu_port.replace("{robot}", robot),
+            Service::Stream {
+                period: config.imu_period,
+                make: Box::new(move |r: &mut Robot| (None, imu_message(r, format, g))),
+            },
+            Arc::clone(&shared),
+        )?;
+        Ok(Peer {
+            config,
+            shared,
+            name_server,
+            ports: vec![(PeerPort::Rpc, rpc), (PeerPort::State, state), (PeerPort::Imu, imu)],
+        })
+    }
+
+    pub fn config(&self) -> &PeerConfig {
+        &self.config
+    }
+
+    /// The name server's address, `127.0.0.1:<port>`.
+    pub fn name_server(&self) -> SocketAddr {
+        self.name_server.addr
+    }
+
+    /// The port disappears (as when the robot's process dies).
+    pub fn vanish(&mut self, which: PeerPort) {
+        for (p, server) in &mut self.ports {
+            if *p == which {
+                server.vanish(&self.shared);
+            }
+        }
+    }
+
+    /// Every RPC reply comes this much later.
+    pub fn set_reply_delay(&self, delay: Duration) {
+        *lock(&self.shared.reply_delay) = delay;
+    }
+
+    /// A stream stops writing (its connections stay open).
+    pub fn set_silent(&self, which: PeerPort, silent: bool) {
+        let Some((_, server)) = self.ports.iter().find(|(p, _)| *p == which) else {
+            return;
+        };
+        let mut s = lock(&self.shared.silent);
+        if silent {
+            s.insert(server.name.clone());
+        } else {
+            s.remove(&server.name);
+        }
+    }
+
+    /// The RPC requests received, in YARP's text form, oldest first.
+    pub fn commands(&self) -> Vec<String> {
+        lock(&self.shared.log).iter().map(|(_, c)| c.clone()).collect()
+    }
+
+    /// Handshakes refused (the text carrier, an unknown carrier, garbage).
+    pub fn bad_handshakes(&self) -> usize {
+        self.shared.bad_handshakes.load(Ordering::SeqCst)
+    }
+
+    /// Requests that were malformed or not canonically encoded.
+    pub fn violations(&self) -> usize {
+        self.shared.violations.load(Ordering::SeqCst)
+    }
+
+    pub fn true_offsets(&self) -> Joints {
+        self.config.offsets
+    }
+
+    /// Whether any head axis is still moving toward its target.
+    pub fn is_moving(&self) -> bool {
+        !self.shared.with_robot(|r| r.is_done())
+    }
+
+    /// The six axes' positions (degrees).
+    pub fn encoders(&self) -> [f64; AXES] {
+        self.shared.with_robot(|r| r.encoders())
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        for (_, p) in &mut self.ports {
+            p.vanish(&self.shared);
+        }
+        self.name_server.stop();
+    }
+}
+
+fn sensor(values: &[f64], stamp: f64) -> Value {
+    Value::List(vec![
+        Value::List(values.iter().map(|&x| Value::Float64(x)).collect()),
+        Value::Float64(stamp),
+    ])
+}
+
+/// One IMU message in `format`.
+fn imu_message(r: &mut Robot, format: ImuFormat, g: Generation) -> Vec<u8> {
+    let f = r.accelerometer();
+    match format {
+        ImuFormat::Legacy => {
+            // roll, pitch, yaw (deg), accel (m/s²), gyro (deg/s), magnetometer.
+            let mut v = vec![0.0; 3];
+            v.extend(f);
+            v.extend([0.0; 6]);
+            let items: Vec<Value> = v.into_iter().map(Value::Float64).collect();
+            bottle::encode(&items, g, ListStyle::Bottle)
+        }
+        ImuFormat::MultipleAnalogSensors { sensor: index } => {
+            let mut fields = vec![Value::List(vec![]); super::imu::MAS_FIELDS];
+            fields[0] = Value::List(vec![sensor(&[0.0, 0.0, 0.0], 0.0)]);
+            let mut accels: Vec<Value> = (0..index).map(|_| sensor(&[0.0, 0.0, 0.0], 0.0)).collect();
+            accels.push(sensor(&f, 0.0));
+            fields[super::imu::MAS_ACCELEROMETERS] = Value::List(accels);
+            bottle::encode(&fields, g, ListStyle::Wire)
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! Reading a streaming output port (`state:o`, `measures:o`, `/inertial`) over the binary
+//! carrier: connect with acks, send the `~r` port command (the port turns the connection
+//! around and writes its output to us, `PortCoreInputUnit.cpp`, case `'r'`), then read
+//! each message and acknowledge it. A reader thread does the blocking reads; the link
+//! drains what it received without blocking.
+//!
+//! Never the text carrier: a text-mode reader on these ports crashes the robot's writing
+//! process (issue 5, observed on YARP 3.12 and 4.0).
+
+use super::bottle::{self, Generation, Value};
+use super::carrier::{CMD_REVERSE, Connection, split_command};
+use super::error::YarpError;
+use super::name::Contact;
+use std::net::TcpStream;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Messages kept while the link is not draining (10 s at 100 Hz); later ones are dropped.
+const QUEUE: usize = 1000;
+
+/// What the reader thread saw.
+#[derive(Debug)]
+pub enum StreamEvent {
+    /// One message, decoded, with when it arrived.
+    Data { at: Instant, items: Vec<Value> },
+    /// The stream ended: the port vanished, fell silent, or sent garbage. Nothing follows.
+    Failed(YarpError),
+}
+
+pub struct StreamReader {
+    rx: Receiver<StreamEvent>,
+    stop: Arc<AtomicBool>,
+    socket: Option<TcpStream>,
+    thread: Option<JoinHandle<()>>,
+    what: String,
+}
+
+impl StreamReader {
+    /// Connects to the port at `contact` and starts reading. Fails at once if the port is
+    /// not there; a port that stays silent longer than `silence` ends the stream.
+    pub fn open(
+        contact: &Contact,
+        own_name: &str,
+        generation: Generation,
+        connect_timeout: Duration,
+        silence: Duration,
+    ) -> Result<StreamReader, YarpError> {
+        let addr = contact.socket_addr()?;
+        let mut conn = Connection::connect(addr, &contact.name, own_name, connect_timeout)?;
+        conn.send_message(&[&CMD_REVERSE], connect_timeout)?;
+        conn.read_ack(Instant::now() + connect_timeout)?;
+        let socket = conn.try_clone_stream();
+        let (tx, rx) = sync_channel(QUEUE);
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop2 = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name(format!("yarp-read {}", contact.name))
+            .spawn(move || read_loop(conn, generation, silence, &tx, &stop2))
+            .map_err(|e| YarpError::Unreachable {
+                what: contact.name.clone(),
+                reason: format!("cannot start a reader thread: {e}"),
+            })?;
+        Ok(StreamReader {
+            rx,
+            stop,
+            socket,
+            thread: Some(thread),
+            what: contact.name.clone(),
+        })
+    }
+
+    pub fn what(&self) -> &str {
+        &self.what
+    }
+
+    /// Everything received since the last call, oldest first.
+    pub fn drain(&self) -> Vec<StreamEvent> {
+        let mut out = Vec::new();
+        loop {
+            match self.rx.try_recv() {
+                Ok(e) => out.push(e),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    // The thread ended without saying why (it always says; belt and braces).
+                    out.push(StreamEvent::Failed(YarpError::Closed(self.what.clone())));
+                    break;
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Drop for StreamReader {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(s) = &self.socket {
+            let _ = s.shutdown(std::net::Shutdown::Both);
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn read_loop(
+    mut conn: Connection,
+    generation: Generation,
+    silence: Duration,
+    tx: &SyncSender<StreamEvent>,
+    stop: &AtomicBool,
+) {
+    let what = conn.what().to_string();
+    let fail = |e: YarpError| {
+        // try_send: a full queue must never block this thread (Drop joins it).
+        let _ = tx.try_send(StreamEvent::Failed(e));
+    };
+    while !stop.load(Ordering::SeqCst) {
+        let payload = match conn.read_message(Instant::now() + silence) {
+            Ok(p) => p,
+            Err(e) => {
+                if !stop.load(Ordering::SeqCst) {
+                    fail(e);
+                }
+                return;
+            }
+        };
+        let at = Instant::now();
+        if let Err(e) = conn.send_ack(silence) {
+            fail(e);
+            return;
+        }
+        let (cmd, body) = match split_command(&payload) {
+            Ok(x) => x,
+            Err(e) => return fail(YarpError::protocol(&what, e)),
+        };
+        if cmd.key != b'd' && cmd.key != b'D' {
+            continue; // not data (an administrative command): nothing for us
+        }
+        match bottle::decode(body, generation) {
+            Ok(items) => {
+                if let Err(std::sync::mpsc::TrySendError::Disconnected(_)) =
+                    tx.try_send(StreamEvent::Data { at, items })
+                {
+                    return;
+                }
+            }
+            Err(e) => return fail(YarpError::protocol(&what, e)),
+        }
+    }
+}
