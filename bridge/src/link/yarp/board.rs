@@ -49,7 +49,11 @@ impl Board {
     /// All encoders (degrees).
     pub fn encoders(&mut self) -> Result<Vec<f64>, YarpError> {
         let v4 = matches!(self, Board::V4(_));
-        let (what, reply) = self.call(if v4 { v4::get_encoders() } else { v3::get_encoders() })?;
+        let (what, reply) = self.call(if v4 {
+            v4::get_encoders()
+        } else {
+            v3::get_encoders()
+        })?;
         if v4 {
             v4::parse_encoders(&what, &reply)
         } else {

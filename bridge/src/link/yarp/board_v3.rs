@@ -19,11 +19,21 @@ pub fn get_encoders() -> Vec<Value> {
 }
 
 pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
-    vec![v("set"), v("vel"), Value::Int32(axis as i32), Value::Float64(deg_s)]
+    vec![
+        v("set"),
+        v("vel"),
+        Value::Int32(axis as i32),
+        Value::Float64(deg_s),
+    ]
 }
 
 pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
-    vec![v("set"), v("pos"), Value::Int32(axis as i32), Value::Float64(deg)]
+    vec![
+        v("set"),
+        v("pos"),
+        Value::Int32(axis as i32),
+        Value::Float64(deg),
+    ]
 }
 
 pub fn motion_done(axis: usize) -> Vec<Value> {
@@ -120,7 +130,10 @@ mod tests {
             Value::List((0..6).map(|i| Value::Float64(f64::from(i))).collect()),
         ];
         r.extend(tsta_ok());
-        assert_eq!(parse_encoders("t", &r).unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert_eq!(
+            parse_encoders("t", &r).unwrap(),
+            vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+        );
         assert!(check_ok("t", &[v("ok")]).is_ok());
     }
 

@@ -52,7 +52,11 @@ pub fn stop_all() -> Vec<Value> {
 
 /// Whether a return value is ok: `([ok])` or `[ok]`.
 fn is_ok(ret: &Value) -> bool {
-    ret.is_vocab("ok") || ret.as_list().and_then(|l| l.first()).is_some_and(|v| v.is_vocab("ok"))
+    ret.is_vocab("ok")
+        || ret
+            .as_list()
+            .and_then(|l| l.first())
+            .is_some_and(|v| v.is_vocab("ok"))
 }
 
 /// Checks the reply's return value (its first field).
@@ -93,8 +97,8 @@ pub fn parse_flag(what: &str, reply: &[Value]) -> Result<bool, YarpError> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use super::super::bottle::{Generation, ListStyle, encode, vocab};
+    use super::*;
 
     fn ok() -> Value {
         Value::List(vec![Value::Vocab64(u64::from(vocab("ok")))])

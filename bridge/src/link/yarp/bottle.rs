@@ -245,9 +245,7 @@ fn put_i32(out: &mut Vec<u8>, v: i32) {
 
 fn encode_list(items: &[Value], generation: Generation, style: ListStyle, out: &mut Vec<u8>) {
     let shared = items.first().map(|v| v.tag(generation)).filter(|&t| {
-        style == ListStyle::Bottle
-            && t != TAG_LIST
-            && items.iter().all(|v| v.tag(generation) == t)
+        style == ListStyle::Bottle && t != TAG_LIST && items.iter().all(|v| v.tag(generation) == t)
     });
     put_i32(out, TAG_LIST | shared.unwrap_or(0));
     put_i32(out, items.len() as i32);
@@ -337,7 +335,10 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], DecodeError> {
-        let end = self.at.checked_add(n).ok_or(DecodeError::Truncated(self.at))?;
+        let end = self
+            .at
+            .checked_add(n)
+            .ok_or(DecodeError::Truncated(self.at))?;
         let s = self
             .bytes
             .get(self.at..end)

@@ -165,7 +165,7 @@ fn v4_float32_is_ten() {
 fn malformed_inputs_are_errors() {
     assert!(matches!(
         decode(&words(&[256, 3, 1, 5]), Generation::V3),
-        Err(DecodeError::BadLength { .. })
+        Err(DecodeError::Truncated(_))
     ));
     assert!(matches!(
         decode(&words(&[256, 1, 99, 0]), Generation::V3),

@@ -92,7 +92,10 @@ pub struct PortCommand {
 /// Splits a message payload into its port command and the bytes after it.
 pub fn split_command(payload: &[u8]) -> Result<(PortCommand, &[u8]), String> {
     let Some(header) = payload.get(..8) else {
-        return Err(format!("message of {} bytes has no port command", payload.len()));
+        return Err(format!(
+            "message of {} bytes has no port command",
+            payload.len()
+        ));
     };
     if header[4] != b'~' {
         return Err(format!("port command header {header:02x?} lacks '~'"));
@@ -134,12 +137,11 @@ impl Connection {
         own_name: &str,
         timeout: Duration,
     ) -> Result<Connection, YarpError> {
-        let stream = TcpStream::connect_timeout(&addr, timeout).map_err(|e| {
-            YarpError::Unreachable {
+        let stream =
+            TcpStream::connect_timeout(&addr, timeout).map_err(|e| YarpError::Unreachable {
                 what: format!("{what} at {addr}"),
                 reason: e.to_string(),
-            }
-        })?;
+            })?;
         let _ = stream.set_nodelay(true);
         let mut c = Connection {
             stream,
@@ -190,7 +192,10 @@ impl Connection {
         };
         let len = i32::from_le_bytes(c.read_array::<4>(deadline)?);
         if len < 1 || len as usize > MAX_NAME_BYTES {
-            return Err(YarpError::protocol(what, format!("sender name length {len}")));
+            return Err(YarpError::protocol(
+                what,
+                format!("sender name length {len}"),
+            ));
         }
         let name = c.read_exact(len as usize, deadline)?;
         let name = String::from_utf8_lossy(name.strip_suffix(&[0]).unwrap_or(&name)).into_owned();
@@ -254,7 +259,10 @@ impl Connection {
         for _ in 0..blocks {
             let len = i32::from_le_bytes(self.read_array::<4>(deadline)?);
             if len < 0 {
-                return Err(YarpError::protocol(&self.what, format!("block length {len}")));
+                return Err(YarpError::protocol(
+                    &self.what,
+                    format!("block length {len}"),
+                ));
             }
             total = total.saturating_add(len as usize);
         }
@@ -389,7 +397,10 @@ mod tests {
         stamped.extend(b"D 17 1.25\0");
         stamped.extend(b"BOTTLE");
         let (c, rest) = split_command(&stamped).unwrap();
-        assert_eq!((c.key, c.text.as_str(), rest), (b'D', "D 17 1.25", &b"BOTTLE"[..]));
+        assert_eq!(
+            (c.key, c.text.as_str(), rest),
+            (b'D', "D 17 1.25", &b"BOTTLE"[..])
+        );
         assert!(split_command(b"short").is_err());
         assert!(split_command(&[0, 0, 0, 0, b'x', b'd', 0, 1]).is_err());
         assert!(split_command(&[0, 0, 0, 0, b'~', 0, 0, 1, b'd']).is_err());

@@ -97,7 +97,10 @@ pub fn accelerometer(items: &[Value], format: ImuFormat) -> Result<AccelSample, 
 pub fn describe(items: &[Value]) -> String {
     let mut s = to_text(items);
     if s.len() > 120 {
-        let cut = (0..=120).rev().find(|&i| s.is_char_boundary(i)).unwrap_or(0);
+        let cut = (0..=120)
+            .rev()
+            .find(|&i| s.is_char_boundary(i))
+            .unwrap_or(0);
         s.truncate(cut);
         s.push_str("...");
     }
@@ -119,19 +122,37 @@ mod tests {
     fn mas_accelerometer_is_field_two() {
         let mut fields = vec![Value::List(vec![]); MAS_FIELDS];
         fields[0] = Value::List(vec![sensor([9.0, 9.0, 9.0], 1.0)]);
-        fields[1] = Value::List(vec![sensor([0.1, -0.2, 9.8], 2.5), sensor([1.0, 2.0, 3.0], 2.5)]);
+        fields[1] = Value::List(vec![
+            sensor([0.1, -0.2, 9.8], 2.5),
+            sensor([1.0, 2.0, 3.0], 2.5),
+        ]);
         let a = accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 0 }).unwrap();
-        assert_eq!(a, AccelSample { force: [0.1, -0.2, 9.8], stamp: Some(2.5) });
+        assert_eq!(
+            a,
+            AccelSample {
+                force: [0.1, -0.2, 9.8],
+                stamp: Some(2.5)
+            }
+        );
         let b = accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 1 }).unwrap();
         assert_eq!(b.force, [1.0, 2.0, 3.0]);
         assert!(accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 2 }).is_err());
-        assert!(accelerometer(&fields[..11], ImuFormat::MultipleAnalogSensors { sensor: 0 }).is_err());
+        assert!(
+            accelerometer(
+                &fields[..11],
+                ImuFormat::MultipleAnalogSensors { sensor: 0 }
+            )
+            .is_err()
+        );
     }
 
     #[test]
     fn legacy_accelerations_follow_the_euler_angles() {
         let v: Vec<Value> = (0..12).map(|i| Value::Float64(f64::from(i))).collect();
-        assert_eq!(accelerometer(&v, ImuFormat::Legacy).unwrap().force, [3.0, 4.0, 5.0]);
+        assert_eq!(
+            accelerometer(&v, ImuFormat::Legacy).unwrap().force,
+            [3.0, 4.0, 5.0]
+        );
         assert!(accelerometer(&v[..11], ImuFormat::Legacy).is_err());
         let mut nan = v.clone();
         nan[4] = Value::Float64(f64::NAN);

@@ -194,9 +194,9 @@ impl YarpLink {
             ));
         }
         let encoders = board.encoders()?;
-        self.encoders = self.to_joints(&encoders).ok_or_else(|| {
-            YarpError::protocol("the control board", "encoder reply too short")
-        })?;
+        self.encoders = self
+            .to_joints(&encoders)
+            .ok_or_else(|| YarpError::protocol("the control board", "encoder reply too short"))?;
         let state = self.open_stream(&self.config.state.clone(), "state")?;
         let imu = self.open_stream(&self.config.imu_port.clone(), "imu")?;
         self.session = Some(Session { board, state, imu });
@@ -256,7 +256,8 @@ impl YarpLink {
         };
         // Merge both streams in arrival order, so each IMU sample carries the encoders
         // read just before it.
-        let mut events: Vec<(bool, StreamEvent)> = s.state.drain().into_iter().map(|e| (true, e)).collect();
+        let mut events: Vec<(bool, StreamEvent)> =
+            s.state.drain().into_iter().map(|e| (true, e)).collect();
         events.extend(s.imu.drain().into_iter().map(|e| (false, e)));
         let state_name = s.state.what().to_string();
         let imu_name = s.imu.what().to_string();
@@ -331,7 +332,8 @@ impl YarpLink {
             s.board.set_speed(axes[i], speed.get(i).to_degrees())?;
         }
         for i in 0..3 {
-            s.board.move_to(axes[i], signs[i] * target.get(i).to_degrees())?;
+            s.board
+                .move_to(axes[i], signs[i] * target.get(i).to_degrees())?;
         }
         Ok(())
     }

@@ -36,3 +36,6 @@ pub use config::YarpConfig;
 pub use error::YarpError;
 pub use imu::ImuFormat;
 pub use link::YarpLink;
+
+#[cfg(test)]
+mod tests;

@@ -146,22 +146,34 @@ impl Peer {
             violations: AtomicUsize::new(0),
             counter: AtomicI32::new(0),
         });
-        let name_server = name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
+        let name_server =
+            name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
         let g = config.generation;
         let robot = &config.robot;
         let (rpc_name, style) = match g {
             Generation::V3 => (format!("{robot}/head/rpc:i"), ListStyle::Bottle),
             Generation::V4 => (format!("{robot}/head/nws/rpc:i"), ListStyle::Wire),
         };
-        let rpc = PortServer::open(&rpc_name, Service::Rpc { generation: g, style }, Arc::clone(&shared))?;
+        let rpc = PortServer::open(
+            &rpc_name,
+            Service::Rpc {
+                generation: g,
+                style,
+            },
+            Arc::clone(&shared),
+        )?;
         let state = PortServer::open(
             &format!("{robot}/head/state:o"),
             Service::Stream {
                 period: config.state_period,
                 make: Box::new(move |r: &mut Robot| {
-                    let encs: Vec<Value> = r.encoders().iter().map(|&d| Value::Float64(d)).collect();
+                    let encs: Vec<Value> =
+                        r.encoders().iter().map(|&d| Value::Float64(d)).collect();
                     // A Vector<double>, stamped with an envelope as the real port does.
-                    (Some("0 0.0".into()), bottle::encode(&encs, g, ListStyle::Bottle))
+                    (
+                        Some("0 0.0".into()),
+                        bottle::encode(&encs, g, ListStyle::Bottle),
+                    )
                 }),
             },
             Arc::clone(&shared),
@@ -179,7 +191,11 @@ impl Peer {
             config,
             shared,
             name_server,
-            ports: vec![(PeerPort::Rpc, rpc), (PeerPort::State, state), (PeerPort::Imu, imu)],
+            ports: vec![
+                (PeerPort::Rpc, rpc),
+                (PeerPort::State, state),
+                (PeerPort::Imu, imu),
+            ],
         })
     }
 
@@ -221,7 +237,10 @@ impl Peer {
 
     /// The RPC requests received, in YARP's text form, oldest first.
     pub fn commands(&self) -> Vec<String> {
-        lock(&self.shared.log).iter().map(|(_, c)| c.clone()).collect()
+        lock(&self.shared.log)
+            .iter()
+            .map(|(_, c)| c.clone())
+            .collect()
     }
 
     /// Handshakes refused (the text carrier, an unknown carrier, garbage).
@@ -280,7 +299,8 @@ fn imu_message(r: &mut Robot, format: ImuFormat, g: Generation) -> Vec<u8> {
         ImuFormat::MultipleAnalogSensors { sensor: index } => {
             let mut fields = vec![Value::List(vec![]); super::imu::MAS_FIELDS];
             fields[0] = Value::List(vec![sensor(&[0.0, 0.0, 0.0], 0.0)]);
-            let mut accels: Vec<Value> = (0..index).map(|_| sensor(&[0.0, 0.0, 0.0], 0.0)).collect();
+            let mut accels: Vec<Value> =
+                (0..index).map(|_| sensor(&[0.0, 0.0, 0.0], 0.0)).collect();
             accels.push(sensor(&f, 0.0));
             fields[super::imu::MAS_ACCELEROMETERS] = Value::List(accels);
             bottle::encode(&fields, g, ListStyle::Wire)

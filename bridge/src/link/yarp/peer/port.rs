@@ -21,7 +21,10 @@ use std::time::{Duration, Instant};
 /// What a port does.
 pub enum Service {
     /// The control board's RPC.
-    Rpc { generation: Generation, style: ListStyle },
+    Rpc {
+        generation: Generation,
+        style: ListStyle,
+    },
     /// A stream: every `period`, `make` gives an optional envelope and a Bottle's bytes.
     Stream {
         period: Duration,
@@ -63,8 +66,12 @@ impl PortServer {
                         if let Ok(clone) = s.try_clone() {
                             c.lock().unwrap_or_else(|p| p.into_inner()).push(clone);
                         }
-                        let (a2, sv, sh, n2) =
-                            (Arc::clone(&a), Arc::clone(&service), Arc::clone(&shared), n.clone());
+                        let (a2, sv, sh, n2) = (
+                            Arc::clone(&a),
+                            Arc::clone(&service),
+                            Arc::clone(&shared),
+                            n.clone(),
+                        );
                         std::thread::spawn(move || serve(s, &n2, &sv, &sh, &a2));
                     }
                     Err(_) => std::thread::sleep(POLL),
@@ -83,7 +90,12 @@ impl PortServer {
     pub fn vanish(&mut self, shared: &Shared) {
         self.alive.store(false, Ordering::SeqCst);
         shared.unregister(&self.name);
-        for c in self.conns.lock().unwrap_or_else(|p| p.into_inner()).drain(..) {
+        for c in self
+            .conns
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .drain(..)
+        {
             let _ = c.shutdown(std::net::Shutdown::Both);
         }
         if let Some(t) = self.thread.take() {
@@ -111,9 +123,15 @@ fn serve(stream: TcpStream, name: &str, service: &Service, shared: &Shared, aliv
             return;
         };
         let ok = match (cmd.key, service) {
-            (b'd' | b'D', Service::Rpc { generation, style }) => {
-                answer(&mut conn, body, cmd.key == b'd', *generation, *style, shared, alive)
-            }
+            (b'd' | b'D', Service::Rpc { generation, style }) => answer(
+                &mut conn,
+                body,
+                cmd.key == b'd',
+                *generation,
+                *style,
+                shared,
+                alive,
+            ),
             (b'r', Service::Stream { period, make }) => {
                 if conn.send_ack(IO_TIMEOUT).is_ok() {
                     write_stream(&mut conn, name, *period, make, shared, alive);

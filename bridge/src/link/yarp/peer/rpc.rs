@@ -10,7 +10,12 @@ fn v(s: &str) -> Value {
 }
 
 fn tsta_ok(counter: i32) -> [Value; 4] {
-    [v("tsta"), Value::Int32(counter), Value::Float64(0.0), v("ok")]
+    [
+        v("tsta"),
+        Value::Int32(counter),
+        Value::Float64(0.0),
+        v("ok"),
+    ]
 }
 
 fn axis(x: Option<&Value>) -> Option<usize> {
@@ -18,7 +23,12 @@ fn axis(x: Option<&Value>) -> Option<usize> {
 }
 
 /// Answers one request.
-pub fn handle(generation: Generation, req: &[Value], robot: &mut Robot, counter: i32) -> Vec<Value> {
+pub fn handle(
+    generation: Generation,
+    req: &[Value],
+    robot: &mut Robot,
+    counter: i32,
+) -> Vec<Value> {
     match generation {
         Generation::V3 => v3(req, robot, counter),
         Generation::V4 => v4(req, robot),
@@ -37,13 +47,25 @@ fn v3(req: &[Value], robot: &mut Robot, counter: i32) -> Vec<Value> {
         ("get", "axes") => get("axes", Value::Int32(AXES as i32)),
         ("get", "encs") => get(
             "encs",
-            Value::List(robot.encoders().iter().map(|&d| Value::Float64(d)).collect()),
+            Value::List(
+                robot
+                    .encoders()
+                    .iter()
+                    .map(|&d| Value::Float64(d))
+                    .collect(),
+            ),
         ),
         ("get", "don") => match axis(req.get(2)) {
             Some(a) if a < AXES => get("don", Value::Int32(i32::from(robot.is_done()))),
             _ => ok(false),
         },
-        ("get", "prot") => vec![v("prot"), Value::Int32(1), Value::Int32(9), Value::Int32(0), v("ok")],
+        ("get", "prot") => vec![
+            v("prot"),
+            Value::Int32(1),
+            Value::Int32(9),
+            Value::Int32(0),
+            v("ok"),
+        ],
         ("set", "pos") => match (axis(req.get(2)), req.get(3).and_then(Value::as_f64)) {
             (Some(a), Some(deg)) => ok(robot.move_to(a, deg)),
             _ => ok(false),
@@ -72,7 +94,13 @@ fn v4(req: &[Value], robot: &mut Robot) -> Vec<Value> {
         "getAxesRPC" => vec![ret(true), Value::Int32(AXES as i32)],
         "getEncoderAllRPC" => vec![
             ret(true),
-            Value::List(robot.encoders().iter().map(|&d| Value::Float64(d)).collect()),
+            Value::List(
+                robot
+                    .encoders()
+                    .iter()
+                    .map(|&d| Value::Float64(d))
+                    .collect(),
+            ),
         ],
         "positionMoveOneRPC" => match (arg_axis, arg_f64) {
             (Some(a), Some(deg)) => vec![ret(robot.move_to(a, deg))],

@@ -1,0 +1,279 @@
+//! The failures a robot link must survive: a robot that is not there, a port that vanishes
+//! mid-calibration, a reply that comes late or never, a stream that falls silent, a move
+//! outside the limits. Each gives a clear `LinkError`, the head stopped, nothing commanded
+//! blindly afterwards.
+
+use super::super::peer::PeerPort;
+use super::super::{Generation, YarpConfig, YarpLink};
+use super::driver::{Outcome, Progress, run};
+
+/// Mid-calibration, with the head moving: the hardest moment to lose something.
+fn mid_move(p: Progress) -> bool {
+    p.moves == 3 && p.moving
+}
+use super::{config_for, peer};
+use crate::link::{HeadLink, LinkError};
+use headcal_core::{Joints, Method};
+use std::io::Write;
+use std::net::{TcpListener, TcpStream};
+use std::time::{Duration, Instant};
+
+fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !f() {
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// After a failure: the head has stopped, and a new move is refused without a word sent.
+fn assert_stopped_and_refusing(link: &mut YarpLink, peer: &super::super::peer::Peer) {
+    wait_until("the head to stop", || !peer.is_moving());
+    let sent = peer.commands().len();
+    assert!(link.start_move(Joints::ZERO, Joints::splat(0.1)).is_err());
+    assert_eq!(
+        peer.commands().len(),
+        sent,
+        "nothing commanded after the failure"
+    );
+    assert!(!link.is_moving());
+}
+
+#[test]
+fn robot_not_there() {
+    let free = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap();
+    let config = YarpConfig {
+        name_server: free.to_string(),
+        connect_timeout_s: 0.5,
+        ..YarpConfig::default()
+    };
+    match YarpLink::connect(config) {
+        Err(LinkError::Disconnected(m)) => assert!(m.contains("name server"), "{m}"),
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("connected to nothing"),
+    }
+}
+
+#[test]
+fn robot_not_running_or_wrong_prefix() {
+    let peer = peer(Generation::V3);
+    let config = YarpConfig {
+        robot: "/icubSim".into(),
+        ..config_for(&peer)
+    };
+    match YarpLink::connect(config) {
+        Err(LinkError::Disconnected(m)) => {
+            assert!(
+                m.contains("/icubSim/head/rpc:i") && m.contains("prefix"),
+                "{m}"
+            )
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("connected to a robot that is not there"),
+    }
+}
+
+#[test]
+fn imu_port_vanishes_mid_calibration() {
+    for generation in [Generation::V3, Generation::V4] {
+        let mut peer = peer(generation);
+        let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+        let peer_ref = &mut peer;
+        let outcome = run(
+            &mut link,
+            Method::BroydenSafe,
+            Duration::from_secs(30),
+            |p| {
+                if mid_move(p) {
+                    peer_ref.vanish(PeerPort::Imu);
+                }
+            },
+        );
+        match outcome {
+            Outcome::LinkFailed(LinkError::Disconnected(m)) => {
+                assert!(
+                    m.contains("measures:o") && m.contains("head stopped"),
+                    "{m}"
+                )
+            }
+            Outcome::LinkFailed(e) => panic!("wrong error {e}"),
+            Outcome::Finished(_) => panic!("finished without its IMU"),
+        }
+        assert_stopped_and_refusing(&mut link, &peer);
+        // The port is gone for good: the link keeps saying so.
+        std::thread::sleep(Duration::from_millis(300));
+        assert!(matches!(link.poll(100.0), Err(LinkError::Disconnected(_))));
+    }
+}
+
+#[test]
+fn control_board_vanishes_mid_calibration() {
+    let mut peer = peer(Generation::V4);
+    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let peer_ref = &mut peer;
+    let outcome = run(
+        &mut link,
+        Method::BroydenSafe,
+        Duration::from_secs(30),
+        |p| {
+            if mid_move(p) {
+                peer_ref.vanish(PeerPort::Rpc);
+            }
+        },
+    );
+    let Outcome::LinkFailed(e) = outcome else {
+        panic!("finished without its control board");
+    };
+    assert!(
+        matches!(e, LinkError::Disconnected(_)),
+        "a vanished board is a lost link: {e}"
+    );
+    assert!(!link.is_moving());
+}
+
+#[test]
+fn late_reply_times_out_stops_and_reconnects_idle() {
+    let peer = peer(Generation::V3);
+    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let outcome = run(
+        &mut link,
+        Method::BroydenSafe,
+        Duration::from_secs(30),
+        |p| {
+            if mid_move(p) {
+                peer.set_reply_delay(Duration::from_millis(1500));
+            }
+        },
+    );
+    match outcome {
+        Outcome::LinkFailed(LinkError::Timeout(m)) => assert!(m.contains("rpc:i"), "{m}"),
+        Outcome::LinkFailed(e) => panic!("wrong error {e}"),
+        Outcome::Finished(_) => panic!("finished despite late replies"),
+    }
+    // The peer carried out the stop even though its answer came too late to confirm it.
+    assert_stopped_and_refusing(&mut link, &peer);
+    // Replies come on time again: the link reconnects, idle, and nothing is resumed.
+    peer.set_reply_delay(Duration::ZERO);
+    let sent = peer.commands().len();
+    wait_until("the link to reconnect", || link.poll(50.0).is_ok());
+    assert!(!link.is_moving());
+    let after: Vec<String> = peer.commands()[sent..].to_vec();
+    assert!(
+        after
+            .iter()
+            .all(|c| !c.contains("[pos]") && !c.contains("[vel]")),
+        "reconnecting commanded a move: {after:?}"
+    );
+    assert!(link.start_move(Joints::ZERO, Joints::splat(0.5)).is_ok());
+    wait_until("the move back", || {
+        link.poll(60.0).unwrap();
+        !link.is_moving()
+    });
+}
+
+#[test]
+fn reply_that_never_comes() {
+    let peer = peer(Generation::V4);
+    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    peer.set_reply_delay(Duration::from_secs(30));
+    let t = Instant::now();
+    match link.start_move(Joints::new(0.1, 0.0, 0.0), Joints::splat(0.5)) {
+        Err(LinkError::Timeout(m)) => assert!(m.contains("nws/rpc:i"), "{m}"),
+        other => panic!("expected a timeout, got {other:?}"),
+    }
+    assert!(t.elapsed() < Duration::from_secs(3), "gave up in time");
+    assert!(!link.is_moving());
+    assert!(link.poll(1.0).is_err(), "the link stays faulted");
+}
+
+#[test]
+fn silent_imu_stream() {
+    let peer = peer(Generation::V3);
+    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let outcome = run(
+        &mut link,
+        Method::BroydenSafe,
+        Duration::from_secs(30),
+        |p| {
+            if mid_move(p) {
+                peer.set_silent(PeerPort::Imu, true);
+            }
+        },
+    );
+    match outcome {
+        Outcome::LinkFailed(LinkError::Timeout(m)) => assert!(m.contains("measures:o"), "{m}"),
+        Outcome::LinkFailed(e) => panic!("wrong error {e}"),
+        Outcome::Finished(_) => panic!("finished without IMU data"),
+    }
+    assert_stopped_and_refusing(&mut link, &peer);
+}
+
+#[test]
+fn moves_outside_the_limits_are_refused_unsent() {
+    let peer = peer(Generation::V3);
+    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let sent = peer.commands().len();
+    for (target, speed) in [
+        (Joints::new(2.0, 0.0, 0.0), Joints::splat(0.5)),
+        (Joints::new(f64::NAN, 0.0, 0.0), Joints::splat(0.5)),
+        (Joints::ZERO, Joints::splat(0.0)),
+        (Joints::ZERO, Joints::splat(f64::INFINITY)),
+    ] {
+        assert!(matches!(
+            link.start_move(target, speed),
+            Err(LinkError::Refused(_))
+        ));
+    }
+    assert_eq!(peer.commands().len(), sent);
+    // The bridge's refusal is not a fault: a good move still goes.
+    assert!(
+        link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(0.5))
+            .is_ok()
+    );
+    link.poll(0.0).unwrap();
+}
+
+#[test]
+fn speed_is_capped_at_the_limit() {
+    let peer = peer(Generation::V3);
+    let config = YarpConfig {
+        speed_limit: Joints::splat(0.2),
+        ..config_for(&peer)
+    };
+    let mut link = YarpLink::connect(config).unwrap();
+    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(5.0))
+        .unwrap();
+    let vel: Vec<String> = peer
+        .commands()
+        .into_iter()
+        .filter(|c| c.contains("[vel]"))
+        .collect();
+    assert_eq!(vel.len(), 3);
+    let cap = 0.2f64.to_degrees();
+    for c in vel {
+        let v: f64 = c.rsplit(' ').next().unwrap().parse().unwrap();
+        assert!((v - cap).abs() < 1e-9, "{c}");
+    }
+}
+
+#[test]
+fn the_peer_notices_a_text_carrier() {
+    // The check behind `bad_handshakes() == 0` in every calibration test works.
+    let peer = peer(Generation::V3);
+    let rpc = super::super::name::query(
+        peer.name_server(),
+        "/icub/head/rpc:i",
+        Duration::from_secs(1),
+    )
+    .unwrap()
+    .unwrap();
+    let mut s = TcpStream::connect(rpc.socket_addr().unwrap()).unwrap();
+    s.write_all(b"CONNECT /intruder\n").unwrap();
+    wait_until("the refusal", || peer.bad_handshakes() == 1);
+}
