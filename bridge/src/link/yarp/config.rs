@@ -1,16 +1,75 @@
-//! How to find and drive the robot: name server, robot prefix, port names, joint mapping,
-//! limits and timeouts. Serde, so the bridge's configuration file can hold it.
+//! How to find the robot and talk to it ([`YarpConfig`]: name server, robot prefix, port
+//! names, timeouts; serde, so the bridge's configuration file can hold it as `[yarp]`), and
+//! what the head is ([`HeadSpec`]: joint numbering, limits, speeds, IMU noise; the bridge
+//! fills it from its robot configuration).
 
 use super::bottle::Generation;
 use super::imu::ImuFormat;
-use headcal_core::{JointLimits, Joints, NoiseModel};
+use headcal_core::{HeadModel, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
+
+/// The head behind the link, in the core's terms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeadSpec {
+    /// Shown in the description ("iCub head").
+    pub name: String,
+    /// The chain's axes and the IMU mount.
+    pub head: HeadModel,
+    /// YARP axis of each chain joint (tilt, swing, pan). iCub: 0 pitch, 1 roll, 2 yaw.
+    pub axes: [usize; 3],
+    /// Limits on commanded encoder displacement (radians); the link refuses moves outside.
+    pub limits: JointLimits,
+    /// Largest joint speed (rad/s); faster requests are slowed to it.
+    pub speed_limit: Joints,
+    /// The IMU's nominal rate (Hz), for the description.
+    pub imu_rate_hz: f64,
+    /// The noise the estimators assume for this IMU.
+    pub noise: NoiseModel,
+}
+
+impl HeadSpec {
+    /// The iCub 2 head, with limits inside its neck's range (pitch about -40..30 degrees,
+    /// roll -20..20, yaw -45..45) and a margin.
+    pub fn icub() -> HeadSpec {
+        HeadSpec {
+            name: "iCub head".into(),
+            head: HeadModel::icub(),
+            axes: [0, 1, 2],
+            limits: JointLimits {
+                min: Joints::new(-0.6, -0.33, -0.7),
+                max: Joints::new(0.45, 0.33, 0.7),
+            },
+            speed_limit: Joints::splat(0.35),
+            imu_rate_hz: 100.0,
+            noise: NoiseModel::paper(),
+        }
+    }
+
+    /// Checks what would make the link unsafe.
+    pub fn validate(&self) -> Result<(), String> {
+        if !self.limits.is_valid() {
+            return Err("joint limits are not finite with min <= max".into());
+        }
+        if !self.speed_limit.is_finite() || self.speed_limit.to_array().iter().any(|&s| s <= 0.0) {
+            return Err("speed limits must be finite and positive".into());
+        }
+        let mut a = self.axes;
+        a.sort_unstable();
+        if a[0] == a[1] || a[1] == a[2] {
+            return Err("the three joints must map to three different YARP axes".into());
+        }
+        if !self.head.is_valid() {
+            return Err("the head model is not valid".into());
+        }
+        Ok(())
+    }
+}
 
 /// Where the robot is and how to talk to it. Port names may contain `{robot}`, replaced by
 /// [`YarpConfig::robot`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct YarpConfig {
     /// The YARP name server, `host:port` (YARP's default port is 10000; `yarp where`
     /// prints it).
@@ -31,18 +90,9 @@ pub struct YarpConfig {
     /// Prefix of the names this bridge connects as (each connection gets its own name:
     /// YARP drops an older input that reuses a sender name).
     pub local: String,
-    /// YARP axis of each chain joint (tilt, swing, pan). iCub: 0 pitch, 1 roll, 2 yaw.
-    pub axes: [usize; 3],
-    /// Sign of each chain joint relative to its YARP axis (+1 or -1).
+    /// Sign of each chain joint relative to its YARP axis (+1 or -1): the model's joint
+    /// angle is `sign * YARP angle`. +1 for the iCub (not checked on a real robot).
     pub signs: [f64; 3],
-    /// Limits on commanded encoder displacement (radians); the link refuses moves outside.
-    pub limits: JointLimits,
-    /// Largest joint speed (rad/s); faster requests are slowed to it.
-    pub speed_limit: Joints,
-    /// The IMU's nominal rate (Hz), for the description.
-    pub imu_rate_hz: f64,
-    /// The noise the estimators assume for this IMU.
-    pub noise: NoiseModel,
     /// Connecting to the name server or a port (s).
     pub connect_timeout_s: f64,
     /// Waiting for an RPC reply (s).
@@ -69,17 +119,7 @@ impl Default for YarpConfig {
             imu_port: "{robot}/head/inertials/measures:o".into(),
             imu_format: ImuFormat::MultipleAnalogSensors { sensor: 0 },
             local: "/headcal".into(),
-            axes: [0, 1, 2],
             signs: [1.0, 1.0, 1.0],
-            // Inside the iCub 2 neck's range (pitch about -40..30 deg, roll -20..20,
-            // yaw -45..45), with a margin.
-            limits: JointLimits {
-                min: Joints::new(-0.6, -0.33, -0.7),
-                max: Joints::new(0.45, 0.33, 0.7),
-            },
-            speed_limit: Joints::splat(0.35),
-            imu_rate_hz: 100.0,
-            noise: NoiseModel::paper(),
             connect_timeout_s: 2.0,
             reply_timeout_s: 1.0,
             stream_timeout_s: 1.0,
@@ -102,19 +142,8 @@ impl YarpConfig {
 
     /// Checks what would make the link unsafe or unusable, before connecting.
     pub fn validate(&self) -> Result<(), String> {
-        if !self.limits.is_valid() {
-            return Err("joint limits are not finite with min <= max".into());
-        }
-        if !self.speed_limit.is_finite() || self.speed_limit.to_array().iter().any(|&s| s <= 0.0) {
-            return Err("speed limits must be finite and positive".into());
-        }
         if self.signs.iter().any(|&s| s != 1.0 && s != -1.0) {
             return Err("joint signs must be +1 or -1".into());
-        }
-        let mut a = self.axes;
-        a.sort_unstable();
-        if a[0] == a[1] || a[1] == a[2] {
-            return Err("the three joints must map to three different YARP axes".into());
         }
         for t in [
             self.connect_timeout_s,

@@ -14,14 +14,14 @@ use super::super::{HeadLink, LinkError};
 use super::board::Board;
 use super::board_v3::numbers;
 use super::bottle::{Generation, ListStyle, Value};
-use super::config::{YarpConfig, secs};
+use super::config::{HeadSpec, YarpConfig, secs};
 use super::error::YarpError;
 use super::imu;
 use super::name::{self, Contact};
 use super::rpc::RpcPort;
 use super::stream::{StreamEvent, StreamReader};
 use headcal_core::protocol::RobotDescription;
-use headcal_core::{HeadModel, ImuKind, ImuReading, Joints, Observation};
+use headcal_core::{ImuKind, ImuReading, Joints, Observation};
 use std::net::{SocketAddr, ToSocketAddrs};
 use std::time::Instant;
 
@@ -43,6 +43,7 @@ enum Motion {
 
 pub struct YarpLink {
     config: YarpConfig,
+    spec: HeadSpec,
     generation: Generation,
     session: Option<Session>,
     encoders: Joints,
@@ -72,13 +73,15 @@ impl YarpLink {
     /// Connects to the robot: finds its ports through the name server, detects the YARP
     /// generation (unless configured), opens the control board and both streams, and reads
     /// the encoders once. A robot that is not there is a clear [`LinkError::Disconnected`].
-    pub fn connect(config: YarpConfig) -> Result<YarpLink, LinkError> {
+    pub fn connect(config: YarpConfig, spec: HeadSpec) -> Result<YarpLink, LinkError> {
         config
             .validate()
+            .and_then(|()| spec.validate())
             .map_err(|e| LinkError::Refused(format!("invalid YARP configuration: {e}")))?;
         let mut link = YarpLink {
             generation: config.generation.unwrap_or(Generation::V3),
             config,
+            spec,
             session: None,
             encoders: Joints::ZERO,
             samples: Vec::new(),
@@ -187,7 +190,7 @@ impl YarpLink {
         self.generation = self.detect()?;
         let mut board = self.open_board(self.generation)?;
         let axes = board.axes()?;
-        if let Some(&bad) = self.config.axes.iter().find(|&&a| a >= axes) {
+        if let Some(&bad) = self.spec.axes.iter().find(|&&a| a >= axes) {
             return Err(YarpError::protocol(
                 &self.config.port(&self.config.rpc_v3),
                 format!("the board has {axes} axes, axis {bad} is configured"),
@@ -201,6 +204,7 @@ impl YarpLink {
         let imu = self.open_stream(&self.config.imu_port.clone(), "imu")?;
         self.session = Some(Session { board, state, imu });
         self.motion = Motion::Idle;
+        self.samples.clear();
         Ok(())
     }
 
@@ -208,14 +212,14 @@ impl YarpLink {
     fn to_joints(&self, deg: &[f64]) -> Option<Joints> {
         let mut q = [0.0; 3];
         for (i, v) in q.iter_mut().enumerate() {
-            *v = self.config.signs[i] * deg.get(self.config.axes[i])?.to_radians();
+            *v = self.config.signs[i] * deg.get(self.spec.axes[i])?.to_radians();
         }
         Some(Joints::from_array(q))
     }
 
     /// Stops the neck: on the current connection if it is sound, else on a fresh one.
     fn halt(&mut self) -> Result<(), YarpError> {
-        let axes = self.config.axes;
+        let axes = self.spec.axes;
         if let Some(s) = self.session.as_mut() {
             if s.board.is_open() && s.board.stop(&axes).is_ok() {
                 return Ok(());
@@ -293,7 +297,7 @@ impl YarpLink {
     }
 
     fn poll_motion(&mut self, instant: Instant) -> Result<(), YarpError> {
-        let axes = self.config.axes;
+        let axes = self.spec.axes;
         let Motion::Moving {
             target,
             started,
@@ -323,7 +327,7 @@ impl YarpLink {
     }
 
     fn command_move(&mut self, target: Joints, speed: Joints) -> Result<(), YarpError> {
-        let axes = self.config.axes;
+        let axes = self.spec.axes;
         let signs = self.config.signs;
         let Some(s) = self.session.as_mut() else {
             return Err(YarpError::Closed("the robot link (no session)".into()));
@@ -343,7 +347,8 @@ impl HeadLink for YarpLink {
     fn description(&self) -> RobotDescription {
         RobotDescription {
             name: format!(
-                "iCub head {} (YARP {})",
+                "{} {} (YARP {})",
+                self.spec.name,
                 self.config.robot,
                 match self.generation {
                     Generation::V3 => "3.x",
@@ -351,13 +356,13 @@ impl HeadLink for YarpLink {
                 }
             ),
             link: "yarp".into(),
-            head: HeadModel::icub(),
-            limits: self.config.limits,
-            speed_limit: self.config.speed_limit,
+            head: self.spec.head,
+            limits: self.spec.limits,
+            speed_limit: self.spec.speed_limit,
             imu: ImuKind::Accelerometer,
-            imu_rate_hz: self.config.imu_rate_hz,
+            imu_rate_hz: self.spec.imu_rate_hz,
             encoder_resolution: 0.0,
-            noise: self.config.noise,
+            noise: self.spec.noise,
         }
     }
 
@@ -392,7 +397,7 @@ impl HeadLink for YarpLink {
         if let Some(fault) = &self.fault {
             return Err(fault.clone());
         }
-        self.config
+        self.spec
             .limits
             .check(target)
             .map_err(|e| LinkError::Refused(format!("move refused by the bridge: {e}")))?;
@@ -401,7 +406,7 @@ impl HeadLink for YarpLink {
                 "move refused by the bridge: speed {speed} must be positive"
             )));
         }
-        let speed = speed.zip(self.config.speed_limit, f64::min);
+        let speed = speed.zip(self.spec.speed_limit, f64::min);
         match self.command_move(target, speed) {
             Ok(()) => {
                 let now = Instant::now();

@@ -32,7 +32,7 @@ pub mod rpc;
 pub mod stream;
 
 pub use bottle::Generation;
-pub use config::YarpConfig;
+pub use config::{HeadSpec, YarpConfig};
 pub use error::YarpError;
 pub use imu::ImuFormat;
 pub use link::YarpLink;

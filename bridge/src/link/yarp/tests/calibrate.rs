@@ -4,13 +4,13 @@ use super::super::imu::ImuFormat;
 use super::super::peer::{Peer, PeerConfig};
 use super::super::{Generation, YarpLink};
 use super::driver::{Outcome, run};
-use super::{config_for, peer};
+use super::{config_for, connect, peer};
 use crate::link::HeadLink;
 use headcal_core::Method;
 use std::time::Duration;
 
 fn calibrate(peer: &Peer, method: Method) {
-    let mut link = YarpLink::connect(config_for(peer)).expect("connects to the peer");
+    let mut link = connect(peer, config_for(peer)).expect("connects to the peer");
     assert_eq!(
         link.generation(),
         peer.config().generation,

@@ -4,14 +4,14 @@
 //! blindly afterwards.
 
 use super::super::peer::PeerPort;
-use super::super::{Generation, YarpConfig, YarpLink};
+use super::super::{Generation, HeadSpec, YarpConfig, YarpLink};
 use super::driver::{Outcome, Progress, run};
 
 /// Mid-calibration, with the head moving: the hardest moment to lose something.
 fn mid_move(p: Progress) -> bool {
     p.moves == 3 && p.moving
 }
-use super::{config_for, peer};
+use super::{config_for, connect, peer};
 use crate::link::{HeadLink, LinkError};
 use headcal_core::{Joints, Method};
 use std::io::Write;
@@ -53,7 +53,7 @@ fn robot_not_there() {
         connect_timeout_s: 0.5,
         ..YarpConfig::default()
     };
-    match YarpLink::connect(config) {
+    match YarpLink::connect(config, HeadSpec::icub()) {
         Err(LinkError::Disconnected(m)) => assert!(m.contains("name server"), "{m}"),
         Err(e) => panic!("wrong error {e}"),
         Ok(_) => panic!("connected to nothing"),
@@ -67,7 +67,7 @@ fn robot_not_running_or_wrong_prefix() {
         robot: "/icubSim".into(),
         ..config_for(&peer)
     };
-    match YarpLink::connect(config) {
+    match connect(&peer, config) {
         Err(LinkError::Disconnected(m)) => {
             assert!(
                 m.contains("/icubSim/head/rpc:i") && m.contains("prefix"),
@@ -83,7 +83,7 @@ fn robot_not_running_or_wrong_prefix() {
 fn imu_port_vanishes_mid_calibration() {
     for generation in [Generation::V3, Generation::V4] {
         let mut peer = peer(generation);
-        let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+        let mut link = connect(&peer, config_for(&peer)).unwrap();
         let peer_ref = &mut peer;
         let outcome = run(
             &mut link,
@@ -115,7 +115,7 @@ fn imu_port_vanishes_mid_calibration() {
 #[test]
 fn control_board_vanishes_mid_calibration() {
     let mut peer = peer(Generation::V4);
-    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
     let peer_ref = &mut peer;
     let outcome = run(
         &mut link,
@@ -140,7 +140,7 @@ fn control_board_vanishes_mid_calibration() {
 #[test]
 fn late_reply_times_out_stops_and_reconnects_idle() {
     let peer = peer(Generation::V3);
-    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
     let outcome = run(
         &mut link,
         Method::BroydenSafe,
@@ -180,7 +180,7 @@ fn late_reply_times_out_stops_and_reconnects_idle() {
 #[test]
 fn reply_that_never_comes() {
     let peer = peer(Generation::V4);
-    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
     peer.set_reply_delay(Duration::from_secs(30));
     let t = Instant::now();
     match link.start_move(Joints::new(0.1, 0.0, 0.0), Joints::splat(0.5)) {
@@ -195,7 +195,7 @@ fn reply_that_never_comes() {
 #[test]
 fn silent_imu_stream() {
     let peer = peer(Generation::V3);
-    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
     let outcome = run(
         &mut link,
         Method::BroydenSafe,
@@ -217,7 +217,7 @@ fn silent_imu_stream() {
 #[test]
 fn moves_outside_the_limits_are_refused_unsent() {
     let peer = peer(Generation::V3);
-    let mut link = YarpLink::connect(config_for(&peer)).unwrap();
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
     let sent = peer.commands().len();
     for (target, speed) in [
         (Joints::new(2.0, 0.0, 0.0), Joints::splat(0.5)),
@@ -242,11 +242,11 @@ fn moves_outside_the_limits_are_refused_unsent() {
 #[test]
 fn speed_is_capped_at_the_limit() {
     let peer = peer(Generation::V3);
-    let config = YarpConfig {
+    let spec = HeadSpec {
         speed_limit: Joints::splat(0.2),
-        ..config_for(&peer)
+        ..super::spec_for(&peer)
     };
-    let mut link = YarpLink::connect(config).unwrap();
+    let mut link = YarpLink::connect(config_for(&peer), spec).unwrap();
     link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(5.0))
         .unwrap();
     let vel: Vec<String> = peer

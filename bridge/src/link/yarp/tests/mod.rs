@@ -7,10 +7,28 @@ mod driver;
 mod faults;
 
 use super::peer::{Peer, PeerConfig};
-use super::{Generation, YarpConfig};
+use super::{Generation, HeadSpec, YarpConfig, YarpLink};
+use crate::link::LinkError;
 use headcal_core::{Joints, NoiseModel};
 
-/// A link configuration pointed at `peer`, with fast speeds so tests finish quickly.
+/// The iCub head with fast speeds (tests finish quickly) and the peer's IMU noise.
+pub fn spec_for(peer: &Peer) -> HeadSpec {
+    HeadSpec {
+        speed_limit: Joints::splat(3.0),
+        noise: NoiseModel {
+            accel_std: peer.config().accel_std,
+            ..NoiseModel::paper()
+        },
+        ..HeadSpec::icub()
+    }
+}
+
+/// Connects a link to `peer` with `config` and the peer's spec.
+pub fn connect(peer: &Peer, config: YarpConfig) -> Result<YarpLink, LinkError> {
+    YarpLink::connect(config, spec_for(peer))
+}
+
+/// A link configuration pointed at `peer`, with short timeouts.
 pub fn config_for(peer: &Peer) -> YarpConfig {
     let p = peer.config();
     YarpConfig {
@@ -18,11 +36,6 @@ pub fn config_for(peer: &Peer) -> YarpConfig {
         robot: p.robot.clone(),
         imu_port: p.imu_port.clone(),
         imu_format: p.imu_format,
-        speed_limit: Joints::splat(3.0),
-        noise: NoiseModel {
-            accel_std: p.accel_std,
-            ..NoiseModel::paper()
-        },
         reply_timeout_s: 0.5,
         stream_timeout_s: 0.5,
         reconnect_s: 0.2,
