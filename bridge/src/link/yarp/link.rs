@@ -332,12 +332,12 @@ impl YarpLink {
         let Some(s) = self.session.as_mut() else {
             return Err(YarpError::Closed("the robot link (no session)".into()));
         };
-        for i in 0..3 {
-            s.board.set_speed(axes[i], speed.get(i).to_degrees())?;
+        for (i, &axis) in axes.iter().enumerate() {
+            s.board.set_speed(axis, speed.get(i).to_degrees())?;
         }
-        for i in 0..3 {
+        for (i, &axis) in axes.iter().enumerate() {
             s.board
-                .move_to(axes[i], signs[i] * target.get(i).to_degrees())?;
+                .move_to(axis, signs[i] * target.get(i).to_degrees())?;
         }
         Ok(())
     }

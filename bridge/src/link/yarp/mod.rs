@@ -14,8 +14,8 @@
 //!   board;
 //! - [`stream`], [`imu`]: streaming ports and the IMU's message layouts;
 //! - [`link`]: [`YarpLink`], the [`super::HeadLink`], with its safety rules;
-//! - [`peer`]: a YARP robot in-process (name server, control board of either generation,
-//!   IMU that follows the head's pose), the test harness.
+//! - `peer`: a YARP robot in-process (name server, control board of either generation,
+//!   IMU that follows the head's pose): the test harness, and the `yarp-peer` binary.
 
 pub mod board;
 pub mod board_v3;
@@ -27,6 +27,7 @@ pub mod error;
 pub mod imu;
 pub mod link;
 pub mod name;
+#[cfg(test)]
 pub mod peer;
 pub mod rpc;
 pub mod stream;

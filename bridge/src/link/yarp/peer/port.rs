@@ -26,11 +26,11 @@ pub enum Service {
         style: ListStyle,
     },
     /// A stream: every `period`, `make` gives an optional envelope and a Bottle's bytes.
-    Stream {
-        period: Duration,
-        make: Box<dyn Fn(&mut Robot) -> (Option<String>, Vec<u8>) + Send + Sync>,
-    },
+    Stream { period: Duration, make: Make },
 }
+
+/// Makes one stream message: an optional envelope and the Bottle's bytes.
+pub type Make = Box<dyn Fn(&mut Robot) -> (Option<String>, Vec<u8>) + Send + Sync>;
 
 const POLL: Duration = Duration::from_millis(5);
 const IO_TIMEOUT: Duration = Duration::from_secs(2);
@@ -179,8 +179,6 @@ fn answer(
     }
     conn.send_ack(IO_TIMEOUT).is_ok()
 }
-
-type Make = Box<dyn Fn(&mut Robot) -> (Option<String>, Vec<u8>) + Send + Sync>;
 
 fn write_stream(
     conn: &mut Connection,

@@ -1,8 +1,8 @@
 //! A full calibration against the peer, for each generation and IMU layout.
 
+use super::super::Generation;
 use super::super::imu::ImuFormat;
 use super::super::peer::{Peer, PeerConfig};
-use super::super::{Generation, YarpLink};
 use super::driver::{Outcome, run};
 use super::{config_for, connect, peer};
 use crate::link::HeadLink;

@@ -1,0 +1,129 @@
+//! `yarp-peer`: a YARP robot on 127.0.0.1 without YARP installed — a name server, the
+//! iCub head's control board (YARP 3.x vocab RPC or 4.x thrift) and an IMU whose
+//! accelerometer follows the commanded head pose — to try `headcal serve --robot yarp`
+//! without a robot. It is the test peer of `bridge/src/link/yarp/peer/`.
+
+use clap::Parser;
+use headcal_core::Joints;
+use std::time::Duration;
+
+// The peer and the wire modules it needs, shared with the `headcal` binary's sources
+// (the peer reaches them as `super::bottle` etc., here the crate root). Parts of them serve
+// only the link's side.
+#[allow(dead_code)]
+#[path = "../link/yarp/bottle.rs"]
+mod bottle;
+#[allow(dead_code)]
+#[path = "../link/yarp/carrier.rs"]
+mod carrier;
+#[allow(dead_code)]
+#[path = "../link/yarp/error.rs"]
+mod error;
+#[allow(dead_code)]
+#[path = "../link/yarp/imu.rs"]
+mod imu;
+#[allow(dead_code)]
+#[path = "../link/yarp/name.rs"]
+mod name;
+#[allow(dead_code)]
+#[path = "../link/yarp/peer/mod.rs"]
+mod peer;
+
+use bottle::Generation;
+use imu::ImuFormat;
+use peer::{Peer, PeerConfig};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Gen {
+    /// YARP 3.x: /<robot>/head/rpc:i, vocab RPC.
+    V3,
+    /// YARP 4.x: /<robot>/head/nws/rpc:i, thrift RPC.
+    V4,
+}
+
+/// A YARP robot (name server, iCub head control board, IMU) on 127.0.0.1.
+#[derive(Debug, Parser)]
+#[command(name = "yarp-peer", version)]
+struct Args {
+    /// The name server's TCP port (YARP's default is 10000; 0: any free port).
+    #[arg(long, default_value_t = 10000)]
+    name_server_port: u16,
+    /// Which YARP generation to play.
+    #[arg(long, value_enum, default_value = "v3")]
+    generation: Gen,
+    /// The robot prefix.
+    #[arg(long, default_value = "/icub")]
+    robot: String,
+    /// Play the legacy /<robot>/inertial port instead of the multiple-analog-sensors one.
+    #[arg(long)]
+    legacy_imu: bool,
+    /// The true neck offsets in degrees, "tilt,swing,pan".
+    #[arg(long, default_value = "6.9,-4.6,5.7")]
+    offsets: String,
+    /// Accelerometer noise per component (m/s²).
+    #[arg(long, default_value_t = 0.05)]
+    accel_std: f64,
+    /// Seed of the IMU noise.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+}
+
+fn parse_offsets(s: &str) -> Result<Joints, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v.as_slice() {
+        [t, sw, p] if v.iter().all(|x| x.is_finite()) => Ok(Joints::new(*t, *sw, *p).to_radians()),
+        _ => Err(format!("expected \"tilt,swing,pan\" in degrees, got {s:?}")),
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    let offsets = match parse_offsets(&args.offsets) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("yarp-peer: --offsets: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let (imu_format, imu_port) = if args.legacy_imu {
+        (ImuFormat::Legacy, "{robot}/inertial".to_string())
+    } else {
+        (
+            ImuFormat::MultipleAnalogSensors { sensor: 0 },
+            "{robot}/head/inertials/measures:o".to_string(),
+        )
+    };
+    let config = PeerConfig {
+        generation: match args.generation {
+            Gen::V3 => Generation::V3,
+            Gen::V4 => Generation::V4,
+        },
+        robot: args.robot,
+        imu_format,
+        imu_port,
+        offsets,
+        accel_std: args.accel_std,
+        seed: args.seed,
+        name_server_port: args.name_server_port,
+        ..PeerConfig::default()
+    };
+    let peer = match Peer::start(config) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("yarp-peer: cannot start: {e}");
+            return std::process::ExitCode::from(1);
+        }
+    };
+    // These lines are read by people and by the integration tests: keep their shape.
+    println!("yarp-peer: name server {}", peer.name_server());
+    println!(
+        "yarp-peer: truth {}",
+        serde_json::json!({ "offsets": peer.true_offsets() })
+    );
+    loop {
+        std::thread::sleep(Duration::from_secs(3600));
+    }
+}
