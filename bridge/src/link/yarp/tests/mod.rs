@@ -5,6 +5,7 @@
 mod calibrate;
 mod driver;
 mod faults;
+mod garbage;
 
 use super::peer::{Peer, PeerConfig};
 use super::{Generation, HeadSpec, YarpConfig, YarpLink};
