@@ -47,10 +47,15 @@ pub struct YarpLink {
     generation: Generation,
     session: Option<Session>,
     encoders: Joints,
+    /// When the encoders were last read: a move needs a fresh reading.
+    encoders_at: Instant,
     samples: Vec<(f64, Observation)>,
     motion: Motion,
     fault: Option<LinkError>,
     last_reconnect: Instant,
+    /// Seconds until the next reconnect attempt; doubles after each failed one (to 10x),
+    /// so a robot that is off does not keep the robot thread in connect timeouts.
+    reconnect_wait: f64,
     /// Counts connections, so each gets its own sender name.
     connections: u64,
 }
@@ -84,10 +89,12 @@ impl YarpLink {
             spec,
             session: None,
             encoders: Joints::ZERO,
+            encoders_at: Instant::now(),
             samples: Vec::new(),
             motion: Motion::Idle,
             fault: None,
             last_reconnect: Instant::now(),
+            reconnect_wait: 0.0,
             connections: 0,
         };
         link.open_session()?;
@@ -200,6 +207,7 @@ impl YarpLink {
         self.encoders = self
             .to_joints(&encoders)
             .ok_or_else(|| YarpError::protocol("the control board", "encoder reply too short"))?;
+        self.encoders_at = Instant::now();
         let state = self.open_stream(&self.config.state.clone(), "state")?;
         let imu = self.open_stream(&self.config.imu_port.clone(), "imu")?;
         self.session = Some(Session { board, state, imu });
@@ -250,6 +258,7 @@ impl YarpLink {
             self.session = None;
             self.fault = Some(err.clone());
             self.last_reconnect = Instant::now();
+            self.reconnect_wait = self.config.reconnect_s;
         }
         err
     }
@@ -279,6 +288,7 @@ impl YarpLink {
                 self.encoders = self.to_joints(&deg).ok_or_else(|| {
                     YarpError::protocol(&state_name, format!("{} encoders only", deg.len()))
                 })?;
+                self.encoders_at = at;
             } else {
                 let a = imu::accelerometer(&items, self.config.imu_format).map_err(|e| {
                     YarpError::protocol(&imu_name, format!("{e} in ({})", imu::describe(&items)))
@@ -369,13 +379,15 @@ impl HeadLink for YarpLink {
     fn poll(&mut self, now: f64) -> Result<(), LinkError> {
         let instant = Instant::now();
         if let Some(fault) = self.fault.clone() {
-            if instant.duration_since(self.last_reconnect) >= secs(self.config.reconnect_s) {
-                self.last_reconnect = instant;
+            if instant.duration_since(self.last_reconnect) >= secs(self.reconnect_wait) {
                 if self.open_session().is_ok() {
                     // Back, idle: nothing is resumed; the driver decides what comes next.
                     self.fault = None;
                     return Ok(());
                 }
+                self.last_reconnect = Instant::now();
+                self.reconnect_wait =
+                    (self.reconnect_wait * 2.0).min(10.0 * self.config.reconnect_s);
             }
             return Err(fault);
         }
@@ -407,6 +419,18 @@ impl HeadLink for YarpLink {
             )));
         }
         let speed = speed.zip(self.spec.speed_limit, f64::min);
+        let age = self.encoders_at.elapsed();
+        if age > self.config.stream_timeout() {
+            // The encoder stream has gone quiet since the last poll: the head's position
+            // is not known, so nothing is commanded.
+            let what = self
+                .session
+                .as_ref()
+                .map_or("the encoder stream".to_string(), |s| {
+                    s.state.what().to_string()
+                });
+            return Err(self.fail(YarpError::Timeout { what, after: age }));
+        }
         match self.command_move(target, speed) {
             Ok(()) => {
                 let now = Instant::now();
@@ -432,7 +456,11 @@ impl HeadLink for YarpLink {
             Ok(()) => Ok(()),
             Err(e) => {
                 let err = LinkError::from(e);
-                self.fault.get_or_insert_with(|| err.clone());
+                if self.fault.is_none() {
+                    self.fault = Some(err.clone());
+                    self.last_reconnect = Instant::now();
+                    self.reconnect_wait = self.config.reconnect_s;
+                }
                 self.session = None;
                 Err(err)
             }

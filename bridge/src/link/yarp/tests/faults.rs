@@ -277,3 +277,22 @@ fn the_peer_notices_a_text_carrier() {
     s.write_all(b"CONNECT /intruder\n").unwrap();
     wait_until("the refusal", || peer.bad_handshakes() == 1);
 }
+
+#[test]
+fn no_move_on_stale_encoders() {
+    let peer = peer(Generation::V3);
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
+    link.poll(0.0).unwrap();
+    peer.set_silent(PeerPort::State, true);
+    std::thread::sleep(Duration::from_millis(700));
+    let sent = peer.commands().len();
+    match link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(0.5)) {
+        Err(LinkError::Timeout(m)) => assert!(m.contains("state:o"), "{m}"),
+        other => panic!("expected a timeout, got {other:?}"),
+    }
+    let after = peer.commands()[sent..].to_vec();
+    assert!(
+        after.iter().all(|c| c.contains("[sto]")),
+        "only stops after a stale reading: {after:?}"
+    );
+}
