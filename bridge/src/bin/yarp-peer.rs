@@ -35,9 +35,9 @@ use peer::{Peer, PeerConfig};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Gen {
-    /// YARP 3.x: /<robot>/head/rpc:i, vocab RPC.
+    /// YARP 3.x: /ROBOT/head/rpc:i, vocab RPC.
     V3,
-    /// YARP 4.x: /<robot>/head/nws/rpc:i, thrift RPC.
+    /// YARP 4.x: /ROBOT/head/nws/rpc:i, thrift RPC.
     V4,
 }
 
@@ -54,7 +54,7 @@ struct Args {
     /// The robot prefix.
     #[arg(long, default_value = "/icub")]
     robot: String,
-    /// Play the legacy /<robot>/inertial port instead of the multiple-analog-sensors one.
+    /// Play the legacy /ROBOT/inertial port instead of the multiple-analog-sensors one.
     #[arg(long)]
     legacy_imu: bool,
     /// The true neck offsets in degrees, "tilt,swing,pan".
