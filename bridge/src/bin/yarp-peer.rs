@@ -31,7 +31,7 @@ mod peer;
 
 use bottle::Generation;
 use imu::ImuFormat;
-use peer::{Peer, PeerConfig};
+use peer::{Peer, PeerConfig, PeerPort};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Gen {
@@ -123,6 +123,38 @@ fn main() -> std::process::ExitCode {
         "yarp-peer: truth {}",
         serde_json::json!({ "offsets": peer.true_offsets() })
     );
+    println!(
+        "yarp-peer: commands on stdin: vanish rpc|state|imu, delay MS, silent imu|state on|off"
+    );
+    control(peer)
+}
+
+/// Fault injection from stdin, one command a line; at end of input the peer runs on.
+fn control(mut peer: Peer) -> std::process::ExitCode {
+    let port = |w: &str| match w {
+        "rpc" => Some(PeerPort::Rpc),
+        "state" => Some(PeerPort::State),
+        "imu" => Some(PeerPort::Imu),
+        _ => None,
+    };
+    for line in std::io::stdin().lines() {
+        let Ok(line) = line else { break };
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let done = match words.as_slice() {
+            ["vanish", p] => port(p).map(|p| peer.vanish(p)),
+            ["delay", ms] => ms
+                .parse::<u64>()
+                .ok()
+                .map(|ms| peer.set_reply_delay(Duration::from_millis(ms))),
+            ["silent", p, on] => port(p).map(|p| peer.set_silent(p, *on == "on")),
+            [] => Some(()),
+            _ => None,
+        };
+        match done {
+            Some(()) => println!("yarp-peer: ok {line}"),
+            None => println!("yarp-peer: unknown command {line:?}"),
+        }
+    }
     loop {
         std::thread::sleep(Duration::from_secs(3600));
     }
