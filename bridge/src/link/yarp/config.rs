@@ -77,6 +77,7 @@ pub struct YarpConfig {
     /// The robot prefix: `/icub` for a real iCub, `/icubSim` for the simulator.
     pub robot: String,
     /// `None`: detect from which RPC port the name server knows.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub generation: Option<Generation>,
     /// The 3.x classic control-board RPC port.
     pub rpc_v3: String,
@@ -173,5 +174,40 @@ impl YarpConfig {
 
     pub(crate) fn stream_timeout(&self) -> Duration {
         secs(self.stream_timeout_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_and_refuses_unknown_keys() {
+        let c = YarpConfig::default();
+        let text = serde_json::to_string(&c).unwrap();
+        assert!(!text.contains("generation"), "None is left out: {text}");
+        assert_eq!(serde_json::from_str::<YarpConfig>(&text).unwrap(), c);
+        let v4 = r#"{"generation": "v4", "robot": "/icubSim", "imu_format": {"format": "legacy"}}"#;
+        let g: YarpConfig = serde_json::from_str(v4).unwrap();
+        assert_eq!(g.generation, Some(Generation::V4));
+        assert_eq!(g.imu_format, ImuFormat::Legacy);
+        assert_eq!(g.port(&g.rpc_v4), "/icubSim/head/nws/rpc:i");
+        assert!(serde_json::from_str::<YarpConfig>(r#"{"nonsense": 1}"#).is_err());
+    }
+
+    #[test]
+    fn validation() {
+        assert!(YarpConfig::default().validate().is_ok());
+        assert!(HeadSpec::icub().validate().is_ok());
+        let bad = YarpConfig {
+            signs: [1.0, 0.5, 1.0],
+            ..YarpConfig::default()
+        };
+        assert!(bad.validate().is_err());
+        let bad = HeadSpec {
+            axes: [0, 0, 2],
+            ..HeadSpec::icub()
+        };
+        assert!(bad.validate().is_err());
     }
 }
