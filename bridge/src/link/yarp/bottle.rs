@@ -170,6 +170,10 @@ impl Value {
         }
     }
 
+    #[cfg_attr(
+        not(test),
+        allow(dead_code, reason = "read by the peer (the yarp-peer binary, tests)")
+    )]
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::String(s) => Some(s),

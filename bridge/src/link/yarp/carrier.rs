@@ -24,13 +24,34 @@ use std::time::{Duration, Instant};
 
 /// The `tcp` carrier's specifier, with acknowledgements (7777 + 3 + 128, LE).
 pub const SPEC_TCP_ACK: [u8; 8] = *b"YA\xe4\x1e\x00\x00RP";
+#[cfg_attr(
+    not(test),
+    allow(
+        dead_code,
+        reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+    )
+)]
 /// The `fast_tcp` carrier's specifier, without acknowledgements (7777 + 3, LE).
 pub const SPEC_TCP_NO_ACK: [u8; 8] = *b"YA\x64\x1e\x00\x00RP";
+#[cfg_attr(
+    not(test),
+    allow(
+        dead_code,
+        reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+    )
+)]
 /// The text carrier's specifier. Never sent; the test peer watches for it.
 pub const SPEC_TEXT: [u8; 8] = *b"CONNECT ";
 
 /// Port command: data for the port's owner, a reply expected.
 pub const CMD_DATA: [u8; 8] = [0, 0, 0, 0, b'~', b'd', 0, 1];
+#[cfg_attr(
+    not(test),
+    allow(
+        dead_code,
+        reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+    )
+)]
 /// Port command: data, no reply expected (what a streaming writer sends).
 pub const CMD_DATA_NO_REPLY: [u8; 8] = [0, 0, 0, 0, b'~', b'D', 0, 1];
 /// Port command: turn this connection around, the port writes its output to us.
@@ -39,6 +60,13 @@ pub const CMD_REVERSE: [u8; 8] = [0, 0, 0, 0, b'~', b'r', 0, 1];
 /// Largest message or reply accepted from a peer (a 6-joint state or an IMU bottle is
 /// well under 1 KiB; this only stops a broken peer from exhausting memory).
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+#[cfg_attr(
+    not(test),
+    allow(
+        dead_code,
+        reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+    )
+)]
 /// Longest sender name accepted (YARP itself caps it at 1000).
 const MAX_NAME_BYTES: usize = 1000;
 
@@ -162,6 +190,13 @@ impl Connection {
         Ok(c)
     }
 
+    #[cfg_attr(
+        not(test),
+        allow(
+            dead_code,
+            reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+        )
+    )]
     /// Accepts the handshake on a connection a client opened to us (the test peer's side).
     /// Returns the connection and the client's name. The text carrier is refused.
     pub fn accept(
@@ -208,6 +243,13 @@ impl Connection {
         &self.what
     }
 
+    #[cfg_attr(
+        not(test),
+        allow(
+            dead_code,
+            reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+        )
+    )]
     /// Whether this connection sends and expects acknowledgements.
     pub fn acks(&self) -> bool {
         self.acks
@@ -218,6 +260,13 @@ impl Connection {
         self.write_all(&encode_message(blocks), timeout)
     }
 
+    #[cfg_attr(
+        not(test),
+        allow(
+            dead_code,
+            reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
+        )
+    )]
     /// Sends raw bytes (an RPC reply Bottle: no index).
     pub fn send_raw(&mut self, bytes: &[u8], timeout: Duration) -> Result<(), YarpError> {
         self.write_all(bytes, timeout)

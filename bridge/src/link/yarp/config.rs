@@ -29,6 +29,13 @@ pub struct HeadSpec {
 }
 
 impl HeadSpec {
+    #[cfg_attr(
+        not(test),
+        allow(
+            dead_code,
+            reason = "the bridge fills a HeadSpec from its robot configuration; tests use this"
+        )
+    )]
     /// The iCub 2 head, with limits inside its neck's range (pitch about -40..30 degrees,
     /// roll -20..20, yaw -45..45) and a margin.
     pub fn icub() -> HeadSpec {

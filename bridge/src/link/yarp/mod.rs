@@ -32,10 +32,7 @@ pub mod peer;
 pub mod rpc;
 pub mod stream;
 
-pub use bottle::Generation;
 pub use config::{HeadSpec, YarpConfig};
-pub use error::YarpError;
-pub use imu::ImuFormat;
 pub use link::YarpLink;
 
 #[cfg(test)]

@@ -44,6 +44,13 @@ pub fn query_line(name: &str) -> String {
     format!("NAME_SERVER query {name}\n")
 }
 
+#[cfg_attr(
+    not(test),
+    allow(
+        dead_code,
+        reason = "the peer's side of the name server: used by the yarp-peer binary and the tests"
+    )
+)]
 /// The answer the name server gives for a registered contact.
 pub fn registration_reply(c: &Contact) -> String {
     format!(

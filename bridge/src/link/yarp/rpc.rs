@@ -45,10 +45,6 @@ impl RpcPort {
         &self.what
     }
 
-    pub fn generation(&self) -> Generation {
-        self.generation
-    }
-
     /// Whether the connection is still usable (no call has failed on it).
     pub fn is_open(&self) -> bool {
         self.conn.is_some()

@@ -1,6 +1,6 @@
 //! A full calibration against the peer, for each generation and IMU layout.
 
-use super::super::Generation;
+use super::super::bottle::Generation;
 use super::super::imu::ImuFormat;
 use super::super::peer::{Peer, PeerConfig};
 use super::driver::{Outcome, run};

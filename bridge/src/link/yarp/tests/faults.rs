@@ -3,8 +3,9 @@
 //! outside the limits. Each gives a clear `LinkError`, the head stopped, nothing commanded
 //! blindly afterwards.
 
+use super::super::bottle::Generation;
 use super::super::peer::PeerPort;
-use super::super::{Generation, HeadSpec, YarpConfig, YarpLink};
+use super::super::{HeadSpec, YarpConfig, YarpLink};
 use super::driver::{Outcome, Progress, run};
 
 /// Mid-calibration, with the head moving: the hardest moment to lose something.

@@ -7,8 +7,9 @@ mod driver;
 mod faults;
 mod garbage;
 
+use super::bottle::Generation;
 use super::peer::{Peer, PeerConfig};
-use super::{Generation, HeadSpec, YarpConfig, YarpLink};
+use super::{HeadSpec, YarpConfig, YarpLink};
 use crate::link::LinkError;
 use headcal_core::{Joints, NoiseModel};
 
