@@ -243,18 +243,6 @@ impl Connection {
         &self.what
     }
 
-    #[cfg_attr(
-        not(test),
-        allow(
-            dead_code,
-            reason = "the peer's side of the carrier: used by the yarp-peer binary and the tests"
-        )
-    )]
-    /// Whether this connection sends and expects acknowledgements.
-    pub fn acks(&self) -> bool {
-        self.acks
-    }
-
     /// Sends a message made of `blocks`.
     pub fn send_message(&mut self, blocks: &[&[u8]], timeout: Duration) -> Result<(), YarpError> {
         self.write_all(&encode_message(blocks), timeout)

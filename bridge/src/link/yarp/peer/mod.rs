@@ -12,7 +12,7 @@ mod port;
 mod robot;
 mod rpc;
 
-pub use robot::{AXES, Robot};
+pub use robot::Robot;
 
 use super::bottle::{self, Generation, ListStyle, Value};
 use super::imu::ImuFormat;
@@ -260,11 +260,6 @@ impl Peer {
     /// Whether any head axis is still moving toward its target.
     pub fn is_moving(&self) -> bool {
         !self.shared.with_robot(|r| r.is_done())
-    }
-
-    /// The six axes' positions (degrees).
-    pub fn encoders(&self) -> [f64; AXES] {
-        self.shared.with_robot(|r| r.encoders())
     }
 }
 
