@@ -22,6 +22,9 @@ pub struct HeadSpec {
     pub limits: JointLimits,
     /// Largest joint speed (rad/s); faster requests are slowed to it.
     pub speed_limit: Joints,
+    /// Time the head takes to come to rest after the board reports a move done (s); the
+    /// move counts as over only then.
+    pub settle_s: f64,
     /// The IMU's nominal rate (Hz), for the description.
     pub imu_rate_hz: f64,
     /// The noise the estimators assume for this IMU.
@@ -48,6 +51,7 @@ impl HeadSpec {
                 max: Joints::new(0.45, 0.33, 0.7),
             },
             speed_limit: Joints::splat(0.35),
+            settle_s: 0.3,
             imu_rate_hz: 100.0,
             noise: NoiseModel::paper(),
         }
@@ -65,6 +69,9 @@ impl HeadSpec {
         a.sort_unstable();
         if a[0] == a[1] || a[1] == a[2] {
             return Err("the three joints must map to three different YARP axes".into());
+        }
+        if !(self.settle_s.is_finite() && (0.0..=10.0).contains(&self.settle_s)) {
+            return Err("the settling time must be within [0, 10] s".into());
         }
         if !self.head.is_valid() {
             return Err("the head model is not valid".into());

@@ -39,6 +39,11 @@ enum Motion {
         started: Instant,
         last_check: Instant,
     },
+    /// The board says the move is done; the head is given the settling time before the
+    /// move counts as over (IMU samples taken earlier would see it still swinging).
+    Settling {
+        until: Instant,
+    },
 }
 
 pub struct YarpLink {
@@ -308,6 +313,12 @@ impl YarpLink {
 
     fn poll_motion(&mut self, instant: Instant) -> Result<(), YarpError> {
         let axes = self.spec.axes;
+        if let Motion::Settling { until } = self.motion {
+            if instant >= until {
+                self.motion = Motion::Idle;
+            }
+            return Ok(());
+        }
         let Motion::Moving {
             target,
             started,
@@ -331,7 +342,9 @@ impl YarpLink {
             return Err(YarpError::Closed("the robot link (no session)".into()));
         };
         if s.board.motion_done(&axes)? {
-            self.motion = Motion::Idle;
+            self.motion = Motion::Settling {
+                until: instant + secs(self.spec.settle_s),
+            };
         }
         Ok(())
     }
@@ -447,7 +460,7 @@ impl HeadLink for YarpLink {
     }
 
     fn is_moving(&self) -> bool {
-        matches!(self.motion, Motion::Moving { .. })
+        !matches!(self.motion, Motion::Idle)
     }
 
     fn stop(&mut self) -> Result<(), LinkError> {

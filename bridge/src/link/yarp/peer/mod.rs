@@ -148,55 +148,32 @@ impl Peer {
         });
         let name_server =
             name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
-        let g = config.generation;
-        let robot = &config.robot;
-        let (rpc_name, style) = match g {
-            Generation::V3 => (format!("{robot}/head/rpc:i"), ListStyle::Bottle),
-            Generation::V4 => (format!("{robot}/head/nws/rpc:i"), ListStyle::Wire),
-        };
-        let rpc = PortServer::open(
-            &rpc_name,
-            Service::Rpc {
-                generation: g,
-                style,
-            },
-            Arc::clone(&shared),
-        )?;
-        let state = PortServer::open(
-            &format!("{robot}/head/state:o"),
-            Service::Stream {
-                period: config.state_period,
-                make: Box::new(move |r: &mut Robot| {
-                    let encs: Vec<Value> =
-                        r.encoders().iter().map(|&d| Value::Float64(d)).collect();
-                    // A Vector<double>, stamped with an envelope as the real port does.
-                    (
-                        Some("0 0.0".into()),
-                        bottle::encode(&encs, g, ListStyle::Bottle),
-                    )
-                }),
-            },
-            Arc::clone(&shared),
-        )?;
-        let format = config.imu_format;
-        let imu = PortServer::open(
-            &config.imu_port.replace("{robot}", robot),
-            Service::Stream {
-                period: config.imu_period,
-                make: Box::new(move |r: &mut Robot| (None, imu_message(r, format, g))),
-            },
-            Arc::clone(&shared),
-        )?;
+        let mut ports = Vec::new();
+        for which in [PeerPort::Rpc, PeerPort::State, PeerPort::Imu] {
+            let (name, service) = service(&config, which);
+            ports.push((
+                which,
+                PortServer::open(&name, service, Arc::clone(&shared))?,
+            ));
+        }
         Ok(Peer {
             config,
             shared,
             name_server,
-            ports: vec![
-                (PeerPort::Rpc, rpc),
-                (PeerPort::State, state),
-                (PeerPort::Imu, imu),
-            ],
+            ports,
         })
+    }
+
+    /// A vanished port comes back (as when the robot's process restarts): a new TCP port,
+    /// registered again.
+    pub fn restore(&mut self, which: PeerPort) -> std::io::Result<()> {
+        // The old one goes first: vanishing unregisters its name.
+        self.vanish(which);
+        self.ports.retain(|(p, _)| *p != which);
+        let (name, service) = service(&self.config, which);
+        let server = PortServer::open(&name, service, Arc::clone(&self.shared))?;
+        self.ports.push((which, server));
+        Ok(())
     }
 
     pub fn config(&self) -> &PeerConfig {
@@ -269,6 +246,52 @@ impl Drop for Peer {
             p.vanish(&self.shared);
         }
         self.name_server.stop();
+    }
+}
+
+/// The name and the service of one of the peer's ports.
+fn service(config: &PeerConfig, which: PeerPort) -> (String, Service) {
+    let g = config.generation;
+    let robot = &config.robot;
+    match which {
+        PeerPort::Rpc => {
+            let (name, style) = match g {
+                Generation::V3 => (format!("{robot}/head/rpc:i"), ListStyle::Bottle),
+                Generation::V4 => (format!("{robot}/head/nws/rpc:i"), ListStyle::Wire),
+            };
+            (
+                name,
+                Service::Rpc {
+                    generation: g,
+                    style,
+                },
+            )
+        }
+        PeerPort::State => (
+            format!("{robot}/head/state:o"),
+            Service::Stream {
+                period: config.state_period,
+                make: Box::new(move |r: &mut Robot| {
+                    let encs: Vec<Value> =
+                        r.encoders().iter().map(|&d| Value::Float64(d)).collect();
+                    // A Vector<double>, stamped with an envelope as the real port does.
+                    (
+                        Some("0 0.0".into()),
+                        bottle::encode(&encs, g, ListStyle::Bottle),
+                    )
+                }),
+            },
+        ),
+        PeerPort::Imu => {
+            let format = config.imu_format;
+            (
+                config.imu_port.replace("{robot}", robot),
+                Service::Stream {
+                    period: config.imu_period,
+                    make: Box::new(move |r: &mut Robot| (None, imu_message(r, format, g))),
+                },
+            )
+        }
     }
 }
 

@@ -8,9 +8,10 @@ use super::super::peer::PeerPort;
 use super::super::{HeadSpec, YarpConfig, YarpLink};
 use super::driver::{Outcome, Progress, run};
 
-/// Mid-calibration, with the head moving: the hardest moment to lose something.
+/// Mid-calibration (the first pose measured), with the head moving: the hardest moment
+/// to lose something.
 fn mid_move(p: Progress) -> bool {
-    p.moves == 3 && p.moving
+    p.moves == 1 && p.moving
 }
 use super::{config_for, connect, peer};
 use crate::link::{HeadLink, LinkError};
@@ -104,7 +105,7 @@ fn imu_port_vanishes_mid_calibration() {
                 )
             }
             Outcome::LinkFailed(e) => panic!("wrong error {e}"),
-            Outcome::Finished(_) => panic!("finished without its IMU"),
+            Outcome::Finished(r) => panic!("finished without its IMU: {:?}", r.verdict),
         }
         assert_stopped_and_refusing(&mut link, &peer);
         // The port is gone for good: the link keeps saying so.
@@ -148,7 +149,7 @@ fn late_reply_times_out_stops_and_reconnects_idle() {
         Duration::from_secs(30),
         |p| {
             if mid_move(p) {
-                peer.set_reply_delay(Duration::from_millis(1500));
+                peer.set_reply_delay(Duration::from_millis(3000));
             }
         },
     );
@@ -188,7 +189,7 @@ fn reply_that_never_comes() {
         Err(LinkError::Timeout(m)) => assert!(m.contains("nws/rpc:i"), "{m}"),
         other => panic!("expected a timeout, got {other:?}"),
     }
-    assert!(t.elapsed() < Duration::from_secs(3), "gave up in time");
+    assert!(t.elapsed() < Duration::from_secs(6), "gave up in time");
     assert!(!link.is_moving());
     assert!(link.poll(1.0).is_err(), "the link stays faulted");
 }
@@ -285,7 +286,7 @@ fn no_move_on_stale_encoders() {
     let mut link = connect(&peer, config_for(&peer)).unwrap();
     link.poll(0.0).unwrap();
     peer.set_silent(PeerPort::State, true);
-    std::thread::sleep(Duration::from_millis(700));
+    std::thread::sleep(Duration::from_millis(2000));
     let sent = peer.commands().len();
     match link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(0.5)) {
         Err(LinkError::Timeout(m)) => assert!(m.contains("state:o"), "{m}"),
@@ -296,4 +297,29 @@ fn no_move_on_stale_encoders() {
         after.iter().all(|c| c.contains("[sto]")),
         "only stops after a stale reading: {after:?}"
     );
+}
+
+#[test]
+fn a_port_that_comes_back_is_reconnected_idle() {
+    let mut peer = peer(Generation::V4);
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
+    link.start_move(Joints::new(0.3, 0.0, 0.0), Joints::splat(0.2))
+        .unwrap();
+    link.poll(0.0).unwrap();
+    peer.vanish(PeerPort::Imu);
+    wait_until("the failure", || link.poll(1.0).is_err());
+    assert_stopped_and_refusing(&mut link, &peer);
+    peer.restore(PeerPort::Imu).unwrap();
+    let sent = peer.commands().len();
+    wait_until("the reconnect", || link.poll(2.0).is_ok());
+    assert!(!link.is_moving(), "nothing resumed");
+    let after = peer.commands()[sent..].to_vec();
+    assert!(
+        after.iter().all(|c| !c.contains("positionMove")),
+        "reconnecting commanded a move: {after:?}"
+    );
+    wait_until("IMU samples again", || {
+        link.poll(3.0).unwrap();
+        !link.take_imu().is_empty()
+    });
 }

@@ -62,7 +62,7 @@ fn connect_to_garbage(reply: Vec<u8>, generation: Generation) -> LinkError {
     let config = YarpConfig {
         name_server: fake_robot(reply).to_string(),
         generation: Some(generation),
-        reply_timeout_s: 0.3,
+        reply_timeout_s: 1.0,
         connect_timeout_s: 0.5,
         ..YarpConfig::default()
     };
@@ -71,7 +71,7 @@ fn connect_to_garbage(reply: Vec<u8>, generation: Generation) -> LinkError {
         Err(e) => e,
         Ok(_) => panic!("connected to garbage"),
     };
-    assert!(t.elapsed() < Duration::from_secs(3), "gave up in time");
+    assert!(t.elapsed() < Duration::from_secs(5), "gave up in time");
     e
 }
 

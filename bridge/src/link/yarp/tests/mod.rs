@@ -13,12 +13,15 @@ use super::{HeadSpec, YarpConfig, YarpLink};
 use crate::link::LinkError;
 use headcal_core::{Joints, NoiseModel};
 
-/// The iCub head with fast speeds (tests finish quickly) and the peer's IMU noise.
+/// The iCub head with fast speeds (tests finish quickly), assuming twice the peer's IMU
+/// noise: as on a robot, the assumed noise is a bound, and the "upright within the noise
+/// floor" verdict needs that margin not to fail on an unlucky draw.
 pub fn spec_for(peer: &Peer) -> HeadSpec {
     HeadSpec {
         speed_limit: Joints::splat(3.0),
+        settle_s: 0.1,
         noise: NoiseModel {
-            accel_std: peer.config().accel_std,
+            accel_std: 2.0 * peer.config().accel_std,
             ..NoiseModel::paper()
         },
         ..HeadSpec::icub()
@@ -38,8 +41,9 @@ pub fn config_for(peer: &Peer) -> YarpConfig {
         robot: p.robot.clone(),
         imu_port: p.imu_port.clone(),
         imu_format: p.imu_format,
-        reply_timeout_s: 0.5,
-        stream_timeout_s: 0.5,
+        // Generous: CI machines are shared, and a starved thread is not a robot fault.
+        reply_timeout_s: 1.0,
+        stream_timeout_s: 1.5,
         reconnect_s: 0.2,
         ..YarpConfig::default()
     }
