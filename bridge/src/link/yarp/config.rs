@@ -40,16 +40,13 @@ impl HeadSpec {
         )
     )]
     /// The iCub 2 head, with limits inside its neck's range (pitch about -40..30 degrees,
-    /// roll -20..20, yaw -45..45) and a margin.
+    /// roll -20..20, yaw -45..45) and a margin: ±26, ±19, ±40 degrees.
     pub fn icub() -> HeadSpec {
         HeadSpec {
             name: "iCub head".into(),
             head: HeadModel::icub(),
             axes: [0, 1, 2],
-            limits: JointLimits {
-                min: Joints::new(-0.6, -0.33, -0.7),
-                max: Joints::new(0.45, 0.33, 0.7),
-            },
+            limits: JointLimits::symmetric(Joints::new(0.45, 0.33, 0.7)),
             speed_limit: Joints::splat(0.35),
             settle_s: 0.3,
             imu_rate_hz: 100.0,

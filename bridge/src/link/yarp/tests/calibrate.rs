@@ -66,5 +66,5 @@ fn icub_sim_prefix() {
         ..PeerConfig::default()
     })
     .unwrap();
-    calibrate(&peer, Method::BroydenSafe);
+    calibrate(&peer, Method::Designed);
 }
