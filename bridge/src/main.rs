@@ -2,7 +2,11 @@
 //! `experiment`, `replay`).
 
 mod cli;
+mod client;
 mod link;
+mod replay;
+mod robot;
+mod server;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -43,4 +43,6 @@ pub trait HeadLink: Send {
     /// Stops all motion now.
     fn stop(&mut self) -> Result<(), LinkError>;
 }
+
+pub mod sim;
 pub mod yarp;

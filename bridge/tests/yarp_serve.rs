@@ -1,0 +1,234 @@
+//! `headcal serve --robot yarp` end to end, as CI runs it: the YARP test peer (`yarp-peer`,
+//! a name server, the iCub head's board in either YARP generation and an IMU that follows
+//! the head) is the robot, `headcal serve` drives it over YARP's binary carrier, and
+//! `headcal calibrate --connect` runs a full calibration through the bridge's WebSocket.
+//! Also: a port that vanishes mid-calibration and a reply that comes too late.
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, Command, Output, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+const HEADCAL: &str = env!("CARGO_BIN_EXE_headcal");
+const PEER: &str = env!("CARGO_BIN_EXE_yarp-peer");
+
+/// A child process whose stdout lines arrive on a channel; killed when dropped.
+struct Proc {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+}
+
+impl Proc {
+    fn spawn(bin: &str, args: &[&str]) -> Proc {
+        let mut child = Command::new(bin)
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {bin}: {e}"));
+        let stdout = child.stdout.take().expect("stdout");
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        let stdin = child.stdin.take();
+        Proc {
+            child,
+            stdin,
+            lines,
+        }
+    }
+
+    /// The rest of the first line that starts with `prefix`.
+    fn wait_for(&self, prefix: &str) -> String {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let line = self
+                .lines
+                .recv_timeout(left)
+                .unwrap_or_else(|_| panic!("no line starting {prefix:?}"));
+            if let Some(rest) = line.strip_prefix(prefix) {
+                return rest.trim().to_string();
+            }
+        }
+    }
+
+    fn send(&mut self, command: &str) {
+        let stdin = self.stdin.as_mut().expect("stdin");
+        writeln!(stdin, "{command}").expect("write to the peer");
+        stdin.flush().expect("flush");
+        self.wait_for(&format!("yarp-peer: ok {command}"));
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+struct Rig {
+    peer: Proc,
+    _serve: Proc,
+    url: String,
+    token: String,
+    truth: [f64; 3],
+    _dir: std::path::PathBuf,
+}
+
+fn rig(generation: &str) -> Rig {
+    let peer = Proc::spawn(
+        PEER,
+        &["--name-server-port", "0", "--generation", generation],
+    );
+    let ns = peer.wait_for("yarp-peer: name server ");
+    let truth: Value = serde_json::from_str(&peer.wait_for("yarp-peer: truth ")).unwrap();
+    let o = &truth["offsets"];
+    let truth = ["tilt", "swing", "pan"].map(|k| o[k].as_f64().unwrap());
+    let dir = std::env::temp_dir().join(format!(
+        "headcal-yarp-{}-{generation}-{}",
+        std::process::id(),
+        Instant::now().elapsed().as_nanos()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("robot.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "speed_limit = {{ tilt = 2.0, swing = 2.0, pan = 2.0 }}\n\
+             [imu]\nkind = \"accelerometer\"\n\
+             noise = {{ orientation_variance = 0.0034, accel_std = 0.1, gravity = 9.81 }}\n\
+             [link]\nname_server = \"{ns}\"\nreply_timeout_s = 1.0\nstream_timeout_s = 1.5\n"
+        ),
+    )
+    .unwrap();
+    let serve = Proc::spawn(
+        HEADCAL,
+        &[
+            "serve",
+            "--robot",
+            "yarp",
+            "--listen",
+            "127.0.0.1:0",
+            "--no-record",
+            "--config",
+            config.to_str().unwrap(),
+        ],
+    );
+    let addr = serve.wait_for("headcal: listening on ");
+    let token = serve.wait_for("headcal: control token ");
+    Rig {
+        peer,
+        _serve: serve,
+        url: format!("ws://{addr}/ws"),
+        token,
+        truth,
+        _dir: dir,
+    }
+}
+
+fn calibrate(rig: &Rig) -> Child {
+    Command::new(HEADCAL)
+        .args([
+            "calibrate",
+            "--connect",
+            &rig.url,
+            "--token",
+            &rig.token,
+            "--method",
+            "broyden-safe",
+            "--samples",
+            "5",
+            "--json",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start headcal calibrate")
+}
+
+fn finish(child: Child) -> (Output, String) {
+    let out = child.wait_with_output().expect("calibrate ends");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    (out, err)
+}
+
+#[test]
+fn serve_robot_yarp_calibrates_yarp3_and_yarp4() {
+    for generation in ["v3", "v4"] {
+        let rig = rig(generation);
+        let (out, err) = finish(calibrate(&rig));
+        assert!(
+            out.status.success(),
+            "{generation}: calibrate failed: {err}"
+        );
+        let json: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+        let offsets = &json["report"]["offsets"];
+        for (i, k) in ["tilt", "swing", "pan"].iter().enumerate() {
+            let got = offsets[k].as_f64().unwrap();
+            assert!(
+                (got - rig.truth[i]).abs() < 0.02,
+                "{generation} {k}: {got} vs truth {}",
+                rig.truth[i]
+            );
+        }
+    }
+}
+
+/// Starts a calibration, waits until its first pose is measured (the head then moves to
+/// the next), injects `fault`, and returns what `calibrate` said.
+fn calibrate_with_fault(fault: &str) -> String {
+    let mut rig = rig("v3");
+    let mut child = calibrate(&rig);
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, lines) = channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = tx.send(line);
+        }
+        all
+    });
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let line = lines
+            .recv_timeout(left)
+            .expect("calibrate reports its first pose");
+        if line.trim_start().starts_with("pose") {
+            break;
+        }
+    }
+    rig.peer.send(fault);
+    let status = child.wait().expect("calibrate ends");
+    let err = reader.join().expect("stderr reader");
+    assert!(!status.success(), "calibrated despite `{fault}`: {err}");
+    err
+}
+
+#[test]
+fn a_vanished_imu_port_stops_the_calibration_with_a_clear_error() {
+    let err = calibrate_with_fault("vanish imu");
+    assert!(
+        err.contains("measures:o") && err.contains("head stopped"),
+        "unclear error: {err}"
+    );
+}
+
+#[test]
+fn a_late_reply_stops_the_calibration_with_a_clear_error() {
+    let err = calibrate_with_fault("delay 3000");
+    assert!(
+        err.contains("rpc:i") && err.contains("did not answer"),
+        "unclear error: {err}"
+    );
+}
