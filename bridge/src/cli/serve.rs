@@ -4,6 +4,7 @@
 use super::calibrate::parse_degrees;
 use crate::link::HeadLink;
 use crate::link::sim::{FaultHandle, SimLink};
+use crate::link::yarp::{HeadSpec, YarpConfig, YarpLink};
 use crate::robot::RobotConfig;
 use crate::server::{ServeOptions, Server};
 use anyhow::{Context, bail};
@@ -17,7 +18,9 @@ use std::process::ExitCode;
 pub enum RobotKind {
     /// The core's simulated head on real time (trajectories, settling, 100 Hz IMU).
     Sim,
-    // Real robots: add a variant here (e.g. `Yarp`) and its arm in `open_link`.
+    /// An iCub (or the iCub simulator) over YARP 3.x or 4.x: the configuration's `[link]`
+    /// section says where (docs/yarp.md).
+    Yarp,
 }
 
 #[derive(Debug, clap::Args)]
@@ -64,6 +67,12 @@ pub struct ServeArgs {
     /// Simulator only: true offsets in degrees "tilt,swing,pan" (overrides the config).
     #[arg(long, value_parser = parse_degrees)]
     pub sim_offsets: Option<Joints>,
+    /// YARP only: the name server, host:port (overrides `link.name_server`).
+    #[arg(long)]
+    pub yarp_name_server: Option<String>,
+    /// YARP only: the robot prefix, e.g. /icub or /icubSim (overrides `link.robot`).
+    #[arg(long)]
+    pub yarp_robot: Option<String>,
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
@@ -91,6 +100,19 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         config.sim.offsets = Some(o);
     }
     config.validate()?;
+    for (key, value) in [
+        ("name_server", &args.yarp_name_server),
+        ("robot", &args.yarp_robot),
+    ] {
+        if let Some(v) = value {
+            if args.robot != RobotKind::Yarp {
+                bail!("--yarp-{} is for --robot yarp only", key.replace('_', "-"));
+            }
+            config
+                .link
+                .insert(key.into(), toml::Value::String(v.clone()));
+        }
+    }
     let (link, faults) = open_link(args.robot, &config)?;
     let token = match args.token {
         Some(t)
@@ -145,6 +167,33 @@ fn open_link(
                 serde_json::json!({ "offsets": truth.offsets, "psi": truth.psi, "seed": config.sim.seed })
             );
             Ok((Box::new(link), Some(faults)))
+        }
+        RobotKind::Yarp => {
+            let yarp: YarpConfig = toml::Value::Table(config.link.clone())
+                .try_into()
+                .context("the robot configuration's [link] section (YARP, docs/yarp.md)")?;
+            let spec = HeadSpec {
+                name: config.name.clone(),
+                head: config.head(),
+                axes: config.joints.indices,
+                limits: config.limits,
+                speed_limit: config.speed_limit,
+                settle_s: config.settle_s,
+                imu_rate_hz: config.imu.rate_hz,
+                noise: config.imu.noise,
+            };
+            println!(
+                "headcal: yarp: name server {}, robot {}, looking for the head's ports",
+                yarp.name_server, yarp.robot
+            );
+            let imu = yarp.port(&yarp.imu_port);
+            let link = YarpLink::connect(yarp, spec)
+                .context("connecting to the robot over YARP (docs/yarp.md)")?;
+            println!(
+                "headcal: yarp: connected, YARP {:?}, IMU {imu}",
+                link.generation()
+            );
+            Ok((Box::new(link), None))
         }
     }
 }
