@@ -185,8 +185,11 @@ fn serve_robot_yarp_calibrates_yarp3_and_yarp4() {
 /// Starts a calibration, waits until its first pose is measured (the head then moves to
 /// the next), injects `fault`, and returns what `calibrate` said.
 fn calibrate_with_fault(fault: &str) -> String {
-    let mut rig = rig("v3");
-    let mut child = calibrate(&rig);
+    calibrate_with_fault_on(&mut rig("v3"), fault)
+}
+
+fn calibrate_with_fault_on(rig: &mut Rig, fault: &str) -> String {
+    let mut child = calibrate(rig);
     let stderr = child.stderr.take().expect("stderr");
     let (tx, lines) = channel();
     let reader = std::thread::spawn(move || {
@@ -231,4 +234,32 @@ fn a_late_reply_stops_the_calibration_with_a_clear_error() {
         err.contains("rpc:i") && err.contains("did not answer"),
         "unclear error: {err}"
     );
+}
+
+#[test]
+fn the_bridge_serves_the_robot_again_once_a_vanished_port_is_back() {
+    let mut rig = rig("v3");
+    let err = calibrate_with_fault_on(&mut rig, "vanish imu");
+    assert!(err.contains("measures:o"), "unclear error: {err}");
+    rig.peer.send("restore imu");
+    // The bridge polls the lost link once a second and the link reconnects with backoff.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let (out, err) = finish(calibrate(&rig));
+        if out.status.success() {
+            let json: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+            let got = json["report"]["offsets"]["tilt"].as_f64().unwrap();
+            assert!(
+                (got - rig.truth[0]).abs() < 0.02,
+                "tilt {got} vs {}",
+                rig.truth[0]
+            );
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the robot never came back: {err}"
+        );
+        std::thread::sleep(Duration::from_secs(1));
+    }
 }

@@ -142,6 +142,7 @@ fn control(mut peer: Peer) -> std::process::ExitCode {
         let words: Vec<&str> = line.split_whitespace().collect();
         let done = match words.as_slice() {
             ["vanish", p] => port(p).map(|p| peer.vanish(p)),
+            ["restore", p] => port(p).and_then(|p| peer.restore(p).ok()),
             ["delay", ms] => ms
                 .parse::<u64>()
                 .ok()

@@ -139,6 +139,8 @@ pub struct Hub {
     sampling: Option<PendingSample>,
     imu: ImuHealth,
     link_lost: Option<String>,
+    /// When the link was last polled to see whether it came back (robot clock).
+    link_retry_at: f64,
     recorder: Option<Recorder>,
     /// Stream messages dropped because a client's outbox was full.
     dropped: u64,
@@ -182,6 +184,7 @@ pub fn run(
             after: (5.0 / rate).max(0.2),
         },
         link_lost: None,
+        link_retry_at: 0.0,
         recorder: None,
         dropped: 0,
     };

@@ -6,6 +6,9 @@ use headcal_core::Observation;
 use headcal_core::protocol::{ErrorCode, ServerMessage, StreamKind};
 use std::time::Duration;
 
+/// Seconds between polls of a lost link.
+const LINK_RETRY_S: f64 = 1.0;
+
 impl Hub {
     /// One tick: advance the link, stream, finish moves and samples, run the watchdog.
     pub(super) fn step(&mut self) {
@@ -15,7 +18,7 @@ impl Hub {
                 self.on_link_lost(e.to_string());
             }
         }
-        if self.link_lost.is_some() {
+        if self.link_lost.is_some() && !self.link_recovered(now) {
             return;
         }
         for (t, mut obs) in self.link.take_imu() {
@@ -38,6 +41,27 @@ impl Hub {
             target,
             encoders,
         });
+    }
+
+    /// While the link is lost, polls it once a second: a real robot's link reconnects on its
+    /// own (idle: it never resumes a move), and then the bridge serves it again. Clients are
+    /// told; nothing is commanded until a client asks.
+    fn link_recovered(&mut self, now: f64) -> bool {
+        if now < self.link_retry_at + LINK_RETRY_S {
+            return false;
+        }
+        self.link_retry_at = now;
+        if self.link.poll(now).is_err() {
+            return false;
+        }
+        self.link_lost = None;
+        self.imu.last = now;
+        self.broadcast(&status(
+            "link_ok",
+            "the robot link is back; the head is at rest".into(),
+        ));
+        eprintln!("headcal: robot link is back");
+        true
     }
 
     pub(super) fn on_imu(&mut self, t: f64, obs: Observation) {
