@@ -11,10 +11,11 @@
 
 use headcal_core::estimate::cramer_rao_bound;
 use headcal_core::imu::PoseAccumulator;
+use headcal_core::procedure::{VirtualRobot, drive};
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{
-    Calibration, CalibrationReport, Command, Estimate, Event, Joints, Method, MethodConfig,
-    Observation, PoseMeasurement,
+    Calibration, CalibrationReport, Estimate, Event, Joints, Method, MethodConfig, Observation,
+    PoseMeasurement,
 };
 use serde::Deserialize;
 use serde::Serialize;
@@ -193,88 +194,73 @@ pub struct Rerun {
     pub stopped_early: Option<String>,
 }
 
+/// The recording as a robot: a move goes to the recorded pose at that target (each pose
+/// used once), a sample is the next recorded observation there.
+struct Replayed<'a> {
+    rec: &'a Recording,
+    method: Method,
+    used: Vec<bool>,
+    current: usize,
+    /// Next observation at the current pose.
+    cursor: usize,
+}
+
+impl VirtualRobot for Replayed<'_> {
+    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), String> {
+        let poses = &self.rec.poses;
+        let found = (0..poses.len()).find(|&k| {
+            !self.used[k]
+                && poses[k]
+                    .reached
+                    .or_else(|| poses[k].observations.first().map(|o| o.encoders))
+                    .is_some_and(|e| (e - target).max_abs() <= POSE_MATCH)
+        });
+        let Some(k) = found else {
+            return Err(format!(
+                "{} asks for the pose ({target:.4}) rad, which the recording never visited",
+                self.method
+            ));
+        };
+        self.used[k] = true;
+        self.current = k;
+        self.cursor = 0;
+        Ok((poses[k].reached.unwrap_or(target), 1.0))
+    }
+
+    fn sample(&mut self) -> Result<(Observation, f64), String> {
+        let obs = &self.rec.poses[self.current].observations;
+        let o = obs.get(self.cursor).ok_or_else(|| {
+            format!(
+                "pose {} of the recording has {} samples; the method wanted more",
+                self.current,
+                obs.len()
+            )
+        })?;
+        self.cursor += 1;
+        Ok((*o, 0.01))
+    }
+}
+
 /// Feeds the recording through `method`'s procedure (see the module docs).
 pub fn rerun(
     rec: &Recording,
     method: Method,
     samples_per_pose: usize,
-    mut on_event: impl FnMut(&Event),
+    on_event: impl FnMut(&Event),
 ) -> Rerun {
     let mut calibration = Calibration::new(method, rec.config(samples_per_pose));
     let mut used = vec![false; rec.poses.len()];
-    let mut current = 0usize;
     used[0] = true;
-    let mut cursor = 0usize; // next observation at the current pose
-    let mut now = 0.0;
-    let mut stopped_early = None;
-    loop {
-        while let Some(e) = calibration.poll_event() {
-            on_event(&e);
-        }
-        if calibration.is_finished() {
-            break;
-        }
-        let Some(command) = calibration.poll_command() else {
-            calibration.abort();
-            continue;
-        };
-        match command {
-            Command::Sample { count } => {
-                let obs = &rec.poses[current].observations;
-                let mut taken = 0;
-                while taken < count && !calibration.is_finished() {
-                    let Some(o) = obs.get(cursor) else {
-                        stopped_early = Some(format!(
-                            "pose {current} of the recording has {} samples; the method wanted more",
-                            obs.len()
-                        ));
-                        calibration.abort();
-                        break;
-                    };
-                    cursor += 1;
-                    now += 0.01;
-                    if calibration.handle_observation(now, *o).is_ok() {
-                        taken += 1;
-                    }
-                }
-            }
-            Command::MoveTo { target } => {
-                let found = (0..rec.poses.len()).find(|&k| {
-                    !used[k]
-                        && rec.poses[k]
-                            .reached
-                            .or_else(|| rec.poses[k].observations.first().map(|o| o.encoders))
-                            .is_some_and(|e| (e - target).max_abs() <= POSE_MATCH)
-                });
-                match found {
-                    Some(k) => {
-                        used[k] = true;
-                        current = k;
-                        cursor = 0;
-                        now += 1.0;
-                        let reached = rec.poses[k].reached.unwrap_or(target);
-                        let _ = calibration.handle_motion_done(now, reached);
-                    }
-                    None => {
-                        stopped_early = Some(format!(
-                            "{method} asks for the pose ({target:.4}) rad, which the recording never visited"
-                        ));
-                        calibration.abort();
-                    }
-                }
-            }
-            Command::Stop => {}
-        }
-    }
-    while let Some(e) = calibration.poll_event() {
-        on_event(&e);
-    }
-    let report = calibration
-        .report()
-        .cloned()
-        .expect("a finished calibration has a report");
+    let mut robot = Replayed {
+        rec,
+        method,
+        used,
+        current: 0,
+        cursor: 0,
+    };
+    let driven = drive(&mut calibration, &mut robot, on_event);
     Rerun {
-        report,
-        stopped_early,
+        report: driven.report,
+        stopped_early: driven.stopped,
     }
 }

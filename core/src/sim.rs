@@ -3,10 +3,11 @@
 //! offline demo's robot, the bridge's `sim` link and the test harness, and [`run`] drives a
 //! [`Calibration`] against it on virtual time.
 
+use crate::procedure::{VirtualRobot, drive};
 use crate::rng::Rng;
 use crate::{
-    Calibration, CalibrationReport, Command, Event, HeadModel, ImuKind, ImuReading, JointLimits,
-    Joints, LimitError, NoiseModel, Observation,
+    Calibration, CalibrationReport, Event, HeadModel, ImuKind, ImuReading, JointLimits, Joints,
+    LimitError, NoiseModel, Observation,
 };
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -192,61 +193,37 @@ impl Default for SimTiming {
     }
 }
 
+/// The simulated head on virtual time.
+struct Timed<'a> {
+    head: &'a mut SimulatedHead,
+    timing: &'a SimTiming,
+}
+
+impl VirtualRobot for Timed<'_> {
+    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), String> {
+        let from = self.head.encoders();
+        // A refused target leaves the head where it is (the procedure then sees it).
+        let reached = self.head.move_to(target).unwrap_or(from);
+        Ok((
+            reached,
+            (reached - from).max_abs() / self.timing.speed + self.timing.settle,
+        ))
+    }
+
+    fn sample(&mut self) -> Result<(Observation, f64), String> {
+        Ok((self.head.sample(), self.timing.sample_period))
+    }
+}
+
 /// Drives `calibration` against `head` on virtual time until it finishes, calling
 /// `on_event` for every event. Returns the final report.
 pub fn run_with(
     calibration: &mut Calibration,
     head: &mut SimulatedHead,
     timing: &SimTiming,
-    mut on_event: impl FnMut(&Event),
+    on_event: impl FnMut(&Event),
 ) -> CalibrationReport {
-    let mut now = 0.0;
-    loop {
-        while let Some(event) = calibration.poll_event() {
-            on_event(&event);
-        }
-        if calibration.is_finished() {
-            break;
-        }
-        let Some(command) = calibration.poll_command() else {
-            // Nothing to do and not finished: cannot happen with the built-in planners.
-            calibration.abort();
-            continue;
-        };
-        match command {
-            Command::MoveTo { target } => {
-                let from = head.encoders();
-                let reached = match head.move_to(target) {
-                    Ok(e) => e,
-                    Err(_) => from,
-                };
-                now += (reached - from).max_abs() / timing.speed + timing.settle;
-                let _ = calibration.handle_motion_done(now, reached);
-            }
-            Command::Sample { count } => {
-                let mut taken = 0;
-                let mut refused = 0;
-                while taken < count && !calibration.is_finished() {
-                    now += timing.sample_period;
-                    match calibration.handle_observation(now, head.sample()) {
-                        Ok(()) => taken += 1,
-                        Err(_) => refused += 1,
-                    }
-                    if refused > 10 * count + 100 {
-                        calibration.abort();
-                    }
-                }
-            }
-            Command::Stop => {}
-        }
-    }
-    while let Some(event) = calibration.poll_event() {
-        on_event(&event);
-    }
-    calibration
-        .report()
-        .cloned()
-        .expect("a finished calibration has a report")
+    drive(calibration, &mut Timed { head, timing }, on_event).report
 }
 
 /// Drives `calibration` against `head` to the end with the default timing.

@@ -18,9 +18,11 @@
 //! holds the [`CalibrationReport`]. Stepping one iteration at a time is driving until the
 //! next [`Event::Iteration`].
 
+mod drive;
 mod machine;
 mod report;
 
+pub use drive::{Driven, VirtualRobot, drive};
 pub use machine::Calibration;
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
 
