@@ -159,14 +159,27 @@ impl Hub {
         );
     }
 
+    /// Why the robot cannot take a move or a sample now (link lost, moving, sampling), with
+    /// the words for each busy case; `None` when it can.
+    fn not_ready(&self, moving: &str, sampling: &str) -> Option<(ErrorCode, String)> {
+        if let Some(why) = &self.link_lost {
+            return Some((ErrorCode::RobotError, format!("robot link lost: {why}")));
+        }
+        if self.motion.is_some() || self.link.is_moving() {
+            return Some((ErrorCode::Busy, moving.to_string()));
+        }
+        if self.sampling.is_some() {
+            return Some((ErrorCode::Busy, sampling.to_string()));
+        }
+        None
+    }
+
     fn start_move(&mut self, session: u64, id: u64, target: Joints) {
-        if let Some(why) = self.link_lost.clone() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::RobotError,
-                format!("robot link lost: {why}"),
-            );
+        if let Some((code, message)) = self.not_ready(
+            "the head is moving: wait for move_done or stop",
+            "a sample request is in progress",
+        ) {
+            return self.error(session, Some(id), code, message);
         }
         // Limits go to clients as JSON and come back in their targets; a decimal round trip
         // may move a value by an ulp, so a target on the limit may sit a hair outside it.
@@ -183,22 +196,6 @@ impl Hub {
                 Some(id),
                 ErrorCode::LimitExceeded,
                 format!("move refused: {e}"),
-            );
-        }
-        if self.motion.is_some() || self.link.is_moving() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::Busy,
-                "the head is moving: wait for move_done or stop".into(),
-            );
-        }
-        if self.sampling.is_some() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::Busy,
-                "a sample request is in progress".into(),
             );
         }
         let raw = self.raw.limits.clamp(target - self.zero);
@@ -229,29 +226,11 @@ impl Hub {
                 format!("count must be within 1 to {max}"),
             );
         }
-        if let Some(why) = self.link_lost.clone() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::RobotError,
-                format!("robot link lost: {why}"),
-            );
-        }
-        if self.motion.is_some() || self.link.is_moving() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::Busy,
-                "samples are taken at rest: wait for move_done".into(),
-            );
-        }
-        if self.sampling.is_some() {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::Busy,
-                "a sample request is already in progress".into(),
-            );
+        if let Some((code, message)) = self.not_ready(
+            "samples are taken at rest: wait for move_done",
+            "a sample request is already in progress",
+        ) {
+            return self.error(session, Some(id), code, message);
         }
         self.sampling = Some(PendingSample {
             id,
