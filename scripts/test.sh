@@ -2,12 +2,13 @@
 # Every check CI runs, in the order a developer wants them: installs what is missing, then
 # formatting, lints (native and wasm32), the native test suites (unit, property, statistical,
 # bridge integration, end-to-end in headless Chromium), and the core's and the console's tests
-# compiled to wasm and run in Node.js and in headless Chromium.
+# compiled to wasm and run in Node.js and in headless Chromium. Prints the time at each step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 
-step() { printf '\n==> %s\n' "$*"; }
+started=$SECONDS
+step() { printf '\n==> [%dm%02ds] %s\n' $(((SECONDS - started) / 60)) $(((SECONDS - started) % 60)) "$*"; }
 
 step "setup"
 ./scripts/setup.sh
@@ -21,14 +22,14 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "clippy, wasm32"
 cargo clippy -p headcal-core -p headcal-web --target wasm32-unknown-unknown --locked -- -D warnings
 
-# The end-to-end tests serve the built console.
-if [ -x scripts/build-web.sh ]; then
-  step "build the console (wasm)"
-  ./scripts/build-web.sh
-fi
+# The end-to-end test (tests/tests/console_e2e.rs) serves the built console, so it is built
+# first; the test then runs inside the one workspace test build (running it with `-p` would
+# resolve other features and rebuild half the dependencies).
+step "build the console (wasm)"
+./scripts/build-web.sh
 
-step "cargo test (native: core, bridge, integration and end-to-end)"
-cargo test --workspace --locked
+step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium)"
+HEADCAL_E2E_REQUIRED=1 cargo test --workspace --locked
 
 step "core tests in wasm: Node.js"
 wasm-pack test --node core
@@ -36,11 +37,7 @@ wasm-pack test --node core
 step "core tests in wasm: headless Chromium"
 WASM_BINDGEN_USE_BROWSER=1 wasm-pack test --headless --chrome core
 
-for extra in scripts/test-web.sh scripts/test-bridge.sh scripts/test-yarp.sh; do
-  if [ -x "$extra" ]; then
-    step "$extra"
-    "./$extra"
-  fi
-done
+step "console tests in wasm: headless Chromium (DOM, state, render on WebGL2 and WebGPU)"
+WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-60}" wasm-pack test --headless --chrome web
 
 step "all checks passed"

@@ -6,7 +6,7 @@
 //! tests/artifacts/.
 //!
 //! It takes a minute and a half of a browser, so plain `cargo test` skips it (and says so);
-//! scripts/test-web.sh runs it with HEADCAL_E2E_REQUIRED=1, where a missing piece (the
+//! scripts/test.sh and scripts/test-web.sh run it with HEADCAL_E2E_REQUIRED=1, where a missing piece (the
 //! built console from scripts/build-web.sh, Chromium, ChromeDriver from scripts/setup.sh)
 //! fails the test. HEADCAL_E2E=1 runs it when everything is there and skips otherwise.
 
