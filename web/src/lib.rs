@@ -22,6 +22,7 @@ pub mod bench;
 pub mod export;
 pub mod live;
 pub mod monitor;
+pub mod options;
 pub mod plots;
 pub mod robot;
 pub mod scene;

@@ -4,7 +4,7 @@
 #![cfg(target_arch = "wasm32")]
 
 use headcal_core::{HeadModel, Joints};
-use headcal_web::render::{Backend, Renderer};
+use headcal_web::render::{Backend, DEFAULT_SAMPLES, Renderer};
 use headcal_web::scene::{Camera, HeadScene, head_center_world, palette};
 use headcal_web::shell::Console;
 use serde_json::Value;
@@ -258,13 +258,13 @@ fn refusals_are_logged_not_silent() {
 const W: u32 = 256;
 const H: u32 = 192;
 
-async fn render_head(backend: Backend) -> (String, Vec<u8>, (f64, f64)) {
+async fn render_head(backend: Backend, samples: u32) -> (String, Vec<u8>, (f64, f64)) {
     let canvas: web_sys::HtmlCanvasElement =
         doc().create_element("canvas").unwrap().dyn_into().unwrap();
     canvas.set_width(W);
     canvas.set_height(H);
     doc().body().unwrap().append_child(&canvas).unwrap();
-    let mut r = Renderer::new(canvas.clone(), backend, false)
+    let mut r = Renderer::new(canvas.clone(), backend, false, samples)
         .await
         .expect("a renderer");
     let pose = Joints::new(0.35, -0.25, 0.6);
@@ -328,14 +328,22 @@ fn check_pixels(px: &[u8], at: (f64, f64)) {
 
 #[wasm_bindgen_test]
 async fn renders_the_head_on_webgl2() {
-    let (backend, px, at) = render_head(Backend::WebGl2).await;
+    let (backend, px, at) = render_head(Backend::WebGl2, DEFAULT_SAMPLES).await;
+    assert_eq!(backend, "WebGL2");
+    check_pixels(&px, at);
+}
+
+/// `?msaa=1`: the pass draws straight into the frame, with no multisampled target.
+#[wasm_bindgen_test]
+async fn renders_the_head_on_webgl2_without_multisampling() {
+    let (backend, px, at) = render_head(Backend::WebGl2, 1).await;
     assert_eq!(backend, "WebGL2");
     check_pixels(&px, at);
 }
 
 #[wasm_bindgen_test]
 async fn renders_the_head_on_webgpu() {
-    let (backend, px, at) = render_head(Backend::WebGpu).await;
+    let (backend, px, at) = render_head(Backend::WebGpu, DEFAULT_SAMPLES).await;
     assert_eq!(backend, "WebGPU");
     check_pixels(&px, at);
 }

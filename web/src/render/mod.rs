@@ -12,16 +12,8 @@ use crate::scene::{Camera, HeadScene, Mesh, Vertex, build_mesh, palette};
 use web_sys::HtmlCanvasElement;
 use wgpu::util::DeviceExt;
 
-/// Which backends to try.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Backend {
-    /// WebGPU if the browser gives an adapter, else WebGL2.
-    Auto,
-    WebGpu,
-    WebGl2,
-}
+pub use crate::options::{Backend, DEFAULT_SAMPLES};
 
-const SAMPLES: u32 = 4;
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth24Plus;
 
 const SHADER: &str = r#"
@@ -37,11 +29,12 @@ struct VOut { @builtin(position) pos: vec4<f32>, @location(0) color: vec4<f32> }
 @fragment fn fs(i: VOut) -> @location(0) vec4<f32> { return i.color; }
 "#;
 
-/// Render targets that follow the size: multisampled colour and depth.
+/// Render targets that follow the size: the multisampled colour (none at 1 sample, where
+/// the pass draws straight into the frame) and depth.
 struct Targets {
     width: u32,
     height: u32,
-    color: wgpu::TextureView,
+    color: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
 }
 
@@ -57,18 +50,24 @@ pub struct Renderer {
     vertices: wgpu::Buffer,
     capacity: u64,
     targets: Option<Targets>,
+    samples: u32,
     /// "WebGPU" or "WebGL2", for the status bar and the tests.
     pub backend_name: String,
 }
 
 impl Renderer {
     /// A renderer for `canvas`. With `present` false the canvas only anchors the adapter
-    /// (WebGL2 needs a surface to find one) and frames go to offscreen textures.
+    /// (WebGL2 needs a surface to find one) and frames go to offscreen textures. `samples`
+    /// is 1 or 4 (multisampling).
     pub async fn new(
         canvas: HtmlCanvasElement,
         backend: Backend,
         present: bool,
+        samples: u32,
     ) -> Result<Self, String> {
+        if samples != 1 && samples != 4 {
+            return Err(format!("{samples} samples: 1 or 4"));
+        }
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = match backend {
             Backend::Auto => wgpu::Backends::BROWSER_WEBGPU | wgpu::Backends::GL,
@@ -182,7 +181,7 @@ impl Renderer {
                     bias: Default::default(),
                 }),
                 multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
+                    count: samples,
                     ..Default::default()
                 },
                 fragment: Some(wgpu::FragmentState {
@@ -224,6 +223,7 @@ impl Renderer {
             vertices,
             capacity,
             targets: None,
+            samples,
             backend_name,
         })
     }
@@ -246,6 +246,7 @@ impl Renderer {
             .as_ref()
             .is_none_or(|t| t.width != width || t.height != height);
         if stale {
+            let samples = self.samples;
             let make = |format, label| {
                 self.device
                     .create_texture(&wgpu::TextureDescriptor {
@@ -256,7 +257,7 @@ impl Renderer {
                             depth_or_array_layers: 1,
                         },
                         mip_level_count: 1,
-                        sample_count: SAMPLES,
+                        sample_count: samples,
                         dimension: wgpu::TextureDimension::D2,
                         format,
                         usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -267,7 +268,7 @@ impl Renderer {
             self.targets = Some(Targets {
                 width,
                 height,
-                color: make(self.format, "msaa colour"),
+                color: (samples > 1).then(|| make(self.format, "msaa colour")),
                 depth: make(DEPTH, "depth"),
             });
         }
@@ -314,9 +315,9 @@ impl Renderer {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("head"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &targets.color,
+                    view: targets.color.as_ref().unwrap_or(view),
                     depth_slice: None,
-                    resolve_target: Some(view),
+                    resolve_target: targets.color.as_ref().map(|_| view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: bg[0],
@@ -324,7 +325,13 @@ impl Renderer {
                             b: bg[2],
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Discard,
+                        // The samples are resolved into the frame; without them the frame
+                        // itself is the attachment and must be kept.
+                        store: if targets.color.is_some() {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {

@@ -1,0 +1,125 @@
+//! One frame: the page's events, the robot link, the core, the 3D view and the page.
+
+use super::{Inner, perf_now};
+use crate::app::{Level, Mode};
+use crate::dom::view::{self, ViewInfo};
+use crate::robot::RobotInput;
+use crate::scene::HeadScene;
+
+impl Inner {
+    pub(super) fn frame(&mut self, now_ms: f64) {
+        let t0 = perf_now();
+        let now = now_ms / 1000.0;
+        for e in self.dom.drain_events() {
+            self.ui(now, e);
+        }
+        for (level, text) in self.notices.take() {
+            self.app.say(now, level, text);
+        }
+        self.route(now);
+        self.app.tick(now);
+        self.route(now);
+        if self.basin_running {
+            if let Some(job) = self.basin.as_mut() {
+                let start = perf_now();
+                job.run_while(|| perf_now() - start < 6.0);
+                self.basin_running = !job.is_done();
+            }
+        }
+        self.update_view(now);
+        let info = ViewInfo {
+            backend: &self.backend,
+            basin: self.basin.as_ref(),
+            basin_running: self.basin_running,
+            shown_angles: self.shown_angles,
+        };
+        view::render(&self.dom, &self.app, now, &info);
+        let work = perf_now() - t0;
+        let calibrating = self.app.is_calibrating();
+        self.stats.record(now_ms, work, calibrating);
+    }
+
+    /// Carries requests to the robot and its reports back.
+    pub(super) fn route(&mut self, now: f64) {
+        match (self.app.mode, self.offline.as_mut(), self.live.as_mut()) {
+            (Mode::Offline, Some(robot), _) => {
+                while let Some(r) = self.app.poll_request() {
+                    robot.handle(now, r);
+                }
+                for i in robot.tick(now) {
+                    self.app.handle(now, i);
+                }
+            }
+            (Mode::Live, _, Some(link)) => {
+                link.poll(now, &mut self.app);
+                while let Some(r) = self.app.poll_request() {
+                    link.send(now, &r, &mut self.app);
+                }
+            }
+            _ => {
+                while let Some(r) = self.app.poll_request() {
+                    self.app.handle(
+                        now,
+                        RobotInput::Error {
+                            message: format!("no robot connected: {r:?} not sent"),
+                        },
+                    );
+                }
+            }
+        }
+    }
+
+    fn update_view(&mut self, now: f64) {
+        let dt = self.last_now.map_or(0.0, |t| (now - t).clamp(0.0, 0.25));
+        self.last_now = Some(now);
+        // The encoder stream comes at 20-30 Hz: ease towards it so the head glides.
+        let target = match &self.offline {
+            Some(r) if self.app.mode == Mode::Offline => r.encoders(now),
+            _ => self.app.encoders,
+        };
+        let k = if self.app.mode == Mode::Offline {
+            1.0
+        } else {
+            1.0 - (-dt * 14.0).exp()
+        };
+        self.shown_encoders = self.shown_encoders + (target - self.shown_encoders) * k;
+        self.shown_angles = self.shown_encoders + self.app.view_offset();
+        if let Some(obs) = &self.app.imu.last {
+            let u = obs.imu.up();
+            let a = 1.0 - (-dt * 6.0).exp();
+            let prev = self.up.unwrap_or([u.x, u.y, u.z]);
+            self.up = Some([
+                prev[0] + (u.x - prev[0]) * a,
+                prev[1] + (u.y - prev[1]) * a,
+                prev[2] + (u.z - prev[2]) * a,
+            ]);
+        }
+        let Some(r) = self.renderer.as_mut() else {
+            return;
+        };
+        let (w, h) = self.dom.canvas_pixels();
+        if self.dom.canvas.width() != w || self.dom.canvas.height() != h {
+            self.dom.canvas.set_width(w);
+            self.dom.canvas.set_height(h);
+        }
+        r.resize(w, h);
+        let scene = HeadScene {
+            head: self.app.config.head,
+            angles: self.shown_angles,
+            up_in_sensor: self.up,
+            ghost: true,
+        };
+        match r.render(&scene, &self.camera) {
+            Ok(()) => {
+                if self.stats.first_frame_ms.is_none() {
+                    self.stats.first_frame_ms = Some(perf_now());
+                }
+            }
+            Err(e) => {
+                self.app.say(now, Level::Error, format!("3D view: {e}"));
+                self.renderer = None;
+                self.backend = "failed".into();
+            }
+        }
+    }
+}
