@@ -1,485 +1,53 @@
 //! End-to-end: the console in real headless Chromium (fantoccini + chromedriver), served by
-//! the real `headcal serve --robot sim`. Clicks through an offline demo calibration and a
-//! live one through the bridge, checks the displayed offsets against the simulator's truth
-//! within the displayed uncertainty, checks that Abort stops the head (as an independent
-//! observer on the bridge sees it), and saves screenshots and timings under
-//! tests/artifacts/.
+//! the real `headcal serve --robot sim`, clicked through as a technician would:
+//!
+//! 1. in a browser with WebGPU (SwiftShader's Vulkan, web/webdriver.json's flags), the
+//!    offline demo as served, drawn with WebGPU: a typed truth, run, verify, apply the zero,
+//!    download the JSON report and the config snippet (read back from the download folder),
+//!    copy to the clipboard, the basin map; then `?backend=webgl2` in the same browser;
+//! 2. in a browser without a GPU (the WebGL2 fallback on software GL), live through the
+//!    bridge: run, verify and apply the zero on the robot (an independent observer on the
+//!    bridge sees the head at its true zero reading zero), Abort mid-run (the observer sees
+//!    the head at rest);
+//! 3. the bridge killed and restarted on the same address: the page reconnects by itself and
+//!    is in control, with the IMU checks passing again.
+//!
+//! Displayed offsets are checked against the simulator's truth within the displayed
+//! uncertainty; screenshots and timings go to tests/artifacts/.
 //!
 //! It takes a minute and a half of a browser, so plain `cargo test` skips it (and says so);
-//! scripts/test.sh and scripts/test-web.sh run it with HEADCAL_E2E_REQUIRED=1, where a missing piece (the
-//! built console from scripts/build-web.sh, Chromium, ChromeDriver from scripts/setup.sh)
-//! fails the test. HEADCAL_E2E=1 runs it when everything is there and skips otherwise.
+//! scripts/test.sh and scripts/test-web.sh run it with HEADCAL_E2E_REQUIRED=1, where a
+//! missing piece (the built console from scripts/build-web.sh, Chromium, ChromeDriver from
+//! scripts/setup.sh) fails the test. HEADCAL_E2E=1 runs it when everything is there.
 
-use fantoccini::{Client, ClientBuilder, Locator};
+mod e2e;
+
+use e2e::*;
+use fantoccini::Client;
 use serde_json::{Value, json};
-use std::io::{BufRead, BufReader};
-use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::path::Path;
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
-fn artifacts() -> PathBuf {
-    let d = root().join("tests/artifacts");
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Kills the child when the test ends, however it ends.
-struct Reaper(Child);
-impl Drop for Reaper {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn headcal_binary() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR").map_or(root().join("target"), PathBuf::from);
-    let bin = target.join("debug/headcal");
-    if !bin.exists() {
-        let ok = Command::new(env!("CARGO"))
-            .args(["build", "-p", "headcal-bridge", "--bin", "headcal"])
-            .current_dir(root())
-            .status()
-            .expect("cargo build headcal");
-        assert!(ok.success(), "building headcal failed");
-    }
-    bin
-}
-
-struct Bridge {
-    _child: Reaper,
-    addr: String,
-    token: String,
-    truth: Value,
-}
-
-fn start_bridge() -> Bridge {
-    let mut child = Command::new(headcal_binary())
-        .args([
-            "serve",
-            "--robot",
-            "sim",
-            "--listen",
-            "127.0.0.1:0",
-            "--no-record",
-            "--time-scale",
-            "3",
-        ])
-        .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
-        .arg(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start headcal serve");
-    let out = BufReader::new(child.stdout.take().unwrap());
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in out.lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let (mut addr, mut token, mut truth) = (None, None, None);
-    while addr.is_none() || token.is_none() || truth.is_none() {
-        let line = rx
-            .recv_timeout(Duration::from_secs(20))
-            .expect("headcal serve printed its address");
-        if let Some(a) = line.strip_prefix("headcal: listening on ") {
-            addr = Some(a.trim().to_string());
-        } else if let Some(t) = line.strip_prefix("headcal: control token ") {
-            token = Some(t.trim().to_string());
-        } else if let Some(t) = line.strip_prefix("headcal: sim truth ") {
-            truth = Some(serde_json::from_str(t).expect("truth JSON"));
-        }
-    }
-    Bridge {
-        _child: Reaper(child),
-        addr: addr.unwrap(),
-        token: token.unwrap(),
-        truth: truth.unwrap(),
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-async fn browser() -> (Reaper, Client) {
-    let port = free_port();
-    let driver = Command::new("chromedriver")
-        .arg(format!("--port={port}"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start chromedriver");
-    let driver = Reaper(driver);
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(Instant::now() < deadline, "chromedriver did not start");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    let caps = json!({
-        "goog:chromeOptions": {
-            "binary": "/usr/bin/chromium",
-            "args": ["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                     "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                     "--no-first-run", "--disable-quic", "--window-size=1600,1900"]
-        }
-    });
-    let caps = caps.as_object().unwrap().clone().into_iter().collect();
-    let client = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
-        .capabilities(caps)
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a WebDriver session");
-    (driver, client)
-}
-
-async fn js(c: &Client, script: &str) -> Value {
-    c.execute(script, vec![])
-        .await
-        .unwrap_or_else(|e| panic!("{script}: {e}"))
-}
-
-async fn state(c: &Client) -> Value {
-    let s = js(c, "return window.headcal ? window.headcal.state() : 'null'").await;
-    serde_json::from_str(s.as_str().unwrap_or("null")).unwrap()
-}
-
-async fn stats(c: &Client) -> Value {
-    let s = js(c, "return window.headcal ? window.headcal.stats() : 'null'").await;
-    serde_json::from_str(s.as_str().unwrap_or("null")).unwrap()
-}
-
-/// Polls `cond` on the console's state until it holds.
-async fn wait_state(c: &Client, what: &str, secs: u64, cond: impl Fn(&Value) -> bool) -> Value {
-    let deadline = Instant::now() + Duration::from_secs(secs);
-    loop {
-        let s = state(c).await;
-        if cond(&s) {
-            return s;
-        }
-        if Instant::now() > deadline {
-            let _ = shot(c, &format!("failed-{}", what.replace(' ', "-"))).await;
-            panic!("timed out waiting for {what}: {s}");
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-}
-
-async fn enabled(c: &Client, id: &str) -> bool {
-    js(
-        c,
-        &format!("return !document.getElementById('{id}').disabled"),
-    )
-    .await
-        == json!(true)
-}
-
-async fn wait_enabled(c: &Client, id: &str, secs: u64) {
-    let deadline = Instant::now() + Duration::from_secs(secs);
-    while !enabled(c, id).await {
-        if Instant::now() > deadline {
-            let title = js(c, &format!("return document.getElementById('{id}').title")).await;
-            let _ = shot(c, &format!("failed-enable-{id}")).await;
-            panic!("#{id} stayed disabled: {title}; {}", state(c).await);
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-}
-
-async fn click(c: &Client, id: &str) {
-    c.find(Locator::Id(id))
-        .await
-        .unwrap_or_else(|e| panic!("#{id}: {e}"))
-        .click()
-        .await
-        .unwrap();
-}
-
-async fn shot(c: &Client, name: &str) -> PathBuf {
-    let png = c.screenshot().await.unwrap();
-    let p = artifacts().join(format!("{name}.png"));
-    std::fs::write(&p, png).unwrap();
-    p
-}
-
-/// The estimate, its sigma and the truth the page shows, per joint (radians).
-async fn displayed(c: &Client) -> Vec<(f64, f64, Option<f64>)> {
-    let v = js(
-        c,
-        r#"return ['tilt','swing','pan'].map(j => {
-        const e = document.getElementById('est-' + j), t = document.getElementById('truth-' + j);
-        return [e.dataset.rad, e.dataset.sigma, t ? t.dataset.rad : null, e.textContent];
-    })"#,
-    )
-    .await;
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            let f = |x: &Value| x.as_str().and_then(|s| s.parse::<f64>().ok());
-            assert!(
-                r[3].as_str().unwrap().contains('±'),
-                "the uncertainty is displayed: {r}"
-            );
-            (
-                f(&r[0]).expect("estimate shown"),
-                f(&r[1]).expect("sigma shown"),
-                f(&r[2]),
-            )
-        })
-        .collect()
-}
-
-fn check_within(shown: &[(f64, f64, Option<f64>)], truth: [f64; 3], what: &str) {
-    for (k, (est, sigma, _)) in shown.iter().enumerate() {
-        let err = (est - truth[k]).abs();
-        // 3 displayed sigmas: a 1-sigma band is missed by chance one time in three.
-        assert!(
-            err <= 3.0 * sigma + 1e-4,
-            "{what} joint {k}: estimate {est} truth {} sigma {sigma}",
-            truth[k]
-        );
-        assert!(
-            *sigma < 0.05,
-            "{what} joint {k}: sigma {sigma} rad is not a usable result"
-        );
-    }
-}
-
-/// An independent observer on the bridge: records (when, moving) from the motion stream.
-fn observe_motion(addr: &str) -> Arc<Mutex<Vec<(Instant, bool)>>> {
-    let log = Arc::new(Mutex::new(Vec::new()));
-    let sink = log.clone();
-    let url = format!("ws://{addr}/ws");
-    // A few tries: the bridge may be busy closing the page's previous connections.
-    let mut ws = None;
-    for _ in 0..20 {
-        match tungstenite::connect(url.as_str()) {
-            Ok((w, _)) => {
-                ws = Some(w);
-                break;
-            }
-            Err(e) => {
-                eprintln!("observer: {e}; retrying");
-                std::thread::sleep(Duration::from_millis(250));
-            }
-        }
-    }
-    let mut ws = ws.expect("the observer connects to the bridge");
-    let hello = json!({"type":"hello","version":1,"client":"e2e observer","role":"observe"});
-    ws.send(tungstenite::Message::text(hello.to_string()))
-        .unwrap();
-    let sub = json!({"type":"subscribe","id":1,"streams":[{"stream":"motion","rate_hz":20.0}]});
-    ws.send(tungstenite::Message::text(sub.to_string()))
-        .unwrap();
-    std::thread::spawn(move || {
-        while let Ok(m) = ws.read() {
-            let motion = m
-                .to_text()
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(t).ok())
-                .filter(|v| v["type"] == "motion");
-            if let Some(v) = motion {
-                sink.lock()
-                    .unwrap()
-                    .push((Instant::now(), v["moving"] == json!(true)));
-            }
-        }
-    });
-    log
-}
-
-fn prerequisites() -> Result<(), String> {
-    if !root().join("web/pkg/headcal_web_bg.wasm").exists() {
-        return Err("the console is not built (scripts/build-web.sh)".into());
-    }
-    for b in ["/usr/bin/chromium", "/usr/bin/chromedriver"] {
-        if !Path::new(b).exists() {
-            return Err(format!("{b} is missing (scripts/setup.sh)"));
-        }
-    }
-    Ok(())
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn console_calibrates_offline_and_live_in_headless_chromium() {
-    let required = std::env::var("HEADCAL_E2E_REQUIRED").as_deref() == Ok("1");
-    if !required && std::env::var("HEADCAL_E2E").as_deref() != Ok("1") {
-        eprintln!("SKIPPED console end-to-end test: set HEADCAL_E2E=1 or run scripts/test-web.sh");
+    if !should_run("console end-to-end test") {
         return;
     }
-    if let Err(why) = prerequisites() {
-        if required {
-            panic!("end-to-end test cannot run: {why}");
-        }
-        eprintln!("SKIPPED console end-to-end test: {why}");
-        return;
-    }
-    let bridge = start_bridge();
-    let (_driver, c) = browser().await;
+    let downloads = artifacts().join("downloads");
+    let _ = std::fs::remove_dir_all(&downloads);
+    std::fs::create_dir_all(&downloads).unwrap();
+    let bridge = Bridge::start("127.0.0.1:0", None);
     let mut report = json!({});
-
-    // ---- Offline demo, typed truth, from the page the bridge serves.
-    let t0 = Instant::now();
-    c.goto(&format!("http://{}/", bridge.addr)).await.unwrap();
-    let s = wait_state(&c, "the console to load", 30, |s| !s.is_null()).await;
-    assert_eq!(s["mode"], "offline");
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let first = loop {
-        let st = stats(&c).await;
-        if let Some(ms) = st["first_frame_ms"].as_f64() {
-            break (ms, st["backend"].clone());
-        }
-        assert!(
-            Instant::now() < deadline,
-            "no frame drawn: {st} {}",
-            state(&c).await
-        );
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
-    report["first_frame_ms_since_navigation"] = json!(first.0);
-    report["backend"] = first.1.clone();
-    report["load_to_first_frame_seen_by_test_ms"] = json!(t0.elapsed().as_millis());
-    for (id, v) in [
-        ("truth-tilt-in", "10"),
-        ("truth-swing-in", "-12"),
-        ("truth-pan-in", "20"),
-    ] {
-        c.find(Locator::Id(id))
-            .await
-            .unwrap()
-            .send_keys(v)
-            .await
-            .unwrap();
+    {
+        let (_driver, c) = browser(GPU_FLAGS, &downloads).await;
+        offline_demo(&c, &bridge, &downloads, &mut report).await;
+        basin_map(&c, &mut report).await;
+        webgl2_on_request(&c, &bridge, &mut report).await;
+        c.close().await.unwrap();
     }
-    click(&c, "sim-start").await;
-    wait_state(&c, "the simulated head", 10, |s| s["connected"] == true).await;
-    assert!(!enabled(&c, "run").await, "Run waits for the checks");
-    click(&c, "ws-clear").await;
-    click(&c, "limits-ok").await;
-    wait_enabled(&c, "run", 10).await;
-    click(&c, "run").await;
-    let s = wait_state(&c, "the offline run to finish", 90, |s| {
-        s["run"] == "finished"
-    })
-    .await;
-    assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
-    let shown = displayed(&c).await;
-    let truth = [
-        10f64.to_radians(),
-        (-12f64).to_radians(),
-        20f64.to_radians(),
-    ];
-    for (k, (_, _, t)) in shown.iter().enumerate() {
-        assert!((t.expect("truth shown after the run") - truth[k]).abs() < 1e-9);
-    }
-    check_within(&shown, truth, "offline");
-    wait_enabled(&c, "verify", 10).await;
-    click(&c, "verify").await;
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !enabled(&c, "apply").await {
-        assert!(
-            Instant::now() < deadline,
-            "verify did not pass: {}",
-            state(&c).await
-        );
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    click(&c, "apply").await;
-    click(&c, "dl-json").await;
-    let st = stats(&c).await;
-    report["offline"] = json!({ "shown": shown, "truth": truth, "stats": st });
-    shot(&c, "console-offline").await;
-
-    // Basin explorer: a coarse map computed across frames while the page stays live.
-    click(&c, "basin-start").await;
-    tokio::time::sleep(Duration::from_secs(4)).await;
-    let progress = js(
-        &c,
-        "return document.getElementById('basin-bar').style.width",
-    )
-    .await;
-    report["basin_progress_after_4s"] = progress.clone();
-    assert_ne!(progress, json!("0%"), "the basin map advances");
-    shot(&c, "console-basin").await;
-    click(&c, "basin-stop").await;
-
-    // ---- Live, through the bridge: the page opened as headcal serve prints it.
-    let observer = observe_motion(&bridge.addr);
-    c.goto(&format!("http://{}/?token={}", bridge.addr, bridge.token))
-        .await
-        .unwrap();
-    let s = wait_state(&c, "the live console", 30, |s| !s.is_null()).await;
-    assert_eq!(s["mode"], "live");
-    click(&c, "connect").await;
-    wait_state(&c, "the bridge", 15, |s| s["connected"] == true).await;
-    let pill = js(&c, "return document.getElementById('conn').textContent").await;
-    assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
-    click(&c, "ws-clear").await;
-    click(&c, "limits-ok").await;
-    wait_enabled(&c, "run", 15).await;
-    click(&c, "run").await;
-    let s = wait_state(&c, "the live run to finish", 120, |s| {
-        s["run"] == "finished"
-    })
-    .await;
-    assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
-    let t = &bridge.truth["offsets"];
-    let truth = [
-        t["tilt"].as_f64().unwrap(),
-        t["swing"].as_f64().unwrap(),
-        t["pan"].as_f64().unwrap(),
-    ];
-    let shown = displayed(&c).await;
-    check_within(&shown, truth, "live");
-    report["live"] = json!({ "shown": shown, "truth": truth, "stats": stats(&c).await });
-    shot(&c, "console-live").await;
-
-    // Abort mid-run: the bridge must report the head at rest soon after.
-    wait_enabled(&c, "run", 15).await;
-    click(&c, "run").await;
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !observer.lock().unwrap().iter().rev().take(1).any(|m| m.1) {
-        assert!(
-            Instant::now() < deadline,
-            "the head never moved in the second run"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-    click(&c, "abort").await;
-    let aborted_at = Instant::now();
-    let s = wait_state(&c, "the abort", 5, |s| s["run"] == "finished").await;
-    assert_eq!(s["report"]["verdict"]["status"], "aborted");
-    tokio::time::sleep(Duration::from_millis(1500)).await;
-    let log = observer.lock().unwrap().clone();
-    let after: Vec<_> = log.iter().filter(|m| m.0 > aborted_at).collect();
-    let stopped = after.iter().find(|m| !m.1).map(|m| m.0 - aborted_at);
-    assert!(
-        stopped.is_some_and(|d| d < Duration::from_millis(1000)),
-        "head still moving after abort: {after:?}"
-    );
-    assert!(
-        after
-            .iter()
-            .filter(|m| m.0 > aborted_at + Duration::from_millis(1000))
-            .all(|m| !m.1)
-    );
-    report["abort_to_stopped_ms"] = json!(stopped.unwrap().as_millis());
-    shot(&c, "console-live-aborted").await;
+    let (_driver, c) = browser(&["--disable-gpu"], &downloads).await;
+    let bridge = live(&c, bridge, &mut report).await;
+    reconnect_after_restart(&c, bridge, &mut report).await;
 
     // The core's step time in wasm (release build, in this page): `bench_core(n)` runs n
     // designed-pose calibrations on the simulated head, as the native example does.
@@ -494,4 +62,307 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     )
     .unwrap();
     c.close().await.unwrap();
+}
+
+/// Waits for `name` in the download folder and returns its text.
+async fn downloaded(dir: &Path, name: &str) -> String {
+    let path = dir.join(name);
+    let deadline = Instant::now() + Duration::from_secs(15);
+    loop {
+        // Chromium writes `name.crdownload` and renames it when complete.
+        if let Some(text) = std::fs::read_to_string(&path)
+            .ok()
+            .filter(|t| !t.is_empty())
+        {
+            return text;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{name} was not downloaded: {:?}",
+            std::fs::read_dir(dir).map(|d| d.flatten().map(|e| e.file_name()).collect::<Vec<_>>())
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// The last lines of the page's log, newest first.
+async fn log_lines(c: &Client) -> Vec<String> {
+    state(c).await["log"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// `?backend=webgl2` picks WebGL2 in a browser that has WebGPU.
+async fn webgl2_on_request(c: &Client, bridge: &Bridge, report: &mut Value) {
+    c.goto(&format!("http://{}/?backend=webgl2", bridge.addr))
+        .await
+        .unwrap();
+    wait_state(c, "the console to load", 30, |s| !s.is_null()).await;
+    let (first_ms, backend) = first_frame(c).await;
+    assert_eq!(backend, "WebGL2", "?backend=webgl2 is honoured");
+    let frames = raf_intervals(c, 30).await;
+    report["webgl2_on_vulkan_swiftshader"] =
+        json!({ "first_frame_ms": first_ms, "frame_intervals_ms": frames });
+}
+
+/// Waits until the page's newest log line contains `text`; returns the log.
+async fn wait_log(c: &Client, text: &str) -> Vec<String> {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let log = log_lines(c).await;
+        if log.first().is_some_and(|l| l.contains(text)) {
+            return log;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the page never said {text:?}: {log:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mut Value) {
+    let t0 = Instant::now();
+    c.goto(&format!("http://{}/", bridge.addr)).await.unwrap();
+    let s = wait_state(c, "the console to load", 30, |s| !s.is_null()).await;
+    assert_eq!(s["mode"], "offline");
+    let (first_ms, backend) = first_frame(c).await;
+    assert_eq!(
+        backend, "WebGPU",
+        "the page picks WebGPU where the browser has it"
+    );
+    report["offline_backend"] = backend;
+    report["first_frame_ms_since_navigation"] = json!(first_ms);
+    report["load_to_first_frame_seen_by_test_ms"] = json!(t0.elapsed().as_millis());
+    for (id, v) in [
+        ("truth-tilt-in", "10"),
+        ("truth-swing-in", "-12"),
+        ("truth-pan-in", "20"),
+    ] {
+        type_into(c, id, v).await;
+    }
+    click(c, "sim-start").await;
+    wait_state(c, "the simulated head", 10, |s| s["connected"] == true).await;
+    assert!(!enabled(c, "run").await, "Run waits for the checks");
+    click(c, "ws-clear").await;
+    click(c, "limits-ok").await;
+    wait_enabled(c, "run", 10).await;
+    click(c, "run").await;
+    let s = wait_state(c, "the offline run to finish", 90, |s| {
+        s["run"] == "finished"
+    })
+    .await;
+    assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
+    let shown = displayed(c).await;
+    let truth = [10f64, -12.0, 20.0].map(f64::to_radians);
+    for (k, (_, _, t)) in shown.iter().enumerate() {
+        assert!((t.expect("truth shown after the run") - truth[k]).abs() < 1e-9);
+    }
+    check_within(&shown, truth, "offline");
+    wait_enabled(c, "verify", 10).await;
+    click(c, "verify").await;
+    wait_enabled(c, "apply", 30).await;
+    click(c, "apply").await;
+    wait_state(c, "the zero applied offline", 10, |s| {
+        !s["zero_applied"].is_null()
+    })
+    .await;
+
+    // Exports: the files as the browser saved them, the clipboard as the page wrote it.
+    click(c, "dl-json").await;
+    let json_file: Value =
+        serde_json::from_str(&downloaded(downloads, "headcal-report.json").await).unwrap();
+    let s = state(c).await;
+    assert_eq!(
+        json_file["report"], s["report"],
+        "the JSON download is the core's report"
+    );
+    assert_eq!(json_file["simulator_truth"], s["truth"]);
+    click(c, "dl-config").await;
+    let ini = downloaded(downloads, "headcal-neck.ini").await;
+    let o = &s["report"]["offsets"];
+    let deg =
+        ["tilt", "swing", "pan"].map(|j| format!("{:.4}", o[j].as_f64().unwrap().to_degrees()));
+    assert!(
+        ini.contains("[NECK_CALIBRATION]")
+            && ini.contains(&format!("offsets_deg   ({} {} {})", deg[0], deg[1], deg[2])),
+        "the config snippet carries the offsets: {ini}"
+    );
+    // Headless Chromium grants no clipboard to a page, so the page's call is recorded (and
+    // then refused) in place of the system clipboard: what it writes, and what it says.
+    js(
+        c,
+        "window.__clip = []; navigator.clipboard.writeText = (t) => { window.__clip.push(t); return Promise.resolve(); }; return 0",
+    )
+    .await;
+    click(c, "copy").await;
+    let said = wait_log(c, "copied to the clipboard").await;
+    let clip = js(c, "return window.__clip").await;
+    assert_eq!(
+        clip,
+        json!([ini]),
+        "the clipboard gets the config snippet: {said:?}"
+    );
+    js(
+        c,
+        "navigator.clipboard.writeText = () => Promise.reject(new DOMException('denied', 'NotAllowedError')); return 0",
+    )
+    .await;
+    click(c, "copy").await;
+    wait_log(c, "the clipboard refused the snippet").await;
+    report["offline"] = json!({ "shown": shown, "truth": truth, "stats": stats(c).await });
+    shot(c, "console-offline").await;
+}
+
+/// The basin explorer: a coarse map computed across frames while the page stays live.
+async fn basin_map(c: &Client, report: &mut Value) {
+    click(c, "basin-start").await;
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    // The page still answers and draws while the map is computed.
+    let during = raf_intervals(c, 30).await;
+    let progress = js(c, "return document.getElementById('basin-bar').style.width").await;
+    report["basin_progress_after_3s"] = progress.clone();
+    report["basin_frame_interval_ms_max"] = json!(during.iter().copied().fold(0.0, f64::max));
+    assert_ne!(progress, json!("0%"), "the basin map advances");
+    shot(c, "console-basin").await;
+    click(c, "basin-stop").await;
+}
+
+/// The last encoders the observer saw, and whether they were moving.
+fn last_motion(seen: &std::sync::Mutex<Seen>) -> Option<(bool, [f64; 3])> {
+    seen.lock().unwrap().motion.last().map(|m| (m.1, m.2))
+}
+
+async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
+    let observer = observe(&bridge.addr);
+    c.goto(&format!("http://{}/?token={}", bridge.addr, bridge.token))
+        .await
+        .unwrap();
+    let s = wait_state(c, "the live console", 30, |s| !s.is_null()).await;
+    assert_eq!(s["mode"], "live");
+    let (_, backend) = first_frame(c).await;
+    assert_eq!(
+        backend, "WebGL2",
+        "without a GPU the page falls back to WebGL2"
+    );
+    click(c, "connect").await;
+    wait_state(c, "the bridge", 15, |s| s["connected"] == true).await;
+    let pill = js(c, "return document.getElementById('conn').textContent").await;
+    assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
+    click(c, "ws-clear").await;
+    click(c, "limits-ok").await;
+    wait_enabled(c, "run", 15).await;
+    click(c, "run").await;
+    let s = wait_state(c, "the live run to finish", 120, |s| s["run"] == "finished").await;
+    assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
+    let truth = bridge.truth();
+    let shown = displayed(c).await;
+    check_within(&shown, truth, "live");
+
+    // Verify on the robot, then apply the zero: at the verified pose the head is at its
+    // true zero, so after the bridge applies the offsets its encoders read zero there.
+    wait_enabled(c, "verify", 15).await;
+    click(c, "verify").await;
+    wait_enabled(c, "apply", 30).await;
+    click(c, "apply").await;
+    wait_state(c, "the zero applied live", 10, |s| {
+        !s["zero_applied"].is_null()
+    })
+    .await;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !observer
+        .lock()
+        .unwrap()
+        .status
+        .iter()
+        .any(|s| s.1 == "zero_applied")
+    {
+        assert!(
+            Instant::now() < deadline,
+            "the observer never saw zero_applied"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let (moving, enc) = last_motion(&observer).expect("motion seen");
+    assert!(!moving, "the head rests at the zero pose");
+    for (k, (_, sigma, _)) in shown.iter().enumerate() {
+        assert!(
+            enc[k].abs() <= 3.0 * sigma + 2e-3,
+            "joint {k} reads {} rad at the true zero after apply (sigma {sigma})",
+            enc[k]
+        );
+    }
+    report["live"] = json!({
+        "shown": shown, "truth": truth, "encoders_at_zero_after_apply": enc,
+        "stats": stats(c).await,
+    });
+    shot(c, "console-live").await;
+
+    // Abort mid-run: the bridge must report the head at rest soon after.
+    wait_enabled(c, "run", 15).await;
+    click(c, "run").await;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !last_motion(&observer).is_some_and(|m| m.0) {
+        assert!(
+            Instant::now() < deadline,
+            "the head never moved in the second run"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    click(c, "abort").await;
+    let aborted_at = Instant::now();
+    let s = wait_state(c, "the abort", 5, |s| s["run"] == "finished").await;
+    assert_eq!(s["report"]["verdict"]["status"], "aborted");
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let seen = observer.lock().unwrap().clone();
+    let after: Vec<_> = seen.motion.iter().filter(|m| m.0 > aborted_at).collect();
+    let stopped = after.iter().find(|m| !m.1).map(|m| m.0 - aborted_at);
+    assert!(
+        stopped.is_some_and(|d| d < Duration::from_millis(1000)),
+        "head still moving after abort: {after:?}"
+    );
+    assert!(
+        after
+            .iter()
+            .filter(|m| m.0 > aborted_at + Duration::from_millis(1000))
+            .all(|m| !m.1)
+    );
+    report["abort_to_stopped_ms"] = json!(stopped.unwrap().as_millis());
+    shot(c, "console-live-aborted").await;
+    bridge
+}
+
+/// The bridge dies; a new one comes up on the same address with the same token: the page
+/// shows the lost link, reconnects with its backoff, and is in control again.
+async fn reconnect_after_restart(c: &Client, bridge: Bridge, report: &mut Value) {
+    let (addr, token) = (bridge.addr.clone(), bridge.token.clone());
+    bridge.kill();
+    let killed = Instant::now();
+    wait_state(c, "the lost link to show", 10, |s| {
+        s["connected"] == false
+            && s["connection"]
+                .as_str()
+                .unwrap_or("")
+                .contains("reconnecting")
+    })
+    .await;
+    shot(c, "console-link-lost").await;
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let _bridge = Bridge::start(&addr, Some(&token));
+    let restarted = Instant::now();
+    wait_state(c, "the page to reconnect", 20, |s| s["connected"] == true).await;
+    let back = restarted.elapsed();
+    let pill = js(c, "return document.getElementById('conn').textContent").await;
+    assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
+    // The checks gate motion again on the new link: Run comes back once the IMU is live.
+    wait_enabled(c, "run", 15).await;
+    report["reconnect"] = json!({
+        "bridge_down_ms": (restarted - killed).as_millis(),
+        "restart_to_connected_ms": back.as_millis(),
+    });
+    shot(c, "console-reconnected").await;
 }

@@ -264,15 +264,8 @@ impl App {
             Connection::Connected { .. } => {}
             _ => return Some("not connected".into()),
         }
-        let s = self.imu_status(now);
-        if !s.live {
-            return Some("the IMU stream is not live".into());
-        }
-        if !s.still {
-            return Some(format!(
-                "the head is not still (spread {:.3}, noise {:.3})",
-                s.spread, s.expected
-            ));
+        if let Some(why) = self.imu_status(now).why_not_still() {
+            return Some(why);
         }
         if !self.workspace_clear {
             return Some("confirm the workspace is clear".into());

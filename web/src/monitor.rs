@@ -33,6 +33,36 @@ pub struct ImuStatus {
     pub still: bool,
 }
 
+/// Largest encoder change over the window for a head to count as resting (radians).
+const RESTING_ENCODERS: f64 = 1e-3;
+
+impl ImuStatus {
+    /// Why the head does not count as still, in words, when it does not.
+    pub fn why_not_still(&self) -> Option<String> {
+        if self.still {
+            None
+        } else if !self.live {
+            Some("the IMU stream is not live".into())
+        } else if self.samples < WINDOW / 2 {
+            Some(format!(
+                "waiting for the IMU stream ({} of {} samples)",
+                self.samples,
+                WINDOW / 2
+            ))
+        } else if self.encoder_motion >= RESTING_ENCODERS {
+            Some(format!(
+                "the head is moving (encoders changed by {:.2}° in the last second)",
+                self.encoder_motion.to_degrees()
+            ))
+        } else {
+            Some(format!(
+                "the head is not still (spread {:.3}, noise {:.3})",
+                self.spread, self.expected
+            ))
+        }
+    }
+}
+
 impl ImuMonitor {
     pub fn push(&mut self, time: f64, obs: Observation) {
         let up = obs.imu.up();
@@ -85,8 +115,10 @@ impl ImuMonitor {
                 .map(|w| (w.2 - first).max_abs())
                 .fold(0.0, f64::max);
         }
-        let still =
-            live && n >= WINDOW / 2 && spread <= STILL_FACTOR * expected && encoder_motion < 1e-3;
+        let still = live
+            && n >= WINDOW / 2
+            && spread <= STILL_FACTOR * expected
+            && encoder_motion < RESTING_ENCODERS;
         ImuStatus {
             live,
             samples: n,

@@ -77,6 +77,9 @@ struct Motion {
 }
 
 /// The simulated head on real (page) time: moves take time, settle, then answer.
+/// Most stream samples one tick delivers (a second at 20 Hz).
+const STREAM_CATCH_UP: usize = 20;
+
 pub struct OfflineRobot {
     head: SimulatedHead,
     motion: Option<Motion>,
@@ -201,13 +204,23 @@ impl OfflineRobot {
                 self.sampling = Some((count, due, got));
             }
         }
+        // The stream keeps its rate whatever the page's frame rate: a slow frame gets every
+        // sample due since the last one (at most a second's worth, after a sleeping tab).
         if now - self.last_stream >= self.stream_period {
+            let due = ((now - self.last_stream) / self.stream_period).floor();
+            let n = if due.is_finite() {
+                (due as usize).min(STREAM_CATCH_UP)
+            } else {
+                1
+            };
+            for k in (0..n).rev() {
+                let observation = self.sample();
+                self.out.push_back(RobotInput::Imu {
+                    time: now - k as f64 * self.stream_period,
+                    observation,
+                });
+            }
             self.last_stream = now;
-            let observation = self.sample();
-            self.out.push_back(RobotInput::Imu {
-                time: now,
-                observation,
-            });
         }
         self.out.drain(..).collect()
     }
@@ -250,6 +263,31 @@ mod tests {
             s.iter()
                 .any(|i| matches!(i, RobotInput::Samples(v) if v.len() == 5))
         );
+    }
+
+    #[test]
+    fn the_imu_stream_keeps_its_rate_at_a_slow_frame_rate() {
+        let mut r = OfflineRobot::new(SimConfig::default());
+        let count = |inputs: Vec<RobotInput>| {
+            inputs
+                .iter()
+                .filter(|i| matches!(i, RobotInput::Imu { .. }))
+                .count()
+        };
+        assert_eq!(count(r.tick(0.0)), 1);
+        // One frame a second: each brings the second's 20 samples, in time order.
+        let got = r.tick(1.0);
+        let times: Vec<f64> = got
+            .iter()
+            .filter_map(|i| match i {
+                RobotInput::Imu { time, .. } => Some(*time),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(times.len(), 20);
+        assert!(times.windows(2).all(|w| w[1] > w[0]) && times[19] == 1.0);
+        // A tab asleep for a minute gets a second's worth, not a flood.
+        assert_eq!(count(r.tick(61.0)), STREAM_CATCH_UP);
     }
 
     #[test]

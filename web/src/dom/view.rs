@@ -389,7 +389,9 @@ fn results(dom: &Dom, app: &App, now: f64) {
     } else {
         None
     };
-    dom.enable("verify", verify_block);
+    // Verify moves the head: the same checks as Run (a still head, a live IMU, ...).
+    let blocked = app.motion_blocked(now);
+    dom.enable("verify", verify_block.or(blocked.as_deref()));
     let passed = matches!(app.verify, Some(Verify::Done(v)) if v.pass);
     dom.enable(
         "apply",

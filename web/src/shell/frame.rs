@@ -10,6 +10,8 @@ impl Inner {
     pub(super) fn frame(&mut self, now_ms: f64) {
         let t0 = perf_now();
         let now = now_ms / 1000.0;
+        // The robot's news first, so a click is judged on the latest IMU and encoders.
+        self.route(now);
         for e in self.dom.drain_events() {
             self.ui(now, e);
         }

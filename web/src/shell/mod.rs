@@ -236,6 +236,7 @@ impl Console {
             "report": a.report,
             "truth": a.truth(),
             "encoders": a.encoders,
+            "zero_applied": a.zero_applied,
             "robot_moving": i.offline.as_ref().is_some_and(|r| r.is_moving()),
             "backend": i.backend,
             "log": a.log.iter().rev().take(10).map(|l| l.text.clone()).collect::<Vec<_>>(),

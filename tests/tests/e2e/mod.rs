@@ -1,0 +1,445 @@
+//! What the end-to-end tests share: the real `headcal serve` and headless Chromium under
+//! ChromeDriver, the page's state and clicks, and an independent observer on the bridge.
+
+#![allow(dead_code)] // each test binary uses its own part of this
+
+use fantoccini::{Client, ClientBuilder, Locator};
+use serde_json::{Value, json};
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+pub fn artifacts() -> PathBuf {
+    let d = root().join("tests/artifacts");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Kills the child when the test ends, however it ends.
+pub struct Reaper(pub Child);
+impl Drop for Reaper {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Kills a whole process group when the test ends: ChromeDriver and the Chromium it
+/// started (which a failed test never closes, and which would otherwise live on, burning
+/// the CPU the next runs are timed on).
+pub struct GroupReaper(Child);
+impl Drop for GroupReaper {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-KILL", "--", &format!("-{}", self.0.id())])
+            .status();
+        let _ = self.0.wait();
+    }
+}
+
+fn headcal_binary() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or(root().join("target"), PathBuf::from);
+    let bin = target.join("debug/headcal");
+    if !bin.exists() {
+        let ok = Command::new(env!("CARGO"))
+            .args(["build", "-p", "headcal-bridge", "--bin", "headcal"])
+            .current_dir(root())
+            .status()
+            .expect("cargo build headcal");
+        assert!(ok.success(), "building headcal failed");
+    }
+    bin
+}
+
+/// A running `headcal serve --robot sim` with a fixed truth (offsets 14, -9, 12 degrees).
+pub struct Bridge {
+    child: Reaper,
+    pub addr: String,
+    pub token: String,
+    pub truth: Value,
+}
+
+impl Bridge {
+    /// Starts one on `listen` (`127.0.0.1:0` for any port) with `token` (or a fresh one).
+    pub fn start(listen: &str, token: Option<&str>) -> Bridge {
+        let mut cmd = Command::new(headcal_binary());
+        cmd.args(["serve", "--robot", "sim", "--listen", listen])
+            .args(["--no-record", "--time-scale", "3"])
+            .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
+            .arg(root());
+        if let Some(t) = token {
+            cmd.args(["--token", t]);
+        }
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start headcal serve");
+        let out = BufReader::new(child.stdout.take().unwrap());
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in out.lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        let (mut addr, mut token, mut truth) = (None, None, None);
+        while addr.is_none() || token.is_none() || truth.is_none() {
+            let line = rx
+                .recv_timeout(Duration::from_secs(20))
+                .expect("headcal serve printed its address");
+            if let Some(a) = line.strip_prefix("headcal: listening on ") {
+                addr = Some(a.trim().to_string());
+            } else if let Some(t) = line.strip_prefix("headcal: control token ") {
+                token = Some(t.trim().to_string());
+            } else if let Some(t) = line.strip_prefix("headcal: sim truth ") {
+                truth = Some(serde_json::from_str(t).expect("truth JSON"));
+            }
+        }
+        Bridge {
+            child: Reaper(child),
+            addr: addr.unwrap(),
+            token: token.unwrap(),
+            truth: truth.unwrap(),
+        }
+    }
+
+    /// The simulator's true offsets (radians): tilt, swing, pan.
+    pub fn truth(&self) -> [f64; 3] {
+        let t = &self.truth["offsets"];
+        ["tilt", "swing", "pan"].map(|j| t[j].as_f64().unwrap())
+    }
+
+    /// Kills the process (no goodbye to its clients, as a crash or a pulled cable).
+    pub fn kill(self) {
+        drop(self.child);
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Chromium's flags for WebGPU and WebGL2 on SwiftShader (TOOLCHAIN.md, web/webdriver.json).
+pub const GPU_FLAGS: &[&str] = &[
+    "--enable-unsafe-webgpu",
+    "--enable-features=Vulkan",
+    "--use-vulkan=swiftshader",
+    "--use-angle=swiftshader",
+];
+
+/// Headless Chromium under a fresh ChromeDriver, downloads going to `downloads`.
+pub async fn browser(extra_args: &[&str], downloads: &Path) -> (GroupReaper, Client) {
+    use std::os::unix::process::CommandExt;
+    let port = free_port();
+    let driver = Command::new("chromedriver")
+        .arg(format!("--port={port}"))
+        .process_group(0)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start chromedriver");
+    let driver = GroupReaper(driver);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < deadline, "chromedriver did not start");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let mut args = vec![
+        "--headless",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--disable-quic",
+        "--window-size=1600,1900",
+    ];
+    args.extend_from_slice(extra_args);
+    let caps = json!({
+        "goog:chromeOptions": {
+            "binary": "/usr/bin/chromium",
+            "args": args,
+            "prefs": {
+                "download.default_directory": downloads,
+                "download.prompt_for_download": false,
+            },
+        }
+    });
+    let caps = caps.as_object().unwrap().clone().into_iter().collect();
+    let client = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{port}"))
+        .await
+        .expect("a WebDriver session");
+    (driver, client)
+}
+
+pub async fn js(c: &Client, script: &str) -> Value {
+    c.execute(script, vec![])
+        .await
+        .unwrap_or_else(|e| panic!("{script}: {e}"))
+}
+
+pub async fn state(c: &Client) -> Value {
+    let s = js(c, "return window.headcal ? window.headcal.state() : 'null'").await;
+    serde_json::from_str(s.as_str().unwrap_or("null")).unwrap()
+}
+
+pub async fn stats(c: &Client) -> Value {
+    let s = js(c, "return window.headcal ? window.headcal.stats() : 'null'").await;
+    serde_json::from_str(s.as_str().unwrap_or("null")).unwrap()
+}
+
+/// Polls `cond` on the console's state until it holds.
+pub async fn wait_state(c: &Client, what: &str, secs: u64, cond: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        let s = state(c).await;
+        if cond(&s) {
+            return s;
+        }
+        if Instant::now() > deadline {
+            let _ = shot(c, &format!("failed-{}", what.replace(' ', "-"))).await;
+            panic!("timed out waiting for {what}: {s}");
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// The page's first drawn frame: (ms after navigation, backend name).
+pub async fn first_frame(c: &Client) -> (f64, Value) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let st = stats(c).await;
+        if let Some(ms) = st["first_frame_ms"].as_f64() {
+            return (ms, st["backend"].clone());
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no frame drawn: {st} {}",
+            state(c).await
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+pub async fn enabled(c: &Client, id: &str) -> bool {
+    js(
+        c,
+        &format!("return !document.getElementById('{id}').disabled"),
+    )
+    .await
+        == json!(true)
+}
+
+pub async fn wait_enabled(c: &Client, id: &str, secs: u64) {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    while !enabled(c, id).await {
+        if Instant::now() > deadline {
+            let title = js(c, &format!("return document.getElementById('{id}').title")).await;
+            let _ = shot(c, &format!("failed-enable-{id}")).await;
+            panic!(
+                "#{id} stayed disabled: {title}; {}; {}",
+                state(c).await,
+                stats(c).await
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+pub async fn click(c: &Client, id: &str) {
+    c.find(Locator::Id(id))
+        .await
+        .unwrap_or_else(|e| panic!("#{id}: {e}"))
+        .click()
+        .await
+        .unwrap();
+}
+
+pub async fn type_into(c: &Client, id: &str, text: &str) {
+    c.find(Locator::Id(id))
+        .await
+        .unwrap_or_else(|e| panic!("#{id}: {e}"))
+        .send_keys(text)
+        .await
+        .unwrap();
+}
+
+pub async fn shot(c: &Client, name: &str) -> PathBuf {
+    let png = c.screenshot().await.unwrap();
+    let p = artifacts().join(format!("{name}.png"));
+    std::fs::write(&p, png).unwrap();
+    p
+}
+
+/// The last `n` frame intervals (ms) as the page's own requestAnimationFrame sees them.
+pub async fn raf_intervals(c: &Client, n: usize) -> Vec<f64> {
+    let script = format!(
+        r#"const done = arguments[arguments.length - 1]; const t = [];
+        const f = (now) => {{ t.push(now); if (t.length > {n}) done(t.slice(1).map((x, i) => x - t[i])); else requestAnimationFrame(f); }};
+        requestAnimationFrame(f);"#
+    );
+    let v = c
+        .execute_async(&script, vec![])
+        .await
+        .expect("frame intervals");
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// The calibration's estimate, its sigma and the truth the page shows, per joint (radians).
+pub async fn displayed(c: &Client) -> Vec<(f64, f64, Option<f64>)> {
+    let v = js(
+        c,
+        r#"return ['tilt','swing','pan'].map(j => {
+        const e = document.getElementById('est-' + j), t = document.getElementById('truth-' + j);
+        return [e.dataset.rad, e.dataset.sigma, t ? t.dataset.rad : null, e.textContent];
+    })"#,
+    )
+    .await;
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let f = |x: &Value| x.as_str().and_then(|s| s.parse::<f64>().ok());
+            assert!(
+                r[3].as_str().unwrap().contains('±'),
+                "the uncertainty is displayed: {r}"
+            );
+            (
+                f(&r[0]).expect("estimate shown"),
+                f(&r[1]).expect("sigma shown"),
+                f(&r[2]),
+            )
+        })
+        .collect()
+}
+
+/// Each estimate within 3 of its displayed sigmas of the truth, and every sigma usable.
+pub fn check_within(shown: &[(f64, f64, Option<f64>)], truth: [f64; 3], what: &str) {
+    for (k, (est, sigma, _)) in shown.iter().enumerate() {
+        let err = (est - truth[k]).abs();
+        // 3 displayed sigmas: a 1-sigma band is missed by chance one time in three.
+        assert!(
+            err <= 3.0 * sigma + 1e-4,
+            "{what} joint {k}: estimate {est} truth {} sigma {sigma}",
+            truth[k]
+        );
+        assert!(
+            *sigma < 0.05,
+            "{what} joint {k}: sigma {sigma} rad is not a usable result"
+        );
+    }
+}
+
+/// What an independent observer on the bridge saw: motion samples and status messages.
+#[derive(Clone, Debug, Default)]
+pub struct Seen {
+    /// (when, moving, encoders [tilt, swing, pan] in radians).
+    pub motion: Vec<(Instant, bool, [f64; 3])>,
+    /// (when, state) of every `status` message.
+    pub status: Vec<(Instant, String)>,
+}
+
+/// Connects an observer to the bridge at `addr` and records what it is sent.
+pub fn observe(addr: &str) -> Arc<Mutex<Seen>> {
+    let log = Arc::new(Mutex::new(Seen::default()));
+    let sink = log.clone();
+    let url = format!("ws://{addr}/ws");
+    // A few tries: the bridge may be busy closing the page's previous connections.
+    let mut ws = None;
+    for _ in 0..20 {
+        match tungstenite::connect(url.as_str()) {
+            Ok((w, _)) => {
+                ws = Some(w);
+                break;
+            }
+            Err(e) => {
+                eprintln!("observer: {e}; retrying");
+                std::thread::sleep(Duration::from_millis(250));
+            }
+        }
+    }
+    let mut ws = ws.expect("the observer connects to the bridge");
+    let hello = json!({"type":"hello","version":1,"client":"e2e observer","role":"observe"});
+    ws.send(tungstenite::Message::text(hello.to_string()))
+        .unwrap();
+    let sub = json!({"type":"subscribe","id":1,"streams":[{"stream":"motion","rate_hz":20.0}]});
+    ws.send(tungstenite::Message::text(sub.to_string()))
+        .unwrap();
+    std::thread::spawn(move || {
+        while let Ok(m) = ws.read() {
+            let Some(v) = m
+                .to_text()
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(t).ok())
+            else {
+                continue;
+            };
+            let now = Instant::now();
+            let mut seen = sink.lock().unwrap();
+            match v["type"].as_str() {
+                Some("motion") => {
+                    let e = &v["encoders"];
+                    let enc = ["tilt", "swing", "pan"].map(|j| e[j].as_f64().unwrap_or(f64::NAN));
+                    seen.motion.push((now, v["moving"] == json!(true), enc));
+                }
+                Some("status") => {
+                    seen.status
+                        .push((now, v["state"].as_str().unwrap_or("").to_string()));
+                }
+                _ => {}
+            }
+        }
+    });
+    log
+}
+
+/// Why the end-to-end tests cannot run here, if they cannot.
+pub fn prerequisites() -> Result<(), String> {
+    if !root().join("web/pkg/headcal_web_bg.wasm").exists() {
+        return Err("the console is not built (scripts/build-web.sh)".into());
+    }
+    for b in ["/usr/bin/chromium", "/usr/bin/chromedriver"] {
+        if !Path::new(b).exists() {
+            return Err(format!("{b} is missing (scripts/setup.sh)"));
+        }
+    }
+    Ok(())
+}
+
+/// Whether to run: HEADCAL_E2E_REQUIRED=1 fails on a missing piece, HEADCAL_E2E=1 skips.
+pub fn should_run(name: &str) -> bool {
+    let required = std::env::var("HEADCAL_E2E_REQUIRED").as_deref() == Ok("1");
+    if !required && std::env::var("HEADCAL_E2E").as_deref() != Ok("1") {
+        eprintln!("SKIPPED {name}: set HEADCAL_E2E=1 or run scripts/test-web.sh");
+        return false;
+    }
+    match prerequisites() {
+        Ok(()) => true,
+        Err(why) if required => panic!("{name} cannot run: {why}"),
+        Err(why) => {
+            eprintln!("SKIPPED {name}: {why}");
+            false
+        }
+    }
+}
