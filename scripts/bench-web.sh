@@ -2,7 +2,8 @@
 # The console's numbers for docs/benchmarks.md ("## Console"): the .wasm size raw and
 # gzipped, time to first frame and frame times in headless Chromium (from the end-to-end
 # test, tests/artifacts/console-e2e.json), and the core's step time in wasm against native
-# on the same workload (20 designed-pose calibrations on the simulated head).
+# on the same workload (20 designed-pose calibrations on the simulated head), and the frame
+# probe (tests/tests/console_frames.rs: frame interval by canvas size, MSAA, view off).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/build-web.sh
@@ -11,3 +12,4 @@ echo "wasm-size: {\"raw\":$(stat -c %s $wasm),\"gzip_9\":$(gzip -9 -c $wasm | wc
 cargo run --quiet --release -p headcal-web --example bench_core -- 20
 cargo build --quiet -p headcal-bridge --bin headcal
 HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_e2e -- --nocapture 2>&1 | grep '^console-bench:'
+HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_frames -- --ignored --nocapture 2>&1 | grep '^frame-probe:'
