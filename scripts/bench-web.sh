@@ -11,5 +11,11 @@ wasm=web/pkg/headcal_web_bg.wasm
 echo "wasm-size: {\"raw\":$(stat -c %s $wasm),\"gzip_9\":$(gzip -9 -c $wasm | wc -c)}"
 cargo run --quiet --release -p headcal-web --example bench_core -- 20
 cargo build --quiet -p headcal-bridge --bin headcal
-HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_e2e -- --nocapture 2>&1 | grep '^console-bench:'
-HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_frames -- --ignored --nocapture 2>&1 | grep '^frame-probe:'
+# Full output in tests/artifacts/, the figures on stdout.
+mkdir -p tests/artifacts
+HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_e2e -- --nocapture > tests/artifacts/bench-e2e.log 2>&1 \
+  || { tail -40 tests/artifacts/bench-e2e.log; exit 1; }
+grep '^console-bench:' tests/artifacts/bench-e2e.log
+HEADCAL_E2E_REQUIRED=1 cargo test --quiet -p headcal-tests --test console_frames -- --ignored --nocapture > tests/artifacts/bench-frames.log 2>&1 \
+  || { tail -40 tests/artifacts/bench-frames.log; exit 1; }
+grep '^frame-probe:' tests/artifacts/bench-frames.log

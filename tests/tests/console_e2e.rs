@@ -291,7 +291,7 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
     assert!(!moving, "the head rests at the zero pose");
     for (k, (_, sigma, _)) in shown.iter().enumerate() {
         assert!(
-            enc[k].abs() <= 3.0 * sigma + 2e-3,
+            enc[k].abs() <= SIGMAS * sigma + 2e-3,
             "joint {k} reads {} rad at the true zero after apply (sigma {sigma})",
             enc[k]
         );

@@ -82,6 +82,10 @@ const STREAM_CATCH_UP: usize = 20;
 
 pub struct OfflineRobot {
     head: SimulatedHead,
+    /// The same head with its own noise for the IMU stream: how many stream samples a
+    /// frame takes then never changes the calibration's samples (a seed and a typed truth
+    /// give the same run at any frame rate).
+    stream_head: SimulatedHead,
     motion: Option<Motion>,
     /// Samples still owed for a `Sample` request, with when the next is due.
     sampling: Option<(usize, f64, Vec<Observation>)>,
@@ -98,7 +102,12 @@ pub struct OfflineRobot {
 
 impl OfflineRobot {
     pub fn new(config: SimConfig) -> Self {
+        let stream_seed = config.seed ^ 0x5eed_5eed_5eed_5eed;
         OfflineRobot {
+            stream_head: SimulatedHead::new(SimConfig {
+                seed: stream_seed,
+                ..config.clone()
+            }),
             head: SimulatedHead::new(config),
             motion: None,
             sampling: None,
@@ -213,8 +222,10 @@ impl OfflineRobot {
             } else {
                 1
             };
+            self.stream_head.set_encoders(self.head.encoders());
             for k in (0..n).rev() {
-                let observation = self.sample();
+                let mut observation = self.stream_head.sample();
+                observation.encoders = observation.encoders + self.zero;
                 self.out.push_back(RobotInput::Imu {
                     time: now - k as f64 * self.stream_period,
                     observation,

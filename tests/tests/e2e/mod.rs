@@ -334,13 +334,18 @@ pub async fn displayed(c: &Client) -> Vec<(f64, f64, Option<f64>)> {
         .collect()
 }
 
-/// Each estimate within 3 of its displayed sigmas of the truth, and every sigma usable.
+/// How many displayed sigmas an estimate may be from the truth. A 1-sigma band is missed
+/// by chance one time in three, 3 sigmas once in 370: with six joints checked per run that
+/// failed a correct console about once in 60 runs. 4 sigmas fail by chance once in 16 000
+/// per joint, so a failure here means a wrong estimate or a dishonest sigma.
+pub const SIGMAS: f64 = 4.0;
+
+/// Each estimate within [`SIGMAS`] of its displayed sigmas of the truth, and every sigma usable.
 pub fn check_within(shown: &[(f64, f64, Option<f64>)], truth: [f64; 3], what: &str) {
     for (k, (est, sigma, _)) in shown.iter().enumerate() {
         let err = (est - truth[k]).abs();
-        // 3 displayed sigmas: a 1-sigma band is missed by chance one time in three.
         assert!(
-            err <= 3.0 * sigma + 1e-4,
+            err <= SIGMAS * sigma + 1e-4,
             "{what} joint {k}: estimate {est} truth {} sigma {sigma}",
             truth[k]
         );

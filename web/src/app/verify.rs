@@ -1,0 +1,75 @@
+//! After the calibration: move to the estimated zero, check the head reads upright at the
+//! noise floor, and only then apply the zero on the robot.
+
+use super::{App, Level, Verify, VerifyResult};
+use crate::robot::RobotRequest;
+use headcal_core::Observation;
+
+impl App {
+    /// Moves to the estimated zero pose and samples there: upright, at the noise floor?
+    pub fn start_verify(&mut self, now: f64) -> Result<(), String> {
+        let target = self
+            .report
+            .as_ref()
+            .and_then(|r| r.zero_pose)
+            .ok_or("no estimate to verify")?;
+        if let Some(why) = self.motion_blocked(now) {
+            return Err(why);
+        }
+        if self.is_busy() {
+            return Err("busy".into());
+        }
+        if let Err(e) = self.config.limits.check(target) {
+            let why = format!("the zero pose is outside the limits: {e}");
+            self.say(now, Level::Error, why.clone());
+            return Err(why);
+        }
+        self.verify = Some(Verify::Moving { target });
+        self.outbox.push_back(RobotRequest::Move { target });
+        self.say(
+            now,
+            Level::Info,
+            "verifying: moving to the estimated zero pose",
+        );
+        Ok(())
+    }
+
+    pub fn apply_zero(&mut self, now: f64) -> Result<(), String> {
+        let passed = matches!(
+            self.verify,
+            Some(Verify::Done(VerifyResult { pass: true, .. }))
+        );
+        if !passed {
+            return Err("verify first".into());
+        }
+        let offsets = self
+            .report
+            .as_ref()
+            .and_then(|r| r.offsets)
+            .ok_or("no estimate")?;
+        self.outbox.push_back(RobotRequest::ApplyZero { offsets });
+        self.say(now, Level::Info, "applying the zero on the robot");
+        Ok(())
+    }
+
+    pub(super) fn verify_result(&self, samples: &[Observation]) -> VerifyResult {
+        let n = samples.len().max(1);
+        let mut up = nalgebra::Vector3::zeros();
+        for s in samples {
+            up += s.imu.up();
+        }
+        up /= n as f64;
+        let head = self.config.head;
+        let res = head.upright_residual(&up);
+        let residual = res[0].hypot(res[1]);
+        let r33 = up.z / up.norm().max(1e-12);
+        let floor = 3.0 * (self.config.noise.entry_variance(self.config.imu) / n as f64).sqrt();
+        VerifyResult {
+            r33,
+            residual,
+            floor,
+            samples: samples.len(),
+            pass: residual <= floor && r33 > 0.99,
+        }
+    }
+}
