@@ -24,6 +24,7 @@ pub mod live;
 pub mod monitor;
 pub mod options;
 pub mod plots;
+pub mod quality;
 pub mod robot;
 pub mod scene;
 pub mod workflow;

@@ -9,6 +9,7 @@
 //! | `method` | the calibration method (`systematic`, `broyden`, `broyden-safe`, `designed`) |
 //! | `backend` | the 3D view's graphics API: `auto` (default), `webgpu`, `webgl2` |
 //! | `msaa` | multisampling of the 3D view: `4` (default) or `1` |
+//! | `scale` | the 3D view's resolution, `0.5` to `1` of the canvas (default: adaptive, see `quality`) |
 //! | `view=off` | no 3D view (a browser without a usable GPU, or to measure the page alone) |
 
 use headcal_core::Method;
@@ -48,6 +49,8 @@ pub struct PageOptions {
     pub backend: Backend,
     /// 1 or 4.
     pub samples: u32,
+    /// A fixed resolution scale; `None`: adaptive (crate::quality).
+    pub scale: Option<f64>,
     pub view: bool,
     /// One line per parameter that did not parse (its default was used).
     pub warnings: Vec<String>,
@@ -96,6 +99,13 @@ impl PageOptions {
                 DEFAULT_SAMPLES
             }
         };
+        let scale = get("scale").and_then(|v| match v.parse::<f64>() {
+            Ok(x) if (0.5..=1.0).contains(&x) => Some(x),
+            _ => {
+                warnings.push(format!("?scale={v}: a number from 0.5 to 1"));
+                None
+            }
+        });
         let view = match get("view").as_deref() {
             None | Some("on") => true,
             Some("off") => false,
@@ -111,6 +121,7 @@ impl PageOptions {
             method,
             backend,
             samples,
+            scale,
             view,
             warnings,
         }
@@ -151,8 +162,10 @@ mod tests {
             ("method", "designed"),
             ("backend", "WebGL2"),
             ("msaa", "1"),
+            ("scale", "0.75"),
             ("view", "off"),
         ]);
+        assert_eq!(o.scale, Some(0.75));
         assert!(o.live);
         assert_eq!(o.token.as_deref(), Some("abcdefgh"));
         assert_eq!(o.ws_url, "ws://robot:9000/ws");
@@ -169,13 +182,15 @@ mod tests {
             ("msaa", "8"),
             ("view", "maybe"),
             ("mode", "sideways"),
+            ("scale", "2"),
         ]);
         assert_eq!(o.method, None);
+        assert_eq!(o.scale, None);
         assert_eq!(
             (o.backend, o.samples, o.view, o.live),
             (Backend::Auto, 4, true, false)
         );
-        assert_eq!(o.warnings.len(), 5, "{:?}", o.warnings);
+        assert_eq!(o.warnings.len(), 6, "{:?}", o.warnings);
         assert!(o.warnings.iter().any(|w| w.contains("vulkan")));
     }
 

@@ -362,8 +362,13 @@ async fn start_draws_frames_and_follows_the_canvas_size() {
     let canvas: web_sys::HtmlCanvasElement =
         doc().get_element_by_id("view").unwrap().dyn_into().unwrap();
     let dpr = web_sys::window().unwrap().device_pixel_ratio();
-    let expect =
-        |canvas: &web_sys::HtmlCanvasElement| (canvas.client_width() as f64 * dpr).round() as u32;
+    // The backing store is the CSS size x DPR x the view's resolution scale (1 unless
+    // rasterising is slow here: crate::quality).
+    let expect = |canvas: &web_sys::HtmlCanvasElement, c: &Console| {
+        let stats: Value = serde_json::from_str(&c.stats()).unwrap();
+        let scale = stats["render_scale"].as_f64().unwrap();
+        ((canvas.client_width() as f64 * dpr).round() * scale).round() as u32
+    };
     let mut drawn = false;
     for _ in 0..500 {
         headcal_web::render::sleep_ms(20).await;
@@ -376,8 +381,8 @@ async fn start_draws_frames_and_follows_the_canvas_size() {
     assert!(drawn, "the frame loop drew a first frame: {}", c.stats());
     assert_eq!(
         canvas.width(),
-        expect(&canvas),
-        "canvas backing store = CSS size x DPR"
+        expect(&canvas, &c),
+        "canvas backing store = CSS size x DPR x scale"
     );
     let before = canvas.width();
     root.style().set_property("width", "640px").unwrap();
@@ -388,7 +393,7 @@ async fn start_draws_frames_and_follows_the_canvas_size() {
         }
     }
     assert_ne!(canvas.width(), before, "the canvas follows a resize");
-    assert_eq!(canvas.width(), expect(&canvas));
+    assert_eq!(canvas.width(), expect(&canvas, &c));
     let s = state(&c);
     assert!(s["backend"] == "WebGL2" || s["backend"] == "WebGPU", "{s}");
     c.destroy();

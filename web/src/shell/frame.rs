@@ -38,6 +38,19 @@ impl Inner {
         view::render(&self.dom, &self.app, now, &info);
         let work = perf_now() - t0;
         let calibrating = self.app.is_calibrating();
+        if let (Some(last), true) = (self.stats.last_frame(), self.renderer.is_some()) {
+            // The basin explorer's slices are the page's work, not the view's: not judged.
+            if !self.basin_running && self.scale.frame(now_ms - last, work) {
+                self.app.say(
+                    now,
+                    Level::Info,
+                    format!(
+                        "3D view at {:.0}% resolution to keep it smooth (?scale=1 for full)",
+                        self.scale.scale() * 100.0
+                    ),
+                );
+            }
+        }
         self.stats.record(now_ms, work, calibrating);
     }
 
@@ -99,7 +112,7 @@ impl Inner {
         let Some(r) = self.renderer.as_mut() else {
             return;
         };
-        let (w, h) = self.dom.canvas_pixels();
+        let (w, h) = scaled(self.dom.canvas_pixels(), self.scale.scale());
         if self.dom.canvas.width() != w || self.dom.canvas.height() != h {
             self.dom.canvas.set_width(w);
             self.dom.canvas.set_height(h);
@@ -124,4 +137,10 @@ impl Inner {
             }
         }
     }
+}
+
+/// The drawing buffer's size at `scale` of the canvas's device pixels.
+fn scaled((w, h): (u32, u32), scale: f64) -> (u32, u32) {
+    let f = |v: u32| ((v as f64 * scale).round() as u32).max(1);
+    (f(w), f(h))
 }

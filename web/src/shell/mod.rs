@@ -16,6 +16,7 @@ use crate::basin::BasinJob;
 use crate::dom::Dom;
 use crate::dom::view;
 use crate::options::PageOptions;
+use crate::quality::RenderScale;
 use crate::render::Renderer;
 use crate::robot::OfflineRobot;
 use crate::scene::Camera;
@@ -56,6 +57,8 @@ struct Inner {
     truth_in: [String; 3],
     seed: u64,
     stats: Stats,
+    /// The 3D view's resolution: adaptive unless `?scale=` pins it.
+    scale: RenderScale,
     last_now: Option<f64>,
     notices: Notices,
 }
@@ -137,6 +140,7 @@ impl Console {
         for w in &options.warnings {
             app.say(0.0, Level::Warn, format!("URL parameter ignored: {w}"));
         }
+        let scale = RenderScale::new(options.scale);
         *self.inner.borrow_mut() = Some(Inner {
             app,
             dom,
@@ -157,6 +161,7 @@ impl Console {
             truth_in: Default::default(),
             seed: 1,
             stats: Stats::default(),
+            scale,
             last_now: None,
             notices: Notices::default(),
         });
@@ -250,6 +255,7 @@ impl Console {
         g.as_ref().map_or("null".into(), |i| {
             let mut v = i.stats.to_json(&i.backend);
             v["samples"] = i.options.samples.into();
+            v["render_scale"] = i.scale.scale().into();
             v.to_string()
         })
     }

@@ -35,6 +35,11 @@ impl Stats {
         self.last_frame = Some(now_ms);
     }
 
+    /// When the last frame began (page clock, ms).
+    pub fn last_frame(&self) -> Option<f64> {
+        self.last_frame
+    }
+
     pub fn to_json(&self, backend: &str) -> serde_json::Value {
         let iv: Vec<f64> = self.intervals.iter().copied().collect();
         serde_json::json!({
