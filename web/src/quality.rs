@@ -20,6 +20,16 @@ const SLOW_MS: f64 = 20.0;
 /// Intervals longer than this are a hidden or throttled tab, not a frame rate.
 const IGNORE_OVER_MS: f64 = 250.0;
 
+/// What a frame changed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScaleChange {
+    None,
+    /// Drawn at fewer pixels from now on.
+    Shrunk,
+    /// The last step did not make frames faster: back to the scale before it, for good.
+    Restored,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderScale {
     scale: f64,
@@ -58,20 +68,20 @@ impl RenderScale {
     }
 
     /// A frame came `interval_ms` after the previous one, and the page worked `work_ms` in
-    /// it. Returns true when the scale changed.
-    pub fn frame(&mut self, interval_ms: f64, work_ms: f64) -> bool {
+    /// it. Says whether, and how, the scale changed.
+    pub fn frame(&mut self, interval_ms: f64, work_ms: f64) -> ScaleChange {
         if self.pinned
             || self.settled
             || self.scale <= MIN_SCALE
             || !(0.0..=IGNORE_OVER_MS).contains(&interval_ms)
         {
-            return false;
+            return ScaleChange::None;
         }
         self.sum_interval += interval_ms;
         self.sum_work += work_ms.max(0.0);
         self.frames += 1;
         if self.frames < WINDOW {
-            return false;
+            return ScaleChange::None;
         }
         let mean = self.sum_interval / self.frames as f64;
         let work = self.sum_work / self.frames as f64;
@@ -80,23 +90,23 @@ impl RenderScale {
             if mean > 0.9 * before_mean {
                 self.scale = before_scale;
                 self.settled = true;
-                return true;
+                return ScaleChange::Restored;
             }
         }
         // Slow, and not because of the page's own work.
         if mean <= SLOW_MS || work > 0.5 * mean {
             self.slow_windows = 0;
-            return false;
+            return ScaleChange::None;
         }
         self.slow_windows += 1;
         if self.slow_windows < 2 {
-            return false;
+            return ScaleChange::None;
         }
         self.slow_windows = 0;
         let step = (TARGET_MS / mean).sqrt().clamp(0.7, 0.95);
         self.last_step = Some((self.scale, mean));
         self.scale = (self.scale * step).max(MIN_SCALE);
-        true
+        ScaleChange::Shrunk
     }
 }
 
@@ -126,7 +136,7 @@ mod tests {
     fn a_fast_view_stays_at_full_resolution() {
         let mut q = RenderScale::new(None);
         for _ in 0..20 * WINDOW {
-            assert!(!q.frame(16.7, 3.0));
+            assert_eq!(q.frame(16.7, 3.0), ScaleChange::None);
         }
         assert_eq!(q.scale(), 1.0);
     }
@@ -181,13 +191,17 @@ mod tests {
     fn a_step_that_does_not_help_is_taken_back() {
         // Slow for a reason other than pixels (compositing the page, say): 30 ms at any scale.
         let mut q = RenderScale::new(None);
-        let mut changes = 0;
+        let mut changes = Vec::new();
         for _ in 0..40 * WINDOW {
-            changes += q.frame(30.0, 3.0) as u32;
+            let c = q.frame(30.0, 3.0);
+            if c != ScaleChange::None {
+                changes.push(c);
+            }
         }
+        assert_eq!(q.scale(), 1.0);
         assert_eq!(
-            (q.scale(), changes),
-            (1.0, 2),
+            changes,
+            [ScaleChange::Shrunk, ScaleChange::Restored],
             "one step down, one back, then no more"
         );
     }

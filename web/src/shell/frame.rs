@@ -3,6 +3,7 @@
 use super::{Inner, perf_now};
 use crate::app::{Level, Mode};
 use crate::dom::view::{self, ViewInfo};
+use crate::quality::{RenderScale, ScaleChange};
 use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
@@ -40,15 +41,22 @@ impl Inner {
         let calibrating = self.app.is_calibrating();
         if let (Some(last), true) = (self.stats.last_frame(), self.renderer.is_some()) {
             // The basin explorer's slices are the page's work, not the view's: not judged.
-            if !self.basin_running && self.scale.frame(now_ms - last, work) {
-                self.app.say(
-                    now,
-                    Level::Info,
-                    format!(
-                        "3D view at {:.0}% resolution to keep it smooth (?scale=1 for full)",
-                        self.scale.scale() * 100.0
-                    ),
-                );
+            if !self.basin_running {
+                let pct = |s: &RenderScale| s.scale() * 100.0;
+                let said = match self.scale.frame(now_ms - last, work) {
+                    ScaleChange::None => None,
+                    ScaleChange::Shrunk => Some(format!(
+                        "3D view drawn at {:.0}% resolution to keep it smooth (?scale=1: full)",
+                        pct(&self.scale)
+                    )),
+                    ScaleChange::Restored => Some(format!(
+                        "3D view back at {:.0}%: fewer pixels did not make frames faster",
+                        pct(&self.scale)
+                    )),
+                };
+                if let Some(text) = said {
+                    self.app.say(now, Level::Info, text);
+                }
             }
         }
         self.stats.record(now_ms, work, calibrating);
