@@ -255,6 +255,15 @@ pub trait Planner {
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan;
 }
 
+/// The residual norm a correct result stays under at its estimated zero: 3.5 sigma of the
+/// residual there, from the samples' noise (`residual_sigma`, per component) and, where
+/// known, the estimate's own uncertainty on tilt and swing; a correct result exceeds it by
+/// chance in about 0.2% of checks. The methods' final verdict and the console's Verify use it.
+pub fn upright_threshold(residual_sigma: f64, sigma: Option<Joints>) -> f64 {
+    let estimate_var = sigma.map_or(0.0, |s| (s.tilt.powi(2) + s.swing.powi(2)) / 2.0);
+    3.5 * (residual_sigma.powi(2) + estimate_var).sqrt()
+}
+
 /// The verdict of a final check at the estimated zero: upright within the noise? The
 /// threshold is 3.5 sigma of the residual there (the sample noise and, where the method has
 /// one, the estimate's own uncertainty), which a correct result exceeds by chance in about
@@ -267,8 +276,7 @@ pub(crate) fn verify_verdict(
 ) -> Verdict {
     let r = config.head.upright_residual(&last.up_vector());
     let norm = r[0].hypot(r[1]);
-    let estimate_var = sigma.map_or(0.0, |s| (s.tilt.powi(2) + s.swing.powi(2)) / 2.0);
-    let threshold = 3.5 * (config.residual_sigma().powi(2) + estimate_var).sqrt();
+    let threshold = upright_threshold(config.residual_sigma(), sigma);
     if norm <= threshold {
         Verdict::Converged {
             reason: format!(

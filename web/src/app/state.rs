@@ -90,7 +90,8 @@ pub enum Verify {
 pub struct VerifyResult {
     pub r33: f64,
     pub residual: f64,
-    /// The residual norm a truly upright head stays under (3 sigma for these samples).
+    /// The residual norm a correct calibration stays under here (`upright_threshold`: 3.5
+    /// sigma of the samples' noise and the estimate's uncertainty).
     pub floor: f64,
     pub samples: usize,
     pub pass: bool,

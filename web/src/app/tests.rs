@@ -195,3 +195,42 @@ fn the_bridge_watchdog_ends_a_run() {
     );
     assert_eq!(app.log.last().unwrap().level, Level::Info);
 }
+
+/// Verify after a correct calibration passes but for the rare chance the check allows
+/// (about 1 in 500): over 300 fixed seeds, at most 3 fail. Its old 3-sigma floor, which left
+/// out the estimate's own uncertainty, failed 12 of these 300.
+#[test]
+fn verify_passes_correct_calibrations_but_rarely() {
+    let mut failed = Vec::new();
+    for seed in 0..300 {
+        let sim = SimConfig::random(1000 + seed, 0.3);
+        let mut app = App::new(Mode::Offline);
+        let mut robot = OfflineRobot::new(sim.clone());
+        app.connect_offline(0.0, &sim);
+        let mut t = 0.0;
+        let ready = |a: &App, t: f64| a.imu.len() >= 20 && a.imu_status(t).still;
+        drive_at(&mut app, &mut robot, &mut t, 0.1, ready);
+        (app.workspace_clear, app.limits_confirmed) = (true, true);
+        app.run_all(t).unwrap();
+        drive_at(&mut app, &mut robot, &mut t, 0.1, |a, _| {
+            a.run == RunState::Finished
+        });
+        drive_at(&mut app, &mut robot, &mut t, 0.1, |a, now| {
+            a.motion_blocked(now).is_none()
+        });
+        app.start_verify(t).unwrap();
+        drive_at(&mut app, &mut robot, &mut t, 0.1, |a, _| {
+            matches!(a.verify, Some(Verify::Done(_)))
+        });
+        if let Some(Verify::Done(v)) = app.verify {
+            if !v.pass {
+                failed.push((seed, v));
+            }
+        }
+    }
+    assert!(
+        failed.len() <= 3,
+        "{} of 300 failed: {failed:?}",
+        failed.len()
+    );
+}

@@ -63,7 +63,11 @@ impl App {
         let res = head.upright_residual(&up);
         let residual = res[0].hypot(res[1]);
         let r33 = up.z / up.norm().max(1e-12);
-        let floor = 3.0 * (self.config.noise.entry_variance(self.config.imu) / n as f64).sqrt();
+        // The core's own check (3.5 sigma of the residual, the estimate's uncertainty
+        // included): a correct calibration fails it about once in 500.
+        let noise = (self.config.noise.entry_variance(self.config.imu) / n as f64).sqrt();
+        let sigma = self.report.as_ref().and_then(|r| r.sigma);
+        let floor = headcal_core::methods::upright_threshold(noise, sigma);
         VerifyResult {
             r33,
             residual,
