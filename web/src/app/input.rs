@@ -156,11 +156,9 @@ impl App {
             self.verify = Some(Verify::Done(self.verify_result(&samples)));
             if let Some(Verify::Done(r)) = &self.verify {
                 let text = format!(
-                    "verify {}: r33 {:.4}, residual {:.4} (floor {:.4})",
+                    "verify {}: {}",
                     if r.pass { "passed" } else { "FAILED" },
-                    r.r33,
-                    r.residual,
-                    r.floor
+                    r.summary()
                 );
                 let level = if r.pass { Level::Info } else { Level::Error };
                 self.say(now, level, text);

@@ -97,6 +97,16 @@ pub struct VerifyResult {
     pub pass: bool,
 }
 
+impl VerifyResult {
+    /// The numbers, for the log and the results panel.
+    pub fn summary(&self) -> String {
+        format!(
+            "r33 {:.4} · residual {:.4} / floor {:.4}",
+            self.r33, self.residual, self.floor
+        )
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Level {
     Info,

@@ -358,11 +358,9 @@ fn results(dom: &Dom, app: &App, now: f64) {
     if let Some(Verify::Done(v)) = &app.verify {
         let _ = write!(
             m,
-            "<span>verify</span><span class=\"{}\">r33 {:.4} · residual {:.4} / floor {:.4}</span>",
+            "<span>verify</span><span class=\"{}\">{}</span>",
             if v.pass { "ok" } else { "bad" },
-            v.r33,
-            v.residual,
-            v.floor
+            esc(&v.summary())
         );
     }
     if let Some(z) = app.zero_applied {
