@@ -35,15 +35,33 @@ fn drive_at(
     panic!("condition never reached");
 }
 
-fn ready() -> (App, OfflineRobot, f64) {
-    let sim = SimConfig::random(7, 0.3);
+/// A simulated head (random truth from `seed`) connected, its IMU stream live and still, the
+/// workspace and limits confirmed: ready to move, driven at frame interval `dt`.
+fn ready_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
+    let sim = SimConfig::random(seed, 0.3);
     let mut app = App::new(Mode::Offline);
     let mut robot = OfflineRobot::new(sim.clone());
     app.connect_offline(0.0, &sim);
     let mut t = 0.0;
-    drive(&mut app, &mut robot, &mut t, |a, _| a.imu.len() >= 20);
+    drive_at(&mut app, &mut robot, &mut t, dt, |a, t| {
+        a.imu.len() >= 20 && a.imu_status(t).still
+    });
     app.workspace_clear = true;
     app.limits_confirmed = true;
+    (app, robot, t)
+}
+
+fn ready() -> (App, OfflineRobot, f64) {
+    ready_at(7, 1.0 / 60.0)
+}
+
+/// [`ready_at`], then a whole calibration run.
+fn calibrated_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
+    let (mut app, mut robot, mut t) = ready_at(seed, dt);
+    app.run_all(t).unwrap();
+    drive_at(&mut app, &mut robot, &mut t, dt, |a, _| {
+        a.run == RunState::Finished
+    });
     (app, robot, t)
 }
 
@@ -51,23 +69,7 @@ fn ready() -> (App, OfflineRobot, f64) {
 /// page's frame rate (its IMU stream draws its own noise).
 #[test]
 fn the_offline_estimate_does_not_depend_on_the_frame_rate() {
-    let estimate_at = |dt: f64| {
-        let sim = SimConfig::random(11, 0.3);
-        let mut app = App::new(Mode::Offline);
-        let mut robot = OfflineRobot::new(sim.clone());
-        app.connect_offline(0.0, &sim);
-        let mut t = 0.0;
-        drive_at(&mut app, &mut robot, &mut t, dt, |a, t| {
-            a.imu.len() >= 20 && a.motion_blocked(t).is_some_and(|w| w.contains("confirm"))
-        });
-        app.workspace_clear = true;
-        app.limits_confirmed = true;
-        app.run_all(t).unwrap();
-        drive_at(&mut app, &mut robot, &mut t, dt, |a, _| {
-            a.run == RunState::Finished
-        });
-        app.report.unwrap().offsets.unwrap()
-    };
+    let estimate_at = |dt: f64| calibrated_at(11, dt).0.report.unwrap().offsets.unwrap();
     let smooth = estimate_at(1.0 / 60.0);
     assert_eq!(smooth, estimate_at(1.0 / 7.0));
     assert_eq!(smooth, estimate_at(0.45));
@@ -203,18 +205,7 @@ fn the_bridge_watchdog_ends_a_run() {
 fn verify_passes_correct_calibrations_but_rarely() {
     let mut failed = Vec::new();
     for seed in 0..300 {
-        let sim = SimConfig::random(1000 + seed, 0.3);
-        let mut app = App::new(Mode::Offline);
-        let mut robot = OfflineRobot::new(sim.clone());
-        app.connect_offline(0.0, &sim);
-        let mut t = 0.0;
-        let ready = |a: &App, t: f64| a.imu.len() >= 20 && a.imu_status(t).still;
-        drive_at(&mut app, &mut robot, &mut t, 0.1, ready);
-        (app.workspace_clear, app.limits_confirmed) = (true, true);
-        app.run_all(t).unwrap();
-        drive_at(&mut app, &mut robot, &mut t, 0.1, |a, _| {
-            a.run == RunState::Finished
-        });
+        let (mut app, mut robot, mut t) = calibrated_at(1000 + seed, 0.1);
         drive_at(&mut app, &mut robot, &mut t, 0.1, |a, now| {
             a.motion_blocked(now).is_none()
         });
