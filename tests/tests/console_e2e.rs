@@ -85,9 +85,9 @@ async fn downloaded(dir: &Path, name: &str) -> String {
     }
 }
 
-/// The last lines of the page's log, newest first.
-async fn log_lines(c: &Client) -> Vec<String> {
-    state(c).await["log"]
+/// The last lines of the page's log in a state snapshot, newest first.
+fn log_lines(state: &Value) -> Vec<String> {
+    state["log"]
         .as_array()
         .unwrap()
         .iter()
@@ -108,17 +108,23 @@ async fn webgl2_on_request(c: &Client, bridge: &Bridge, report: &mut Value) {
         json!({ "first_frame_ms": first_ms, "frame_intervals_ms": frames });
 }
 
-/// Waits until the page's newest log line contains `text`; returns the log.
-async fn wait_log(c: &Client, text: &str) -> Vec<String> {
+/// Clicks `id` and waits until a line said after the click contains `text` (other lines,
+/// such as the view's resolution steps, may come after it); returns the newest lines.
+async fn click_and_wait_log(c: &Client, id: &str, text: &str) -> Vec<String> {
+    let before = state(c).await["log_total"].as_u64().unwrap();
+    click(c, id).await;
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
-        let log = log_lines(c).await;
-        if log.first().is_some_and(|l| l.contains(text)) {
+        let s = state(c).await;
+        let total = s["log_total"].as_u64().unwrap();
+        let log = log_lines(&s);
+        let new = usize::try_from(total - before).unwrap().min(log.len());
+        if log[..new].iter().any(|l| l.contains(text)) {
             return log;
         }
         assert!(
             Instant::now() < deadline,
-            "the page never said {text:?}: {log:?}"
+            "the page never said {text:?} after clicking {id}: {log:?}"
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
@@ -198,8 +204,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         "window.__clip = []; navigator.clipboard.writeText = (t) => { window.__clip.push(t); return Promise.resolve(); }; return 0",
     )
     .await;
-    click(c, "copy").await;
-    let said = wait_log(c, "copied to the clipboard").await;
+    let said = click_and_wait_log(c, "copy", "copied to the clipboard").await;
     let clip = js(c, "return window.__clip").await;
     assert_eq!(
         clip,
@@ -211,8 +216,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         "navigator.clipboard.writeText = () => Promise.reject(new DOMException('denied', 'NotAllowedError')); return 0",
     )
     .await;
-    click(c, "copy").await;
-    wait_log(c, "the clipboard refused the snippet").await;
+    click_and_wait_log(c, "copy", "the clipboard refused the snippet").await;
     report["offline"] = json!({ "shown": shown, "truth": truth, "stats": stats(c).await });
     shot(c, "console-offline").await;
 }

@@ -52,9 +52,16 @@ pub struct App {
     pub encoders: Joints,
     pub started_at: Option<f64>,
     pub finished_at: Option<f64>,
+    /// The newest lines said (at most [`LOG_KEPT`]).
     pub log: Vec<LogLine>,
+    /// How many lines were ever said: lets a reader tell new lines from old ones even
+    /// when the log has dropped its oldest.
+    pub said: u64,
     outbox: VecDeque<RobotRequest>,
 }
+
+/// How many log lines the console keeps.
+pub const LOG_KEPT: usize = 200;
 
 impl Default for App {
     fn default() -> Self {
@@ -90,6 +97,7 @@ impl App {
             started_at: None,
             finished_at: None,
             log: Vec::new(),
+            said: 0,
             outbox: VecDeque::new(),
         }
     }
@@ -100,7 +108,8 @@ impl App {
             level,
             text: text.into(),
         });
-        if self.log.len() > 200 {
+        self.said += 1;
+        if self.log.len() > LOG_KEPT {
             self.log.remove(0);
         }
     }

@@ -225,3 +225,15 @@ fn verify_passes_correct_calibrations_but_rarely() {
         failed.len()
     );
 }
+
+#[test]
+fn the_log_keeps_the_newest_lines_and_counts_all() {
+    let mut app = App::new(Mode::Offline);
+    for i in 0..LOG_KEPT + 5 {
+        app.say(0.0, Level::Info, format!("line {i}"));
+    }
+    assert_eq!(app.log.len(), LOG_KEPT);
+    assert_eq!(app.said, (LOG_KEPT + 5) as u64);
+    assert_eq!(app.log[0].text, "line 5");
+    assert_eq!(app.log.last().unwrap().text, format!("line {}", LOG_KEPT + 4));
+}

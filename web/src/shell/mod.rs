@@ -245,6 +245,7 @@ impl Console {
             "robot_moving": i.offline.as_ref().is_some_and(|r| r.is_moving()),
             "backend": i.backend,
             "log": a.log.iter().rev().take(10).map(|l| l.text.clone()).collect::<Vec<_>>(),
+            "log_total": a.said,
         })
         .to_string()
     }
