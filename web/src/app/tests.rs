@@ -235,5 +235,8 @@ fn the_log_keeps_the_newest_lines_and_counts_all() {
     assert_eq!(app.log.len(), LOG_KEPT);
     assert_eq!(app.said, (LOG_KEPT + 5) as u64);
     assert_eq!(app.log[0].text, "line 5");
-    assert_eq!(app.log.last().unwrap().text, format!("line {}", LOG_KEPT + 4));
+    assert_eq!(
+        app.log.last().unwrap().text,
+        format!("line {}", LOG_KEPT + 4)
+    );
 }
