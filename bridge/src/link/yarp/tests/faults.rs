@@ -8,17 +8,33 @@ use super::super::peer::PeerPort;
 use super::super::{HeadSpec, YarpConfig, YarpLink};
 use super::driver::{Outcome, Progress, run};
 
-/// Mid-calibration (the first pose measured), with the head moving: the hardest moment
-/// to lose something.
-fn mid_move(p: Progress) -> bool {
-    p.moves == 1 && p.moving
-}
 use super::{config_for, connect, peer};
 use crate::link::{HeadLink, LinkError};
 use headcal_core::{Joints, Method};
 use std::io::Write;
 use std::net::{TcpListener, TcpStream};
 use std::time::{Duration, Instant};
+
+/// Runs a calibration and does `fault` mid-calibration (the first pose measured, the head
+/// moving: the hardest moment to lose something); the run must end in a link error.
+fn fail_mid_move(link: &mut YarpLink, mut fault: impl FnMut()) -> LinkError {
+    let mut done = false;
+    let outcome = run(
+        link,
+        Method::BroydenSafe,
+        Duration::from_secs(30),
+        |p: Progress| {
+            if p.moves == 1 && p.moving && !done {
+                fault();
+                done = true;
+            }
+        },
+    );
+    match outcome {
+        Outcome::LinkFailed(e) => e,
+        Outcome::Finished(r) => panic!("finished despite the fault: {:?}", r.verdict),
+    }
+}
 
 fn wait_until(what: &str, mut f: impl FnMut() -> bool) {
     let start = Instant::now();
@@ -86,26 +102,14 @@ fn imu_port_vanishes_mid_calibration() {
     for generation in [Generation::V3, Generation::V4] {
         let mut peer = peer(generation);
         let mut link = connect(&peer, config_for(&peer)).unwrap();
-        let peer_ref = &mut peer;
-        let outcome = run(
-            &mut link,
-            Method::BroydenSafe,
-            Duration::from_secs(30),
-            |p| {
-                if mid_move(p) {
-                    peer_ref.vanish(PeerPort::Imu);
-                }
-            },
-        );
-        match outcome {
-            Outcome::LinkFailed(LinkError::Disconnected(m)) => {
+        match fail_mid_move(&mut link, || peer.vanish(PeerPort::Imu)) {
+            LinkError::Disconnected(m) => {
                 assert!(
                     m.contains("measures:o") && m.contains("head stopped"),
                     "{m}"
                 )
             }
-            Outcome::LinkFailed(e) => panic!("wrong error {e}"),
-            Outcome::Finished(r) => panic!("finished without its IMU: {:?}", r.verdict),
+            e => panic!("wrong error {e}"),
         }
         assert_stopped_and_refusing(&mut link, &peer);
         // The port is gone for good: the link keeps saying so.
@@ -118,20 +122,7 @@ fn imu_port_vanishes_mid_calibration() {
 fn control_board_vanishes_mid_calibration() {
     let mut peer = peer(Generation::V4);
     let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let peer_ref = &mut peer;
-    let outcome = run(
-        &mut link,
-        Method::BroydenSafe,
-        Duration::from_secs(30),
-        |p| {
-            if mid_move(p) {
-                peer_ref.vanish(PeerPort::Rpc);
-            }
-        },
-    );
-    let Outcome::LinkFailed(e) = outcome else {
-        panic!("finished without its control board");
-    };
+    let e = fail_mid_move(&mut link, || peer.vanish(PeerPort::Rpc));
     assert!(
         matches!(e, LinkError::Disconnected(_)),
         "a vanished board is a lost link: {e}"
@@ -143,20 +134,11 @@ fn control_board_vanishes_mid_calibration() {
 fn late_reply_times_out_stops_and_reconnects_idle() {
     let peer = peer(Generation::V3);
     let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let outcome = run(
-        &mut link,
-        Method::BroydenSafe,
-        Duration::from_secs(30),
-        |p| {
-            if mid_move(p) {
-                peer.set_reply_delay(Duration::from_millis(3000));
-            }
-        },
-    );
-    match outcome {
-        Outcome::LinkFailed(LinkError::Timeout(m)) => assert!(m.contains("rpc:i"), "{m}"),
-        Outcome::LinkFailed(e) => panic!("wrong error {e}"),
-        Outcome::Finished(_) => panic!("finished despite late replies"),
+    match fail_mid_move(&mut link, || {
+        peer.set_reply_delay(Duration::from_millis(3000))
+    }) {
+        LinkError::Timeout(m) => assert!(m.contains("rpc:i"), "{m}"),
+        e => panic!("wrong error {e}"),
     }
     // The peer carried out the stop even though its answer came too late to confirm it.
     assert_stopped_and_refusing(&mut link, &peer);
@@ -198,20 +180,9 @@ fn reply_that_never_comes() {
 fn silent_imu_stream() {
     let peer = peer(Generation::V3);
     let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let outcome = run(
-        &mut link,
-        Method::BroydenSafe,
-        Duration::from_secs(30),
-        |p| {
-            if mid_move(p) {
-                peer.set_silent(PeerPort::Imu, true);
-            }
-        },
-    );
-    match outcome {
-        Outcome::LinkFailed(LinkError::Timeout(m)) => assert!(m.contains("measures:o"), "{m}"),
-        Outcome::LinkFailed(e) => panic!("wrong error {e}"),
-        Outcome::Finished(_) => panic!("finished without IMU data"),
+    match fail_mid_move(&mut link, || peer.set_silent(PeerPort::Imu, true)) {
+        LinkError::Timeout(m) => assert!(m.contains("measures:o"), "{m}"),
+        e => panic!("wrong error {e}"),
     }
     assert_stopped_and_refusing(&mut link, &peer);
 }
