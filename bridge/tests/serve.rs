@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{BIN, Bridge, SECS, joints, temp_dir};
+use common::{BIN, Bridge, SECS, joints, replay, temp_dir};
 use serde_json::json;
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -106,21 +106,11 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let r =
         observer.request(json!({"type":"subscribe","streams":[{"stream":"motion","rate_hz":20}]}));
     assert_eq!(r["type"], "ack");
-    let out = Command::new(BIN)
-        .args([
-            "calibrate",
-            "--connect",
-            &bridge.url(),
-            "--token",
-            &bridge.token,
-        ])
-        .args(["--method", "designed", "--samples", "10", "--json"])
-        .output()
-        .expect("run headcal calibrate");
+    let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    // Exit 3 (not converged) is allowed: the method's final check, upright within 3 sigma at
-    // the estimated zero, fails by chance in about 1% of runs (the noise is real). The
-    // accuracy check below holds either way.
+    // Exit 3 (not converged) is allowed: the method's final check, upright within 3.5 sigma
+    // at the estimated zero (`methods::upright_threshold`), fails by chance in about 0.2% of
+    // runs (the noise is real). The accuracy check below holds either way.
     assert!(
         matches!(out.status.code(), Some(0 | 3)),
         "calibrate failed: {stderr}"
@@ -156,18 +146,8 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let text = std::fs::read_to_string(&recs[0]).unwrap();
     assert!(text.lines().next().unwrap().contains("\"kind\":\"start\""));
     assert!(text.contains("\"kind\":\"samples\"") && text.contains("\"type\":\"report\""));
-    let out = Command::new(BIN)
-        .arg("replay")
-        .arg(&recs[0])
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (ok, r) = replay(&recs[0], &[]);
+    assert!(ok, "{r}");
     let again = joints(&r["reestimate"]["estimate"]["offsets"]);
     for i in 0..3 {
         assert!(
@@ -175,23 +155,13 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
             "replay {again:?} vs {found:?}"
         );
     }
-    let out = Command::new(BIN)
-        .arg("replay")
-        .arg(&recs[0])
-        .args(["--method", "designed", "--samples", "10", "--json"])
-        .output()
-        .unwrap();
-    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (ok, r) = replay(&recs[0], &["--method", "designed", "--samples", "10"]);
+    assert!(ok, "{r}");
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
     // Another method follows the recording only while it asks for poses it visited.
-    let out = Command::new(BIN)
-        .arg("replay")
-        .arg(&recs[0])
-        .args(["--method", "systematic", "--json"])
-        .output()
-        .unwrap();
-    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (ok, r) = replay(&recs[0], &["--method", "systematic"]);
+    assert!(!ok, "a replay that stops early fails");
     assert!(
         r["stopped_early"]
             .as_str()
@@ -202,18 +172,12 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     // Applying the zero makes the encoders read true angles: a second calibration through
     // the bridge then finds offsets of zero.
     let run = |extra: &[&str]| {
-        let out = Command::new(BIN)
-            .args([
-                "calibrate",
-                "--connect",
-                &bridge.url(),
-                "--token",
-                &bridge.token,
-            ])
-            .args(["--method", "designed", "--samples", "10", "--json"])
-            .args(extra)
-            .output()
-            .unwrap();
+        let args = [
+            &["--method", "designed", "--samples", "10", "--json"],
+            extra,
+        ]
+        .concat();
+        let out = bridge.calibrate(&args);
         assert!(
             matches!(out.status.code(), Some(0 | 3)),
             "{}",
@@ -226,7 +190,7 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
             joints(&v["report"]["sigma"]),
         )
     };
-    // The zero is applied only after a converged run (see above: ~1% are not).
+    // The zero is applied only after a converged run (see above: ~0.2% are not).
     let first = (0..3)
         .map(|_| run(&["--apply-zero"]))
         .find(|r| r.0)
@@ -302,16 +266,7 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
             .is_err()
     );
     // The command-line client reports a refused token and fails.
-    let out = Command::new(BIN)
-        .args([
-            "calibrate",
-            "--connect",
-            &bridge.url(),
-            "--token",
-            "wrong-token",
-        ])
-        .output()
-        .unwrap();
+    let out = bridge.calibrate_with_token("wrong-token", &[]);
     assert_eq!(out.status.code(), Some(1));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("Unauthorized"),

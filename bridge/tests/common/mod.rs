@@ -7,7 +7,7 @@ use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, ErrorKind};
 use std::net::TcpStream;
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -144,6 +144,20 @@ impl Bridge {
         let hello = ws.hello("observe", None);
         assert_eq!(hello["role"], "observe");
         ws
+    }
+
+    /// Runs `headcal calibrate` against this bridge with its token, plus `args`.
+    pub fn calibrate(&self, args: &[&str]) -> Output {
+        self.calibrate_with_token(&self.token, args)
+    }
+
+    /// Runs `headcal calibrate` against this bridge with `token`, plus `args`.
+    pub fn calibrate_with_token(&self, token: &str, args: &[&str]) -> Output {
+        Command::new(BIN)
+            .args(["calibrate", "--connect", &self.url(), "--token", token])
+            .args(args)
+            .output()
+            .expect("run headcal calibrate")
     }
 
     pub fn truth_offsets(&self) -> [f64; 3] {
@@ -292,6 +306,25 @@ impl Ws {
         }
         false
     }
+}
+
+/// Runs `headcal replay <recording> --json` plus `args`: whether it succeeded (a replay
+/// that stops early fails), and its JSON output.
+pub fn replay(recording: &std::path::Path, args: &[&str]) -> (bool, Value) {
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(recording)
+        .args(args)
+        .arg("--json")
+        .output()
+        .expect("run headcal replay");
+    let json = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "no JSON from replay ({e}): {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status.success(), json)
 }
 
 pub fn joints(v: &Value) -> [f64; 3] {
