@@ -2,7 +2,7 @@
 //! Derived from the [`App`] on every frame, never stored, so it cannot disagree with it.
 
 use crate::app::{App, Connection, RunState, Verify};
-use headcal_core::Verdict;
+use headcal_core::{JointLimits, Verdict};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StepState {
@@ -75,16 +75,9 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     };
     push("IMU live, head still", s.still.then_some(true), imu_detail);
 
-    let l = app.config.limits;
-    let limits = format!(
-        "tilt {:.0}…{:.0}°, swing {:.0}…{:.0}°, pan {:.0}…{:.0}°",
-        l.min.tilt.to_degrees(),
-        l.max.tilt.to_degrees(),
-        l.min.swing.to_degrees(),
-        l.max.swing.to_degrees(),
-        l.min.pan.to_degrees(),
-        l.max.pan.to_degrees()
-    );
+    let limits = limit_ranges_deg(&app.config.limits)
+        .map(|(j, lo, hi)| format!("{j} {lo:.0}…{hi:.0}°"))
+        .join(", ");
     let ws = app.workspace_clear && app.limits_confirmed;
     let ws_detail = match (app.workspace_clear, app.limits_confirmed) {
         (true, true) => format!("confirmed · {limits}"),
@@ -162,6 +155,16 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
 }
 
 /// Whether a report's verdict lets the technician go on.
+/// Each joint's encoder limits in degrees, `(name, min, max)`: what the technician confirms.
+pub fn limit_ranges_deg(l: &JointLimits) -> [(&'static str, f64, f64); 3] {
+    let (lo, hi) = (l.min.to_degrees(), l.max.to_degrees());
+    [
+        ("tilt", lo.tilt, hi.tilt),
+        ("swing", lo.swing, hi.swing),
+        ("pan", lo.pan, hi.pan),
+    ]
+}
+
 pub fn trusted(v: &Verdict) -> bool {
     v.is_success()
 }

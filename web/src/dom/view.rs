@@ -123,19 +123,11 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         );
     }
     dom.set_html("steps", &html);
-    let l = app.config.limits;
-    dom.set_text(
-        "limits",
-        &format!(
-            "joint limits (encoder):\n  tilt  [{:+.1}, {:+.1}]°\n  swing [{:+.1}, {:+.1}]°\n  pan   [{:+.1}, {:+.1}]°",
-            l.min.tilt.to_degrees(),
-            l.max.tilt.to_degrees(),
-            l.min.swing.to_degrees(),
-            l.max.swing.to_degrees(),
-            l.min.pan.to_degrees(),
-            l.max.pan.to_degrees()
-        ),
-    );
+    let mut limits = String::from("joint limits (encoder):");
+    for (j, lo, hi) in workflow::limit_ranges_deg(&app.config.limits) {
+        let _ = write!(limits, "\n  {j:<5} [{lo:+.1}, {hi:+.1}]°");
+    }
+    dom.set_text("limits", &limits);
 
     // Controls: Step/Run need the checks, Pause a run, Abort anything under way.
     let blocked = app.motion_blocked(now);
