@@ -3,6 +3,9 @@
 
 #![allow(dead_code)]
 
+mod banner;
+use banner::Banner;
+
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader, ErrorKind};
 use std::net::TcpStream;
@@ -79,26 +82,12 @@ impl Bridge {
                 let _ = tx.send(line);
             }
         });
-        let (mut addr, mut token, mut truth) = (None, None, None);
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while addr.is_none() || token.is_none() || truth.is_none() {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let line = rx
-                .recv_timeout(left)
-                .expect("headcal serve printed its address");
-            if let Some(a) = line.strip_prefix("headcal: listening on ") {
-                addr = Some(a.trim().to_string());
-            } else if let Some(t) = line.strip_prefix("headcal: control token ") {
-                token = Some(t.trim().to_string());
-            } else if let Some(t) = line.strip_prefix("headcal: sim truth ") {
-                truth = Some(serde_json::from_str(t).expect("truth JSON"));
-            }
-        }
+        let banner = Banner::wait(&rx, Duration::from_secs(20));
         Bridge {
             child,
-            addr: addr.unwrap(),
-            token: token.unwrap(),
-            truth: truth.unwrap(),
+            addr: banner.addr,
+            token: banner.token,
+            truth: banner.truth,
             data,
             lines,
             errors,

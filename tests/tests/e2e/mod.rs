@@ -3,6 +3,10 @@
 
 #![allow(dead_code)] // each test binary uses its own part of this
 
+#[path = "../../../bridge/tests/common/banner.rs"]
+mod banner;
+use banner::Banner;
+
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
 use std::io::{BufRead, BufReader};
@@ -92,24 +96,12 @@ impl Bridge {
                 let _ = tx.send(line);
             }
         });
-        let (mut addr, mut token, mut truth) = (None, None, None);
-        while addr.is_none() || token.is_none() || truth.is_none() {
-            let line = rx
-                .recv_timeout(Duration::from_secs(20))
-                .expect("headcal serve printed its address");
-            if let Some(a) = line.strip_prefix("headcal: listening on ") {
-                addr = Some(a.trim().to_string());
-            } else if let Some(t) = line.strip_prefix("headcal: control token ") {
-                token = Some(t.trim().to_string());
-            } else if let Some(t) = line.strip_prefix("headcal: sim truth ") {
-                truth = Some(serde_json::from_str(t).expect("truth JSON"));
-            }
-        }
+        let banner = Banner::wait(&rx, Duration::from_secs(20));
         Bridge {
             child: Reaper(child),
-            addr: addr.unwrap(),
-            token: token.unwrap(),
-            truth: truth.unwrap(),
+            addr: banner.addr,
+            token: banner.token,
+            truth: banner.truth,
         }
     }
 
