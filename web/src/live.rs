@@ -137,6 +137,26 @@ pub fn default_url(protocol: &str, host: &str) -> String {
     format!("{scheme}://{host}/ws")
 }
 
+/// Checks a bridge address typed by the technician before a socket is opened: it must be a
+/// `ws://` or `wss://` URL with a host (the browser would quietly take anything else as a
+/// path on the page's own server). Returns the trimmed URL or why it cannot be used.
+pub fn bridge_url(input: &str) -> Result<String, String> {
+    let url = input.trim();
+    let rest = url
+        .strip_prefix("ws://")
+        .or_else(|| url.strip_prefix("wss://"))
+        .ok_or_else(|| {
+            format!("the bridge address must start with ws:// or wss://, as ws://127.0.0.1:8030/ws (got {url:?})")
+        })?;
+    let host = rest.split(['/', '?', '#']).next().unwrap_or("");
+    if host.is_empty() || host.chars().any(char::is_whitespace) || rest.contains(' ') {
+        return Err(format!(
+            "the bridge address needs a host and no spaces, as ws://127.0.0.1:8030/ws (got {url:?})"
+        ));
+    }
+    Ok(url.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,5 +195,25 @@ mod tests {
             default_url("http:", "127.0.0.1:8080"),
             "ws://127.0.0.1:8080/ws"
         );
+    }
+
+    #[test]
+    fn bridge_addresses_are_checked_before_a_socket_opens() {
+        assert_eq!(
+            bridge_url("  ws://127.0.0.1:8030/ws ").unwrap(),
+            "ws://127.0.0.1:8030/ws"
+        );
+        assert!(bridge_url("wss://robot.lab:443/ws").is_ok());
+        for bad in [
+            "127.0.0.1:8030",
+            "http://127.0.0.1:8030/ws",
+            "ws://",
+            "ws:///ws",
+            "ws://a b/ws",
+            "",
+        ] {
+            let e = bridge_url(bad).unwrap_err();
+            assert!(e.contains("ws://127.0.0.1:8030/ws"), "{bad:?}: {e}");
+        }
     }
 }

@@ -30,7 +30,8 @@ struct Socket {
 
 impl Socket {
     fn open(url: &str) -> Result<Socket, String> {
-        let ws = WebSocket::new(url).map_err(|e| format!("cannot open {url}: {e:?}"))?;
+        let ws = WebSocket::new(url)
+            .map_err(|e| format!("cannot open {url}: {}", crate::dom::js_error(&e)))?;
         let inbox: Rc<RefCell<VecDeque<SocketEvent>>> = Rc::default();
         let mut handlers = Vec::new();
         let mut on = |name: &str, f: Box<dyn FnMut(web_sys::Event)>| {
@@ -157,7 +158,7 @@ impl LiveLink {
                     app.handle(
                         now,
                         RobotInput::Error {
-                            message: format!("send failed: {e:?}"),
+                            message: format!("send failed: {}", crate::dom::js_error(&e)),
                         },
                     );
                 }

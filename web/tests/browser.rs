@@ -221,6 +221,20 @@ async fn an_unreachable_bridge_is_shown_and_retried() {
             .unwrap(),
         "disconnected"
     );
+    // An address without its scheme is refused before any socket, and said.
+    url.set_value("127.0.0.1:8030");
+    click("connect");
+    c.frame(web_sys::window().unwrap().performance().unwrap().now());
+    let pill = doc().get_element_by_id("conn").unwrap();
+    assert_eq!(pill.get_attribute("data-state").unwrap(), "failed");
+    let s = state(&c);
+    assert!(
+        s["log"][0]
+            .as_str()
+            .unwrap()
+            .contains("must start with ws:// or wss://"),
+        "{s}"
+    );
     c.destroy();
 }
 
@@ -407,4 +421,29 @@ fn errors_show_in_a_banner_on_the_page() {
     assert_eq!(el.get_attribute("role").as_deref(), Some("alert"));
     assert!(el.text_content().unwrap().contains("boom"));
     el.remove();
+}
+
+/// Errors from the browser read as their name and message, never as a `JsValue(...)` dump.
+#[wasm_bindgen_test]
+fn browser_errors_read_as_name_and_message() {
+    use headcal_web::dom::js_error;
+    use wasm_bindgen::JsValue;
+    let ctor = js_sys::Reflect::get(&js_sys::global(), &"DOMException".into()).unwrap();
+    let dom_exception = js_sys::Reflect::construct(
+        ctor.unchecked_ref::<js_sys::Function>(),
+        &js_sys::Array::of2(&"denied".into(), &"NotAllowedError".into()),
+    )
+    .unwrap();
+    assert_eq!(js_error(&dom_exception), "NotAllowedError: denied");
+    assert_eq!(
+        js_error(&js_sys::TypeError::new("bad URL").into()),
+        "TypeError: bad URL"
+    );
+    assert_eq!(js_error(&JsValue::from_str("plain")), "plain");
+    let number = js_error(&JsValue::from_f64(3.0));
+    assert!(number.contains('3'), "{number}");
+    // A URL no WebSocket can open, as the Connect button may meet it.
+    let e = web_sys::WebSocket::new("ftp://example.invalid/").unwrap_err();
+    let said = js_error(&e);
+    assert!(said.starts_with("SyntaxError: "), "{said}");
 }

@@ -73,15 +73,25 @@ impl Inner {
                 }
                 Ok(())
             }
-            "connect" => {
-                let url = self.dom.input_value("url-in");
-                let token = Some(self.dom.input_value("token-in")).filter(|t| !t.is_empty());
-                let mut link = LiveLink::new(url, token);
-                app.mode = Mode::Live;
-                link.connect(now, app);
-                self.live = Some(link);
-                Ok(())
-            }
+            "connect" => match crate::live::bridge_url(&self.dom.input_value("url-in")) {
+                Ok(url) => {
+                    let token = Some(self.dom.input_value("token-in")).filter(|t| !t.is_empty());
+                    let mut link = LiveLink::new(url, token);
+                    app.mode = Mode::Live;
+                    link.connect(now, app);
+                    self.live = Some(link);
+                    Ok(())
+                }
+                // Said once by the caller below; the pill shows it too. A link still
+                // retrying the old address stops: the technician asked for another one.
+                Err(e) => {
+                    if let Some(mut l) = self.live.take() {
+                        l.disconnect(now, app);
+                    }
+                    app.connection = Connection::Failed { reason: e.clone() };
+                    Err(e)
+                }
+            },
             "disconnect" => {
                 if let Some(mut l) = self.live.take() {
                     l.disconnect(now, app);
@@ -180,7 +190,7 @@ impl Inner {
                             Level::Error,
                             format!(
                                 "the clipboard refused the snippet ({}): use the download",
-                                e.as_string().unwrap_or_else(|| format!("{e:?}"))
+                                crate::dom::js_error(&e)
                             ),
                         ),
                     };
@@ -195,7 +205,7 @@ impl Inner {
 
 /// Saves `text` as a file through a temporary link.
 fn download(name: &str, mime: &str, text: &str) -> Result<(), String> {
-    let err = |e: JsValue| format!("download failed: {e:?}");
+    let err = |e: JsValue| format!("download failed: {}", crate::dom::js_error(&e));
     let parts = js_sys::Array::of1(&JsValue::from_str(text));
     let opts = web_sys::BlobPropertyBag::new();
     opts.set_type(mime);
