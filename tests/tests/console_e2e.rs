@@ -4,7 +4,8 @@
 //! 1. in a browser with WebGPU (SwiftShader's Vulkan, web/webdriver.json's flags), the
 //!    offline demo as served, drawn with WebGPU: a typed truth, run, verify, apply the zero,
 //!    download the JSON report and the config snippet (read back from the download folder),
-//!    copy to the clipboard, the basin map; then `?backend=webgl2` in the same browser;
+//!    copy to the clipboard, the basin map; then `?backend=webgl2` in the same browser, and
+//!    the offline demo from a bare static file server (no bridge behind it);
 //! 2. in a browser without a GPU (the WebGL2 fallback on software GL), live through the
 //!    bridge: run, verify and apply the zero on the robot (an independent observer on the
 //!    bridge sees the head at its true zero reading zero), Abort mid-run (the observer sees
@@ -43,6 +44,7 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
         offline_demo(&c, &bridge, &downloads, &mut report).await;
         basin_map(&c, &mut report).await;
         webgl2_on_request(&c, &bridge, &mut report).await;
+        offline_from_a_static_server(&c, &mut report).await;
         c.close().await.unwrap();
     }
     let (_driver, c) = browser(&["--disable-gpu"], &downloads).await;
@@ -106,6 +108,28 @@ async fn webgl2_on_request(c: &Client, bridge: &Bridge, report: &mut Value) {
     let frames = raf_intervals(c, 30).await;
     report["webgl2_on_vulkan_swiftshader"] =
         json!({ "first_frame_ms": first_ms, "frame_intervals_ms": frames });
+}
+
+/// The offline demo from a bare static file server (no bridge, `.wasm` without its MIME
+/// type): it loads, draws, and the core steps the simulated head.
+async fn offline_from_a_static_server(c: &Client, report: &mut Value) {
+    let addr = e2e::static_files::serve(root());
+    c.goto(&format!("http://{addr}/")).await.unwrap();
+    let s = wait_state(c, "the console from a static server", 30, |s| !s.is_null()).await;
+    assert_eq!(s["mode"], "offline");
+    let (first_ms, _) = first_frame(c).await;
+    click(c, "sim-start").await;
+    wait_state(c, "the simulated head", 10, |s| s["connected"] == true).await;
+    click(c, "ws-clear").await;
+    click(c, "limits-ok").await;
+    wait_enabled(c, "step", 10).await;
+    click(c, "step").await;
+    let s = wait_state(c, "one iteration from a static server", 30, |s| {
+        s["iterations"].as_u64() >= Some(1)
+    })
+    .await;
+    assert_eq!(s["run"], "paused", "Step stops after one iteration: {s}");
+    report["static_server_first_frame_ms"] = json!(first_ms);
 }
 
 /// Clicks `id` and waits until a line said after the click contains `text` (other lines,

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)] // each test binary uses its own part of this
 
+pub mod static_files;
+
 #[path = "../../../bridge/tests/common/banner.rs"]
 mod banner;
 use banner::Banner;
