@@ -9,7 +9,7 @@
 //! 2. in a browser without a GPU (the WebGL2 fallback on software GL), live through the
 //!    bridge: run, verify and apply the zero on the robot (an independent observer on the
 //!    bridge sees the head at its true zero reading zero), Abort mid-run (the observer sees
-//!    the head at rest);
+//!    the head at rest), and the red STOP mid-run (at rest again);
 //! 3. the bridge killed and restarted on the same address: the page reconnects by itself and
 //!    is in control, with the IMU checks passing again.
 //!
@@ -27,6 +27,7 @@ use e2e::*;
 use fantoccini::Client;
 use serde_json::{Value, json};
 use std::path::Path;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -260,7 +261,7 @@ async fn basin_map(c: &Client, report: &mut Value) {
 }
 
 /// The last encoders the observer saw, and whether they were moving.
-fn last_motion(seen: &std::sync::Mutex<Seen>) -> Option<(bool, [f64; 3])> {
+fn last_motion(seen: &Mutex<Seen>) -> Option<(bool, [f64; 3])> {
     seen.lock().unwrap().motion.last().map(|m| (m.1, m.2))
 }
 
@@ -330,38 +331,48 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
     });
     shot(c, "console-live").await;
 
-    // Abort mid-run: the bridge must report the head at rest soon after.
+    // Abort mid-run, and the red STOP mid-run: the bridge must report the head at rest
+    // soon after either.
+    report["abort_to_stopped_ms"] = json!(interrupt_mid_run(c, &observer, "abort").await);
+    report["stop_to_stopped_ms"] = json!(interrupt_mid_run(c, &observer, "stop").await);
+    shot(c, "console-live-aborted").await;
+    bridge
+}
+
+/// Starts a run, clicks `button` once the head moves, and checks the run ends aborted and
+/// the observer sees the head at rest within a second (and still at rest after); returns
+/// the milliseconds from the click to the head at rest.
+async fn interrupt_mid_run(c: &Client, observer: &Mutex<Seen>, button: &str) -> u128 {
     wait_enabled(c, "run", 15).await;
     click(c, "run").await;
     let deadline = Instant::now() + Duration::from_secs(30);
-    while !last_motion(&observer).is_some_and(|m| m.0) {
+    while !last_motion(observer).is_some_and(|m| m.0) {
         assert!(
             Instant::now() < deadline,
-            "the head never moved in the second run"
+            "the head never moved before {button}"
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    click(c, "abort").await;
-    let aborted_at = Instant::now();
-    let s = wait_state(c, "the abort", 5, |s| s["run"] == "finished").await;
-    assert_eq!(s["report"]["verdict"]["status"], "aborted");
+    click(c, button).await;
+    let clicked_at = Instant::now();
+    let s = wait_state(c, &format!("the {button}"), 5, |s| s["run"] == "finished").await;
+    assert_eq!(s["report"]["verdict"]["status"], "aborted", "{button}");
     tokio::time::sleep(Duration::from_millis(1500)).await;
     let seen = observer.lock().unwrap().clone();
-    let after: Vec<_> = seen.motion.iter().filter(|m| m.0 > aborted_at).collect();
-    let stopped = after.iter().find(|m| !m.1).map(|m| m.0 - aborted_at);
+    let after: Vec<_> = seen.motion.iter().filter(|m| m.0 > clicked_at).collect();
+    let stopped = after.iter().find(|m| !m.1).map(|m| m.0 - clicked_at);
     assert!(
         stopped.is_some_and(|d| d < Duration::from_millis(1000)),
-        "head still moving after abort: {after:?}"
+        "head still moving after {button}: {after:?}"
     );
     assert!(
         after
             .iter()
-            .filter(|m| m.0 > aborted_at + Duration::from_millis(1000))
-            .all(|m| !m.1)
+            .filter(|m| m.0 > clicked_at + Duration::from_millis(1000))
+            .all(|m| !m.1),
+        "the head moved again after {button}"
     );
-    report["abort_to_stopped_ms"] = json!(stopped.unwrap().as_millis());
-    shot(c, "console-live-aborted").await;
-    bridge
+    stopped.unwrap().as_millis()
 }
 
 /// The bridge dies; a new one comes up on the same address with the same token: the page
