@@ -27,6 +27,13 @@ pub struct Chart<'a> {
     pub rules: Vec<(f64, &'a str)>,
 }
 
+/// A linear axis label: up to three decimals, no trailing zeros, never "-0".
+fn tick_label(t: f64) -> String {
+    let text = format!("{t:.3}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" { "0" } else { text }.to_string()
+}
+
 fn nice_step(span: f64) -> f64 {
     let raw = span / 5.0;
     let mag = 10f64.powf(raw.log10().floor());
@@ -91,23 +98,19 @@ impl Chart<'_> {
         let ticks: Vec<f64> = if self.log_y {
             (y0 as i32..=y1 as i32).map(f64::from).collect()
         } else {
+            // Multiples of the step, not sums of it: a sum lands on -1e-14 and reads "-0".
             let st = nice_step(y1 - y0);
-            let mut v = (y0 / st).ceil() * st;
-            let mut t = Vec::new();
-            while v <= y1 + 1e-9 {
-                t.push(v);
-                v += st;
-            }
-            t
+            let (k0, k1) = (
+                (y0 / st - 1e-9).ceil() as i64,
+                (y1 / st + 1e-9).floor() as i64,
+            );
+            (k0..=k1).map(|k| k as f64 * st).collect()
         };
         for t in ticks {
             let label = if self.log_y {
                 format!("1e{t:.0}")
             } else {
-                format!("{:.3}", t)
-                    .trim_end_matches('0')
-                    .trim_end_matches('.')
-                    .to_string()
+                tick_label(t)
             };
             let y = sy(t);
             let _ = write!(
@@ -304,5 +307,30 @@ mod tests {
         };
         let svg = c.to_svg();
         assert!(svg.contains("1e-2") && svg.contains("1e0") && svg.contains("floor"));
+    }
+
+    #[test]
+    fn linear_ticks_are_multiples_of_the_step_and_never_minus_zero() {
+        assert_eq!(tick_label(-1e-14), "0");
+        assert_eq!(tick_label(0.1 + 0.2), "0.3");
+        assert_eq!(tick_label(-20.0), "-20");
+        assert_eq!(tick_label(2.5), "2.5");
+        // The axis the Convergence panel showed as "60 40 20 -0" after an aborted run.
+        let c = Chart {
+            y_label: "encoder (deg)",
+            log_y: false,
+            series: vec![Series {
+                name: "tilt",
+                color: "#fff",
+                points: vec![(0.0, -57.0), (1.0, 57.0)],
+                dashed: false,
+            }],
+            rules: vec![],
+        };
+        let svg = c.to_svg();
+        assert!(!svg.contains(">-0<"), "{svg}");
+        for t in ["-40", "-20", ">0<", "20", "40"] {
+            assert!(svg.contains(t), "tick {t} missing: {svg}");
+        }
     }
 }
