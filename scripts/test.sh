@@ -27,6 +27,13 @@ cargo clippy -p headcal-core -p headcal-web --target wasm32-unknown-unknown --lo
 # resolve other features and rebuild half the dependencies).
 step "build the console (wasm)"
 ./scripts/build-web.sh
+# The console's budget: its .wasm under 1.5 MB gzipped (docs/benchmarks.md).
+gz=$(gzip -9 -c web/pkg/headcal_web_bg.wasm | wc -c)
+if [ "$gz" -ge 1500000 ]; then
+  echo "test: the console's .wasm is $gz bytes gzipped, over its 1,500,000-byte budget" >&2
+  exit 1
+fi
+echo "test: the console's .wasm is $gz bytes gzipped (budget 1,500,000)"
 
 step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium)"
 HEADCAL_E2E_REQUIRED=1 cargo test --workspace --locked
