@@ -19,7 +19,10 @@ if [ -f "$out" ] && [ "${1:-}" != "--force" ]; then
 fi
 
 command -v wasm-pack >/dev/null || { echo "build-web: wasm-pack missing: run scripts/setup.sh" >&2; exit 1; }
-wasm-pack build web --release --target web --out-dir pkg --no-pack
+# Whole-program optimisation for the console alone (native release builds keep their
+# speed): the .wasm is ~7% smaller gzipped for about the same build time on 2 cores.
+CARGO_PROFILE_RELEASE_LTO=true CARGO_PROFILE_RELEASE_CODEGEN_UNITS=1 \
+  wasm-pack build web --release --target web --out-dir pkg --no-pack
 test -f "$out" || { echo "build-web: wasm-pack produced no $out" >&2; exit 1; }
 
 if [ "${HEADCAL_WASM_OPT:-0}" = 1 ] && command -v npm >/dev/null; then
