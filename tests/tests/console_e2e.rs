@@ -107,8 +107,9 @@ async fn webgl2_on_request(c: &Client, bridge: &Bridge, report: &mut Value) {
     let (first_ms, backend) = first_frame(c).await;
     assert_eq!(backend, "WebGL2", "?backend=webgl2 is honoured");
     let frames = raf_intervals(c, 30).await;
-    report["webgl2_on_vulkan_swiftshader"] =
-        json!({ "first_frame_ms": first_ms, "frame_intervals_ms": frames });
+    report["webgl2_on_vulkan_swiftshader"] = json!({
+        "first_frame_ms": first_ms, "frame_intervals_ms": frames, "start_marks_ms": marks(c).await,
+    });
 }
 
 /// The offline demo from a bare static file server (no bridge, `.wasm` without its MIME
@@ -167,6 +168,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
     );
     report["offline_backend"] = backend;
     report["first_frame_ms_since_navigation"] = json!(first_ms);
+    report["offline_start_marks_ms"] = marks(c).await;
     report["load_to_first_frame_seen_by_test_ms"] = json!(t0.elapsed().as_millis());
     for (id, v) in [
         ("truth-tilt-in", "10"),

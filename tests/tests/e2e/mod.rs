@@ -215,6 +215,15 @@ pub async fn wait_state(c: &Client, what: &str, secs: u64, cond: impl Fn(&Value)
     }
 }
 
+/// The page's start-up marks (index.html and the console's): name -> ms after navigation.
+pub async fn marks(c: &Client) -> Value {
+    js(
+        c,
+        "return Object.fromEntries(performance.getEntriesByType('mark').filter(m => m.name.startsWith('headcal:')).map(m => [m.name.slice(8), Math.round(m.startTime)]))",
+    )
+    .await
+}
+
 /// The page's first drawn frame: (ms after navigation, backend name).
 pub async fn first_frame(c: &Client) -> (f64, Value) {
     let deadline = Instant::now() + Duration::from_secs(30);

@@ -55,6 +55,14 @@ pub struct Renderer {
     pub backend_name: String,
 }
 
+/// A named point on the page's performance timeline (`performance.getEntriesByType("mark")`):
+/// where the seconds to the first frame go, for docs/benchmarks.md and the end-to-end test.
+pub fn mark(name: &str) {
+    if let Some(p) = web_sys::window().and_then(|w| w.performance()) {
+        let _ = p.mark(name);
+    }
+}
+
 impl Renderer {
     /// A renderer for `canvas`. With `present` false the canvas only anchors the adapter
     /// (WebGL2 needs a surface to find one) and frames go to offscreen textures. `samples`
@@ -75,6 +83,7 @@ impl Renderer {
             Backend::WebGl2 => wgpu::Backends::GL,
         };
         let instance = wgpu::util::new_instance_with_webgpu_detection(desc).await;
+        mark("headcal:instance");
         let (w, h) = (canvas.width().max(1), canvas.height().max(1));
         let surface = instance
             .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
@@ -88,6 +97,7 @@ impl Renderer {
             })
             .await
             .map_err(|e| format!("no graphics adapter ({backend:?}): {e}"))?;
+        mark("headcal:adapter");
         let info = adapter.get_info();
         let backend_name = match info.backend {
             wgpu::Backend::BrowserWebGpu => "WebGPU".to_string(),
@@ -103,6 +113,7 @@ impl Renderer {
             })
             .await
             .map_err(|e| format!("the graphics device was refused: {e}"))?;
+        mark("headcal:device");
 
         let (surface, format) = if present {
             let mut config = surface

@@ -135,6 +135,7 @@ impl Inner {
         match r.render(&scene, &self.camera) {
             Ok(()) => {
                 if self.stats.first_frame_ms.is_none() {
+                    crate::render::mark("headcal:first-frame");
                     self.stats.first_frame_ms = Some(perf_now());
                 }
             }

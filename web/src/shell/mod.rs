@@ -296,6 +296,7 @@ impl Console {
             if let Some(inner) = slot.borrow_mut().as_mut() {
                 match r {
                     Ok(r) => {
+                        crate::render::mark("headcal:renderer");
                         inner.backend = r.backend_name.clone();
                         inner.renderer = Some(r);
                     }
