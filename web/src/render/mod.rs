@@ -1,7 +1,7 @@
 //! The 3D view, behind a small seam in the manner of wgpu's example framework: build once
 //! ([`Renderer::new`]), [`Renderer::resize`], [`Renderer::render`] a [`HeadScene`]. It knows
 //! nothing of calibration. WebGPU where the browser has an adapter, WebGL2 otherwise
-//! (`new_instance_with_webgpu_detection`), limits from `downlevel_webgl2_defaults` so the
+//! ([`surface_and_adapter`]), limits from `downlevel_webgl2_defaults` so the
 //! same device request works on both.
 
 mod readback;
@@ -63,6 +63,64 @@ pub fn mark(name: &str) {
     }
 }
 
+/// Whether this page has `navigator.gpu` at all (no adapter asked for).
+fn has_navigator_gpu() -> bool {
+    web_sys::window().is_some_and(|w| {
+        js_sys::Reflect::get(&w.navigator(), &"gpu".into()).is_ok_and(|g| !g.is_undefined())
+    })
+}
+
+/// The canvas's surface and an adapter for it, asking each browser API once: WebGPU first
+/// (where asked, or on `Auto` where the page has it), with no surface yet because a canvas
+/// that has given a WebGPU context cannot give a WebGL2 one; then WebGL2, which needs its
+/// surface to find an adapter. (`wgpu::util::new_instance_with_webgpu_detection` would ask
+/// for a WebGPU adapter to decide, then again to use it: on SwiftShader each costs 0.2-0.5 s
+/// of the first frame.)
+async fn surface_and_adapter(
+    canvas: HtmlCanvasElement,
+    backend: Backend,
+) -> Result<(wgpu::Surface<'static>, wgpu::Adapter), String> {
+    let options = |surface| wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::default(),
+        force_fallback_adapter: false,
+        compatible_surface: surface,
+        apply_limit_buckets: false,
+    };
+    let instance = |backends| {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = backends;
+        wgpu::Instance::new(desc)
+    };
+    if backend != Backend::WebGl2 && has_navigator_gpu() {
+        let webgpu = instance(wgpu::Backends::BROWSER_WEBGPU);
+        mark("headcal:instance");
+        match webgpu.request_adapter(&options(None)).await {
+            Ok(adapter) => {
+                let surface = webgpu
+                    .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
+                    .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
+                return Ok((surface, adapter));
+            }
+            Err(e) if backend == Backend::WebGpu => {
+                return Err(format!("no graphics adapter (WebGpu): {e}"));
+            }
+            Err(_) => {}
+        }
+    } else if backend == Backend::WebGpu {
+        return Err("no graphics adapter (WebGpu): this browser has no WebGPU".into());
+    }
+    let gl = instance(wgpu::Backends::GL);
+    mark("headcal:instance");
+    let surface = gl
+        .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
+        .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
+    let adapter = gl
+        .request_adapter(&options(Some(&surface)))
+        .await
+        .map_err(|e| format!("no graphics adapter ({backend:?}): {e}"))?;
+    Ok((surface, adapter))
+}
+
 impl Renderer {
     /// A renderer for `canvas`. With `present` false the canvas only anchors the adapter
     /// (WebGL2 needs a surface to find one) and frames go to offscreen textures. `samples`
@@ -76,27 +134,8 @@ impl Renderer {
         if samples != 1 && samples != 4 {
             return Err(format!("{samples} samples: 1 or 4"));
         }
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-        desc.backends = match backend {
-            Backend::Auto => wgpu::Backends::BROWSER_WEBGPU | wgpu::Backends::GL,
-            Backend::WebGpu => wgpu::Backends::BROWSER_WEBGPU,
-            Backend::WebGl2 => wgpu::Backends::GL,
-        };
-        let instance = wgpu::util::new_instance_with_webgpu_detection(desc).await;
-        mark("headcal:instance");
         let (w, h) = (canvas.width().max(1), canvas.height().max(1));
-        let surface = instance
-            .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
-            .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::default(),
-                force_fallback_adapter: false,
-                compatible_surface: Some(&surface),
-                apply_limit_buckets: false,
-            })
-            .await
-            .map_err(|e| format!("no graphics adapter ({backend:?}): {e}"))?;
+        let (surface, adapter) = surface_and_adapter(canvas, backend).await?;
         mark("headcal:adapter");
         let info = adapter.get_info();
         let backend_name = match info.backend {
