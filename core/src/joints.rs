@@ -74,6 +74,22 @@ impl Joints {
         self.map(f64::to_radians)
     }
 
+    /// Reads "tilt,swing,pan" in degrees (as typed on a command line) into radians.
+    pub fn parse_degrees(s: &str) -> Result<Joints, String> {
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+            .collect::<Result<_, _>>()?;
+        match v.as_slice() {
+            [t, sw, p] if v.iter().all(|x| x.is_finite()) => {
+                Ok(Joints::new(*t, *sw, *p).to_radians())
+            }
+            _ => Err(format!(
+                "expected three finite numbers \"tilt,swing,pan\" in degrees, got {s:?}"
+            )),
+        }
+    }
+
     pub fn get(self, i: usize) -> f64 {
         self.to_array()[i]
     }
@@ -207,6 +223,15 @@ mod tests {
     use super::*;
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    #[test]
+    fn degrees_typed_as_tilt_swing_pan_read_as_radians() {
+        let j = Joints::parse_degrees(" 14, -9 ,12").unwrap();
+        assert!((j - Joints::new(14.0, -9.0, 12.0).to_radians()).norm() < 1e-15);
+        for bad in ["1,2", "1,2,3,4", "a,2,3", "1,NaN,3", "1,inf,3", ""] {
+            assert!(Joints::parse_degrees(bad).is_err(), "{bad:?} accepted");
+        }
+    }
 
     #[test]
     fn limits_refuse_out_of_range_and_nan() {

@@ -68,20 +68,9 @@ struct Args {
     seed: u64,
 }
 
-fn parse_offsets(s: &str) -> Result<Joints, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
-        .collect::<Result<_, _>>()?;
-    match v.as_slice() {
-        [t, sw, p] if v.iter().all(|x| x.is_finite()) => Ok(Joints::new(*t, *sw, *p).to_radians()),
-        _ => Err(format!("expected \"tilt,swing,pan\" in degrees, got {s:?}")),
-    }
-}
-
 fn main() -> std::process::ExitCode {
     let args = Args::parse();
-    let offsets = match parse_offsets(&args.offsets) {
+    let offsets = match Joints::parse_degrees(&args.offsets) {
         Ok(o) => o,
         Err(e) => {
             eprintln!("yarp-peer: --offsets: {e}");

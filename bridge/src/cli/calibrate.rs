@@ -66,18 +66,9 @@ impl From<ImuArg> for ImuKind {
     }
 }
 
-/// Parses "tilt,swing,pan" in degrees.
+/// Parses "tilt,swing,pan" in degrees (for clap).
 pub fn parse_degrees(s: &str) -> Result<Joints, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
-        .collect::<Result<_, _>>()?;
-    match v.as_slice() {
-        [t, sw, p] if v.iter().all(|x| x.is_finite()) => Ok(Joints::new(*t, *sw, *p).to_radians()),
-        _ => Err(format!(
-            "expected three finite numbers \"tilt,swing,pan\" in degrees, got {s:?}"
-        )),
-    }
+    Joints::parse_degrees(s)
 }
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
