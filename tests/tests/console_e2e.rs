@@ -53,11 +53,25 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     reconnect_after_restart(&c, bridge, &mut report).await;
 
     // The core's step time in wasm (release build, in this page): `bench_core(n)` runs n
-    // designed-pose calibrations on the simulated head, as the native example does.
-    let b = js(&c, "return window.headcal.constructor.bench_core(20)").await;
-    let (ms, its) = (b[0].as_f64().unwrap(), b[1].as_f64().unwrap());
-    report["wasm_core"] =
-        json!({ "calibrations": 20, "ms": ms, "iterations": its, "ms_per_iteration": ms / its });
+    // designed-pose calibrations on the simulated head, as the native example does. The
+    // first call includes the JavaScript engine's tiering up; the best of three after it is
+    // the steady state to set against native.
+    let (mut per_iteration, mut iterations) = (Vec::new(), 0.0);
+    for _ in 0..4 {
+        let b = js(&c, "return window.headcal.constructor.bench_core(20)").await;
+        iterations = b[1].as_f64().unwrap();
+        per_iteration.push(b[0].as_f64().unwrap() / iterations);
+    }
+    let steady = per_iteration[1..]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    report["wasm_core"] = json!({
+        "calibrations": 20, "iterations_per_call": iterations,
+        "first_call_ms_per_iteration": per_iteration[0],
+        "steady_ms_per_iteration": steady,
+        "calls_ms_per_iteration": per_iteration,
+    });
     println!("console-bench: {}", serde_json::to_string(&report).unwrap());
     std::fs::write(
         artifacts().join("console-e2e.json"),
