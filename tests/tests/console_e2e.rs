@@ -238,26 +238,34 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
             && ini.contains(&format!("offsets_deg   ({} {} {})", deg[0], deg[1], deg[2])),
         "the config snippet carries the offsets: {ini}"
     );
-    // Headless Chromium grants no clipboard to a page, so the page's call is recorded (and
-    // then refused) in place of the system clipboard: what it writes, and what it says.
-    js(
-        c,
-        "window.__clip = []; navigator.clipboard.writeText = (t) => { window.__clip.push(t); return Promise.resolve(); }; return 0",
-    )
-    .await;
+    // The system clipboard, granted to the page as a technician's browser would: the copy
+    // lands there and reads back as the config snippet.
+    grant_clipboard(c, &format!("http://{}", bridge.addr)).await;
     let said = click_and_wait_log(c, "copy", "copied to the clipboard").await;
-    let clip = js(c, "return window.__clip").await;
+    let clip = c
+        .execute_async(
+            "navigator.clipboard.readText().then(arguments[0], (e) => arguments[0]('unreadable: ' + e))",
+            vec![],
+        )
+        .await
+        .unwrap();
     assert_eq!(
-        clip,
-        json!([ini]),
-        "the clipboard gets the config snippet: {said:?}"
+        clip.as_str(),
+        Some(ini.as_str()),
+        "the clipboard holds the config snippet: {said:?}"
     );
+    // A refusal (a browser that does not allow it) is said, with the way out.
     js(
         c,
         "navigator.clipboard.writeText = () => Promise.reject(new DOMException('denied', 'NotAllowedError')); return 0",
     )
     .await;
-    click_and_wait_log(c, "copy", "the clipboard refused the snippet").await;
+    let said = click_and_wait_log(c, "copy", "the clipboard refused the snippet").await;
+    assert!(
+        said.iter()
+            .any(|l| l.contains("NotAllowedError: denied") && l.contains("use the download")),
+        "{said:?}"
+    );
     report["offline"] = json!({ "shown": shown, "truth": truth, "stats": stats(c).await });
     shot(c, "console-offline").await;
 }

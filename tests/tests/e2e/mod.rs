@@ -451,3 +451,42 @@ pub fn should_run(name: &str) -> bool {
         }
     }
 }
+
+/// A Chrome DevTools Protocol command through ChromeDriver's `goog/cdp/execute`.
+#[derive(Debug)]
+struct Cdp {
+    cmd: &'static str,
+    params: Value,
+}
+
+impl fantoccini::wd::WebDriverCompatibleCommand for Cdp {
+    fn endpoint(
+        &self,
+        base_url: &url::Url,
+        session_id: Option<&str>,
+    ) -> Result<url::Url, url::ParseError> {
+        base_url.join(&format!(
+            "session/{}/goog/cdp/execute",
+            session_id.unwrap_or_default()
+        ))
+    }
+
+    fn method_and_body(&self, _: &url::Url) -> (http::Method, Option<String>) {
+        let body = json!({ "cmd": self.cmd, "params": self.params });
+        (http::Method::POST, Some(body.to_string()))
+    }
+}
+
+/// Lets pages from `origin` write and read the system clipboard, as a technician's browser
+/// does once the page is allowed to (headless Chromium asks no one, so it must be granted).
+pub async fn grant_clipboard(c: &Client, origin: &str) {
+    c.issue_cmd(Cdp {
+        cmd: "Browser.grantPermissions",
+        params: json!({
+            "origin": origin,
+            "permissions": ["clipboardReadWrite", "clipboardSanitizedWrite"],
+        }),
+    })
+    .await
+    .expect("grant the clipboard");
+}
