@@ -73,9 +73,10 @@ fn has_navigator_gpu() -> bool {
 /// The canvas's surface and an adapter for it, asking each browser API once: WebGPU first
 /// (where asked, or on `Auto` where the page has it), with no surface yet because a canvas
 /// that has given a WebGPU context cannot give a WebGL2 one; then WebGL2, which needs its
-/// surface to find an adapter. (`wgpu::util::new_instance_with_webgpu_detection` would ask
-/// for a WebGPU adapter to decide, then again to use it: on SwiftShader each costs 0.2-0.5 s
-/// of the first frame.)
+/// surface to find an adapter. (`wgpu::util::new_instance_with_webgpu_detection` asks for a
+/// WebGPU adapter to decide, then the renderer asks again to use it; on SwiftShader the
+/// first frame did not move measurably either way, docs/benchmarks.md, but the second
+/// request is not needed.)
 async fn surface_and_adapter(
     canvas: HtmlCanvasElement,
     backend: Backend,
