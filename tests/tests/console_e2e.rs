@@ -170,6 +170,20 @@ async fn click_and_wait_log(c: &Client, id: &str, text: &str) -> Vec<String> {
     }
 }
 
+/// Verify (the head moves to the estimated zero and checks r33 = 1), then Apply zero, as the
+/// workflow's steps 6 and 7; waits until the page says the zero was applied.
+/// `verify_wait_s`: how long Verify may take to be enabled after the run.
+async fn verify_and_apply(c: &Client, what: &str, verify_wait_s: u64) {
+    wait_enabled(c, "verify", verify_wait_s).await;
+    click(c, "verify").await;
+    wait_enabled(c, "apply", 30).await;
+    click(c, "apply").await;
+    wait_state(c, &format!("the zero applied {what}"), 10, |s| {
+        !s["zero_applied"].is_null()
+    })
+    .await;
+}
+
 async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mut Value) {
     let t0 = Instant::now();
     c.goto(&format!("http://{}/", bridge.addr)).await.unwrap();
@@ -209,14 +223,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         assert!((t.expect("truth shown after the run") - truth[k]).abs() < 1e-9);
     }
     check_within(&shown, truth, "offline");
-    wait_enabled(c, "verify", 10).await;
-    click(c, "verify").await;
-    wait_enabled(c, "apply", 30).await;
-    click(c, "apply").await;
-    wait_state(c, "the zero applied offline", 10, |s| {
-        !s["zero_applied"].is_null()
-    })
-    .await;
+    verify_and_apply(c, "offline", 10).await;
 
     // Exports: the files as the browser saved them, the clipboard as the page wrote it.
     click(c, "dl-json").await;
@@ -317,14 +324,7 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
 
     // Verify on the robot, then apply the zero: at the verified pose the head is at its
     // true zero, so after the bridge applies the offsets its encoders read zero there.
-    wait_enabled(c, "verify", 15).await;
-    click(c, "verify").await;
-    wait_enabled(c, "apply", 30).await;
-    click(c, "apply").await;
-    wait_state(c, "the zero applied live", 10, |s| {
-        !s["zero_applied"].is_null()
-    })
-    .await;
+    verify_and_apply(c, "live", 15).await;
     let deadline = Instant::now() + Duration::from_secs(5);
     while !observer
         .lock()

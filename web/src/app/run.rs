@@ -35,27 +35,25 @@ impl App {
 
     /// One iteration: start a calibration if none is under way, else resume until the next.
     pub fn step(&mut self, now: f64) -> Result<(), String> {
-        match self.run {
-            RunState::Paused | RunState::Running => {
-                self.run = RunState::Stepping;
-                self.pump(now);
-                Ok(())
-            }
-            RunState::Stepping => Ok(()),
-            RunState::Idle | RunState::Finished => self.begin(now, RunState::Stepping),
-        }
+        self.drive(now, RunState::Stepping)
     }
 
     /// Run to the end (or resume).
     pub fn run_all(&mut self, now: f64) -> Result<(), String> {
+        self.drive(now, RunState::Running)
+    }
+
+    /// Starts a calibration driven as `mode` (Stepping or Running), or switches the one under
+    /// way to it.
+    fn drive(&mut self, now: f64, mode: RunState) -> Result<(), String> {
         match self.run {
-            RunState::Paused | RunState::Stepping => {
-                self.run = RunState::Running;
+            RunState::Idle | RunState::Finished => self.begin(now, mode),
+            current if current == mode => Ok(()),
+            _ => {
+                self.run = mode;
                 self.pump(now);
                 Ok(())
             }
-            RunState::Running => Ok(()),
-            RunState::Idle | RunState::Finished => self.begin(now, RunState::Running),
         }
     }
 
