@@ -379,7 +379,7 @@ pub fn calibrate(
             },
             Command::Sample { count } => {
                 let (mut taken, mut refused, mut stalls) = (0usize, 0usize, 0usize);
-                while taken < count && !calibration.is_finished() {
+                while taken < count && !calibration.has_ended() {
                     let batch = match client.sample((count - taken).min(max)) {
                         Ok(b) => b,
                         Err(ClientError::Refused {

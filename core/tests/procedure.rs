@@ -106,6 +106,10 @@ fn abort_stops_the_head_and_ends_with_the_estimate_so_far() {
         step(&mut cal, &mut h, &mut now);
     }
     cal.abort();
+    assert!(
+        cal.has_ended() && !cal.is_finished(),
+        "the stop is still owed"
+    );
     assert_eq!(cal.poll_command(), Some(Command::Stop));
     assert_eq!(cal.poll_command(), None);
     assert!(cal.is_finished());
@@ -192,8 +196,12 @@ fn endless_bad_samples_fail_the_calibration_with_a_reason() {
     for _ in 0..6 {
         assert!(cal.handle_observation(0.0, bad).is_err());
     }
-    assert!(cal.is_finished());
+    // Ended, but not finished until its stop is polled: a driver that leaves its loop on
+    // `is_finished()` before polling would otherwise drop the stop (issue 11).
+    assert!(cal.has_ended());
+    assert!(!cal.is_finished());
     assert_eq!(cal.poll_command(), Some(Command::Stop));
+    assert!(cal.is_finished());
     let Verdict::Failed { reason } = &cal.report().unwrap().verdict else {
         panic!("failed verdict")
     };
@@ -271,5 +279,56 @@ fn systematic_refuses_fewer_than_six_probe_poses() {
         "{}",
         it.verdict.reason()
     );
-    assert!(cal.is_finished());
+    assert!(
+        cal.is_finished(),
+        "a planner's verdict at rest owes no stop"
+    );
+}
+
+/// A driver written the common way (leave on `is_finished()`, then poll) must still send the
+/// stop of a run that failed or was aborted between two polls: the stop is never dropped.
+#[test]
+fn a_driver_that_leaves_on_is_finished_still_gets_the_stop() {
+    for end in ["abort", "refused samples"] {
+        let mut cal = Calibration::new(Method::Designed, MethodConfig::default());
+        let mut h = head();
+        let mut now = 0.0;
+        step(&mut cal, &mut h, &mut now);
+        match end {
+            "abort" => cal.abort(),
+            _ => {
+                // Finish the move the first iteration asked for, so that samples are wanted.
+                let Some(Command::MoveTo { target }) = cal.poll_command() else {
+                    panic!("a move after the first pose")
+                };
+                let reached = h.move_to(target).expect("inside limits");
+                cal.handle_motion_done(now + 1.0, reached).unwrap();
+                let bad = Observation {
+                    encoders: reached,
+                    imu: ImuReading::Orientation {
+                        matrix: [[0.0; 3]; 3],
+                    },
+                };
+                for _ in 0..10_000 {
+                    if cal.has_ended() {
+                        break;
+                    }
+                    assert!(cal.handle_observation(now + 1.0, bad).is_err());
+                }
+                assert!(cal.has_ended(), "refused samples end the run");
+            }
+        }
+        let mut sent = Vec::new();
+        loop {
+            while cal.poll_event().is_some() {}
+            if cal.is_finished() {
+                break;
+            }
+            match cal.poll_command() {
+                Some(c) => sent.push(c),
+                None => break,
+            }
+        }
+        assert_eq!(sent.last(), Some(&Command::Stop), "{end}: {sent:?}");
+    }
 }

@@ -57,7 +57,7 @@ pub fn drive(
             },
             Command::Sample { count } => {
                 let (mut taken, mut refused) = (0, 0);
-                while taken < count && !calibration.is_finished() {
+                while taken < count && !calibration.has_ended() {
                     match robot.sample() {
                         Ok((obs, seconds)) => {
                             now += seconds;

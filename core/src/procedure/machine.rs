@@ -90,17 +90,31 @@ impl Calibration {
         &self.config
     }
 
-    /// The next thing the driver must do, if any.
+    /// The next thing the driver must do, if any. A driver polls until `None` before it
+    /// looks at [`is_finished`](Self::is_finished): an ended run still owes its
+    /// [`Command::Stop`].
+    #[must_use = "a command the driver drops never reaches the robot (a dropped Stop leaves the head moving)"]
     pub fn poll_command(&mut self) -> Option<Command> {
         self.commands.pop_front()
     }
 
     /// The next event to show, if any.
+    #[must_use = "events carry the iteration's results and the verdict"]
     pub fn poll_event(&mut self) -> Option<Event> {
         self.events.pop_front()
     }
 
+    /// Whether the run has ended *and* the driver has taken every command it queued. An
+    /// aborted or failed run queues [`Command::Stop`] as it ends; it is not finished until
+    /// that stop has been polled, so a driver that leaves its loop on `is_finished()` cannot
+    /// drop it.
     pub fn is_finished(&self) -> bool {
+        self.state == State::Done && self.commands.is_empty()
+    }
+
+    /// Whether the run has ended (its verdict and report are known), even if commands are
+    /// still to be polled.
+    pub fn has_ended(&self) -> bool {
         self.state == State::Done
     }
 
