@@ -41,9 +41,12 @@
 //! - [`sim`]: the simulated head, also the test harness.
 //! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
+//! - [`export`]: the result written into a robot's own configuration (the iCub's
+//!   `head-calib.xml` `calibrationDelta`), text in, text out, with a diff.
 
 pub mod estimate;
 pub mod experiment;
+pub mod export;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
