@@ -5,6 +5,7 @@
 mod bench;
 mod calibrate;
 mod experiment;
+mod export;
 mod format;
 mod replay;
 mod serve;
@@ -32,6 +33,8 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Measure a running bridge: command latency and IMU streaming to many clients.
     Bench(bench::BenchArgs),
+    /// Write a calibration's result into the robot's own configuration (iCub: head-calib.xml).
+    Export(export::ExportArgs),
 }
 
 /// A count that must be at least 1 (clap reports a bad value with exit code 2).
@@ -50,5 +53,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Experiment(a) => experiment::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Export(a) => export::run(a),
     }
 }

@@ -1,0 +1,273 @@
+//! `headcal export icub`: a calibration's result written into the iCub's own calibrator file
+//! (`calibrators/head-calib.xml`, the neck's values of `calibrationDelta`), with a diff to
+//! read first. The patching is the core's (`headcal_core::export::icub_calib`); this file
+//! reads the inputs and writes the output.
+
+use crate::replay::Recording;
+use crate::robot::RobotConfig;
+use anyhow::{Context, bail};
+use headcal_core::CalibrationReport;
+use headcal_core::export::{IcubCalibError, NeckJoints, icub_calib};
+use std::io::{IsTerminal, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    #[command(subcommand)]
+    pub target: Target,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum Target {
+    /// Patch an iCub's head calibrator file (the neck's three values of calibrationDelta).
+    Icub(IcubArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct IcubArgs {
+    /// The robot's head calibrator file (robots-configuration/<robot>/calibrators/head-calib.xml).
+    #[arg(long, value_name = "FILE")]
+    pub calib: PathBuf,
+    /// The calibration's report: the JSON `headcal calibrate --json` or `headcal replay FILE
+    /// --method M --json` prints (or the console's download), a bare report, or a session
+    /// recording (data/session-*.jsonl: the report stored in it). Default: standard input.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Write the patched file here (the diff goes to standard output).
+    #[arg(short = 'o', long, value_name = "FILE", conflicts_with = "in_place")]
+    pub output: Option<PathBuf>,
+    /// Overwrite --calib itself (the diff goes to standard output). Without -o or
+    /// --in-place the patched file goes to standard output and the diff to standard error.
+    #[arg(long)]
+    pub in_place: bool,
+    /// Indices of tilt, swing, pan in calibrationDelta (iCub head: 0,1,2). Default: the
+    /// robot configuration's joints.indices, else 0,1,2.
+    #[arg(long, value_name = "I,J,K", value_parser = parse_indices)]
+    pub joints: Option<[usize; 3]>,
+    /// Per joint, +1 or -1: headcal's chain angle is sign * the robot's reading (the YARP
+    /// link's signs). Default: the robot configuration's [link] signs, else 1,1,1.
+    #[arg(long, value_name = "S,S,S", value_parser = parse_signs, allow_hyphen_values = true)]
+    pub signs: Option<[f64; 3]>,
+    /// The robot configuration the calibration ran with (`headcal serve --config`): its
+    /// joints.indices and [link] signs.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Patch the calibrator even if it does not name itself a head's.
+    #[arg(long)]
+    pub any_device: bool,
+}
+
+fn parse_indices(s: &str) -> Result<[usize; 3], String> {
+    let v: Vec<usize> = s
+        .split(',')
+        .map(|x| x.trim().parse::<usize>().map_err(|e| format!("{x:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|v: Vec<usize>| format!("three indices, not {}", v.len()))
+}
+
+fn parse_signs(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| match x.trim() {
+            "1" | "+1" => Ok(1.0),
+            "-1" => Ok(-1.0),
+            other => Err(format!("a sign is +1 or -1, not {other:?}")),
+        })
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|v: Vec<f64>| format!("three signs, not {}", v.len()))
+}
+
+pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
+    match args.target {
+        Target::Icub(a) => icub(a),
+    }
+}
+
+fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
+    let neck = neck_joints(&args)?;
+    let original = std::fs::read_to_string(&args.calib)
+        .with_context(|| format!("reading {}", args.calib.display()))?;
+    let (report_text, origin) = match &args.report {
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => {
+            if std::io::stdin().is_terminal() {
+                bail!(
+                    "no report: give --report FILE, or pipe one in (headcal calibrate ... --json | headcal export icub --calib FILE)"
+                );
+            }
+            let mut s = String::new();
+            std::io::stdin()
+                .read_to_string(&mut s)
+                .context("reading the report from standard input")?;
+            (s, "standard input".to_string())
+        }
+    };
+    let report =
+        read_report(&report_text).with_context(|| format!("reading the report from {origin}"))?;
+    let patch = match icub_calib::patch_from_report(&original, &report, &neck) {
+        Ok(p) => p,
+        Err(e @ IcubCalibError::NotConverged { .. }) => {
+            eprintln!("headcal: refused: {e}");
+            return Ok(ExitCode::from(3));
+        }
+        Err(e) => {
+            return Err(e).with_context(|| format!("patching {}", args.calib.display()));
+        }
+    };
+    for w in &patch.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "{}: calibrationDelta (line {}), degrees; {}, {}:",
+        args.calib.display(),
+        patch.line,
+        report.method,
+        report.verdict.reason()
+    );
+    for (k, name) in ["tilt ", "swing", "pan  "].iter().enumerate() {
+        eprintln!(
+            "  {name} [{}] {:>9} -> {:<9} ({:+.3})",
+            neck.indices[k], patch.old_tokens[k], patch.new_tokens[k], patch.correction_deg[k]
+        );
+    }
+    let label = args.calib.display().to_string();
+    let diff = patch.diff(&original, &label);
+    let target = if args.in_place {
+        Some(args.calib.as_path())
+    } else {
+        args.output.as_deref()
+    };
+    match target {
+        Some(path) => {
+            write_atomically(path, &patch.text)?;
+            print!("{diff}");
+            eprintln!("wrote {}", path.display());
+        }
+        None => {
+            eprint!("{diff}");
+            std::io::stdout()
+                .write_all(patch.text.as_bytes())
+                .context("writing the patched file to standard output")?;
+            eprintln!("(the patched file is on standard output; -o FILE or --in-place writes it)");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Indices and signs from the flags, else the robot configuration, else the iCub's.
+fn neck_joints(args: &IcubArgs) -> anyhow::Result<NeckJoints> {
+    let mut neck = NeckJoints {
+        require_head: !args.any_device,
+        ..NeckJoints::default()
+    };
+    if let Some(path) = &args.config {
+        let config = RobotConfig::load(path)?;
+        neck.indices = config.joints.indices;
+        if let Some(v) = config.link.get("signs") {
+            neck.signs = signs_of(v).with_context(|| {
+                format!("{}: [link] signs must be three of +1 or -1", path.display())
+            })?;
+        }
+    }
+    if let Some(i) = args.joints {
+        neck.indices = i;
+    }
+    if let Some(s) = args.signs {
+        neck.signs = s;
+    }
+    Ok(neck)
+}
+
+fn signs_of(v: &toml::Value) -> Option<[f64; 3]> {
+    let a = v.as_array()?;
+    let s: Vec<f64> = a
+        .iter()
+        .map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
+        .collect::<Option<_>>()?;
+    let s: [f64; 3] = s.try_into().ok()?;
+    s.iter().all(|x| *x == 1.0 || *x == -1.0).then_some(s)
+}
+
+/// The report in any of the forms headcal writes (see `IcubArgs::report`).
+fn read_report(text: &str) -> anyhow::Result<CalibrationReport> {
+    let trimmed = text.trim_start();
+    if trimmed.is_empty() {
+        bail!("the report is empty");
+    }
+    if let Ok(value) = serde_json::from_str::<serde_json::Value>(trimmed) {
+        if value.get("reestimate").is_some() {
+            bail!(
+                "this is `headcal replay` without --method: a re-estimate has no verdict; run `headcal replay FILE --method M --json`"
+            );
+        }
+        if let Some(why) = value.get("stopped_early").and_then(|v| v.as_str()) {
+            bail!("the replay stopped early ({why}): its report is not a finished calibration");
+        }
+        let report = value.get("report").unwrap_or(&value);
+        return serde_json::from_value(report.clone())
+            .context("not a headcal report (the JSON of `headcal calibrate --json`)");
+    }
+    // Not one JSON value: a session recording, one JSON object per line.
+    let rec = Recording::parse(text).context(
+        "neither a report (JSON) nor a session recording (JSON lines); give the output of `headcal calibrate --json`",
+    )?;
+    rec.report.context(
+        "the recording holds no report: the client that ran the calibration did not store one",
+    )
+}
+
+/// Writes through a temporary file beside `path`, renamed over it: a failure leaves the old
+/// file whole.
+fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
+    let name = path
+        .file_name()
+        .context("the output path names no file")?
+        .to_string_lossy();
+    let tmp = path.with_file_name(format!(".{name}.headcal-tmp"));
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("replacing {}", path.display())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_indices_and_signs() {
+        assert_eq!(parse_indices("0,1,2"), Ok([0, 1, 2]));
+        assert!(parse_indices("0,1").is_err());
+        assert_eq!(parse_signs("1,-1,+1"), Ok([1.0, -1.0, 1.0]));
+        assert!(parse_signs("1,0.5,1").is_err());
+        assert!(parse_signs("1,1").is_err());
+    }
+
+    #[test]
+    fn reads_link_signs_from_toml() {
+        let v: toml::Value =
+            toml::from_str::<toml::Table>("signs = [1, -1.0, 1]").unwrap()["signs"].clone();
+        assert_eq!(signs_of(&v), Some([1.0, -1.0, 1.0]));
+        let v: toml::Value =
+            toml::from_str::<toml::Table>("signs = [1, 2, 1]").unwrap()["signs"].clone();
+        assert_eq!(signs_of(&v), None);
+    }
+
+    #[test]
+    fn refuses_a_reestimate_and_an_unfinished_replay() {
+        let e = read_report(r#"{"reestimate": {}, "recorded_offsets": null}"#).unwrap_err();
+        assert!(e.to_string().contains("--method"), "{e}");
+        let e = read_report(r#"{"report": {}, "stopped_early": "pose 4 was not recorded"}"#)
+            .unwrap_err();
+        assert!(e.to_string().contains("stopped early"), "{e}");
+        let e = read_report("not json\n").unwrap_err();
+        assert!(format!("{e:#}").contains("neither a report"), "{e:#}");
+    }
+}
