@@ -265,16 +265,9 @@ fn refuses_a_file_without_calibration_delta() {
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
 }
 
-#[test]
-fn a_recorded_session_exports_the_report_it_stored() {
-    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "9"]);
-    let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
-    let code = out.status.code();
-    assert!(matches!(code, Some(0 | 3)), "{}", text(&out.stderr));
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let recs = bridge.recordings();
-    assert_eq!(recs.len(), 1, "{recs:?}");
-    let dir = temp_dir("export-rec");
+/// Exports a recording's report into a fresh copy of the calibrator file: exit code, stdout.
+fn export_recording(rec: &Path, tag: &str) -> (Option<i32>, String, String) {
+    let dir = temp_dir(tag);
     let calib = dir.join("head-calib.xml");
     std::fs::write(&calib, CALIB).unwrap();
     let out = headcal(
@@ -284,17 +277,80 @@ fn a_recorded_session_exports_the_report_it_stored() {
             "--calib",
             calib.to_str().unwrap(),
             "--report",
-            recs[0].to_str().unwrap(),
+            rec.to_str().unwrap(),
         ],
         None,
     );
+    (out.status.code(), text(&out.stdout), text(&out.stderr))
+}
+
+#[test]
+fn a_recorded_session_exports_the_report_it_stored_with_its_zero() {
+    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "9"]);
+    let out = bridge.calibrate(&[
+        "--method",
+        "designed",
+        "--samples",
+        "10",
+        "--json",
+        "--apply-zero",
+    ]);
+    let code = out.status.code();
+    assert!(matches!(code, Some(0 | 3)), "{}", text(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let recs = bridge.recordings();
+    assert_eq!(recs.len(), 1, "{recs:?}");
+    let (rc, first, err) = export_recording(&recs[0], "export-rec1");
     // A converged calibration exports; one that did not is refused the same way.
-    assert_eq!(out.status.code(), code, "{}", text(&out.stderr));
-    if code == Some(0) {
-        let d = deltas(&text(&out.stdout));
-        let o = offsets_deg(&v);
-        for k in 0..3 {
-            assert!((d[k] - (OLD[k] - o[k])).abs() <= 0.0005 + 1e-9, "joint {k}");
-        }
+    assert_eq!(rc, code, "{err}");
+    if code != Some(0) {
+        return;
+    }
+    let d1 = deltas(&first);
+    let o = offsets_deg(&v);
+    for k in 0..3 {
+        assert!(
+            (d1[k] - (OLD[k] - o[k])).abs() <= 0.0005 + 1e-9,
+            "joint {k}"
+        );
+    }
+    // The zero was applied: a second session measures from it, and its recording says so;
+    // exported, it lands where the first did (within the two runs' noise).
+    let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 3)),
+        "{}",
+        text(&out.stderr)
+    );
+    let v2: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let recs = bridge.recordings();
+    assert_eq!(recs.len(), 2, "{recs:?}");
+    let zero_of = |p: &PathBuf| -> [f64; 3] {
+        let text = std::fs::read_to_string(p).unwrap();
+        let start: Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+        ["tilt", "swing", "pan"].map(|k| start["zero"][k].as_f64().unwrap())
+    };
+    let second = recs
+        .iter()
+        .find(|r| zero_of(r) != [0.0; 3])
+        .expect("the second session's recording starts with the applied zero");
+    let (rc, again, err) = export_recording(second, "export-rec2");
+    if out.status.code() != Some(0) {
+        assert_eq!(rc, Some(3), "{err}");
+        return;
+    }
+    assert_eq!(rc, Some(0), "{err}");
+    assert!(err.contains("zero applied"), "{err}");
+    let d2 = deltas(&again);
+    for k in 0..3 {
+        let sigma = ["tilt", "swing", "pan"].map(|j| v["report"]["sigma"][j].as_f64().unwrap())[k]
+            .hypot(["tilt", "swing", "pan"].map(|j| v2["report"]["sigma"][j].as_f64().unwrap())[k])
+            .to_degrees();
+        assert!(
+            (d2[k] - d1[k]).abs() <= 4.0 * sigma + 0.1,
+            "joint {k}: {} vs {} (sigma {sigma})",
+            d2[k],
+            d1[k]
+        );
     }
 }

@@ -6,8 +6,8 @@
 use crate::replay::Recording;
 use crate::robot::RobotConfig;
 use anyhow::{Context, bail};
-use headcal_core::CalibrationReport;
 use headcal_core::export::{IcubCalibError, NeckJoints, icub_calib};
+use headcal_core::{CalibrationReport, Joints};
 use std::io::{IsTerminal, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -108,8 +108,19 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
             (s, "standard input".to_string())
         }
     };
-    let report =
+    let mut report =
         read_report(&report_text).with_context(|| format!("reading the report from {origin}"))?;
+    // A session that ran with a zero applied measured its offsets from that zero: the
+    // robot's own readings are off by both (protocol encoders = raw + zero).
+    if let (Some(zero), Some(o)) = (recorded_zero(&report_text), report.offsets)
+        && zero != Joints::ZERO
+    {
+        eprintln!(
+            "note: the session ran with a zero applied ({:.4} deg): exporting zero + offsets",
+            zero.to_degrees()
+        );
+        report.offsets = Some(zero + o);
+    }
     let patch = match icub_calib::patch_from_report(&original, &report, &neck) {
         Ok(p) => p,
         Err(e @ IcubCalibError::NotConverged { .. }) => {
@@ -222,6 +233,16 @@ fn read_report(text: &str) -> anyhow::Result<CalibrationReport> {
     )
 }
 
+/// The zero a session recording's `start` line says was applied (`None` for other inputs).
+fn recorded_zero(text: &str) -> Option<Joints> {
+    let first = text.lines().find(|l| !l.trim().is_empty())?;
+    let v: serde_json::Value = serde_json::from_str(first).ok()?;
+    if v.get("kind")?.as_str()? != "start" {
+        return None;
+    }
+    serde_json::from_value(v.get("zero")?.clone()).ok()
+}
+
 /// Writes through a temporary file beside `path`, renamed over it: a failure leaves the old
 /// file whole.
 fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
@@ -258,6 +279,13 @@ mod tests {
         let v: toml::Value =
             toml::from_str::<toml::Table>("signs = [1, 2, 1]").unwrap()["signs"].clone();
         assert_eq!(signs_of(&v), None);
+    }
+
+    #[test]
+    fn finds_a_recordings_zero() {
+        let rec = "{\"t\":0,\"kind\":\"start\",\"zero\":{\"tilt\":0.1,\"swing\":0,\"pan\":-0.2}}\n{\"t\":1,\"kind\":\"samples\"}\n";
+        assert_eq!(recorded_zero(rec), Some(Joints::new(0.1, 0.0, -0.2)));
+        assert_eq!(recorded_zero("{\"report\": {}}"), None);
     }
 
     #[test]
