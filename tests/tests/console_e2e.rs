@@ -3,8 +3,8 @@
 //!
 //! 1. in a browser with WebGPU (SwiftShader's Vulkan, web/webdriver.json's flags), the
 //!    offline demo as served, drawn with WebGPU: a typed truth, run, verify, apply the zero,
-//!    download the JSON report and the config snippet (read back from the download folder),
-//!    copy to the clipboard, the basin map; then `?backend=webgl2` in the same browser, and
+//!    download the JSON report, choose an iCub head-calib.xml and download it patched (read
+//!    back from the download folder), copy to the clipboard, the basin map; then `?backend=webgl2` in the same browser, and
 //!    the offline demo from a bare static file server (no bridge behind it);
 //! 2. in a browser without a GPU (the WebGL2 fallback on software GL), live through the
 //!    bridge: run, verify and apply the zero on the robot (an independent observer on the
@@ -235,18 +235,88 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         "the JSON download is the core's report"
     );
     assert_eq!(json_file["simulator_truth"], s["truth"]);
-    click(c, "dl-config").await;
-    let ini = downloaded(downloads, "headcal-neck.ini").await;
+    // The iCub export: before a file, the calibrationDelta correction; then the robot's
+    // head-calib.xml chosen (the core's imitation of robots-configuration iCubGenova02's),
+    // its diff shown and the patched file saved under the same name.
     let o = &s["report"]["offsets"];
-    let deg =
-        ["tilt", "swing", "pan"].map(|j| format!("{:.4}", o[j].as_f64().unwrap().to_degrees()));
+    let deg = ["tilt", "swing", "pan"].map(|j| o[j].as_f64().unwrap().to_degrees());
+    let shown_text = |c: &Client| {
+        let c = c.clone();
+        async move {
+            js(&c, "return document.getElementById('snippet').textContent")
+                .await
+                .as_str()
+                .unwrap_or("")
+                .to_string()
+        }
+    };
+    let note = shown_text(c).await;
+    let wanted = deg.map(|d| format!("{:+.3}", (-d * 1000.0).round() / 1000.0 + 0.0));
     assert!(
-        ini.contains("[NECK_CALIBRATION]")
-            && ini.contains(&format!("offsets_deg   ({} {} {})", deg[0], deg[1], deg[2])),
-        "the config snippet carries the offsets: {ini}"
+        note.contains(&wanted.join(" ")),
+        "the correction before a file: {note}"
     );
+    assert!(
+        !enabled(c, "dl-config").await,
+        "nothing to download before a file"
+    );
+    let calib_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../core/src/export/icub_calib/testdata/genova02.xml")
+        .canonicalize()
+        .unwrap();
+    let original = std::fs::read_to_string(&calib_path).unwrap();
+    type_into(c, "calib-file", calib_path.to_str().unwrap()).await;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let diff = loop {
+        let t = shown_text(c).await;
+        if t.contains("+++ genova02.xml (headcal)") {
+            break t;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no diff after choosing the file: {t}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    wait_enabled(c, "dl-config", 5).await;
+    click(c, "dl-config").await;
+    let patched = downloaded(downloads, "genova02.xml").await;
+    let changed: Vec<(&str, &str)> = original
+        .lines()
+        .zip(patched.lines())
+        .filter(|(a, b)| a != b)
+        .collect();
+    assert_eq!(original.lines().count(), patched.lines().count());
+    assert_eq!(
+        changed.len(),
+        1,
+        "only calibrationDelta changes: {changed:?}"
+    );
+    let values = |l: &str| -> Vec<f64> {
+        l.split('>')
+            .nth(1)
+            .unwrap()
+            .split('<')
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect()
+    };
+    let (old, new) = (values(changed[0].0), values(changed[0].1));
+    for k in 0..3 {
+        assert!(
+            (new[k] - (old[k] - deg[k])).abs() <= 0.0005 + 1e-9,
+            "joint {k}: {} -> {} for an offset of {} deg",
+            old[k],
+            new[k],
+            deg[k]
+        );
+    }
+    assert_eq!(&new[3..], &old[3..], "the eyes keep their values");
+    assert!(diff.contains(&format!("+{}", changed[0].1)), "{diff}");
     // The system clipboard, granted to the page as a technician's browser would: the copy
-    // lands there and reads back as the config snippet.
+    // lands there and reads back as what the export shows.
     grant_clipboard(c, &format!("http://{}", bridge.addr)).await;
     let said = click_and_wait_log(c, "copy", "copied to the clipboard").await;
     let clip = c
@@ -258,8 +328,8 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         .unwrap();
     assert_eq!(
         clip.as_str(),
-        Some(ini.as_str()),
-        "the clipboard holds the config snippet: {said:?}"
+        Some(diff.as_str()),
+        "the clipboard holds the iCub export: {said:?}"
     );
     // A refusal (a browser that does not allow it) is said, with the way out.
     js(
@@ -267,7 +337,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         "navigator.clipboard.writeText = () => Promise.reject(new DOMException('denied', 'NotAllowedError')); return 0",
     )
     .await;
-    let said = click_and_wait_log(c, "copy", "the clipboard refused the snippet").await;
+    let said = click_and_wait_log(c, "copy", "the clipboard refused the iCub export").await;
     assert!(
         said.iter()
             .any(|l| l.contains("NotAllowedError: denied") && l.contains("use the download")),

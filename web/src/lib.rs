@@ -10,6 +10,7 @@
 //! - [`monitor`]: the IMU stillness check; [`workflow`]: the guided steps;
 //! - [`live`]: the bridge protocol mapping and reconnect backoff;
 //! - [`plots`], [`basin`], [`export`]: SVG charts, the chunked basin map, reports;
+//! - [`calib_export`]: the robot's own `head-calib.xml`, patched with the result;
 //! - [`scene`]: the plain `HeadScene` the renderer draws, its mesh and the orbit camera.
 //!
 //! wasm32 only: `shell` (the handle and the frame loop), `dom` (building and updating the
@@ -19,6 +20,7 @@
 pub mod app;
 pub mod basin;
 pub mod bench;
+pub mod calib_export;
 pub mod export;
 pub mod live;
 pub mod monitor;

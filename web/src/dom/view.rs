@@ -3,6 +3,7 @@
 use super::{Dom, esc};
 use crate::app::{App, Connection, Level, Mode, RunState, Verify};
 use crate::basin::BasinJob;
+use crate::calib_export::CalibView;
 use crate::export::{JOINTS, deg, rad};
 use crate::workflow::{StepState, steps};
 use crate::{plots, workflow};
@@ -15,6 +16,8 @@ pub struct ViewInfo<'a> {
     pub basin: Option<&'a BasinJob>,
     pub basin_running: bool,
     pub shown_angles: Joints,
+    /// The iCub export for the current report and chosen file.
+    pub calib: &'a CalibView,
 }
 
 pub fn fill_methods(dom: &Dom, current: Method) {
@@ -210,6 +213,7 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     }
 
     results(dom, app, now);
+    icub_export(dom, info.calib);
     log(dom, app);
     basin(dom, info);
 }
@@ -389,14 +393,24 @@ fn results(dom: &Dom, app: &App, now: f64) {
             .then_some("verify first")
             .or((app.zero_applied.is_some()).then_some("already applied")),
     );
-    for id in ["dl-json", "dl-config", "copy"] {
-        dom.enable(id, report.is_none().then_some("no report yet"));
-    }
-    let snippet = report.map_or(
-        "The robot's configuration snippet appears here after a run.".to_string(),
-        crate::export::config_snippet,
+    dom.enable("dl-json", report.is_none().then_some("no report yet"));
+}
+
+/// The robot's own calibrator file: the patched head-calib.xml, its diff, or what is missing.
+fn icub_export(dom: &Dom, calib: &CalibView) {
+    let no_file = match calib {
+        CalibView::Patched { .. } => None,
+        CalibView::NoReport => Some("no report yet"),
+        CalibView::Refused(_) => Some("the calibration did not converge"),
+        CalibView::NeedFile { .. } => Some("choose the robot's head-calib.xml first"),
+        CalibView::BadFile { .. } => Some("this file cannot be patched"),
+    };
+    dom.enable("dl-config", no_file);
+    dom.enable(
+        "copy",
+        matches!(calib, CalibView::NoReport).then_some("no report yet"),
     );
-    dom.set_text("snippet", &snippet);
+    dom.set_text("snippet", &calib.text());
 }
 
 fn log(dom: &Dom, app: &App) {

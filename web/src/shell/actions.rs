@@ -161,17 +161,26 @@ impl Inner {
             "basin-n" => self.basin_n = value.parse().unwrap_or(self.basin_n),
             "basin-trials" => self.basin_trials = value.parse().unwrap_or(self.basin_trials),
             "basin-range" => self.basin_range_deg = value.parse().unwrap_or(self.basin_range_deg),
+            "calib-file" => self.read_calib_file(now),
             _ => app.say(now, Level::Warn, format!("unknown field {name}")),
         }
     }
 
     fn export(&mut self, what: &str) -> Result<(), String> {
         let report = self.app.report.as_ref().ok_or("no report yet")?;
-        let json = crate::export::report_json(report, self.app.truth());
-        let snippet = crate::export::config_snippet(report);
+        let calib = self.calib.view(Some(report));
+        let snippet = calib.text();
         match what {
-            "dl-json" => download("headcal-report.json", "application/json", &json)?,
-            "dl-config" => download("headcal-neck.ini", "text/plain", &snippet)?,
+            "dl-json" => {
+                let json = crate::export::report_json(report, self.app.truth());
+                download("headcal-report.json", "application/json", &json)?
+            }
+            "dl-config" => {
+                let (name, text) = calib
+                    .download()
+                    .ok_or("choose the robot's head-calib.xml first")?;
+                download(name, "application/xml", text)?
+            }
             _ => {
                 let clip = web_sys::window()
                     .ok_or("no window")?
@@ -184,12 +193,12 @@ impl Inner {
                     let note = match wasm_bindgen_futures::JsFuture::from(promise).await {
                         Ok(_) => (
                             Level::Info,
-                            "configuration snippet copied to the clipboard".to_string(),
+                            "iCub export copied to the clipboard".to_string(),
                         ),
                         Err(e) => (
                             Level::Error,
                             format!(
-                                "the clipboard refused the snippet ({}): use the download",
+                                "the clipboard refused the iCub export ({}): use the download",
                                 crate::dom::js_error(&e)
                             ),
                         ),

@@ -30,11 +30,14 @@ impl Inner {
             }
         }
         self.update_view(now);
+        self.take_calib_file(now);
+        let calib = self.calib.view(self.app.report.as_ref());
         let info = ViewInfo {
             backend: &self.backend,
             basin: self.basin.as_ref(),
             basin_running: self.basin_running,
             shown_angles: self.shown_angles,
+            calib,
         };
         view::render(&self.dom, &self.app, now, &info);
         let work = perf_now() - t0;

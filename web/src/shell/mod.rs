@@ -5,6 +5,7 @@
 //! do), [`stats`] (frame timing), [`panic`] (the error banner).
 
 mod actions;
+mod calib_file;
 mod frame;
 mod panic;
 mod stats;
@@ -13,6 +14,7 @@ pub use panic::{install_panic_hook, show_error};
 
 use crate::app::{App, Level, Mode};
 use crate::basin::BasinJob;
+use crate::calib_export::CalibExport;
 use crate::dom::Dom;
 use crate::dom::view;
 use crate::options::PageOptions;
@@ -36,6 +38,9 @@ pub(crate) fn perf_now() -> f64 {
 
 /// Messages from work that finishes later (a clipboard write), shown at the next frame.
 type Notices = Rc<RefCell<Vec<(Level, String)>>>;
+
+/// A file the browser finished reading: its name and text, or why it could not.
+type CalibRead = Rc<RefCell<Option<(String, Result<String, String>)>>>;
 
 struct Inner {
     app: App,
@@ -61,6 +66,10 @@ struct Inner {
     scale: RenderScale,
     last_now: Option<f64>,
     notices: Notices,
+    /// The robot's head-calib.xml as chosen, and the export made from it.
+    calib: CalibExport,
+    /// A chosen file being read (the browser reads it asynchronously).
+    calib_read: CalibRead,
 }
 
 /// The frame callback, kept alive here and re-armed by itself every frame.
@@ -164,6 +173,8 @@ impl Console {
             scale,
             last_now: None,
             notices: Notices::default(),
+            calib: CalibExport::default(),
+            calib_read: CalibRead::default(),
         });
         Ok(())
     }
