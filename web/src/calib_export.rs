@@ -4,10 +4,12 @@
 //! patched file downloaded. Plain Rust: the shell only reads the file and saves the result.
 //!
 //! The console maps the neck as the iCub does (indices 0, 1, 2 of the head part, every
-//! joint sign +1); `headcal export icub` takes other indices and signs.
+//! joint sign +1); `headcal export icub` takes other indices and signs. The offsets must be
+//! relative to the robot's own readings: the caller passes the zero the bridge had applied
+//! during the run (protocol encoders = raw + zero), and the export adds it.
 
-use headcal_core::CalibrationReport;
 use headcal_core::export::icub_calib::{self, CalibPatch, IcubCalibError, NeckJoints};
+use headcal_core::{CalibrationReport, Joints};
 
 /// A calibrator file as the browser read it.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,13 +39,20 @@ pub enum CalibView {
 }
 
 impl CalibView {
-    /// Computes the view (no caching: see [`CalibExport`]).
-    pub fn of(report: Option<&CalibrationReport>, file: Option<&CalibFile>) -> CalibView {
+    /// Computes the view (no caching: see [`CalibExport`]); `zero` is the robot's zero
+    /// during the run (the offsets are relative to it).
+    pub fn of(
+        report: Option<&CalibrationReport>,
+        zero: Joints,
+        file: Option<&CalibFile>,
+    ) -> CalibView {
         let Some(report) = report else {
             return CalibView::NoReport;
         };
         let neck = NeckJoints::default();
-        let correction_deg = match icub_calib::report_correction(report, neck.signs) {
+        let mut report = report.clone();
+        report.offsets = report.offsets.map(|o| o + zero);
+        let correction_deg = match icub_calib::report_correction(&report, neck.signs) {
             Ok(c) => c,
             Err(e) => return CalibView::Refused(e),
         };
@@ -86,7 +95,10 @@ impl CalibView {
                     s.push_str(&format!("warning: {w}\n"));
                 }
                 s.push_str(diff);
-                s.push_str("\nRestart yarprobotinterface after replacing the file; apply this result once.\n");
+                s.push_str(
+                    "\nRestart yarprobotinterface after replacing the file. Use this result once: \
+                     not again as headcal's applied zero, and not in a second export.\n",
+                );
                 s
             }
             CalibView::BadFile { name, error } => format!("{name}: not patched: {error}."),
@@ -112,6 +124,7 @@ pub struct CalibExport {
 /// What the view depends on: the file, and the report's verdict and offsets.
 #[derive(Clone, Debug, PartialEq)]
 struct Key {
+    zero: [u64; 3],
     file: Option<(String, usize)>,
     report: Option<(bool, Option<[u64; 3]>, usize)>,
 }
@@ -127,9 +140,11 @@ impl CalibExport {
         self.file.as_ref()
     }
 
-    /// The view for `report` (cached while the report and the file stay the same).
-    pub fn view(&mut self, report: Option<&CalibrationReport>) -> &CalibView {
+    /// The view for `report`, measured from the robot's `zero` (cached while the report,
+    /// the zero and the file stay the same).
+    pub fn view(&mut self, report: Option<&CalibrationReport>, zero: Joints) -> &CalibView {
         let key = Key {
+            zero: zero.to_array().map(f64::to_bits),
             file: self.file.as_ref().map(|f| (f.name.clone(), f.text.len())),
             report: report.map(|r| {
                 (
@@ -140,7 +155,7 @@ impl CalibExport {
             }),
         };
         if self.cached.as_ref().is_none_or(|(k, _)| *k != key) {
-            let view = CalibView::of(report, self.file.as_ref());
+            let view = CalibView::of(report, zero, self.file.as_ref());
             self.cached = Some((key, view));
         }
         match &self.cached {
@@ -153,7 +168,7 @@ impl CalibExport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use headcal_core::{Joints, Method, Verdict};
+    use headcal_core::{Method, Verdict};
 
     /// The core's hand-written imitation of robots-configuration iCubGenova02's file.
     const CALIB: &str = include_str!("../../core/src/export/icub_calib/testdata/genova02.xml");
@@ -195,7 +210,7 @@ mod tests {
     #[test]
     fn without_a_file_it_says_the_correction_and_what_to_do() {
         let r = report(true, [1.5, -2.0, 0.25]);
-        let v = CalibView::of(Some(&r), None);
+        let v = CalibView::of(Some(&r), Joints::ZERO, None);
         assert_eq!(
             v,
             CalibView::NeedFile {
@@ -210,7 +225,7 @@ mod tests {
     #[test]
     fn with_the_robots_file_it_shows_the_diff_and_offers_the_patched_file() {
         let r = report(true, [1.5, -2.0, 0.25]);
-        let v = CalibView::of(Some(&r), Some(&file(CALIB)));
+        let v = CalibView::of(Some(&r), Joints::ZERO, Some(&file(CALIB)));
         let (name, text) = v.download().expect("a patched file");
         assert_eq!(name, "head-calib.xml");
         let changed: Vec<_> = CALIB
@@ -235,7 +250,7 @@ mod tests {
     #[test]
     fn refuses_a_report_that_did_not_converge_and_a_file_it_cannot_patch() {
         let bad = report(false, [1.0, 0.0, 0.0]);
-        let v = CalibView::of(Some(&bad), Some(&file(CALIB)));
+        let v = CalibView::of(Some(&bad), Joints::ZERO, Some(&file(CALIB)));
         assert!(
             matches!(v, CalibView::Refused(IcubCalibError::NotConverged { .. })),
             "{v:?}"
@@ -243,7 +258,7 @@ mod tests {
         assert!(v.text().contains("did not converge"));
         assert_eq!(v.download(), None);
         let r = report(true, [1.0, 0.0, 0.0]);
-        let v = CalibView::of(Some(&r), Some(&file("<devices></devices>")));
+        let v = CalibView::of(Some(&r), Joints::ZERO, Some(&file("<devices></devices>")));
         assert!(matches!(v, CalibView::BadFile { .. }), "{v:?}");
         assert!(
             v.text()
@@ -251,19 +266,29 @@ mod tests {
             "{}",
             v.text()
         );
-        assert_eq!(CalibView::of(None, None), CalibView::NoReport);
+        assert_eq!(CalibView::of(None, Joints::ZERO, None), CalibView::NoReport);
     }
 
     #[test]
     fn the_view_follows_the_report_and_the_file() {
         let mut e = CalibExport::default();
         let a = report(true, [1.0, 0.0, 0.0]);
-        assert!(matches!(e.view(Some(&a)), CalibView::NeedFile { .. }));
+        assert!(matches!(
+            e.view(Some(&a), Joints::ZERO),
+            CalibView::NeedFile { .. }
+        ));
         e.set_file(file(CALIB));
-        assert!(e.view(Some(&a)).download().is_some());
+        assert!(e.view(Some(&a), Joints::ZERO).download().is_some());
         let b = report(true, [2.0, 0.0, 0.0]);
-        let (_, text) = e.view(Some(&b)).download().unwrap();
+        let (_, text) = e.view(Some(&b), Joints::ZERO).download().unwrap();
         assert!(text.contains(">      3.2 "), "a new report, a new patch");
-        assert!(matches!(e.view(None), CalibView::NoReport));
+        assert!(matches!(e.view(None, Joints::ZERO), CalibView::NoReport));
+        // A run measured from an applied zero: the export adds it back.
+        let zero = Joints::new(-1.0f64.to_radians(), 0.0, 0.0);
+        let (_, text) = e.view(Some(&a), zero).download().unwrap();
+        assert!(
+            text.contains(">      5.2 "),
+            "1 - 1 degree: the old delta stays"
+        );
     }
 }

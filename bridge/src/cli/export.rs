@@ -31,7 +31,9 @@ pub struct IcubArgs {
     pub calib: PathBuf,
     /// The calibration's report: the JSON `headcal calibrate --json` or `headcal replay FILE
     /// --method M --json` prints (or the console's download), a bare report, or a session
-    /// recording (data/session-*.jsonl: the report stored in it). Default: standard input.
+    /// recording (data/session-*.jsonl: the report stored in it). A zero the robot had
+    /// applied during the run (the recording's, or the console report's origin.zero) is
+    /// added to the offsets. Default: standard input.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
     /// Write the patched file here (the diff goes to standard output).
@@ -116,7 +118,7 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
         && zero != Joints::ZERO
     {
         eprintln!(
-            "note: the session ran with a zero applied ({:.4} deg): exporting zero + offsets",
+            "note: the run was measured from an applied zero ({:.4} deg): exporting zero + offsets",
             zero.to_degrees()
         );
         report.offsets = Some(zero + o);
@@ -233,14 +235,20 @@ fn read_report(text: &str) -> anyhow::Result<CalibrationReport> {
     )
 }
 
-/// The zero a session recording's `start` line says was applied (`None` for other inputs).
+/// The zero the robot had applied while the calibration ran, where the input says: a
+/// session recording's `start` line, or a console report's `origin.zero`.
 fn recorded_zero(text: &str) -> Option<Joints> {
-    let first = text.lines().find(|l| !l.trim().is_empty())?;
-    let v: serde_json::Value = serde_json::from_str(first).ok()?;
-    if v.get("kind")?.as_str()? != "start" {
-        return None;
-    }
-    serde_json::from_value(v.get("zero")?.clone()).ok()
+    let zero = if let Ok(v) = serde_json::from_str::<serde_json::Value>(text.trim()) {
+        v.get("origin")?.get("zero")?.clone()
+    } else {
+        let first = text.lines().find(|l| !l.trim().is_empty())?;
+        let v: serde_json::Value = serde_json::from_str(first).ok()?;
+        if v.get("kind")?.as_str()? != "start" {
+            return None;
+        }
+        v.get("zero")?.clone()
+    };
+    serde_json::from_value(zero).ok()
 }
 
 /// Writes through a temporary file beside `path`, renamed over it: a failure leaves the old
@@ -286,6 +294,9 @@ mod tests {
         let rec = "{\"t\":0,\"kind\":\"start\",\"zero\":{\"tilt\":0.1,\"swing\":0,\"pan\":-0.2}}\n{\"t\":1,\"kind\":\"samples\"}\n";
         assert_eq!(recorded_zero(rec), Some(Joints::new(0.1, 0.0, -0.2)));
         assert_eq!(recorded_zero("{\"report\": {}}"), None);
+        let console =
+            "{\"origin\": {\"zero\": {\"tilt\": 0, \"swing\": 0.3, \"pan\": 0}}, \"report\": {}}";
+        assert_eq!(recorded_zero(console), Some(Joints::new(0.0, 0.3, 0.0)));
     }
 
     #[test]

@@ -168,7 +168,7 @@ impl Inner {
 
     fn export(&mut self, what: &str) -> Result<(), String> {
         let report = self.app.report.as_ref().ok_or("no report yet")?;
-        let calib = self.calib.view(Some(report));
+        let calib = self.calib.view(Some(report), super::frame::RUN_ZERO);
         let snippet = calib.text();
         match what {
             "dl-json" => {

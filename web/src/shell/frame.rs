@@ -7,6 +7,12 @@ use crate::quality::{RenderScale, ScaleChange};
 use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
+/// The robot's zero during the run, which the iCub export adds to the offsets: zero for the
+/// offline demo and for a bridge with no zero applied before the run (the console does not
+/// track the bridge's zero across runs yet; `headcal export icub` from the session's
+/// recording does).
+pub(super) const RUN_ZERO: headcal_core::Joints = headcal_core::Joints::ZERO;
+
 impl Inner {
     pub(super) fn frame(&mut self, now_ms: f64) {
         let t0 = perf_now();
@@ -31,7 +37,7 @@ impl Inner {
         }
         self.update_view(now);
         self.take_calib_file(now);
-        let calib = self.calib.view(self.app.report.as_ref());
+        let calib = self.calib.view(self.app.report.as_ref(), RUN_ZERO);
         let info = ViewInfo {
             backend: &self.backend,
             basin: self.basin.as_ref(),
