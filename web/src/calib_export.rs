@@ -31,7 +31,7 @@ pub enum CalibView {
     /// The file, patched.
     Patched {
         name: String,
-        patch: CalibPatch,
+        patch: Box<CalibPatch>,
         diff: String,
     },
     /// The chosen file cannot be patched.
@@ -64,7 +64,7 @@ impl CalibView {
                 let diff = patch.diff(&file.text, &file.name);
                 CalibView::Patched {
                     name: file.name.clone(),
-                    patch,
+                    patch: Box::new(patch),
                     diff,
                 }
             }
