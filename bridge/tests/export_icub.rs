@@ -340,7 +340,7 @@ fn a_recorded_session_exports_the_report_it_stored_with_its_zero() {
         return;
     }
     assert_eq!(rc, Some(0), "{err}");
-    assert!(err.contains("zero applied"), "{err}");
+    assert!(err.contains("measured from an applied zero"), "{err}");
     let d2 = deltas(&again);
     for k in 0..3 {
         let sigma = ["tilt", "swing", "pan"].map(|j| v["report"]["sigma"][j].as_f64().unwrap())[k]
