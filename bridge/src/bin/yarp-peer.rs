@@ -23,6 +23,9 @@ mod error;
 #[path = "../link/yarp/imu.rs"]
 mod imu;
 #[allow(dead_code)]
+#[path = "../link/yarp/motion.rs"]
+mod motion;
+#[allow(dead_code)]
 #[path = "../link/yarp/name.rs"]
 mod name;
 #[allow(dead_code)]

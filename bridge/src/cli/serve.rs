@@ -187,8 +187,9 @@ fn open_link(
                 yarp.name_server, yarp.robot
             );
             let imu = yarp.port(&yarp.imu_port);
-            let link = YarpLink::connect(yarp, spec)
+            let mut link = YarpLink::connect(yarp, spec)
                 .context("connecting to the robot over YARP (docs/yarp.md)")?;
+            link.set_notice_sink(Box::new(|m| eprintln!("headcal: yarp: {m}")));
             println!(
                 "headcal: yarp: connected, YARP {:?}, IMU {imu}",
                 link.generation()

@@ -4,14 +4,16 @@
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{Joints, Observation};
 
-/// A link failure. Each says what happened on the robot side.
+/// A link failure. Each says what happened on the robot side. `Disconnected` and `Timeout`
+/// messages say it whole (the bridge reports them as "robot link lost: ...", so they carry
+/// no prefix of their own).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
     /// The robot (or a port of it) is gone: connection refused, reset or closed.
-    #[error("robot link lost: {0}")]
+    #[error("{0}")]
     Disconnected(String),
-    /// The robot did not answer in time.
-    #[error("robot did not answer in time: {0}")]
+    /// The robot did not answer, or did not finish a move, in time.
+    #[error("{0}")]
     Timeout(String),
     /// The robot refused a command (fault, wrong control mode, out of range).
     #[error("robot refused the command: {0}")]

@@ -3,6 +3,9 @@
 //!
 //! - 3.x: the classic vocab RPC on `/<robot>/head/rpc:i` ([`super::board_v3`]).
 //! - 4.x: thrift RPC on `/<robot>/head/nws/rpc:i` ([`super::board_v4`]).
+//!
+//! Motion checks and stops name the neck's axes only: the eyes on the same board (iCub head
+//! axes 3-5) are neither waited for nor stopped.
 
 use super::board_v3 as v3;
 use super::board_v4 as v4;
@@ -15,11 +18,25 @@ pub enum Board {
     V4(RpcPort),
 }
 
+/// How a stop was carried out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stopped {
+    /// The neck's axes only.
+    Neck,
+    /// The board refused the neck-only stop (`stopGroupRPC`, the reason given); every axis
+    /// was stopped with `stopAllRPC` instead, the eyes too.
+    AllAxes(String),
+}
+
 impl Board {
     fn port(&mut self) -> &mut RpcPort {
         match self {
             Board::V3(p) | Board::V4(p) => p,
         }
+    }
+
+    fn is_v4(&self) -> bool {
+        matches!(self, Board::V4(_))
     }
 
     pub fn is_open(&self) -> bool {
@@ -28,6 +45,7 @@ impl Board {
         }
     }
 
+    /// Sends `cmd`; returns what to call it in messages (port and call) and the reply.
     fn call(&mut self, cmd: Vec<Value>) -> Result<(String, Vec<Value>), YarpError> {
         let text = super::bottle::to_text(&cmd);
         let port = self.port();
@@ -37,34 +55,40 @@ impl Board {
 
     /// Number of axes (iCub head: 6, the neck's 3 and the eyes' 3).
     pub fn axes(&mut self) -> Result<usize, YarpError> {
-        let v4 = matches!(self, Board::V4(_));
-        let (what, reply) = self.call(if v4 { v4::get_axes() } else { v3::get_axes() })?;
-        if v4 {
+        if self.is_v4() {
+            let (what, reply) = self.call(v4::get_axes())?;
             v4::parse_axes(&what, &reply)
         } else {
+            let (what, reply) = self.call(v3::get_axes())?;
             v3::parse_axes(&what, &reply)
+        }
+    }
+
+    /// The name of one axis (for the operator: which joints the configuration moves).
+    pub fn axis_name(&mut self, axis: usize) -> Result<String, YarpError> {
+        if self.is_v4() {
+            let (what, reply) = self.call(v4::get_axis_name(axis))?;
+            v4::parse_name(&what, &reply)
+        } else {
+            let (what, reply) = self.call(v3::get_name(axis))?;
+            v3::parse_name(&what, &reply)
         }
     }
 
     /// All encoders (degrees).
     pub fn encoders(&mut self) -> Result<Vec<f64>, YarpError> {
-        let v4 = matches!(self, Board::V4(_));
-        let (what, reply) = self.call(if v4 {
-            v4::get_encoders()
-        } else {
-            v3::get_encoders()
-        })?;
-        if v4 {
+        if self.is_v4() {
+            let (what, reply) = self.call(v4::get_encoders())?;
             v4::parse_encoders(&what, &reply)
         } else {
+            let (what, reply) = self.call(v3::get_encoders())?;
             v3::parse_encoders(&what, &reply)
         }
     }
 
     /// Sets the reference speed of one axis for position moves (degrees/s).
     pub fn set_speed(&mut self, axis: usize, deg_s: f64) -> Result<(), YarpError> {
-        let v4 = matches!(self, Board::V4(_));
-        let cmd = if v4 {
+        let cmd = if self.is_v4() {
             v4::set_speed(axis, deg_s)
         } else {
             v3::set_speed(axis, deg_s)
@@ -74,8 +98,7 @@ impl Board {
 
     /// Starts a position move of one axis (degrees).
     pub fn move_to(&mut self, axis: usize, deg: f64) -> Result<(), YarpError> {
-        let v4 = matches!(self, Board::V4(_));
-        let cmd = if v4 {
+        let cmd = if self.is_v4() {
             v4::position_move(axis, deg)
         } else {
             v3::position_move(axis, deg)
@@ -83,48 +106,48 @@ impl Board {
         self.expect_ok(cmd)
     }
 
-    /// Whether the moves of `axes` are done. 4.x asks once for all axes (the observed
-    /// `checkMotionDoneAllRPC`), 3.x asks per axis (`[get] [don] j`).
+    /// Whether the moves of `axes` are done (4.x `checkMotionDoneGroupRPC`, 3.x
+    /// `[get] [don] j` per axis).
     pub fn motion_done(&mut self, axes: &[usize]) -> Result<bool, YarpError> {
-        match self {
-            Board::V4(_) => {
-                let (what, reply) = self.call(v4::motion_done_all())?;
-                v4::parse_flag(&what, &reply)
-            }
-            Board::V3(_) => {
-                for &a in axes {
-                    let (what, reply) = self.call(v3::motion_done(a))?;
-                    if !v3::parse_flag(&what, &reply)? {
-                        return Ok(false);
-                    }
-                }
-                Ok(true)
+        if self.is_v4() {
+            let (what, reply) = self.call(v4::motion_done_group(axes))?;
+            return v4::parse_flag(&what, &reply);
+        }
+        for &a in axes {
+            let (what, reply) = self.call(v3::motion_done(a))?;
+            if !v3::parse_flag(&what, &reply)? {
+                return Ok(false);
             }
         }
+        Ok(true)
     }
 
-    /// Stops `axes` (4.x: all axes, `stopAllRPC`; 3.x: `[set] [sto] j` for each).
-    pub fn stop(&mut self, axes: &[usize]) -> Result<(), YarpError> {
-        match self {
-            Board::V4(_) => self.expect_ok(v4::stop_all()),
-            Board::V3(_) => {
-                let mut first_err = None;
-                // Try every axis even if one fails: stopping is never skipped.
-                for &a in axes {
-                    if let Err(e) = self.expect_ok(v3::stop(a)) {
-                        first_err.get_or_insert(e);
-                    }
-                    if !self.is_open() {
-                        break;
-                    }
-                }
-                first_err.map_or(Ok(()), Err)
+    /// Stops `axes`: 4.x `stopGroupRPC` (and `stopAllRPC` if that is refused), 3.x
+    /// `[set] [sto] j` for each, every axis tried even if one fails.
+    pub fn stop(&mut self, axes: &[usize]) -> Result<Stopped, YarpError> {
+        if self.is_v4() {
+            return match self.expect_ok(v4::stop_group(axes)) {
+                Ok(()) => Ok(Stopped::Neck),
+                Err(YarpError::Refused { what, reply }) => self
+                    .expect_ok(v4::stop_all())
+                    .map(|()| Stopped::AllAxes(format!("{what} answered {reply}"))),
+                Err(e) => Err(e),
+            };
+        }
+        let mut first_err = None;
+        for &a in axes {
+            if let Err(e) = self.expect_ok(v3::stop(a)) {
+                first_err.get_or_insert(e);
+            }
+            if !self.is_open() {
+                break;
             }
         }
+        first_err.map_or(Ok(Stopped::Neck), Err)
     }
 
     fn expect_ok(&mut self, cmd: Vec<Value>) -> Result<(), YarpError> {
-        let v4 = matches!(self, Board::V4(_));
+        let v4 = self.is_v4();
         let (what, reply) = self.call(cmd)?;
         if v4 {
             v4::check_ok(&what, &reply)

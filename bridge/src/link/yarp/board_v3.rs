@@ -1,7 +1,11 @@
-//! YARP 3.x's classic control-board RPC (`ControlBoardVocabs.h`; replies as observed on
-//! YARP 3.12.3, issue 5): `[get] [axes]` -> `[is] [axes] 6 [tsta] n t [ok]`,
-//! `[get] [encs]` -> `[is] [encs] (..6 doubles..) [tsta] n t [ok]`, `[set] [pos] j deg`
-//! -> `[ok]`, `[set] [vel] j v`, `[get] [don] j`, `[set] [sto] j`; unknown -> `[fail]`.
+//! YARP 3.x's classic control-board RPC on `/<robot>/head/rpc:i` (`ControlBoardVocabs.h`,
+//! `RPCMessagesParser.cpp`; replies as observed on YARP 3.12.3, issues 5 and 12):
+//! `[get] [axes]` -> `[is] [axes] 6 [tsta] n t [ok]`, `[get] [encs]` ->
+//! `[is] [encs] (..6 doubles..) [tsta] n t [ok]`, `[get] [name] j` ->
+//! `[is] [name] "joint0" [tsta] n t [ok]` (a string without NUL), `[set] [pos] j deg` ->
+//! `[ok]`, `[set] [vel] j v`, `[get] [don] j` -> `[is] [don] 0|1 ...`, `[set] [sto] j`.
+//! Every call names one axis, so the neck's calls never touch the eyes. A command the
+//! board cannot carry out is answered `[fail]`; one it does not know, `[nak]` (3.12).
 
 use super::bottle::{Value, to_text};
 use super::error::YarpError;
@@ -36,6 +40,10 @@ pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
     ]
 }
 
+pub fn get_name(axis: usize) -> Vec<Value> {
+    vec![v("get"), v("name"), Value::Int32(axis as i32)]
+}
+
 pub fn motion_done(axis: usize) -> Vec<Value> {
     vec![v("get"), v("don"), Value::Int32(axis as i32)]
 }
@@ -44,10 +52,17 @@ pub fn stop(axis: usize) -> Vec<Value> {
     vec![v("set"), v("sto"), Value::Int32(axis as i32)]
 }
 
-/// Checks that a reply ends in `[ok]`; `[fail]` is a refusal.
+/// Checks that a reply ends in `[ok]`; `[fail]` and `[nak]` are refusals.
 pub fn check_ok<'a>(what: &str, reply: &'a [Value]) -> Result<&'a [Value], YarpError> {
     match reply.last() {
         Some(last) if last.is_vocab("ok") => Ok(reply),
+        _ if reply.iter().any(|x| x.is_vocab("nak")) => Err(YarpError::Refused {
+            what: what.to_string(),
+            reply: format!(
+                "{} (YARP 3 answers a command it does not know so)",
+                to_text(reply)
+            ),
+        }),
         _ if reply.iter().any(|x| x.is_vocab("fail")) => Err(YarpError::Refused {
             what: what.to_string(),
             reply: to_text(reply),
@@ -81,6 +96,13 @@ pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
 
 pub fn parse_encoders(what: &str, reply: &[Value]) -> Result<Vec<f64>, YarpError> {
     numbers(what, get_value(what, reply, "encs")?)
+}
+
+pub fn parse_name(what: &str, reply: &[Value]) -> Result<String, YarpError> {
+    get_value(what, reply, "name")?
+        .as_str()
+        .map(str::to_string)
+        .ok_or_else(|| YarpError::protocol(what, "axis name is not a string"))
 }
 
 pub fn parse_flag(what: &str, reply: &[Value]) -> Result<bool, YarpError> {
@@ -135,6 +157,58 @@ mod tests {
             vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
         );
         assert!(check_ok("t", &[v("ok")]).is_ok());
+    }
+
+    #[test]
+    fn motion_done_as_fake_motion_control_answers() {
+        // Issue 12, YARP 3.12.3 with fakeMotionControl: `[get] [don] j` is always
+        // `[is] [don] 0 [tsta] n t [ok]`.
+        let mut r = vec![v("is"), v("don"), Value::Int32(0)];
+        r.extend(tsta_ok());
+        assert!(!parse_flag("t", &r).unwrap());
+        r[2] = Value::Int32(1);
+        assert!(parse_flag("t", &r).unwrap());
+    }
+
+    #[test]
+    fn axis_names_are_strings_without_nul() {
+        // Issue 12, from YARP 3.12.3: in the reply to `[get] [name] 0` the name is
+        // `04 00 00 00 06 00 00 00 6a 6f 69 6e 74 30` (STRING, length 6, no NUL).
+        use super::super::bottle::{Generation, decode};
+        let name = [
+            0x04, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00, 0x6a, 0x6f, 0x69, 0x6e, 0x74, 0x30,
+        ];
+        let mut bytes: Vec<u8> = [256i32, 7, 9]
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .collect();
+        bytes.extend(b"is\0\0");
+        bytes.extend(9i32.to_le_bytes());
+        bytes.extend(b"name");
+        bytes.extend(name);
+        for w in [9, 0x61747374, 1, 3, 10] {
+            bytes.extend((w as i32).to_le_bytes());
+        }
+        bytes.extend(17.5f64.to_le_bytes());
+        bytes.extend(9i32.to_le_bytes());
+        bytes.extend(b"ok\0\0");
+        let reply = decode(&bytes, Generation::V3).unwrap();
+        assert_eq!(parse_name("t", &reply).unwrap(), "joint0");
+    }
+
+    #[test]
+    fn nak_is_a_refusal() {
+        // Issue 12: YARP 3.12.3 answers an unknown command `[nak]`.
+        match check_ok("/icub/head/rpc:i ([get] [xyz])", &[v("nak")]) {
+            Err(e @ YarpError::Refused { .. }) => {
+                assert!(e.to_string().contains("answered [nak]"), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            parse_flag("t", &[v("nak")]),
+            Err(YarpError::Refused { .. })
+        ));
     }
 
     #[test]

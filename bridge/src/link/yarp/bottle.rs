@@ -15,9 +15,15 @@
 //! | VOCAB64 | -                        | 18                                       |
 //! | FLOAT32 | 128                      | 10                                       |
 //! | FLOAT64 | 10                       | 20                                       |
-//! | STRING  | 4 (length counts a NUL)  | 4 (no NUL)                               |
+//! | STRING  | 4 (no NUL, see below)    | 4 (no NUL)                               |
 //! | BLOB    | 12                       | 12                                       |
 //! | LIST    | 256                      | 256                                      |
+//!
+//! Strings: the length counts the bytes, with no NUL, in both generations (YARP since 2015,
+//! `StoreString::writeRaw` in `src/libYARP_os/src/yarp/os/impl/BottleImpl.cpp`; seen on
+//! 3.12.3: `04 00 00 00 06 00 00 00 6a 6f 69 6e 74 30` for `"joint0"`, issue 12).
+//! `data_rep.dox`'s examples are older and count a NUL: such a trailing NUL is dropped
+//! when read. Return values of 4.x thrift methods are VOCAB32 (tag 9), not VOCAB64.
 //!
 //! INT8 (32) and INT16 (64) are decoded too. The decoder never panics and never allocates
 //! more than the input could hold: it is fed whatever a peer on the network sends.
@@ -28,9 +34,9 @@ use std::fmt;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Generation {
-    /// YARP 3.x: FLOAT64 = 10, NUL-terminated strings, the classic vocab RPC.
+    /// YARP 3.x: FLOAT64 = 10, the classic vocab RPC.
     V3,
-    /// YARP 4.x: FLOAT64 = 20, VOCAB64 = 18, strings without NUL, thrift RPC.
+    /// YARP 4.x: FLOAT64 = 20, VOCAB64 = 18, thrift RPC.
     V4,
 }
 
@@ -170,10 +176,6 @@ impl Value {
         }
     }
 
-    #[cfg_attr(
-        not(test),
-        allow(dead_code, reason = "read by the peer (the yarp-peer binary, tests)")
-    )]
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::String(s) => Some(s),
@@ -272,17 +274,10 @@ fn encode_payload(v: &Value, generation: Generation, style: ListStyle, out: &mut
             Generation::V3 => out.extend_from_slice(&(*x as u32).to_le_bytes()),
             Generation::V4 => out.extend_from_slice(&x.to_le_bytes()),
         },
-        Value::String(s) => match generation {
-            Generation::V3 => {
-                put_i32(out, s.len() as i32 + 1);
-                out.extend_from_slice(s.as_bytes());
-                out.push(0);
-            }
-            Generation::V4 => {
-                put_i32(out, s.len() as i32);
-                out.extend_from_slice(s.as_bytes());
-            }
-        },
+        Value::String(s) => {
+            put_i32(out, s.len() as i32);
+            out.extend_from_slice(s.as_bytes());
+        }
         Value::Blob(b) => {
             put_i32(out, b.len() as i32);
             out.extend_from_slice(b);
@@ -421,7 +416,8 @@ impl Reader<'_> {
             TAG_STRING => {
                 let len = self.length()?;
                 let mut s = self.take(len)?;
-                // 3.x counts a NUL in the length; 4.x does not, but tolerate one.
+                // YARP before 2015 (data_rep.dox) counted a NUL in the length; 3.x and
+                // 4.x do not. A trailing NUL is dropped (`StoreString::readRaw` does too).
                 if let [head @ .., 0] = s {
                     s = head;
                 }

@@ -28,12 +28,17 @@ fn nested_lists_example_from_data_rep_dox() {
     // data_rep.dox: text `(91 92 93) (this is a "good list")`, binary
     // `[4:256] [4:2] [4:257] [4:3] [4:91] [4:92] [4:93] [4:260] [4:4]
     //  [4:5] [5:"this"] [4:3] [3:"is"] [4:2] [2:"a"] [4:10] [10:"good list"]`:
-    // in 3.x a string's length counts its NUL.
-    let mut bytes = words(&[256, 2, 257, 3, 91, 92, 93, 260, 4]);
+    // that document predates 2015, when a string's length counted its NUL. Such bytes
+    // still decode; YARP since then (3.12.3 observed, issue 12) writes no NUL, and so
+    // does the encoder.
+    let head = words(&[256, 2, 257, 3, 91, 92, 93, 260, 4]);
+    let (mut old, mut new) = (head.clone(), head);
     for s in ["this", "is", "a", "good list"] {
-        bytes.extend(words(&[s.len() as i32 + 1]));
-        bytes.extend(s.as_bytes());
-        bytes.push(0);
+        old.extend(words(&[s.len() as i32 + 1]));
+        old.extend(s.as_bytes());
+        old.push(0);
+        new.extend(words(&[s.len() as i32]));
+        new.extend(s.as_bytes());
     }
     let items = vec![
         Value::List(vec![Value::Int32(91), Value::Int32(92), Value::Int32(93)]),
@@ -44,8 +49,26 @@ fn nested_lists_example_from_data_rep_dox() {
                 .collect(),
         ),
     ];
-    assert_eq!(encode(&items, Generation::V3, ListStyle::Bottle), bytes);
-    assert_eq!(decode(&bytes, Generation::V3).unwrap(), items);
+    assert_eq!(decode(&old, Generation::V3).unwrap(), items);
+    assert_eq!(decode(&new, Generation::V3).unwrap(), items);
+    assert_eq!(encode(&items, Generation::V3, ListStyle::Bottle), new);
+}
+
+#[test]
+fn strings_have_no_nul_as_yarp_3_12_writes_them() {
+    // Issue 12, from YARP 3.12.3: the name in the reply to `[get] [name] 0` is
+    // `04 00 00 00 06 00 00 00 6a 6f 69 6e 74 30` (STRING, length 6, `joint0`); and
+    // StoreString::writeRaw (BottleImpl.cpp) appends no NUL.
+    let element = [
+        0x04, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00, 0x6a, 0x6f, 0x69, 0x6e, 0x74, 0x30,
+    ];
+    let mut bytes = words(&[256, 2, 1, 0]);
+    bytes.extend(element);
+    let items = vec![Value::Int32(0), Value::String("joint0".into())];
+    for g in [Generation::V3, Generation::V4] {
+        assert_eq!(decode(&bytes, g).unwrap(), items);
+        assert_eq!(encode(&items, g, ListStyle::Bottle), bytes);
+    }
 }
 
 #[test]

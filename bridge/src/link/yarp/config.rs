@@ -5,6 +5,7 @@
 
 use super::bottle::Generation;
 use super::imu::ImuFormat;
+use super::motion::{Completion, MoveDoneRule};
 use headcal_core::{HeadModel, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -117,6 +118,15 @@ pub struct YarpConfig {
     pub motion_check_s: f64,
     /// How often a failed link tries to reconnect (s).
     pub reconnect_s: f64,
+    /// What ends a move: the board's done flag, the encoders settling at the target, or
+    /// either (the default: YARP's `fakeMotionControl` never reports a move done).
+    pub move_done: MoveDoneRule,
+    /// The encoders count as arrived within this distance of the target, on every neck
+    /// joint (degrees). Keep it under the bridge's "reached" tolerance (0.01 rad, 0.57°).
+    pub arrival_tolerance_deg: f64,
+    /// The encoders count as still while they stay within this distance of where they
+    /// were when the settling window began (degrees): a few encoder counts.
+    pub still_tolerance_deg: f64,
 }
 
 impl Default for YarpConfig {
@@ -138,6 +148,9 @@ impl Default for YarpConfig {
             move_timeout_s: 30.0,
             motion_check_s: 0.05,
             reconnect_s: 1.0,
+            move_done: MoveDoneRule::BoardOrEncoders,
+            arrival_tolerance_deg: 0.5,
+            still_tolerance_deg: 0.1,
         }
     }
 }
@@ -172,7 +185,28 @@ impl YarpConfig {
         if !self.robot.starts_with('/') || !self.local.starts_with('/') {
             return Err("port prefixes start with '/'".into());
         }
+        let (arrival, still) = (self.arrival_tolerance_deg, self.still_tolerance_deg);
+        if !(arrival.is_finite() && arrival > 0.0 && arrival <= 5.0) {
+            return Err("arrival_tolerance_deg must be within (0, 5] degrees".into());
+        }
+        if !(still.is_finite() && still > 0.0 && still <= arrival) {
+            return Err(
+                "still_tolerance_deg must be positive and at most arrival_tolerance_deg".into(),
+            );
+        }
         Ok(())
+    }
+
+    /// The rule that ends a move, for a head that settles in `settle_s` seconds.
+    pub fn completion(&self, settle_s: f64) -> Completion {
+        Completion {
+            rule: self.move_done,
+            arrival: self.arrival_tolerance_deg.to_radians(),
+            still: self.still_tolerance_deg.to_radians(),
+            settle_s,
+            check_every_s: self.motion_check_s,
+            timeout_s: self.move_timeout_s,
+        }
     }
 
     pub(crate) fn connect_timeout(&self) -> Duration {

@@ -9,6 +9,12 @@ pub enum YarpError {
     /// Nothing listens where the robot should be (connection refused, no route).
     #[error("cannot reach {what}: {reason}")]
     Unreachable { what: String, reason: String },
+    /// No name server where the configuration says (or the address is not one).
+    #[error(
+        "no YARP name server at {addr} (is `yarpserver` running? `--yarp-name-server` sets \
+         the address): {reason}"
+    )]
+    NoNameServer { addr: String, reason: String },
     /// The name server does not know this port: the robot (or that part of it) is not
     /// running, or the robot prefix is wrong.
     #[error("the YARP name server does not know {0}")]
@@ -22,9 +28,13 @@ pub enum YarpError {
     /// The peer sent bytes that are not the YARP binary protocol (the peer's fault).
     #[error("{what} sent malformed data: {detail}")]
     Protocol { what: String, detail: String },
-    /// The robot answered, but refused (`[fail]`, a non-ok return value).
-    #[error("{what} refused: {reply}")]
+    /// The robot answered, but refused (`[fail]`, `[nak]`, a non-ok return value); `what`
+    /// names the port and the call, `reply` is the answer in YARP's text form.
+    #[error("{what} answered {reply}")]
     Refused { what: String, reply: String },
+    /// A move the board answered for but that did not end in time.
+    #[error(transparent)]
+    Unfinished(#[from] super::motion::Unfinished),
 }
 
 impl YarpError {

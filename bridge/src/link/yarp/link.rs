@@ -1,50 +1,39 @@
 //! [`YarpLink`]: the iCub's head IMU and neck motors over YARP, as a [`HeadLink`].
 //!
+//! Time is the caller's: every rule reads the `now` given to [`HeadLink::poll`] (moves,
+//! staleness, reconnects), so the link runs the same on the bridge's clock and on a test's
+//! virtual one. The only clock read is how long ago the reader threads received each
+//! message, to place it on the caller's clock.
+//!
 //! Safety rules, in the order they are checked:
 //! - A move outside the configured limits is refused before anything is sent; speeds are
 //!   capped at the configured speed limit.
-//! - Nothing is commanded from a stale idea of the head: a move needs a healthy link.
+//! - Nothing is commanded from a stale idea of the head: a move needs a healthy link and an
+//!   encoder reading younger than the stream timeout.
+//! - A move is over when the board says so or the encoders settle at the target, as the
+//!   configuration's `move_done` allows ([`super::motion`]).
 //! - Any failure (a port that vanishes, a reply that is late or never comes, a stream that
-//!   falls silent, malformed data, a move that takes too long) stops the head — on a fresh
-//!   connection if the old one is in doubt — and makes the link *faulted*: every call then
-//!   returns the error until a reconnect succeeds, and a reconnect never resumes a move.
-//! - A refusal by the robot (`[fail]`) stops the head and is returned; the link stays up.
+//!   falls silent, malformed data, a move that does not finish in time) stops the head — on
+//!   a fresh connection if the old one is in doubt — and makes the link *faulted*: every
+//!   call then returns the error until a reconnect succeeds, and a reconnect never resumes
+//!   a move. Why a reconnect fails is said once per change of reason.
+//! - A refusal by the robot (`[fail]`, `[nak]`, a non-ok status) stops the head and is
+//!   returned; the link stays up.
 
 use super::super::{HeadLink, LinkError};
-use super::board::Board;
+use super::board::Stopped;
 use super::board_v3::numbers;
-use super::bottle::{Generation, ListStyle, Value};
-use super::config::{HeadSpec, YarpConfig, secs};
+use super::bottle::{Generation, Value};
+use super::config::{HeadSpec, YarpConfig};
 use super::error::YarpError;
 use super::imu;
-use super::name::{self, Contact};
-use super::rpc::RpcPort;
-use super::stream::{StreamEvent, StreamReader};
+use super::motion::{MotionTracker, MoveDoneRule, MoveEnd};
+use super::notice::{NoticeSink, Notices};
+use super::session::{Ports, Session};
+use super::stream::StreamEvent;
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{ImuKind, ImuReading, Joints, Observation};
-use std::net::{SocketAddr, ToSocketAddrs};
-use std::time::Instant;
-
-/// What a reconnect rebuilds: the RPC connection and both streams.
-struct Session {
-    board: Board,
-    state: StreamReader,
-    imu: StreamReader,
-}
-
-enum Motion {
-    Idle,
-    Moving {
-        target: Joints,
-        started: Instant,
-        last_check: Instant,
-    },
-    /// The board says the move is done; the head is given the settling time before the
-    /// move counts as over (IMU samples taken earlier would see it still swinging).
-    Settling {
-        until: Instant,
-    },
-}
+use std::time::{Duration, Instant};
 
 pub struct YarpLink {
     config: YarpConfig,
@@ -52,27 +41,33 @@ pub struct YarpLink {
     generation: Generation,
     session: Option<Session>,
     encoders: Joints,
-    /// When the encoders were last read: a move needs a fresh reading.
-    encoders_at: Instant,
+    /// When the encoders were last read from the stream (caller's clock): a move needs a
+    /// fresh reading. `None` until the first reading of a session.
+    encoders_at: Option<f64>,
     samples: Vec<(f64, Observation)>,
-    motion: Motion,
+    motion: MotionTracker,
     fault: Option<LinkError>,
-    last_reconnect: Instant,
-    /// Seconds until the next reconnect attempt; doubles after each failed one (to 10x),
-    /// so a robot that is off does not keep the robot thread in connect timeouts.
+    /// The latest `now` given to `poll`; `None` before the first poll.
+    now: Option<f64>,
+    /// When the next reconnect may be tried.
+    reconnect_at: f64,
+    /// Seconds between reconnect attempts; doubles after each failed one (to 10x), so a
+    /// robot that is off does not keep the robot thread in connect timeouts.
     reconnect_wait: f64,
     /// Counts connections, so each gets its own sender name.
     connections: u64,
+    notices: Notices,
 }
 
 impl From<YarpError> for LinkError {
     fn from(e: YarpError) -> LinkError {
         let text = e.to_string();
         match e {
-            YarpError::Unreachable { .. } | YarpError::NotRegistered(_) | YarpError::Closed(_) => {
-                LinkError::Disconnected(text)
-            }
-            YarpError::Timeout { .. } => LinkError::Timeout(text),
+            YarpError::Unreachable { .. }
+            | YarpError::NoNameServer { .. }
+            | YarpError::NotRegistered(_)
+            | YarpError::Closed(_) => LinkError::Disconnected(text),
+            YarpError::Timeout { .. } | YarpError::Unfinished(_) => LinkError::Timeout(text),
             YarpError::Protocol { .. } => LinkError::Protocol(text),
             YarpError::Refused { .. } => LinkError::Refused(text),
         }
@@ -88,19 +83,22 @@ impl YarpLink {
             .validate()
             .and_then(|()| spec.validate())
             .map_err(|e| LinkError::Refused(format!("invalid YARP configuration: {e}")))?;
+        let motion = MotionTracker::new(config.completion(spec.settle_s));
         let mut link = YarpLink {
             generation: config.generation.unwrap_or(Generation::V3),
             config,
             spec,
             session: None,
             encoders: Joints::ZERO,
-            encoders_at: Instant::now(),
+            encoders_at: None,
             samples: Vec::new(),
-            motion: Motion::Idle,
+            motion,
             fault: None,
-            last_reconnect: Instant::now(),
+            now: None,
+            reconnect_at: 0.0,
             reconnect_wait: 0.0,
             connections: 0,
+            notices: Notices::default(),
         };
         link.open_session()?;
         Ok(link)
@@ -111,112 +109,61 @@ impl YarpLink {
         self.generation
     }
 
-    fn name_server(&self) -> Result<SocketAddr, YarpError> {
-        let ns = &self.config.name_server;
-        ns.to_socket_addrs()
-            .ok()
-            .and_then(|mut a| a.next())
-            .ok_or_else(|| YarpError::Unreachable {
-                what: format!("the YARP name server {ns:?}"),
-                reason: "not a host:port address".into(),
-            })
-    }
-
-    fn lookup(&self, port: &str) -> Result<Option<Contact>, YarpError> {
-        name::query(self.name_server()?, port, self.config.connect_timeout())
-    }
-
-    fn find(&self, port: &str) -> Result<Contact, YarpError> {
-        self.lookup(port)?
-            .ok_or_else(|| YarpError::NotRegistered(port.to_string()))
-    }
-
-    /// A fresh sender name (`/headcal/<pid>-<n>/<role>`).
-    fn own_name(&mut self, role: &str) -> String {
-        self.connections += 1;
-        format!(
-            "{}/{}-{}/{role}",
-            self.config.local,
-            std::process::id(),
-            self.connections
+    /// How the last move that ended did: the board's flag or the encoders settling.
+    #[cfg_attr(
+        not(test),
+        allow(
+            dead_code,
+            reason = "read by the tests: HeadLink has no way to ask yet"
         )
+    )]
+    pub fn last_move_end(&self) -> Option<MoveEnd> {
+        self.motion.last_end()
     }
 
-    /// Which generation the robot speaks: which RPC port the name server knows.
-    fn detect(&self) -> Result<Generation, YarpError> {
-        if let Some(g) = self.config.generation {
-            return Ok(g);
-        }
-        let (v4, v3) = (
-            self.config.port(&self.config.rpc_v4),
-            self.config.port(&self.config.rpc_v3),
-        );
-        if self.lookup(&v4)?.is_some() {
-            return Ok(Generation::V4);
-        }
-        if self.lookup(&v3)?.is_some() {
-            return Ok(Generation::V3);
-        }
-        Err(YarpError::NotRegistered(format!(
-            "{v4} (YARP 4) nor {v3} (YARP 3): is the robot's yarprobotinterface running, and is \
-             the robot prefix {:?} right?",
-            self.config.robot
-        )))
+    /// Sends the link's notices (why a reconnect fails, how moves end, fallbacks) to
+    /// `sink`, starting with those said so far.
+    pub fn set_notice_sink(&mut self, sink: NoticeSink) {
+        self.notices.set_sink(sink);
     }
 
-    fn open_board(&mut self, generation: Generation) -> Result<Board, YarpError> {
-        let (template, style) = match generation {
-            Generation::V3 => (self.config.rpc_v3.clone(), ListStyle::Bottle),
-            Generation::V4 => (self.config.rpc_v4.clone(), ListStyle::Wire),
-        };
-        let contact = self.find(&self.config.port(&template))?;
-        let own = self.own_name("rpc");
-        let port = RpcPort::open(
-            &contact,
-            &own,
-            generation,
-            style,
-            self.config.connect_timeout(),
-            self.config.reply_timeout(),
-        )?;
-        Ok(match generation {
-            Generation::V3 => Board::V3(port),
-            Generation::V4 => Board::V4(port),
-        })
+    /// The notices said while no sink was set, oldest first.
+    #[cfg_attr(
+        not(test),
+        allow(dead_code, reason = "read by the tests; `headcal serve` sets a sink")
+    )]
+    pub fn take_notices(&mut self) -> Vec<String> {
+        self.notices.take()
     }
 
-    fn open_stream(&mut self, template: &str, role: &str) -> Result<StreamReader, YarpError> {
-        let contact = self.find(&self.config.port(template))?;
-        let own = self.own_name(role);
-        StreamReader::open(
-            &contact,
-            &own,
-            self.generation,
-            self.config.connect_timeout(),
-            self.config.stream_timeout(),
-        )
+    /// Whether the encoder stream has delivered a reading in this session.
+    #[cfg(test)]
+    pub fn has_encoder_reading(&self) -> bool {
+        self.encoders_at.is_some()
+    }
+
+    fn ports(&mut self) -> Ports<'_> {
+        Ports {
+            config: &self.config,
+            connections: &mut self.connections,
+        }
     }
 
     fn open_session(&mut self) -> Result<(), YarpError> {
         self.session = None; // closes the old connections first
-        self.generation = self.detect()?;
-        let mut board = self.open_board(self.generation)?;
-        let axes = board.axes()?;
-        if let Some(&bad) = self.spec.axes.iter().find(|&&a| a >= axes) {
-            return Err(YarpError::protocol(
-                &self.config.port(&self.config.rpc_v3),
-                format!("the board has {axes} axes, axis {bad} is configured"),
-            ));
-        }
-        let encoders = board.encoders()?;
+        let (config, spec) = (&self.config, &self.spec);
+        let mut ports = Ports {
+            config,
+            connections: &mut self.connections,
+        };
+        let session = ports.open_session(spec, &mut self.notices)?;
         self.encoders = self
-            .to_joints(&encoders)
+            .to_joints(&session.encoders)
             .ok_or_else(|| YarpError::protocol("the control board", "encoder reply too short"))?;
-        self.encoders_at = Instant::now();
-        let state = self.open_stream(&self.config.state.clone(), "state")?;
-        let imu = self.open_stream(&self.config.imu_port.clone(), "imu")?;
-        self.session = Some(Session { board, state, imu });
-        self.motion = Motion::Idle;
+        self.generation = session.generation;
+        self.encoders_at = None;
+        self.session = Some(session);
+        self.motion = MotionTracker::new(self.config.completion(self.spec.settle_s));
         self.samples.clear();
         Ok(())
     }
@@ -233,22 +180,44 @@ impl YarpLink {
     /// Stops the neck: on the current connection if it is sound, else on a fresh one.
     fn halt(&mut self) -> Result<(), YarpError> {
         let axes = self.spec.axes;
-        if let Some(s) = self.session.as_mut() {
-            if s.board.is_open() && s.board.stop(&axes).is_ok() {
-                return Ok(());
+        let stopped = match self.session.as_mut() {
+            Some(s) if s.board.is_open() => s.board.stop(&axes),
+            _ => Err(YarpError::Closed("the control board".into())),
+        };
+        let stopped = match stopped {
+            Ok(s) => s,
+            Err(_) => {
+                let generation = self.generation;
+                self.ports().open_board(generation)?.stop(&axes)?
             }
+        };
+        if let Stopped::AllAxes(why) = stopped {
+            self.notices.say(
+                "stop",
+                format!(
+                    "the board refused the neck-only stop ({why}); every axis was stopped \
+                     with stopAllRPC instead, the eyes too"
+                ),
+            );
         }
-        let mut board = self.open_board(self.generation)?;
-        board.stop(&axes)
+        Ok(())
     }
 
-    /// Handles a failure: stops the head, and unless the robot merely refused, marks the
-    /// link faulted. Returns the error to report, saying whether the stop was confirmed.
+    /// Faults the link with `err`: the session is dropped and reconnects are scheduled.
+    fn fault(&mut self, err: LinkError) {
+        self.session = None;
+        self.fault = Some(err);
+        self.reconnect_wait = self.config.reconnect_s;
+        self.reconnect_at = self.now.unwrap_or(f64::NEG_INFINITY) + self.reconnect_wait;
+    }
+
+    /// Handles a failure: stops the head, and unless the robot merely refused, faults the
+    /// link. Returns the error to report, saying whether the stop was confirmed.
     fn fail(&mut self, e: YarpError) -> LinkError {
         let refused = matches!(e, YarpError::Refused { .. });
+        self.motion.stop();
         // If the RPC connection is the one that failed it is already closed, and `halt`
         // stops the head on a fresh one.
-        self.motion = Motion::Idle;
         let stop = match self.halt() {
             Ok(()) => "head stopped".to_string(),
             Err(s) => format!("could not confirm the head stopped: {s}"),
@@ -260,20 +229,44 @@ impl YarpLink {
             LinkError::Protocol(m) => LinkError::Protocol(format!("{m}; {stop}")),
         };
         if !refused {
-            self.session = None;
-            self.fault = Some(err.clone());
-            self.last_reconnect = Instant::now();
-            self.reconnect_wait = self.config.reconnect_s;
+            self.fault(err.clone());
         }
         err
     }
 
-    fn poll_streams(&mut self, now: f64, instant: Instant) -> Result<(), YarpError> {
+    /// A faulted link tries to reconnect when its wait is over; says why it cannot.
+    fn try_reconnect(&mut self, now: f64) -> bool {
+        if now < self.reconnect_at {
+            return false;
+        }
+        match self.open_session() {
+            Ok(()) => {
+                self.notices.forget("reconnect");
+                true
+            }
+            Err(e) => {
+                self.notices.say(
+                    "reconnect",
+                    format!(
+                        "cannot reconnect to the robot: {e} (retrying; said again only if \
+                         the reason changes)"
+                    ),
+                );
+                self.reconnect_wait =
+                    (self.reconnect_wait * 2.0).min(10.0 * self.config.reconnect_s);
+                self.reconnect_at = now + self.reconnect_wait;
+                false
+            }
+        }
+    }
+
+    fn poll_streams(&mut self, now: f64) -> Result<(), YarpError> {
         let Some(s) = self.session.as_mut() else {
             return Err(YarpError::Closed("the robot link (no session)".into()));
         };
         // Merge both streams in arrival order, so each IMU sample carries the encoders
         // read just before it.
+        let drained = Instant::now();
         let mut events: Vec<(bool, StreamEvent)> =
             s.state.drain().into_iter().map(|e| (true, e)).collect();
         events.extend(s.imu.drain().into_iter().map(|e| (false, e)));
@@ -281,24 +274,26 @@ impl YarpLink {
         let imu_name = s.imu.what().to_string();
         events.sort_by_key(|(_, e)| match e {
             StreamEvent::Data { at, .. } => *at,
-            StreamEvent::Failed(_) => instant,
+            StreamEvent::Failed(_) => drained,
         });
         for (is_state, event) in events {
             let (at, items) = match event {
                 StreamEvent::Data { at, items } => (at, items),
                 StreamEvent::Failed(e) => return Err(e),
             };
+            // On the caller's clock: `now`, less how long ago the message arrived.
+            let t = now - drained.saturating_duration_since(at).as_secs_f64();
             if is_state {
                 let deg = numbers(&state_name, &Value::List(items))?;
                 self.encoders = self.to_joints(&deg).ok_or_else(|| {
                     YarpError::protocol(&state_name, format!("{} encoders only", deg.len()))
                 })?;
-                self.encoders_at = at;
+                self.encoders_at = Some(t);
+                self.motion.on_encoders(t, self.encoders);
             } else {
                 let a = imu::accelerometer(&items, self.config.imu_format).map_err(|e| {
                     YarpError::protocol(&imu_name, format!("{e} in ({})", imu::describe(&items)))
                 })?;
-                let t = now - instant.saturating_duration_since(at).as_secs_f64();
                 self.samples.push((
                     t,
                     Observation {
@@ -311,40 +306,37 @@ impl YarpLink {
         Ok(())
     }
 
-    fn poll_motion(&mut self, instant: Instant) -> Result<(), YarpError> {
-        let axes = self.spec.axes;
-        if let Motion::Settling { until } = self.motion {
-            if instant >= until {
-                self.motion = Motion::Idle;
-            }
-            return Ok(());
-        }
-        let Motion::Moving {
-            target,
-            started,
-            last_check,
-        } = &mut self.motion
-        else {
-            return Ok(());
-        };
-        let limit = secs(self.config.move_timeout_s);
-        if instant.duration_since(*started) > limit {
-            return Err(YarpError::Timeout {
-                what: format!("the move to {target}"),
-                after: limit,
-            });
-        }
-        if instant.duration_since(*last_check) < secs(self.config.motion_check_s) {
-            return Ok(());
-        }
-        *last_check = instant;
-        let Some(s) = self.session.as_mut() else {
-            return Err(YarpError::Closed("the robot link (no session)".into()));
-        };
-        if s.board.motion_done(&axes)? {
-            self.motion = Motion::Settling {
-                until: instant + secs(self.spec.settle_s),
+    fn poll_motion(&mut self, now: f64) -> Result<(), YarpError> {
+        if self.motion.wants_board_check(now) {
+            let axes = self.spec.axes;
+            let Some(s) = self.session.as_mut() else {
+                return Err(YarpError::Closed("the robot link (no session)".into()));
             };
+            match s.board.motion_done(&axes) {
+                Ok(done) => self.motion.on_board(now, done),
+                // A board that does not offer the check: the encoders still end the move.
+                Err(e @ YarpError::Refused { .. })
+                    if self.config.move_done == MoveDoneRule::BoardOrEncoders =>
+                {
+                    self.notices.say(
+                        "check",
+                        format!("{e}; moves end when the encoders settle at the target"),
+                    );
+                    self.motion.give_up_on_board();
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        if let Some(end) = self.motion.poll(now)? {
+            let why = match end {
+                MoveEnd::BoardDone => "the board reports moves done".to_string(),
+                MoveEnd::EncodersSettled => format!(
+                    "moves end by the encoders (within {}° of the target and still for {} \
+                     s): the board did not report them done",
+                    self.config.arrival_tolerance_deg, self.spec.settle_s
+                ),
+            };
+            self.notices.say("move end", why);
         }
         Ok(())
     }
@@ -363,6 +355,14 @@ impl YarpLink {
                 .move_to(axis, signs[i] * target.get(i).to_degrees())?;
         }
         Ok(())
+    }
+
+    fn state_name(&self) -> String {
+        self.session
+            .as_ref()
+            .map_or("the encoder stream".to_string(), |s| {
+                s.state.what().to_string()
+            })
     }
 }
 
@@ -390,23 +390,16 @@ impl HeadLink for YarpLink {
     }
 
     fn poll(&mut self, now: f64) -> Result<(), LinkError> {
-        let instant = Instant::now();
+        self.now = Some(now);
         if let Some(fault) = self.fault.clone() {
-            if instant.duration_since(self.last_reconnect) >= secs(self.reconnect_wait) {
-                if self.open_session().is_ok() {
-                    // Back, idle: nothing is resumed; the driver decides what comes next.
-                    self.fault = None;
-                    return Ok(());
-                }
-                self.last_reconnect = Instant::now();
-                self.reconnect_wait =
-                    (self.reconnect_wait * 2.0).min(10.0 * self.config.reconnect_s);
+            if self.try_reconnect(now) {
+                // Back, idle: nothing is resumed; the driver decides what comes next.
+                self.fault = None;
+                return Ok(());
             }
             return Err(fault);
         }
-        let result = self
-            .poll_streams(now, instant)
-            .and_then(|()| self.poll_motion(instant));
+        let result = self.poll_streams(now).and_then(|()| self.poll_motion(now));
         result.map_err(|e| self.fail(e))
     }
 
@@ -432,27 +425,30 @@ impl HeadLink for YarpLink {
             )));
         }
         let speed = speed.zip(self.spec.speed_limit, f64::min);
-        let age = self.encoders_at.elapsed();
-        if age > self.config.stream_timeout() {
-            // The encoder stream has gone quiet since the last poll: the head's position
-            // is not known, so nothing is commanded.
-            let what = self
-                .session
-                .as_ref()
-                .map_or("the encoder stream".to_string(), |s| {
-                    s.state.what().to_string()
-                });
-            return Err(self.fail(YarpError::Timeout { what, after: age }));
+        let Some(now) = self.now else {
+            return Err(LinkError::Refused(
+                "move refused by the bridge: the link has not been polled yet".into(),
+            ));
+        };
+        let Some(at) = self.encoders_at else {
+            return Err(LinkError::Refused(format!(
+                "move refused by the bridge: no encoder reading from {} yet",
+                self.state_name()
+            )));
+        };
+        let age = now - at;
+        if age > self.config.stream_timeout_s {
+            // The encoder stream has gone quiet: the head's position is not known, so
+            // nothing is commanded.
+            let what = self.state_name();
+            return Err(self.fail(YarpError::Timeout {
+                what,
+                after: Duration::from_secs_f64(age),
+            }));
         }
         match self.command_move(target, speed) {
             Ok(()) => {
-                let now = Instant::now();
-                self.motion = Motion::Moving {
-                    target,
-                    started: now,
-                    // Ask for completion only after one check interval.
-                    last_check: now,
-                };
+                self.motion.start(now, target);
                 Ok(())
             }
             Err(e) => Err(self.fail(e)),
@@ -460,19 +456,17 @@ impl HeadLink for YarpLink {
     }
 
     fn is_moving(&self) -> bool {
-        !matches!(self.motion, Motion::Idle)
+        self.motion.is_moving()
     }
 
     fn stop(&mut self) -> Result<(), LinkError> {
-        self.motion = Motion::Idle;
+        self.motion.stop();
         match self.halt() {
             Ok(()) => Ok(()),
             Err(e) => {
                 let err = LinkError::from(e);
                 if self.fault.is_none() {
-                    self.fault = Some(err.clone());
-                    self.last_reconnect = Instant::now();
-                    self.reconnect_wait = self.config.reconnect_s;
+                    self.fault(err.clone());
                 }
                 self.session = None;
                 Err(err)

@@ -13,6 +13,7 @@
 //! - [`rpc`], [`board`] ([`board_v3`] vocab RPC, [`board_v4`] thrift RPC): the control
 //!   board;
 //! - [`stream`], [`imu`]: streaming ports and the IMU's message layouts;
+//! - [`motion`]: when a move is over (the board's flag or the encoders settling), sans-IO;
 //! - [`link`]: [`YarpLink`], the [`super::HeadLink`], with its safety rules;
 //! - `peer`: a YARP robot in-process (name server, control board of either generation,
 //!   IMU that follows the head's pose): the test harness, and the `yarp-peer` binary.
@@ -26,10 +27,13 @@ pub mod config;
 pub mod error;
 pub mod imu;
 pub mod link;
+pub mod motion;
 pub mod name;
+pub mod notice;
 #[cfg(test)]
 pub mod peer;
 pub mod rpc;
+pub mod session;
 pub mod stream;
 
 pub use config::{HeadSpec, YarpConfig};

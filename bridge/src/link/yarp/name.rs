@@ -101,8 +101,8 @@ pub fn query(
 ) -> Result<Option<Contact>, YarpError> {
     let what = format!("the YARP name server at {server}");
     let mut s =
-        TcpStream::connect_timeout(&server, timeout).map_err(|e| YarpError::Unreachable {
-            what: what.clone(),
+        TcpStream::connect_timeout(&server, timeout).map_err(|e| YarpError::NoNameServer {
+            addr: server.to_string(),
             reason: e.to_string(),
         })?;
     let _ = s.set_read_timeout(Some(timeout));

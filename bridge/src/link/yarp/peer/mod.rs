@@ -3,6 +3,8 @@
 //! and an IMU (multiple-analog-sensors or legacy `/inertial`) whose accelerometer follows
 //! the commanded head pose. All over the binary carrier, on 127.0.0.1.
 //!
+//! The board can play YARP's `fakeMotionControl` ([`Quirks`]: never done, stops ignored,
+//! no `IAxisInfo`), and the eyes on the same board can move on their own the whole time.
 //! Faults can be injected while it runs: a port vanishes, replies come late, a stream
 //! falls silent. It records every RPC request, every handshake it refused (the text
 //! carrier among them) and every request that was not canonically encoded.
@@ -12,7 +14,7 @@ mod port;
 mod robot;
 mod rpc;
 
-pub use robot::Robot;
+pub use robot::{Quirks, Robot};
 
 use super::bottle::{self, Generation, ListStyle, Value};
 use super::imu::ImuFormat;
@@ -43,6 +45,10 @@ pub struct PeerConfig {
     pub state_period: Duration,
     /// The name server's TCP port (0: any free one).
     pub name_server_port: u16,
+    /// Where the board departs from a truthful one (`fakeMotionControl`'s ways).
+    pub quirks: Quirks,
+    /// The eyes (axes 3-5) keep moving on their own.
+    pub eyes_moving: bool,
 }
 
 impl Default for PeerConfig {
@@ -58,6 +64,8 @@ impl Default for PeerConfig {
             imu_period: Duration::from_millis(10),
             state_period: Duration::from_millis(10),
             name_server_port: 0,
+            quirks: Quirks::default(),
+            eyes_moving: false,
         }
     }
 }
@@ -119,7 +127,7 @@ impl Shared {
         f(&mut lock(&self.robot))
     }
 
-    fn handle(&self, generation: Generation, req: &[Value]) -> Vec<Value> {
+    fn handle(&self, generation: Generation, req: &[Value]) -> (Vec<Value>, ListStyle) {
         lock(&self.log).push((Instant::now(), bottle::to_text(req)));
         let n = self.counter.fetch_add(1, Ordering::SeqCst);
         self.with_robot(|r| rpc::handle(generation, req, r, n))
@@ -136,8 +144,11 @@ pub struct Peer {
 
 impl Peer {
     pub fn start(config: PeerConfig) -> std::io::Result<Peer> {
+        let mut robot = Robot::new(config.offsets, config.accel_std, config.seed);
+        robot.quirks = config.quirks;
+        robot.eyes_moving = config.eyes_moving;
         let shared = Arc::new(Shared {
-            robot: Mutex::new(Robot::new(config.offsets, config.accel_std, config.seed)),
+            robot: Mutex::new(robot),
             registry: Mutex::new(HashMap::new()),
             reply_delay: Mutex::new(Duration::ZERO),
             silent: Mutex::new(HashSet::new()),
@@ -234,9 +245,19 @@ impl Peer {
         self.config.offsets
     }
 
-    /// Whether any head axis is still moving toward its target.
+    /// Whether any neck axis is still moving toward its target.
     pub fn is_moving(&self) -> bool {
-        !self.shared.with_robot(|r| r.is_done())
+        !self.shared.with_robot(|r| r.at_target(0..3))
+    }
+
+    /// Whether any eye axis is moving.
+    pub fn eyes_are_moving(&self) -> bool {
+        !self.shared.with_robot(|r| r.at_target(robot::EYES))
+    }
+
+    /// Stop commands received per axis (neck 0-2, eyes 3-5).
+    pub fn stops(&self) -> [u32; robot::AXES] {
+        self.shared.with_robot(|r| r.stops())
     }
 }
 

@@ -162,7 +162,7 @@ fn answer(
     if bottle::encode(&req, generation, style) != body {
         shared.count_violation();
     }
-    let reply = shared.handle(generation, &req);
+    let (reply, reply_style) = shared.handle(generation, &req);
     // A slow robot: the reply comes late (or, with a long delay, never).
     let until = Instant::now() + shared.reply_delay();
     while Instant::now() < until {
@@ -172,7 +172,7 @@ fn answer(
         std::thread::sleep(POLL);
     }
     if reply_wanted {
-        let bytes = bottle::encode(&reply, generation, style);
+        let bytes = bottle::encode(&reply, generation, reply_style);
         if conn.send_raw(&bytes, IO_TIMEOUT).is_err() {
             return false;
         }

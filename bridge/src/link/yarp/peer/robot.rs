@@ -1,6 +1,11 @@
-//! The simulated robot behind the peer's ports: six head axes that move toward their
-//! targets at their reference speeds, and an IMU whose accelerometer follows the true head
-//! pose through the core's kinematics (`HeadModel::up_in_sensor`), with seeded noise.
+//! The simulated robot behind the peer's ports: six head axes (the neck's three and the
+//! eyes' three) that move toward their targets at their reference speeds, and an IMU whose
+//! accelerometer follows the true head pose through the core's kinematics
+//! (`HeadModel::up_in_sensor`), with seeded noise.
+//!
+//! The board can play YARP's `fakeMotionControl` as issue 12 found it (never reporting a
+//! move done, ignoring stops, reaching targets at once, no `IAxisInfo`), and the eyes can
+//! move on their own the whole time, as when a gaze controller runs beside the calibration.
 
 use headcal_core::rng::Rng;
 use headcal_core::{HeadModel, Joints};
@@ -8,6 +13,28 @@ use std::time::Instant;
 
 /// iCub head: neck pitch, roll, yaw, eyes tilt, version, vergence.
 pub const AXES: usize = 6;
+/// The eyes' axes on the head's board.
+pub const EYES: std::ops::Range<usize> = 3..6;
+/// How far the moving eyes swing each way (degrees).
+const EYE_SWING_DEG: f64 = 10.0;
+
+/// How the board behaves where real boards differ.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Quirks {
+    /// The board never reports a move done (`fakeMotionControl::checkMotionDoneRaw` sets
+    /// the flag false unconditionally).
+    pub never_done: bool,
+    /// A stop is acknowledged and does nothing (`fakeMotionControl` in position mode).
+    pub ignores_stop: bool,
+    /// A position move reaches its target at once (`fakeMotionControl::positionMoveRaw`).
+    pub instant: bool,
+    /// The board has no `IAxisInfo`: 4.x `getAxesRPC` answers `([err6]) 0`, names are
+    /// refused.
+    pub no_axis_info: bool,
+    /// 4.x only: the board does not know `stopGroupRPC` and `checkMotionDoneGroupRPC`
+    /// (answers `[fail]`, as to any unknown method).
+    pub no_group_calls: bool,
+}
 
 /// The robot's state. Angles in degrees, as on the wire.
 pub struct Robot {
@@ -19,9 +46,14 @@ pub struct Robot {
     pub gravity: f64,
     /// Mechanical limits the board refuses to go past (degrees, every axis).
     pub range_deg: f64,
+    pub quirks: Quirks,
+    /// The eyes keep moving between ±10° on their own.
+    pub eyes_moving: bool,
     pos: [f64; AXES],
     target: [f64; AXES],
     speed: [f64; AXES],
+    /// Stop commands received per axis.
+    stops: [u32; AXES],
     last: Instant,
     rng: Rng,
 }
@@ -34,9 +66,12 @@ impl Robot {
             accel_std,
             gravity: 9.81,
             range_deg: 60.0,
+            quirks: Quirks::default(),
+            eyes_moving: false,
             pos: [0.0; AXES],
             target: [0.0; AXES],
             speed: [10.0; AXES],
+            stops: [0; AXES],
             last: Instant::now(),
             rng: Rng::new(seed),
         }
@@ -48,6 +83,13 @@ impl Robot {
         let dt = now.duration_since(self.last).as_secs_f64();
         self.last = now;
         for j in 0..AXES {
+            if self.eyes_moving && EYES.contains(&j) && self.pos[j] == self.target[j] {
+                self.target[j] = if self.pos[j] > 0.0 {
+                    -EYE_SWING_DEG
+                } else {
+                    EYE_SWING_DEG
+                };
+            }
             let step = self.speed[j] * dt;
             let d = self.target[j] - self.pos[j];
             self.pos[j] = if d.abs() <= step {
@@ -63,9 +105,16 @@ impl Robot {
         self.pos
     }
 
-    pub fn is_done(&mut self) -> bool {
+    /// Whether the axes are at their targets (what a truthful board reports).
+    pub fn at_target(&mut self, axes: impl IntoIterator<Item = usize>) -> bool {
         self.advance();
-        self.pos == self.target
+        axes.into_iter()
+            .all(|a| a < AXES && self.pos[a] == self.target[a])
+    }
+
+    /// What the board reports for `axes`: at target, unless it never reports done.
+    pub fn reports_done(&mut self, axes: impl IntoIterator<Item = usize>) -> bool {
+        !self.quirks.never_done && self.at_target(axes)
     }
 
     /// Starts a move of `axis` to `deg`; refused outside the range or for a bad axis.
@@ -75,6 +124,9 @@ impl Robot {
             return false;
         }
         self.target[axis] = deg;
+        if self.quirks.instant {
+            self.pos[axis] = deg;
+        }
         true
     }
 
@@ -91,8 +143,21 @@ impl Robot {
         if axis >= AXES {
             return false;
         }
-        self.target[axis] = self.pos[axis];
+        self.stops[axis] += 1;
+        if !self.quirks.ignores_stop {
+            self.target[axis] = self.pos[axis];
+        }
         true
+    }
+
+    /// Stop commands received per axis.
+    pub fn stops(&self) -> [u32; AXES] {
+        self.stops
+    }
+
+    /// The name of an axis, as `fakeMotionControl` gives it (`joint0`...).
+    pub fn axis_name(&self, axis: usize) -> Option<String> {
+        (axis < AXES && !self.quirks.no_axis_info).then(|| format!("joint{axis}"))
     }
 
     /// The true neck angles (radians, chain order).

@@ -1,8 +1,11 @@
-//! The peer's control-board RPC, in both generations: what a YARP 3.x
-//! `controlBoard_nws_yarp`/wrapper answers on `/<robot>/head/rpc:i` (vocab RPC) and what a
-//! 4.x one answers on `/<robot>/head/nws/rpc:i` (thrift), as observed (issue 5).
+//! The peer's control-board RPC, in both generations, answered as real YARP answered
+//! (issues 5 and 12): what a YARP 3.12 `controlBoard_nws_yarp` answers on
+//! `/<robot>/head/rpc:i` (vocab RPC, `[nak]` to a command it does not know) and what a
+//! 4.0 one answers on `/<robot>/head/nws/rpc:i` (thrift: VOCAB32 statuses, a bare `[ok]`
+//! for a status-only method, `([ok]) value` for a struct, `[ok]`/`[fail]` booleans, a
+//! specialised `[fail]` to an unknown method).
 
-use super::super::bottle::{Generation, Value, vocab};
+use super::super::bottle::{Generation, ListStyle, Value};
 use super::robot::{AXES, Robot};
 
 fn v(s: &str) -> Value {
@@ -19,18 +22,25 @@ fn tsta_ok(counter: i32) -> [Value; 4] {
 }
 
 fn axis(x: Option<&Value>) -> Option<usize> {
-    x?.as_int().and_then(|i| usize::try_from(i).ok())
+    x?.as_int()
+        .and_then(|i| usize::try_from(i).ok())
+        .filter(|&a| a < AXES)
 }
 
-/// Answers one request.
+fn axes(x: Option<&Value>) -> Option<Vec<usize>> {
+    let list = x?.as_list()?;
+    list.iter().map(|a| axis(Some(a))).collect()
+}
+
+/// Answers one request: the reply and how its lists are written.
 pub fn handle(
     generation: Generation,
     req: &[Value],
     robot: &mut Robot,
     counter: i32,
-) -> Vec<Value> {
+) -> (Vec<Value>, ListStyle) {
     match generation {
-        Generation::V3 => v3(req, robot, counter),
+        Generation::V3 => (v3(req, robot, counter), ListStyle::Bottle),
         Generation::V4 => v4(req, robot),
     }
 }
@@ -43,6 +53,8 @@ fn v3(req: &[Value], robot: &mut Robot, counter: i32) -> Vec<Value> {
         r.extend(tsta_ok(counter));
         r
     };
+    let j = axis(req.get(2));
+    let x = req.get(3).and_then(Value::as_f64);
     match (word(0).as_str(), word(1).as_str()) {
         ("get", "axes") => get("axes", Value::Int32(AXES as i32)),
         ("get", "encs") => get(
@@ -55,45 +67,58 @@ fn v3(req: &[Value], robot: &mut Robot, counter: i32) -> Vec<Value> {
                     .collect(),
             ),
         ),
-        ("get", "don") => match axis(req.get(2)) {
-            Some(a) if a < AXES => get("don", Value::Int32(i32::from(robot.is_done()))),
-            _ => ok(false),
+        ("get", "name") => match j.and_then(|a| robot.axis_name(a)) {
+            Some(name) => get("name", Value::String(name)),
+            None => ok(false),
         },
-        ("get", "prot") => vec![
-            v("prot"),
-            Value::Int32(1),
-            Value::Int32(9),
-            Value::Int32(0),
-            v("ok"),
-        ],
-        ("set", "pos") => match (axis(req.get(2)), req.get(3).and_then(Value::as_f64)) {
+        ("get", "don") => match j {
+            Some(a) => get("don", Value::Int32(i32::from(robot.reports_done([a])))),
+            None => ok(false),
+        },
+        ("set", "pos") => match (j, x) {
             (Some(a), Some(deg)) => ok(robot.move_to(a, deg)),
             _ => ok(false),
         },
-        ("set", "vel") => match (axis(req.get(2)), req.get(3).and_then(Value::as_f64)) {
+        ("set", "vel") => match (j, x) {
             (Some(a), Some(s)) => ok(robot.set_speed(a, s)),
             _ => ok(false),
         },
-        ("set", "sto") => match axis(req.get(2)) {
+        ("set", "sto") => match j {
             Some(a) => ok(robot.stop(a)),
             None => ok(false),
         },
-        _ => ok(false),
+        _ => vec![v("nak")],
     }
 }
 
-fn v4(req: &[Value], robot: &mut Robot) -> Vec<Value> {
-    let ret = |ok: bool| {
-        let word = if ok { "ok" } else { "fail" };
-        Value::List(vec![Value::Vocab64(u64::from(vocab(word)))])
-    };
+/// A struct's status field: `([ok])`, or `([err1])` (generic) / `([err6])` (not ready).
+fn ret(code: &str) -> Value {
+    Value::List(vec![v(code)])
+}
+
+fn status(ok: bool) -> &'static str {
+    if ok { "ok" } else { "err1" }
+}
+
+fn v4(req: &[Value], robot: &mut Robot) -> (Vec<Value>, ListStyle) {
+    let wire = |r: Vec<Value>| (r, ListStyle::Wire);
+    // A status-only method: a bare `[ok]` or `[err1]`.
+    let bare = |ok: bool| wire(vec![v(status(ok))]);
+    let flag = |b: bool| v(if b { "ok" } else { "fail" });
     let name = req.first().and_then(Value::as_str).unwrap_or_default();
-    let arg_axis = axis(req.get(1));
-    let arg_f64 = req.get(2).and_then(Value::as_f64);
+    let j = axis(req.get(1));
+    let x = req.get(2).and_then(Value::as_f64);
+    let group = axes(req.get(1));
+    let groups = !robot.quirks.no_group_calls;
     match name {
-        "getAxesRPC" => vec![ret(true), Value::Int32(AXES as i32)],
-        "getEncoderAllRPC" => vec![
-            ret(true),
+        "getAxesRPC" if robot.quirks.no_axis_info => wire(vec![ret("err6"), Value::Int32(0)]),
+        "getAxesRPC" => wire(vec![ret("ok"), Value::Int32(AXES as i32)]),
+        "getAxisNameRPC" => match j.and_then(|a| robot.axis_name(a)) {
+            Some(n) => wire(vec![ret("ok"), Value::String(n)]),
+            None => wire(vec![ret("err6"), Value::String(String::new())]),
+        },
+        "getEncoderAllRPC" => wire(vec![
+            ret("ok"),
             Value::List(
                 robot
                     .encoders()
@@ -101,24 +126,123 @@ fn v4(req: &[Value], robot: &mut Robot) -> Vec<Value> {
                     .map(|&d| Value::Float64(d))
                     .collect(),
             ),
-        ],
-        "positionMoveOneRPC" => match (arg_axis, arg_f64) {
-            (Some(a), Some(deg)) => vec![ret(robot.move_to(a, deg))],
-            _ => vec![ret(false)],
-        },
-        "setTrajSpeedOneRPC" => match (arg_axis, arg_f64) {
-            (Some(a), Some(s)) => vec![ret(robot.set_speed(a, s))],
-            _ => vec![ret(false)],
-        },
-        "checkMotionDoneAllRPC" => {
-            let done = robot.is_done();
-            vec![ret(true), v(if done { "ok" } else { "fail" })]
+        ]),
+        "positionMoveOneRPC" => {
+            bare(matches!((j, x), (Some(a), Some(deg)) if robot.move_to(a, deg)))
         }
-        "stopAllRPC" => {
-            let all = (0..AXES).all(|a| robot.stop(a));
-            vec![ret(all)]
+        "setTrajSpeedOneRPC" => bare(matches!((j, x), (Some(a), Some(s)) if robot.set_speed(a, s))),
+        "checkMotionDoneAllRPC" => wire(vec![ret("ok"), flag(robot.reports_done(0..AXES))]),
+        "checkMotionDoneOneRPC" => match j {
+            Some(a) => wire(vec![ret("ok"), flag(robot.reports_done([a]))]),
+            None => wire(vec![ret("err1"), flag(false)]),
+        },
+        "checkMotionDoneGroupRPC" if groups => match group {
+            Some(g) => wire(vec![ret("ok"), flag(robot.reports_done(g))]),
+            None => wire(vec![ret("err1"), flag(false)]),
+        },
+        "stopAllRPC" => bare((0..AXES).all(|a| robot.stop(a))),
+        "stopOneRPC" => bare(j.is_some_and(|a| robot.stop(a))),
+        "stopGroupRPC" if groups => {
+            bare(group.is_some_and(|g| g.into_iter().all(|a| robot.stop(a))))
         }
-        "setControlModeAllRPC" => vec![ret(true)],
-        _ => vec![ret(false)],
+        "setControlModeAllRPC" => bare(true),
+        // An unknown method: `[fail]`, written as a Bottle writes it (specialised).
+        _ => (vec![v("fail")], ListStyle::Bottle),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::super::bottle::{decode, encode};
+    use super::*;
+    use headcal_core::Joints;
+
+    fn answer(g: Generation, robot: &mut Robot, req: Vec<Value>) -> Vec<u8> {
+        let (reply, style) = handle(g, &req, robot, 1);
+        encode(&reply, g, style)
+    }
+
+    fn call(name: &str, args: Vec<Value>) -> Vec<Value> {
+        let mut v = vec![Value::String(name.into())];
+        v.extend(args);
+        v
+    }
+
+    #[test]
+    fn the_peer_answers_with_real_yarp_4_bytes() {
+        // Issue 12, from YARP 4.0.0: a status-only method answers
+        // `00 01 00 00 01 00 00 00 09 00 00 00 6f 6b 00 00`; an unknown method
+        // `09 01 00 00 01 00 00 00 66 61 69 6c`.
+        let mut r = Robot::new(Joints::ZERO, 0.0, 1);
+        let group = Value::List(vec![Value::Int32(0), Value::Int32(1), Value::Int32(2)]);
+        assert_eq!(
+            answer(Generation::V4, &mut r, call("stopGroupRPC", vec![group])),
+            [
+                0x00, 0x01, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x09, 0x00, 0x00, 0x00, 0x6f, 0x6b,
+                0x00, 0x00
+            ]
+        );
+        assert_eq!(
+            answer(Generation::V4, &mut r, call("noSuchMethodRPC", vec![])),
+            [
+                0x09, 0x01, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x66, 0x61, 0x69, 0x6c
+            ]
+        );
+        // fakeMotionControl: `checkMotionDoneAllRPC` is `([ok]) [fail]`, `getAxesRPC`
+        // `([err6]) 0`.
+        r.quirks.never_done = true;
+        r.quirks.no_axis_info = true;
+        let done = answer(
+            Generation::V4,
+            &mut r,
+            call("checkMotionDoneAllRPC", vec![]),
+        );
+        assert_eq!(
+            decode(&done, Generation::V4).unwrap(),
+            vec![ret("ok"), v("fail")]
+        );
+        let axes = answer(Generation::V4, &mut r, call("getAxesRPC", vec![]));
+        assert_eq!(
+            decode(&axes, Generation::V4).unwrap(),
+            vec![ret("err6"), Value::Int32(0)]
+        );
+    }
+
+    #[test]
+    fn the_peer_answers_as_yarp_3_12() {
+        // Issue 12, YARP 3.12.3: `[nak]` to an unknown command; names are strings with no
+        // NUL (`04 00 00 00 06 00 00 00 6a 6f 69 6e 74 30`).
+        let mut r = Robot::new(Joints::ZERO, 0.0, 1);
+        let nak = answer(Generation::V3, &mut r, vec![v("get"), v("xyz")]);
+        assert_eq!(decode(&nak, Generation::V3).unwrap(), vec![v("nak")]);
+        let name = answer(
+            Generation::V3,
+            &mut r,
+            vec![v("get"), v("name"), Value::Int32(0)],
+        );
+        let element = [
+            0x04, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00, 0x6a, 0x6f, 0x69, 0x6e, 0x74, 0x30,
+        ];
+        assert!(
+            name.windows(element.len()).any(|w| w == element),
+            "{name:02x?}"
+        );
+    }
+
+    #[test]
+    fn neck_calls_leave_the_eyes_alone() {
+        let mut r = Robot::new(Joints::ZERO, 0.0, 1);
+        let neck = Value::List(vec![Value::Int32(0), Value::Int32(1), Value::Int32(2)]);
+        answer(Generation::V4, &mut r, call("stopGroupRPC", vec![neck]));
+        for a in 0..3 {
+            answer(
+                Generation::V3,
+                &mut r,
+                vec![v("set"), v("sto"), Value::Int32(a)],
+            );
+        }
+        assert_eq!(r.stops(), [2, 2, 2, 0, 0, 0]);
+        answer(Generation::V4, &mut r, call("stopAllRPC", vec![]));
+        assert_eq!(r.stops(), [3, 3, 3, 1, 1, 1]);
     }
 }

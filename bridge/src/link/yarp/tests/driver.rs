@@ -1,7 +1,10 @@
-//! A real-time driver of the core's procedure through a [`HeadLink`], following the
+//! A real-time driver of the core's procedure through a [`YarpLink`], following the
 //! contract in `core/src/procedure/mod.rs` (and `core/src/sim.rs::run_with`).
 
 use super::super::super::{HeadLink, LinkError};
+use super::super::YarpLink;
+use super::super::motion::MoveEnd;
+use super::{Clock, wait_for_encoders};
 use headcal_core::{Calibration, CalibrationReport, Command, ImuKind, Method, MethodConfig};
 use std::time::{Duration, Instant};
 
@@ -13,7 +16,11 @@ enum Step {
 
 /// How a driven calibration ended.
 pub enum Outcome {
-    Finished(Box<CalibrationReport>),
+    /// The calibration ended; `ends` says how each move ended, in order.
+    Finished {
+        report: Box<CalibrationReport>,
+        ends: Vec<MoveEnd>,
+    },
     /// The link failed: the calibration was aborted and the head stopped.
     LinkFailed(LinkError),
 }
@@ -29,7 +36,6 @@ pub fn method_config(link: &dyn HeadLink) -> MethodConfig {
     }
 }
 
-/// Drives `method` to its end, or until the link fails, or `budget` runs out (a test bug).
 /// Where a driven calibration is, for a test that injects a fault mid-way.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
@@ -39,23 +45,28 @@ pub struct Progress {
     pub moving: bool,
 }
 
-/// `on_poll` runs before each poll, so a test can inject a fault mid-calibration.
+/// Drives `method` to its end, or until the link fails, or `budget` runs out (a test bug).
+/// `on_poll` runs before each poll, so a test can inject a fault mid-calibration. The link
+/// and the calibration run on `clock`.
 pub fn run(
-    link: &mut dyn HeadLink,
+    link: &mut YarpLink,
+    clock: &Clock,
     method: Method,
     budget: Duration,
     mut on_poll: impl FnMut(Progress),
 ) -> Outcome {
+    wait_for_encoders(link, clock);
     let mut cal = Calibration::new(method, method_config(link));
     let start = Instant::now();
     let mut step = Step::Idle;
     let mut moves = 0;
+    let mut ends = Vec::new();
     while start.elapsed() < budget {
         on_poll(Progress {
             moves,
             moving: link.is_moving(),
         });
-        let now = start.elapsed().as_secs_f64();
+        let now = clock.now();
         if let Err(e) = link.poll(now) {
             cal.abort();
             let _ = link.stop();
@@ -64,7 +75,10 @@ pub fn run(
         while cal.poll_event().is_some() {}
         if cal.is_finished() {
             let report = cal.report().cloned().expect("finished has a report");
-            return Outcome::Finished(Box::new(report));
+            return Outcome::Finished {
+                report: Box::new(report),
+                ends,
+            };
         }
         let result = match step {
             Step::Idle => match cal.poll_command() {
@@ -84,6 +98,7 @@ pub fn run(
             },
             Step::Moving => {
                 if !link.is_moving() {
+                    ends.extend(link.last_move_end());
                     let _ = cal.handle_motion_done(now, link.encoders());
                     step = Step::Idle;
                 }
@@ -113,6 +128,7 @@ pub fn run(
                 cal.handle_timeout(now);
             }
         }
+        // The peer is real: its head moves and its IMU samples on real time.
         std::thread::sleep(Duration::from_millis(2));
     }
     panic!("calibration did not end within {budget:?}");

@@ -31,12 +31,12 @@ fn fake_robot(reply: Vec<u8>) -> SocketAddr {
                 let mut name = vec![0u8; len as usize];
                 let _ = s.read_exact(&mut name);
                 let _ = s.write_all(b"YA\x00\x00\x00\x00RP");
+                // Every request (each read, near enough) gets `reply` and an ack.
                 let mut buf = [0u8; 512];
-                if s.read(&mut buf).is_ok() {
+                while matches!(s.read(&mut buf), Ok(n) if n > 0) {
                     let _ = s.write_all(&reply);
                     let _ = s.write_all(b"YA\x00\x00\x00\x00RP"); // the ack
                 }
-                std::thread::sleep(Duration::from_secs(3));
             });
         }
     });

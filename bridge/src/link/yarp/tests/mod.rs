@@ -10,8 +10,10 @@ mod garbage;
 use super::bottle::Generation;
 use super::peer::{Peer, PeerConfig};
 use super::{HeadSpec, YarpConfig, YarpLink};
+use crate::link::HeadLink;
 use crate::link::LinkError;
 use headcal_core::{Joints, NoiseModel};
+use std::time::{Duration, Instant};
 
 /// The iCub head with fast speeds (tests finish quickly), assuming twice the peer's IMU
 /// noise: as on a robot, the assumed noise is a bound, and the "upright within the noise
@@ -55,4 +57,48 @@ pub fn peer(generation: Generation) -> Peer {
         ..PeerConfig::default()
     })
     .expect("the peer starts on 127.0.0.1")
+}
+
+/// The link's clock in a test: seconds since the test began, so that the peer's real
+/// motion and the link's rules agree; a test of a rule alone passes its own numbers.
+#[derive(Clone, Copy)]
+pub struct Clock(Instant);
+
+impl Clock {
+    pub fn new() -> Clock {
+        Clock(Instant::now())
+    }
+
+    pub fn now(&self) -> f64 {
+        self.0.elapsed().as_secs_f64()
+    }
+}
+
+/// Polls `link` until `f` holds; waits on the peer's sockets (real time), at most 5 s.
+pub fn poll_until(
+    link: &mut YarpLink,
+    clock: &Clock,
+    what: &str,
+    mut f: impl FnMut(&mut YarpLink) -> bool,
+) {
+    let start = Instant::now();
+    loop {
+        link.poll(clock.now())
+            .unwrap_or_else(|e| panic!("while waiting for {what}: {e}"));
+        if f(link) {
+            return;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Polls `link` until the encoder stream has delivered a reading (a move needs one).
+pub fn wait_for_encoders(link: &mut YarpLink, clock: &Clock) {
+    poll_until(link, clock, "an encoder reading", |l| {
+        l.has_encoder_reading()
+    });
 }
