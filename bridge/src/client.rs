@@ -23,9 +23,10 @@ pub enum ClientError {
     /// The URL is not `ws://host:port/path`, or the host cannot be reached.
     #[error("cannot connect to {url}: {message}")]
     Connect { url: String, message: String },
-    /// The WebSocket failed (the bridge closed, the network broke).
-    #[error("connection to the bridge failed: {0}")]
-    WebSocket(#[from] tungstenite::Error),
+    /// The WebSocket failed (the bridge closed, the network broke). Said in one sentence:
+    /// tungstenite's error is not chained as a source, whose own sources repeat it.
+    #[error("connection to the bridge failed: {}", ws_reason(.0))]
+    WebSocket(tungstenite::Error),
     /// The bridge refused a request.
     #[error("the bridge refused: {code:?}: {message}")]
     Refused { code: ErrorCode, message: String },
@@ -35,6 +36,39 @@ pub enum ClientError {
     /// No answer in time.
     #[error("no answer from the bridge within {0:?}")]
     Timeout(Duration),
+}
+
+impl From<tungstenite::Error> for ClientError {
+    fn from(e: tungstenite::Error) -> Self {
+        ClientError::WebSocket(e)
+    }
+}
+
+/// Why a WebSocket failed, once (tungstenite's `Display` of an error and of its source say
+/// the same thing again).
+fn ws_reason(e: &tungstenite::Error) -> String {
+    use tungstenite::Error as E;
+    use tungstenite::error::ProtocolError as P;
+    match e {
+        E::Protocol(P::ResetWithoutClosingHandshake) => {
+            "the bridge went away without closing the connection (was it stopped?)".into()
+        }
+        E::Io(io)
+            if matches!(
+                io.kind(),
+                ErrorKind::ConnectionReset
+                    | ErrorKind::ConnectionAborted
+                    | ErrorKind::BrokenPipe
+                    | ErrorKind::UnexpectedEof
+            ) =>
+        {
+            format!("the bridge went away ({io}; was it stopped?)")
+        }
+        E::ConnectionClosed | E::AlreadyClosed => "the bridge closed the connection".into(),
+        E::Protocol(p) => format!("WebSocket protocol error: {p}"),
+        E::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// What the bridge said in its hello.
@@ -421,4 +455,34 @@ pub fn calibrate(
         .report()
         .cloned()
         .ok_or_else(|| ClientError::Protocol("the calibration ended without a report".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reset_is_said_once() {
+        // Issue 12: when the bridge was killed, `headcal calibrate --connect` printed
+        // "Connection reset without closing handshake" three times in one line (the error
+        // and its chain of sources, as anyhow's `{:#}` prints them).
+        let e = ClientError::from(tungstenite::Error::Protocol(
+            tungstenite::error::ProtocolError::ResetWithoutClosingHandshake,
+        ));
+        let line = format!(
+            "{:#}",
+            anyhow::Error::new(e).context("calibrating through the bridge")
+        );
+        assert_eq!(
+            line,
+            "calibrating through the bridge: connection to the bridge failed: the bridge went \
+             away without closing the connection (was it stopped?)"
+        );
+        let io = std::io::Error::new(ErrorKind::ConnectionReset, "reset by peer");
+        let line = format!(
+            "{:#}",
+            anyhow::Error::new(ClientError::from(tungstenite::Error::Io(io)))
+        );
+        assert_eq!(line.matches("reset by peer").count(), 1, "{line}");
+    }
 }

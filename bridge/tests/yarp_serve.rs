@@ -8,16 +8,19 @@ use serde_json::Value;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Output, Stdio};
 use std::sync::mpsc::{Receiver, channel};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const HEADCAL: &str = env!("CARGO_BIN_EXE_headcal");
 const PEER: &str = env!("CARGO_BIN_EXE_yarp-peer");
 
-/// A child process whose stdout lines arrive on a channel; killed when dropped.
+/// A child process whose stdout lines arrive on a channel and whose stderr is kept;
+/// killed when dropped.
 struct Proc {
     child: Child,
     stdin: Option<ChildStdin>,
     lines: Receiver<String>,
+    stderr: Arc<Mutex<String>>,
 }
 
 impl Proc {
@@ -26,7 +29,7 @@ impl Proc {
             .args(args)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("start {bin}: {e}"));
         let stdout = child.stdout.take().expect("stdout");
@@ -36,12 +39,27 @@ impl Proc {
                 let _ = tx.send(line);
             }
         });
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let (err, kept) = (child.stderr.take().expect("stderr"), Arc::clone(&stderr));
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                let mut k = kept.lock().unwrap();
+                k.push_str(&line);
+                k.push('\n');
+            }
+        });
         let stdin = child.stdin.take();
         Proc {
             child,
             stdin,
             lines,
+            stderr,
         }
+    }
+
+    /// What the process wrote on stderr so far.
+    fn stderr(&self) -> String {
+        self.stderr.lock().unwrap().clone()
     }
 
     /// The rest of the first line that starts with `prefix`.
@@ -76,7 +94,7 @@ impl Drop for Proc {
 
 struct Rig {
     peer: Proc,
-    _serve: Proc,
+    serve: Proc,
     url: String,
     token: String,
     truth: [f64; 3],
@@ -84,10 +102,14 @@ struct Rig {
 }
 
 fn rig(generation: &str) -> Rig {
-    let peer = Proc::spawn(
-        PEER,
-        &["--name-server-port", "0", "--generation", generation],
-    );
+    rig_with(generation, &[])
+}
+
+/// A peer of `generation` started with `peer_args` too, and `headcal serve` driving it.
+fn rig_with(generation: &str, peer_args: &[&str]) -> Rig {
+    let mut args = vec!["--name-server-port", "0", "--generation", generation];
+    args.extend(peer_args);
+    let peer = Proc::spawn(PEER, &args);
     let ns = peer.wait_for("yarp-peer: name server ");
     let truth: Value = serde_json::from_str(&peer.wait_for("yarp-peer: truth ")).unwrap();
     let o = &truth["offsets"];
@@ -126,7 +148,7 @@ fn rig(generation: &str) -> Rig {
     let token = serve.wait_for("headcal: control token ");
     Rig {
         peer,
-        _serve: serve,
+        serve,
         url: format!("ws://{addr}/ws"),
         token,
         truth,
@@ -220,11 +242,30 @@ fn calibrate_with_fault_on(rig: &mut Rig, fault: &str) -> String {
 
 #[test]
 fn a_vanished_imu_port_stops_the_calibration_with_a_clear_error() {
-    let err = calibrate_with_fault("vanish imu");
+    let mut rig = rig("v3");
+    let err = calibrate_with_fault_on(&mut rig, "vanish imu");
     assert!(
         err.contains("measures:o") && err.contains("head stopped"),
         "unclear error: {err}"
     );
+    assert!(
+        !err.contains("link lost: robot link lost"),
+        "doubled: {err}"
+    );
+    // The bridge retries (after 1, 2, 4 s...) and says why it cannot reconnect once.
+    std::thread::sleep(Duration::from_secs(4));
+    let serve = rig.serve.stderr();
+    let reasons: Vec<&str> = serve
+        .lines()
+        .filter(|l| l.contains("cannot reconnect"))
+        .collect();
+    assert_eq!(reasons.len(), 1, "{serve}");
+    assert!(
+        reasons[0].contains("does not know /icub/head/inertials/measures:o"),
+        "{serve}"
+    );
+    assert_eq!(serve.matches("robot link lost").count(), 1, "{serve}");
+    assert!(!serve.contains("link lost: robot link lost"), "{serve}");
 }
 
 #[test]
@@ -262,4 +303,102 @@ fn the_bridge_serves_the_robot_again_once_a_vanished_port_is_back() {
         );
         std::thread::sleep(Duration::from_secs(1));
     }
+}
+
+#[test]
+fn no_name_server_at_start_up_says_what_to_do() {
+    let free = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .to_string();
+    let out = Command::new(HEADCAL)
+        .args([
+            "serve",
+            "--robot",
+            "yarp",
+            "--listen",
+            "127.0.0.1:0",
+            "--no-record",
+            "--yarp-name-server",
+            &free,
+        ])
+        .output()
+        .expect("headcal serve runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    // Issue 12: the words asked for, and no "robot link lost" for a link never made.
+    let expected = format!(
+        "no YARP name server at {free} (is `yarpserver` running? `--yarp-name-server` sets \
+         the address)"
+    );
+    assert!(err.contains(&expected), "{err}");
+    assert!(!err.contains("link lost"), "{err}");
+}
+
+#[test]
+fn a_board_that_never_reports_done_calibrates_through_the_bridge() {
+    // Issue 12: against fakeMotionControl every calibration ended "did not answer within
+    // 10s". The peer plays it; the bridge says once how moves end.
+    for generation in ["v3", "v4"] {
+        let rig = rig_with(generation, &["--fake-motion-control", "--eyes-moving"]);
+        let (out, err) = finish(calibrate(&rig));
+        assert!(
+            out.status.success(),
+            "{generation}: calibrate failed: {err}"
+        );
+        let serve = rig.serve.stderr();
+        assert_eq!(
+            serve.matches("moves end by the encoders").count(),
+            1,
+            "{generation}: {serve}"
+        );
+        if generation == "v4" {
+            // getAxesRPC answers `([err6]) 0` on a board without IAxisInfo.
+            assert!(
+                serve.contains("(getAxesRPC) answered ([err6]) 0")
+                    && serve.contains("counting the axes from the encoder reading"),
+                "{serve}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_killed_bridge_is_said_once() {
+    // Issue 12: the CLI printed "Connection reset without closing handshake" three times
+    // in one line when the bridge was killed.
+    let mut rig = rig("v3");
+    let mut child = calibrate(&rig);
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, lines) = channel();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = tx.send(line);
+        }
+        all
+    });
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !lines
+        .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        .expect("calibrate reports its first pose")
+        .trim_start()
+        .starts_with("pose")
+    {}
+    rig.serve.child.kill().expect("kill the bridge");
+    let status = child.wait().expect("calibrate ends");
+    let err = reader.join().expect("stderr reader");
+    assert!(!status.success(), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(last.starts_with("headcal: error: "), "{err}");
+    for word in ["reset", "went away", "closed"] {
+        assert!(last.matches(word).count() <= 1, "said twice: {last}");
+    }
+    assert!(
+        last.contains("went away") || last.contains("closed"),
+        "{last}"
+    );
 }

@@ -34,7 +34,7 @@ mod peer;
 
 use bottle::Generation;
 use imu::ImuFormat;
-use peer::{Peer, PeerConfig, PeerPort};
+use peer::{Peer, PeerConfig, PeerPort, Quirks};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Gen {
@@ -69,6 +69,13 @@ struct Args {
     /// Seed of the IMU noise.
     #[arg(long, default_value_t = 7)]
     seed: u64,
+    /// Play YARP's fakeMotionControl as issue 12 found it: the board never reports a move
+    /// done, ignores stops, reaches targets at once and has no IAxisInfo.
+    #[arg(long)]
+    fake_motion_control: bool,
+    /// The eyes (head axes 3-5) keep moving on their own.
+    #[arg(long)]
+    eyes_moving: bool,
 }
 
 fn main() -> std::process::ExitCode {
@@ -100,6 +107,14 @@ fn main() -> std::process::ExitCode {
         accel_std: args.accel_std,
         seed: args.seed,
         name_server_port: args.name_server_port,
+        quirks: Quirks {
+            never_done: args.fake_motion_control,
+            ignores_stop: args.fake_motion_control,
+            instant: args.fake_motion_control,
+            no_axis_info: args.fake_motion_control,
+            no_group_calls: false,
+        },
+        eyes_moving: args.eyes_moving,
         ..PeerConfig::default()
     };
     let peer = match Peer::start(config) {

@@ -47,7 +47,14 @@ impl Board {
 
     /// Sends `cmd`; returns what to call it in messages (port and call) and the reply.
     fn call(&mut self, cmd: Vec<Value>) -> Result<(String, Vec<Value>), YarpError> {
-        let text = super::bottle::to_text(&cmd);
+        // A thrift method's name is a string: said bare (`getAxesRPC`, not `"getAxesRPC"`).
+        let text = match cmd.split_first() {
+            Some((Value::String(method), [])) => method.clone(),
+            Some((Value::String(method), args)) => {
+                format!("{method} {}", super::bottle::to_text(args))
+            }
+            _ => super::bottle::to_text(&cmd),
+        };
         let port = self.port();
         let what = format!("{} ({text})", port.what());
         port.call(&cmd).map(|reply| (what, reply))

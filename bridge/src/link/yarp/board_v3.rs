@@ -186,8 +186,8 @@ mod tests {
         bytes.extend(9i32.to_le_bytes());
         bytes.extend(b"name");
         bytes.extend(name);
-        for w in [9, 0x61747374, 1, 3, 10] {
-            bytes.extend((w as i32).to_le_bytes());
+        for w in [9i32, 0x61747374, 1, 3, 10] {
+            bytes.extend(w.to_le_bytes());
         }
         bytes.extend(17.5f64.to_le_bytes());
         bytes.extend(9i32.to_le_bytes());

@@ -263,7 +263,7 @@ mod tests {
             Err(YarpError::Protocol { .. })
         ));
         let ok = Value::List(vec![Value::vocab("ok")]);
-        assert!(parse_axes("t", &[ok.clone()]).is_err());
+        assert!(parse_axes("t", std::slice::from_ref(&ok)).is_err());
         assert!(parse_flag("t", &[ok, Value::Int32(7)]).unwrap());
     }
 }

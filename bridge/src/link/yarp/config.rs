@@ -241,6 +241,38 @@ mod tests {
     }
 
     #[test]
+    fn move_completion_is_configured_in_the_link_table() {
+        // As `headcal serve` reads the robot configuration's `[link]` table.
+        let table: toml::Table = toml::from_str(
+            "[link]\nmove_done = \"board\"\narrival_tolerance_deg = 0.3\n\
+             still_tolerance_deg = 0.05\n",
+        )
+        .unwrap();
+        let c: YarpConfig = toml::Value::Table(table["link"].as_table().unwrap().clone())
+            .try_into()
+            .unwrap();
+        assert_eq!(c.move_done, MoveDoneRule::Board);
+        let rule = c.completion(0.3);
+        assert!((rule.arrival - 0.3f64.to_radians()).abs() < 1e-12);
+        assert!((rule.still - 0.05f64.to_radians()).abs() < 1e-12);
+        assert_eq!(rule.settle_s, 0.3);
+        // The default makes fakeMotionControl's moves end (its done flag is always false).
+        assert_eq!(
+            YarpConfig::default().move_done,
+            MoveDoneRule::BoardOrEncoders
+        );
+        assert!(toml::from_str::<YarpConfig>("move_done = \"sometimes\"").is_err());
+        for (arrival, still) in [(0.0, 0.0), (6.0, 0.1), (0.5, 0.6), (f64::NAN, 0.1)] {
+            let bad = YarpConfig {
+                arrival_tolerance_deg: arrival,
+                still_tolerance_deg: still,
+                ..YarpConfig::default()
+            };
+            assert!(bad.validate().is_err(), "{arrival} {still}");
+        }
+    }
+
+    #[test]
     fn validation() {
         assert!(YarpConfig::default().validate().is_ok());
         assert!(HeadSpec::icub().validate().is_ok());

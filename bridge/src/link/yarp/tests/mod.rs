@@ -6,6 +6,7 @@ mod calibrate;
 mod driver;
 mod faults;
 mod garbage;
+mod neck;
 
 use super::bottle::Generation;
 use super::peer::{Peer, PeerConfig};
