@@ -23,8 +23,9 @@ pub struct HeadSpec {
     pub limits: JointLimits,
     /// Largest joint speed (rad/s); faster requests are slowed to it.
     pub speed_limit: Joints,
-    /// Time the head takes to come to rest after the board reports a move done (s); the
-    /// move counts as over only then.
+    /// Time the head takes to come to rest (s): a move counts as over this long after the
+    /// board reports it done, or once the encoders have been at the target and still for
+    /// this long (`YarpConfig::move_done`).
     pub settle_s: f64,
     /// The IMU's nominal rate (Hz), for the description.
     pub imu_rate_hz: f64,

@@ -67,6 +67,7 @@ impl fmt::Display for MoveEnd {
 /// The rule's parameters. Angles in radians, times in seconds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Completion {
+    /// Which evidence may end a move.
     pub rule: MoveDoneRule,
     /// Largest distance from the target, per joint, that counts as arrived.
     pub arrival: f64,
@@ -84,7 +85,9 @@ pub struct Completion {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("the move to {target} did not finish within {timeout_s} s: {board}; {encoders}")]
 pub struct Unfinished {
+    /// Where the move was going.
     pub target: Joints,
+    /// The move timeout it exceeded.
     pub timeout_s: f64,
     /// What the board said.
     pub board: String,
@@ -123,6 +126,7 @@ pub struct MotionTracker {
 }
 
 impl MotionTracker {
+    /// An idle tracker that ends moves by `rule`.
     pub fn new(rule: Completion) -> MotionTracker {
         MotionTracker {
             rule,

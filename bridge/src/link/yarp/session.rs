@@ -13,9 +13,13 @@ use std::net::{SocketAddr, ToSocketAddrs};
 
 /// What a reconnect rebuilds: the RPC connection and both streams.
 pub struct Session {
+    /// The control board's RPC connection.
     pub board: Board,
+    /// The encoder stream (`state:o`).
     pub state: StreamReader,
+    /// The IMU stream.
     pub imu: StreamReader,
+    /// The generation the robot speaks (configured or detected).
     pub generation: Generation,
     /// The encoders read when the session opened (degrees, every axis).
     pub encoders: Vec<f64>,
@@ -23,6 +27,7 @@ pub struct Session {
 
 /// Finds and opens the robot's ports for one link.
 pub struct Ports<'a> {
+    /// Where the robot is and what its ports are called.
     pub config: &'a YarpConfig,
     /// Counts connections, so each gets its own sender name.
     pub connections: &'a mut u64,
