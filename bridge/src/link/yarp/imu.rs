@@ -5,7 +5,9 @@
 //!   `SensorRPCData` in `multipleAnalogSensorsSerializations.thrift`: gyroscopes, linear
 //!   accelerometers, magnetometers, orientation sensors, temperature, 6-axis F/T, contact
 //!   load cells, encoder arrays, skin, position, linear velocity, angular accelerometers.
-//!   Each field is a list of sensors, each sensor `((values) timestamp)`.
+//!   Each field is a list of sensors, each sensor `((values) timestamp)`. YARP 3.5 writes
+//!   the first 10 of them (its `SensorStreamingData` ends at position sensors; seen on a
+//!   real YARP 3.5 built from PyPI's `yarp-middleware` 3.5.0, `scripts/yarp-real.sh`).
 //! - The legacy `/<robot>/inertial` port (gone since YARP 3.8) writes 12 doubles: roll,
 //!   pitch, yaw (degrees), accelerations (m/s²), gyroscope (deg/s), magnetometer.
 //!
@@ -16,8 +18,10 @@ use super::bottle::{Value, to_text};
 
 /// The index of the linear accelerometers among the 12 fields.
 pub const MAS_ACCELEROMETERS: usize = 1;
-/// The number of fields a multiple-analog-sensors message has.
+/// The number of fields a multiple-analog-sensors message has (YARP 3.8 on).
 pub const MAS_FIELDS: usize = 12;
+/// The fewest fields a multiple-analog-sensors message has (YARP 3.5).
+pub const MAS_FIELDS_MIN: usize = 10;
 /// Where the accelerations start in a legacy inertial message.
 pub const LEGACY_ACCEL: usize = 3;
 pub const LEGACY_LEN: usize = 12;
@@ -65,9 +69,10 @@ pub fn accelerometer(items: &[Value], format: ImuFormat) -> Result<AccelSample, 
             Ok(AccelSample { force, stamp: None })
         }
         ImuFormat::MultipleAnalogSensors { sensor } => {
-            if items.len() != MAS_FIELDS {
+            if !(MAS_FIELDS_MIN..=MAS_FIELDS).contains(&items.len()) {
                 return Err(format!(
-                    "measures message has {} fields, expected {MAS_FIELDS}",
+                    "measures message has {} fields, expected {MAS_FIELDS_MIN} (YARP 3.5) to \
+                     {MAS_FIELDS}",
                     items.len()
                 ));
             }
@@ -137,13 +142,14 @@ mod tests {
         let b = accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 1 }).unwrap();
         assert_eq!(b.force, [1.0, 2.0, 3.0]);
         assert!(accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 2 }).is_err());
-        assert!(
-            accelerometer(
-                &fields[..11],
-                ImuFormat::MultipleAnalogSensors { sensor: 0 }
-            )
-            .is_err()
-        );
+        // YARP 3.5 writes 10 fields (multipleAnalogSensorsSerializations.thrift of the
+        // yarp-middleware 3.5.0 sdist ends at PositionSensors; seen on a real 3.5).
+        let mas = ImuFormat::MultipleAnalogSensors { sensor: 0 };
+        assert_eq!(accelerometer(&fields[..10], mas).unwrap(), a);
+        assert!(accelerometer(&fields[..9], mas).is_err());
+        let mut thirteen = fields.clone();
+        thirteen.push(Value::List(vec![]));
+        assert!(accelerometer(&thirteen, mas).is_err());
     }
 
     #[test]
