@@ -18,7 +18,7 @@
 # its verdict is printed, not checked.
 #
 # Measured on the 2-core machine this was written on, shared with other builds: configure
-# and build 2117 s with JOBS=2 (nice 19); the run about a minute.
+# and build 2117 s with JOBS=2 (nice 19); the run 5 s (8 s with the script's checks).
 #
 # Needs: python3 with venv and pip (cmake, ninja, ycm_cmake_modules come from PyPI), a C++
 # compiler, and Eigen3's headers (Debian: `apt-get install libeigen3-dev`).
