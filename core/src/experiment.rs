@@ -149,13 +149,29 @@ pub struct TrialOutcome {
 
 /// Runs one method on one simulated head and scores it against the truth.
 pub fn run_trial(method: Method, config: &MethodConfig, sim_config: SimConfig) -> TrialOutcome {
+    run_trial_with(method, config, sim_config, |_| {})
+}
+
+/// [`run_trial`], calling `on_event` for every event of the calibration (the figures of
+/// `headcal experiment paper` draw its iterations).
+pub fn run_trial_with(
+    method: Method,
+    config: &MethodConfig,
+    sim_config: SimConfig,
+    on_event: impl FnMut(&crate::Event),
+) -> TrialOutcome {
     let truth = sim_config.offsets;
     let mut sim_config = sim_config;
     sim_config.limits = config.limits;
     sim_config.imu = config.imu;
     let mut head = SimulatedHead::new(sim_config);
     let mut calibration = Calibration::new(method, config.clone());
-    let report = sim::run(&mut calibration, &mut head);
+    let report = sim::run_with(
+        &mut calibration,
+        &mut head,
+        &sim::SimTiming::default(),
+        on_event,
+    );
     let error = report.offsets.map(|o| {
         let e = o - truth;
         Joints::new(e.tilt, e.swing, wrap_angle(e.pan))
@@ -309,14 +325,25 @@ pub fn run_configuration(
     let mc = exp.method_config(method);
     let mut tally = Tally::default();
     for i in trials {
-        let mut rng = Rng::derive(exp.seed, (config_index as u64) << 32 | i as u64);
-        let sim_config = SimConfig {
-            noise: exp.noise,
-            ..SimConfig::paper_trial(start.tilt, start.swing, &mut rng)
-        };
+        let sim_config = trial_sim_config(exp, config_index, start, i);
         tally.add(&run_trial(method, &mc, sim_config));
     }
     tally
+}
+
+/// The simulated head of trial `trial` from a start configuration: the truth and noise seed
+/// that every method meets there (what [`run_configuration`] runs).
+pub fn trial_sim_config(
+    exp: &ExperimentConfig,
+    config_index: usize,
+    start: StartConfig,
+    trial: usize,
+) -> SimConfig {
+    let mut rng = Rng::derive(exp.seed, (config_index as u64) << 32 | trial as u64);
+    SimConfig {
+        noise: exp.noise,
+        ..SimConfig::paper_trial(start.tilt, start.swing, &mut rng)
+    }
 }
 
 /// The whole experiment: every method on the four configurations.

@@ -3,7 +3,6 @@
 
 use headcal_core::Method;
 use headcal_core::experiment::{ExperimentConfig, basin_cell, linspace};
-use std::fmt::Write;
 
 pub struct BasinJob {
     pub method: Method,
@@ -90,90 +89,28 @@ impl BasinJob {
         (trials > 0).then(|| self.successes[cell] as f64 / trials as f64)
     }
 
-    pub fn to_svg(&self) -> String {
-        let n = self.tilts.len();
-        let (l, t, size) = (46.0, 10.0, 260.0);
-        let cw = size / n as f64;
-        let mut s = format!(
-            "<svg viewBox=\"0 0 360 {}\" class=\"chart\" role=\"img\" aria-label=\"basin map\" xmlns=\"http://www.w3.org/2000/svg\">",
-            size + 44.0
-        );
-        for r in 0..self.swings.len() {
-            for c in 0..n {
-                let fill = match self.rate(r, c) {
-                    Some(v) => heat(v),
-                    None => "#2a2f3a".to_string(),
-                };
-                // Row 0 is the lowest swing: draw it at the bottom.
-                let y = t + (self.swings.len() - 1 - r) as f64 * cw;
-                let _ = write!(
-                    s,
-                    "<rect x=\"{:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{fill}\" stroke=\"#171b22\" stroke-width=\"1\"><title>tilt {:.0}°, swing {:.0}°: {}</title></rect>",
-                    l + c as f64 * cw,
-                    cw + 0.3,
-                    cw + 0.3,
-                    self.tilts[c].to_degrees(),
-                    self.swings[r].to_degrees(),
-                    self.rate(r, c)
-                        .map_or("pending".into(), |v| format!("{:.0}%", v * 100.0))
-                );
-            }
+    /// The map as the shared heat map (`headcal-plots`), `width` CSS pixels wide: start
+    /// offsets in degrees, success rate so far per cell, grey where no trial ran yet.
+    pub fn to_svg(&self, width: f64) -> String {
+        let w = if width.is_finite() && width >= 1.0 {
+            width.round().clamp(240.0, 560.0)
+        } else {
+            440.0
+        };
+        headcal_plots::HeatMap {
+            title: None,
+            x_label: "start tilt offset (deg)".into(),
+            y_label: "start swing offset (deg)".into(),
+            columns: self.tilts.iter().map(|t| t.to_degrees().round()).collect(),
+            rows: self.swings.iter().map(|s| s.to_degrees().round()).collect(),
+            values: (0..self.swings.len())
+                .map(|r| (0..self.tilts.len()).map(|c| self.rate(r, c)).collect())
+                .collect(),
+            scale_label: "success (%)".into(),
+            unit: "°".into(),
         }
-        let (lo, hi) = (self.tilts[0].to_degrees(), self.tilts[n - 1].to_degrees());
-        let _ = write!(
-            s,
-            "<text x=\"{l}\" y=\"{}\" class=\"tick\">{lo:.0}°</text><text x=\"{}\" y=\"{}\" class=\"tick\" text-anchor=\"end\">{hi:.0}°</text><text x=\"{}\" y=\"{}\" class=\"axis\" text-anchor=\"middle\">start tilt offset</text>",
-            t + size + 14.0,
-            l + size,
-            t + size + 14.0,
-            l + size / 2.0,
-            t + size + 32.0
-        );
-        let _ = write!(
-            s,
-            "<text x=\"{}\" y=\"{}\" class=\"tick\" text-anchor=\"end\">{hi:.0}°</text><text x=\"{}\" y=\"{}\" class=\"tick\" text-anchor=\"end\">{lo:.0}°</text><text x=\"12\" y=\"{}\" class=\"axis\" transform=\"rotate(-90 12 {})\" text-anchor=\"middle\">start swing offset</text>",
-            l - 4.0,
-            t + 10.0,
-            l - 4.0,
-            t + size,
-            t + size / 2.0,
-            t + size / 2.0
-        );
-        // Colour key.
-        for k in 0..=10 {
-            let v = k as f64 / 10.0;
-            let _ = write!(
-                s,
-                "<rect x=\"{}\" y=\"{:.1}\" width=\"14\" height=\"{:.1}\" fill=\"{}\"/>",
-                l + size + 16.0,
-                t + (1.0 - v) * (size - size / 11.0),
-                size / 11.0 + 0.5,
-                heat(v)
-            );
-        }
-        let _ = write!(
-            s,
-            "<text x=\"{}\" y=\"{}\" class=\"tick\">100%</text><text x=\"{}\" y=\"{}\" class=\"tick\">0%</text></svg>",
-            l + size + 34.0,
-            t + 12.0,
-            l + size + 34.0,
-            t + size
-        );
-        s
+        .to_svg(headcal_plots::Size::new(w, (w * 0.8).round()))
     }
-}
-
-/// Red (0 %) through amber to green (100 %).
-pub fn heat(v: f64) -> String {
-    let v = v.clamp(0.0, 1.0);
-    let (r, g, b) = if v < 0.5 {
-        let k = v / 0.5;
-        (200.0 + 40.0 * k, 60.0 + 120.0 * k, 60.0)
-    } else {
-        let k = (v - 0.5) / 0.5;
-        (240.0 - 170.0 * k, 180.0 + 10.0 * k, 60.0 + 40.0 * k)
-    };
-    format!("#{:02x}{:02x}{:02x}", r as u8, g as u8, b as u8)
 }
 
 #[cfg(test)]
@@ -198,6 +135,8 @@ mod tests {
             .collect();
         // Within ±0.5 rad the designed poses find the offsets.
         assert!(rates.iter().sum::<f64>() / 9.0 > 0.8, "{rates:?}");
-        assert!(job.to_svg().contains("basin map"));
+        let svg = job.to_svg(440.0);
+        assert!(svg.contains("start tilt offset (deg)") && svg.contains("success (%)"));
+        assert_eq!(svg.matches("data-value=").count(), 9);
     }
 }

@@ -1,10 +1,15 @@
-//! `headcal experiment`: the paper's Tables I and II for every method, and basin maps.
+//! `headcal experiment`: the paper's Tables I and II for every method, and basin maps;
+//! with `--figures DIR`, their figures (see [`super::figures`]).
 
+use super::experiment_tables::{print_basin, print_tables};
+use super::figures::{self, Writer};
+use super::progress::Progress;
 use anyhow::{Context, bail};
 use headcal_core::experiment::{
-    self, BasinMap, ExperimentConfig, MethodResult, PAPER_CONFIGS, StartConfig, Tally, paper_row,
+    self, BasinMap, ExperimentConfig, MethodResult, PAPER_CONFIGS, StartConfig, Tally, TrialOutcome,
 };
-use headcal_core::{Method, NoiseModel};
+use headcal_core::{Method, NoiseModel, SimConfig};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -44,12 +49,20 @@ pub struct PaperArgs {
     /// Also time the calibrations: per-method time per calibration and trials per second.
     #[arg(long)]
     pub bench: bool,
+    /// Write the figures into this folder: Figs. 2-5, the error distributions, Table III
+    /// and one run as the console draws it (SVG, and PNG unless --no-png).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// With --figures: SVG only.
+    #[arg(long, requires = "figures")]
+    pub no_png: bool,
 }
 
 #[derive(Debug, clap::Args)]
 pub struct BasinArgs {
-    #[arg(long, default_value = "broyden")]
-    pub method: Method,
+    /// Methods to map, comma-separated. With several, --json prints {"maps": [...]}.
+    #[arg(long, default_value = "broyden", value_delimiter = ',')]
+    pub method: Vec<Method>,
     /// Trials per cell.
     #[arg(long, default_value_t = 50, value_parser = super::positive)]
     pub trials: usize,
@@ -67,6 +80,12 @@ pub struct BasinArgs {
     pub jobs: Option<usize>,
     #[arg(long)]
     pub json: bool,
+    /// Write the maps as a heat-map figure into this folder (SVG, and PNG unless --no-png).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// With --figures: SVG only.
+    #[arg(long, requires = "figures")]
+    pub no_png: bool,
 }
 
 pub fn run(args: ExperimentArgs) -> anyhow::Result<ExitCode> {
@@ -130,24 +149,44 @@ fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    let progress = Progress::trials(
+        (exp.methods.len() * PAPER_CONFIGS.len() * a.trials) as u64,
+        "experiment paper",
+    );
+    let keep = a.figures.is_some();
     let started = Instant::now();
-    let tallies = parallel(tasks.clone(), jobs, |(m, ci, range)| {
+    let chunks = parallel(tasks.clone(), jobs, |(m, ci, range)| {
         let (tilt, swing) = PAPER_CONFIGS[ci];
+        let (start, mc) = (StartConfig { tilt, swing }, exp.method_config(m));
         let t0 = Instant::now();
         let n = range.len();
-        let tally = experiment::run_configuration(&exp, m, ci, StartConfig { tilt, swing }, range);
-        (tally, t0.elapsed().as_secs_f64(), n)
+        let mut tally = Tally::default();
+        let mut outcomes = Vec::new();
+        for i in range {
+            let sim = experiment::trial_sim_config(&exp, ci, start, i);
+            let outcome = experiment::run_trial(m, &mc, sim);
+            tally.add(&outcome);
+            if keep {
+                outcomes.push(outcome);
+            }
+            progress.inc(1);
+        }
+        (tally, outcomes, t0.elapsed().as_secs_f64(), n)
     });
     let wall = started.elapsed().as_secs_f64();
+    progress.finish();
     let mut results: Vec<MethodResult> = Vec::new();
     let mut cpu_per_method: Vec<(Method, f64, usize)> = Vec::new();
+    let mut outcomes: Vec<(Method, Vec<TrialOutcome>)> = Vec::new();
     for &m in &exp.methods {
         let (mut secs, mut n) = (0.0, 0);
+        let mut all = Vec::new();
         for (ci, &(tilt, swing)) in PAPER_CONFIGS.iter().enumerate() {
             let mut merged = Tally::default();
-            for ((tm, tci, _), (tally, s, k)) in tasks.iter().zip(&tallies) {
+            for ((tm, tci, _), (tally, o, s, k)) in tasks.iter().zip(&chunks) {
                 if *tm == m && *tci == ci {
                     merged.merge(tally);
+                    all.extend_from_slice(o);
                     secs += s;
                     n += k;
                 }
@@ -155,6 +194,7 @@ fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
             results.push(merged.result(m, StartConfig { tilt, swing }));
         }
         cpu_per_method.push((m, secs, n));
+        outcomes.push((m, all));
     }
     if a.json {
         let out = serde_json::json!({
@@ -170,6 +210,9 @@ fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
         );
     } else {
         print_tables(&exp, &results);
+    }
+    if let Some(dir) = &a.figures {
+        paper_figures(&exp, &a, dir, &outcomes)?;
     }
     if a.bench {
         eprintln!("\nbenchmark ({jobs} threads, wall {wall:.2} s):");
@@ -190,75 +233,6 @@ fn run_paper(a: PaperArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_tables(exp: &ExperimentConfig, results: &[MethodResult]) {
-    println!(
-        "Paper experiment: noise variance {} per entry, {} trials per configuration, {} sample(s) per pose, seed {}",
-        exp.noise.orientation_variance, exp.trials, exp.samples_per_pose, exp.seed
-    );
-    println!(
-        "Errors in radians: MAE and RMSE over successful trials; CRB = bound's 1-sigma (RMS over trials)."
-    );
-    for &m in &exp.methods {
-        println!("\n{} — {}", m.name(), m.description());
-        println!(
-            "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7}  {:>22} {:>6}",
-            "config",
-            "MAE tilt/swing/pan",
-            "RMSE tilt/swing/pan",
-            "CRB tilt/swing/pan",
-            "RMSE/CRB",
-            "failures",
-            "flagged",
-            "moves",
-            "paper MAE",
-            "paper"
-        );
-        for (ci, r) in results.iter().filter(|r| r.method == m).enumerate() {
-            let label = config_label(r.config);
-            let ratio = r
-                .rmse
-                .zip(r.crb, |a, b| if b > 0.0 { a / b } else { f64::NAN });
-            let paper = paper_row(m, ci)
-                .map(|p| {
-                    (
-                        format!("{:.4} {:.4} {:.4}", p.mae.tilt, p.mae.swing, p.mae.pan),
-                        format!("{}/{}", p.failures, p.trials),
-                    )
-                })
-                .unwrap_or(("—".into(), "—".into()));
-            println!(
-                "{:<12} {:>22} {:>22} {:>22} {:>16} {:>9} {:>9} {:>7.1}  {:>22} {:>6}",
-                label,
-                triple(r.mae),
-                triple(r.rmse),
-                triple(r.crb),
-                format!("{:.2} {:.2} {:.2}", ratio.tilt, ratio.swing, ratio.pan),
-                format!("{}/{}", r.failures, r.trials),
-                format!("{}/{}", r.not_converged, r.trials),
-                r.mean_moves,
-                paper.0,
-                paper.1
-            );
-        }
-    }
-}
-
-fn triple(j: headcal_core::Joints) -> String {
-    format!("{:.4} {:.4} {:.4}", j.tilt, j.swing, j.pan)
-}
-
-fn config_label(c: StartConfig) -> String {
-    let f = |v: f64| {
-        let k = std::f64::consts::PI / v;
-        if (k - k.round()).abs() < 1e-9 {
-            format!("pi/{}", k.round())
-        } else {
-            format!("{v:.3}")
-        }
-    };
-    format!("({}, {})", f(c.tilt), f(c.swing))
-}
-
 fn run_basin(a: BasinArgs) -> anyhow::Result<ExitCode> {
     if !(a.max.is_finite() && a.max > 0.0 && a.max < std::f64::consts::FRAC_PI_2) {
         bail!(
@@ -273,41 +247,127 @@ fn run_basin(a: BasinArgs) -> anyhow::Result<ExitCode> {
         ..ExperimentConfig::default()
     };
     let axis = experiment::linspace(0.0, a.max, a.grid);
-    let cells: Vec<(usize, usize)> = (0..a.grid)
-        .flat_map(|r| (0..a.grid).map(move |c| (r, c)))
+    let cells: Vec<(Method, usize, usize)> = a
+        .method
+        .iter()
+        .flat_map(|&m| (0..a.grid).flat_map(move |r| (0..a.grid).map(move |c| (m, r, c))))
         .collect();
-    let rates = parallel(cells, jobs(a.jobs), |(r, c)| {
-        experiment::basin_cell(&exp, a.method, axis[c], axis[r], (r * a.grid + c) as u64)
+    let progress = Progress::trials((cells.len() * a.trials) as u64, "experiment basin");
+    let rates = parallel(cells, jobs(a.jobs), |(m, r, c)| {
+        let rate = experiment::basin_cell(&exp, m, axis[c], axis[r], (r * a.grid + c) as u64);
+        progress.inc(a.trials as u64);
+        rate
     });
-    let map = BasinMap {
-        method: a.method,
-        tilts: axis.clone(),
-        swings: axis.clone(),
-        trials_per_cell: a.trials,
-        success: rates.chunks(a.grid).map(|row| row.to_vec()).collect(),
-    };
+    progress.finish();
+    let maps: Vec<BasinMap> = a
+        .method
+        .iter()
+        .zip(rates.chunks(a.grid * a.grid))
+        .map(|(&method, rates)| BasinMap {
+            method,
+            tilts: axis.clone(),
+            swings: axis.clone(),
+            trials_per_cell: a.trials,
+            success: rates.chunks(a.grid).map(|row| row.to_vec()).collect(),
+        })
+        .collect();
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&map).context("serialising the map")?
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    println!(
-        "Basin map: {} — success rate (%) over {} trials per cell; rows: start swing, columns: start tilt (rad)",
-        a.method, a.trials
-    );
-    print!("{:>8}", "swing\\tilt");
-    for t in &axis {
-        print!("{t:>7.2}");
-    }
-    println!();
-    for (r, row) in map.success.iter().enumerate().rev() {
-        print!("{:>10.2}", axis[r]);
-        for v in row {
-            print!("{:>7.0}", 100.0 * v);
+        let text = match maps.as_slice() {
+            [one] => serde_json::to_string(one),
+            all => serde_json::to_string(&serde_json::json!({ "maps": all })),
+        };
+        println!("{}", text.context("serialising the maps")?);
+    } else {
+        for map in &maps {
+            print_basin(map);
         }
-        println!();
+    }
+    if let Some(dir) = &a.figures {
+        let names: Vec<&str> = a.method.iter().map(|m| m.name()).collect();
+        let command = format!(
+            "headcal experiment basin --method {} --trials {} --grid {} --max {} --seed {} --samples {} --figures {}",
+            names.join(","),
+            a.trials,
+            a.grid,
+            a.max,
+            a.seed,
+            a.samples,
+            dir.display()
+        );
+        let mut w = Writer::new(dir, !a.no_png)?;
+        w.figure(
+            "basin",
+            &figures::basin::figure(&maps, &figures::made_by(&command)),
+        )?;
+        w.report();
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Figs. 2-5 (trial 0 of each start configuration, for broyden, broyden-safe and designed
+/// where they ran), the error distributions, Table III and one run as the console draws it.
+fn paper_figures(
+    exp: &ExperimentConfig,
+    a: &PaperArgs,
+    dir: &Path,
+    outcomes: &[(Method, Vec<TrialOutcome>)],
+) -> anyhow::Result<()> {
+    use figures::paper;
+    let methods = if a.methods.is_empty() {
+        String::new()
+    } else {
+        let names: Vec<&str> = a.methods.iter().map(|m| m.name()).collect();
+        format!(" --methods {}", names.join(","))
+    };
+    let command = format!(
+        "headcal experiment paper --trials {} --seed {} --samples {}{methods} --figures {}",
+        a.trials,
+        a.seed,
+        a.samples,
+        dir.display()
+    );
+    let made_by = figures::made_by(&command);
+    let mut w = Writer::new(dir, !a.no_png)?;
+    let shown: Vec<Method> = [Method::Broyden, Method::BroydenSafe, Method::Designed]
+        .into_iter()
+        .filter(|m| exp.methods.contains(m))
+        .collect();
+    if !shown.is_empty() {
+        for (ci, &(tilt, swing)) in PAPER_CONFIGS.iter().enumerate() {
+            let start = StartConfig { tilt, swing };
+            let traces: Vec<paper::Trace> = shown
+                .iter()
+                .map(|&m| {
+                    let sim = experiment::trial_sim_config(exp, ci, start, 0);
+                    paper::trace(m, &exp.method_config(m), sim)
+                })
+                .collect();
+            let fig = paper::convergence(ci + 2, start, &traces, &made_by);
+            w.figure(&format!("fig{}", ci + 2), &fig)?;
+        }
+    }
+    w.figure("errors", &paper::errors(outcomes, exp.trials, &made_by))?;
+    // Table III's run: broyden from the paper's start, on a head seeded by --seed.
+    let sim = SimConfig {
+        offsets: paper::TABLE_III_START,
+        noise: exp.noise,
+        ..SimConfig::random(exp.seed ^ 0x7AB1E3, 0.0)
+    };
+    let mc = exp.method_config(Method::Broyden);
+    let run = paper::trace(Method::Broyden, &mc, sim.clone());
+    let safe = paper::trace(
+        Method::BroydenSafe,
+        &exp.method_config(Method::BroydenSafe),
+        sim,
+    );
+    w.figure("table3", &paper::table3(&[run, safe.clone()], &made_by))?;
+    // The console's charts of the broyden-safe run (its floor: the method's own).
+    let floor = exp.method_config(Method::BroydenSafe).noise_floor();
+    w.figure("run", &paper::run(&safe, floor, &made_by))?;
+    w.data(
+        "run",
+        &serde_json::json!({ "noise_floor": floor, "trace": safe }),
+    )?;
+    w.report();
+    Ok(())
 }

@@ -5,9 +5,13 @@
 mod bench;
 mod calibrate;
 mod experiment;
+mod experiment_tables;
+mod figures;
 mod format;
+pub mod progress;
 mod replay;
 mod serve;
+mod table;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -266,6 +266,12 @@ impl Dom {
         }
     }
 
+    /// An element's content width in CSS pixels (0 when it is missing or not laid out):
+    /// the charts are drawn at this width.
+    pub fn width(&self, id: &str) -> f64 {
+        self.el(id).map_or(0.0, |e| f64::from(e.client_width()))
+    }
+
     /// The canvas's size in device pixels: CSS size times the device-pixel ratio.
     pub fn canvas_pixels(&self) -> (u32, u32) {
         let dpr = web_sys::window()

@@ -193,18 +193,20 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         e.tilt, e.swing, e.pan, s.tilt, s.swing, s.pan
     ));
 
-    // Plots and Table III: only when the iteration count changes.
+    // Plots and Table III: only when the iteration count or a chart's width changes (the
+    // charts are drawn at their shown width, so their text keeps its CSS pixels).
+    let (wj, wr) = (dom.width("chart-joints"), dom.width("chart-residual"));
     let version = format!(
-        "{}:{}:{}",
+        "{}:{}:{}:{wj:.0}:{wr:.0}",
         app.iterations.len(),
         app.report.is_some(),
         app.started_at.unwrap_or(-1.0)
     );
     if dom.changed("iterations#version".into(), &version) {
-        dom.set_html("chart-joints", &plots::joints_chart(&app.iterations));
+        dom.set_html("chart-joints", &plots::joints_chart(&app.iterations, wj));
         dom.set_html(
             "chart-residual",
-            &plots::residual_chart(&app.iterations, app.config.noise_floor()),
+            &plots::residual_chart(&app.iterations, app.config.noise_floor(), wr),
         );
         dom.set_html("table3", &table3(app));
     }
@@ -453,8 +455,9 @@ fn basin(dom: &Dom, info: &ViewInfo) {
         )
     };
     dom.set_text("basin-status", &status);
-    let key = format!("{:.3}", job.progress());
+    let width = dom.width("basin");
+    let key = format!("{:.3}:{width:.0}", job.progress());
     if dom.changed("basin#version".into(), &key) {
-        dom.set_html("basin", &job.to_svg());
+        dom.set_html("basin", &job.to_svg(width));
     }
 }
