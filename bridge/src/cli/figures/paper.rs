@@ -206,7 +206,7 @@ fn error_panel(method: Method, k: usize, outcomes: &[TrialOutcome]) -> Panel {
     let chart = Chart {
         title: Some(format!("{} — {}", method.name(), JOINTS[k])),
         x_label: format!("{} error (deg)", JOINTS[k]),
-        y_label: "trials per bin".into(),
+        y_label: "trials per bin (count)".into(),
         x_range: Some((-range, range)),
         series,
         spans,

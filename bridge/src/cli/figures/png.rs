@@ -79,3 +79,95 @@ pub fn mean_difference(a: &tiny_skia::Pixmap, b: &tiny_skia::Pixmap) -> Option<f
         .sum();
     Some(sum as f64 / (255.0 * a.data().len().max(1) as f64))
 }
+
+#[cfg(test)]
+mod tests {
+    //! Golden images, as wgpu's example tests compare a rendered frame with a committed PNG
+    //! (`ComparisonType::Mean`): two figures rendered without fonts (so the pixels depend on
+    //! no installed font; their text is checked in the SVG by the other tests) against
+    //! references under `bridge/tests/golden/`. `HEADCAL_BLESS=1` rewrites the references.
+
+    use super::*;
+    use crate::cli::figures::{basin, paper};
+    use headcal_core::Method;
+    use headcal_core::experiment::BasinMap;
+
+    /// Mean absolute difference allowed, as a fraction of full scale: anti-aliasing that
+    /// moves with floating-point rounding stays far below it; a moved line or cell does not.
+    const MEAN_LIMIT: f64 = 0.004;
+
+    fn golden(name: &str) -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/golden")
+            .join(name)
+    }
+
+    fn fixed_map(method: Method, shift: f64) -> BasinMap {
+        let axis: Vec<f64> = (0..6).map(|i| i as f64 * 0.2).collect();
+        BasinMap {
+            method,
+            tilts: axis.clone(),
+            swings: axis.clone(),
+            trials_per_cell: 20,
+            success: (0..6)
+                .map(|r| {
+                    (0..6)
+                        .map(|c| (1.0 - (r + c) as f64 / 10.0 + shift).clamp(0.0, 1.0))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    fn figures(shift: f64) -> Vec<(&'static str, String)> {
+        let maps = [
+            fixed_map(Method::Broyden, shift),
+            fixed_map(Method::Designed, shift),
+        ];
+        vec![
+            ("basin.png", basin::figure(&maps, "golden").to_svg()),
+            ("table3-paper.png", paper::table3(&[], "golden").to_svg()),
+        ]
+    }
+
+    #[test]
+    fn figures_render_like_their_golden_images() {
+        let r = Renderer::without_fonts();
+        for (name, svg) in figures(0.0) {
+            let got = r.pixmap(&svg, 1.0).expect("renders");
+            let path = golden(name);
+            if std::env::var_os("HEADCAL_BLESS").is_some() {
+                std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+                std::fs::write(&path, got.encode_png().unwrap()).unwrap();
+            }
+            let want = tiny_skia::Pixmap::load_png(&path)
+                .unwrap_or_else(|e| panic!("{}: {e} (HEADCAL_BLESS=1 writes it)", path.display()));
+            let d = mean_difference(&got, &want).unwrap_or_else(|| {
+                panic!(
+                    "{name}: {}x{} rendered, {}x{} expected",
+                    got.width(),
+                    got.height(),
+                    want.width(),
+                    want.height()
+                )
+            });
+            assert!(
+                d < MEAN_LIMIT,
+                "{name}: mean difference {d:.5} >= {MEAN_LIMIT}"
+            );
+            // Not blank: the figure has ink on white.
+            let ink = got.pixels().iter().filter(|p| p.red() < 200).count();
+            assert!(ink > 1000, "{name}: only {ink} dark pixels");
+        }
+    }
+
+    #[test]
+    fn the_comparison_sees_a_changed_figure() {
+        let r = Renderer::without_fonts();
+        let (_, svg) = &figures(0.25)[0];
+        let got = r.pixmap(svg, 1.0).unwrap();
+        let want = tiny_skia::Pixmap::load_png(golden("basin.png")).unwrap();
+        let d = mean_difference(&got, &want).unwrap();
+        assert!(d > MEAN_LIMIT, "a changed map differs by only {d:.5}");
+    }
+}
