@@ -211,7 +211,9 @@ fn the_console_draws_the_run_figure_s_charts_byte_for_byte() {
     // The console's own functions (web/src/plots.rs, what dom/view.rs calls), at the width
     // the figure draws them.
     let joints = headcal_web::plots::joints_chart(&its, 560.0);
+    let settling = headcal_web::plots::settling_chart(&its, 560.0);
     let residual = headcal_web::plots::residual_chart(&its, floor, 560.0);
+    assert!(figure.contains(&settling), "the settling chart differs");
     assert!(
         figure.contains(&joints),
         "the joints chart differs:\n{joints}\n\n{figure}"

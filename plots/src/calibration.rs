@@ -50,10 +50,60 @@ pub fn joints_chart(its: &[IterationEvent], size: Size) -> String {
         keys: vec![Key {
             label: "zero estimate ± CRB 1σ".into(),
             color: NEUTRAL.into(),
+            line: true,
             dashed: true,
             band: true,
         }],
         empty: "no iterations yet".into(),
+        ..Chart::default()
+    }
+    .to_svg(size)
+}
+
+/// How the estimate settles: each joint's estimated offset minus the latest estimate
+/// (degrees), inside a band of ±1σ of the Cramér-Rao bound for the poses visited so far.
+/// The axis spans ±4 latest bounds (at least ±0.2°), so the band is visible; earlier
+/// estimates outside it are drawn on the frame's edge.
+pub fn settling_chart(its: &[IterationEvent], size: Size) -> String {
+    let latest = its.iter().rev().find_map(|i| i.estimate);
+    let latest_bound = its.iter().rev().find_map(|i| i.estimate.and(i.bound));
+    let wrap = |d: f64| (d + 180.0).rem_euclid(360.0) - 180.0;
+    let mut series = Vec::new();
+    if let Some(last) = latest {
+        for (k, name) in JOINTS.iter().enumerate() {
+            let delta = |e: headcal_core::Joints| wrap((e.get(k) - last.get(k)).to_degrees());
+            let pts = its
+                .iter()
+                .filter_map(|i| i.estimate.map(|e| (i.iteration as f64, delta(e))))
+                .collect();
+            let band = its
+                .iter()
+                .filter_map(|i| {
+                    let (d, b) = (delta(i.estimate?), i.bound?.get(k).to_degrees());
+                    Some((i.iteration as f64, d - b, d + b))
+                })
+                .collect();
+            series.push(Series::line(name, JOINT_COLORS[k], pts).with_band(band));
+        }
+    }
+    let y_range = latest_bound.map(|b| {
+        let r = (4.0 * b.to_degrees().max_abs()).max(0.2);
+        (-r, r)
+    });
+    Chart {
+        x_label: "iteration (pose)".into(),
+        y_label: "estimate − latest (deg)".into(),
+        integer_x: true,
+        y_range,
+        series,
+        keys: vec![Key {
+            label: "± CRB 1σ".into(),
+            color: NEUTRAL.into(),
+            line: false,
+            dashed: false,
+            band: true,
+        }],
+        empty: "no estimate yet".into(),
         ..Chart::default()
     }
     .to_svg(size)
@@ -184,6 +234,33 @@ mod tests {
         let bands = svg.matches("class=\"band\"").count();
         assert_eq!(bands, 3, "one band per joint");
         assert!(svg.contains("zero estimate ± CRB 1σ"));
+    }
+
+    #[test]
+    fn the_settling_chart_ends_at_zero_inside_a_visible_band() {
+        let its = run();
+        assert!(settling_chart(&[], Size::new(300.0, 200.0)).contains("no estimate yet"));
+        let svg = settling_chart(&its, Size::new(460.0, 250.0));
+        let s = series(&svg);
+        let names: Vec<&str> = s.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["tilt", "swing", "pan"]);
+        assert_eq!(svg.matches("class=\"band\"").count(), 3);
+        // The axis spans four latest bounds: the band is a sizeable share of the plot.
+        let b = its.last().unwrap().bound.unwrap().to_degrees().max_abs();
+        let r = (4.0 * b).max(0.2);
+        let d = roxmltree::Document::parse(&svg).unwrap();
+        let ticks: Vec<f64> = d
+            .descendants()
+            .filter(|n| {
+                n.attribute("class") == Some("tick") && n.attribute("text-anchor") == Some("end")
+            })
+            .filter_map(|n| n.text()?.parse().ok())
+            .collect();
+        assert!(
+            ticks.iter().all(|t| t.abs() <= r + 1e-9),
+            "{ticks:?} beyond ±{r}"
+        );
+        assert!(ticks.len() >= 3, "{ticks:?}");
     }
 
     #[test]

@@ -118,7 +118,10 @@ pub struct Span {
 pub struct Key {
     pub label: String,
     pub color: String,
+    /// A line in the swatch (dashed or solid).
+    pub line: bool,
     pub dashed: bool,
+    /// A translucent box behind it.
     pub band: bool,
 }
 
@@ -172,10 +175,9 @@ impl Frame {
     }
 }
 
-/// A legend item as laid out: its entry and its position.
-struct Placed<'a> {
+/// A legend entry as laid out: the entry and its position.
+struct Placed {
     key: Key,
-    name: &'a str,
     x: f64,
     y: f64,
 }
@@ -189,6 +191,7 @@ impl Chart {
             .map(|s| Key {
                 label: s.name.clone(),
                 color: s.color.clone(),
+                line: matches!(s.style, Style::Line { .. }),
                 dashed: matches!(s.style, Style::Line { dashed: true, .. }),
                 band: !s.band.is_empty() || matches!(s.style, Style::Bars { .. }),
             })
@@ -196,12 +199,14 @@ impl Chart {
         keys.extend(self.spans.iter().map(|s| Key {
             label: s.label.clone(),
             color: s.color.clone(),
+            line: false,
             dashed: false,
             band: true,
         }));
         keys.extend(self.rules.iter().map(|r| Key {
             label: r.label.clone(),
             color: r.color.clone(),
+            line: true,
             dashed: true,
             band: false,
         }));
@@ -210,7 +215,7 @@ impl Chart {
     }
 
     /// Lays the legend out in rows from `x` to `max_x`, starting at `y`.
-    fn place_legend<'a>(keys: &'a [Key], x: f64, max_x: f64, y: f64) -> (Vec<Placed<'a>>, f64) {
+    fn place_legend(keys: &[Key], x: f64, max_x: f64, y: f64) -> (Vec<Placed>, f64) {
         let mut out = Vec::new();
         let (mut cx, mut cy) = (x, y);
         for k in keys {
@@ -221,7 +226,6 @@ impl Chart {
             }
             out.push(Placed {
                 key: k.clone(),
-                name: &k.label,
                 x: cx,
                 y: cy,
             });
@@ -538,7 +542,7 @@ impl Chart {
                     &format!(" fill=\"{}\" fill-opacity=\"0.3\"", p.key.color),
                 );
             }
-            if !p.key.band || p.key.dashed {
+            if p.key.line {
                 let dash = if p.key.dashed {
                     " stroke-dasharray=\"5 3\""
                 } else {
@@ -559,7 +563,7 @@ impl Chart {
                 Anchor::Start,
                 "legend",
                 INK,
-                p.name,
+                &p.key.label,
             );
         }
         out.push_str("</g></svg>");

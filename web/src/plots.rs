@@ -27,6 +27,12 @@ pub fn joints_chart(its: &[IterationEvent], width: f64) -> String {
     headcal_plots::calibration::joints_chart(its, chart_size(width))
 }
 
+/// How the estimate settles into the bound: each joint's estimate minus the latest, with
+/// the ±1σ bound as a band (degrees).
+pub fn settling_chart(its: &[IterationEvent], width: f64) -> String {
+    headcal_plots::calibration::settling_chart(its, chart_size(width))
+}
+
 /// The upright residual per iteration on a log axis, against the noise floor.
 pub fn residual_chart(its: &[IterationEvent], floor: f64, width: f64) -> String {
     headcal_plots::calibration::residual_chart(its, floor, chart_size(width))

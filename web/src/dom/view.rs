@@ -195,15 +195,23 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
 
     // Plots and Table III: only when the iteration count or a chart's width changes (the
     // charts are drawn at their shown width, so their text keeps its CSS pixels).
-    let (wj, wr) = (dom.width("chart-joints"), dom.width("chart-residual"));
+    let (wj, ws, wr) = (
+        dom.width("chart-joints"),
+        dom.width("chart-settling"),
+        dom.width("chart-residual"),
+    );
     let version = format!(
-        "{}:{}:{}:{wj:.0}:{wr:.0}",
+        "{}:{}:{}:{wj:.0}:{ws:.0}:{wr:.0}",
         app.iterations.len(),
         app.report.is_some(),
         app.started_at.unwrap_or(-1.0)
     );
     if dom.changed("iterations#version".into(), &version) {
         dom.set_html("chart-joints", &plots::joints_chart(&app.iterations, wj));
+        dom.set_html(
+            "chart-settling",
+            &plots::settling_chart(&app.iterations, ws),
+        );
         dom.set_html(
             "chart-residual",
             &plots::residual_chart(&app.iterations, app.config.noise_floor(), wr),

@@ -335,7 +335,8 @@ pub fn run(trace: &Trace, noise_floor: f64, made_by: &str) -> Figure {
         caption: format!(
             "Top: all three joints' encoders per pose (solid), and the zero pose the estimate \
              points at (dashed) within ±1σ of the Cramér-Rao bound for the poses so far (band), \
-             degrees. Bottom: the upright residual against the noise floor. Start offsets \
+             degrees. Middle: each joint's estimate minus the latest one, in the bound's band, \
+             on an axis of ±4 latest bounds. Bottom: the upright residual against the noise floor. Start offsets \
              ({:.4}, {:.4}, {:.4}) rad, body azimuth {:.3} rad; the run {}. The iterations are in \
              run.json. {made_by}",
             trace.truth.tilt,
@@ -348,6 +349,10 @@ pub fn run(trace: &Trace, noise_floor: f64, made_by: &str) -> Figure {
         panels: vec![
             Panel {
                 svg: calibration::joints_chart(&trace.iterations, CONSOLE),
+                size: CONSOLE,
+            },
+            Panel {
+                svg: calibration::settling_chart(&trace.iterations, CONSOLE),
                 size: CONSOLE,
             },
             Panel {
