@@ -72,6 +72,50 @@ fn experiment_tables_print_beside_the_paper() {
 }
 
 #[test]
+fn experiment_table_columns_line_up_with_units_in_the_headers() {
+    let out = headcal(&[
+        "experiment",
+        "paper",
+        "--trials",
+        "2",
+        "--methods",
+        "designed",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let table: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("start (rad)"))
+        .take(5)
+        .collect();
+    assert_eq!(table.len(), 5, "{text}");
+    // `(pi/6, pi/6)` and `(pi/6, pi/12)` differ in width; every row ends where the header
+    // does, and each column's cells end at the header's column.
+    let width = |l: &str| l.chars().count();
+    assert!(table.iter().all(|l| width(l) == width(table[0])), "{text}");
+    let header = table[0];
+    for unit in ["MAE (rad)", "RMSE (rad)", "CRB (rad)", "moves (mean)"] {
+        let end = header.find(unit).unwrap() + unit.len();
+        for row in &table[1..] {
+            assert_ne!(
+                row.as_bytes()[end - 1],
+                b' ',
+                "{unit} column misaligned:\n{text}"
+            );
+            assert!(
+                end == row.len() || row.as_bytes()[end] == b' ',
+                "{unit}:\n{text}"
+            );
+        }
+    }
+    let out = headcal(&["experiment", "basin", "--trials", "1", "--grid", "3"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    assert!(rows.iter().all(|l| l.len() == rows[0].len()), "{text}");
+}
+
+#[test]
 fn calibrate_sim_finds_the_truth_within_its_uncertainty() {
     let out = headcal(&[
         "calibrate",

@@ -59,8 +59,10 @@ impl HeatMap {
         let bottom = top + gh;
 
         // Cells, row 0 at the bottom.
-        out.push_str("<g class=\"cells\">");
+        // Cells (their stroke on the group), then their values (anchor on the group).
+        out.push_str("<g class=\"cells\" stroke=\"#ffffff\" stroke-width=\"0.5\">");
         let show_values = cell >= 26.0;
+        let mut values = String::new();
         for r in 0..nr.min(self.rows.len()) {
             for c in 0..nc.min(self.columns.len()) {
                 let v = self.value(r, c);
@@ -77,29 +79,32 @@ impl HeatMap {
                 );
                 let _ = write!(
                     out,
-                    "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{fill}\" stroke=\"#ffffff\" stroke-width=\"0.5\" data-value=\"{}\"><title>{}</title></rect>",
+                    "<rect x=\"{}\" y=\"{}\" width=\"{w}\" height=\"{w}\" fill=\"{fill}\" data-value=\"{}\"><title>{}</title></rect>",
                     n1(x),
                     n1(y),
-                    n1(cell),
-                    n1(cell),
                     v.map_or("".into(), |v| format!("{v:.4}")),
-                    esc(&tip)
+                    esc(&tip),
+                    w = n1(cell),
                 );
                 if let (true, Some(v)) = (show_values, v) {
-                    let ink = if v > 0.55 { "#111111" } else { "#ffffff" };
-                    svg::text(
-                        &mut out,
-                        x + cell / 2.0,
-                        y + cell / 2.0 + 4.0,
-                        Anchor::Middle,
-                        "cell",
-                        ink,
-                        &format!("{:.0}", 100.0 * v),
+                    let _ = write!(
+                        values,
+                        "<text x=\"{}\" y=\"{}\" fill=\"{}\">{:.0}</text>",
+                        n1(x + cell / 2.0),
+                        n1(y + cell / 2.0 + 4.0),
+                        if v > 0.55 { "#111111" } else { "#ffffff" },
+                        100.0 * v
                     );
                 }
             }
         }
         out.push_str("</g>");
+        if !values.is_empty() {
+            let _ = write!(
+                out,
+                "<g class=\"values\" text-anchor=\"middle\">{values}</g>"
+            );
+        }
         svg::rect(
             &mut out,
             (left, top),
