@@ -161,7 +161,7 @@ mod tests {
         assert_eq!(n1(-0.04), "0");
         assert_eq!(n1(12.0), "12");
         assert_eq!(n1(12.25), "12.3");
-        assert_eq!(n1(-3.14), "-3.1");
+        assert_eq!(n1(-3.17), "-3.2");
         assert_eq!(n1(f64::NAN), "0");
     }
 

@@ -32,9 +32,12 @@ impl Renderer {
     /// installed on the machine (the golden-image test).
     #[cfg(test)]
     pub fn without_fonts() -> Renderer {
-        let mut options = usvg::Options::default();
-        options.fontdb = std::sync::Arc::new(usvg::fontdb::Database::new());
-        Renderer { options }
+        Renderer {
+            options: usvg::Options {
+                fontdb: std::sync::Arc::new(usvg::fontdb::Database::new()),
+                ..usvg::Options::default()
+            },
+        }
     }
 
     /// The SVG's pixels at `scale` times its size.
