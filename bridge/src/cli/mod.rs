@@ -5,10 +5,14 @@
 mod bench;
 mod calibrate;
 mod experiment;
+mod experiment_tables;
 mod export;
+mod figures;
 mod format;
+pub mod progress;
 mod replay;
 mod serve;
+mod table;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
