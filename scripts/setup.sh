@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what headcal's builds and tests need, only where it is missing:
 # the wasm32 target, wasm-pack, wasm-bindgen-cli (the exact version in Cargo.lock),
-# Chromium and ChromeDriver. Safe to run again; prints what it does.
+# Chromium and ChromeDriver, and the official iCub models the URDF tests read (into a
+# cache, never into the repository). Safe to run again; prints what it does.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,5 +40,25 @@ if [ "$need_browser" = 1 ]; then
     apt-get update -qq
     apt-get install -y -qq chromium chromium-driver >/dev/null
   fi
+fi
+# The official iCub models: icub-models 3.2.0 on PyPI (robotology/icub-models, CC-BY-SA-4.0),
+# a wheel whose icub_models-3.2.0.data/data/share/iCub/robots/*/model.urdf are the URDFs
+# that core/tests/icub_models.rs and bridge/tests/urdf.rs check headcal against. The tests
+# look here, or in $HEADCAL_ICUB_MODELS.
+models="${XDG_CACHE_HOME:-$HOME/.cache}/headcal/icub-models-3.2.0"
+if [ ! -d "$models/icub_models-3.2.0.data/data/share/iCub/robots" ]; then
+  echo "setup: fetching the official iCub models (pip download icub-models==3.2.0, 18 MB) into $models"
+  tmp=$(mktemp -d)
+  wheel="$tmp/icub_models-3.2.0-py3-none-any.whl"
+  want_sha=0f2a0d99bd5f4d962bfceea66634cb401b9cd30d455d0fffcbb9e70a8d8792f4
+  if python3 -m pip download --no-deps --quiet --disable-pip-version-check icub-models==3.2.0 -d "$tmp" \
+    && [ -f "$wheel" ] && [ "$(sha256sum "$wheel" | cut -d' ' -f1)" = "$want_sha" ]; then
+    mkdir -p "$tmp/unpacked" "$(dirname "$models")"
+    python3 -m zipfile -e "$wheel" "$tmp/unpacked"
+    rm -rf "$models" && mv "$tmp/unpacked" "$models"
+  else
+    echo "setup: could not fetch icub-models 3.2.0 (or its sha256 differs); the URDF tests will skip, or fail under HEADCAL_E2E_REQUIRED=1" >&2
+  fi
+  rm -rf "$tmp"
 fi
 echo "setup: ready"

@@ -6,7 +6,7 @@
 //! Units are the protocol's: radians, rad/s, seconds, Hz.
 
 use headcal_core::protocol::RobotDescription;
-use headcal_core::{Axis, HeadModel, ImuKind, JointLimits, Joints, NoiseModel};
+use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -35,8 +35,9 @@ pub struct JointsConfig {
     pub names: [String; 3],
     /// The robot's indices of those joints (iCub head part: 0, 1, 2). Used by real links.
     pub indices: [usize; 3],
-    /// Rotation axis of each joint in chain order (iCub: Y, X, Z).
-    pub axes: [Axis; 3],
+    /// Rotation axis of each joint in chain order: `"x"`, `"-y"`… or a vector `[x, y, z]`
+    /// (the paper's iCub: y, x, z).
+    pub axes: [JointAxis; 3],
 }
 
 impl Default for JointsConfig {
@@ -170,6 +171,7 @@ impl RobotConfig {
         HeadModel {
             axes: self.joints.axes,
             mount: self.mount,
+            base: HeadModel::icub().base,
         }
     }
 

@@ -11,18 +11,23 @@
 //! ## Conventions (stated once, used everywhere)
 //! - **Units**: angles in radians, time in seconds, specific force in m/s².
 //! - **Joints**: in chain order `[tilt, swing, pan]` (iCub: neck pitch, roll, yaw), as a
-//!   [`Joints`] value. The joint axes are configuration ([`HeadModel::axes`]); the default
-//!   is the paper's `0R3 = ROTy(tilt) · ROTx(swing) · ROTz(pan)`.
+//!   [`Joints`] value. The joint axes are configuration ([`HeadModel::axes`], any unit
+//!   vectors, e.g. from a URDF); the default is the paper's `0R3 = ROTy(tilt) · ROTx(swing)
+//!   · ROTz(pan)`.
 //! - **Rotations**: `ROTa(θ)` is the right-handed (counter-clockwise seen from +a) rotation
 //!   about axis a; matrices map vectors of the child frame into the parent frame, so
 //!   `aRb · v_b = v_a`, and chains compose to the right.
 //! - **Frames**: `{G}` earth (X north, Y west, Z up); `{0}` body (Z up, rotated about the
-//!   vertical by the unknown azimuth `psi`: `GR0 = ROTz(psi)`); `{3}` head, after the pan
-//!   joint; `{S}` the IMU, mounted by `3RS` ([`HeadModel::mount`], iCub `ROTz(pi)`).
-//!   The IMU reports `GRS = GR0 · 0R3(q) · 3RS` (paper eq. 4).
+//!   vertical by the unknown azimuth `psi`: `GR0 = ROTz(psi)`); `{B}` the base link the
+//!   neck sits on, `0RB` ([`HeadModel::base`], identity in the paper; a URDF's `chest`
+//!   is turned so that its +y is up); `{3}` head, after the pan joint, equal to `{B}` at
+//!   zero; `{S}` the IMU, mounted by `3RS` ([`HeadModel::mount`], paper's iCub `ROTz(pi)`).
+//!   The IMU reports `GRS = GR0 · 0R3(q) · 3RS` (paper eq. 4), `0R3 = 0RB · ROT(a1, tilt)
+//!   · ROT(a2, swing) · ROT(a3, pan)`.
 //! - **Gravity**: row 3 of `GRS` is the *up* direction written in the sensor frame. An
 //!   accelerometer at rest measures the specific force `+g·up`, so its normalised reading is
-//!   the same row. The head is upright exactly when that row equals row 3 of `3RS`.
+//!   the same row. The head is upright exactly when that row is what it is at zero,
+//!   `3RSᵀ · 0RBᵀ · z` (row 3 of `3RS` for a level base).
 //! - **Offsets**: encoders read the displacement `e` from the power-up pose. The true joint
 //!   angle is `q = e + theta0`, where `theta0` (the power-up angle) is the unknown that
 //!   calibration finds. The zero pose is therefore the encoder displacement `e = -theta0`.
@@ -33,6 +38,7 @@
 //!
 //! ## Map of the crate
 //! - [`kinematics`]: the chain, the IMU model and its analytic Jacobians.
+//! - [`urdf`]: the chain read from a robot's URDF (base link, three joints, IMU link).
 //! - [`imu`]: readings, their validation and averaging of K samples per pose.
 //! - [`estimate`]: the model-based estimator (Levenberg-Marquardt), the Cramér-Rao bound,
 //!   the paper's pan equations and pose design.
@@ -52,11 +58,12 @@ pub mod procedure;
 pub mod protocol;
 pub mod rng;
 pub mod sim;
+pub mod urdf;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};
 pub use imu::{ImuError, ImuKind, ImuReading, PoseMeasurement, Validation};
 pub use joints::{JointLimits, Joints, LimitError};
-pub use kinematics::{Axis, HeadModel};
+pub use kinematics::{Axis, ChainShapeError, HeadModel, JointAxis};
 pub use methods::{Method, MethodConfig};
 pub use procedure::{
     Calibration, CalibrationReport, Command, Event, IterationEvent, Observation, ObservationError,

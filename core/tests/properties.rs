@@ -6,10 +6,10 @@
 use headcal_core::kinematics::{paper_r31_r32, rot};
 use headcal_core::sim::{self, SimConfig, SimulatedHead};
 use headcal_core::{
-    Axis, Calibration, HeadModel, ImuKind, ImuReading, Joints, Method, MethodConfig, NoiseModel,
-    Validation,
+    Axis, Calibration, HeadModel, ImuKind, ImuReading, JointAxis, Joints, Method, MethodConfig,
+    NoiseModel, Validation,
 };
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 
 fn angle(half: f64) -> impl Strategy<Value = f64> {
@@ -20,7 +20,7 @@ fn joints(half: f64) -> impl Strategy<Value = Joints> {
     (angle(half), angle(half), angle(half)).prop_map(|(a, b, c)| Joints::new(a, b, c))
 }
 
-fn chain() -> impl Strategy<Value = HeadModel> {
+fn principal_chain() -> impl Strategy<Value = HeadModel> {
     let axes = prop_oneof![
         Just([Axis::Y, Axis::X, Axis::Z]),
         Just([Axis::X, Axis::Y, Axis::Z]),
@@ -32,6 +32,31 @@ fn chain() -> impl Strategy<Value = HeadModel> {
     })
 }
 
+/// Any chain a URDF can give: axes in any direction (not parallel to their neighbour), any
+/// mount, any base orientation.
+fn general_chain() -> impl Strategy<Value = HeadModel> {
+    let axis = prop::array::uniform3(-1.0f64..1.0)
+        .prop_filter("a direction", |v| Vector3::from(*v).norm() > 0.1)
+        .prop_map(|v| JointAxis::new(Vector3::from(v)).unwrap());
+    (
+        [axis.clone(), axis.clone(), axis],
+        prop::array::uniform3(-3.1f64..3.1),
+        prop::array::uniform3(-3.1f64..3.1),
+    )
+        .prop_map(|(axes, m, b)| {
+            HeadModel::new(
+                axes,
+                rot(Axis::Z, m[0]) * rot(Axis::Y, m[1]) * rot(Axis::X, m[2]),
+            )
+            .with_base(rot(Axis::X, b[0]) * rot(Axis::Y, b[1]) * rot(Axis::Z, b[2]))
+        })
+        .prop_filter("consecutive axes not parallel", HeadModel::is_valid)
+}
+
+fn chain() -> impl Strategy<Value = HeadModel> {
+    prop_oneof![principal_chain(), general_chain()]
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
@@ -40,6 +65,7 @@ proptest! {
         let h = 1e-6;
         let (_, jac) = model.up_in_sensor_with_jacobian(q);
         let (_, rj) = model.upright_residual_with_jacobian(q);
+        let (_, dm) = model.body_sensor_rotation_with_jacobian(q);
         for j in 0..3 {
             let mut a = q.to_array();
             let mut b = q.to_array();
@@ -48,6 +74,8 @@ proptest! {
             let (qa, qb) = (Joints::from_array(a), Joints::from_array(b));
             let fd = (model.up_in_sensor(qa) - model.up_in_sensor(qb)) / (2.0 * h);
             prop_assert!((fd - jac.column(j)).norm() < 1e-7);
+            let fdm = (model.body_sensor_rotation(qa) - model.body_sensor_rotation(qb)) / (2.0 * h);
+            prop_assert!((fdm - dm[j]).norm() < 1e-7);
             if j < 2 {
                 let ra = model.upright_residual(&model.up_in_sensor(qa));
                 let rb = model.upright_residual(&model.up_in_sensor(qb));

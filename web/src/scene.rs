@@ -228,10 +228,13 @@ fn basis(axis: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (u, a.cross(&u))
 }
 
-/// The head frame's placement at joint angles `q`: the neck pivot is the world origin.
+/// The drawn head's placement at joint angles `q`: the neck pivot is the world origin. The
+/// drawing's frame is the head frame turned by the base's tilt (`0R3(q) · 0RBᵀ`), so the
+/// head is drawn upright and facing +X at zero whatever the base link's axes (a URDF's
+/// chest has +y up).
 fn head_pose(model: &HeadModel, q: Joints) -> Pose {
     Pose {
-        r: model.head_rotation(q),
+        r: model.head_rotation(q) * model.base_matrix().transpose(),
         t: Vector3::zeros(),
     }
 }
@@ -275,14 +278,16 @@ pub fn build_mesh(scene: &HeadScene) -> Mesh {
     // Joints: each drum lies along its axis, the axis as it is after the joints before it.
     let model = &scene.head;
     let q = scene.angles.to_array();
-    let mut r = Matrix3::identity();
+    // `r` maps base-frame vectors into the world: the base's tilt, then the joints so far.
+    let base = model.base_matrix();
+    let mut r = base;
     let colors = [palette::AXIS_Y, palette::AXIS_X, palette::AXIS_Z];
     let heights = [0.0, 0.05, 0.10];
     for i in 0..3 {
         let axis_local = model.axes[i].unit();
         let axis = r * axis_local;
-        let c = r * Vector3::new(0.0, 0.0, heights[i]);
-        let color = axis_color(model.axes[i], &colors);
+        let c = r * base.transpose() * Vector3::new(0.0, 0.0, heights[i]);
+        let color = axis_color(base * axis_local, &colors);
         push_cylinder(o, c - axis * 0.035, c + axis * 0.035, 0.03, palette::NECK);
         push_arrow(o, c, axis, 0.16, 0.007, color);
         r *= Rotation3::from_axis_angle(&Unit::new_normalize(axis_local), q[i]).into_inner();
@@ -316,7 +321,7 @@ pub fn build_mesh(scene: &HeadScene) -> Mesh {
 
     // The IMU frame on its pod, rotated by the mount 3RS.
     let imu = pose.apply(Vector3::from(IMU_AT));
-    let r0s = pose.r * model.mount_matrix();
+    let r0s = model.body_sensor_rotation(scene.angles);
     push_box(
         o,
         pose,
@@ -354,8 +359,10 @@ pub fn build_mesh(scene: &HeadScene) -> Mesh {
     m
 }
 
-fn axis_color(axis: headcal_core::Axis, colors: &[[f64; 4]; 3]) -> [f64; 4] {
-    match axis {
+fn axis_color(axis: Vector3<f64>, colors: &[[f64; 4]; 3]) -> [f64; 4] {
+    let dominant =
+        headcal_core::JointAxis::new(axis).map_or(headcal_core::Axis::X, |a| a.dominant().0);
+    match dominant {
         headcal_core::Axis::X => colors[1],
         headcal_core::Axis::Y => colors[0],
         headcal_core::Axis::Z => colors[2],

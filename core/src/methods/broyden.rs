@@ -64,6 +64,17 @@ impl Planner for PaperBroyden {
 
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
         let n = poses.len();
+        if n == 1
+            && let Err(e) = self.config.head.paper_form()
+        {
+            return Plan {
+                step: Step::Finish,
+                estimate: None,
+                verdict: Verdict::Failed {
+                    reason: format!("broyden: {e}"),
+                },
+            };
+        }
         let last = &poses[n - 1];
         let r = residual_of(&self.config, last);
         if n >= 2 {

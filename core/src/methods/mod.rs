@@ -11,7 +11,7 @@ mod systematic;
 pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
-pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses};
+pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::{
@@ -116,7 +116,8 @@ pub struct MethodConfig {
     pub max_moves: usize,
     /// The systematic method's probe poses, `(tilt, swing)` displacements from the start
     /// pose, the start itself first; at least 6 (eqs 17-18 have 6 coefficients each); empty:
-    /// [`default_probe_poses`].
+    /// [`default_probe_poses`], fitted inside the limits ([`probe_ring_within`]). Given
+    /// poses are used as they are: one outside the limits stops the run before it moves.
     pub probe_poses: Vec<[f64; 2]>,
     /// The systematic method's pan: weighted least squares over every probe pose (Section
     /// III-C's suggestion) instead of eqs 29-31 at the start pose (the paper's default).

@@ -5,7 +5,7 @@
 
 use super::{MethodConfig, Plan, PlanEstimate, Planner, Step, verify_verdict};
 use crate::estimate::pan_least_squares;
-use crate::{Joints, Method, PoseMeasurement, Verdict};
+use crate::{JointLimits, Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 /// The default probe poses: the start pose and a ring of nine at 0.6 rad around it (the paper does not give its poses; this ring reproduces Table I within its spread), so that
@@ -14,10 +14,37 @@ pub fn default_probe_poses() -> Vec<[f64; 2]> {
     let mut v = vec![[0.0, 0.0]];
     for k in 0..9 {
         let a = k as f64 * std::f64::consts::TAU / 9.0;
-        v.push([0.6 * a.cos(), 0.6 * a.sin()]);
+        v.push([RING_RADIUS * a.cos(), RING_RADIUS * a.sin()]);
     }
     v
 }
+
+/// The default probe ring fitted inside the limits around the start pose: where the ring
+/// of 0.6 rad would leave them, each of tilt and swing gets the largest radius (at most 0.6)
+/// that fits, centred as near the start as the limits allow (an ellipse, possibly off
+/// centre; the fit of eqs 17-18 needs only six distinct poses). The start stays first.
+pub fn probe_ring_within(start: Joints, limits: &JointLimits) -> Vec<[f64; 2]> {
+    let fit = |i: usize| {
+        let lo = limits.min.get(i) - start.get(i);
+        let hi = limits.max.get(i) - start.get(i);
+        let r = RING_RADIUS.min(((hi - lo) / 2.0).max(0.0));
+        (r, 0.0f64.clamp(lo + r, (hi - r).max(lo + r)), lo, hi)
+    };
+    let (rt, ct, lot, hit) = fit(0);
+    let (rs, cs, los, his) = fit(1);
+    let mut v = vec![[0.0, 0.0]];
+    for k in 0..9 {
+        let a = k as f64 * std::f64::consts::TAU / 9.0;
+        v.push([
+            (ct + rt * a.cos()).clamp(lot, hit),
+            (cs + rs * a.sin()).clamp(los, his),
+        ]);
+    }
+    v
+}
+
+/// The radius of the default probe ring (radians).
+const RING_RADIUS: f64 = 0.6;
 
 /// The six basis functions of eqs 17-18 and their derivatives in alpha and beta.
 fn basis(a: f64, b: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
@@ -81,12 +108,15 @@ pub const MIN_PROBE_POSES: usize = 6;
 pub struct Systematic {
     config: MethodConfig,
     probes: Vec<[f64; 2]>,
+    /// The default ring, fitted inside the limits once the start pose is known.
+    default_ring: bool,
     estimate: Option<PlanEstimate>,
 }
 
 impl Systematic {
     pub fn new(config: &MethodConfig) -> Self {
-        let probes = if config.probe_poses.is_empty() {
+        let default_ring = config.probe_poses.is_empty();
+        let probes = if default_ring {
             default_probe_poses()
         } else {
             config.probe_poses.clone()
@@ -94,6 +124,7 @@ impl Systematic {
         Systematic {
             config: config.clone(),
             probes,
+            default_ring,
             estimate: None,
         }
     }
@@ -139,6 +170,20 @@ impl Planner for Systematic {
     fn plan(&mut self, poses: &[PoseMeasurement], _moves: usize) -> Plan {
         let n = poses.len();
         let start = poses[0].encoders;
+        if n == 1 {
+            if let Err(e) = self.config.head.paper_form() {
+                return Plan {
+                    step: Step::Finish,
+                    estimate: None,
+                    verdict: Verdict::Failed {
+                        reason: format!("systematic: {e}"),
+                    },
+                };
+            }
+            if self.default_ring {
+                self.probes = probe_ring_within(start, &self.config.limits);
+            }
+        }
         let valid = |p: &[f64; 2]| p.iter().all(|v| v.is_finite());
         if self.probes.len() < MIN_PROBE_POSES || !self.probes.iter().all(valid) {
             return Plan {
@@ -187,6 +232,40 @@ impl Planner for Systematic {
             step: Step::Finish,
             estimate: self.estimate.clone(),
             verdict: verify_verdict(&self.config, &poses[n - 1], None, "systematic"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    #[test]
+    fn the_ring_is_the_papers_where_it_fits_and_shrinks_inside_small_limits() {
+        assert_eq!(
+            probe_ring_within(Joints::ZERO, &JointLimits::paper()),
+            default_probe_poses()
+        );
+        // The iCub's neck: pitch -33..15, roll -13..13 degrees once shrunk.
+        let icub = JointLimits {
+            min: Joints::new(-33.0, -13.0, -43.0).to_radians(),
+            max: Joints::new(15.0, 13.0, 43.0).to_radians(),
+        };
+        for start in [Joints::ZERO, Joints::new(0.1, -0.2, 0.3)] {
+            let ring = probe_ring_within(start, &icub);
+            assert_eq!(ring.len(), 10);
+            for [a, b] in &ring {
+                assert!(icub.check(start + Joints::new(*a, *b, 0.0)).is_ok());
+            }
+            // Distinct poses, spread over the room there is.
+            let spread_t = ring.iter().map(|p| p[0]).fold(f64::MIN, f64::max)
+                - ring.iter().map(|p| p[0]).fold(f64::MAX, f64::min);
+            assert!(
+                spread_t > 0.8 * (icub.max.tilt - icub.min.tilt).min(1.2),
+                "{spread_t}"
+            );
         }
     }
 }
