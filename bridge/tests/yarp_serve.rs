@@ -102,7 +102,12 @@ fn rig(generation: &str) -> Rig {
     std::fs::write(
         &config,
         format!(
+            // The peer simulates the paper's chain (HeadModel::icub) with ±60 degrees of
+            // range: the chain and the limits are written out, as a real robot needs.
             "speed_limit = {{ tilt = 2.0, swing = 2.0, pan = 2.0 }}\n\
+             mount = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n\
+             limits = {{ min = {{ tilt = -1.0, swing = -1.0, pan = -1.0 }}, max = {{ tilt = 1.0, swing = 1.0, pan = 1.0 }} }}\n\
+             [joints]\naxes = [\"y\", \"x\", \"z\"]\n\
              [imu]\nkind = \"accelerometer\"\n\
              noise = {{ orientation_variance = 0.0034, accel_std = 0.1, gravity = 9.81 }}\n\
              [link]\nname_server = \"{ns}\"\nreply_timeout_s = 1.0\nstream_timeout_s = 1.5\n"

@@ -6,6 +6,7 @@ mod bench;
 mod calibrate;
 mod experiment;
 mod format;
+mod model;
 mod replay;
 mod serve;
 
@@ -28,6 +29,9 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Reproduce the paper's experiment, or map convergence basins.
     Experiment(experiment::ExperimentArgs),
+    /// Print the neck chain headcal reads from a URDF (axes, mount, up, limits), and the
+    /// up direction the IMU should report at given joint angles.
+    Model(model::ModelArgs),
     /// Re-run an estimator on a recorded session.
     Replay(replay::ReplayArgs),
     /// Measure a running bridge: command latency and IMU streaming to many clients.
@@ -48,6 +52,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Serve(a) => serve::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Experiment(a) => experiment::run(a),
+        Command::Model(a) => model::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
     }

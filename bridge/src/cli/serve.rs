@@ -31,7 +31,9 @@ pub struct ServeArgs {
     /// Address to listen on (port 0: any free port; the bound address is printed).
     #[arg(long, default_value = "127.0.0.1:8030")]
     pub listen: String,
-    /// Robot configuration (TOML); the iCub defaults fill what it leaves out.
+    /// Robot configuration (TOML): `[model] urdf` for the chain (docs/robot-model.md); the
+    /// built-in defaults fill what it leaves out. Without it, `--robot sim` simulates the
+    /// paper's head, and a real robot's link refuses to start.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Print the built-in robot configuration as TOML and exit.
@@ -78,6 +80,7 @@ pub struct ServeArgs {
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let mut config = match &args.config {
         Some(p) => RobotConfig::load(p)?,
+        None if args.robot == RobotKind::Sim => RobotConfig::paper_sim(),
         None => RobotConfig::icub(),
     };
     if args.print_config {
@@ -100,6 +103,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         config.sim.offsets = Some(o);
     }
     config.validate()?;
+    if args.robot != RobotKind::Sim {
+        config.check_for_real_robot()?;
+    }
     for (key, value) in [
         ("name_server", &args.yarp_name_server),
         ("robot", &args.yarp_robot),
@@ -142,6 +148,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let addr = server.local_addr();
     // These lines are read by people and by the integration tests: keep their shape.
     println!("headcal: robot: {} ({:?})", config.name, args.robot);
+    println!("headcal: model: {}", config.provenance());
     println!("headcal: listening on {addr}");
     println!("headcal: open http://{addr}/?token={token}");
     println!("headcal: control token {token}");

@@ -118,7 +118,7 @@ impl SimLink {
     /// A simulated head as `config` describes it, with the truth from `config.sim`. Returns
     /// the link, the handle to inject faults, and the truth (for tests and demos).
     pub fn new(config: &RobotConfig) -> (Self, FaultHandle, SimConfig) {
-        let mut sim = SimConfig::random(config.sim.seed, 30f64.to_radians());
+        let mut sim = SimConfig::random(config.sim.seed, config.model.max_offset);
         if let Some(o) = config.sim.offsets {
             sim.offsets = o;
         }

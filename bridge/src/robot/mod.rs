@@ -1,0 +1,525 @@
+//! The robot configuration (`--config FILE`, TOML): what the bridge needs to know about a
+//! head that the core does not: its chain (from its URDF, `[model]`), joint numbering on
+//! the robot, limits, speed limits, the IMU and its rate, the encoder tick. Defaults are
+//! built in, so a file only needs the keys it changes; the built-in limits and speed are a
+//! real iCub's (its neck range shrunk by a margin and the largest start-up offset, 10 deg/s),
+//! the built-in chain is the paper's, which no real iCub has: a real robot needs its URDF
+//! (or its chain written out) and limits ([`RobotConfig::check_for_real_robot`]).
+//!
+//! Units are the protocol's: radians, rad/s, seconds, Hz.
+
+mod model;
+
+pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source};
+
+use headcal_core::protocol::RobotDescription;
+use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Why a robot configuration was refused. All are the config file's fault.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("reading {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or a key of the wrong type or unknown.
+    #[error("parsing {path}: {message}")]
+    Parse { path: String, message: String },
+    /// Parsed, but the values cannot describe a robot.
+    #[error("invalid robot configuration: {0}")]
+    Invalid(String),
+    /// `[model]` could not be resolved (the URDF, its chain or its limits).
+    #[error("{origin}: {error}")]
+    Model { origin: String, error: ModelError },
+    /// A real robot's link was asked for with what only suits a simulation.
+    #[error("{0}")]
+    NotForARealRobot(String),
+}
+
+/// The neck joints as the robot numbers and orients them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JointsConfig {
+    /// The robot's names of the tilt, swing and pan joints (iCub: neck pitch, roll, yaw).
+    pub names: [String; 3],
+    /// The robot's indices of those joints (iCub head part: 0, 1, 2). Used by real links.
+    pub indices: [usize; 3],
+    /// Rotation axis of each joint in chain order: `"x"`, `"-y"`… or a vector `[x, y, z]`
+    /// (the paper's iCub: y, x, z).
+    pub axes: [JointAxis; 3],
+}
+
+impl Default for JointsConfig {
+    fn default() -> Self {
+        JointsConfig {
+            names: ["neck_pitch".into(), "neck_roll".into(), "neck_yaw".into()],
+            indices: [0, 1, 2],
+            axes: HeadModel::icub().axes,
+        }
+    }
+}
+
+/// The inertial sensor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImuConfig {
+    /// `orientation` (full matrix, Xsens-like) or `accelerometer`.
+    pub kind: ImuKind,
+    /// Sample rate (Hz).
+    pub rate_hz: f64,
+    /// The noise the estimators assume (and the simulator injects).
+    pub noise: NoiseModel,
+}
+
+impl Default for ImuConfig {
+    fn default() -> Self {
+        ImuConfig {
+            kind: ImuKind::Orientation,
+            rate_hz: 100.0,
+            noise: NoiseModel::paper(),
+        }
+    }
+}
+
+/// Settings that only the simulated robot reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimSection {
+    /// The true start-up offsets (default: drawn from `seed`, within ±`model.max_offset`).
+    pub offsets: Option<Joints>,
+    /// The body's azimuth (default: drawn from `seed`).
+    pub psi: Option<f64>,
+    /// Seed of the truth (when not given) and of the IMU noise.
+    pub seed: u64,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        SimSection {
+            offsets: None,
+            psi: None,
+            seed: 1,
+        }
+    }
+}
+
+/// One robot, as `--config` describes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Human-readable name shown by the console.
+    pub name: String,
+    /// The chain from the robot's URDF; without `urdf`, `joints.axes` and `mount` give it.
+    pub model: ModelSection,
+    pub joints: JointsConfig,
+    /// `3RS`, the IMU's orientation in the head frame, row-major (the paper's iCub:
+    /// `ROTz(pi)`); not with `[model] urdf`, which gives it.
+    pub mount: [[f64; 3]; 3],
+    /// Limits on commanded encoder displacements (radians). Leave room for the unknown
+    /// start-up offsets: these bound encoders, not true angles. Default: from the URDF's
+    /// joint limits, else the iCub's neck range, shrunk by `model.limit_margin` and
+    /// `model.max_offset` on each side.
+    pub limits: JointLimits,
+    /// Largest joint speed (rad/s) per joint; every move runs at it. Default: 10 deg/s,
+    /// the iCub calibrators' (or the URDF's velocity limit where lower).
+    pub speed_limit: Joints,
+    /// Time the head takes to come to rest after a move (seconds).
+    pub settle_s: f64,
+    /// Encoder tick (radians), 0 when ideal or unknown (iCub neck: about 0.087 degrees).
+    pub encoder_resolution: f64,
+    pub imu: ImuConfig,
+    pub sim: SimSection,
+    /// Settings of a real robot's link backend (e.g. YARP port names), left for that
+    /// backend to read and check; the simulator ignores them.
+    pub link: toml::Table,
+    /// What `[model]` resolved to and where the chain, limits and speed came from.
+    #[serde(skip)]
+    pub resolved: Resolved,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        RobotConfig::icub()
+    }
+}
+
+impl RobotConfig {
+    /// The built-in head: the paper's chain with a real iCub's limits (its neck range in the
+    /// official models, shrunk by 2 degrees of margin and 5 of start-up offset) and speed
+    /// (10 deg/s).
+    pub fn icub() -> Self {
+        let model = ModelSection::default();
+        RobotConfig {
+            name: "iCub head".into(),
+            limits: model.icub_limits(),
+            model,
+            joints: JointsConfig::default(),
+            mount: HeadModel::icub().mount,
+            speed_limit: Joints::splat(ICUB_SPEED_DEG_S.to_radians()),
+            settle_s: 0.3,
+            encoder_resolution: 0.087f64.to_radians(),
+            imu: ImuConfig::default(),
+            sim: SimSection::default(),
+            link: toml::Table::new(),
+            resolved: Resolved::default(),
+        }
+    }
+
+    /// The simulated head of the paper, what `headcal serve --robot sim` runs without
+    /// `--config`: the paper's chain, its ±1 rad of displacement at 0.5 rad/s, start-up
+    /// offsets up to 30 degrees. A simulation only: [`RobotConfig::check_for_real_robot`]
+    /// refuses it.
+    pub fn paper_sim() -> Self {
+        let mut c = RobotConfig::icub();
+        c.limits = JointLimits::paper();
+        c.speed_limit = Joints::splat(0.5);
+        c.model.max_offset = 30f64.to_radians();
+        c
+    }
+
+    /// Reads and checks a TOML file; keys it does not give keep the defaults. A URDF it
+    /// names is read relative to the file's folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: shown.clone(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::parse_in(&text, &shown, dir)
+    }
+
+    /// Parses and checks TOML text (`origin` names it in errors); a URDF it names is read
+    /// relative to the current folder.
+    #[cfg(test)]
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        Self::parse_in(text, origin, Path::new("."))
+    }
+
+    /// Parses and checks TOML text, reading a URDF it names relative to `dir`.
+    pub fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Self, ConfigError> {
+        let parse_error = |e: toml::de::Error| ConfigError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        };
+        let mut config: RobotConfig = toml::from_str(text).map_err(parse_error)?;
+        let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+        let has = |k: &str| table.contains_key(k);
+        let axes = table
+            .get("joints")
+            .and_then(|j| j.as_table())
+            .is_some_and(|t| t.contains_key("axes"));
+        config
+            .resolve(dir, has("mount") || axes, has("limits"), has("speed_limit"))
+            .map_err(|error| ConfigError::Model {
+                origin: origin.to_string(),
+                error,
+            })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Reads `[model] urdf` if given and fills the chain, limits and speed the file left
+    /// to it; records where each came from.
+    fn resolve(
+        &mut self,
+        dir: &Path,
+        chain_given: bool,
+        limits_given: bool,
+        speed_given: bool,
+    ) -> Result<(), ModelError> {
+        let m = &self.model;
+        if !(m.limit_margin.is_finite()
+            && m.max_offset.is_finite()
+            && (0.0..=1.0).contains(&m.limit_margin)
+            && (0.0..=1.0).contains(&m.max_offset))
+        {
+            return Err(ModelError::BadShrink);
+        }
+        let given = |g: bool| if g { Source::Config } else { Source::Builtin };
+        self.resolved = Resolved {
+            urdf: None,
+            head: given(chain_given),
+            limits: given(limits_given),
+            speed: given(speed_given),
+        };
+        if !limits_given {
+            self.limits = self.model.icub_limits();
+        }
+        let Some(rel) = self.model.urdf.clone() else {
+            return Ok(());
+        };
+        if chain_given {
+            return Err(ModelError::Conflict);
+        }
+        let path = dir.join(rel);
+        let head = model::read_urdf(&path, &self.model)?;
+        let explicit = limits_given.then_some(&self.limits);
+        if let Some(l) = model::urdf_limits(&head, &path, &self.model, explicit)? {
+            self.limits = l;
+            self.resolved.limits = Source::Urdf;
+        }
+        if !speed_given {
+            self.speed_limit = head.speed_limit(ICUB_SPEED_DEG_S.to_radians());
+            self.resolved.speed = Source::Urdf;
+        }
+        self.joints.axes = head.model.axes;
+        self.mount = head.model.mount;
+        self.resolved.head = Source::Urdf;
+        self.resolved.urdf = Some((path, head));
+        Ok(())
+    }
+
+    /// Refuses a configuration that would move a real head on built-in guesses: the chain
+    /// and the limits must come from the robot (its URDF) or be written in the file.
+    pub fn check_for_real_robot(&self) -> Result<(), ConfigError> {
+        let mut missing = Vec::new();
+        if self.resolved.head == Source::Builtin {
+            missing.push(
+                "the head's chain: `[model] urdf = \"…/model.urdf\"` (an iCub's is \
+                 share/iCub/robots/<robot>/model.urdf in the icub-models package, see \
+                 docs/robot-model.md), or `mount` and `[joints] axes`",
+            );
+        }
+        if self.resolved.limits == Source::Builtin {
+            missing.push(
+                "the joint limits: a URDF with <limit> on the neck joints, or `[limits.min]` \
+                 and `[limits.max]` (radians of encoder displacement)",
+            );
+        }
+        if missing.is_empty() {
+            return Ok(());
+        }
+        Err(ConfigError::NotForARealRobot(format!(
+            "headcal does not move a real head it has no model of; give, in --config: {}",
+            missing.join("; and ")
+        )))
+    }
+
+    /// One line saying where the chain, the limits and the speed came from.
+    pub fn provenance(&self) -> String {
+        let r = &self.resolved;
+        let chain = match &r.urdf {
+            Some((path, head)) => {
+                let torso: Vec<String> = head
+                    .base_joints
+                    .iter()
+                    .map(|(n, a)| format!("{n} {:.1}°", a.to_degrees()))
+                    .collect();
+                let configured = if self.model.base_angles.is_empty() {
+                    "at zero"
+                } else {
+                    "as configured"
+                };
+                format!(
+                    "chain from {} ({} -> {} -> {}, IMU {}; up: {} +z through {} {configured})",
+                    path.display(),
+                    head.base_link,
+                    head.joints.each_ref().map(|j| j.name.as_str()).join(", "),
+                    head.imu_link,
+                    head.imu_link,
+                    head.root_link,
+                    if torso.is_empty() {
+                        "no joints".to_string()
+                    } else {
+                        torso.join(", ")
+                    }
+                )
+            }
+            None => format!("chain: {:?}", r.head).to_lowercase(),
+        };
+        format!("{chain}; limits: {:?}; speed: {:?}", r.limits, r.speed)
+            .replace("Builtin", "built-in")
+            .replace("Config", "config")
+            .replace("Urdf", "URDF")
+    }
+
+    /// The configuration as TOML (for `headcal serve --print-config`); with a URDF, without
+    /// the chain it gives (`mount`, `joints.axes`), so that the text reads back.
+    pub fn to_toml(&self) -> String {
+        let mut table = match toml::Table::try_from(self) {
+            Ok(t) => t,
+            Err(e) => return format!("# cannot serialise: {e}\n"),
+        };
+        if self.resolved.urdf.is_some() {
+            table.remove("mount");
+            if let Some(j) = table.get_mut("joints").and_then(|j| j.as_table_mut()) {
+                j.remove("axes");
+            }
+        }
+        toml::to_string(&table).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+
+    pub fn head(&self) -> HeadModel {
+        match &self.resolved.urdf {
+            Some((_, head)) => head.model,
+            None => HeadModel {
+                axes: self.joints.axes,
+                mount: self.mount,
+                ..HeadModel::icub()
+            },
+        }
+    }
+
+    /// Refuses values no robot can have; the bridge's safety rests on these.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: &str| Err(ConfigError::Invalid(m.to_string()));
+        if !self.head().is_valid() {
+            return bad("mount must be a rotation matrix and consecutive joint axes must differ");
+        }
+        if !self.limits.is_valid() {
+            return bad("limits must be finite with min <= max on every joint");
+        }
+        if !self.speed_limit.is_finite() || self.speed_limit.to_array().iter().any(|&s| s <= 0.0) {
+            return bad("speed_limit must be positive and finite on every joint");
+        }
+        if !(self.settle_s.is_finite() && (0.0..=10.0).contains(&self.settle_s)) {
+            return bad("settle_s must be within [0, 10] seconds");
+        }
+        if !(self.encoder_resolution.is_finite() && (0.0..0.1).contains(&self.encoder_resolution)) {
+            return bad("encoder_resolution must be within [0, 0.1) radians");
+        }
+        if !(self.imu.rate_hz.is_finite() && self.imu.rate_hz > 0.0 && self.imu.rate_hz <= 1000.0) {
+            return bad("imu.rate_hz must be within (0, 1000]");
+        }
+        let n = self.imu.noise;
+        if ![n.orientation_variance, n.accel_std, n.gravity]
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0)
+            || n.gravity <= 0.0
+        {
+            return bad("imu.noise values must be finite and non-negative, gravity positive");
+        }
+        if let Some(o) = self.sim.offsets
+            && !(o.is_finite() && o.max_abs() <= std::f64::consts::PI)
+        {
+            return bad("sim.offsets must be finite and within ±pi");
+        }
+        Ok(())
+    }
+
+    /// What the bridge tells clients about this robot.
+    pub fn description(&self, link: &str) -> RobotDescription {
+        RobotDescription {
+            name: self.name.clone(),
+            link: link.to_string(),
+            head: self.head(),
+            limits: self.limits,
+            speed_limit: self.speed_limit,
+            imu: self.imu.kind,
+            imu_rate_hz: self.imu.rate_hz,
+            encoder_resolution: self.encoder_resolution,
+            noise: self.imu.noise,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml() {
+        let c = RobotConfig::icub();
+        let back = RobotConfig::parse(&c.to_toml(), "default").unwrap();
+        assert_eq!(back.to_toml(), c.to_toml());
+        assert_eq!(back.head(), c.head());
+        // Written out, every value now comes from the file.
+        assert_eq!(back.resolved.limits, Source::Config);
+        assert!(back.check_for_real_robot().is_ok());
+        assert!(
+            RobotConfig::parse("", "t")
+                .unwrap()
+                .check_for_real_robot()
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn partial_files_keep_defaults_and_bad_values_are_refused() {
+        let c = RobotConfig::parse("name = \"x\"\n[imu]\nrate_hz = 50.0\n", "t").unwrap();
+        assert_eq!(c.name, "x");
+        assert_eq!(c.imu.rate_hz, 50.0);
+        assert_eq!(c.speed_limit, RobotConfig::icub().speed_limit);
+        assert!(
+            RobotConfig::parse("[speed_limit]\ntilt = 0.0\nswing = 1.0\npan = 1.0\n", "t").is_err()
+        );
+        assert!(RobotConfig::parse("nonsense = 1\n", "t").is_err());
+        let c = RobotConfig::parse("[link]\nremote = \"/icub/head\"\n", "t").unwrap();
+        assert_eq!(c.link["remote"].as_str(), Some("/icub/head"));
+        assert!(
+            RobotConfig::parse("mount = [[1.0,0.0,0.0],[0.0,1.0,0.0],[0.0,0.0,2.0]]\n", "t")
+                .is_err()
+        );
+    }
+
+    /// A minimal hand-written URDF: base, three revolute joints about x, y, z with the
+    /// iCub's ranges, an IMU link.
+    const URDF: &str = r#"<robot name="t">
+  <link name="chest"/><link name="a"/><link name="b"/><link name="head"/><link name="head_imu_0"/>
+  <joint name="neck_pitch" type="revolute"><parent link="chest"/><child link="a"/>
+    <axis xyz="0 1 0"/><limit lower="-0.698" upper="0.384" velocity="100"/></joint>
+  <joint name="neck_roll" type="revolute"><parent link="a"/><child link="b"/>
+    <axis xyz="1 0 0"/><limit lower="-0.349" upper="0.349" velocity="100"/></joint>
+  <joint name="neck_yaw" type="revolute"><parent link="b"/><child link="head"/>
+    <axis xyz="0 0 1"/><limit lower="-0.873" upper="0.873" velocity="0.1"/></joint>
+  <joint name="imu" type="fixed"><parent link="head"/><child link="head_imu_0"/>
+    <origin rpy="0 0 3.141592653589793"/></joint>
+</robot>"#;
+
+    #[test]
+    fn a_urdf_gives_chain_limits_and_speed_relative_to_the_file() {
+        let dir = std::env::temp_dir().join(format!("headcal-robot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("m.urdf"), URDF).unwrap();
+        let c = RobotConfig::parse_in("[model]\nurdf = \"m.urdf\"\n", "t", &dir).unwrap();
+        assert_eq!(c.resolved.head, Source::Urdf);
+        assert_eq!(c.resolved.limits, Source::Urdf);
+        // The paper's chain and mount, read from the file.
+        assert!(
+            (c.head().sensor_rotation(Joints::new(0.1, 0.2, 0.3), 0.4)
+                - HeadModel::icub().sensor_rotation(Joints::new(0.1, 0.2, 0.3), 0.4))
+            .norm()
+                < 1e-12
+        );
+        assert!((c.limits.max.tilt - (0.384 - 7f64.to_radians())).abs() < 1e-12);
+        // 10 deg/s, or the URDF's velocity where lower.
+        assert_eq!(c.speed_limit.tilt, 10f64.to_radians());
+        assert_eq!(c.speed_limit.pan, 0.1);
+        assert!(c.check_for_real_robot().is_ok());
+        assert!(
+            c.provenance().contains("limits: URDF"),
+            "{}",
+            c.provenance()
+        );
+        // The printed form reads back.
+        let back = RobotConfig::parse_in(&c.to_toml(), "t", &dir).unwrap();
+        assert_eq!(back.head(), c.head());
+        // Both a URDF and a chain written out: refused.
+        let both = RobotConfig::parse_in(
+            "mount = [[1.0,0.0,0.0],[0.0,1.0,0.0],[0.0,0.0,1.0]]\n[model]\nurdf = \"m.urdf\"\n",
+            "t",
+            &dir,
+        );
+        assert!(matches!(
+            both,
+            Err(ConfigError::Model {
+                error: ModelError::Conflict,
+                ..
+            })
+        ));
+        let missing = RobotConfig::parse_in("[model]\nurdf = \"nope.urdf\"\n", "t", &dir);
+        assert!(matches!(
+            missing,
+            Err(ConfigError::Model {
+                error: ModelError::Read { .. },
+                ..
+            })
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
