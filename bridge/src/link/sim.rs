@@ -258,7 +258,7 @@ mod tests {
     use super::*;
 
     fn link() -> (SimLink, FaultHandle) {
-        let (l, f, _) = SimLink::new(&RobotConfig::icub());
+        let (l, f, _) = SimLink::new(&RobotConfig::paper_sim());
         (l, f)
     }
 
