@@ -318,19 +318,14 @@ fn placeholder_robot() -> RobotDescription {
         imu_rate_hz: 0.0,
         encoder_resolution: 0.0,
         noise: Default::default(),
+        joint_names: Joints::NAMES.map(String::from),
+        max_offset: 30f64.to_radians(),
     }
 }
 
-/// The method configuration for the robot a bridge describes.
+/// The method configuration for the robot a bridge describes, the chain check included.
 pub fn method_config(robot: &RobotDescription, samples_per_pose: usize) -> MethodConfig {
-    MethodConfig {
-        head: robot.head,
-        limits: robot.limits,
-        imu: robot.imu,
-        noise: robot.noise,
-        samples_per_pose,
-        ..MethodConfig::default()
-    }
+    MethodConfig::for_robot(robot, samples_per_pose)
 }
 
 /// Runs one calibration by `method` against the robot behind `client`, calling `on_event`

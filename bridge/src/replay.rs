@@ -2,7 +2,8 @@
 //! on recorded data, never inventing a measurement:
 //!
 //! - [`estimate`]: the model-based estimator (Levenberg-Marquardt, with the Cramér-Rao bound)
-//!   on every pose the session measured, whatever method chose those poses.
+//!   on every pose the session measured, whatever method chose those poses (but the chain
+//!   check's: the replay starts where the method did).
 //! - [`rerun`]: a method's own procedure (the core's [`Calibration`]) fed with the recorded
 //!   observations. Where it asks for a pose, the recording must hold one within
 //!   [`POSE_MATCH`] of it, each used at most once; where it does not, the replay stops there
@@ -56,6 +57,9 @@ pub struct Recording {
     /// Set when the recording goes on after an `apply_zero`; only what came before is used,
     /// since the encoder frame changed there.
     pub truncated_at_zero: bool,
+    /// Poses of the chain check before the method, left out of `poses` (the report says
+    /// how many moves it made: its poses are those and the start).
+    pub chain_check_poses: usize,
 }
 
 #[derive(Deserialize)]
@@ -123,6 +127,12 @@ impl Recording {
         }
         let robot = robot.ok_or(ReplayError::NoStart)?;
         poses.retain(|p| !p.observations.is_empty());
+        // The chain check's poses are not the method's: the replay starts where it did.
+        let chain_check_poses = report
+            .as_ref()
+            .and_then(|r: &CalibrationReport| r.chain_check.as_ref())
+            .map_or(0, |c| (c.moves + 1).min(poses.len()));
+        poses.drain(..chain_check_poses);
         if poses.is_empty() {
             return Err(ReplayError::NoSamples);
         }
@@ -132,12 +142,16 @@ impl Recording {
             poses,
             report,
             truncated_at_zero,
+            chain_check_poses,
         })
     }
 
-    /// The method configuration for the recorded robot.
+    /// The method configuration for the recorded robot, without the chain check (its
+    /// poses are not replayed).
     pub fn config(&self, samples_per_pose: usize) -> MethodConfig {
-        crate::client::method_config(&self.robot, samples_per_pose)
+        let mut c = crate::client::method_config(&self.robot, samples_per_pose);
+        c.chain_check.enabled = false;
+        c
     }
 
     /// Every pose's samples averaged, as the estimators consume them.

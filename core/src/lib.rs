@@ -66,7 +66,7 @@ pub use joints::{JointLimits, Joints, LimitError};
 pub use kinematics::{Axis, ChainShapeError, HeadModel, JointAxis};
 pub use methods::{Method, MethodConfig};
 pub use procedure::{
-    Calibration, CalibrationReport, Command, Event, IterationEvent, Observation, ObservationError,
-    Verdict,
+    Calibration, CalibrationReport, ChainCheckConfig, ChainCheckReport, Command, Event,
+    IterationEvent, Observation, ObservationError, Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};

@@ -83,6 +83,22 @@ pub struct RobotDescription {
     pub encoder_resolution: f64,
     /// The IMU noise the bridge assumes (for the estimators and the bound).
     pub noise: NoiseModel,
+    /// The robot's names of the tilt, swing and pan joints (iCub: neck_pitch, neck_roll,
+    /// neck_yaw), for messages. Absent: tilt, swing, pan.
+    #[serde(default = "default_joint_names")]
+    pub joint_names: [String; 3],
+    /// The largest start-up offset the robot's configuration expects on any joint
+    /// (radians). Absent: 30 degrees, the paper's range.
+    #[serde(default = "default_max_offset")]
+    pub max_offset: f64,
+}
+
+fn default_joint_names() -> [String; 3] {
+    Joints::NAMES.map(String::from)
+}
+
+fn default_max_offset() -> f64 {
+    30f64.to_radians()
 }
 
 /// A stream a client can subscribe to.

@@ -222,3 +222,86 @@ fn every_method_recovers_a_urdf_head_exactly_inside_its_limits() {
         recover_exactly(head.model, limits, robot, 40 + i as u64, tolerance);
     }
 }
+
+/// Every method inside the iCub's range (the official v2.5 head, its limits shrunk by 7
+/// degrees), 5 degrees of offsets, a MEMS accelerometer (0.015 m/s² per sample), 10 samples
+/// per pose: every pose inside the limits; systematic, broyden-safe and designed converge
+/// (their final check at 3.5 sigma may fail by chance: at most 1 run in 20 here), the
+/// paper's unsafeguarded Broyden in most runs; tilt and swing within half a degree; pan too
+/// for the model-based methods (the paper's eqs 29-31 take pan from the start pose, which a
+/// 5-degree offset leaves nearly upright: their pan is off by degrees, as measured below).
+#[test]
+fn every_method_converges_inside_the_icubs_range_with_a_real_accelerometer() {
+    let Some(dir) = models_dir() else { return };
+    let text = std::fs::read_to_string(dir.join(ROBOTS).join("iCubGazeboV2_5/model.urdf")).unwrap();
+    let head = Urdf::parse(&text)
+        .unwrap()
+        .head_chain(&ChainSpec::default())
+        .unwrap();
+    let limits = head
+        .calibration_limits(2f64.to_radians(), 5f64.to_radians())
+        .unwrap();
+    let noise = NoiseModel {
+        orientation_variance: 0.0034,
+        accel_std: 0.015,
+        gravity: 9.81,
+    };
+    let loose = headcal_core::JointLimits {
+        min: limits.min - Joints::splat(1e-12),
+        max: limits.max + Joints::splat(1e-12),
+    };
+    let runs = 20;
+    let mut rng = Rng::new(77);
+    for method in Method::ALL {
+        let (mut converged, mut worst, mut worst_pan) = (0, 0.0f64, 0.0f64);
+        for _ in 0..runs {
+            let m = 5f64.to_radians();
+            let offsets = Joints::new(rng.uniform(-m, m), rng.uniform(-m, m), rng.uniform(-m, m));
+            let sim_config = SimConfig {
+                head: head.model,
+                offsets,
+                psi: rng.uniform(-3.0, 3.0),
+                imu: ImuKind::Accelerometer,
+                noise,
+                limits,
+                seed: rng.next_u64(),
+                ..SimConfig::default()
+            };
+            let config = MethodConfig {
+                head: head.model,
+                limits,
+                imu: ImuKind::Accelerometer,
+                noise,
+                samples_per_pose: 10,
+                ..MethodConfig::default()
+            };
+            let mut sim_head = SimulatedHead::new(sim_config);
+            let report = sim::run(&mut Calibration::new(method, config), &mut sim_head);
+            for p in &report.poses {
+                assert!(loose.check(p.encoders).is_ok(), "{method}: {}", p.encoders);
+            }
+            if !report.verdict.is_success() {
+                continue;
+            }
+            converged += 1;
+            let err = report.offsets.unwrap() - offsets;
+            worst = worst.max(err.tilt.abs()).max(err.swing.abs());
+            worst_pan = worst_pan.max(err.pan.abs());
+        }
+        eprintln!(
+            "{method}: {converged} of {runs} converged inside the iCub's range; worst error tilt/swing {:.3} deg, pan {:.3} deg",
+            worst.to_degrees(),
+            worst_pan.to_degrees()
+        );
+        let least = if method == Method::Broyden {
+            15
+        } else {
+            runs - 1
+        };
+        assert!(converged >= least, "{method}: {converged} of {runs}");
+        assert!(worst < 0.5f64.to_radians(), "{method}: {worst}");
+        if matches!(method, Method::BroydenSafe | Method::Designed) {
+            assert!(worst_pan < 0.5f64.to_radians(), "{method}: pan {worst_pan}");
+        }
+    }
+}

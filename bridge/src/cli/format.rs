@@ -18,6 +18,7 @@ pub fn progress_line(event: &Event) -> Option<String> {
             ))
         }
         Event::Warning { message } => Some(format!("warning: {message}")),
+        Event::ChainCheck { message, .. } => Some(message.clone()),
         Event::Stalled { waiting_for, .. } => Some(format!("stalled: waiting for {waiting_for}")),
         Event::Finished(_) => None,
     }

@@ -31,12 +31,20 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         Recording::parse(&text).with_context(|| format!("parsing {}", args.file.display()))?;
     let samples: usize = rec.poses.iter().map(|p| p.observations.len()).sum();
     eprintln!(
-        "recording {}: {} ({}), {} poses, {} samples{}",
+        "recording {}: {} ({}), {} poses, {} samples{}{}",
         rec.session,
         rec.robot.name,
         rec.robot.link,
         rec.poses.len(),
         samples,
+        if rec.chain_check_poses > 0 {
+            format!(
+                "; the chain check's {} poses before them left out",
+                rec.chain_check_poses
+            )
+        } else {
+            String::new()
+        },
         if rec.truncated_at_zero {
             "; stops at an apply_zero (the encoder frame changed there)"
         } else {

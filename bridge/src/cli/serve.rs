@@ -188,6 +188,8 @@ fn open_link(
                 settle_s: config.settle_s,
                 imu_rate_hz: config.imu.rate_hz,
                 noise: config.imu.noise,
+                joint_names: config.joint_names(),
+                max_offset: config.model.max_offset,
             };
             println!(
                 "headcal: yarp: name server {}, robot {}, looking for the head's ports",

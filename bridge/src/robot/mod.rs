@@ -414,6 +414,17 @@ impl RobotConfig {
             imu_rate_hz: self.imu.rate_hz,
             encoder_resolution: self.encoder_resolution,
             noise: self.imu.noise,
+            joint_names: self.joint_names(),
+            max_offset: self.model.max_offset,
+        }
+    }
+
+    /// The joints' names for messages: the URDF's when the chain comes from one, else
+    /// `joints.names`.
+    pub fn joint_names(&self) -> [String; 3] {
+        match &self.resolved.urdf {
+            Some((_, head)) => head.joints.each_ref().map(|j| j.name.clone()),
+            None => self.joints.names.clone(),
         }
     }
 }

@@ -138,6 +138,15 @@ impl HeadModel {
         self.axes.map(|a| b * a.unit())
     }
 
+    /// Each joint's axis in the level body frame `{0}` at true joint angles `q` (each moved
+    /// by the joints before it).
+    pub fn level_axes_at(&self, q: Joints) -> [Vector3<f64>; 3] {
+        let r = self.joint_rotations(q);
+        let b = self.base_matrix();
+        let u = self.axes.map(|a| a.unit());
+        [b * u[0], b * r[0] * u[1], b * r[0] * r[1] * u[2]]
+    }
+
     /// Whether the mount and the base are rotations and no two consecutive axes are parallel
     /// (so every joint moves the head differently from its neighbour).
     pub fn is_valid(&self) -> bool {

@@ -14,6 +14,8 @@ pub use designed::Designed;
 pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
+use crate::procedure::ChainCheckConfig;
+use crate::protocol::RobotDescription;
 use crate::{
     Estimate, EstimateError, HeadModel, ImuKind, JointLimits, Joints, NoiseModel, PoseMeasurement,
     Validation, Verdict,
@@ -137,6 +139,9 @@ pub struct MethodConfig {
     /// The model-based methods stop probing once every joint's 1-sigma is below this
     /// (radians); the default, about 0.1 degrees, is the iCub's encoder tick.
     pub target_sigma: f64,
+    /// The chain check before the method (off by default: the paper's protocol; on for a
+    /// robot, [`MethodConfig::for_robot`]).
+    pub chain_check: ChainCheckConfig,
 }
 
 impl Default for MethodConfig {
@@ -158,11 +163,31 @@ impl Default for MethodConfig {
             move_timeout_s: 30.0,
             prior_half_width: 0.7,
             target_sigma: 0.0017,
+            chain_check: ChainCheckConfig::default(),
         }
     }
 }
 
 impl MethodConfig {
+    /// The configuration for the robot a bridge describes: its chain, limits, IMU and
+    /// noise, and the chain check on, with the robot's joint names and expected offsets.
+    pub fn for_robot(robot: &RobotDescription, samples_per_pose: usize) -> Self {
+        MethodConfig {
+            head: robot.head,
+            limits: robot.limits,
+            imu: robot.imu,
+            noise: robot.noise,
+            samples_per_pose,
+            chain_check: ChainCheckConfig {
+                enabled: true,
+                names: robot.joint_names.clone(),
+                max_offset: robot.max_offset,
+                ..ChainCheckConfig::default()
+            },
+            ..MethodConfig::default()
+        }
+    }
+
     /// The measurement model the model-based estimator uses for this IMU.
     pub fn measurement_model(&self) -> MeasurementModel {
         MeasurementModel {

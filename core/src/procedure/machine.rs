@@ -1,5 +1,6 @@
 //! The state machine itself: samples in, commands and events out.
 
+use super::check::{ChainCheck, ChainCheckReport, CheckStep};
 use super::report::{CalibrationReport, IterationEvent, SensorEntries};
 use super::{Command, Event, Observation, ObservationError, Verdict};
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
@@ -35,6 +36,13 @@ pub struct Calibration {
     bound: Option<Joints>,
     residual_history: Vec<f64>,
     report: Option<CalibrationReport>,
+    /// The chain check while it runs.
+    check: Option<ChainCheck>,
+    check_report: Option<ChainCheckReport>,
+    /// Where the check started (the method starts there too).
+    check_start: Option<Joints>,
+    /// Samples to take after the move in progress.
+    pending_samples: Option<usize>,
 }
 
 impl std::fmt::Debug for Calibration {
@@ -57,7 +65,19 @@ impl Calibration {
 
     /// A calibration driven by any planner (for methods defined outside the core).
     pub fn with_planner(planner: Box<dyn Planner + Send>, config: MethodConfig) -> Self {
-        let wanted = config.samples_per_pose.max(1);
+        let check = config.chain_check.enabled.then(|| {
+            ChainCheck::new(
+                &config.chain_check,
+                config.head,
+                config.limits,
+                config.imu,
+                &config.noise,
+                config.samples_per_pose,
+            )
+        });
+        let wanted = check
+            .as_ref()
+            .map_or(config.samples_per_pose.max(1), ChainCheck::first_samples);
         let mut commands = VecDeque::new();
         commands.push_back(Command::Sample { count: wanted });
         Calibration {
@@ -79,7 +99,16 @@ impl Calibration {
             bound: None,
             residual_history: Vec::new(),
             report: None,
+            check,
+            check_report: None,
+            check_start: None,
+            pending_samples: None,
         }
+    }
+
+    /// Whether the chain check is running (its poses are not the method's).
+    pub fn is_checking_chain(&self) -> bool {
+        self.check.is_some()
     }
 
     pub fn method(&self) -> Method {
@@ -209,7 +238,10 @@ impl Calibration {
                 ),
             });
         }
-        let wanted = self.config.samples_per_pose.max(1);
+        let wanted = self
+            .pending_samples
+            .take()
+            .unwrap_or(self.config.samples_per_pose.max(1));
         self.state = State::Sampling { wanted };
         self.commands.push_back(Command::Sample { count: wanted });
         Ok(())
@@ -270,6 +302,12 @@ impl Calibration {
     fn complete_pose(&mut self, now: f64) {
         let m = self.acc.finish().expect("samples were pushed");
         self.acc = PoseAccumulator::new(self.config.imu);
+        if let Some(check) = self.check.as_mut() {
+            let step = check.next(&m);
+            let start = *self.check_start.get_or_insert(m.encoders);
+            self.apply_check(now, step, m.encoders, start);
+            return;
+        }
         self.poses.push(m);
         let plan = self.planner.plan(&self.poses, self.moves);
         self.apply_plan(now, plan);
@@ -333,6 +371,63 @@ impl Calibration {
         }
     }
 
+    /// Carries out the chain check's step from the pose at `here`.
+    fn apply_check(&mut self, now: f64, step: CheckStep, here: Joints, start: Joints) {
+        let names = &self.config.chain_check.names;
+        match step {
+            CheckStep::MoveTo { target, samples } => {
+                if let Err(e) = self.config.limits.check(target) {
+                    self.check = None;
+                    self.fail(
+                        now,
+                        format!("chain check: refused a move outside the joint limits: {e}"),
+                    );
+                    return;
+                }
+                let d = target - here;
+                let j = (0..3)
+                    .max_by(|&a, &b| d.get(a).abs().total_cmp(&d.get(b).abs()))
+                    .unwrap_or(0);
+                self.events.push_back(Event::ChainCheck {
+                    message: format!(
+                        "chain check: moving {} by {:+.1}°, {samples} samples",
+                        names[j],
+                        d.get(j).to_degrees()
+                    ),
+                    passed: None,
+                });
+                self.pending_samples = Some(samples);
+                self.state = State::Moving { target };
+                self.commands.push_back(Command::MoveTo { target });
+            }
+            CheckStep::Done(report) => {
+                self.check = None;
+                self.events.push_back(Event::ChainCheck {
+                    message: format!("chain check: {}", report.verdict),
+                    passed: Some(report.passed),
+                });
+                let passed = report.passed;
+                let reason = format!("chain check: {}", report.verdict);
+                self.check_report = Some(report);
+                if !passed {
+                    self.commands.clear();
+                    self.finish(Verdict::Failed { reason });
+                    return;
+                }
+                let wanted = self.config.samples_per_pose.max(1);
+                if (here - start).max_abs() > 1e-12 {
+                    // Back to the start pose, where the method begins.
+                    self.pending_samples = Some(wanted);
+                    self.state = State::Moving { target: start };
+                    self.commands.push_back(Command::MoveTo { target: start });
+                } else {
+                    self.state = State::Sampling { wanted };
+                    self.commands.push_back(Command::Sample { count: wanted });
+                }
+            }
+        }
+    }
+
     /// The bound's 1-sigma for the poses so far, at the given offsets.
     fn bound_at(&self, offsets: Joints) -> Option<Joints> {
         let model = MeasurementModel {
@@ -374,6 +469,7 @@ impl Calibration {
             robot_seconds: self.start_time.map_or(0.0, |t| self.last_time - t),
             residual_history: self.residual_history.clone(),
             poses: self.poses.clone(),
+            chain_check: self.check_report.clone(),
         };
         self.events
             .push_back(Event::Finished(Box::new(report.clone())));

@@ -13,15 +13,22 @@
 //! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
 //!    stalled IMU stream or a move that never finishes.
 //!
+//! With [`ChainCheckConfig::enabled`], the first poses are the chain check's (small moves
+//! of each joint, see [`ChainCheckConfig`]): it ends with [`Event::ChainCheck`] and its
+//! verdict; a mismatch finishes the run with [`Verdict::Failed`] before the method moves the
+//! head, a pass moves back to the start pose, where the method's first pose is sampled.
+//!
 //! `abort()` may be called at any time: the next command is `Stop` and the procedure ends
 //! with [`Verdict::Aborted`]. When [`Calibration::is_finished`], [`Calibration::report`]
 //! holds the [`CalibrationReport`]. Stepping one iteration at a time is driving until the
 //! next [`Event::Iteration`].
 
+mod check;
 mod drive;
 mod machine;
 mod report;
 
+pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
 pub use drive::{Driven, VirtualRobot, drive};
 pub use machine::Calibration;
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
@@ -120,6 +127,11 @@ pub enum Event {
     Warning { message: String },
     /// No progress: the IMU stream or a move has stalled since `since` (driver's clock).
     Stalled { waiting_for: String, since: f64 },
+    /// The chain check before the method: a probe move (`passed` none), or its verdict.
+    ChainCheck {
+        message: String,
+        passed: Option<bool>,
+    },
     /// The procedure ended.
     Finished(Box<CalibrationReport>),
 }

@@ -84,4 +84,8 @@ pub struct CalibrationReport {
     pub residual_history: Vec<f64>,
     /// Every pose's averaged measurement, for replay.
     pub poses: Vec<PoseMeasurement>,
+    /// The chain check before the method, when it ran (its poses are not in `poses`, its
+    /// moves not in `moves`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain_check: Option<super::ChainCheckReport>,
 }

@@ -18,6 +18,9 @@ impl App {
                     self.config.limits = r.limits;
                     self.config.imu = r.imu;
                     self.config.noise = r.noise;
+                    // The chain check runs before the method on a robot.
+                    self.config.chain_check =
+                        headcal_core::MethodConfig::for_robot(r, 1).chain_check;
                 }
                 let name = robot
                     .as_ref()

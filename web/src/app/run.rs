@@ -144,6 +144,16 @@ impl App {
                     self.iterations.push(it);
                 }
                 Event::Warning { message } => self.say(now, Level::Warn, message),
+                // The chain check before the method: its moves and its verdict in the log
+                // (a failed check also ends the run with that verdict).
+                Event::ChainCheck { message, passed } => {
+                    let level = if passed == Some(false) {
+                        Level::Error
+                    } else {
+                        Level::Info
+                    };
+                    self.say(now, level, message)
+                }
                 Event::Stalled { waiting_for, .. } => self.say(
                     now,
                     Level::Error,

@@ -29,6 +29,10 @@ pub struct HeadSpec {
     pub imu_rate_hz: f64,
     /// The noise the estimators assume for this IMU.
     pub noise: NoiseModel,
+    /// The joints' names (the URDF's), for the chain check's messages.
+    pub joint_names: [String; 3],
+    /// The largest start-up offset the configuration expects (radians).
+    pub max_offset: f64,
 }
 
 impl HeadSpec {
@@ -51,6 +55,8 @@ impl HeadSpec {
             settle_s: 0.3,
             imu_rate_hz: 100.0,
             noise: NoiseModel::paper(),
+            joint_names: ["neck_pitch".into(), "neck_roll".into(), "neck_yaw".into()],
+            max_offset: 5f64.to_radians(),
         }
     }
 

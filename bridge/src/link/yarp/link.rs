@@ -386,6 +386,8 @@ impl HeadLink for YarpLink {
             imu_rate_hz: self.spec.imu_rate_hz,
             encoder_resolution: 0.0,
             noise: self.spec.noise,
+            joint_names: self.spec.joint_names.clone(),
+            max_offset: self.spec.max_offset,
         }
     }
 

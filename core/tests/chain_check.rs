@@ -1,0 +1,393 @@
+//! The chain check on virtual time: a correct chain passes under the paper's noise and a
+//! realistic accelerometer's; each of the 8 sign combinations of the joints, and a wrong
+//! mount, is caught and named, before any large move; every check move stays inside the
+//! limits and is a few degrees (the pan stage's tilt excepted, after tilt and swing agreed).
+
+use headcal_core::kinematics::{JointAxis, rot};
+use headcal_core::procedure::Finding;
+use headcal_core::rng::Rng;
+use headcal_core::sim::{self, SimConfig, SimulatedHead};
+use headcal_core::{
+    Axis, Calibration, CalibrationReport, ChainCheckConfig, Event, HeadModel, ImuKind, JointLimits,
+    Joints, Method, MethodConfig, NoiseModel, Verdict,
+};
+use nalgebra::Matrix3;
+
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+
+const NAMES: [&str; 3] = ["neck_pitch", "neck_roll", "neck_yaw"];
+
+/// A realistic MEMS accelerometer: 0.015 m/s² per sample and component.
+fn accelerometer() -> NoiseModel {
+    NoiseModel {
+        orientation_variance: 0.0034,
+        accel_std: 0.015,
+        gravity: 9.81,
+    }
+}
+
+/// The iCub's limits (its neck range shrunk by 7 degrees) and 5 degrees of offsets.
+fn icub_limits() -> JointLimits {
+    JointLimits {
+        min: Joints::new(-33.0, -13.0, -43.0).to_radians(),
+        max: Joints::new(15.0, 13.0, 43.0).to_radians(),
+    }
+}
+
+/// The chain with the joints in `mask` reversed.
+fn reversed(model: HeadModel, mask: usize) -> HeadModel {
+    let mut m = model;
+    for j in 0..3 {
+        if mask & (1 << j) != 0 {
+            m.axes[j] = m.axes[j].reversed();
+        }
+    }
+    m
+}
+
+struct Run {
+    report: CalibrationReport,
+}
+
+fn run(
+    truth: HeadModel,
+    model: HeadModel,
+    imu: ImuKind,
+    noise: NoiseModel,
+    limits: JointLimits,
+    max_offset: f64,
+    seed: u64,
+    method: Method,
+) -> Run {
+    let mut rng = Rng::new(seed);
+    let offsets = Joints::new(
+        rng.uniform(-max_offset, max_offset),
+        rng.uniform(-max_offset, max_offset),
+        rng.uniform(-max_offset, max_offset),
+    );
+    let sim_config = SimConfig {
+        head: truth,
+        offsets,
+        psi: rng.uniform(-3.0, 3.0),
+        imu,
+        noise,
+        limits,
+        seed: rng.next_u64(),
+        ..SimConfig::default()
+    };
+    let config = MethodConfig {
+        head: model,
+        limits,
+        imu,
+        noise,
+        samples_per_pose: 10,
+        chain_check: ChainCheckConfig {
+            enabled: true,
+            names: NAMES.map(String::from),
+            max_offset,
+            ..ChainCheckConfig::default()
+        },
+        ..MethodConfig::default()
+    };
+    let mut head = SimulatedHead::new(sim_config);
+    let mut cal = Calibration::new(method, config);
+    // No method pose before the check's verdict.
+    let mut checking = true;
+    let report = sim::run_with(&mut cal, &mut head, &Default::default(), |e| match e {
+        Event::ChainCheck {
+            passed: Some(_), ..
+        } => checking = false,
+        Event::Iteration(_) => assert!(!checking, "a method pose during the check"),
+        _ => {}
+    });
+    Run { report }
+}
+
+/// The check's moves, read back from the report: all inside the limits, and tilt/swing
+/// probes of at most 3 degrees.
+fn assert_small_and_inside(r: &CalibrationReport, limits: &JointLimits) {
+    let check = r.chain_check.as_ref().expect("the check ran");
+    for f in &check.joints {
+        if f.joint < 2 {
+            assert!(f.step.abs() <= 3f64.to_radians() + 1e-12, "{f:?}");
+        } else {
+            assert!(f.step.abs() <= 10f64.to_radians() + 1e-12, "{f:?}");
+        }
+    }
+    // (The mean of identical encoder readings may round one ulp past a limit.)
+    let loose = JointLimits {
+        min: limits.min - Joints::splat(1e-12),
+        max: limits.max + Joints::splat(1e-12),
+    };
+    for p in &r.poses {
+        assert!(loose.check(p.encoders).is_ok(), "{:?}", p.encoders);
+    }
+}
+
+fn paper_limits() -> JointLimits {
+    JointLimits::paper()
+}
+
+#[test]
+fn a_correct_chain_passes_under_the_papers_noise_and_a_real_accelerometer() {
+    let urdf_like = HeadModel::new(
+        [
+            JointAxis::principal(Axis::X, true),
+            JointAxis::from(Axis::Z),
+            JointAxis::from(Axis::Y),
+        ],
+        rot(Axis::Y, -std::f64::consts::FRAC_PI_2) * rot(Axis::X, -std::f64::consts::FRAC_PI_2),
+    )
+    .with_base(
+        rot(Axis::Z, -std::f64::consts::FRAC_PI_2) * rot(Axis::X, std::f64::consts::FRAC_PI_2),
+    );
+    assert_eq!(urdf_like.paper_form(), Ok(()));
+    let mut passed = 0;
+    for seed in 0..12 {
+        for (model, limits, max_offset) in [
+            (HeadModel::icub(), paper_limits(), 30f64.to_radians()),
+            (urdf_like, icub_limits(), 5f64.to_radians()),
+        ] {
+            for (imu, noise) in [
+                (ImuKind::Orientation, NoiseModel::paper()),
+                (ImuKind::Accelerometer, NoiseModel::paper()),
+                (ImuKind::Accelerometer, accelerometer()),
+            ] {
+                let r = run(
+                    model,
+                    model,
+                    imu,
+                    noise,
+                    limits,
+                    max_offset,
+                    seed,
+                    Method::Designed,
+                );
+                let check = r
+                    .report
+                    .chain_check
+                    .as_ref()
+                    .unwrap_or_else(|| panic!("{:?}", r.report.verdict));
+                assert!(check.passed, "seed {seed} {imu:?}: {}", check.verdict);
+                assert!(check.joints.iter().all(|f| f.finding == Finding::Agrees));
+                assert_eq!(check.joints.len(), 3, "{}", check.verdict);
+                assert!(check.verdict.contains("not checked: the gyroscope"));
+                assert_small_and_inside(&r.report, &limits);
+                // The method ran after it, from the start pose.
+                assert!(r.report.offsets.is_some(), "{:?}", r.report.verdict);
+                assert_eq!(r.report.poses[0].encoders, Joints::ZERO);
+                passed += 1;
+            }
+        }
+    }
+    eprintln!("{passed} runs of a correct chain passed the check");
+}
+
+#[test]
+fn each_sign_combination_is_caught_and_named_before_any_large_move() {
+    for (model, limits, max_offset) in [
+        (HeadModel::icub(), paper_limits(), 30f64.to_radians()),
+        (HeadModel::icub(), icub_limits(), 5f64.to_radians()),
+    ] {
+        for (imu, noise) in [
+            (ImuKind::Orientation, NoiseModel::paper()),
+            (ImuKind::Accelerometer, accelerometer()),
+        ] {
+            for mask in 0..8usize {
+                for seed in 0..4 {
+                    let truth = reversed(model, mask);
+                    let r = run(
+                        truth,
+                        model,
+                        imu,
+                        noise,
+                        limits,
+                        max_offset,
+                        100 + seed,
+                        Method::Designed,
+                    );
+                    let check = r.report.chain_check.as_ref().unwrap();
+                    if mask == 0 {
+                        assert!(check.passed, "{}", check.verdict);
+                        continue;
+                    }
+                    assert!(
+                        !check.passed,
+                        "mask {mask:03b} seed {seed}: {}",
+                        check.verdict
+                    );
+                    assert!(matches!(r.report.verdict, Verdict::Failed { .. }));
+                    assert!(r.report.poses.is_empty(), "the method never started");
+                    // Tilt and swing are tried first; pan only once they agree.
+                    let small = mask & 0b011;
+                    let named: Vec<usize> = check
+                        .joints
+                        .iter()
+                        .filter(|f| f.finding != Finding::Agrees)
+                        .map(|f| f.joint)
+                        .collect();
+                    let want: Vec<usize> = (0..3)
+                        .filter(|j| {
+                            if small != 0 {
+                                small & (1 << j) != 0
+                            } else {
+                                *j == 2
+                            }
+                        })
+                        .collect();
+                    assert_eq!(
+                        named, want,
+                        "mask {mask:03b} seed {seed}: {}",
+                        check.verdict
+                    );
+                    for &j in &want {
+                        assert!(check.verdict.contains(NAMES[j]), "{}", check.verdict);
+                        assert!(
+                            check
+                                .joints
+                                .iter()
+                                .any(|f| f.joint == j && f.finding == Finding::Reversed)
+                        );
+                    }
+                    if small == 0b011 {
+                        assert!(check.verdict.contains("mount"), "{}", check.verdict);
+                    } else {
+                        assert!(
+                            check.verdict.contains("its sign is reversed"),
+                            "{}",
+                            check.verdict
+                        );
+                    }
+                    if small != 0 {
+                        assert!(
+                            check.verdict.contains("neck_yaw (not tried"),
+                            "{}",
+                            check.verdict
+                        );
+                        // Nothing but the small probes moved.
+                        assert!(check.moves <= 2, "{check:?}");
+                    }
+                    assert_small_and_inside(&r.report, &limits);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_wrong_mount_is_caught_and_named() {
+    let model = HeadModel::icub();
+    for (imu, noise) in [
+        (ImuKind::Orientation, NoiseModel::paper()),
+        (ImuKind::Accelerometer, accelerometer()),
+    ] {
+        for seed in 0..4 {
+            // Tipped by 90 degrees: the IMU sees up where the model never puts it.
+            let tipped = HeadModel::new(
+                [Axis::Y, Axis::X, Axis::Z],
+                model.mount_matrix() * rot(Axis::X, std::f64::consts::FRAC_PI_2),
+            );
+            let r = run(
+                tipped,
+                model,
+                imu,
+                noise,
+                paper_limits(),
+                30f64.to_radians(),
+                seed,
+                Method::Systematic,
+            );
+            let check = r.report.chain_check.as_ref().unwrap();
+            assert!(!check.passed && check.moves == 0, "{}", check.verdict);
+            assert!(
+                check.verdict.contains("mount") && check.verdict.contains("nothing moved"),
+                "{}",
+                check.verdict
+            );
+            // Turned 180 degrees about the vertical: up looks right, tilt and swing do not.
+            let turned = HeadModel::new([Axis::Y, Axis::X, Axis::Z], Matrix3::identity());
+            let r = run(
+                turned,
+                model,
+                imu,
+                noise,
+                icub_limits(),
+                5f64.to_radians(),
+                seed,
+                Method::Systematic,
+            );
+            let check = r.report.chain_check.as_ref().unwrap();
+            assert!(!check.passed, "{}", check.verdict);
+            assert!(
+                check.verdict.contains("mount is likely turned 180°"),
+                "{}",
+                check.verdict
+            );
+        }
+    }
+}
+
+/// Rates over 300 seeds per case (the paper's head with 30 degrees of offsets and the
+/// iCub's limits with 5; three IMUs; the 8 sign combinations): every run right, and the
+/// samples a check takes. Slow in CI's debug build: `cargo test -p headcal-core --test
+/// chain_check -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn sweep_rates() {
+    for (model, limits, max_offset, label) in [
+        (
+            HeadModel::icub(),
+            paper_limits(),
+            30f64.to_radians(),
+            "paper",
+        ),
+        (HeadModel::icub(), icub_limits(), 5f64.to_radians(), "icub"),
+    ] {
+        for (imu, noise, nl) in [
+            (ImuKind::Orientation, NoiseModel::paper(), "orient-paper"),
+            (ImuKind::Accelerometer, NoiseModel::paper(), "accel-paper"),
+            (ImuKind::Accelerometer, accelerometer(), "accel-0.015"),
+        ] {
+            for mask in 0..8usize {
+                let mut ok = 0;
+                let mut samples = 0;
+                let n = 300;
+                for seed in 0..n {
+                    let truth = reversed(model, mask);
+                    let r = run(
+                        truth,
+                        model,
+                        imu,
+                        noise,
+                        limits,
+                        max_offset,
+                        1000 + seed,
+                        Method::Designed,
+                    );
+                    let c = r.report.chain_check.unwrap();
+                    samples += c.samples;
+                    let right = if mask == 0 {
+                        c.passed
+                    } else {
+                        !c.passed
+                            && c.joints
+                                .iter()
+                                .filter(|f| f.finding != Finding::Agrees)
+                                .all(|f| mask & (1 << f.joint) != 0)
+                    };
+                    if right {
+                        ok += 1;
+                    } else {
+                        eprintln!("  wrong: {}", c.verdict);
+                    }
+                }
+                eprintln!(
+                    "{label} {nl} mask {mask:03b}: {ok}/{n} right, {} samples per check",
+                    samples / n as usize
+                );
+                assert_eq!(ok, n, "{label} {nl} mask {mask:03b}");
+            }
+        }
+    }
+}
