@@ -225,3 +225,57 @@ fn a_simulated_urdf_head_calibrates_through_the_bridge_inside_its_limits() {
         }
     }
 }
+
+#[test]
+fn the_old_defaults_on_a_urdf_head_fail_the_chain_check_and_name_the_joint() {
+    for robot in ["iCubGazeboV2_5", "iCubGazeboV2_7"] {
+        old_defaults_on(robot);
+    }
+}
+
+fn old_defaults_on(robot: &str) {
+    let Some(urdf) = model_urdf(robot) else {
+        return;
+    };
+    // The simulator moves the official v2.5 head; headcal is told the paper's chain.
+    let cfg = write_config(
+        "urdf-old-defaults",
+        &format!("[sim]\nseed = 4\nurdf = {:?}\n", urdf.to_str().unwrap()),
+    );
+    let bridge = Bridge::start(&["--config", cfg.to_str().unwrap(), "--time-scale", "20"]);
+    let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    let v: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+    let report = &v["report"];
+    assert_eq!(report["verdict"]["status"], "failed", "{report}");
+    let reason = report["verdict"]["reason"].as_str().unwrap();
+    assert!(reason.starts_with("chain check: "), "{reason}");
+    eprintln!("{robot}: {reason}");
+    let check = &report["chain_check"];
+    assert_eq!(check["passed"], false);
+    let wrong: Vec<&str> = check["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["finding"] != "agrees")
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    // v2.5: the tilt runs the other way; v2.7: the IMU frame is turned too, upside down
+    // against the paper's mount, which the start pose already shows.
+    let named = if robot == "iCubGazeboV2_5" {
+        wrong == ["neck_pitch"]
+            && reason.contains("neck_pitch by +3.0° turned the IMU the other way")
+    } else {
+        wrong.is_empty() && reason.contains("mount") && reason.contains("nothing moved")
+    };
+    assert!(named, "{robot}: {check}");
+    // Nothing but a few degrees of probing moved the head.
+    for f in check["joints"].as_array().unwrap() {
+        assert!(
+            f["step"].as_f64().unwrap().abs() <= 3f64.to_radians() + 1e-9,
+            "{f}"
+        );
+    }
+    assert!(report["poses"].as_array().unwrap().is_empty());
+}

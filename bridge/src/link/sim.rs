@@ -125,7 +125,7 @@ impl SimLink {
         if let Some(psi) = config.sim.psi {
             sim.psi = psi;
         }
-        sim.head = config.head();
+        sim.head = config.sim_head();
         sim.imu = config.imu.kind;
         sim.noise = config.imu.noise;
         sim.encoder_resolution = config.encoder_resolution;

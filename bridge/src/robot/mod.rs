@@ -95,6 +95,11 @@ pub struct SimSection {
     pub psi: Option<f64>,
     /// Seed of the truth (when not given) and of the IMU noise.
     pub seed: u64,
+    /// The simulated head's own URDF (relative to the configuration file), read with
+    /// `[model]`'s base link, joints and IMU link: the truth the simulator moves, which may
+    /// differ from the chain headcal is told (`[model]`), to see the chain check catch it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<std::path::PathBuf>,
 }
 
 impl Default for SimSection {
@@ -103,6 +108,7 @@ impl Default for SimSection {
             offsets: None,
             psi: None,
             seed: 1,
+            urdf: None,
         }
     }
 }
@@ -243,12 +249,17 @@ impl RobotConfig {
         let given = |g: bool| if g { Source::Config } else { Source::Builtin };
         self.resolved = Resolved {
             urdf: None,
+            sim_head: None,
             head: given(chain_given),
             limits: given(limits_given),
             speed: given(speed_given),
         };
         if !limits_given {
             self.limits = self.model.icub_limits();
+        }
+        if let Some(rel) = &self.sim.urdf {
+            let head = model::read_urdf(&dir.join(rel), &self.model)?;
+            self.resolved.sim_head = Some(head.model);
         }
         let Some(rel) = self.model.urdf.clone() else {
             return Ok(());
@@ -417,6 +428,11 @@ impl RobotConfig {
             joint_names: self.joint_names(),
             max_offset: self.model.max_offset,
         }
+    }
+
+    /// The chain the simulator moves: `[sim] urdf`'s if given, else the one headcal is told.
+    pub fn sim_head(&self) -> HeadModel {
+        self.resolved.sim_head.unwrap_or_else(|| self.head())
     }
 
     /// The joints' names for messages: the URDF's when the chain comes from one, else

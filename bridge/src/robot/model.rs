@@ -110,6 +110,8 @@ pub enum Source {
 pub struct Resolved {
     /// The URDF read and the chain found in it.
     pub urdf: Option<(PathBuf, UrdfHead)>,
+    /// The simulated head's own chain (`[sim] urdf`), when it differs from the model's.
+    pub sim_head: Option<headcal_core::HeadModel>,
     pub head: Source,
     pub limits: Source,
     pub speed: Source,
