@@ -214,14 +214,14 @@ fn a_simulated_urdf_head_calibrates_through_the_bridge_inside_its_limits() {
             sigma[i]
         );
     }
-    let lim = &robot["limits"];
+    let (lo, hi) = (
+        joints(&robot["limits"]["min"]),
+        joints(&robot["limits"]["max"]),
+    );
     for pose in report["poses"].as_array().unwrap() {
         let e = joints(&pose["encoders"]);
-        for i in 0..3 {
-            assert!(
-                e[i] >= joints(&lim["min"])[i] - 1e-9 && e[i] <= joints(&lim["max"])[i] + 1e-9,
-                "{pose}"
-            );
+        for (i, v) in e.iter().enumerate() {
+            assert!(*v >= lo[i] - 1e-9 && *v <= hi[i] + 1e-9, "{pose}");
         }
     }
 }

@@ -53,8 +53,7 @@ struct Run {
 fn run(
     truth: HeadModel,
     model: HeadModel,
-    imu: ImuKind,
-    noise: NoiseModel,
+    (imu, noise): (ImuKind, NoiseModel),
     limits: JointLimits,
     max_offset: f64,
     seed: u64,
@@ -157,8 +156,7 @@ fn a_correct_chain_passes_under_the_papers_noise_and_a_real_accelerometer() {
                 let r = run(
                     model,
                     model,
-                    imu,
-                    noise,
+                    (imu, noise),
                     limits,
                     max_offset,
                     seed,
@@ -200,8 +198,7 @@ fn each_sign_combination_is_caught_and_named_before_any_large_move() {
                     let r = run(
                         truth,
                         model,
-                        imu,
-                        noise,
+                        (imu, noise),
                         limits,
                         max_offset,
                         100 + seed,
@@ -291,8 +288,7 @@ fn a_wrong_mount_is_caught_and_named() {
             let r = run(
                 tipped,
                 model,
-                imu,
-                noise,
+                (imu, noise),
                 paper_limits(),
                 30f64.to_radians(),
                 seed,
@@ -310,8 +306,7 @@ fn a_wrong_mount_is_caught_and_named() {
             let r = run(
                 turned,
                 model,
-                imu,
-                noise,
+                (imu, noise),
                 icub_limits(),
                 5f64.to_radians(),
                 seed,
@@ -358,8 +353,7 @@ fn sweep_rates() {
                     let r = run(
                         truth,
                         model,
-                        imu,
-                        noise,
+                        (imu, noise),
                         limits,
                         max_offset,
                         1000 + seed,

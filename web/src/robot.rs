@@ -25,6 +25,9 @@ pub enum RobotRequest {
 }
 
 /// Something the robot (or the link to it) reports.
+// `Connected` carries the robot's description, once per connection: boxing it would only
+// add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum RobotInput {
     Connected {

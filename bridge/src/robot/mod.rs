@@ -34,7 +34,10 @@ pub enum ConfigError {
     Invalid(String),
     /// `[model]` could not be resolved (the URDF, its chain or its limits).
     #[error("{origin}: {error}")]
-    Model { origin: String, error: ModelError },
+    Model {
+        origin: String,
+        error: Box<ModelError>,
+    },
     /// A real robot's link was asked for with what only suits a simulation.
     #[error("{0}")]
     NotForARealRobot(String),
@@ -223,7 +226,7 @@ impl RobotConfig {
             .resolve(dir, has("mount") || axes, has("limits"), has("speed_limit"))
             .map_err(|error| ConfigError::Model {
                 origin: origin.to_string(),
-                error,
+                error: Box::new(error),
             })?;
         config.validate()?;
         Ok(config)
@@ -532,21 +535,15 @@ mod tests {
             "t",
             &dir,
         );
-        assert!(matches!(
-            both,
-            Err(ConfigError::Model {
-                error: ModelError::Conflict,
-                ..
-            })
-        ));
+        assert!(
+            matches!(&both, Err(ConfigError::Model { error, .. }) if matches!(**error, ModelError::Conflict)),
+            "{both:?}"
+        );
         let missing = RobotConfig::parse_in("[model]\nurdf = \"nope.urdf\"\n", "t", &dir);
-        assert!(matches!(
-            missing,
-            Err(ConfigError::Model {
-                error: ModelError::Read { .. },
-                ..
-            })
-        ));
+        assert!(
+            matches!(&missing, Err(ConfigError::Model { error, .. }) if matches!(**error, ModelError::Read { .. })),
+            "{missing:?}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -323,7 +323,9 @@ impl ChainCheck {
                 let sigma_up = self.sigma / (pose.samples.max(1) as f64).sqrt();
                 let m = self.config.max_offset.min(std::f64::consts::FRAC_PI_2);
                 let allowed = (m.cos().powi(2)).acos() + 4.0 * sigma_up + 1f64.to_radians();
-                if !(self.start_angle_deg.to_radians() <= allowed) {
+                // (A NaN angle, from a zero reading, fails too.)
+                let within = self.start_angle_deg.to_radians() <= allowed;
+                if !within {
                     let reason = format!(
                         "at the start the IMU sees up {:.1}° from where the model expects it, more than start-up offsets of up to {:.0}° explain ({:.1}°): the IMU's mount (imu_link), or where up is (the base link, the torso's angles), does not describe this head; nothing moved",
                         self.start_angle_deg,

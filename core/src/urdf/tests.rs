@@ -186,7 +186,8 @@ fn a_non_orthogonal_chain_reads_but_is_not_of_the_paper_form() {
 #[test]
 fn each_broken_file_or_chain_gets_its_own_error() {
     let good = icub_like("0 0 1", "revolute");
-    let cases: Vec<(String, fn(&UrdfError) -> bool)> = vec![
+    type Expect = fn(&UrdfError) -> bool;
+    let cases: Vec<(String, Expect)> = vec![
         (good.replace("</robot>", ""), |e| {
             matches!(e, UrdfError::Xml(_))
         }),

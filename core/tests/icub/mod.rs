@@ -53,8 +53,17 @@ pub fn models(dir: &Path) -> Vec<(String, String)> {
 /// Plain forward kinematics of a URDF's joint tree: the rotation of `link` in the root
 /// frame with the given joint angles (others at zero).
 pub struct PlainFk {
-    /// child link -> (parent link, origin rpy, axis, joint name, moves)
-    parent: HashMap<String, (String, [f64; 3], [f64; 3], String, bool)>,
+    /// The joint above each child link.
+    parent: HashMap<String, Above>,
+}
+
+/// A joint as the plain kinematics needs it.
+struct Above {
+    parent: String,
+    rpy: [f64; 3],
+    axis: [f64; 3],
+    name: String,
+    moves: bool,
 }
 
 fn three(s: Option<&str>, default: [f64; 3]) -> [f64; 3] {
@@ -80,13 +89,13 @@ impl PlainFk {
             let origin = el("origin");
             parent.insert(
                 el("child").unwrap().attribute("link").unwrap().to_string(),
-                (
-                    el("parent").unwrap().attribute("link").unwrap().to_string(),
-                    three(origin.and_then(|o| o.attribute("rpy")), [0.0; 3]),
-                    three(el("axis").and_then(|a| a.attribute("xyz")), [1.0, 0.0, 0.0]),
-                    j.attribute("name").unwrap().to_string(),
-                    matches!(j.attribute("type"), Some("revolute" | "continuous")),
-                ),
+                Above {
+                    parent: el("parent").unwrap().attribute("link").unwrap().to_string(),
+                    rpy: three(origin.and_then(|o| o.attribute("rpy")), [0.0; 3]),
+                    axis: three(el("axis").and_then(|a| a.attribute("xyz")), [1.0, 0.0, 0.0]),
+                    name: j.attribute("name").unwrap().to_string(),
+                    moves: matches!(j.attribute("type"), Some("revolute" | "continuous")),
+                },
             );
         }
         PlainFk { parent }
@@ -97,22 +106,22 @@ impl PlainFk {
     }
 
     pub fn has_joint(&self, name: &str) -> bool {
-        self.parent.values().any(|v| v.3 == name)
+        self.parent.values().any(|v| v.name == name)
     }
 
     pub fn rotation(&self, link: &str, angles: &HashMap<&str, f64>) -> Matrix3<f64> {
         let mut r = Rotation3::identity();
         let mut at = link.to_string();
-        while let Some((p, rpy, axis, name, moves)) = self.parent.get(&at) {
-            let origin = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]);
-            let q = if *moves {
-                angles.get(name.as_str()).copied().unwrap_or(0.0)
+        while let Some(j) = self.parent.get(&at) {
+            let origin = Rotation3::from_euler_angles(j.rpy[0], j.rpy[1], j.rpy[2]);
+            let q = if j.moves {
+                angles.get(j.name.as_str()).copied().unwrap_or(0.0)
             } else {
                 0.0
             };
-            let joint = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::from(*axis)), q);
+            let joint = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::from(j.axis)), q);
             r = origin * joint * r;
-            at = p.clone();
+            at = j.parent.clone();
         }
         r.into_inner()
     }
