@@ -177,7 +177,7 @@ fn a_simulated_urdf_head_calibrates_through_the_bridge_inside_its_limits() {
     let bridge = Bridge::start(&["--config", cfg.to_str().unwrap(), "--time-scale", "20"]);
     let lines = bridge.lines.lock().unwrap().join("\n");
     assert!(
-        lines.contains("headcal: model: chain from") && lines.contains("limits: URDF"),
+        lines.contains("headcal: model: chain from") && lines.contains("limits (URDF)"),
         "{lines}"
     );
     let mut ws = bridge.connect();

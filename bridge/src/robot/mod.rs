@@ -330,11 +330,10 @@ impl RobotConfig {
                     "as configured"
                 };
                 format!(
-                    "chain from {} ({} -> {} -> {}, IMU {}; up: {} +z through {} {configured})",
+                    "chain from {} ({} -> {} -> {}; up: {} +z through {} {configured})",
                     path.display(),
                     head.base_link,
                     head.joints.each_ref().map(|j| j.name.as_str()).join(", "),
-                    head.imu_link,
                     head.imu_link,
                     head.root_link,
                     if torso.is_empty() {
@@ -344,12 +343,30 @@ impl RobotConfig {
                     }
                 )
             }
-            None => format!("chain: {:?}", r.head).to_lowercase(),
+            None if r.head == Source::Config => {
+                "chain: joints.axes and mount from the configuration".into()
+            }
+            None => "chain: the paper's (built-in; no real iCub has it)".into(),
         };
-        format!("{chain}; limits: {:?}; speed: {:?}", r.limits, r.speed)
-            .replace("Builtin", "built-in")
-            .replace("Config", "config")
-            .replace("Urdf", "URDF")
+        let source = |s: Source| match s {
+            Source::Builtin => "built-in",
+            Source::Config => "configuration",
+            Source::Urdf => "URDF",
+        };
+        let deg = |j: Joints| {
+            j.to_degrees()
+                .to_array()
+                .map(|v| format!("{v:.1}"))
+                .join(", ")
+        };
+        format!(
+            "{chain}; limits ({}): min [{}] max [{}] deg; speed ({}): [{}] deg/s",
+            source(r.limits),
+            deg(self.limits.min),
+            deg(self.limits.max),
+            source(r.speed),
+            deg(self.speed_limit)
+        )
     }
 
     /// The configuration as TOML (for `headcal serve --print-config`); with a URDF, without
@@ -522,7 +539,7 @@ mod tests {
         assert_eq!(c.speed_limit.pan, 0.1);
         assert!(c.check_for_real_robot().is_ok());
         assert!(
-            c.provenance().contains("limits: URDF"),
+            c.provenance().contains("limits (URDF)"),
             "{}",
             c.provenance()
         );
