@@ -240,3 +240,34 @@ fn the_log_keeps_the_newest_lines_and_counts_all() {
         format!("line {}", LOG_KEPT + 4)
     );
 }
+
+/// The chain check runs inside the console's run: its moves and verdict reach the log, and
+/// a wrong chain (the head's tilt reversed against the model) ends the run with the verdict
+/// naming the joint, before the method moves.
+#[test]
+fn the_chain_checks_verdict_reaches_the_log_and_the_report() {
+    let mut sim = SimConfig::random(3, 0.3);
+    sim.head.axes[0] = sim.head.axes[0].reversed();
+    let mut app = App::new(Mode::Offline);
+    let mut robot = OfflineRobot::new(sim.clone());
+    app.connect_offline(0.0, &sim);
+    app.config.head = headcal_core::HeadModel::icub();
+    app.config.chain_check.enabled = true;
+    let mut t = 0.0;
+    drive(&mut app, &mut robot, &mut t, |a, t| {
+        a.imu.len() >= 20 && a.imu_status(t).still
+    });
+    app.workspace_clear = true;
+    app.limits_confirmed = true;
+    app.run_all(t).unwrap();
+    drive(&mut app, &mut robot, &mut t, |a, _| a.run == RunState::Finished);
+    let log: Vec<&str> = app.log.iter().map(|l| l.text.as_str()).collect();
+    assert!(log.iter().any(|l| l.starts_with("chain check: moving tilt")), "{log:?}");
+    let verdict = log
+        .iter()
+        .find(|l| l.starts_with("finished: failed: chain check: moving tilt"))
+        .unwrap_or_else(|| panic!("{log:?}"));
+    assert!(verdict.contains("turned the IMU the other way"), "{verdict}");
+    let report = app.report.as_ref().unwrap();
+    assert!(report.poses.is_empty() && !report.chain_check.as_ref().unwrap().passed);
+}
