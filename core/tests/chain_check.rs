@@ -385,3 +385,50 @@ fn sweep_rates() {
         }
     }
 }
+
+/// Driven by hand on virtual time: under the paper's noise a check pose wants more samples
+/// than one request may carry (the protocol's 100), and gets them in several commands.
+#[test]
+fn sample_commands_stay_within_one_requests_samples() {
+    use headcal_core::Command;
+    use headcal_core::procedure::MAX_SAMPLES_PER_COMMAND;
+    let mut head = SimulatedHead::new(SimConfig::default());
+    let config = MethodConfig {
+        chain_check: ChainCheckConfig {
+            enabled: true,
+            ..ChainCheckConfig::default()
+        },
+        ..MethodConfig::default()
+    };
+    let mut cal = Calibration::new(Method::Designed, config);
+    let (mut now, mut largest, mut commands) = (0.0, 0, 0);
+    while !cal.is_finished() {
+        match cal.poll_command() {
+            Some(Command::MoveTo { target }) => {
+                now += 1.0;
+                let reached = head.move_to(target).unwrap();
+                cal.handle_motion_done(now, reached).unwrap();
+            }
+            Some(Command::Sample { count }) => {
+                largest = largest.max(count);
+                commands += 1;
+                for _ in 0..count {
+                    now += 0.01;
+                    cal.handle_observation(now, head.sample()).unwrap();
+                }
+            }
+            Some(Command::Stop) => {}
+            None => panic!("nothing to do before the end"),
+        }
+    }
+    let report = cal.report().unwrap();
+    let check = report.chain_check.as_ref().unwrap();
+    assert!(check.passed, "{}", check.verdict);
+    assert!(
+        check.samples > 3 * MAX_SAMPLES_PER_COMMAND,
+        "{}",
+        check.samples
+    );
+    assert_eq!(largest, MAX_SAMPLES_PER_COMMAND);
+    assert!(commands > report.iterations + check.moves + 1);
+}

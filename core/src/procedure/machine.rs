@@ -43,7 +43,15 @@ pub struct Calibration {
     check_start: Option<Joints>,
     /// Samples to take after the move in progress.
     pending_samples: Option<usize>,
+    /// Samples asked for at this pose so far (in commands of at most
+    /// [`MAX_SAMPLES_PER_COMMAND`]).
+    requested: usize,
 }
+
+/// The most samples one [`Command::Sample`] asks for: the bridge protocol's default
+/// `max_samples` per `sample` request. A pose that needs more (the chain check under a noisy
+/// IMU) gets further commands as each is fed.
+pub const MAX_SAMPLES_PER_COMMAND: usize = 100;
 
 impl std::fmt::Debug for Calibration {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -79,7 +87,9 @@ impl Calibration {
             .as_ref()
             .map_or(config.samples_per_pose.max(1), ChainCheck::first_samples);
         let mut commands = VecDeque::new();
-        commands.push_back(Command::Sample { count: wanted });
+        commands.push_back(Command::Sample {
+            count: wanted.min(MAX_SAMPLES_PER_COMMAND),
+        });
         Calibration {
             acc: PoseAccumulator::new(config.imu),
             config,
@@ -103,7 +113,18 @@ impl Calibration {
             check_report: None,
             check_start: None,
             pending_samples: None,
+            requested: wanted.min(MAX_SAMPLES_PER_COMMAND),
         }
+    }
+
+    /// Samples `wanted` at the pose the head is at now, asked for in commands of at most
+    /// [`MAX_SAMPLES_PER_COMMAND`].
+    fn sample_here(&mut self, wanted: usize) {
+        self.state = State::Sampling { wanted };
+        self.requested = wanted.min(MAX_SAMPLES_PER_COMMAND);
+        self.commands.push_back(Command::Sample {
+            count: self.requested,
+        });
     }
 
     /// Whether the chain check is running (its poses are not the method's).
@@ -192,6 +213,10 @@ impl Calibration {
         self.samples += 1;
         if self.acc.len() >= wanted {
             self.complete_pose(now);
+        } else if self.acc.len() >= self.requested {
+            let more = (wanted - self.acc.len()).min(MAX_SAMPLES_PER_COMMAND);
+            self.requested += more;
+            self.commands.push_back(Command::Sample { count: more });
         }
         Ok(())
     }
@@ -242,8 +267,7 @@ impl Calibration {
             .pending_samples
             .take()
             .unwrap_or(self.config.samples_per_pose.max(1));
-        self.state = State::Sampling { wanted };
-        self.commands.push_back(Command::Sample { count: wanted });
+        self.sample_here(wanted);
         Ok(())
     }
 
@@ -421,8 +445,7 @@ impl Calibration {
                     self.state = State::Moving { target: start };
                     self.commands.push_back(Command::MoveTo { target: start });
                 } else {
-                    self.state = State::Sampling { wanted };
-                    self.commands.push_back(Command::Sample { count: wanted });
+                    self.sample_here(wanted);
                 }
             }
         }

@@ -7,7 +7,8 @@
 //!    - [`Command::MoveTo`]: move the joints to the encoder displacement, wait until settled,
 //!      then call `handle_motion_done(now, encoders)` with the encoders actually reached;
 //!    - [`Command::Sample`]: feed that many IMU samples to `handle_observation(now, obs)`
-//!      (a refused sample is not counted; feed another);
+//!      (a refused sample is not counted; feed another); a pose that needs more than
+//!      [`MAX_SAMPLES_PER_COMMAND`] gets another command once those are fed;
 //!    - [`Command::Stop`]: stop all motion at once.
 //! 2. `poll_event()` until `None`, showing each [`Event`] (one [`IterationEvent`] per pose).
 //! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
@@ -30,7 +31,7 @@ mod report;
 
 pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
 pub use drive::{Driven, VirtualRobot, drive};
-pub use machine::Calibration;
+pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
 
 use crate::{ImuError, ImuReading, Joints};

@@ -260,14 +260,23 @@ fn the_chain_checks_verdict_reaches_the_log_and_the_report() {
     app.workspace_clear = true;
     app.limits_confirmed = true;
     app.run_all(t).unwrap();
-    drive(&mut app, &mut robot, &mut t, |a, _| a.run == RunState::Finished);
+    drive(&mut app, &mut robot, &mut t, |a, _| {
+        a.run == RunState::Finished
+    });
     let log: Vec<&str> = app.log.iter().map(|l| l.text.as_str()).collect();
-    assert!(log.iter().any(|l| l.starts_with("chain check: moving tilt")), "{log:?}");
+    assert!(
+        log.iter()
+            .any(|l| l.starts_with("chain check: moving tilt")),
+        "{log:?}"
+    );
     let verdict = log
         .iter()
         .find(|l| l.starts_with("finished: failed: chain check: moving tilt"))
         .unwrap_or_else(|| panic!("{log:?}"));
-    assert!(verdict.contains("turned the IMU the other way"), "{verdict}");
+    assert!(
+        verdict.contains("turned the IMU the other way"),
+        "{verdict}"
+    );
     let report = app.report.as_ref().unwrap();
     assert!(report.poses.is_empty() && !report.chain_check.as_ref().unwrap().passed);
 }
