@@ -124,7 +124,12 @@ fn rig_with(generation: &str, peer_args: &[&str]) -> Rig {
     std::fs::write(
         &config,
         format!(
+            // The peer simulates the paper's chain (HeadModel::icub) with ±60 degrees of
+            // range: the chain and the limits are written out, as a real robot needs.
             "speed_limit = {{ tilt = 2.0, swing = 2.0, pan = 2.0 }}\n\
+             mount = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n\
+             limits = {{ min = {{ tilt = -1.0, swing = -1.0, pan = -1.0 }}, max = {{ tilt = 1.0, swing = 1.0, pan = 1.0 }} }}\n\
+             [joints]\naxes = [\"y\", \"x\", \"z\"]\n\
              [imu]\nkind = \"accelerometer\"\n\
              noise = {{ orientation_variance = 0.0034, accel_std = 0.1, gravity = 9.81 }}\n\
              [link]\nname_server = \"{ns}\"\nreply_timeout_s = 1.0\nstream_timeout_s = 1.5\n"
@@ -312,6 +317,16 @@ fn no_name_server_at_start_up_says_what_to_do() {
         .local_addr()
         .unwrap()
         .to_string();
+    // A head headcal has a model of (else it refuses before it looks for YARP at all).
+    let config =
+        std::env::temp_dir().join(format!("headcal-yarp-no-ns-{}.toml", std::process::id()));
+    std::fs::write(
+        &config,
+        "mount = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n\
+         limits = { min = { tilt = -0.3, swing = -0.3, pan = -0.3 }, max = { tilt = 0.3, swing = 0.3, pan = 0.3 } }\n\
+         [joints]\naxes = [\"y\", \"x\", \"z\"]\n",
+    )
+    .unwrap();
     let out = Command::new(HEADCAL)
         .args([
             "serve",
@@ -320,6 +335,8 @@ fn no_name_server_at_start_up_says_what_to_do() {
             "--listen",
             "127.0.0.1:0",
             "--no-record",
+            "--config",
+            config.to_str().unwrap(),
             "--yarp-name-server",
             &free,
         ])

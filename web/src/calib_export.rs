@@ -197,6 +197,7 @@ mod tests {
             robot_seconds: 20.0,
             residual_history: vec![],
             poses: vec![],
+            chain_check: None,
         }
     }
 

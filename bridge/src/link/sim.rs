@@ -118,14 +118,14 @@ impl SimLink {
     /// A simulated head as `config` describes it, with the truth from `config.sim`. Returns
     /// the link, the handle to inject faults, and the truth (for tests and demos).
     pub fn new(config: &RobotConfig) -> (Self, FaultHandle, SimConfig) {
-        let mut sim = SimConfig::random(config.sim.seed, 30f64.to_radians());
+        let mut sim = SimConfig::random(config.sim.seed, config.model.max_offset);
         if let Some(o) = config.sim.offsets {
             sim.offsets = o;
         }
         if let Some(psi) = config.sim.psi {
             sim.psi = psi;
         }
-        sim.head = config.head();
+        sim.head = config.sim_head();
         sim.imu = config.imu.kind;
         sim.noise = config.imu.noise;
         sim.encoder_resolution = config.encoder_resolution;
@@ -258,7 +258,7 @@ mod tests {
     use super::*;
 
     fn link() -> (SimLink, FaultHandle) {
-        let (l, f, _) = SimLink::new(&RobotConfig::icub());
+        let (l, f, _) = SimLink::new(&RobotConfig::paper_sim());
         (l, f)
     }
 

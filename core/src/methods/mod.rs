@@ -11,9 +11,11 @@ mod systematic;
 pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
-pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses};
+pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
+use crate::procedure::ChainCheckConfig;
+use crate::protocol::RobotDescription;
 use crate::{
     Estimate, EstimateError, HeadModel, ImuKind, JointLimits, Joints, NoiseModel, PoseMeasurement,
     Validation, Verdict,
@@ -116,7 +118,8 @@ pub struct MethodConfig {
     pub max_moves: usize,
     /// The systematic method's probe poses, `(tilt, swing)` displacements from the start
     /// pose, the start itself first; at least 6 (eqs 17-18 have 6 coefficients each); empty:
-    /// [`default_probe_poses`].
+    /// [`default_probe_poses`], fitted inside the limits ([`probe_ring_within`]). Given
+    /// poses are used as they are: one outside the limits stops the run before it moves.
     pub probe_poses: Vec<[f64; 2]>,
     /// The systematic method's pan: weighted least squares over every probe pose (Section
     /// III-C's suggestion) instead of eqs 29-31 at the start pose (the paper's default).
@@ -136,6 +139,9 @@ pub struct MethodConfig {
     /// The model-based methods stop probing once every joint's 1-sigma is below this
     /// (radians); the default, about 0.1 degrees, is the iCub's encoder tick.
     pub target_sigma: f64,
+    /// The chain check before the method (off by default: the paper's protocol; on for a
+    /// robot, [`MethodConfig::for_robot`]).
+    pub chain_check: ChainCheckConfig,
 }
 
 impl Default for MethodConfig {
@@ -157,11 +163,31 @@ impl Default for MethodConfig {
             move_timeout_s: 30.0,
             prior_half_width: 0.7,
             target_sigma: 0.0017,
+            chain_check: ChainCheckConfig::default(),
         }
     }
 }
 
 impl MethodConfig {
+    /// The configuration for the robot a bridge describes: its chain, limits, IMU and
+    /// noise, and the chain check on, with the robot's joint names and expected offsets.
+    pub fn for_robot(robot: &RobotDescription, samples_per_pose: usize) -> Self {
+        MethodConfig {
+            head: robot.head,
+            limits: robot.limits,
+            imu: robot.imu,
+            noise: robot.noise,
+            samples_per_pose,
+            chain_check: ChainCheckConfig {
+                enabled: true,
+                names: robot.joint_names.clone(),
+                max_offset: robot.max_offset,
+                ..ChainCheckConfig::default()
+            },
+            ..MethodConfig::default()
+        }
+    }
+
     /// The measurement model the model-based estimator uses for this IMU.
     pub fn measurement_model(&self) -> MeasurementModel {
         MeasurementModel {

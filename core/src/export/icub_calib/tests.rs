@@ -50,6 +50,7 @@ fn report(verdict: Verdict, offsets_deg: Option<[f64; 3]>) -> CalibrationReport 
         robot_seconds: 30.0,
         residual_history: vec![],
         poses: vec![],
+        chain_check: None,
     }
 }
 
