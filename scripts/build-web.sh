@@ -10,9 +10,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 out=web/pkg/headcal_web_bg.wasm
+# `headcal serve` sends this to browsers that take gzip (with an ETag): 3.9 MB become ~1.35.
+compress() { gzip -9 -n -k -f "$out"; }
 if [ -f "$out" ] && [ "${1:-}" != "--force" ]; then
   newer=$(find web/src web/Cargo.toml core/src core/Cargo.toml Cargo.lock Cargo.toml -newer "$out" -type f 2>/dev/null | head -1)
   if [ -z "$newer" ]; then
+    if [ ! -f "$out.gz" ] || [ "$out" -nt "$out.gz" ]; then compress; fi
     echo "build-web: web/pkg is up to date"
     exit 0
   fi
@@ -30,5 +33,6 @@ if [ "${HEADCAL_WASM_OPT:-0}" = 1 ] && command -v npm >/dev/null; then
   node_modules/.bin/wasm-opt -Oz --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals "$out" -o "$out.opt"
   mv "$out.opt" "$out"
 fi
-raw=$(stat -c %s "$out"); gz=$(gzip -9 -c "$out" | wc -c)
-echo "build-web: $out: $raw bytes raw, $gz bytes gzipped"
+compress
+raw=$(stat -c %s "$out"); gz=$(stat -c %s "$out.gz")
+echo "build-web: $out: $raw bytes raw, $gz bytes gzipped ($out.gz, served by headcal serve)"

@@ -11,14 +11,71 @@ use std::time::Duration;
 
 /// A plain HTTP GET: (status, headers+body text).
 fn http_get(addr: &str, path: &str) -> (u16, String, Vec<u8>) {
+    http_get_with(addr, path, "")
+}
+
+/// A GET with extra header lines (each ending in `\r\n`).
+fn http_get_with(addr: &str, path: &str, headers: &str) -> (u16, String, Vec<u8>) {
     let mut s = TcpStream::connect(addr).unwrap();
-    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n{headers}\r\n").unwrap();
     let mut buf = Vec::new();
     s.read_to_end(&mut buf).unwrap();
     let split = buf.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
     let head = String::from_utf8_lossy(&buf[..split]).to_string();
     let status = head[9..12].parse().unwrap();
     (status, head, buf[split + 4..].to_vec())
+}
+
+/// Issue 13, point 18: the console's .wasm goes out precompressed where the browser takes
+/// gzip (scripts/build-web.sh writes `headcal_web_bg.wasm.gz`), with its decoded size for
+/// the page's progress bar and an ETag, so a reload costs a 304 and no body.
+#[test]
+fn the_wasm_is_served_precompressed_with_an_etag() {
+    let web = temp_dir("web-gz");
+    std::fs::create_dir_all(web.join("web/pkg")).unwrap();
+    let raw = b"\0asm\x01\0\0\0 the module itself, longer than its gzip".to_vec();
+    std::fs::write(web.join("web/pkg/headcal_web_bg.wasm"), &raw).unwrap();
+    // Written after the module: fresh. (Not real gzip: the bridge never decodes it.)
+    std::fs::write(web.join("web/pkg/headcal_web_bg.wasm.gz"), b"gz-bytes").unwrap();
+    let bridge = Bridge::start(&["--web", web.to_str().unwrap()]);
+    let path = "/web/pkg/headcal_web_bg.wasm";
+    let chrome = "Accept-Encoding: gzip, deflate, br, zstd\r\n";
+    let (status, head, body) = http_get_with(&bridge.addr, path, chrome);
+    assert_eq!(status, 200);
+    assert_eq!(body, b"gz-bytes");
+    assert!(head.contains("Content-Encoding: gzip"), "{head}");
+    assert!(head.contains("Content-Type: application/wasm"), "{head}");
+    assert!(
+        head.contains(&format!("X-Decoded-Length: {}", raw.len())),
+        "{head}"
+    );
+    assert!(head.contains("Vary: Accept-Encoding"), "{head}");
+    let tag = head
+        .lines()
+        .find_map(|l| l.strip_prefix("ETag: "))
+        .expect("an ETag")
+        .to_string();
+    let (status, head, body) = http_get_with(
+        &bridge.addr,
+        path,
+        &format!("{chrome}If-None-Match: {tag}\r\n"),
+    );
+    assert_eq!(status, 304, "{head}");
+    assert!(
+        body.is_empty() && !head.contains("Content-Length"),
+        "{head}"
+    );
+    // A client without gzip gets the module itself, under another tag.
+    let (status, head, body) = http_get(&bridge.addr, path);
+    assert_eq!(status, 200);
+    assert_eq!(body, raw);
+    assert!(!head.contains("Content-Encoding"), "{head}");
+    assert!(!head.contains(&tag), "{head}");
+    // A stale .gz (older than the module) is never served.
+    std::thread::sleep(Duration::from_millis(20));
+    std::fs::write(web.join("web/pkg/headcal_web_bg.wasm"), b"\0asm new").unwrap();
+    let (_, _, body) = http_get_with(&bridge.addr, path, chrome);
+    assert_eq!(body, b"\0asm new");
 }
 
 #[test]

@@ -85,6 +85,20 @@ pub struct RobotDescription {
     pub noise: NoiseModel,
 }
 
+/// A controlling session that ended while its run was under way, as the bridge recorded it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InterruptedRun {
+    /// The session that had control ("s3").
+    pub session: String,
+    /// Why it ended ("the controller disconnected during a move").
+    pub reason: String,
+    /// When it ended.
+    pub time: f64,
+    /// The recording's file name under the bridge's data folder, when it records
+    /// (`headcal replay <file>` re-estimates it).
+    pub recording: Option<String>,
+}
+
 /// A stream a client can subscribe to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -263,6 +277,10 @@ pub enum ServerMessage {
         zero: Joints,
         /// The bridge's clock now (seconds, robot time), the clock of every `time` field.
         time: f64,
+        /// The last controlling session's run, when it ended mid-move or mid-sample (the
+        /// page was reloaded, the link dropped): what a console shows after a reload.
+        #[serde(default)]
+        interrupted: Option<InterruptedRun>,
     },
     /// Your role changed: the answer to `request_control` / `release_control` (with its
     /// id), or control taken away (no id).

@@ -1,9 +1,15 @@
-//! What leaves the console: numbers formatted for people, the core's JSON report and a
-//! configuration snippet for the robot.
+//! What leaves the console: numbers formatted for people, the JSON report and a
+//! configuration snippet for the robot. Each says what it is: when, which robot and
+//! session, whether Verify passed, whether the zero was applied, and in which units.
 
+use crate::app::{App, AppliedZero, Mode, ResultOrigin, Verify, VerifyResult, summary};
 use headcal_core::{CalibrationReport, Joints};
+use serde::Serialize;
 
 pub const JOINTS: [&str; 3] = ["tilt", "swing", "pan"];
+
+/// The JSON report's format name; a reader checks it before the fields.
+pub const REPORT_FORMAT: &str = "headcal-console-report/2";
 
 /// `12.345° ± 0.210°`, or without the ± where there is no sigma.
 pub fn deg(v: f64, sigma: Option<f64>) -> String {
@@ -20,24 +26,109 @@ pub fn rad(v: f64, sigma: Option<f64>) -> String {
     }
 }
 
-/// The downloadable JSON: the core's report, plus the truth when it is a simulation.
-pub fn report_json(report: &CalibrationReport, truth: Option<Joints>) -> String {
-    let value = match truth {
-        Some(t) => serde_json::json!({ "report": report, "simulator_truth": t }),
-        None => serde_json::json!({ "report": report }),
-    };
-    serde_json::to_string_pretty(&value).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+/// A result and where it stands, as the exports describe it.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExportContext<'a> {
+    pub format: &'static str,
+    /// When the export was made (UTC).
+    pub exported_at: String,
+    pub exported_at_unix_s: f64,
+    pub units: Units,
+    pub mode: Mode,
+    /// The robot and session the result was computed on (and its zero then).
+    pub origin: Option<&'a ResultOrigin>,
+    /// The bridge's address, in live mode.
+    pub bridge: Option<&'a str>,
+    pub report: &'a CalibrationReport,
+    pub verify: Option<&'a VerifyResult>,
+    /// `null` while the zero has not been applied.
+    pub zero_applied: Option<AppliedExport<'a>>,
+    /// Offline: the simulator's true offsets.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulator_truth: Option<Joints>,
+}
+
+/// The units of every number in the export.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Units {
+    pub angles: &'static str,
+    pub time: &'static str,
+    pub unix_time: &'static str,
+}
+
+/// [`AppliedZero`] with its time in words.
+#[derive(Clone, Debug, Serialize)]
+pub struct AppliedExport<'a> {
+    #[serde(flatten)]
+    pub applied: &'a AppliedZero,
+    pub at: String,
+}
+
+impl<'a> ExportContext<'a> {
+    /// The app's result at page time `now`, or `None` without one.
+    pub fn of(app: &'a App, now: f64, bridge: Option<&'a str>) -> Option<Self> {
+        let report = app.report.as_ref()?;
+        let unix = app.unix_at_zero + now;
+        Some(ExportContext {
+            format: REPORT_FORMAT,
+            exported_at: summary::iso_utc(unix),
+            exported_at_unix_s: unix,
+            units: Units {
+                angles: "rad",
+                time: "s",
+                unix_time: "s since 1970-01-01 UTC",
+            },
+            mode: app.mode,
+            origin: app.origin.as_ref(),
+            bridge: bridge.filter(|_| app.mode == Mode::Live),
+            report,
+            verify: match &app.verify {
+                Some(Verify::Done(v)) => Some(v),
+                _ => None,
+            },
+            zero_applied: app.applied.as_ref().map(|a| AppliedExport {
+                applied: a,
+                at: summary::iso_utc(a.unix_s),
+            }),
+            simulator_truth: app.truth(),
+        })
+    }
+}
+
+/// The downloadable JSON: the core's report (`report`), with where it came from and what
+/// became of it.
+pub fn report_json(ctx: &ExportContext) -> String {
+    serde_json::to_string_pretty(ctx).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
 }
 
 /// A YARP-style `.ini` group for the robot's configuration (iCub reads neck calibration
-/// offsets in degrees, in joint order).
-pub fn config_snippet(report: &CalibrationReport) -> String {
+/// offsets in degrees, in joint order), with its origin and whether it was applied.
+pub fn config_snippet(ctx: &ExportContext) -> String {
+    let report = ctx.report;
     let mut s = String::new();
     s.push_str(&format!(
         "# headcal neck calibration · method {} · {}\n",
         report.method.name(),
         crate::app::verdict_text(&report.verdict)
     ));
+    if let Some(o) = ctx.origin {
+        s.push_str(&format!("# robot {} · session {}\n", o.robot, o.session));
+    }
+    match &ctx.zero_applied {
+        Some(a) => s.push_str(&format!(
+            "# APPLIED on {} (session {}) at {}: its encoders read true angles now.\n# Do not apply these offsets again.\n",
+            a.applied.robot, a.applied.session, a.at
+        )),
+        None => s.push_str("# not applied yet\n"),
+    }
+    match ctx.verify {
+        Some(v) => s.push_str(&format!(
+            "# verify {}: {}\n",
+            if v.pass { "passed" } else { "FAILED" },
+            v.summary()
+        )),
+        None => s.push_str("# not verified\n"),
+    }
     s.push_str("# true angle = encoder + offset; joint order: tilt swing pan\n");
     s.push_str("[NECK_CALIBRATION]\n");
     let fmt = |j: Joints, f: &dyn Fn(f64) -> f64, p: usize| {
@@ -49,6 +140,11 @@ pub fn config_snippet(report: &CalibrationReport) -> String {
             s.push_str(&format!("offsets_rad   {}\n", fmt(o, &|x| x, 6)));
             if let Some(sg) = report.sigma {
                 s.push_str(&format!("sigma_deg     {}\n", fmt(sg, &f64::to_degrees, 4)));
+            } else if let Some(b) = report.bound {
+                s.push_str(&format!(
+                    "# no sigma from this method; the bound at its poses (a lower bound)\nbound_deg     {}\n",
+                    fmt(b, &f64::to_degrees, 4)
+                ));
             }
             if let Some(z) = report.zero_pose {
                 s.push_str(&format!("zero_pose_deg {}\n", fmt(z, &f64::to_degrees, 4)));

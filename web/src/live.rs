@@ -2,21 +2,53 @@
 //! docs/protocol.md) mapped to and from the console's [`RobotRequest`]/[`RobotInput`], and the
 //! reconnect backoff. The WebSocket itself lives in `socket.rs` (wasm only).
 
+use crate::app::HelloInfo;
 use crate::robot::{RobotInput, RobotRequest};
 use headcal_core::protocol::{
     ClientMessage, PROTOCOL_VERSION, Role, ServerMessage, StreamKind, Subscription,
 };
 
 /// Numbers requests and translates messages for one connection.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Protocol {
     next_id: u64,
     pub token: Option<String>,
+    /// What the hello asks for: control (with the token) or watching only.
+    pub role: Role,
+}
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Protocol::new(None)
+    }
 }
 
 impl Protocol {
+    /// A controller's protocol; the token is trimmed (a pasted token often carries spaces).
     pub fn new(token: Option<String>) -> Self {
-        Protocol { next_id: 1, token }
+        Protocol {
+            next_id: 1,
+            token: token
+                .map(|t| t.trim().to_string())
+                .filter(|t| !t.is_empty()),
+            role: Role::Control,
+        }
+    }
+
+    /// An observer's protocol: streams only, no token.
+    pub fn watching() -> Self {
+        Protocol {
+            role: Role::Observe,
+            ..Protocol::new(None)
+        }
+    }
+
+    /// Asks the bridge for control after the hello (an observer taking over).
+    pub fn request_control(&mut self, token: &str) -> ClientMessage {
+        ClientMessage::RequestControl {
+            id: self.id(),
+            token: token.trim().to_string(),
+        }
     }
 
     fn id(&mut self) -> u64 {
@@ -32,8 +64,8 @@ impl Protocol {
             ClientMessage::Hello {
                 version: PROTOCOL_VERSION,
                 client: "headcal-web".into(),
-                role: Role::Control,
-                token: self.token.clone(),
+                role: self.role,
+                token: self.token.clone().filter(|_| self.role == Role::Control),
             },
             ClientMessage::Subscribe {
                 id: self.id(),
@@ -107,6 +139,23 @@ impl Protocol {
     }
 }
 
+/// What a hello says beyond the robot, for [`crate::app::App::on_hello`].
+pub fn hello_info(message: &ServerMessage) -> Option<HelloInfo> {
+    match message {
+        ServerMessage::Hello {
+            zero,
+            limits,
+            interrupted,
+            ..
+        } => Some(HelloInfo {
+            zero: *zero,
+            watchdog_s: limits.watchdog_s,
+            interrupted: interrupted.clone(),
+        }),
+        _ => None,
+    }
+}
+
 /// Parses one text frame from the bridge.
 pub fn parse(text: &str) -> Result<ServerMessage, String> {
     serde_json::from_str(text).map_err(|e| format!("unreadable message from the bridge: {e}"))
@@ -139,22 +188,39 @@ pub fn default_url(protocol: &str, host: &str) -> String {
 
 /// Checks a bridge address typed by the technician before a socket is opened: it must be a
 /// `ws://` or `wss://` URL with a host (the browser would quietly take anything else as a
-/// path on the page's own server). Returns the trimmed URL or why it cannot be used.
-pub fn bridge_url(input: &str) -> Result<String, String> {
+/// path on the page's own server). `example` is this page's own bridge address, shown in
+/// every refusal. An address without a path gets the bridge's `/ws`, and says so.
+/// Returns the URL to open and, when it was completed, a note for the log.
+pub fn bridge_url(input: &str, example: &str) -> Result<(String, Option<String>), String> {
     let url = input.trim();
-    let rest = url
+    let Some((scheme, rest)) = url
         .strip_prefix("ws://")
-        .or_else(|| url.strip_prefix("wss://"))
-        .ok_or_else(|| {
-            format!("the bridge address must start with ws:// or wss://, as ws://127.0.0.1:8030/ws (got {url:?})")
-        })?;
+        .map(|r| ("ws://", r))
+        .or_else(|| url.strip_prefix("wss://").map(|r| ("wss://", r)))
+    else {
+        let hint = match url.split_once("://") {
+            Some(("http" | "https", _)) => {
+                " (http:// is the page's address; the bridge's socket is ws://…/ws)"
+            }
+            _ => "",
+        };
+        return Err(format!(
+            "the bridge address must start with ws:// or wss://, as {example}{hint} (got {url:?})"
+        ));
+    };
     let host = rest.split(['/', '?', '#']).next().unwrap_or("");
     if host.is_empty() || host.chars().any(char::is_whitespace) || rest.contains(' ') {
         return Err(format!(
-            "the bridge address needs a host and no spaces, as ws://127.0.0.1:8030/ws (got {url:?})"
+            "the bridge address needs a host and no spaces, as {example} (got {url:?})"
         ));
     }
-    Ok(url.to_string())
+    let path = &rest[host.len()..];
+    if path.is_empty() || path == "/" {
+        let full = format!("{scheme}{host}/ws");
+        let note = format!("{url} has no path: connecting to {full} (the bridge's socket is /ws)");
+        return Ok((full, Some(note)));
+    }
+    Ok((url.to_string(), None))
 }
 
 #[cfg(test)]
@@ -199,11 +265,12 @@ mod tests {
 
     #[test]
     fn bridge_addresses_are_checked_before_a_socket_opens() {
+        let example = "ws://10.0.0.2:9000/ws";
         assert_eq!(
-            bridge_url("  ws://127.0.0.1:8030/ws ").unwrap(),
-            "ws://127.0.0.1:8030/ws"
+            bridge_url("  ws://127.0.0.1:8030/ws ", example).unwrap(),
+            ("ws://127.0.0.1:8030/ws".to_string(), None)
         );
-        assert!(bridge_url("wss://robot.lab:443/ws").is_ok());
+        assert!(bridge_url("wss://robot.lab:443/ws", example).is_ok());
         for bad in [
             "127.0.0.1:8030",
             "http://127.0.0.1:8030/ws",
@@ -212,8 +279,51 @@ mod tests {
             "ws://a b/ws",
             "",
         ] {
-            let e = bridge_url(bad).unwrap_err();
-            assert!(e.contains("ws://127.0.0.1:8030/ws"), "{bad:?}: {e}");
+            let e = bridge_url(bad, example).unwrap_err();
+            assert!(e.contains(example), "{bad:?}: {e}");
+            assert!(
+                !e.contains("8030/ws,"),
+                "the example is the page's own: {e}"
+            );
         }
+        assert!(
+            bridge_url("http://robot:8030/", example)
+                .unwrap_err()
+                .contains("http:// is the page")
+        );
+    }
+
+    /// Issue 13, point 12: `ws://host:port` without `/ws` is taken as the bridge's socket.
+    #[test]
+    fn an_address_without_a_path_gets_the_bridges_ws() {
+        for given in ["ws://127.0.0.1:8030", "ws://127.0.0.1:8030/"] {
+            let (url, note) = bridge_url(given, "ws://x/ws").unwrap();
+            assert_eq!(url, "ws://127.0.0.1:8030/ws");
+            assert!(note.unwrap().contains("/ws"));
+        }
+        let (url, note) = bridge_url("wss://lab/proxy/headcal", "ws://x/ws").unwrap();
+        assert_eq!((url.as_str(), note), ("wss://lab/proxy/headcal", None));
+    }
+
+    /// Tokens are trimmed; watching sends no token and asks for no control.
+    #[test]
+    fn tokens_are_trimmed_and_watching_asks_for_nothing() {
+        let mut p = Protocol::new(Some("  abc123\n".into()));
+        assert!(
+            matches!(&p.opening()[0], ClientMessage::Hello { token: Some(t), role: Role::Control, .. } if t == "abc123")
+        );
+        assert_eq!(Protocol::new(Some("   ".into())).token, None);
+        let mut w = Protocol::watching();
+        assert!(matches!(
+            &w.opening()[0],
+            ClientMessage::Hello {
+                token: None,
+                role: Role::Observe,
+                ..
+            }
+        ));
+        assert!(
+            matches!(p.request_control(" t "), ClientMessage::RequestControl { token, .. } if token == "t")
+        );
     }
 }

@@ -44,6 +44,8 @@ impl std::str::FromStr for Backend {
 pub struct PageOptions {
     pub token: Option<String>,
     pub ws_url: String,
+    /// The bridge's address on this page's own origin: the example every refusal shows.
+    pub example_url: String,
     pub live: bool,
     pub method: Option<Method>,
     pub backend: Backend,
@@ -62,15 +64,16 @@ impl PageOptions {
     pub fn parse(get: impl Fn(&str) -> Option<String>, protocol: &str, host: &str) -> Self {
         let get = |k: &str| get(k).filter(|v| !v.trim().is_empty());
         let mut warnings = Vec::new();
-        let token = get("token");
-        let ws_url = get("ws").unwrap_or_else(|| {
-            let host = if host.is_empty() {
-                "127.0.0.1:8080"
+        let token = get("token").map(|t| t.trim().to_string());
+        let example_url = crate::live::default_url(
+            protocol,
+            if host.is_empty() {
+                "127.0.0.1:8030"
             } else {
                 host
-            };
-            crate::live::default_url(protocol, host)
-        });
+            },
+        );
+        let ws_url = get("ws").unwrap_or_else(|| example_url.clone());
         let live = match get("mode").as_deref() {
             None => token.is_some(),
             Some("live") => true,
@@ -117,6 +120,7 @@ impl PageOptions {
         PageOptions {
             token,
             ws_url,
+            example_url,
             live,
             method,
             backend,
@@ -150,6 +154,10 @@ mod tests {
         let o = parse(&[]);
         assert!(!o.live);
         assert_eq!(o.ws_url, "ws://10.0.0.2:8080/ws");
+        assert_eq!(
+            o.example_url, "ws://10.0.0.2:8080/ws",
+            "from the page's origin"
+        );
         assert_eq!((o.backend, o.samples, o.view), (Backend::Auto, 4, true));
         assert!(o.warnings.is_empty());
     }
@@ -169,6 +177,7 @@ mod tests {
         assert!(o.live);
         assert_eq!(o.token.as_deref(), Some("abcdefgh"));
         assert_eq!(o.ws_url, "ws://robot:9000/ws");
+        assert_eq!(o.example_url, "ws://10.0.0.2:8080/ws");
         assert_eq!(o.method, Some(Method::Designed));
         assert_eq!((o.backend, o.samples, o.view), (Backend::WebGl2, 1, false));
         assert!(o.warnings.is_empty(), "{:?}", o.warnings);

@@ -54,7 +54,19 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     push("Connect", conn, app.connection.label());
 
     let s = app.imu_status(now);
-    let imu_detail = if !s.live {
+    // Checked before the run started: the head moves during a run and a verify, and the
+    // workflow must not go back to step 2 while it does.
+    let under_way = app.is_busy() || app.run == RunState::Paused;
+    let imu_detail = if under_way {
+        format!(
+            "checked at the start{}",
+            if s.live {
+                " · stream live"
+            } else {
+                " · stream NOT live"
+            }
+        )
+    } else if !s.live {
         "waiting for the IMU stream".to_string()
     } else {
         format!(
@@ -73,7 +85,11 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
             }
         )
     };
-    push("IMU live, head still", s.still.then_some(true), imu_detail);
+    push(
+        "IMU live, head still",
+        (s.still || under_way).then_some(true),
+        imu_detail,
+    );
 
     let limits = limit_ranges_deg(&app.config.limits)
         .map(|(j, lo, hi)| format!("{j} {lo:.0}…{hi:.0}°"))
@@ -103,11 +119,19 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
             crate::app::verdict_text(&r.verdict),
         ),
         (None, RunState::Idle) => (None, "press Run (or Step)".to_string()),
-        (None, _) => (
+        (None, run) => (
             None,
-            app.last_iteration().map_or("starting…".to_string(), |i| {
-                format!("iteration {} · {}", i.iteration, i.verdict.reason())
-            }),
+            match (app.last_iteration(), run, &app.pause_reason) {
+                (_, RunState::Paused, Some(why)) => format!("PAUSED: {why}"),
+                (Some(i), RunState::Paused, None) => {
+                    format!(
+                        "PAUSED after iteration {}: Run or Step to go on",
+                        i.iteration
+                    )
+                }
+                (Some(i), ..) => format!("iteration {} · {}", i.iteration, i.verdict.reason()),
+                (None, ..) => "starting…".to_string(),
+            },
         ),
     };
     push("Run the calibration", run_done, run_detail);
@@ -132,7 +156,7 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     };
     push("Verify at the zero pose", v_done, v_detail);
 
-    let zero = app.zero_applied.map(|_| true);
+    let zero = app.applied.as_ref().map(|_| true);
     push(
         "Apply the zero",
         zero,
@@ -173,6 +197,53 @@ pub fn trusted(v: &Verdict) -> bool {
 mod tests {
     use super::*;
     use crate::app::Mode;
+
+    /// During a run the head moves and the IMU is not still: the workflow stays on "Run".
+    #[test]
+    fn a_running_calibration_keeps_its_step() {
+        use crate::robot::OfflineRobot;
+        use headcal_core::sim::SimConfig;
+        let sim = SimConfig::random(3, 0.3);
+        let mut app = App::new(Mode::Offline);
+        let mut robot = OfflineRobot::new(sim.clone());
+        app.connect_offline(0.0, &sim);
+        let mut t = 0.0;
+        let mut frame = |app: &mut App, t: &mut f64| {
+            *t += 1.0 / 60.0;
+            while let Some(r) = app.poll_request() {
+                robot.handle(*t, r);
+            }
+            for i in robot.tick(*t) {
+                app.handle(*t, i);
+            }
+            app.tick(*t);
+        };
+        while !app.imu_status(t).still {
+            frame(&mut app, &mut t);
+        }
+        app.set_workspace_clear(t, true);
+        app.set_limits_confirmed(t, true);
+        app.run_all(t).unwrap();
+        let mut seen_moving = false;
+        loop {
+            frame(&mut app, &mut t);
+            if app.run == RunState::Finished {
+                break;
+            }
+            let s = steps(&app, t);
+            seen_moving |= !app.imu_status(t).still;
+            assert!(
+                s[..4].iter().all(|x| x.state == StepState::Done),
+                "at {t:.2} s: {s:#?}"
+            );
+            assert_eq!(s[4].state, StepState::Current, "Run stays the current step");
+            assert!(t < 120.0);
+        }
+        assert!(
+            seen_moving,
+            "the head moved, so the IMU check alone would have failed"
+        );
+    }
 
     #[test]
     fn a_fresh_console_waits_on_step_one() {

@@ -92,8 +92,21 @@ pub fn respond(
     body: &[u8],
     head_only: bool,
 ) {
+    respond_with(stream, status, content_type, &[], body, head_only);
+}
+
+/// [`respond`] with extra header lines (`Name: value`, no line ends).
+fn respond_with(
+    stream: &mut TcpStream,
+    status: u16,
+    content_type: &str,
+    extra: &[String],
+    body: &[u8],
+    head_only: bool,
+) {
     let reason = match status {
         200 => "OK",
+        304 => "Not Modified",
         400 => "Bad Request",
         403 => "Forbidden",
         404 => "Not Found",
@@ -103,9 +116,19 @@ pub fn respond(
         503 => "Service Unavailable",
         _ => "Error",
     };
+    let mut extra_lines = String::new();
+    for line in extra {
+        extra_lines.push_str(line);
+        extra_lines.push_str("\r\n");
+    }
+    // A 304 has no body, and its length would have to be the 200's: none is sent.
+    let length = if status == 304 {
+        String::new()
+    } else {
+        format!("Content-Length: {}\r\n", body.len())
+    };
     let head = format!(
-        "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
-        body.len()
+        "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\n{length}Cache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\n{extra_lines}Connection: close\r\n\r\n"
     );
     let _ = stream.write_all(head.as_bytes());
     if !head_only {
@@ -230,10 +253,57 @@ pub fn serve_static(stream: &mut TcpStream, root: &Path, req: &Request) {
     let Some(path) = static_path(root, &req.path) else {
         return not_found(stream);
     };
-    match std::fs::read(&path) {
-        Ok(body) => respond(stream, 200, mime_type(&path), &body, head_only),
-        Err(_) => not_found(stream),
+    let Ok(meta) = std::fs::metadata(&path) else {
+        return not_found(stream);
+    };
+    // A precompressed sibling (`x.wasm.gz`, scripts/build-web.sh) when the browser takes
+    // gzip and the sibling is not older than the file.
+    let gz = PathBuf::from(format!("{}.gz", path.display()));
+    let fresh_gz = accepts_gzip(req)
+        && std::fs::metadata(&gz)
+            .and_then(|g| Ok(g.modified()? >= meta.modified()?))
+            .unwrap_or(false);
+    let body = match std::fs::read(if fresh_gz { &gz } else { &path }) {
+        Ok(b) => b,
+        Err(_) => return not_found(stream),
+    };
+    // The browser revalidates (no-cache) and an unchanged file costs a 304 and no body.
+    let tag = etag(&body);
+    let mut extra = vec![format!("ETag: {tag}"), "Vary: Accept-Encoding".to_string()];
+    if fresh_gz {
+        extra.push("Content-Encoding: gzip".into());
+        // The decoded size, for the page's progress bar (Content-Length is the gzip's).
+        extra.push(format!("X-Decoded-Length: {}", meta.len()));
     }
+    if req
+        .header("if-none-match")
+        .is_some_and(|v| v.split(',').any(|t| t.trim() == tag))
+    {
+        return respond_with(stream, 304, mime_type(&path), &extra, &[], true);
+    }
+    respond_with(stream, 200, mime_type(&path), &extra, &body, head_only);
+}
+
+/// Whether the request's Accept-Encoding takes gzip (and does not refuse it with `q=0`).
+fn accepts_gzip(req: &Request) -> bool {
+    req.header("accept-encoding").is_some_and(|v| {
+        v.split(',').any(|e| {
+            let mut parts = e.split(';').map(str::trim);
+            let name = parts.next().unwrap_or("");
+            let q0 = parts.any(|p| p.replace(' ', "") == "q=0");
+            name.eq_ignore_ascii_case("gzip") && !q0
+        })
+    })
+}
+
+/// A strong ETag from the bytes served (64-bit FNV-1a, quoted).
+fn etag(body: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in body {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("\"{h:016x}-{}\"", body.len())
 }
 
 /// Whether the upgrade's Origin is acceptable: absent (not a browser), or one of ours.
@@ -285,5 +355,32 @@ mod tests {
         assert_eq!(static_path(root, "/.git/config"), None);
         assert_eq!(static_path(root, "/data/session.jsonl"), None);
         assert_eq!(mime_type(Path::new("a.wasm")), "application/wasm");
+    }
+
+    fn request(headers: &[(&str, &str)]) -> Request {
+        Request {
+            method: "GET".into(),
+            path: "/".into(),
+            headers: headers
+                .iter()
+                .map(|(n, v)| (n.to_string(), v.to_string()))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn gzip_is_taken_unless_refused() {
+        assert!(accepts_gzip(&request(&[(
+            "accept-encoding",
+            "gzip, deflate, br, zstd"
+        )])));
+        assert!(!accepts_gzip(&request(&[(
+            "accept-encoding",
+            "gzip;q=0, br"
+        )])));
+        assert!(!accepts_gzip(&request(&[("accept-encoding", "identity")])));
+        assert!(!accepts_gzip(&request(&[])));
+        assert_ne!(etag(b"a"), etag(b"b"));
+        assert_eq!(etag(b""), "\"cbf29ce484222325-0\"");
     }
 }

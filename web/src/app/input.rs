@@ -1,44 +1,27 @@
 //! Everything the robot or its link reports, and what it changes.
 
-use super::{App, Connection, Level, VERIFY_SAMPLES, Verify, Waiting};
+use super::{
+    App, AppliedZero, BridgeStatus, Connection, HelloInfo, Level, StopAnswer, VERIFY_SAMPLES,
+    Verify, Waiting,
+};
 use crate::robot::{RobotInput, RobotRequest};
 use headcal_core::{Joints, Observation};
 
 impl App {
     /// Everything the robot or its link reports.
     pub fn handle(&mut self, now: f64, input: RobotInput) {
+        self.sync_clock(now);
         match input {
             RobotInput::Connected {
                 session,
                 robot,
                 controller,
-            } => {
-                if let Some(r) = &robot {
-                    self.config.head = r.head;
-                    self.config.limits = r.limits;
-                    self.config.imu = r.imu;
-                    self.config.noise = r.noise;
-                }
-                let name = robot
-                    .as_ref()
-                    .map_or("robot".to_string(), |r| r.name.clone());
-                self.robot = robot;
-                self.imu.clear();
-                self.say(
-                    now,
-                    Level::Info,
-                    format!("connected to {name} (session {session})"),
-                );
-                self.connection = Connection::Connected {
-                    session,
-                    controller,
-                };
-            }
+            } => self.on_connected(now, session, robot, controller),
             RobotInput::Disconnected { reason } => {
                 if self.is_busy() {
                     self.fail_run(
                         now,
-                        format!("link lost mid-run ({reason}); the bridge stops the head"),
+                        format!("the link to the bridge was lost mid-run ({reason}); the bridge stops the head"),
                     );
                 }
                 self.imu.clear();
@@ -46,18 +29,11 @@ impl App {
             }
             RobotInput::MoveDone { encoders, reached } => {
                 self.encoders = encoders;
-                if !reached {
+                if !reached && !self.halting {
                     self.say(now, Level::Warn, "the move stopped short of its target");
                 }
                 if self.waiting == Waiting::Move {
-                    self.waiting = Waiting::Nothing;
-                    if let Some(c) = self.calibration.as_mut() {
-                        if let Err(e) = c.handle_motion_done(now, encoders) {
-                            self.say(now, Level::Error, format!("move result refused: {e}"));
-                            self.abort(now);
-                        }
-                    }
-                    self.pump(now);
+                    self.motion_done(now, encoders);
                 } else if let Some(Verify::Moving { .. }) = self.verify {
                     self.verify = Some(Verify::Sampling {
                         count: VERIFY_SAMPLES,
@@ -76,16 +52,7 @@ impl App {
                 self.imu.push(now, observation);
             }
             RobotInput::Encoders(e) => self.encoders = e,
-            RobotInput::Status { state, message } => {
-                // These mean the head was stopped or cannot be trusted to move now.
-                let fatal = matches!(state.as_str(), "watchdog" | "link_lost" | "shutdown");
-                let warn = fatal || state == "imu_stalled";
-                let level = if warn { Level::Error } else { Level::Info };
-                self.say(now, level, format!("bridge: {state}: {message}"));
-                if fatal && self.is_busy() {
-                    self.fail_run(now, format!("the bridge reports {state}: {message}"));
-                }
-            }
+            RobotInput::Status { state, message } => self.on_status(now, &state, &message),
             RobotInput::Role { controller } => {
                 if let Connection::Connected { session, .. } = &self.connection {
                     self.connection = Connection::Connected {
@@ -93,7 +60,9 @@ impl App {
                         controller,
                     };
                 }
-                if !controller {
+                if controller {
+                    self.say(now, Level::Info, "this page is in control of the robot now");
+                } else {
                     if self.is_busy() {
                         self.fail_run(now, "control was taken by another client".into());
                     }
@@ -106,18 +75,19 @@ impl App {
             }
             RobotInput::Stopped { encoders, reason } => {
                 self.encoders = encoders;
-                if self.is_busy() {
+                if self.halting {
+                    // The answer to this page's own halt: the move ends where the head
+                    // stopped, and the run stays paused.
+                    self.halting = false;
+                    if self.waiting == Waiting::Move {
+                        self.motion_done(now, encoders);
+                    }
+                    self.say(now, Level::Info, format!("head stopped ({reason})"));
+                } else if self.is_busy() {
                     self.fail_run(now, format!("the robot stopped: {reason}"));
                 }
             }
-            RobotInput::ZeroApplied { offsets } => {
-                // From now on encoders read true angles, limits included.
-                let shift = offsets - self.zero_applied.unwrap_or(Joints::ZERO);
-                self.config.limits.min = self.config.limits.min + shift;
-                self.config.limits.max = self.config.limits.max + shift;
-                self.zero_applied = Some(offsets);
-                self.say(now, Level::Info, "zero applied on the robot");
-            }
+            RobotInput::ZeroApplied { offsets } => self.on_zero_applied(now, offsets),
             RobotInput::Error { message } => {
                 self.say(now, Level::Error, message.clone());
                 if self.is_busy() {
@@ -127,12 +97,161 @@ impl App {
         }
     }
 
+    fn on_connected(
+        &mut self,
+        now: f64,
+        session: String,
+        robot: Option<headcal_core::protocol::RobotDescription>,
+        controller: bool,
+    ) {
+        if let Some(r) = &robot {
+            self.config.head = r.head;
+            self.config.limits = r.limits;
+            self.config.imu = r.imu;
+            self.config.noise = r.noise;
+        }
+        self.robot = robot;
+        let name = self.robot_name();
+        // Another robot: its result means nothing here. The same robot on a new session:
+        // the result stays to read and export, never to move (ResultOrigin).
+        if self
+            .origin
+            .as_ref()
+            .is_some_and(|o| o.robot != name || o.mode != self.mode)
+        {
+            self.forget_result(now, "connected to another robot");
+        }
+        self.withdraw_confirmations(now, "a new connection");
+        self.robot_zero = Joints::ZERO;
+        self.own_applies = 0;
+        self.stop_answer = None;
+        self.imu.clear();
+        self.say(
+            now,
+            Level::Info,
+            format!("connected to {name} (session {session})"),
+        );
+        self.connection = Connection::Connected {
+            session,
+            controller,
+        };
+    }
+
+    /// What the live link's hello adds to [`RobotInput::Connected`] (called right after it).
+    pub fn on_hello(&mut self, now: f64, hello: HelloInfo) {
+        self.robot_zero = hello.zero;
+        if hello.watchdog_s.is_finite() && hello.watchdog_s > 0.0 {
+            self.watchdog_s = hello.watchdog_s;
+        }
+        if let Some(run) = &hello.interrupted {
+            self.say(now, Level::Warn, super::summary::interrupted_text(run));
+        }
+        self.interrupted = hello.interrupted;
+    }
+
+    /// The bridge's answer to this page's STOP.
+    pub fn on_stop_answer(&mut self, now: f64, answer: StopAnswer) {
+        match &answer {
+            StopAnswer::Stopped => self.say(now, Level::Info, "STOP: the bridge stopped the head"),
+            StopAnswer::Refused(why) => self.say(
+                now,
+                Level::Error,
+                format!(
+                    "STOP REFUSED by the bridge: {why}. The head was NOT stopped by this page: \
+                     stop it from the controlling console, or Request control"
+                ),
+            ),
+        }
+        self.stop_answer = Some(answer);
+    }
+
+    fn on_status(&mut self, now: f64, state: &str, message: &str) {
+        let kind = BridgeStatus::of(state);
+        let warn = kind.ends_a_run() || kind == BridgeStatus::ImuStalled;
+        let level = if warn { Level::Error } else { Level::Info };
+        self.say(now, level, format!("bridge: {state}: {message}"));
+        if kind.ends_a_run() && self.is_busy() {
+            let why = match kind {
+                BridgeStatus::Watchdog => self.watchdog_words(now),
+                _ => format!("the bridge reports {state}: {message}"),
+            };
+            self.fail_run(now, why);
+        }
+        if kind == BridgeStatus::ZeroApplied {
+            if self.own_applies > 0 {
+                self.own_applies -= 1;
+            } else {
+                // Another console changed the zero: every encoder value moved under us.
+                self.forget_result(now, "another console applied a zero on this robot");
+                self.withdraw_confirmations(now, "the robot's zero changed");
+            }
+        }
+    }
+
+    /// Why the bridge's watchdog stopped the head, in words: how long this page had been
+    /// silent (the shell reports what it last sent through [`App::sent_at`]).
+    fn watchdog_words(&self, now: f64) -> String {
+        match self.last_sent {
+            Some(t) => format!(
+                "stopped by the bridge's watchdog: this page sent nothing for {:.1} s (the bridge allows {:.1} s during a move)",
+                (now - t).max(0.0),
+                self.watchdog_s
+            ),
+            None => format!(
+                "stopped by the bridge's watchdog: this page was silent for over {:.1} s during a move",
+                self.watchdog_s
+            ),
+        }
+    }
+
+    fn on_zero_applied(&mut self, now: f64, absolute: Joints) {
+        // From now on encoders read raw + `absolute`, limits included.
+        let shift = absolute - self.robot_zero;
+        self.config.limits.min = self.config.limits.min + shift;
+        self.config.limits.max = self.config.limits.max + shift;
+        self.robot_zero = absolute;
+        if self.mode == super::Mode::Live {
+            self.own_applies += 1;
+        }
+        let offsets = self
+            .report
+            .as_ref()
+            .and_then(|r| r.offsets)
+            .unwrap_or(Joints::ZERO);
+        self.applied = Some(AppliedZero {
+            offsets,
+            robot_zero: absolute,
+            robot: self.robot_name(),
+            session: self.session().unwrap_or_default().to_string(),
+            unix_s: self.unix_at_zero + now,
+        });
+        self.say(
+            now,
+            Level::Info,
+            "zero applied on the robot: its encoders read true angles now",
+        );
+        self.withdraw_confirmations(now, "the zero was applied (the limits' numbers changed)");
+    }
+
+    fn motion_done(&mut self, now: f64, encoders: Joints) {
+        self.waiting = Waiting::Nothing;
+        let t = self.core_now(now);
+        if let Some(c) = self.calibration.as_mut() {
+            if let Err(e) = c.handle_motion_done(t, encoders) {
+                self.say(now, Level::Error, format!("move result refused: {e}"));
+                self.abort(now);
+            }
+        }
+        self.pump(now);
+    }
+
     pub(super) fn handle_samples(&mut self, now: f64, samples: Vec<Observation>) {
         if let Some(obs) = samples.last() {
             self.encoders = obs.encoders;
         }
         if let Waiting::Samples { .. } = self.waiting {
             self.waiting = Waiting::Nothing;
+            let t = self.core_now(now);
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
@@ -141,7 +260,7 @@ impl App {
                 if cal.is_finished() || !cal.is_sampling() {
                     break;
                 }
-                if cal.handle_observation(now, obs).is_err() {
+                if cal.handle_observation(t, obs).is_err() {
                     refused += 1;
                 }
             }

@@ -6,22 +6,33 @@
 //! and in the browser alike, and the DOM is only ever a view of it.
 //!
 //! Driving follows the core's contract (`headcal_core::procedure`): one command is in flight
-//! at a time; Step drives until the next [`Event::Iteration`]; Pause lets the command in
-//! flight finish and then polls no more; Abort and Stop act at once, whatever the state.//!
-//! Split by concern: [`state`] (the states and their words), `run` (Step, Run, Pause,
-//! Abort, Stop and driving the core), `verify` (the check at the zero pose and applying
-//! it), `input` (what the robot reports).
+//! at a time; Step drives until the next [`Event::Iteration`](headcal_core::Event); Pause lets
+//! the command in flight finish and then polls no more; Abort and Stop act at once, whatever
+//! the state. Withdrawing a confirmation mid-run pauses the run and stops the head.
+//!
+//! A result is bound to the robot, session and zero it was computed in ([`ResultOrigin`]):
+//! switching mode, another robot or a zero applied elsewhere forgets it, and nothing moves a
+//! robot to a pose computed for another.
+//!
+//! Split by concern: [`state`] (the states and their words), `binding` (results bound to
+//! their robot, the confirmations), `run` (Step, Run, Pause, Abort, Stop and driving the
+//! core), `verify` (the check at the zero pose and applying it), `input` (what the robot
+//! reports), [`summary`] (the result in honest words), [`fields`] (typed inputs, validated).
 
+mod binding;
+pub mod fields;
 mod input;
 mod run;
 mod state;
+pub mod summary;
 mod verify;
 
+pub use binding::{AppliedZero, ResultOrigin};
 pub use state::*;
 
 use crate::monitor::{ImuMonitor, ImuStatus};
 use crate::robot::RobotRequest;
-use headcal_core::protocol::RobotDescription;
+use headcal_core::protocol::{InterruptedRun, RobotDescription};
 use headcal_core::sim::SimConfig;
 use headcal_core::{
     Calibration, CalibrationReport, IterationEvent, Joints, Method, MethodConfig, Verdict,
@@ -35,16 +46,37 @@ pub struct App {
     pub method: Method,
     /// The configuration every calibration starts from (robot's limits, IMU, noise).
     pub config: MethodConfig,
+    /// Set only through [`App::set_workspace_clear`] (withdrawing it pauses a run).
     pub workspace_clear: bool,
+    /// Set only through [`App::set_limits_confirmed`].
     pub limits_confirmed: bool,
     pub imu: ImuMonitor,
+    /// The typed fields (offline truth, seed, samples per pose) and their errors.
+    pub form: fields::Form,
     pub run: RunState,
     calibration: Option<Calibration>,
     waiting: Waiting,
+    /// A stop this page sent to halt a run (a withdrawn confirmation): its answer ends the
+    /// move in flight without ending the run.
+    halting: bool,
+    /// Why the run is paused, when it is.
+    pub pause_reason: Option<String>,
+    /// Why the last run ended early (Abort, STOP, the watchdog, a lost link, ...).
+    pub end_reason: Option<String>,
+    core_clock: CoreClock,
     pub iterations: Vec<IterationEvent>,
     pub report: Option<CalibrationReport>,
+    /// The robot, session and zero the result belongs to.
+    pub origin: Option<ResultOrigin>,
     pub verify: Option<Verify>,
-    pub zero_applied: Option<Joints>,
+    /// The result's zero, once applied on the robot.
+    pub applied: Option<AppliedZero>,
+    /// The robot's zero now (protocol frame): encoders = raw + this. From the bridge's hello
+    /// and every `zero_applied`.
+    pub robot_zero: Joints,
+    /// `apply_zero` requests sent and not yet broadcast back: a `zero_applied` status beyond
+    /// these came from another console.
+    own_applies: u32,
     pub exported: bool,
     /// Offline: the simulator's truth, shown only once a run has finished.
     hidden_truth: Option<Joints>,
@@ -52,6 +84,17 @@ pub struct App {
     pub encoders: Joints,
     pub started_at: Option<f64>,
     pub finished_at: Option<f64>,
+    /// The bridge's watchdog (seconds): the controller must send something this often
+    /// during a move. The default until a hello says otherwise.
+    pub watchdog_s: f64,
+    /// A run the bridge says was interrupted before this page connected.
+    pub interrupted: Option<InterruptedRun>,
+    /// The answer to this page's last STOP, when it came from the bridge.
+    pub stop_answer: Option<StopAnswer>,
+    /// When this page last sent the bridge anything (page time), as the live link reports.
+    pub last_sent: Option<f64>,
+    /// Unix time (seconds) at page time 0: the wall clock for exports. Set by the shell.
+    pub unix_at_zero: f64,
     /// The newest lines said (at most [`LOG_KEPT`]).
     pub log: Vec<LogLine>,
     /// How many lines were ever said: lets a reader tell new lines from old ones even
@@ -62,6 +105,34 @@ pub struct App {
 
 /// How many log lines the console keeps.
 pub const LOG_KEPT: usize = 200;
+
+/// The bridge's watchdog until its hello says (`SessionLimits::default()`).
+pub const DEFAULT_WATCHDOG_S: f64 = 1.0;
+
+/// The calibration's own clock: page time less the time spent paused with nothing in
+/// flight, so a pause is never taken for a stalled robot.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct CoreClock {
+    paused_since: Option<f64>,
+    paused_total: f64,
+}
+
+impl CoreClock {
+    fn at(&self, now: f64) -> f64 {
+        now - self.paused_total - self.paused_since.map_or(0.0, |s| (now - s).max(0.0))
+    }
+
+    fn set_paused(&mut self, now: f64, paused: bool) {
+        match (self.paused_since, paused) {
+            (None, true) => self.paused_since = Some(now),
+            (Some(s), false) => {
+                self.paused_total += (now - s).max(0.0);
+                self.paused_since = None;
+            }
+            _ => {}
+        }
+    }
+}
 
 impl Default for App {
     fn default() -> Self {
@@ -83,19 +154,32 @@ impl App {
             workspace_clear: false,
             limits_confirmed: false,
             imu: ImuMonitor::default(),
+            form: fields::Form::default(),
             run: RunState::Idle,
             calibration: None,
             waiting: Waiting::Nothing,
+            halting: false,
+            pause_reason: None,
+            end_reason: None,
+            core_clock: CoreClock::default(),
             iterations: Vec::new(),
             report: None,
+            origin: None,
             verify: None,
-            zero_applied: None,
+            applied: None,
+            robot_zero: Joints::ZERO,
+            own_applies: 0,
             exported: false,
             hidden_truth: None,
             truth_revealed: false,
             encoders: Joints::ZERO,
             started_at: None,
             finished_at: None,
+            watchdog_s: DEFAULT_WATCHDOG_S,
+            interrupted: None,
+            stop_answer: None,
+            last_sent: None,
+            unix_at_zero: 0.0,
             log: Vec::new(),
             said: 0,
             outbox: VecDeque::new(),
@@ -119,18 +203,23 @@ impl App {
         self.outbox.pop_front()
     }
 
-    /// The offline demo's robot is "connected" as soon as it exists.
+    /// The offline demo's robot is "connected" as soon as it exists: a new robot, so any
+    /// earlier result and every confirmation are gone.
     pub fn connect_offline(&mut self, now: f64, sim: &SimConfig) {
         self.mode = Mode::Offline;
+        self.forget_result(now, "a new simulated head was started");
+        self.withdraw_confirmations(now, "a new simulated head");
         self.config.head = sim.head;
         self.config.limits = sim.limits;
         self.config.imu = sim.imu;
         self.config.noise = sim.noise;
+        self.robot = None;
+        self.robot_zero = Joints::ZERO;
         self.hidden_truth = Some(sim.offsets);
         self.truth_revealed = false;
         self.imu.clear();
         self.connection = Connection::Connected {
-            session: "offline demo".into(),
+            session: OFFLINE_SESSION.into(),
             controller: true,
         };
         self.say(
@@ -160,20 +249,53 @@ impl App {
         self.imu.status(now, &self.config.noise, self.config.imu)
     }
 
-    /// Why nothing may move yet, if anything: the workflow's steps 1 to 3.
-    pub fn motion_blocked(&self, now: f64) -> Option<String> {
+    /// Why the console may not command motion now (connection and control), if so.
+    pub fn control_blocked(&self) -> Option<String> {
         match &self.connection {
             Connection::Connected {
                 controller: false, ..
-            } => {
-                return Some("another client controls the robot".into());
-            }
-            Connection::Connected { .. } => {}
-            _ => return Some("not connected".into()),
+            } => Some("this page only observes: another client controls the robot".into()),
+            Connection::Connected { .. } => None,
+            _ => Some("not connected".into()),
+        }
+    }
+
+    /// Why nothing may move yet, if anything: the workflow's steps 1 to 3.
+    pub fn motion_blocked(&self, now: f64) -> Option<String> {
+        if let Some(why) = self.control_blocked() {
+            return Some(why);
         }
         if let Some(why) = self.imu_status(now).why_not_still() {
             return Some(why);
         }
+        self.confirmations_missing()
+    }
+
+    /// Why a calibration may not start now: [`App::motion_blocked`], or a field in error.
+    pub fn start_blocked(&self, now: f64) -> Option<String> {
+        self.motion_blocked(now).or_else(|| {
+            self.form
+                .error("samples")
+                .map(|e| format!("samples/pose: {e}"))
+        })
+    }
+
+    /// A typed field's new text: validated, and taken when valid. `false` for a field the
+    /// app does not hold.
+    pub fn set_field(&mut self, name: &str, text: &str) -> bool {
+        if !self.form.set(name, text) {
+            return false;
+        }
+        if name == "samples" {
+            if let Ok(n) = fields::samples(text) {
+                self.config.samples_per_pose = n;
+            }
+        }
+        true
+    }
+
+    /// Which confirmation is missing, if one is.
+    pub fn confirmations_missing(&self) -> Option<String> {
         if !self.workspace_clear {
             return Some("confirm the workspace is clear".into());
         }
@@ -183,13 +305,13 @@ impl App {
         None
     }
 
-    /// What to add to the encoders to draw the true angles: nothing once the zero is
-    /// applied (the encoders then read true angles), else the newest estimate.
+    /// What to add to the encoders to draw the true angles: the estimate while it belongs to
+    /// the robot's present zero; nothing once a zero is applied (the encoders then read true
+    /// angles) or without an estimate.
     pub fn view_offset(&self) -> Joints {
-        if self.zero_applied.is_some() {
-            Joints::ZERO
-        } else {
-            self.estimate().unwrap_or(Joints::ZERO)
+        match (&self.origin, self.estimate()) {
+            (Some(o), Some(e)) if o.zero == self.robot_zero && self.applied.is_none() => e,
+            _ => Joints::ZERO,
         }
     }
 
@@ -204,7 +326,27 @@ impl App {
     pub fn last_iteration(&self) -> Option<&IterationEvent> {
         self.iterations.last()
     }
+
+    /// The session the console is connected to now, if any.
+    pub fn session(&self) -> Option<&str> {
+        match &self.connection {
+            Connection::Connected { session, .. } => Some(session),
+            _ => None,
+        }
+    }
+
+    /// The robot's name as the results and exports give it.
+    pub fn robot_name(&self) -> String {
+        match (self.mode, &self.robot) {
+            (_, Some(r)) => r.name.clone(),
+            (Mode::Offline, None) => "simulated head (offline demo)".into(),
+            (Mode::Live, None) => "robot".into(),
+        }
+    }
 }
+
+/// The offline demo's session name.
+pub const OFFLINE_SESSION: &str = "offline demo";
 
 /// A verdict in words, for the log and the results.
 pub fn verdict_text(v: &Verdict) -> String {

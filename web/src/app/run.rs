@@ -6,7 +6,7 @@ use headcal_core::{Calibration, Command, Event, Verdict};
 
 impl App {
     pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), String> {
-        if let Some(why) = self.motion_blocked(now) {
+        if let Some(why) = self.start_blocked(now) {
             self.say(now, Level::Warn, format!("cannot start: {why}"));
             return Err(why);
         }
@@ -16,11 +16,16 @@ impl App {
         self.calibration = Some(Calibration::new(self.method, self.config.clone()));
         self.iterations.clear();
         self.report = None;
+        self.origin = Some(self.origin_here());
         self.verify = None;
-        self.zero_applied = None;
+        self.applied = None;
         self.exported = false;
         self.truth_revealed = false;
         self.waiting = Waiting::Nothing;
+        self.halting = false;
+        self.pause_reason = None;
+        self.end_reason = None;
+        self.core_clock = Default::default();
         self.started_at = Some(now);
         self.finished_at = None;
         self.run = run;
@@ -44,58 +49,143 @@ impl App {
     }
 
     /// Starts a calibration driven as `mode` (Stepping or Running), or switches the one under
-    /// way to it.
+    /// way to it. Resuming needs control and both confirmations; after a halt (a withdrawn
+    /// confirmation stopped the head) also a still head, as a start does.
     fn drive(&mut self, now: f64, mode: RunState) -> Result<(), String> {
         match self.run {
             RunState::Idle | RunState::Finished => self.begin(now, mode),
             current if current == mode => Ok(()),
             _ => {
+                let halted = self.pause_reason.is_some() && self.run == RunState::Paused;
+                let blocked = if halted {
+                    self.motion_blocked(now)
+                } else {
+                    self.control_blocked()
+                        .or_else(|| self.confirmations_missing())
+                };
+                if let Some(why) = blocked {
+                    self.say(now, Level::Warn, format!("cannot resume: {why}"));
+                    return Err(why);
+                }
+                if self.halting {
+                    return Err("wait: the head is still stopping".into());
+                }
+                if self.run == RunState::Paused {
+                    self.say(now, Level::Info, "resumed");
+                }
+                self.pause_reason = None;
                 self.run = mode;
+                self.sync_clock(now);
                 self.pump(now);
                 Ok(())
             }
         }
     }
 
-    pub fn pause(&mut self) {
+    /// Pauses after the command in flight.
+    pub fn pause(&mut self, now: f64) {
         if matches!(self.run, RunState::Running | RunState::Stepping) {
             self.run = RunState::Paused;
+            self.say(
+                now,
+                Level::Info,
+                "paused: the move or sampling in flight finishes, then nothing more is asked",
+            );
+        }
+    }
+
+    /// Pauses a run and stops the head now, because `why` (a confirmation was withdrawn).
+    /// A move cut short ends where the head stopped; the run can resume from there.
+    pub(super) fn halt(&mut self, now: f64, why: &str) {
+        if matches!(
+            self.verify,
+            Some(Verify::Moving { .. } | Verify::Sampling { .. })
+        ) {
+            self.verify = None;
+            self.push_stop();
+            self.say(
+                now,
+                Level::Warn,
+                format!("verify cancelled: {why}; head stopped"),
+            );
+        }
+        if !self.is_calibrating() {
+            return;
+        }
+        self.run = RunState::Paused;
+        self.pause_reason = Some(why.to_string());
+        if self.waiting == Waiting::Move {
+            self.halting = true;
+            self.push_stop();
+        }
+        self.say(
+            now,
+            Level::Warn,
+            format!("run paused: {why}; the head was stopped. Tick it again, then Run to go on"),
+        );
+    }
+
+    fn push_stop(&mut self) {
+        self.outbox
+            .retain(|r| !matches!(r, RobotRequest::Move { .. } | RobotRequest::Sample { .. }));
+        if !self.outbox.contains(&RobotRequest::Stop) {
+            self.outbox.push_back(RobotRequest::Stop);
         }
     }
 
     /// Ends the calibration; the robot is told to stop at once.
     pub fn abort(&mut self, now: f64) {
+        self.end_run(now, "aborted on this page (Abort)");
+    }
+
+    fn end_run(&mut self, now: f64, why: &str) {
         if let Some(c) = self.calibration.as_mut().filter(|c| !c.is_finished()) {
             c.abort();
             self.waiting = Waiting::Nothing;
+            self.halting = false;
+            self.end_reason.get_or_insert_with(|| why.to_string());
             // Nothing queued may reach the robot after the stop.
             self.outbox
                 .retain(|r| !matches!(r, RobotRequest::Move { .. } | RobotRequest::Sample { .. }));
             // The core's next command is Stop: send it now, paused or not.
             self.drain_commands(now, true);
-            self.say(now, Level::Warn, "calibration aborted: head stopped");
+            self.say(now, Level::Warn, format!("calibration ended: {why}"));
         }
     }
 
-    /// The red button: stop all motion now, whatever is going on.
+    /// The red button: stop all motion now, whatever is going on. An observer's STOP is
+    /// sent too: the bridge decides, and its answer is shown.
     pub fn stop_now(&mut self, now: f64) {
-        self.abort(now);
+        self.end_run(now, "STOP pressed on this page");
         if matches!(
             self.verify,
             Some(Verify::Moving { .. } | Verify::Sampling { .. })
         ) {
             self.verify = None;
         }
+        self.stop_answer = None;
         if !self.outbox.contains(&RobotRequest::Stop) {
             self.outbox.push_back(RobotRequest::Stop);
         }
         self.say(now, Level::Warn, "STOP sent");
     }
 
+    /// The calibration's clock runs while a command is in flight or the run goes on.
+    pub(super) fn sync_clock(&mut self, now: f64) {
+        let frozen = self.run == RunState::Paused && self.waiting == Waiting::Nothing;
+        self.core_clock.set_paused(now, frozen);
+    }
+
+    /// Page time as the calibration sees it (pauses left out).
+    pub(super) fn core_now(&self, now: f64) -> f64 {
+        self.core_clock.at(now)
+    }
+
     /// Drives the calibration: polls commands while allowed, then shows its events.
     pub(super) fn pump(&mut self, now: f64) {
         let allowed = matches!(self.run, RunState::Running | RunState::Stepping);
         self.drain_commands(now, allowed);
+        self.sync_clock(now);
     }
 
     pub(super) fn drain_commands(&mut self, now: f64, allowed: bool) {
@@ -155,13 +245,14 @@ impl App {
                         Verdict::Aborted => Level::Warn,
                         _ => Level::Error,
                     };
-                    self.say(
-                        now,
-                        level,
-                        format!("finished: {}", verdict_text(&report.verdict)),
-                    );
+                    let mut text = format!("finished: {}", verdict_text(&report.verdict));
+                    if let (Verdict::Aborted, Some(why)) = (&report.verdict, &self.end_reason) {
+                        text = format!("{text}: {why}");
+                    }
+                    self.say(now, level, text);
                     self.report = Some(*report);
                     self.run = RunState::Finished;
+                    self.pause_reason = None;
                     self.finished_at = Some(now);
                     self.truth_revealed = true;
                     self.waiting = Waiting::Nothing;
@@ -170,22 +261,26 @@ impl App {
         }
     }
 
-    /// Called every frame: timeouts, and resuming after a Step.
+    /// Called every frame and every keep-alive tick: timeouts, and resuming after a Step.
+    /// A paused run with nothing in flight has its clock stopped: no stall is reported.
     pub fn tick(&mut self, now: f64) {
+        self.sync_clock(now);
+        let core_now = self.core_now(now);
         if let Some(c) = self.calibration.as_mut() {
-            if c.poll_timeout().is_some_and(|t| now >= t) {
-                c.handle_timeout(now);
+            if c.poll_timeout().is_some_and(|t| core_now >= t) {
+                c.handle_timeout(core_now);
             }
         }
         self.pump(now);
     }
 
+    /// Ends a run (and a verify in progress) because of something outside the page's
+    /// control; `why` becomes the run's stated end.
     pub(super) fn fail_run(&mut self, now: f64, why: String) {
-        self.say(now, Level::Error, why);
-        if let Some(c) = self.calibration.as_mut().filter(|c| !c.is_finished()) {
-            c.abort();
-            self.waiting = Waiting::Nothing;
-            self.drain_commands(now, true);
+        self.say(now, Level::Error, why.clone());
+        if self.is_calibrating() {
+            self.end_reason = Some(why.clone());
+            self.end_run(now, &why);
         }
         if matches!(
             self.verify,

@@ -1,8 +1,11 @@
 //! The console's states, in the words the page shows.
 
 use headcal_core::Joints;
+use headcal_core::protocol::InterruptedRun;
+use serde::Serialize;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// The simulated head inside the page.
     Offline,
@@ -20,6 +23,10 @@ pub enum Connection {
     Connected {
         session: String,
         controller: bool,
+    },
+    /// The socket is open; the bridge's hello has not come yet.
+    Greeting {
+        attempt: u32,
     },
     /// The link dropped; the client tries again at `retry_at` (page clock, seconds).
     Reconnecting {
@@ -43,6 +50,7 @@ impl Connection {
             Connection::Disconnected => "not connected".into(),
             Connection::Connecting { attempt: 0 } => "connecting…".into(),
             Connection::Connecting { attempt } => format!("connecting (attempt {})…", attempt + 1),
+            Connection::Greeting { .. } => "connected; waiting for the bridge's hello…".into(),
             Connection::Connected {
                 session,
                 controller: true,
@@ -72,7 +80,7 @@ pub enum RunState {
 
 /// What the robot owes the console for the request in flight.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum Waiting {
+pub(crate) enum Waiting {
     Nothing,
     Move,
     Samples { count: usize },
@@ -86,7 +94,7 @@ pub enum Verify {
     Done(VerifyResult),
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct VerifyResult {
     pub r33: f64,
     pub residual: f64,
@@ -98,17 +106,35 @@ pub struct VerifyResult {
 }
 
 impl VerifyResult {
-    /// The numbers, for the log and the results panel.
+    /// The numbers, for the log and the results panel, with what the check can see: a
+    /// residual under its floor says the head is upright to about the floor's angle, no
+    /// better.
     pub fn summary(&self) -> String {
         format!(
-            "r33 {:.4} · residual {:.4} / floor {:.4}",
-            self.r33, self.residual, self.floor
+            "r33 {:.4} · residual {:.4} {} floor {:.4} (this check resolves about {:.1}°)",
+            self.r33,
+            self.residual,
+            if self.residual <= self.floor {
+                "≤"
+            } else {
+                ">"
+            },
+            self.floor,
+            self.resolution_deg()
         )
+    }
+
+    /// The smallest tilt the check can tell from noise: the floor as an angle (degrees).
+    pub fn resolution_deg(&self) -> f64 {
+        self.floor.min(1.0).asin().to_degrees()
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How much a log line matters. Debug lines (the view's resolution, socket details) are
+/// hidden unless the technician asks for details.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Level {
+    Debug,
     Info,
     Warn,
     Error,
@@ -123,3 +149,57 @@ pub struct LogLine {
 
 /// Samples taken at the zero pose to verify.
 pub const VERIFY_SAMPLES: usize = 40;
+
+/// What the bridge said to this page's last STOP.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StopAnswer {
+    /// The head was stopped (the bridge's `stopped` answering it).
+    Stopped,
+    /// The bridge refused it, with its words.
+    Refused(String),
+}
+
+/// What a bridge's hello says beyond the robot (passed by the live link).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HelloInfo {
+    /// The robot's zero now: encoders = raw + this.
+    pub zero: Joints,
+    /// The controller's keep-alive deadline during moves (seconds).
+    pub watchdog_s: f64,
+    pub interrupted: Option<InterruptedRun>,
+}
+
+/// The bridge's `status` states the console acts on. The one place their names are
+/// matched (the protocol may make them an enum).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BridgeStatus {
+    /// The head was stopped because the controller went silent.
+    Watchdog,
+    LinkLost,
+    Shutdown,
+    ImuStalled,
+    /// A zero was applied (by this console or another).
+    ZeroApplied,
+    Other,
+}
+
+impl BridgeStatus {
+    pub fn of(state: &str) -> Self {
+        match state {
+            "watchdog" => BridgeStatus::Watchdog,
+            "link_lost" => BridgeStatus::LinkLost,
+            "shutdown" => BridgeStatus::Shutdown,
+            "imu_stalled" => BridgeStatus::ImuStalled,
+            "zero_applied" => BridgeStatus::ZeroApplied,
+            _ => BridgeStatus::Other,
+        }
+    }
+
+    /// The head was stopped, or cannot be trusted to move now.
+    pub fn ends_a_run(self) -> bool {
+        matches!(
+            self,
+            BridgeStatus::Watchdog | BridgeStatus::LinkLost | BridgeStatus::Shutdown
+        )
+    }
+}

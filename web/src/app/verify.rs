@@ -6,6 +6,27 @@ use crate::robot::RobotRequest;
 use headcal_core::Observation;
 
 impl App {
+    /// Why Verify may not start now, if it may not: a trusted result of this session and
+    /// zero, nothing under way, and the checks a start needs.
+    pub fn verify_blocked(&self, now: f64) -> Option<String> {
+        let Some(report) = self.report.as_ref() else {
+            return Some("run a calibration first".into());
+        };
+        if report.zero_pose.is_none() {
+            return Some("the calibration gave no estimate".into());
+        }
+        if !report.verdict.is_success() {
+            return Some("the calibration did not converge".into());
+        }
+        if let Some(why) = self.result_blocked() {
+            return Some(why);
+        }
+        if self.is_busy() {
+            return Some("busy".into());
+        }
+        self.motion_blocked(now)
+    }
+
     /// Moves to the estimated zero pose and samples there: upright, at the noise floor?
     pub fn start_verify(&mut self, now: f64) -> Result<(), String> {
         let target = self
@@ -13,11 +34,8 @@ impl App {
             .as_ref()
             .and_then(|r| r.zero_pose)
             .ok_or("no estimate to verify")?;
-        if let Some(why) = self.motion_blocked(now) {
+        if let Some(why) = self.verify_blocked(now) {
             return Err(why);
-        }
-        if self.is_busy() {
-            return Err("busy".into());
         }
         if let Err(e) = self.config.limits.check(target) {
             let why = format!("the zero pose is outside the limits: {e}");
@@ -34,20 +52,41 @@ impl App {
         Ok(())
     }
 
-    pub fn apply_zero(&mut self, now: f64) -> Result<(), String> {
-        let passed = matches!(
+    /// Why Apply zero may not be pressed now, if it may not.
+    pub fn apply_blocked(&self) -> Option<String> {
+        if self.applied.is_some() {
+            return Some("already applied".into());
+        }
+        if let Some(why) = self.result_blocked() {
+            return Some(why);
+        }
+        if !matches!(
             self.verify,
             Some(Verify::Done(VerifyResult { pass: true, .. }))
-        );
-        if !passed {
-            return Err("verify first".into());
+        ) {
+            return Some("verify first".into());
+        }
+        if self.is_busy() {
+            return Some("busy".into());
+        }
+        self.control_blocked()
+    }
+
+    /// Applies the verified result's zero on the robot. The robot takes an absolute zero:
+    /// the result's offsets on top of the zero it was computed in.
+    pub fn apply_zero(&mut self, now: f64) -> Result<(), String> {
+        if let Some(why) = self.apply_blocked() {
+            return Err(why);
         }
         let offsets = self
             .report
             .as_ref()
             .and_then(|r| r.offsets)
             .ok_or("no estimate")?;
-        self.outbox.push_back(RobotRequest::ApplyZero { offsets });
+        let base = self.origin.as_ref().map_or(self.robot_zero, |o| o.zero);
+        self.outbox.push_back(RobotRequest::ApplyZero {
+            offsets: base + offsets,
+        });
         self.say(now, Level::Info, "applying the zero on the robot");
         Ok(())
     }

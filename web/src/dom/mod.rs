@@ -3,6 +3,7 @@
 //! listener reads `data-field`, so a handful of closures serve every control, and each
 //! becomes a [`UiEvent`] the frame loop handles in order.
 
+pub mod results;
 pub mod view;
 
 use std::cell::RefCell;
@@ -43,7 +44,24 @@ pub struct Dom {
     /// Last value written per element and property: writes only when something changed,
     /// so the page does not re-layout every frame.
     cache: RefCell<HashMap<String, String>>,
+    /// A control that was disabled while it had the focus: the focus moves on at the end of
+    /// the render (to a neighbour that is enabled then), never to the page's body.
+    lost_focus: RefCell<Option<String>>,
     _listeners: Vec<Closure<dyn FnMut(web_sys::Event)>>,
+}
+
+/// Where the focus goes when a control is disabled under it: the first enabled of these.
+fn focus_next(id: &str) -> &'static [&'static str] {
+    match id {
+        "run" | "step" => &["pause", "abort", "stop"],
+        "pause" => &["run", "abort", "stop"],
+        "abort" => &["run", "step", "stop"],
+        "verify" => &["apply", "stop"],
+        "apply" => &["dl-json", "stop"],
+        "connect" | "watch" => &["disconnect", "stop"],
+        "sim-start" => &["ws-clear", "stop"],
+        _ => &["stop"],
+    }
 }
 
 fn document() -> Result<Document, JsValue> {
@@ -96,6 +114,18 @@ impl Dom {
         });
         root.add_event_listener_with_callback("click", on_click.as_ref().unchecked_ref())?;
         listeners.push(on_click);
+
+        // Esc is STOP, wherever the focus is (a field included).
+        let q = events.clone();
+        let on_key = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
+            if let Some(k) = e.dyn_ref::<web_sys::KeyboardEvent>() {
+                if k.key() == "Escape" {
+                    q.borrow_mut().push_back(UiEvent::Action("stop".into()));
+                }
+            }
+        });
+        doc.add_event_listener_with_callback("keydown", on_key.as_ref().unchecked_ref())?;
+        listeners.push(on_key);
 
         for kind in ["change", "input"] {
             let q = events.clone();
@@ -178,6 +208,7 @@ impl Dom {
             canvas,
             events,
             cache: RefCell::default(),
+            lost_focus: RefCell::default(),
             _listeners: listeners,
         })
     }
@@ -230,6 +261,10 @@ impl Dom {
         if self.changed(key, &format!("{}{v}", why_not.is_some())) {
             if let Some(e) = self.el(id) {
                 if let Some(w) = why_not {
+                    let focused = self.doc.active_element().is_some_and(|a| a.id() == id);
+                    if focused {
+                        *self.lost_focus.borrow_mut() = Some(id.to_string());
+                    }
                     let _ = e.set_attribute("disabled", "");
                     let _ = e.set_attribute("title", w);
                 } else {
@@ -238,6 +273,45 @@ impl Dom {
                 }
             }
         }
+    }
+
+    /// Moves the focus off a control disabled under it, to its first enabled neighbour.
+    pub fn restore_focus(&self) {
+        let Some(lost) = self.lost_focus.borrow_mut().take() else {
+            return;
+        };
+        let body_has_it = self
+            .doc
+            .active_element()
+            .is_none_or(|a| a.tag_name().eq_ignore_ascii_case("body") || a.id() == lost);
+        if !body_has_it {
+            return;
+        }
+        for id in focus_next(&lost) {
+            if let Some(e) = self.el(id).and_then(|e| e.dyn_into::<HtmlElement>().ok()) {
+                if !e.has_attribute("disabled") && e.offset_parent().is_some() {
+                    let _ = e.focus();
+                    return;
+                }
+            }
+        }
+    }
+
+    /// A checkbox shows the app's value (the app may untick it: a new connection).
+    pub fn set_checked(&self, id: &str, checked: bool) {
+        if let Some(i) = self
+            .el(id)
+            .and_then(|e| e.dyn_into::<HtmlInputElement>().ok())
+        {
+            if i.checked() != checked {
+                i.set_checked(checked);
+            }
+        }
+    }
+
+    /// Marks a field as invalid (its message is in the element it describes itself by).
+    pub fn set_invalid(&self, id: &str, invalid: bool) {
+        self.set_attr(id, "aria-invalid", if invalid { "true" } else { "false" });
     }
 
     pub fn show(&self, id: &str, shown: bool) {

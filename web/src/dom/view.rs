@@ -1,12 +1,12 @@
 //! The page as a function of the state: every frame, [`render`] writes what changed.
+//! The results panel, the snippet and Table III are in [`super::results`].
 
-use super::{Dom, esc};
-use crate::app::{App, Connection, Level, Mode, RunState, Verify};
+use super::{Dom, esc, results};
+use crate::app::{App, Connection, Level, Mode, RunState, StopAnswer, summary};
 use crate::basin::BasinJob;
-use crate::export::{JOINTS, deg, rad};
 use crate::workflow::{StepState, steps};
 use crate::{plots, workflow};
-use headcal_core::{Joints, Method, Verdict};
+use headcal_core::{Joints, Method};
 use std::fmt::Write;
 
 /// What the shell knows beyond the app.
@@ -15,6 +15,10 @@ pub struct ViewInfo<'a> {
     pub basin: Option<&'a BasinJob>,
     pub basin_running: bool,
     pub shown_angles: Joints,
+    /// The live link only watches (no token).
+    pub watching: bool,
+    /// Debug lines shown in the log.
+    pub log_details: bool,
 }
 
 pub fn fill_methods(dom: &Dom, current: Method) {
@@ -42,17 +46,97 @@ fn label(m: Method) -> &'static str {
 
 pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     let live = app.mode == Mode::Live;
-    dom.set_class("mode-offline", if live { "" } else { "on" });
-    dom.set_class("mode-live", if live { "on" } else { "" });
+    for (id, on) in [("mode-offline", !live), ("mode-live", live)] {
+        dom.set_class(id, if on { "on" } else { "" });
+        dom.set_attr(id, "aria-selected", if on { "true" } else { "false" });
+        dom.set_attr(id, "tabindex", if on { "0" } else { "-1" });
+    }
     dom.show("setup-offline", !live);
     dom.show("setup-live", live);
+    connection(dom, app, now, info);
+    fields(dom, app);
+    dom.set_checked("ws-clear", app.workspace_clear);
+    dom.set_checked("limits-ok", app.limits_confirmed);
 
+    // Workflow.
+    let mut html = String::new();
+    for s in steps(app, now) {
+        let class = match s.state {
+            StepState::Done => "done",
+            StepState::Current => "current",
+            StepState::Pending => "pending",
+            StepState::Failed => "failed",
+        };
+        let mark = if s.state == StepState::Done {
+            "✓".to_string()
+        } else {
+            s.number.to_string()
+        };
+        let _ = write!(
+            html,
+            "<li class=\"{class}\" data-step=\"{}\"{}><span class=\"n\" aria-hidden=\"true\">{mark}</span><div><div class=\"t\">{}</div><div class=\"d\">{}</div></div></li>",
+            s.number,
+            if s.state == StepState::Current {
+                " aria-current=\"step\""
+            } else {
+                ""
+            },
+            esc(s.title),
+            esc(&s.detail)
+        );
+    }
+    dom.set_html("steps", &html);
+    let mut limits = String::from("joint limits (encoder):");
+    for (j, lo, hi) in workflow::limit_ranges_deg(&app.config.limits) {
+        let _ = write!(limits, "\n  {j:<5} [{lo:+.1}, {hi:+.1}]°");
+    }
+    dom.set_text("limits", &limits);
+
+    controls(dom, app, now);
+
+    let (class, text) = summary::status_line(app, now);
+    dom.set_class("verdict", &format!("hc-verdict {class}"));
+    dom.set_text("verdict", &text);
+
+    // Pose readout on the view.
+    let e = app.encoders.to_degrees();
+    let s = info.shown_angles.to_degrees();
+    dom.set_text("pose", &format!(
+        "encoders  tilt {:+7.2}° swing {:+7.2}° pan {:+7.2}°\nshown at  tilt {:+7.2}° swing {:+7.2}° pan {:+7.2}°",
+        e.tilt, e.swing, e.pan, s.tilt, s.swing, s.pan
+    ));
+
+    // Plots and Table III: only when the iteration count changes.
+    let version = format!(
+        "{}:{}:{}",
+        app.iterations.len(),
+        app.report.is_some(),
+        app.started_at.unwrap_or(-1.0)
+    );
+    if dom.changed("iterations#version".into(), &version) {
+        dom.set_html("chart-joints", &plots::joints_chart(&app.iterations));
+        dom.set_html(
+            "chart-residual",
+            &plots::residual_chart(&app.iterations, app.config.noise_floor()),
+        );
+        dom.set_html("table3", &results::table3(app));
+    }
+
+    results::render(dom, app, now);
+    interrupted(dom, app);
+    log(dom, app, info.log_details);
+    basin(dom, info);
+    dom.restore_focus();
+}
+
+fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     let conn_class = match &app.connection {
         Connection::Connected {
             controller: true, ..
         } => "hc-pill ok",
         Connection::Connected { .. }
         | Connection::Connecting { .. }
+        | Connection::Greeting { .. }
         | Connection::Reconnecting { .. } => "hc-pill warn",
         Connection::Failed { .. } => "hc-pill bad",
         Connection::Disconnected => "hc-pill",
@@ -77,7 +161,7 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         "data-state",
         match &app.connection {
             Connection::Disconnected => "disconnected",
-            Connection::Connecting { .. } => "connecting",
+            Connection::Connecting { .. } | Connection::Greeting { .. } => "connecting",
             Connection::Connected { .. } => "connected",
             Connection::Reconnecting { .. } => "reconnecting",
             Connection::Failed { .. } => "failed",
@@ -86,53 +170,121 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.set_text("backend", &format!("3D: {}", info.backend));
 
     let connected = app.connection.is_connected();
+    let linking = matches!(
+        app.connection,
+        Connection::Connecting { .. } | Connection::Greeting { .. }
+    );
     dom.enable(
         "sim-start",
-        (app.is_busy()).then_some("a run is in progress"),
+        app.is_busy().then_some("a run is in progress").or(app
+            .form
+            .sim_blocked()
+            .is_some()
+            .then_some("correct the fields in red first")),
     );
-    dom.enable(
-        "connect",
-        (connected || matches!(app.connection, Connection::Connecting { .. }))
-            .then_some("already connected"),
-    );
+    let busy_link = if connected {
+        Some("already connected")
+    } else if linking {
+        Some("connecting…")
+    } else {
+        None
+    };
+    dom.enable("connect", busy_link);
+    dom.enable("watch", busy_link);
     dom.enable(
         "disconnect",
         (matches!(app.connection, Connection::Disconnected)).then_some("not connected"),
     );
+    let observer = matches!(
+        app.connection,
+        Connection::Connected {
+            controller: false,
+            ..
+        }
+    );
+    dom.show("request-control", live_observer(app));
+    dom.enable(
+        "request-control",
+        (!observer).then_some("in control already"),
+    );
 
-    // Workflow.
-    let mut html = String::new();
-    for s in steps(app, now) {
-        let class = match s.state {
-            StepState::Done => "done",
-            StepState::Current => "current",
-            StepState::Pending => "pending",
-            StepState::Failed => "failed",
-        };
-        let mark = if s.state == StepState::Done {
-            "✓".to_string()
+    // The STOP says what it can do from here, and what the bridge answered.
+    let note = match (&app.stop_answer, observer) {
+        (Some(StopAnswer::Refused(_)), _) => {
+            "STOP REFUSED: this page only observes; Request control, or stop from the controlling console"
+        }
+        (Some(StopAnswer::Stopped), _) => "STOP: head stopped",
+        (None, true) if info.watching => "watching only: STOP asks the bridge to stop the head",
+        (None, true) => "observing: STOP asks the bridge to stop the head",
+        (None, false) => "",
+    };
+    dom.set_text("stop-note", note);
+    dom.set_class(
+        "stop-note",
+        match &app.stop_answer {
+            Some(StopAnswer::Refused(_)) => "hc-stop-note bad",
+            _ => "hc-stop-note",
+        },
+    );
+    dom.set_attr(
+        "stop",
+        "title",
+        if observer {
+            "Stop all motion now (key: Esc). This page observes: the bridge decides, and its answer is shown"
         } else {
-            s.number.to_string()
-        };
-        let _ = write!(
-            html,
-            "<li class=\"{class}\" data-step=\"{}\"><span class=\"n\">{mark}</span><div><div class=\"t\">{}</div><div class=\"d\">{}</div></div></li>",
-            s.number,
-            esc(s.title),
-            esc(&s.detail)
-        );
-    }
-    dom.set_html("steps", &html);
-    let mut limits = String::from("joint limits (encoder):");
-    for (j, lo, hi) in workflow::limit_ranges_deg(&app.config.limits) {
-        let _ = write!(limits, "\n  {j:<5} [{lo:+.1}, {hi:+.1}]°");
-    }
-    dom.set_text("limits", &limits);
+            "Stop all motion now (key: Esc)"
+        },
+    );
+}
 
-    // Controls: Step/Run need the checks, Pause a run, Abort anything under way.
-    let blocked = app.motion_blocked(now);
+fn live_observer(app: &App) -> bool {
+    app.mode == Mode::Live
+        && matches!(
+            app.connection,
+            Connection::Connected {
+                controller: false,
+                ..
+            }
+        )
+}
+
+/// Each typed field says when it is wrong, with the range allowed, where it is typed.
+fn fields(dom: &Dom, app: &App) {
+    let f = &app.form;
+    let truth_err: Vec<String> = crate::app::fields::TRUTH_FIELDS
+        .iter()
+        .filter_map(|name| f.error(name).map(|e| format!("{}: {e}", &name[6..])))
+        .collect();
+    for name in crate::app::fields::TRUTH_FIELDS {
+        dom.set_invalid(&format!("{name}-in"), f.error(name).is_some());
+    }
+    dom.set_text("truth-err", &truth_err.join("; "));
+    dom.set_invalid("seed-in", f.error("seed").is_some());
+    dom.set_text("seed-err", f.error("seed").unwrap_or(""));
+    dom.set_invalid("samples-in", f.error("samples").is_some());
+    dom.set_text(
+        "samples-err",
+        &f.error("samples")
+            .map_or(String::new(), |e| format!("samples/pose: {e}")),
+    );
+}
+
+/// Step/Run need the checks, Pause a run, Abort anything under way; Verify and Apply a
+/// result of this robot and session.
+fn controls(dom: &Dom, app: &App, now: f64) {
+    let blocked = app.start_blocked(now);
     let idle = matches!(app.run, RunState::Idle | RunState::Finished);
-    let start_block = if idle { blocked.as_deref() } else { None };
+    let resume_block = if app.run == RunState::Paused {
+        app.control_blocked()
+            .or_else(|| app.confirmations_missing())
+    } else {
+        None
+    };
+    let start_block = if idle {
+        blocked.as_deref()
+    } else {
+        resume_block.as_deref()
+    };
     dom.enable(
         "step",
         start_block.or((app.run == RunState::Stepping).then_some("stepping…")),
@@ -156,268 +308,44 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     );
     dom.set_text("method-desc", app.method.description());
     dom.set_attr("view", "data-run", &format!("{:?}", app.run).to_lowercase());
-
-    // Verdict.
-    let (vclass, vtext) = match (&app.report, app.last_iteration()) {
-        (Some(r), _) => (
-            verdict_class(&r.verdict),
-            crate::app::verdict_text(&r.verdict),
-        ),
-        (None, Some(it)) => (
-            "hc-verdict warn",
-            format!(
-                "iteration {} · {}",
-                it.iteration,
-                crate::app::verdict_text(&it.verdict)
-            ),
-        ),
-        (None, None) => (
-            "hc-verdict",
-            match (&blocked, app.run) {
-                (Some(why), _) => format!("Waiting: {why}."),
-                (None, RunState::Idle) => {
-                    "Ready: press Run, or Step for one iteration at a time.".into()
-                }
-                _ => "Starting…".into(),
-            },
-        ),
-    };
-    dom.set_class("verdict", vclass);
-    dom.set_text("verdict", &vtext);
-
-    // Pose readout on the view.
-    let e = app.encoders.to_degrees();
-    let s = info.shown_angles.to_degrees();
-    dom.set_text("pose", &format!(
-        "encoders  tilt {:+7.2}° swing {:+7.2}° pan {:+7.2}°\nshown at  tilt {:+7.2}° swing {:+7.2}° pan {:+7.2}°",
-        e.tilt, e.swing, e.pan, s.tilt, s.swing, s.pan
-    ));
-
-    // Plots and Table III: only when the iteration count changes.
-    let version = format!(
-        "{}:{}:{}",
-        app.iterations.len(),
-        app.report.is_some(),
-        app.started_at.unwrap_or(-1.0)
-    );
-    if dom.changed("iterations#version".into(), &version) {
-        dom.set_html("chart-joints", &plots::joints_chart(&app.iterations));
-        dom.set_html(
-            "chart-residual",
-            &plots::residual_chart(&app.iterations, app.config.noise_floor()),
-        );
-        dom.set_html("table3", &table3(app));
-    }
-
-    results(dom, app, now);
-    log(dom, app);
-    basin(dom, info);
+    let verify_block = app.verify_blocked(now);
+    dom.enable("verify", verify_block.as_deref());
+    dom.enable("apply", app.apply_blocked().as_deref());
 }
 
-fn verdict_class(v: &Verdict) -> &'static str {
-    match v {
-        Verdict::Converged { .. } => "hc-verdict ok",
-        Verdict::Running { .. } | Verdict::Aborted => "hc-verdict warn",
-        _ => "hc-verdict bad",
+fn interrupted(dom: &Dom, app: &App) {
+    dom.show("interrupted", app.interrupted.is_some());
+    if let Some(run) = &app.interrupted {
+        dom.set_text("interrupted-text", &summary::interrupted_text(run));
     }
 }
 
-fn opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("—".into(), |x| format!("{x:+.digits$}"))
-}
-
-fn table3(app: &App) -> String {
-    let mut h = String::from(
-        "<thead><tr><th>it</th><th>tilt°</th><th>swing°</th><th>pan°</th><th>r31</th><th>r32</th><th>r13</th><th>r23</th><th>r33</th><th>|residual|</th><th>moves</th><th>verdict</th></tr></thead><tbody>",
-    );
-    for it in app.iterations.iter().rev() {
-        let e = it.encoders.to_degrees();
-        let x = &it.entries;
-        let v = match &it.verdict {
-            Verdict::Running { .. } => "<span class=\"hint\">running</span>".to_string(),
-            Verdict::Converged { .. } => "<span class=\"ok\">converged</span>".to_string(),
-            other => format!(
-                "<span class=\"bad\">{}</span>",
-                esc(&crate::app::verdict_text(other))
-            ),
-        };
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td>{:+.2}</td><td>{:+.2}</td><td>{:+.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td title=\"{}\">{v}</td></tr>",
-            it.iteration,
-            e.tilt,
-            e.swing,
-            e.pan,
-            opt(Some(x.r31), 4),
-            opt(Some(x.r32), 4),
-            opt(x.r13, 4),
-            opt(x.r23, 4),
-            opt(Some(x.r33), 4),
-            it.residual_norm,
-            it.moves,
-            esc(it.verdict.reason())
-        );
-    }
-    if app.iterations.is_empty() {
-        h.push_str("<tr><td colspan=\"12\" class=\"hint\" style=\"text-align:left\">No iterations yet.</td></tr>");
-    }
-    h.push_str("</tbody>");
-    h
-}
-
-fn results(dom: &Dom, app: &App, now: f64) {
-    let report = app.report.as_ref();
-    let est = app.estimate();
-    let sigma = report
-        .and_then(|r| r.sigma)
-        .or_else(|| app.last_iteration().and_then(|i| i.sigma));
-    let truth = app.truth();
-    let mut h = String::from("<thead><tr><th>joint</th><th>offset ± 1σ</th>");
-    if truth.is_some() {
-        h.push_str("<th>truth</th><th>error</th>");
-    }
-    h.push_str("</tr></thead><tbody>");
-    for (k, name) in JOINTS.iter().enumerate() {
-        let v = est.map(|e| e.get(k));
-        let s = sigma.map(|s| s.get(k));
-        // Degrees for people, radians (what the robot's configuration takes) beneath.
-        let _ = write!(
-            h,
-            "<tr><td>{name}</td><td id=\"est-{name}\" data-rad=\"{}\" data-sigma=\"{}\"><div class=\"big\">{}</div><div class=\"hint mono\">{}</div></td>",
-            v.map_or(String::new(), |x| format!("{x}")),
-            s.map_or(String::new(), |x| format!("{x}")),
-            v.map_or("—".into(), |x| deg(x, s)),
-            v.map_or(String::new(), |x| rad(x, s))
-        );
-        if let Some(t) = truth {
-            let err = v.map(|x| x - t.get(k));
-            let within = match (err, s) {
-                (Some(e), Some(s)) if e.abs() <= 3.0 * s => "ok",
-                (Some(_), Some(_)) => "bad",
-                _ => "",
-            };
-            let _ = write!(
-                h,
-                "<td id=\"truth-{name}\" data-rad=\"{}\">{:+.3}°</td><td class=\"{within}\" title=\"estimate minus truth; green within 3σ\">{}</td>",
-                t.get(k),
-                t.get(k).to_degrees(),
-                err.map_or("—".into(), |e| format!("{:+.3}°", e.to_degrees()))
-            );
-        }
-        h.push_str("</tr>");
-    }
-    h.push_str("</tbody>");
-    dom.set_html("estimate", &h);
-
-    let mut m = String::new();
-    let status = match report {
-        Some(r) => crate::app::verdict_text(&r.verdict),
-        None if app.is_calibrating() => "running".into(),
-        None => "no result yet".into(),
-    };
-    let _ = write!(
-        m,
-        "<span>status</span><span id=\"result-status\">{}</span>",
-        esc(&status)
-    );
-    let moves = report
-        .map(|r| r.moves)
-        .or_else(|| app.last_iteration().map(|i| i.moves))
-        .unwrap_or(0);
-    let poses = report.map(|r| r.iterations).unwrap_or(app.iterations.len());
-    let _ = write!(
-        m,
-        "<span>moves · poses</span><span>{moves} · {poses}</span>"
-    );
-    let elapsed = match (app.started_at, app.finished_at) {
-        (Some(s), Some(f)) => f - s,
-        (Some(s), None) => now - s,
-        _ => 0.0,
-    };
-    let robot = report.map_or(String::new(), |r| {
-        format!(" (robot {:.1} s)", r.robot_seconds)
-    });
-    let _ = write!(m, "<span>time</span><span>{elapsed:.1} s{robot}</span>");
-    if let Some(b) = report.and_then(|r| r.bound) {
-        let _ = write!(
-            m,
-            "<span>bound (1σ)</span><span>{:.3}° {:.3}° {:.3}°</span>",
-            b.tilt.to_degrees(),
-            b.swing.to_degrees(),
-            b.pan.to_degrees()
-        );
-    }
-    if let Some(Verify::Done(v)) = &app.verify {
-        let _ = write!(
-            m,
-            "<span>verify</span><span class=\"{}\">{}</span>",
-            if v.pass { "ok" } else { "bad" },
-            esc(&v.summary())
-        );
-    }
-    if let Some(z) = app.zero_applied {
-        let _ = write!(
-            m,
-            "<span>zero applied</span><span class=\"ok\">{}</span>",
-            esc(&format!(
-                "{:+.3}° {:+.3}° {:+.3}°",
-                z.tilt.to_degrees(),
-                z.swing.to_degrees(),
-                z.pan.to_degrees()
-            ))
-        );
-    }
-    dom.set_html("meta", &m);
-
-    let has_report = report.is_some_and(|r| r.offsets.is_some());
-    let verify_block = if !has_report {
-        Some("run a calibration first")
-    } else if !report.is_some_and(|r| workflow::trusted(&r.verdict)) {
-        Some("the calibration did not converge")
-    } else if app.is_busy() {
-        Some("busy")
-    } else {
-        None
-    };
-    // Verify moves the head: the same checks as Run (a still head, a live IMU, ...).
-    let blocked = app.motion_blocked(now);
-    dom.enable("verify", verify_block.or(blocked.as_deref()));
-    let passed = matches!(app.verify, Some(Verify::Done(v)) if v.pass);
-    dom.enable(
-        "apply",
-        (!passed)
-            .then_some("verify first")
-            .or((app.zero_applied.is_some()).then_some("already applied")),
-    );
-    for id in ["dl-json", "dl-config", "copy"] {
-        dom.enable(id, report.is_none().then_some("no report yet"));
-    }
-    let snippet = report.map_or(
-        "The robot's configuration snippet appears here after a run.".to_string(),
-        crate::export::config_snippet,
-    );
-    dom.set_text("snippet", &snippet);
-}
-
-fn log(dom: &Dom, app: &App) {
+fn log(dom: &Dom, app: &App, details: bool) {
     let key = format!(
-        "{}:{}",
-        app.log.len(),
+        "{}:{}:{details}",
+        app.said,
         app.log.last().map_or(0.0, |l| l.time)
     );
     if !dom.changed("log#version".into(), &key) {
         return;
     }
     let mut h = String::new();
-    for l in app.log.iter().rev().take(80) {
-        let c = match l.level {
-            Level::Info => "",
-            Level::Warn => "warn",
-            Level::Error => "bad",
+    let shown = app
+        .log
+        .iter()
+        .rev()
+        .filter(|l| details || l.level > Level::Debug)
+        .take(80);
+    for l in shown {
+        let (c, tag) = match l.level {
+            Level::Debug => ("dbg", "debug"),
+            Level::Info => ("", "info"),
+            Level::Warn => ("warn", "warn"),
+            Level::Error => ("bad", "ERROR"),
         };
         let _ = write!(
             h,
-            "<div class=\"{c}\"><span class=\"t\">{:7.1}s</span>{}</div>",
+            "<div class=\"{c}\"><span class=\"t\">{:7.1}s</span><span class=\"lv\">{tag}</span>{}</div>",
             l.time,
             esc(&l.text)
         );

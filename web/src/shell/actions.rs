@@ -1,13 +1,12 @@
 //! What the page's controls do: buttons, fields, orbit and zoom, exports.
 
 use super::Inner;
-use crate::app::{App, Connection, Level, Mode};
+use crate::app::{Connection, Level, Mode};
 use crate::basin::BasinJob;
 use crate::dom::UiEvent;
 use crate::robot::OfflineRobot;
 use crate::socket::LiveLink;
-use headcal_core::sim::SimConfig;
-use headcal_core::{Joints, Method};
+use headcal_core::Method;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
@@ -27,71 +26,48 @@ impl Inner {
 
     fn action(&mut self, now: f64, a: &str) {
         let app = &mut self.app;
-        let refuse_busy = |app: &mut App| {
-            let busy = app.is_busy();
-            if busy {
-                app.say(now, Level::Warn, "finish or abort the run first");
-            }
-            busy
-        };
         let result = match a {
             "stop" => {
                 app.stop_now(now);
                 Ok(())
             }
             "mode-offline" | "mode-live" => {
-                if !refuse_busy(app) {
-                    let mode = if a == "mode-live" {
-                        Mode::Live
-                    } else {
-                        Mode::Offline
-                    };
-                    if mode != app.mode {
+                let mode = if a == "mode-live" {
+                    Mode::Live
+                } else {
+                    Mode::Offline
+                };
+                if mode == app.mode {
+                    Ok(())
+                } else {
+                    let switched = app.switch_mode(now, mode);
+                    if switched.is_ok() {
                         if let Some(mut l) = self.live.take() {
-                            l.disconnect(now, app);
+                            l.disconnect(now, &mut self.app);
                         }
                         self.offline = None;
-                        app.mode = mode;
-                        app.connection = Connection::Disconnected;
-                        app.imu.clear();
                     }
+                    switched
                 }
-                Ok(())
             }
             "sim-start" => {
-                if !refuse_busy(app) {
-                    let mut sim = SimConfig::random(self.seed, 30f64.to_radians());
-                    let mut o = sim.offsets.to_array();
-                    for (k, s) in self.truth_in.iter().enumerate() {
-                        if let Ok(v) = s.trim().parse::<f64>() {
-                            o[k] = v.to_radians();
-                        }
-                    }
-                    sim.offsets = Joints::from_array(o);
-                    self.offline = Some(OfflineRobot::new(sim.clone()));
-                    app.connect_offline(now, &sim);
+                if app.is_busy() {
+                    Err("finish or abort the run first".to_string())
+                } else {
+                    app.form.sim_config().map(|sim| {
+                        self.offline = Some(OfflineRobot::new(sim.clone()));
+                        app.connect_offline(now, &sim);
+                    })
                 }
-                Ok(())
             }
-            "connect" => match crate::live::bridge_url(&self.dom.input_value("url-in")) {
-                Ok(url) => {
-                    let token = Some(self.dom.input_value("token-in")).filter(|t| !t.is_empty());
-                    let mut link = LiveLink::new(url, token);
-                    app.mode = Mode::Live;
-                    link.connect(now, app);
-                    self.live = Some(link);
-                    Ok(())
+            "connect" | "watch" => self.connect(now, a == "watch"),
+            "request-control" => {
+                let token = self.dom.input_value("token-in");
+                match self.live.as_mut() {
+                    Some(l) => l.request_control(now, &token, &mut self.app),
+                    None => Err("not connected".into()),
                 }
-                // Said once by the caller below; the pill shows it too. A link still
-                // retrying the old address stops: the technician asked for another one.
-                Err(e) => {
-                    if let Some(mut l) = self.live.take() {
-                        l.disconnect(now, app);
-                    }
-                    app.connection = Connection::Failed { reason: e.clone() };
-                    Err(e)
-                }
-            },
+            }
             "disconnect" => {
                 if let Some(mut l) = self.live.take() {
                     l.disconnect(now, app);
@@ -101,10 +77,14 @@ impl Inner {
                 }
                 Ok(())
             }
+            "dismiss-interrupted" => {
+                app.interrupted = None;
+                Ok(())
+            }
             "step" => app.step(now),
             "run" => app.run_all(now),
             "pause" => {
-                app.pause();
+                app.pause(now);
                 Ok(())
             }
             "abort" => {
@@ -113,7 +93,7 @@ impl Inner {
             }
             "verify" => app.start_verify(now),
             "apply" => app.apply_zero(now),
-            "dl-json" | "dl-config" | "copy" => self.export(a),
+            "dl-json" | "dl-config" | "copy" => self.export(now, a),
             "basin-start" => {
                 let half = self.basin_range_deg.to_radians();
                 self.basin = Some(BasinJob::new(
@@ -121,7 +101,7 @@ impl Inner {
                     self.basin_n,
                     half,
                     self.basin_trials,
-                    self.seed,
+                    self.basin_seed(),
                 ));
                 self.basin_running = true;
                 Ok(())
@@ -138,37 +118,80 @@ impl Inner {
         self.route(now);
     }
 
+    /// The seed the offline fields give (the basin map's too), or 1 while it is in error.
+    fn basin_seed(&self) -> u64 {
+        crate::app::fields::seed(&self.app.form.seed).unwrap_or(1)
+    }
+
+    /// Connect (with the token) or Watch only (without), to the address typed.
+    fn connect(&mut self, now: f64, watch: bool) -> Result<(), String> {
+        let example = self.options.example_url.clone();
+        let checked = crate::live::bridge_url(&self.dom.input_value("url-in"), &example);
+        let token = self.dom.input_value("token-in").trim().to_string();
+        let checked = checked.and_then(|u| {
+            if !watch && token.is_empty() {
+                Err("no control token: paste the one `headcal serve` printed (its URL ends in ?token=…), or press Watch only to observe".to_string())
+            } else {
+                Ok(u)
+            }
+        });
+        match checked {
+            Ok((url, note)) => {
+                if let Some(n) = note {
+                    self.app.say(now, Level::Info, n);
+                    self.dom.set_input("url-in", &url);
+                }
+                if let Some(mut l) = self.live.take() {
+                    l.disconnect(now, &mut self.app);
+                }
+                self.app.switch_mode(now, Mode::Live)?;
+                self.offline = None;
+                let mut link = LiveLink::new(url, Some(token).filter(|t| !t.is_empty()), watch);
+                link.connect(now, &mut self.app);
+                self.live = Some(link);
+                Ok(())
+            }
+            // Said once by the caller; the pill shows it too. A link still retrying the
+            // old address stops: the technician asked for another one.
+            Err(e) => {
+                if let Some(mut l) = self.live.take() {
+                    l.disconnect(now, &mut self.app);
+                }
+                self.app.connection = Connection::Failed { reason: e.clone() };
+                Err(e)
+            }
+        }
+    }
+
     fn field(&mut self, now: f64, name: &str, value: &str, checked: bool) {
         let app = &mut self.app;
+        if app.set_field(name, value) {
+            return;
+        }
         match name {
-            "truth-tilt" => self.truth_in[0] = value.into(),
-            "truth-swing" => self.truth_in[1] = value.into(),
-            "truth-pan" => self.truth_in[2] = value.into(),
-            "seed" => self.seed = value.parse().unwrap_or(self.seed),
-            "workspace" => app.workspace_clear = checked,
-            "limits" => app.limits_confirmed = checked,
+            "workspace" => app.set_workspace_clear(now, checked),
+            "limits" => app.set_limits_confirmed(now, checked),
             "method" => {
                 if let Ok(m) = value.parse::<Method>() {
                     app.method = m;
                 }
             }
-            "samples" => {
-                if let Ok(n) = value.parse::<usize>() {
-                    // The bridge takes at most 100 samples per request.
-                    app.config.samples_per_pose = n.clamp(1, 100);
-                }
-            }
+            "log-details" => self.log_details = checked,
             "basin-n" => self.basin_n = value.parse().unwrap_or(self.basin_n),
             "basin-trials" => self.basin_trials = value.parse().unwrap_or(self.basin_trials),
             "basin-range" => self.basin_range_deg = value.parse().unwrap_or(self.basin_range_deg),
-            _ => app.say(now, Level::Warn, format!("unknown field {name}")),
+            // Read when Connect is pressed.
+            "url" | "token" => {}
+            _ => app.say(now, Level::Debug, format!("unknown field {name}")),
         }
     }
 
-    fn export(&mut self, what: &str) -> Result<(), String> {
-        let report = self.app.report.as_ref().ok_or("no report yet")?;
-        let json = crate::export::report_json(report, self.app.truth());
-        let snippet = crate::export::config_snippet(report);
+    fn export(&mut self, now: f64, what: &str) -> Result<(), String> {
+        let bridge = self.live.as_ref().map(|l| l.url.clone());
+        let ctx = crate::export::ExportContext::of(&self.app, now, bridge.as_deref())
+            .ok_or("no report yet")?;
+        let json = crate::export::report_json(&ctx);
+        let snippet = crate::export::config_snippet(&ctx);
         match what {
             "dl-json" => download("headcal-report.json", "application/json", &json)?,
             "dl-config" => download("headcal-neck.ini", "text/plain", &snippet)?,

@@ -8,9 +8,30 @@ use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
 impl Inner {
+    /// Page time in seconds from a frame's or a tick's milliseconds, never going back.
+    fn clock(&mut self, now_ms: f64) -> f64 {
+        self.clock = self.clock.max(now_ms / 1000.0);
+        self.clock
+    }
+
+    /// A keep-alive tick: the robot link and the calibration, without the page.
+    pub(super) fn keep_alive(&mut self, now_ms: f64) {
+        let now = self.clock(now_ms);
+        self.route(now);
+        self.app.tick(now);
+        self.route(now);
+    }
+
+    /// How often the keep-alive should tick now (ms).
+    pub(super) fn tick_ms(&self) -> f64 {
+        self.live
+            .as_ref()
+            .map_or(super::TICK_MS_IDLE, |l| l.tick_ms())
+    }
+
     pub(super) fn frame(&mut self, now_ms: f64) {
         let t0 = perf_now();
-        let now = now_ms / 1000.0;
+        let now = self.clock(now_ms);
         // The robot's news first, so a click is judged on the latest IMU and encoders.
         self.route(now);
         for e in self.dom.drain_events() {
@@ -35,6 +56,8 @@ impl Inner {
             basin: self.basin.as_ref(),
             basin_running: self.basin_running,
             shown_angles: self.shown_angles,
+            watching: self.live.as_ref().is_some_and(|l| l.watching()),
+            log_details: self.log_details,
         };
         view::render(&self.dom, &self.app, now, &info);
         let work = perf_now() - t0;
@@ -55,7 +78,7 @@ impl Inner {
                     )),
                 };
                 if let Some(text) = said {
-                    self.app.say(now, Level::Info, text);
+                    self.app.say(now, Level::Debug, text);
                 }
             }
         }

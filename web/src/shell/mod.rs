@@ -8,6 +8,7 @@ mod actions;
 mod frame;
 mod panic;
 mod stats;
+mod ticker;
 
 pub use panic::{install_panic_hook, show_error};
 
@@ -34,6 +35,9 @@ pub(crate) fn perf_now() -> f64 {
         .map_or(0.0, |p| p.now())
 }
 
+/// The keep-alive tick's period without a live link (ms).
+const TICK_MS_IDLE: f64 = 100.0;
+
 /// Messages from work that finishes later (a clipboard write), shown at the next frame.
 type Notices = Rc<RefCell<Vec<(Level, String)>>>;
 
@@ -54,12 +58,15 @@ struct Inner {
     basin_n: usize,
     basin_trials: usize,
     basin_range_deg: f64,
-    truth_in: [String; 3],
-    seed: u64,
+    /// Debug lines shown in the log.
+    log_details: bool,
     stats: Stats,
     /// The 3D view's resolution: adaptive unless `?scale=` pins it.
     scale: RenderScale,
     last_now: Option<f64>,
+    /// The latest page time handed to the app (frames and ticks interleave; time never
+    /// goes back).
+    clock: f64,
     notices: Notices,
 }
 
@@ -71,6 +78,7 @@ type FrameLoop = Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>>;
 pub struct Console {
     inner: Rc<RefCell<Option<Inner>>>,
     raf: FrameLoop,
+    ticker: Rc<RefCell<Option<ticker::Ticker>>>,
 }
 
 impl Default for Console {
@@ -107,6 +115,7 @@ impl Console {
         Console {
             inner: Rc::default(),
             raf: Rc::default(),
+            ticker: Rc::default(),
         }
     }
 
@@ -116,6 +125,7 @@ impl Console {
         let dom = Dom::build(root_id)?;
         let options = page_options();
         dom.set_input("url-in", &options.ws_url);
+        dom.set_attr("url-in", "placeholder", &options.example_url);
         if let Some(t) = &options.token {
             dom.set_input("token-in", t);
         }
@@ -127,6 +137,8 @@ impl Console {
         if let Some(m) = options.method {
             app.method = m;
         }
+        // The wall clock for exports: Unix seconds at page time 0.
+        app.unix_at_zero = js_sys::Date::now() / 1000.0 - perf_now() / 1000.0;
         view::fill_methods(&dom, app.method);
         app.say(
             0.0,
@@ -158,20 +170,21 @@ impl Console {
             basin_n: 9,
             basin_trials: 4,
             basin_range_deg: 60.0,
-            truth_in: Default::default(),
-            seed: 1,
+            log_details: false,
             stats: Stats::default(),
             scale,
             last_now: None,
+            clock: 0.0,
             notices: Notices::default(),
         });
         Ok(())
     }
 
-    /// Builds the page, starts the 3D view and the frame loop.
+    /// Builds the page, starts the 3D view, the frame loop and the keep-alive ticker.
     pub fn start(&self, root_id: &str) -> Result<(), JsValue> {
         self.mount(root_id)?;
         self.start_view()?;
+        self.start_ticker();
         let inner = self.inner.clone();
         let raf = self.raf.clone();
         *self.raf.borrow_mut() = Some(Closure::new(move |t: f64| {
@@ -207,8 +220,29 @@ impl Console {
         }
     }
 
+    /// One keep-alive tick at `now_ms`: the robot link and the calibration, no drawing
+    /// (the ticker calls this; tests call it directly).
+    pub fn tick(&self, now_ms: f64) {
+        if let Some(i) = self.inner.borrow_mut().as_mut() {
+            i.keep_alive(now_ms);
+        }
+    }
+
+    /// Where the keep-alive ticks come from and how often, as JSON (`worker` or `interval`).
+    pub fn ticker(&self) -> String {
+        match self.ticker.borrow().as_ref() {
+            Some(t) => serde_json::json!({
+                "source": if t.uses_worker() { "worker" } else { "interval" },
+                "period_ms": t.period_ms(),
+            })
+            .to_string(),
+            None => "null".into(),
+        }
+    }
+
     /// Stops the loop, closes the link and empties the page.
     pub fn destroy(&self) {
+        self.ticker.borrow_mut().take();
         if let Some(mut i) = self.inner.borrow_mut().take() {
             if let Some(mut l) = i.live.take() {
                 l.disconnect(0.0, &mut i.app);
@@ -241,7 +275,17 @@ impl Console {
             "report": a.report,
             "truth": a.truth(),
             "encoders": a.encoders,
-            "zero_applied": a.zero_applied,
+            "zero_applied": a.applied.as_ref().map(|z| z.offsets),
+            "session": a.session(),
+            "workspace_clear": a.workspace_clear,
+            "limits_confirmed": a.limits_confirmed,
+            "pause_reason": a.pause_reason,
+            "end_reason": a.end_reason,
+            "status_line": crate::app::summary::status_line(a, i.clock).1,
+            "interrupted": a.interrupted.as_ref().map(crate::app::summary::interrupted_text),
+            "stop_answer": a.stop_answer.as_ref().map(|s| format!("{s:?}")),
+            "last_sent": a.last_sent,
+            "clock": i.clock,
             "robot_moving": i.offline.as_ref().is_some_and(|r| r.is_moving()),
             "backend": i.backend,
             "log": a.log.iter().rev().take(10).map(|l| l.text.clone()).collect::<Vec<_>>(),
@@ -271,6 +315,34 @@ impl Console {
 }
 
 impl Console {
+    /// Starts the ticker that keeps the bridge's watchdog fed and the calibration going when
+    /// no frames come (a background tab), at the pace the live link asks for.
+    fn start_ticker(&self) {
+        let inner = self.inner.clone();
+        let ticker = self.ticker.clone();
+        let t = ticker::Ticker::start(TICK_MS_IDLE, move || {
+            if panic::has_panicked() {
+                return;
+            }
+            let wanted = match inner.try_borrow_mut() {
+                Ok(mut g) => match g.as_mut() {
+                    Some(i) => {
+                        i.keep_alive(perf_now());
+                        i.tick_ms()
+                    }
+                    None => return,
+                },
+                Err(_) => return,
+            };
+            if let Ok(mut t) = ticker.try_borrow_mut() {
+                if let Some(t) = t.as_mut() {
+                    t.set_period(wanted);
+                }
+            }
+        });
+        *self.ticker.borrow_mut() = Some(t);
+    }
+
     /// Starts the 3D view (asynchronously: the adapter and device are promises), as the
     /// URL asked: `?view=off` leaves it out, `?backend=` and `?msaa=` choose how it draws.
     fn start_view(&self) -> Result<(), JsValue> {

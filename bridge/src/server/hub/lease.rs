@@ -55,6 +55,7 @@ impl Hub {
             limits: self.opts.limits,
             zero: self.zero,
             time: self.now(),
+            interrupted: None,
         };
         self.send(session, &hello);
         if role == Role::Control {

@@ -1,0 +1,287 @@
+//! A result in honest words: how sure it is, and whether that is good enough.
+//!
+//! Green is kept for a converged result whose every joint's 1σ meets the console's target
+//! ([`TARGET_SIGMA_DEG`]). The paper's methods (systematic, Broyden) compute no uncertainty:
+//! for them the Cramér-Rao bound at the poses they visited is shown, marked as a bound: the
+//! least any estimator could achieve there (the paper's methods reach 4-6 times it,
+//! docs/benchmarks.md), so such a result is never shown as meeting the target. Uprightness at
+//! the zero says nothing about pan.
+
+use super::{App, RunState};
+use crate::export::JOINTS;
+use headcal_core::protocol::InterruptedRun;
+use headcal_core::{CalibrationReport, IterationEvent, Joints, Verdict};
+
+/// The console's target: a result shows green when every joint's 1σ is at most this
+/// (degrees). Half a degree: a zero a technician can trust without a second run, and what
+/// the designed method reaches with 10 samples per pose on the iCub's noise.
+pub const TARGET_SIGMA_DEG: f64 = 0.5;
+
+/// Where a displayed ± comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UncertaintyKind {
+    /// The method's own 1σ (its covariance).
+    Sigma,
+    /// The Cramér-Rao bound at the poses visited: a lower bound on the 1σ.
+    Bound,
+}
+
+impl UncertaintyKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            UncertaintyKind::Sigma => "sigma",
+            UncertaintyKind::Bound => "bound",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Uncertainty {
+    /// Per joint (radians).
+    pub values: Joints,
+    pub kind: UncertaintyKind,
+}
+
+impl Uncertainty {
+    /// The largest joint's value (radians) and its name.
+    pub fn worst(&self) -> (f64, &'static str) {
+        (0..3).map(|k| (self.values.get(k), JOINTS[k])).fold(
+            (f64::NEG_INFINITY, JOINTS[0]),
+            |a, b| {
+                if b.0 > a.0 { b } else { a }
+            },
+        )
+    }
+}
+
+/// The uncertainty to show with an estimate: the method's sigma, or else the bound.
+pub fn uncertainty(
+    report: Option<&CalibrationReport>,
+    last: Option<&IterationEvent>,
+) -> Option<Uncertainty> {
+    let (sigma, bound) = match (report, last) {
+        (Some(r), _) => (r.sigma, r.bound),
+        (None, Some(i)) => (i.sigma, i.bound),
+        (None, None) => (None, None),
+    };
+    match (sigma, bound) {
+        (Some(s), _) => Some(Uncertainty {
+            values: s,
+            kind: UncertaintyKind::Sigma,
+        }),
+        (None, Some(b)) => Some(Uncertainty {
+            values: b,
+            kind: UncertaintyKind::Bound,
+        }),
+        _ => None,
+    }
+}
+
+/// How the result should look.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tone {
+    /// Converged, and sure enough: green.
+    Good,
+    /// Usable with care, or stopped: orange.
+    Caution,
+    /// Not to be trusted: red.
+    Bad,
+}
+
+impl Tone {
+    pub fn class(self) -> &'static str {
+        match self {
+            Tone::Good => "ok",
+            Tone::Caution => "warn",
+            Tone::Bad => "bad",
+        }
+    }
+}
+
+/// A finished run in words, with its tone.
+pub fn summarize(report: &CalibrationReport, end_reason: Option<&str>) -> (Tone, String) {
+    let u = uncertainty(Some(report), None);
+    let target = TARGET_SIGMA_DEG;
+    match &report.verdict {
+        Verdict::Converged { .. } => match u {
+            Some(u) if u.kind == UncertaintyKind::Sigma => {
+                let (worst, joint) = u.worst();
+                let worst = worst.to_degrees();
+                if worst <= target {
+                    (
+                        Tone::Good,
+                        format!(
+                            "converged: upright within noise; estimate ±{worst:.2}° ({joint}, 1σ), within the ±{target:.1}° target"
+                        ),
+                    )
+                } else {
+                    (
+                        Tone::Caution,
+                        format!(
+                            "converged, but not sure enough: estimate ±{worst:.2}° ({joint}, 1σ) is above the ±{target:.1}° target; take more samples per pose, or use the designed method"
+                        ),
+                    )
+                }
+            }
+            Some(u) => {
+                let (worst, joint) = u.worst();
+                (
+                    Tone::Caution,
+                    format!(
+                        "converged: upright within noise (tilt and swing; uprightness says nothing of pan). {} computes no uncertainty: at best ±{:.2}° ({joint}, the bound at its poses), often several times worse; the designed method measures it",
+                        report.method.name(),
+                        worst.to_degrees()
+                    ),
+                )
+            }
+            None => (
+                Tone::Caution,
+                "converged: upright within noise; no uncertainty available".into(),
+            ),
+        },
+        Verdict::Aborted => (
+            Tone::Caution,
+            format!(
+                "aborted: {}",
+                end_reason.unwrap_or("stopped before the end")
+            ),
+        ),
+        Verdict::NotConverged { reason } => (Tone::Bad, format!("not converged: {reason}")),
+        Verdict::Failed { reason } => (Tone::Bad, format!("failed: {reason}")),
+        Verdict::Running { reason } => (Tone::Caution, format!("running: {reason}")),
+    }
+}
+
+/// The line under the header: how the last run ended, or what goes on, or what the console
+/// waits for; with its CSS class (`ok`, `warn`, `bad`, `paused`, `run` or empty).
+pub fn status_line(app: &App, now: f64) -> (&'static str, String) {
+    if let Some(r) = &app.report {
+        let (tone, mut text) = summarize(r, app.end_reason.as_deref());
+        if r.offsets.is_some() {
+            if let Some(why) = app.result_blocked().filter(|_| app.applied.is_none()) {
+                text = format!("{text} · read only: {why}");
+            }
+        }
+        if let Some(a) = &app.applied {
+            text = format!(
+                "{text} · zero applied on {} ({})",
+                a.robot,
+                iso_utc(a.unix_s)
+            );
+        }
+        return (tone.class(), text);
+    }
+    if app.run == RunState::Paused {
+        let text = match (&app.pause_reason, app.last_iteration()) {
+            (Some(why), _) => format!(
+                "PAUSED: {why}; the head was stopped. Tick it again, then Run to go on (Abort ends the run)"
+            ),
+            (None, Some(i)) => format!(
+                "PAUSED after iteration {}: Run to go on, Step for one more iteration, Abort to end",
+                i.iteration
+            ),
+            (None, None) => "PAUSED: Run to go on, Abort to end".into(),
+        };
+        return ("paused", text);
+    }
+    if let Some(it) = app.last_iteration() {
+        return (
+            "run",
+            format!(
+                "running · iteration {} · {}",
+                it.iteration,
+                it.verdict.reason()
+            ),
+        );
+    }
+    if app.is_calibrating() {
+        return ("run", "running · first pose…".into());
+    }
+    match app.start_blocked(now) {
+        Some(why) => ("", format!("Waiting: {why}.")),
+        None => (
+            "",
+            "Ready: press Run, or Step for one iteration at a time.".into(),
+        ),
+    }
+}
+
+/// A run the bridge reports interrupted, in words, with the command that re-estimates it.
+pub fn interrupted_text(run: &InterruptedRun) -> String {
+    let recorded = match &run.recording {
+        Some(file) => format!("recorded as {file}: `headcal replay {file}` re-estimates it"),
+        None => "not recorded (the bridge runs without a data folder)".into(),
+    };
+    format!(
+        "a run was interrupted at {} (session {}): {}; {recorded}",
+        when(run.time),
+        run.session,
+        run.reason
+    )
+}
+
+/// A bridge time in words: Unix seconds as a UTC date, or else seconds of the bridge's clock.
+pub fn when(t: f64) -> String {
+    if t > 1.0e9 {
+        iso_utc(t)
+    } else {
+        format!("{t:.1} s of the bridge's clock")
+    }
+}
+
+/// Unix seconds as `2024-05-01 12:34:56 UTC`.
+pub fn iso_utc(unix_s: f64) -> String {
+    let secs = unix_s.floor() as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's days-to-civil.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// An angle difference wrapped to (-180°, 180°] (radians in and out).
+pub fn wrap_angle(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let w = a - tau * (a / tau).round();
+    if w <= -std::f64::consts::PI {
+        w + tau
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_are_utc_and_times_say_their_clock() {
+        assert_eq!(iso_utc(0.0), "1970-01-01 00:00:00 UTC");
+        // `date -u -d @1714566896` prints Wed May  1 12:34:56 UTC 2024.
+        assert_eq!(iso_utc(1_714_566_896.4), "2024-05-01 12:34:56 UTC");
+        assert_eq!(iso_utc(951_782_400.0), "2000-02-29 00:00:00 UTC");
+        assert_eq!(when(12.34), "12.3 s of the bridge's clock");
+    }
+
+    #[test]
+    fn angle_errors_wrap() {
+        let d = f64::to_radians;
+        assert!((wrap_angle(d(10080.812)) - d(0.812)).abs() < 1e-9);
+        assert!((wrap_angle(d(-190.0)) - d(170.0)).abs() < 1e-9);
+        assert!((wrap_angle(d(180.0)) - d(180.0)).abs() < 1e-9);
+        assert!((wrap_angle(d(-180.0)) - d(180.0)).abs() < 1e-9);
+        assert_eq!(wrap_angle(0.25), 0.25);
+    }
+}
