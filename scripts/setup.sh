@@ -40,4 +40,25 @@ if [ "$need_browser" = 1 ]; then
     apt-get install -y -qq chromium chromium-driver >/dev/null
   fi
 fi
+# axe-core (the accessibility audit the end-to-end test runs in the page), from the npm
+# registry into a cache (never committed). Without npm it is missing: the e2e says so, and
+# fails under HEADCAL_E2E_REQUIRED=1.
+if [ "$need_browser" = 1 ]; then
+  axe=tests/cache/axe-core/axe.min.js
+  if [ ! -f "$axe" ]; then
+    if command -v npm >/dev/null 2>&1; then
+      echo "setup: fetching axe-core@4 into tests/cache/ (npm pack)"
+      mkdir -p tests/cache
+      tgz=$(cd tests/cache && npm pack --silent axe-core@4 2>/dev/null | tail -1) || tgz=
+      if [ -n "$tgz" ] && [ -f "tests/cache/$tgz" ]; then
+        rm -rf tests/cache/axe-core && mkdir -p tests/cache/axe-core
+        tar -xzf "tests/cache/$tgz" -C tests/cache/axe-core --strip-components=1
+        rm -f "tests/cache/$tgz"
+      fi
+      [ -f "$axe" ] || echo "setup: could not fetch axe-core (npm pack axe-core@4 failed): the e2e's accessibility audit will be missing" >&2
+    else
+      echo "setup: npm is missing: the e2e's accessibility audit (axe-core) cannot be fetched" >&2
+    fi
+  fi
+fi
 echo "setup: ready"

@@ -21,7 +21,11 @@
 //! missing piece (the built console from scripts/build-web.sh, Chromium, ChromeDriver from
 //! scripts/setup.sh) fails the test. HEADCAL_E2E=1 runs it when everything is there.
 
+#[path = "console_e2e/checks.rs"]
+mod checks;
 mod e2e;
+#[path = "console_e2e/pending.rs"]
+mod pending;
 
 use e2e::*;
 use fantoccini::Client;
@@ -43,6 +47,7 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     {
         let (_driver, c) = browser(GPU_FLAGS, &downloads).await;
         offline_demo(&c, &bridge, &downloads, &mut report).await;
+        checks::offline_result_stays_offline(&c, &bridge).await;
         basin_map(&c, &mut report).await;
         webgl2_on_request(&c, &bridge, &mut report).await;
         offline_from_a_static_server(&c, &mut report).await;
@@ -198,6 +203,8 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
     report["first_frame_ms_since_navigation"] = json!(first_ms);
     report["offline_start_marks_ms"] = marks(c).await;
     report["load_to_first_frame_seen_by_test_ms"] = json!(t0.elapsed().as_millis());
+    report["wasm_transfer"] = checks::wasm_transfer(c).await;
+    checks::fields_say_what_is_wrong(c).await;
     for (id, v) in [
         ("truth-tilt-in", "10"),
         ("truth-swing-in", "-12"),
@@ -235,6 +242,31 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
         "the JSON download is the core's report"
     );
     assert_eq!(json_file["simulator_truth"], s["truth"]);
+    // Issue 13, point 19: the export says when, which robot and session, the Verify result,
+    // whether (and when) the zero was applied, and its units.
+    assert_eq!(json_file["format"], "headcal-console-report/2");
+    assert!(json_file["exported_at"].as_str().unwrap().ends_with("UTC"));
+    let now_unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    assert!((json_file["exported_at_unix_s"].as_f64().unwrap() - now_unix).abs() < 120.0);
+    assert_eq!(json_file["units"]["angles"], "rad", "{json_file}");
+    assert_eq!(json_file["origin"]["session"], "offline demo");
+    assert!(
+        json_file["origin"]["robot"]
+            .as_str()
+            .unwrap()
+            .contains("simulated")
+    );
+    assert_eq!(json_file["verify"]["pass"], true);
+    assert_eq!(json_file["zero_applied"]["offsets"], s["report"]["offsets"]);
+    assert!(
+        json_file["zero_applied"]["at"]
+            .as_str()
+            .unwrap()
+            .ends_with("UTC")
+    );
     click(c, "dl-config").await;
     let ini = downloaded(downloads, "headcal-neck.ini").await;
     let o = &s["report"]["offsets"];
@@ -245,6 +277,12 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
             && ini.contains(&format!("offsets_deg   ({} {} {})", deg[0], deg[1], deg[2])),
         "the config snippet carries the offsets: {ini}"
     );
+    // Issue 13, point 5: applied offsets say so, so nobody applies them twice.
+    assert!(
+        ini.contains("# APPLIED on") && ini.contains("Do not apply these offsets again"),
+        "{ini}"
+    );
+    assert!(!enabled(c, "apply").await, "a zero applies once");
     // The system clipboard, granted to the page as a technician's browser would: the copy
     // lands there and reads back as the config snippet.
     grant_clipboard(c, &format!("http://{}", bridge.addr)).await;
@@ -292,7 +330,7 @@ async fn basin_map(c: &Client, report: &mut Value) {
 }
 
 /// The last encoders the observer saw, and whether they were moving.
-fn last_motion(seen: &Mutex<Seen>) -> Option<(bool, [f64; 3])> {
+pub(crate) fn last_motion(seen: &Mutex<Seen>) -> Option<(bool, [f64; 3])> {
     seen.lock().unwrap().motion.last().map(|m| (m.1, m.2))
 }
 
@@ -308,14 +346,15 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
         backend, "WebGL2",
         "without a GPU the page falls back to WebGL2"
     );
-    click(c, "connect").await;
-    wait_state(c, "the bridge", 15, |s| s["connected"] == true).await;
+    e2e::audit::catch_errors(c).await;
+    checks::connection_feedback(c, &bridge, report).await;
     let pill = js(c, "return document.getElementById('conn').textContent").await;
     assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
-    click(c, "ws-clear").await;
-    click(c, "limits-ok").await;
+    confirm(c).await;
     wait_enabled(c, "run", 15).await;
     click(c, "run").await;
+    checks::focus_moves_to_pause(c).await;
+    checks::workflow_keeps_its_step(c, &observer).await;
     let s = wait_state(c, "the live run to finish", 120, |s| s["run"] == "finished").await;
     assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
     let truth = bridge.truth();
@@ -354,12 +393,26 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
         "stats": stats(c).await,
     });
     shot(c, "console-live").await;
+    checks::layouts(c, report).await;
+    checks::accessibility(c, "live, after a run", report).await;
+    checks::withdrawn_mid_run(c, &observer, report).await;
+    checks::background_tab_mid_run(c, &bridge, &observer, report).await;
 
-    // Abort mid-run, and the red STOP mid-run: the bridge must report the head at rest
-    // soon after either.
+    // Abort mid-run, the red STOP mid-run, and its key (Esc): the bridge must report the
+    // head at rest soon after each.
     report["abort_to_stopped_ms"] = json!(interrupt_mid_run(c, &observer, "abort").await);
     report["stop_to_stopped_ms"] = json!(interrupt_mid_run(c, &observer, "stop").await);
+    report["esc_to_stopped_ms"] = json!(interrupt_mid_run(c, &observer, "Escape").await);
     shot(c, "console-live-aborted").await;
+    let s = state(c).await;
+    assert!(
+        s["status_line"]
+            .as_str()
+            .unwrap()
+            .contains("aborted: STOP pressed on this page"),
+        "the verdict says why the run ended: {s}"
+    );
+    checks::no_page_faults(c, "the live console").await;
     bridge
 }
 
@@ -367,6 +420,7 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
 /// the observer sees the head at rest within a second (and still at rest after); returns
 /// the milliseconds from the click to the head at rest.
 async fn interrupt_mid_run(c: &Client, observer: &Mutex<Seen>, button: &str) -> u128 {
+    confirm(c).await;
     wait_enabled(c, "run", 15).await;
     click(c, "run").await;
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -377,7 +431,17 @@ async fn interrupt_mid_run(c: &Client, observer: &Mutex<Seen>, button: &str) -> 
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    click(c, button).await;
+    if button == "Escape" {
+        // The key, wherever the focus is.
+        c.active_element()
+            .await
+            .unwrap()
+            .send_keys("\u{e00c}")
+            .await
+            .unwrap();
+    } else {
+        click(c, button).await;
+    }
     let clicked_at = Instant::now();
     let s = wait_state(c, &format!("the {button}"), 5, |s| s["run"] == "finished").await;
     assert_eq!(s["report"]["verdict"]["status"], "aborted", "{button}");
@@ -421,7 +485,11 @@ async fn reconnect_after_restart(c: &Client, bridge: Bridge, report: &mut Value)
     let back = restarted.elapsed();
     let pill = js(c, "return document.getElementById('conn').textContent").await;
     assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
-    // The checks gate motion again on the new link: Run comes back once the IMU is live.
+    // A new connection: the confirmations are asked for again, and the checks gate motion
+    // again: Run comes back once they are ticked and the IMU is live.
+    assert!(!checked(c, "ws-clear").await && !checked(c, "limits-ok").await);
+    assert!(!enabled(c, "run").await);
+    confirm(c).await;
     wait_enabled(c, "run", 15).await;
     report["reconnect"] = json!({
         "bridge_down_ms": (restarted - killed).as_millis(),

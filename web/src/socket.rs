@@ -212,7 +212,8 @@ impl LiveLink {
 
     pub fn send(&mut self, now: f64, request: &RobotRequest, app: &mut App) {
         let msg = self.protocol.encode(request);
-        if let (RobotRequest::Stop, Some(id)) = (request, msg.id()) {
+        if let (RobotRequest::Stop, Some(id), true) = (request, msg.id(), app.stops_pressed > 0) {
+            app.stops_pressed -= 1;
             self.stop_ids.push_back(id);
             if self.stop_ids.len() > STOPS_KEPT {
                 self.stop_ids.pop_front();
@@ -360,6 +361,14 @@ impl LiveLink {
             if self.stop_ids.contains(i) {
                 app.on_stop_answer(now, StopAnswer::Stopped);
             }
+        }
+        if let ServerMessage::Role {
+            role: Role::Control,
+            ..
+        } = &msg
+        {
+            // Granted: a reconnect asks for control again, with the token that got it.
+            self.protocol.role = Role::Control;
         }
         let hello = hello_info(&msg);
         if hello.is_some() {

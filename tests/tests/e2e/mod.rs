@@ -3,6 +3,7 @@
 
 #![allow(dead_code)] // each test binary uses its own part of this
 
+pub mod audit;
 pub mod static_files;
 
 #[path = "../../../bridge/tests/common/banner.rs"]
@@ -78,9 +79,18 @@ pub struct Bridge {
 impl Bridge {
     /// Starts one on `listen` (`127.0.0.1:0` for any port) with `token` (or a fresh one).
     pub fn start(listen: &str, token: Option<&str>) -> Bridge {
+        Bridge::start_recording(listen, token, None)
+    }
+
+    /// [`Bridge::start`], recording its sessions under `data` when given.
+    pub fn start_recording(listen: &str, token: Option<&str>, data: Option<&Path>) -> Bridge {
         let mut cmd = Command::new(headcal_binary());
-        cmd.args(["serve", "--robot", "sim", "--listen", listen])
-            .args(["--no-record", "--time-scale", "3"])
+        cmd.args(["serve", "--robot", "sim", "--listen", listen]);
+        match data {
+            Some(d) => cmd.arg("--data").arg(d),
+            None => cmd.arg("--no-record"),
+        };
+        cmd.args(["--time-scale", "3"])
             .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
             .arg(root());
         if let Some(t) = token {
@@ -172,7 +182,9 @@ pub async fn browser(extra_args: &[&str], downloads: &Path) -> (GroupReaper, Cli
                 "download.default_directory": downloads,
                 "download.prompt_for_download": false,
             },
-        }
+        },
+        // The page's console and network errors, read back by `audit::browser_log`.
+        "goog:loggingPrefs": { "browser": "ALL" },
     });
     let caps = caps.as_object().unwrap().clone().into_iter().collect();
     let client = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
@@ -275,6 +287,46 @@ pub async fn click(c: &Client, id: &str) {
         .unwrap();
 }
 
+/// Sets a field's text as typing would end (one `input` event, as the console listens to).
+pub async fn set_value(c: &Client, id: &str, text: &str) {
+    c.execute(
+        "const e = document.getElementById(arguments[0]); e.value = arguments[1]; e.dispatchEvent(new Event('input', {bubbles: true})); return 0",
+        vec![json!(id), json!(text)],
+    )
+    .await
+    .unwrap_or_else(|e| panic!("#{id}: {e}"));
+}
+
+pub async fn checked(c: &Client, id: &str) -> bool {
+    js(
+        c,
+        &format!("return document.getElementById('{id}').checked"),
+    )
+    .await
+        == json!(true)
+}
+
+/// Ticks both confirmations the way a technician does, where they are not ticked.
+pub async fn confirm(c: &Client) {
+    for id in ["ws-clear", "limits-ok"] {
+        if !checked(c, id).await {
+            click(c, id).await;
+        }
+    }
+}
+
+/// The text of an element.
+pub async fn text_of(c: &Client, id: &str) -> String {
+    js(
+        c,
+        &format!("const e = document.getElementById('{id}'); return e ? e.textContent : null"),
+    )
+    .await
+    .as_str()
+    .unwrap_or("")
+    .to_string()
+}
+
 pub async fn type_into(c: &Client, id: &str, text: &str) {
     c.find(Locator::Id(id))
         .await
@@ -311,6 +363,18 @@ pub async fn raf_intervals(c: &Client, n: usize) -> Vec<f64> {
 
 /// The calibration's estimate, its sigma and the truth the page shows, per joint (radians).
 pub async fn displayed(c: &Client) -> Vec<(f64, f64, Option<f64>)> {
+    // The state may be a keep-alive tick ahead of the page: wait for the drawn result.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while js(
+        c,
+        "const s = document.getElementById('result-status'); return !!s && s.textContent !== 'running' && s.textContent !== 'no result yet'",
+    )
+    .await
+        != json!(true)
+    {
+        assert!(Instant::now() < deadline, "the result was never drawn");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
     let v = js(
         c,
         r#"return ['tilt','swing','pan'].map(j => {

@@ -64,6 +64,7 @@ impl App {
         self.calibration = None;
         self.waiting = Waiting::Nothing;
         self.halting = false;
+        self.expect_stray_move_done = false;
         self.iterations.clear();
         self.report = None;
         self.origin = None;

@@ -29,6 +29,10 @@ impl App {
             }
             RobotInput::MoveDone { encoders, reached } => {
                 self.encoders = encoders;
+                if std::mem::take(&mut self.expect_stray_move_done) && self.waiting != Waiting::Move
+                {
+                    return;
+                }
                 if !reached && !self.halting {
                     self.say(now, Level::Warn, "the move stopped short of its target");
                 }
@@ -80,6 +84,7 @@ impl App {
                     // stopped, and the run stays paused.
                     self.halting = false;
                     if self.waiting == Waiting::Move {
+                        self.expect_stray_move_done = true;
                         self.motion_done(now, encoders);
                     }
                     self.say(now, Level::Info, format!("head stopped ({reason})"));
@@ -125,6 +130,7 @@ impl App {
         self.robot_zero = Joints::ZERO;
         self.own_applies = 0;
         self.stop_answer = None;
+        self.stops_pressed = 0;
         self.imu.clear();
         self.say(
             now,

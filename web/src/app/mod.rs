@@ -91,6 +91,11 @@ pub struct App {
     pub interrupted: Option<InterruptedRun>,
     /// The answer to this page's last STOP, when it came from the bridge.
     pub stop_answer: Option<StopAnswer>,
+    /// STOPs pressed on this page and not yet sent: the link matches the bridge's answer
+    /// to these (not to the stops a run or a halt sends itself).
+    pub stops_pressed: u32,
+    /// A halted move's own `move_done` may still come after its `stopped`: not news.
+    expect_stray_move_done: bool,
     /// When this page last sent the bridge anything (page time), as the live link reports.
     pub last_sent: Option<f64>,
     /// Unix time (seconds) at page time 0: the wall clock for exports. Set by the shell.
@@ -178,6 +183,8 @@ impl App {
             watchdog_s: DEFAULT_WATCHDOG_S,
             interrupted: None,
             stop_answer: None,
+            stops_pressed: 0,
+            expect_stray_move_done: false,
             last_sent: None,
             unix_at_zero: 0.0,
             log: Vec::new(),

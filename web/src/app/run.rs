@@ -167,6 +167,7 @@ impl App {
         if !self.outbox.contains(&RobotRequest::Stop) {
             self.outbox.push_back(RobotRequest::Stop);
         }
+        self.stops_pressed += 1;
         self.say(now, Level::Warn, "STOP sent");
     }
 

@@ -109,6 +109,7 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
     let mut m = String::new();
     let status = match report {
         Some(r) => summary::summarize(r, app.end_reason.as_deref()).1,
+        None if app.run == crate::app::RunState::Paused => "paused".into(),
         None if app.is_calibrating() => "running".into(),
         None => "no result yet".into(),
     };

@@ -92,6 +92,7 @@ impl Inner {
                 while let Some(r) = self.app.poll_request() {
                     robot.handle(now, r);
                 }
+                self.app.stops_pressed = 0;
                 for i in robot.tick(now) {
                     self.app.handle(now, i);
                 }
