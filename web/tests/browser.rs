@@ -186,6 +186,12 @@ async fn an_unreachable_bridge_is_shown_and_retried() {
         .dyn_into()
         .unwrap();
     url.set_value("ws://127.0.0.1:59999/ws");
+    let token: web_sys::HtmlInputElement = doc()
+        .get_element_by_id("token-in")
+        .unwrap()
+        .dyn_into()
+        .unwrap();
+    token.set_value("some-token");
     click("connect");
     c.frame(1.0);
     assert!(
@@ -234,6 +240,85 @@ async fn an_unreachable_bridge_is_shown_and_retried() {
             .unwrap()
             .contains("must start with ws:// or wss://"),
         "{s}"
+    );
+    c.destroy();
+}
+
+/// Issue 13, point 12: without a token, Connect says so at once and opens no socket.
+#[wasm_bindgen_test]
+fn a_missing_token_is_refused_at_once() {
+    fresh_root("t-token");
+    let c = Console::new();
+    c.mount("t-token").unwrap();
+    click("mode-live");
+    c.frame(0.0);
+    click("connect");
+    c.frame(16.0);
+    let s = state(&c);
+    assert!(
+        s["connection"]
+            .as_str()
+            .unwrap()
+            .contains("no control token"),
+        "{s}"
+    );
+    assert!(!disabled("connect"), "Connect is offered again");
+    assert!(!disabled("watch"), "and Watch only");
+    c.destroy();
+}
+
+/// Issue 13, points 13 and 17: typing in the bridge's fields logs nothing; Esc is STOP;
+/// the mode tabs are tabs.
+#[wasm_bindgen_test]
+fn typing_is_quiet_esc_is_stop_and_tabs_are_tabs() {
+    fresh_root("t-keys");
+    let c = Console::new();
+    c.mount("t-keys").unwrap();
+    c.frame(0.0);
+    let before = state(&c)["log_total"].as_u64().unwrap();
+    let token = doc().get_element_by_id("token-in").unwrap();
+    let init = web_sys::EventInit::new();
+    init.set_bubbles(true);
+    for _ in 0..20 {
+        token
+            .dispatch_event(&web_sys::Event::new_with_event_init_dict("input", &init).unwrap())
+            .unwrap();
+    }
+    c.frame(16.0);
+    assert_eq!(
+        state(&c)["log_total"].as_u64().unwrap(),
+        before,
+        "{}",
+        c.state()
+    );
+    let key = web_sys::KeyboardEventInit::new();
+    key.set_key("Escape");
+    key.set_bubbles(true);
+    token
+        .dispatch_event(
+            &web_sys::KeyboardEvent::new_with_keyboard_event_init_dict("keydown", &key).unwrap(),
+        )
+        .unwrap();
+    c.frame(32.0);
+    assert!(
+        doc()
+            .get_element_by_id("log")
+            .unwrap()
+            .text_content()
+            .unwrap()
+            .contains("STOP sent")
+    );
+    for id in ["mode-offline", "mode-live"] {
+        let tab = doc().get_element_by_id(id).unwrap();
+        assert_eq!(tab.get_attribute("role").as_deref(), Some("tab"));
+    }
+    assert_eq!(
+        doc()
+            .get_element_by_id("mode-offline")
+            .unwrap()
+            .get_attribute("aria-selected")
+            .as_deref(),
+        Some("true")
     );
     c.destroy();
 }
