@@ -50,6 +50,7 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
         checks::offline_result_stays_offline(&c, &bridge).await;
         basin_map(&c, &mut report).await;
         webgl2_on_request(&c, &bridge, &mut report).await;
+        checks::loading_shows_progress(&c, &bridge, &mut report).await;
         offline_from_a_static_server(&c, &mut report).await;
         c.close().await.unwrap();
     }

@@ -509,3 +509,58 @@ pub async fn no_page_faults(c: &Client, what: &str) {
     let faults = page_faults(&browser_log(c).await);
     assert!(faults.is_empty(), "{what}: {faults:#?}");
 }
+
+/// Issue 13, point 18: on a slow link (1.5 Mbit/s, no cache) the page shows how far the
+/// download is, and the compressed .wasm loads in a fraction of the 21.8 s it took raw.
+pub async fn loading_shows_progress(c: &Client, bridge: &Bridge, report: &mut Value) {
+    cdp(c, "Network.enable", json!({})).await;
+    cdp(c, "Network.setCacheDisabled", json!({"cacheDisabled": true})).await;
+    let bytes_per_s = 1.5e6 / 8.0;
+    cdp(
+        c,
+        "Network.emulateNetworkConditions",
+        json!({"offline": false, "latency": 40, "downloadThroughput": bytes_per_s, "uploadThroughput": bytes_per_s}),
+    )
+    .await;
+    let t0 = Instant::now();
+    c.goto(&format!("http://{}/?view=off", bridge.addr)).await.unwrap();
+    let mut progress = Vec::new();
+    let mut shot_taken = false;
+    loop {
+        let v = js(
+            c,
+            "const b = document.getElementById('hc-loading-bar'), t = document.getElementById('hc-loading-text');
+             return window.headcal ? 'ready' : (b ? [b.value, b.max, t.textContent] : null)",
+        )
+        .await;
+        if v == json!("ready") {
+            break;
+        }
+        if let Some(a) = v.as_array() {
+            let (value, max) = (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(1.0));
+            if value > 0.0 && value < max {
+                if !shot_taken {
+                    shot(c, "console-loading").await;
+                    shot_taken = true;
+                }
+                progress.push(value / max);
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "the page never loaded: {v}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    let loaded = t0.elapsed();
+    cdp(
+        c,
+        "Network.emulateNetworkConditions",
+        json!({"offline": false, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1}),
+    )
+    .await;
+    cdp(c, "Network.setCacheDisabled", json!({"cacheDisabled": false})).await;
+    assert!(
+        progress.len() >= 2 && progress.windows(2).all(|w| w[1] >= w[0]),
+        "the progress bar moved while the .wasm loaded: {progress:?}"
+    );
+    report["load_at_1_5_mbit_s_ms"] = json!(loaded.as_millis());
+    report["loading_progress_seen"] = json!(progress);
+}

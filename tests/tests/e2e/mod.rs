@@ -541,6 +541,13 @@ impl fantoccini::wd::WebDriverCompatibleCommand for Cdp {
     }
 }
 
+/// Runs a Chrome DevTools Protocol command on the current page.
+pub async fn cdp(c: &Client, cmd: &'static str, params: Value) -> Value {
+    c.issue_cmd(Cdp { cmd, params })
+        .await
+        .unwrap_or_else(|e| panic!("{cmd}: {e}"))
+}
+
 /// Lets pages from `origin` write and read the system clipboard, as a technician's browser
 /// does once the page is allowed to (headless Chromium asks no one, so it must be granted).
 pub async fn grant_clipboard(c: &Client, origin: &str) {
