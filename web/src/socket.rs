@@ -349,6 +349,14 @@ impl LiveLink {
                 };
                 return self.refuse(now, reason, app);
             }
+            if *code == ErrorCode::ControlTaken && id.is_none() {
+                // The hello's own note: control is someone else's. News, not a fault.
+                return app.say(
+                    now,
+                    Level::Warn,
+                    "another console controls the robot: this page observes (Request control once it is free)",
+                );
+            }
             if id.is_some_and(|i| self.stop_ids.contains(&i)) {
                 return app.on_stop_answer(now, StopAnswer::Refused(message.clone()));
             }

@@ -506,7 +506,14 @@ pub async fn accessibility(c: &Client, when: &str, report: &mut Value) {
 pub async fn no_page_faults(c: &Client, what: &str) {
     let errors = caught_errors(c).await;
     assert!(errors.is_empty(), "{what} threw: {errors:?}");
-    let faults = page_faults(&browser_log(c).await);
+    // A marker first, so that an empty log means a clean page, not a deaf channel.
+    js(c, "console.error('e2e log marker'); return 0").await;
+    let log = browser_log(c).await;
+    assert!(
+        log.iter().any(|(_, m)| m.contains("e2e log marker")),
+        "the browser's log is read: {log:?}"
+    );
+    let faults = page_faults(&log);
     assert!(faults.is_empty(), "{what}: {faults:#?}");
 }
 
