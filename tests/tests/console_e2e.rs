@@ -23,6 +23,8 @@
 
 #[path = "console_e2e/checks.rs"]
 mod checks;
+#[path = "console_e2e/during_run.rs"]
+mod during_run;
 mod e2e;
 #[path = "console_e2e/pending.rs"]
 mod pending;
@@ -355,7 +357,7 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
     wait_enabled(c, "run", 15).await;
     click(c, "run").await;
     checks::focus_moves_to_pause(c).await;
-    checks::workflow_keeps_its_step(c, &observer).await;
+    during_run::workflow_keeps_its_step(c, &observer).await;
     let s = wait_state(c, "the live run to finish", 120, |s| s["run"] == "finished").await;
     assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
     let truth = bridge.truth();
@@ -396,8 +398,8 @@ async fn live(c: &Client, bridge: Bridge, report: &mut Value) -> Bridge {
     shot(c, "console-live").await;
     checks::layouts(c, report).await;
     checks::accessibility(c, "live, after a run", report).await;
-    checks::withdrawn_mid_run(c, &observer, report).await;
-    checks::background_tab_mid_run(c, &bridge, &observer, report).await;
+    during_run::withdrawn_mid_run(c, &observer, report).await;
+    during_run::background_tab_mid_run(c, &bridge, &observer, report).await;
 
     // Abort mid-run, the red STOP mid-run, and its key (Esc): the bridge must report the
     // head at rest soon after each.
