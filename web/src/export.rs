@@ -1,6 +1,7 @@
-//! What leaves the console: numbers formatted for people, the JSON report and a
-//! configuration snippet for the robot. Each says what it is: when, which robot and
-//! session, whether Verify passed, whether the zero was applied, and in which units.
+//! What leaves the console: numbers formatted for people and the JSON report, which says
+//! what it is: when, which robot and session, whether Verify passed, whether the zero was
+//! applied, and in which units (the robot's own calibrator file is
+//! [`crate::calib_export`]'s; [`with_applied_note`] heads it with the applied state).
 
 use crate::app::{App, AppliedZero, Mode, ResultOrigin, Verify, VerifyResult, summary};
 use headcal_core::{CalibrationReport, Joints};
@@ -101,58 +102,26 @@ pub fn report_json(ctx: &ExportContext) -> String {
     serde_json::to_string_pretty(ctx).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
 }
 
-/// A YARP-style `.ini` group for the robot's configuration (iCub reads neck calibration
-/// offsets in degrees, in joint order), with its origin and whether it was applied.
-pub fn config_snippet(ctx: &ExportContext) -> String {
-    let report = ctx.report;
-    let mut s = String::new();
-    s.push_str(&format!(
-        "# headcal neck calibration · method {} · {}\n",
-        report.method.name(),
-        crate::app::verdict_text(&report.verdict)
-    ));
-    if let Some(o) = ctx.origin {
-        s.push_str(&format!("# robot {} · session {}\n", o.robot, o.session));
-    }
-    match &ctx.zero_applied {
-        Some(a) => s.push_str(&format!(
-            "# APPLIED on {} (session {}) at {}: its encoders read true angles now.\n# Do not apply these offsets again.\n",
+/// The applied state in words, when the result's zero was applied through the bridge: so
+/// nobody applies it twice (once more through the bridge, or also into the robot's file
+/// while the bridge still adds it).
+pub fn applied_note(ctx: &ExportContext) -> Option<String> {
+    ctx.zero_applied.as_ref().map(|a| {
+        format!(
+            "APPLIED through headcal serve on {} (session {}) at {}: its encoders read true angles now. \
+             Do not apply these offsets again; writing them into head-calib.xml as well, restart headcal serve \
+             with the robot (its zero would count them twice).\n\n",
             a.applied.robot, a.applied.session, a.at
-        )),
-        None => s.push_str("# not applied yet\n"),
+        )
+    })
+}
+
+/// The export panel's text: [`applied_note`] first, then `text`.
+pub fn with_applied_note(ctx: &ExportContext, text: String) -> String {
+    match applied_note(ctx) {
+        Some(note) => note + &text,
+        None => text,
     }
-    match ctx.verify {
-        Some(v) => s.push_str(&format!(
-            "# verify {}: {}\n",
-            if v.pass { "passed" } else { "FAILED" },
-            v.summary()
-        )),
-        None => s.push_str("# not verified\n"),
-    }
-    s.push_str("# true angle = encoder + offset; joint order: tilt swing pan\n");
-    s.push_str("[NECK_CALIBRATION]\n");
-    let fmt = |j: Joints, f: &dyn Fn(f64) -> f64, p: usize| {
-        format!("({:.p$} {:.p$} {:.p$})", f(j.tilt), f(j.swing), f(j.pan))
-    };
-    match report.offsets {
-        Some(o) => {
-            s.push_str(&format!("offsets_deg   {}\n", fmt(o, &f64::to_degrees, 4)));
-            s.push_str(&format!("offsets_rad   {}\n", fmt(o, &|x| x, 6)));
-            if let Some(sg) = report.sigma {
-                s.push_str(&format!("sigma_deg     {}\n", fmt(sg, &f64::to_degrees, 4)));
-            } else if let Some(b) = report.bound {
-                s.push_str(&format!(
-                    "# no sigma from this method; the bound at its poses (a lower bound)\nbound_deg     {}\n",
-                    fmt(b, &f64::to_degrees, 4)
-                ));
-            }
-            if let Some(z) = report.zero_pose {
-                s.push_str(&format!("zero_pose_deg {}\n", fmt(z, &f64::to_degrees, 4)));
-            }
-        }
-        None => s.push_str("# no estimate: nothing to apply\n"),
-    }
-    s
 }
 
 #[cfg(test)]

@@ -263,14 +263,14 @@ impl App {
             };
             let mut refused = 0;
             for obs in samples {
-                if cal.is_finished() || !cal.is_sampling() {
+                if cal.has_ended() || !cal.is_sampling() {
                     break;
                 }
                 if cal.handle_observation(t, obs).is_err() {
                     refused += 1;
                 }
             }
-            if refused > 0 && cal.is_sampling() && !cal.is_finished() {
+            if refused > 0 && cal.is_sampling() && !cal.has_ended() {
                 // The core did not count those: ask for as many again.
                 self.waiting = Waiting::Samples { count: refused };
                 self.outbox

@@ -195,8 +195,9 @@ impl App {
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
+            // An ended run is always polled: it owes its Stop.
             let may_poll = (allowed && matches!(self.run, RunState::Running | RunState::Stepping))
-                || cal.is_finished();
+                || cal.has_ended();
             if self.waiting != Waiting::Nothing || !may_poll {
                 return;
             }

@@ -4,6 +4,7 @@
 use super::{Dom, esc};
 use crate::app::summary::{self, UncertaintyKind};
 use crate::app::{App, Verify};
+use crate::calib_export::CalibView;
 use crate::export::{JOINTS, deg, rad};
 use headcal_core::Verdict;
 use std::fmt::Write;
@@ -184,12 +185,27 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
     }
     dom.set_html("meta", &m);
 
-    for id in ["dl-json", "dl-config", "copy"] {
-        dom.enable(id, report.is_none().then_some("no report yet"));
-    }
-    let snippet = crate::export::ExportContext::of(app, now, None).map_or(
-        "The robot's configuration snippet appears here after a run.".to_string(),
-        |ctx| crate::export::config_snippet(&ctx),
+    dom.enable("dl-json", report.is_none().then_some("no report yet"));
+}
+
+/// The robot's own calibrator file: the patched head-calib.xml, its diff, or what is
+/// missing; headed by whether the result's zero was already applied through the bridge.
+pub fn icub_export(dom: &Dom, app: &App, now: f64, calib: &CalibView) {
+    let no_file = match calib {
+        CalibView::Patched { .. } => None,
+        CalibView::NoReport => Some("no report yet"),
+        CalibView::Refused(_) => Some("the calibration did not converge"),
+        CalibView::NeedFile { .. } => Some("choose the robot's head-calib.xml first"),
+        CalibView::BadFile { .. } => Some("this file cannot be patched"),
+    };
+    dom.enable("dl-config", no_file);
+    dom.enable(
+        "copy",
+        matches!(calib, CalibView::NoReport).then_some("no report yet"),
     );
-    dom.set_text("snippet", &snippet);
+    let text = match crate::export::ExportContext::of(app, now, None) {
+        Some(ctx) => crate::export::with_applied_note(&ctx, calib.text()),
+        None => calib.text(),
+    };
+    dom.set_text("snippet", &text);
 }

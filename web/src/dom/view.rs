@@ -4,6 +4,7 @@
 use super::{Dom, esc, results};
 use crate::app::{App, Connection, Level, Mode, RunState, StopAnswer, summary};
 use crate::basin::BasinJob;
+use crate::calib_export::CalibView;
 use crate::workflow::{StepState, steps};
 use crate::{plots, workflow};
 use headcal_core::{Joints, Method};
@@ -19,6 +20,8 @@ pub struct ViewInfo<'a> {
     pub watching: bool,
     /// Debug lines shown in the log.
     pub log_details: bool,
+    /// The iCub export for the current report and chosen file.
+    pub calib: &'a CalibView,
 }
 
 pub fn fill_methods(dom: &Dom, current: Method) {
@@ -123,6 +126,7 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     }
 
     results::render(dom, app, now);
+    results::icub_export(dom, app, now, info.calib);
     interrupted(dom, app);
     log(dom, app, info.log_details);
     basin(dom, info);

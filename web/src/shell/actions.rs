@@ -180,6 +180,7 @@ impl Inner {
             "basin-n" => self.basin_n = value.parse().unwrap_or(self.basin_n),
             "basin-trials" => self.basin_trials = value.parse().unwrap_or(self.basin_trials),
             "basin-range" => self.basin_range_deg = value.parse().unwrap_or(self.basin_range_deg),
+            "calib-file" => self.read_calib_file(now),
             // Read when Connect is pressed.
             "url" | "token" => {}
             _ => app.say(now, Level::Debug, format!("unknown field {name}")),
@@ -188,13 +189,23 @@ impl Inner {
 
     fn export(&mut self, now: f64, what: &str) -> Result<(), String> {
         let bridge = self.live.as_ref().map(|l| l.url.clone());
+        let zero = super::frame::run_zero(&self.app);
         let ctx = crate::export::ExportContext::of(&self.app, now, bridge.as_deref())
             .ok_or("no report yet")?;
-        let json = crate::export::report_json(&ctx);
-        let snippet = crate::export::config_snippet(&ctx);
+        let calib = self.calib.view(Some(ctx.report), zero);
+        // What the export panel shows: whether it was applied, then the robot's file.
+        let snippet = crate::export::with_applied_note(&ctx, calib.text());
         match what {
-            "dl-json" => download("headcal-report.json", "application/json", &json)?,
-            "dl-config" => download("headcal-neck.ini", "text/plain", &snippet)?,
+            "dl-json" => {
+                let json = crate::export::report_json(&ctx);
+                download("headcal-report.json", "application/json", &json)?
+            }
+            "dl-config" => {
+                let (name, text) = calib
+                    .download()
+                    .ok_or("choose the robot's head-calib.xml first")?;
+                download(name, "application/xml", text)?
+            }
             _ => {
                 let clip = web_sys::window()
                     .ok_or("no window")?
@@ -207,12 +218,12 @@ impl Inner {
                     let note = match wasm_bindgen_futures::JsFuture::from(promise).await {
                         Ok(_) => (
                             Level::Info,
-                            "configuration snippet copied to the clipboard".to_string(),
+                            "iCub export copied to the clipboard".to_string(),
                         ),
                         Err(e) => (
                             Level::Error,
                             format!(
-                                "the clipboard refused the snippet ({}): use the download",
+                                "the clipboard refused the iCub export ({}): use the download",
                                 crate::dom::js_error(&e)
                             ),
                         ),

@@ -51,6 +51,9 @@ impl Inner {
             }
         }
         self.update_view(now);
+        self.take_calib_file(now);
+        let zero = run_zero(&self.app);
+        let calib = self.calib.view(self.app.report.as_ref(), zero);
         let info = ViewInfo {
             backend: &self.backend,
             basin: self.basin.as_ref(),
@@ -58,6 +61,7 @@ impl Inner {
             shown_angles: self.shown_angles,
             watching: self.live.as_ref().is_some_and(|l| l.watching()),
             log_details: self.log_details,
+            calib,
         };
         view::render(&self.dom, &self.app, now, &info);
         let work = perf_now() - t0;
@@ -170,6 +174,14 @@ impl Inner {
             }
         }
     }
+}
+
+/// The robot's zero during the run, which the iCub export adds to the offsets (they are
+/// relative to it): the result's origin's, zero without a result.
+pub(super) fn run_zero(app: &crate::app::App) -> headcal_core::Joints {
+    app.origin
+        .as_ref()
+        .map_or(headcal_core::Joints::ZERO, |o| o.zero)
 }
 
 /// The drawing buffer's size at `scale` of the canvas's device pixels.

@@ -5,6 +5,7 @@
 //! do), [`stats`] (frame timing), [`panic`] (the error banner).
 
 mod actions;
+mod calib_file;
 mod frame;
 mod panic;
 mod stats;
@@ -14,6 +15,7 @@ pub use panic::{install_panic_hook, show_error};
 
 use crate::app::{App, Level, Mode};
 use crate::basin::BasinJob;
+use crate::calib_export::CalibExport;
 use crate::dom::Dom;
 use crate::dom::view;
 use crate::options::PageOptions;
@@ -40,6 +42,9 @@ const TICK_MS_IDLE: f64 = 100.0;
 
 /// Messages from work that finishes later (a clipboard write), shown at the next frame.
 type Notices = Rc<RefCell<Vec<(Level, String)>>>;
+
+/// A file the browser finished reading: its name and text, or why it could not.
+type CalibRead = Rc<RefCell<Option<(String, Result<String, String>)>>>;
 
 struct Inner {
     app: App,
@@ -68,6 +73,10 @@ struct Inner {
     /// goes back).
     clock: f64,
     notices: Notices,
+    /// The robot's head-calib.xml as chosen, and the export made from it.
+    calib: CalibExport,
+    /// A chosen file being read (the browser reads it asynchronously).
+    calib_read: CalibRead,
 }
 
 /// The frame callback, kept alive here and re-armed by itself every frame.
@@ -176,6 +185,8 @@ impl Console {
             last_now: None,
             clock: 0.0,
             notices: Notices::default(),
+            calib: CalibExport::default(),
+            calib_read: CalibRead::default(),
         });
         Ok(())
     }

@@ -5,6 +5,7 @@
 
 use super::bottle::Generation;
 use super::imu::ImuFormat;
+use super::motion::{Completion, MoveDoneRule};
 use headcal_core::{HeadModel, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -22,8 +23,9 @@ pub struct HeadSpec {
     pub limits: JointLimits,
     /// Largest joint speed (rad/s); faster requests are slowed to it.
     pub speed_limit: Joints,
-    /// Time the head takes to come to rest after the board reports a move done (s); the
-    /// move counts as over only then.
+    /// Time the head takes to come to rest (s): a move counts as over this long after the
+    /// board reports it done, or once the encoders have been at the target and still for
+    /// this long (`YarpConfig::move_done`).
     pub settle_s: f64,
     /// The IMU's nominal rate (Hz), for the description.
     pub imu_rate_hz: f64,
@@ -117,6 +119,15 @@ pub struct YarpConfig {
     pub motion_check_s: f64,
     /// How often a failed link tries to reconnect (s).
     pub reconnect_s: f64,
+    /// What ends a move: the board's done flag, the encoders settling at the target, or
+    /// either (the default: YARP's `fakeMotionControl` never reports a move done).
+    pub move_done: MoveDoneRule,
+    /// The encoders count as arrived within this distance of the target, on every neck
+    /// joint (degrees). Keep it under the bridge's "reached" tolerance (0.01 rad, 0.57°).
+    pub arrival_tolerance_deg: f64,
+    /// The encoders count as still while they stay within this distance of where they
+    /// were when the settling window began (degrees): a few encoder counts.
+    pub still_tolerance_deg: f64,
 }
 
 impl Default for YarpConfig {
@@ -138,6 +149,9 @@ impl Default for YarpConfig {
             move_timeout_s: 30.0,
             motion_check_s: 0.05,
             reconnect_s: 1.0,
+            move_done: MoveDoneRule::BoardOrEncoders,
+            arrival_tolerance_deg: 0.5,
+            still_tolerance_deg: 0.1,
         }
     }
 }
@@ -172,7 +186,28 @@ impl YarpConfig {
         if !self.robot.starts_with('/') || !self.local.starts_with('/') {
             return Err("port prefixes start with '/'".into());
         }
+        let (arrival, still) = (self.arrival_tolerance_deg, self.still_tolerance_deg);
+        if !(arrival.is_finite() && arrival > 0.0 && arrival <= 5.0) {
+            return Err("arrival_tolerance_deg must be within (0, 5] degrees".into());
+        }
+        if !(still.is_finite() && still > 0.0 && still <= arrival) {
+            return Err(
+                "still_tolerance_deg must be positive and at most arrival_tolerance_deg".into(),
+            );
+        }
         Ok(())
+    }
+
+    /// The rule that ends a move, for a head that settles in `settle_s` seconds.
+    pub fn completion(&self, settle_s: f64) -> Completion {
+        Completion {
+            rule: self.move_done,
+            arrival: self.arrival_tolerance_deg.to_radians(),
+            still: self.still_tolerance_deg.to_radians(),
+            settle_s,
+            check_every_s: self.motion_check_s,
+            timeout_s: self.move_timeout_s,
+        }
     }
 
     pub(crate) fn connect_timeout(&self) -> Duration {
@@ -204,6 +239,38 @@ mod tests {
         assert_eq!(g.imu_format, ImuFormat::Legacy);
         assert_eq!(g.port(&g.rpc_v4), "/icubSim/head/nws/rpc:i");
         assert!(serde_json::from_str::<YarpConfig>(r#"{"nonsense": 1}"#).is_err());
+    }
+
+    #[test]
+    fn move_completion_is_configured_in_the_link_table() {
+        // As `headcal serve` reads the robot configuration's `[link]` table.
+        let table: toml::Table = toml::from_str(
+            "[link]\nmove_done = \"board\"\narrival_tolerance_deg = 0.3\n\
+             still_tolerance_deg = 0.05\n",
+        )
+        .unwrap();
+        let c: YarpConfig = toml::Value::Table(table["link"].as_table().unwrap().clone())
+            .try_into()
+            .unwrap();
+        assert_eq!(c.move_done, MoveDoneRule::Board);
+        let rule = c.completion(0.3);
+        assert!((rule.arrival - 0.3f64.to_radians()).abs() < 1e-12);
+        assert!((rule.still - 0.05f64.to_radians()).abs() < 1e-12);
+        assert_eq!(rule.settle_s, 0.3);
+        // The default makes fakeMotionControl's moves end (its done flag is always false).
+        assert_eq!(
+            YarpConfig::default().move_done,
+            MoveDoneRule::BoardOrEncoders
+        );
+        assert!(toml::from_str::<YarpConfig>("move_done = \"sometimes\"").is_err());
+        for (arrival, still) in [(0.0, 0.0), (6.0, 0.1), (0.5, 0.6), (f64::NAN, 0.1)] {
+            let bad = YarpConfig {
+                arrival_tolerance_deg: arrival,
+                still_tolerance_deg: still,
+                ..YarpConfig::default()
+            };
+            assert!(bad.validate().is_err(), "{arrival} {still}");
+        }
     }
 
     #[test]
