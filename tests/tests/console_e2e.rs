@@ -293,7 +293,7 @@ async fn offline_demo(c: &Client, bridge: &Bridge, downloads: &Path, report: &mu
     );
     // Issue 13, point 5: an applied zero says so, so nobody applies it twice.
     assert!(
-        note.starts_with("APPLIED through headcal serve on")
+        note.starts_with("APPLIED on simulated head (session offline demo)")
             && note.contains("Do not apply these offsets again"),
         "{note}"
     );

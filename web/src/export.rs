@@ -107,8 +107,13 @@ pub fn report_json(ctx: &ExportContext) -> String {
 /// while the bridge still adds it).
 pub fn applied_note(ctx: &ExportContext) -> Option<String> {
     ctx.zero_applied.as_ref().map(|a| {
+        let via = if ctx.mode == Mode::Live {
+            " through headcal serve"
+        } else {
+            ""
+        };
         format!(
-            "APPLIED through headcal serve on {} (session {}) at {}: its encoders read true angles now. \
+            "APPLIED{via} on {} (session {}) at {}: its encoders read true angles now. \
              Do not apply these offsets again; writing them into head-calib.xml as well, restart headcal serve \
              with the robot (its zero would count them twice).\n\n",
             a.applied.robot, a.applied.session, a.at

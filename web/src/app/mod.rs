@@ -346,7 +346,7 @@ impl App {
     pub fn robot_name(&self) -> String {
         match (self.mode, &self.robot) {
             (_, Some(r)) => r.name.clone(),
-            (Mode::Offline, None) => "simulated head (offline demo)".into(),
+            (Mode::Offline, None) => "simulated head".into(),
             (Mode::Live, None) => "robot".into(),
         }
     }

@@ -337,3 +337,43 @@ fn a_bad_field_blocks_run_with_its_range() {
     assert_eq!(app.config.samples_per_pose, 20);
     app.run_all(t).unwrap();
 }
+
+/// Issue 13, points 5 and 19: the JSON says when, which robot and session, the Verify
+/// result, whether (and when) the zero was applied, and its units; the export panel's text
+/// says the zero was applied.
+#[test]
+fn exports_say_when_where_and_whether_applied() {
+    let (mut app, mut robot, mut t) = calibrated_at(12, 1.0 / 60.0);
+    app.unix_at_zero = 1_714_566_896.0 - t;
+    let json = |app: &App, t: f64| -> serde_json::Value {
+        let ctx = crate::export::ExportContext::of(app, t, None).unwrap();
+        serde_json::from_str(&crate::export::report_json(&ctx)).unwrap()
+    };
+    let before = json(&app, t);
+    assert_eq!(before["exported_at"], "2024-05-01 12:34:56 UTC");
+    assert_eq!(before["units"]["angles"], "rad");
+    assert_eq!(before["origin"]["robot"], "simulated head");
+    assert_eq!(before["origin"]["session"], OFFLINE_SESSION);
+    assert!(before["verify"].is_null() && before["zero_applied"].is_null());
+    assert!(before["simulator_truth"].is_object());
+    assert!(verified(&mut app, &mut robot, &mut t).pass);
+    app.apply_zero(t).unwrap();
+    drive(&mut app, &mut robot, &mut t, |a, _| a.applied.is_some());
+    let after = json(&app, t);
+    assert_eq!(after["verify"]["pass"], true);
+    assert_eq!(after["zero_applied"]["offsets"], after["report"]["offsets"]);
+    assert!(
+        after["zero_applied"]["at"]
+            .as_str()
+            .unwrap()
+            .ends_with("UTC")
+    );
+    let ctx = crate::export::ExportContext::of(&app, t, None).unwrap();
+    let text = crate::export::with_applied_note(&ctx, "the file's diff".into());
+    assert!(
+        text.starts_with("APPLIED on simulated head (session offline demo)")
+            && text.contains("Do not apply these offsets again")
+            && text.ends_with("the file's diff"),
+        "{text}"
+    );
+}
