@@ -7,16 +7,31 @@ use crate::quality::{RenderScale, ScaleChange};
 use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
-/// The robot's zero during the run, which the iCub export adds to the offsets: zero for the
-/// offline demo and for a bridge with no zero applied before the run (the console does not
-/// track the bridge's zero across runs yet; `headcal export icub` from the session's
-/// recording does).
-pub(super) const RUN_ZERO: headcal_core::Joints = headcal_core::Joints::ZERO;
-
 impl Inner {
+    /// Page time in seconds from a frame's or a tick's milliseconds, never going back.
+    fn clock(&mut self, now_ms: f64) -> f64 {
+        self.clock = self.clock.max(now_ms / 1000.0);
+        self.clock
+    }
+
+    /// A keep-alive tick: the robot link and the calibration, without the page.
+    pub(super) fn keep_alive(&mut self, now_ms: f64) {
+        let now = self.clock(now_ms);
+        self.route(now);
+        self.app.tick(now);
+        self.route(now);
+    }
+
+    /// How often the keep-alive should tick now (ms).
+    pub(super) fn tick_ms(&self) -> f64 {
+        self.live
+            .as_ref()
+            .map_or(super::TICK_MS_IDLE, |l| l.tick_ms())
+    }
+
     pub(super) fn frame(&mut self, now_ms: f64) {
         let t0 = perf_now();
-        let now = now_ms / 1000.0;
+        let now = self.clock(now_ms);
         // The robot's news first, so a click is judged on the latest IMU and encoders.
         self.route(now);
         for e in self.dom.drain_events() {
@@ -37,12 +52,15 @@ impl Inner {
         }
         self.update_view(now);
         self.take_calib_file(now);
-        let calib = self.calib.view(self.app.report.as_ref(), RUN_ZERO);
+        let zero = run_zero(&self.app);
+        let calib = self.calib.view(self.app.report.as_ref(), zero);
         let info = ViewInfo {
             backend: &self.backend,
             basin: self.basin.as_ref(),
             basin_running: self.basin_running,
             shown_angles: self.shown_angles,
+            watching: self.live.as_ref().is_some_and(|l| l.watching()),
+            log_details: self.log_details,
             calib,
         };
         view::render(&self.dom, &self.app, now, &info);
@@ -64,7 +82,7 @@ impl Inner {
                     )),
                 };
                 if let Some(text) = said {
-                    self.app.say(now, Level::Info, text);
+                    self.app.say(now, Level::Debug, text);
                 }
             }
         }
@@ -78,6 +96,7 @@ impl Inner {
                 while let Some(r) = self.app.poll_request() {
                     robot.handle(now, r);
                 }
+                self.app.stops_pressed = 0;
                 for i in robot.tick(now) {
                     self.app.handle(now, i);
                 }
@@ -155,6 +174,14 @@ impl Inner {
             }
         }
     }
+}
+
+/// The robot's zero during the run, which the iCub export adds to the offsets (they are
+/// relative to it): the result's origin's, zero without a result.
+pub(super) fn run_zero(app: &crate::app::App) -> headcal_core::Joints {
+    app.origin
+        .as_ref()
+        .map_or(headcal_core::Joints::ZERO, |o| o.zero)
 }
 
 /// The drawing buffer's size at `scale` of the canvas's device pixels.

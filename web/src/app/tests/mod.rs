@@ -1,6 +1,8 @@
 use super::*;
 use crate::robot::{OfflineRobot, RobotInput};
 
+mod safety;
+
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
 pub fn drive(
     app: &mut App,
@@ -12,7 +14,7 @@ pub fn drive(
 }
 
 /// [`drive`] at a frame interval of `dt` seconds.
-fn drive_at(
+pub(super) fn drive_at(
     app: &mut App,
     robot: &mut OfflineRobot,
     t: &mut f64,
@@ -37,7 +39,7 @@ fn drive_at(
 
 /// A simulated head (random truth from `seed`) connected, its IMU stream live and still, the
 /// workspace and limits confirmed: ready to move, driven at frame interval `dt`.
-fn ready_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
+pub(super) fn ready_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
     let sim = SimConfig::random(seed, 0.3);
     let mut app = App::new(Mode::Offline);
     let mut robot = OfflineRobot::new(sim.clone());
@@ -51,12 +53,12 @@ fn ready_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
     (app, robot, t)
 }
 
-fn ready() -> (App, OfflineRobot, f64) {
+pub(super) fn ready() -> (App, OfflineRobot, f64) {
     ready_at(7, 1.0 / 60.0)
 }
 
 /// [`ready_at`], then a whole calibration run.
-fn calibrated_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
+pub(super) fn calibrated_at(seed: u64, dt: f64) -> (App, OfflineRobot, f64) {
     let (mut app, mut robot, mut t) = ready_at(seed, dt);
     app.run_all(t).unwrap();
     drive_at(&mut app, &mut robot, &mut t, dt, |a, _| {
@@ -127,9 +129,7 @@ fn step_pauses_after_each_iteration_and_run_finishes_near_truth() {
     };
     assert!(v.pass, "{v:?}");
     app.apply_zero(t).unwrap();
-    drive(&mut app, &mut robot, &mut t, |a, _| {
-        a.zero_applied.is_some()
-    });
+    drive(&mut app, &mut robot, &mut t, |a, _| a.applied.is_some());
 }
 
 #[test]
@@ -203,9 +203,15 @@ fn the_bridge_watchdog_ends_a_run() {
 /// out the estimate's own uncertainty, failed 12 of these 300.
 #[test]
 fn verify_passes_correct_calibrations_but_rarely() {
-    let mut failed = Vec::new();
+    let (mut failed, mut unconverged) = (Vec::new(), 0);
     for seed in 0..300 {
         let (mut app, mut robot, mut t) = calibrated_at(1000 + seed, 0.1);
+        // Verify is offered for converged results only.
+        if !app.report.as_ref().unwrap().verdict.is_success() {
+            assert!(app.start_verify(t).is_err());
+            unconverged += 1;
+            continue;
+        }
         drive_at(&mut app, &mut robot, &mut t, 0.1, |a, now| {
             a.motion_blocked(now).is_none()
         });
@@ -224,6 +230,7 @@ fn verify_passes_correct_calibrations_but_rarely() {
         "{} of 300 failed: {failed:?}",
         failed.len()
     );
+    assert!(unconverged <= 3, "{unconverged} of 300 did not converge");
 }
 
 #[test]
