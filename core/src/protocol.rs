@@ -238,6 +238,9 @@ pub enum ErrorCode {
     Unsupported,
     /// A bug in the bridge; the connection stays open.
     Internal,
+    /// The bridge serves as many observers (or token holders) as it may: the hello is
+    /// refused and the connection closed (close code 1013, try again later).
+    TooManyClients,
 }
 
 /// Messages from the bridge to a client.

@@ -6,12 +6,13 @@ use crate::link::HeadLink;
 use crate::link::sim::{FaultHandle, SimLink};
 use crate::link::yarp::{HeadSpec, YarpConfig, YarpLink};
 use crate::robot::RobotConfig;
-use crate::server::{ServeOptions, Server};
+use crate::server::{Caps, Deadlines, ServeOptions, Server, TlsFiles};
 use anyhow::{Context, bail};
 use headcal_core::Joints;
 use headcal_core::protocol::SessionLimits;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// The robot links `serve` can drive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -73,6 +74,22 @@ pub struct ServeArgs {
     /// YARP only: the robot prefix, e.g. /icub or /icubSim (overrides `link.robot`).
     #[arg(long)]
     pub yarp_robot: Option<String>,
+    /// Serve HTTPS and wss:// with this certificate chain (PEM; needs --tls-key).
+    #[arg(long, requires = "tls_key")]
+    pub tls_cert: Option<PathBuf>,
+    /// The private key of --tls-cert (PEM).
+    #[arg(long, requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+    /// Observers served at once; one more is refused at its hello (too_many_clients).
+    #[arg(long, default_value_t = 32)]
+    pub max_observers: usize,
+    /// Seconds an observer may send nothing (not even a ping) before it is closed.
+    #[arg(long, default_value_t = 60.0)]
+    pub observer_idle: f64,
+    /// Seconds a connection has for its request head (TLS handshake included), and again
+    /// for its WebSocket hello.
+    #[arg(long, default_value_t = 5.0)]
+    pub handshake_timeout: f64,
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
@@ -89,6 +106,18 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     }
     if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 100.0) {
         bail!("--time-scale must be within (0, 100]");
+    }
+    if !(args.observer_idle.is_finite() && (1.0..=86_400.0).contains(&args.observer_idle)) {
+        bail!("--observer-idle must be within [1, 86400] seconds");
+    }
+    if args.observer_idle < 2.0 * args.watchdog {
+        bail!("--observer-idle must be at least twice --watchdog (clients ping at a third of it)");
+    }
+    if !(args.handshake_timeout.is_finite() && (0.1..=60.0).contains(&args.handshake_timeout)) {
+        bail!("--handshake-timeout must be within [0.1, 60] seconds");
+    }
+    if !(1..=1000).contains(&args.max_observers) {
+        bail!("--max-observers must be within [1, 1000]");
     }
     if args.robot != RobotKind::Sim && args.time_scale != 1.0 {
         bail!("--time-scale is for the simulator only");
@@ -137,13 +166,32 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             watchdog_s: args.watchdog,
             ..SessionLimits::default()
         },
+        tls: match (args.tls_cert, args.tls_key) {
+            (Some(cert), Some(key)) => Some(TlsFiles { cert, key }),
+            _ => None,
+        },
+        caps: Caps {
+            observers: args.max_observers,
+            total: Caps::default().total - Caps::default().observers + args.max_observers,
+            ..Caps::default()
+        },
+        deadlines: Deadlines {
+            head: Duration::from_secs_f64(args.handshake_timeout),
+            hello: Duration::from_secs_f64(args.handshake_timeout),
+            observer_idle: Duration::from_secs_f64(args.observer_idle),
+        },
+    };
+    let scheme = if options.tls.is_some() {
+        "https"
+    } else {
+        "http"
     };
     let server = Server::start(link, faults, options).context("starting the bridge")?;
     let addr = server.local_addr();
     // These lines are read by people and by the integration tests: keep their shape.
     println!("headcal: robot: {} ({:?})", config.name, args.robot);
     println!("headcal: listening on {addr}");
-    println!("headcal: open http://{addr}/?token={token}");
+    println!("headcal: open {scheme}://{addr}/?token={token}");
     println!("headcal: control token {token}");
     let stop = server.shutdown_handle();
     // Ctrl-C, SIGTERM and SIGHUP all stop the head before the process ends.

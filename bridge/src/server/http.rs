@@ -2,8 +2,8 @@
 //! WebSocket upgrade's checks (path, Origin) and answer. Only what a browser loading the
 //! console needs: `GET`/`HEAD`, no keep-alive, no ranges.
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
+use super::transport::HttpStream;
+use std::io::{ErrorKind, Read, Write};
 use std::path::{Component, Path, PathBuf};
 
 /// Largest request head read (bytes); a longer one is refused with 431.
@@ -17,6 +17,9 @@ pub struct Request {
     pub path: String,
     /// Header names lower-cased.
     pub headers: Vec<(String, String)>,
+    /// Bytes that came after the head (a WebSocket client's first frames, if it did not
+    /// wait for the answer).
+    pub rest: Vec<u8>,
 }
 
 impl Request {
@@ -37,15 +40,17 @@ impl Request {
 /// A request that could not be read; the answer is an HTTP status.
 #[derive(Debug)]
 pub enum HeadError {
-    /// The peer closed or timed out before a full head: nothing to answer.
+    /// The peer closed (or the connection failed) before a full head: nothing to answer.
     Gone,
+    /// The head did not come before the connection's deadline: answer 408.
+    TimedOut,
     /// Malformed or too large: answer with this status.
     Bad(u16, &'static str),
 }
 
-/// Reads a request head (up to the blank line). Bytes after it are not read: a WebSocket
-/// client sends nothing before the server's answer.
-pub fn read_head(stream: &mut TcpStream) -> Result<Request, HeadError> {
+/// Reads a request head (up to the blank line), within the stream's deadline however the
+/// peer trickles it in. Bytes after it are kept in [`Request::rest`].
+pub fn read_head(stream: &mut HttpStream) -> Result<Request, HeadError> {
     let mut buf = Vec::with_capacity(1024);
     let mut chunk = [0u8; 1024];
     loop {
@@ -53,14 +58,18 @@ pub fn read_head(stream: &mut TcpStream) -> Result<Request, HeadError> {
             return Err(HeadError::Bad(431, "request head too large"));
         }
         let n = match stream.read(&mut chunk) {
-            Ok(0) | Err(_) => return Err(HeadError::Gone),
+            Ok(0) => return Err(HeadError::Gone),
+            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {
+                return Err(HeadError::TimedOut);
+            }
+            Err(_) => return Err(HeadError::Gone),
             Ok(n) => n,
         };
         buf.extend_from_slice(&chunk[..n]);
         let mut headers = [httparse::EMPTY_HEADER; 64];
         let mut req = httparse::Request::new(&mut headers);
         match req.parse(&buf) {
-            Ok(httparse::Status::Complete(_)) => {
+            Ok(httparse::Status::Complete(head_len)) => {
                 let path = req.path.unwrap_or("/");
                 let path = path.split(['?', '#']).next().unwrap_or("/").to_string();
                 return Ok(Request {
@@ -76,6 +85,7 @@ pub fn read_head(stream: &mut TcpStream) -> Result<Request, HeadError> {
                             )
                         })
                         .collect(),
+                    rest: buf[head_len..].to_vec(),
                 });
             }
             Ok(httparse::Status::Partial) => continue,
@@ -86,7 +96,7 @@ pub fn read_head(stream: &mut TcpStream) -> Result<Request, HeadError> {
 
 /// Writes a complete response and closes the exchange.
 pub fn respond(
-    stream: &mut TcpStream,
+    stream: &mut HttpStream,
     status: u16,
     content_type: &str,
     body: &[u8],
@@ -98,6 +108,7 @@ pub fn respond(
         403 => "Forbidden",
         404 => "Not Found",
         405 => "Method Not Allowed",
+        408 => "Request Timeout",
         426 => "Upgrade Required",
         431 => "Request Header Fields Too Large",
         503 => "Service Unavailable",
@@ -117,9 +128,9 @@ pub fn respond(
 /// Closes after an error answer without losing it: closing a socket with unread input sends
 /// a reset, which can make the peer drop the answer unread. So: end our side, then read and
 /// discard what the peer still sends (at most 1 MiB or half a second).
-pub fn drain_and_close(stream: &mut TcpStream) {
-    let _ = stream.shutdown(std::net::Shutdown::Write);
-    let _ = stream.set_read_timeout(Some(std::time::Duration::from_millis(500)));
+pub fn drain_and_close(stream: &mut HttpStream) {
+    stream.shutdown_write();
+    stream.set_deadline(std::time::Instant::now() + std::time::Duration::from_millis(500));
     let mut sink = [0u8; 8192];
     let mut total = 0;
     while total < (1 << 20) {
@@ -131,7 +142,7 @@ pub fn drain_and_close(stream: &mut TcpStream) {
 }
 
 /// Answers with a short plain-text error.
-pub fn respond_error(stream: &mut TcpStream, status: u16, text: &str) {
+pub fn respond_error(stream: &mut HttpStream, status: u16, text: &str) {
     respond(
         stream,
         status,
@@ -208,7 +219,7 @@ fn percent_decode(s: &str) -> Option<String> {
 }
 
 /// Serves one static-file request.
-pub fn serve_static(stream: &mut TcpStream, root: &Path, req: &Request) {
+pub fn serve_static(stream: &mut HttpStream, root: &Path, req: &Request) {
     let head_only = req.method == "HEAD";
     if req.method != "GET" && !head_only {
         return respond_error(stream, 405, "only GET and HEAD are served");
@@ -216,7 +227,7 @@ pub fn serve_static(stream: &mut TcpStream, root: &Path, req: &Request) {
     if req.path == "/ws" {
         return respond_error(stream, 426, "/ws is the WebSocket endpoint");
     }
-    let not_found = |stream: &mut TcpStream| {
+    let not_found = |stream: &mut HttpStream| {
         respond_error(
             stream,
             404,

@@ -1,17 +1,32 @@
 //! The bridge server: one TCP port for the console's static files (HTTP) and the protocol
-//! (WebSocket on `/ws`), one thread per connection, and one robot thread (the [`hub`]) that
-//! owns the robot link and every safety rule. Connections never touch the robot: they parse
-//! and forward, so a misbehaving client can at worst lose its own connection.
+//! (WebSocket on `/ws`), plain or TLS ([`tls`]), one thread per connection (two once it is
+//! a WebSocket), and one robot thread (the [`hub`]) that owns the robot link and every
+//! safety rule. Connections never touch the robot: they parse and forward, so a misbehaving
+//! client can at worst lose its own connection; [`admission`] keeps slow or idle ones from
+//! taking everyone's place.
 
+mod admission;
+mod connection;
 mod http;
 mod hub;
 mod limits;
 mod recorder;
 mod session;
+mod tls;
+mod transport;
 mod writer;
 
+pub use admission::{Caps, Deadlines};
 pub use hub::HubOptions;
 pub use limits::new_token;
+pub use tls::TlsError;
+
+use admission::{Admission, Arrival, JoinRefused, Joining};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::net::{Shutdown, TcpStream};
+use std::sync::{Mutex, MutexGuard};
+use std::time::Instant;
 
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
@@ -41,6 +56,17 @@ pub enum ServeError {
     /// A thread could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(std::io::Error),
+    /// The TLS certificate or key cannot be used.
+    #[error(transparent)]
+    Tls(#[from] TlsError),
+}
+
+/// The PEM files of `--tls-cert` and `--tls-key`.
+#[derive(Clone, Debug)]
+pub struct TlsFiles {
+    /// The certificate chain, the bridge's own certificate first.
+    pub cert: PathBuf,
+    pub key: PathBuf,
 }
 
 /// Everything `headcal serve` decides before starting.
@@ -60,24 +86,70 @@ pub struct ServeOptions {
     /// Whether `inject` is honoured (simulator only).
     pub allow_faults: bool,
     pub limits: SessionLimits,
+    /// HTTPS and `wss://` on the same port instead of HTTP and `ws://`.
+    pub tls: Option<TlsFiles>,
+    /// How many connections of each kind at once.
+    pub caps: Caps,
+    /// How long a request head and a hello may take, and an observer stay silent.
+    pub deadlines: Deadlines,
 }
 
-/// What the connection threads share (read-only, cheap to clone).
-#[derive(Debug)]
+/// What the connection threads share.
 pub(crate) struct Shared {
     pub options: ServeOptions,
     pub allowed_origins: Vec<String>,
-    pub next_session: AtomicU64,
+    pub tls: Option<Arc<rustls::ServerConfig>>,
+    pub deadlines: Deadlines,
+    /// Connection ids (also the sessions' ids), growing with arrival.
+    pub next_connection: AtomicU64,
     /// Connections open now (each holds a thread).
     pub connections: AtomicUsize,
+    door: Mutex<Door>,
 }
 
-/// Connections beyond this are closed at once: each costs a thread.
-pub(crate) const MAX_CONNECTIONS: usize = 64;
-
 impl Shared {
-    pub fn new_session_id(&self) -> u64 {
-        self.next_session.fetch_add(1, Ordering::Relaxed)
+    /// The admission and the waiting connections' sockets.
+    pub fn door(&self) -> MutexGuard<'_, Door> {
+        self.door.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// The admission's rules ([`admission::Admission`]) and what the shell needs to apply them:
+/// the sockets of the connections still waiting, to wake one that must give its place up.
+pub(crate) struct Door {
+    pub admission: Admission,
+    waiting: BTreeMap<u64, TcpStream>,
+}
+
+impl Door {
+    /// Connection `id` arrived; a waiting connection it displaces has its reading side shut,
+    /// which wakes its thread to say why and end.
+    fn arrive(&mut self, id: u64, sock: &TcpStream) -> Arrival {
+        let arrival = self.admission.arrive(id);
+        if let Arrival::AdmittedEvicting { evict } = arrival
+            && let Some(s) = self.waiting.remove(&evict)
+        {
+            let _ = s.shutdown(Shutdown::Read);
+        }
+        if arrival != Arrival::Full
+            && let Ok(s) = sock.try_clone()
+        {
+            self.waiting.insert(id, s);
+        }
+        arrival
+    }
+
+    /// Connection `id`'s hello was accepted as `kind`, if its budget allows.
+    pub fn join(&mut self, id: u64, kind: Joining) -> Result<(), JoinRefused> {
+        self.admission.join(id, kind)?;
+        self.waiting.remove(&id);
+        Ok(())
+    }
+
+    /// Connection `id` ended (any number of times).
+    pub fn leave(&mut self, id: u64) {
+        self.admission.leave(id);
+        self.waiting.remove(&id);
     }
 }
 
@@ -110,7 +182,11 @@ impl Server {
                 source,
             })?;
         }
-        let allowed_origins = own_origins(local, &options.allow_origins);
+        let tls = match &options.tls {
+            Some(files) => Some(tls::server_config(&files.cert, &files.key)?),
+            None => None,
+        };
+        let allowed_origins = own_origins(local, tls.is_some(), &options.allow_origins);
         let (hub_tx, hub_rx) = mpsc::channel();
         let hub_options = HubOptions {
             token: options.token.clone(),
@@ -124,9 +200,15 @@ impl Server {
             .spawn(move || hub::run(link, faults, hub_options, hub_rx))
             .map_err(ServeError::Thread)?;
         let shared = Arc::new(Shared {
+            deadlines: options.deadlines,
+            door: Mutex::new(Door {
+                admission: Admission::new(options.caps),
+                waiting: BTreeMap::new(),
+            }),
             options,
             allowed_origins,
-            next_session: AtomicU64::new(1),
+            tls,
+            next_connection: AtomicU64::new(1),
             connections: AtomicUsize::new(0),
         });
         let accept_tx = hub_tx.clone();
@@ -178,13 +260,14 @@ impl ShutdownHandle {
 }
 
 /// The origins a browser shows for pages served by this bridge.
-fn own_origins(local: SocketAddr, extra: &[String]) -> Vec<String> {
+fn own_origins(local: SocketAddr, tls: bool, extra: &[String]) -> Vec<String> {
     let port = local.port();
+    let scheme = if tls { "https" } else { "http" };
     let mut v = vec![
-        format!("http://{local}"),
-        format!("http://127.0.0.1:{port}"),
-        format!("http://localhost:{port}"),
-        format!("http://[::1]:{port}"),
+        format!("{scheme}://{local}"),
+        format!("{scheme}://127.0.0.1:{port}"),
+        format!("{scheme}://localhost:{port}"),
+        format!("{scheme}://[::1]:{port}"),
     ];
     v.extend(extra.iter().map(|o| o.trim_end_matches('/').to_string()));
     v
@@ -193,22 +276,42 @@ fn own_origins(local: SocketAddr, extra: &[String]) -> Vec<String> {
 fn accept_loop(listener: TcpListener, shared: Arc<Shared>, hub: mpsc::Sender<hub::ToHub>) {
     for stream in listener.incoming() {
         let Ok(stream) = stream else { continue };
-        if shared.connections.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
-            shared.connections.fetch_sub(1, Ordering::SeqCst);
+        let accepted = Instant::now();
+        let id = shared.next_connection.fetch_add(1, Ordering::Relaxed);
+        if shared.door().arrive(id, &stream) == Arrival::Full {
+            refuse_full(stream, shared.tls.is_some());
             continue;
         }
-        let shared_count = shared.clone();
-        let shared = shared.clone();
+        shared.connections.fetch_add(1, Ordering::SeqCst);
+        let thread_shared = shared.clone();
         let hub = hub.clone();
         let spawned = std::thread::Builder::new()
             .name("conn".into())
             .spawn(move || {
-                session::serve_connection(stream, &shared, hub);
-                shared.connections.fetch_sub(1, Ordering::SeqCst);
+                connection::serve(id, stream, accepted, &thread_shared, hub);
+                thread_shared.door().leave(id);
+                thread_shared.connections.fetch_sub(1, Ordering::SeqCst);
             });
         if spawned.is_err() {
             // Out of threads: the stream was dropped (closed); the server goes on.
-            shared_count.connections.fetch_sub(1, Ordering::SeqCst);
+            shared.door().leave(id);
+            shared.connections.fetch_sub(1, Ordering::SeqCst);
         }
+    }
+}
+
+/// Answers a connection beyond every budget without a thread: a 503 in one non-blocking
+/// write when there is no TLS (with TLS there is no handshake to answer through: closed).
+fn refuse_full(stream: TcpStream, tls: bool) {
+    if !tls && stream.set_nonblocking(true).is_ok() {
+        let body = "503: the bridge serves as many connections as it can; try again shortly\n";
+        let _ = (&stream).write_all(
+            format!(
+                "HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\nRetry-After: 1\r\nConnection: close\r\n\r\n{body}",
+                body.len()
+            )
+            .as_bytes(),
+        );
+        let _ = stream.shutdown(Shutdown::Write);
     }
 }

@@ -1,110 +1,41 @@
-//! One connection: the HTTP request, then (for `/ws`) the WebSocket session. The session
-//! enforces what needs no robot: the hello first, the token, frame size, message rate, and
-//! JSON that parses. Valid messages go to the robot thread; its answers go into a bounded
-//! outbox that the connection's writer thread ([`super::writer`]) sends out.
+//! The WebSocket session's rules, what needs no robot: the hello first (within its
+//! deadline), the token, a place among the observers or controllers
+//! ([`super::admission`]), an observer's idle timeout, frame size, message rate, and JSON
+//! that parses. Valid messages go to the robot thread; its answers come back through the
+//! connection's outbox and writer ([`super::writer`]).
 
 use super::Shared;
-use super::http::{self, HeadError};
+use super::admission::{JoinRefused, Joining};
+use super::connection::send_text;
 use super::hub::{Outgoing, ToHub};
 use super::limits::{RateLimiter, token_matches};
-use super::writer::{self, Duplex};
-use headcal_core::protocol::{
-    ClientMessage, ErrorCode, HARD_MAX_MESSAGE_BYTES, PROTOCOL_VERSION, Role, ServerMessage,
-};
-use std::io::ErrorKind;
+use super::transport::Wire;
+use headcal_core::protocol::{ClientMessage, ErrorCode, PROTOCOL_VERSION, Role, ServerMessage};
+use std::borrow::Cow;
 use std::net::TcpStream;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Sender};
 use std::time::{Duration, Instant};
 use tungstenite::protocol::frame::coding::CloseCode;
-use tungstenite::protocol::{CloseFrame, Role as WsRole, WebSocketConfig};
 use tungstenite::{Message, WebSocket};
 
-/// Messages queued for one client before it counts as too slow.
-pub const OUTBOX_CAPACITY: usize = 4096;
 /// How often at most a connection tells the robot thread it heard from its client (valid
 /// messages reach it anyway; this is for frames that do not).
 const HEARD_EVERY: Duration = Duration::from_millis(50);
-/// A connection that has not said hello by then is closed (it holds two threads).
-const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
 /// Hellos with a wrong token before the connection is closed.
 const MAX_BAD_HELLOS: u32 = 3;
 
-/// Serves one accepted TCP connection to its end.
-pub fn serve_connection(mut stream: TcpStream, shared: &Shared, hub: Sender<ToHub>) {
-    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
-    let _ = stream.set_write_timeout(Some(Duration::from_secs(5)));
-    let _ = stream.set_nodelay(true);
-    let req = match http::read_head(&mut stream) {
-        Ok(r) => r,
-        Err(HeadError::Gone) => return,
-        Err(HeadError::Bad(status, text)) => {
-            http::respond_error(&mut stream, status, text);
-            return http::drain_and_close(&mut stream);
-        }
-    };
-    if !req.is_upgrade() {
-        return http::serve_static(&mut stream, &shared.options.web_dir, &req);
-    }
-    if req.path != "/ws" {
-        return http::respond_error(&mut stream, 404, "the WebSocket endpoint is /ws");
-    }
-    if !http::origin_allowed(&req, &shared.allowed_origins) {
-        return http::respond_error(
-            &mut stream,
-            403,
-            "this Origin may not open the bridge's WebSocket (see --allow-origin)",
-        );
-    }
-    let answer = match http::upgrade_response(&req) {
-        Ok(a) => a,
-        Err((status, text)) => return http::respond_error(&mut stream, status, text),
-    };
-    if std::io::Write::write_all(&mut stream, answer.as_bytes()).is_err() {
-        return;
-    }
-    let config = WebSocketConfig::default()
-        .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
-        .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
-    let (Ok(write_half), Ok(kill)) = (stream.try_clone(), stream.try_clone()) else {
-        return;
-    };
-    if stream.set_read_timeout(Some(HELLO_TIMEOUT)).is_err() {
-        return;
-    }
-    let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
-    let closing = Arc::new(AtomicBool::new(false));
-    let writer_closing = closing.clone();
-    let spawned = std::thread::Builder::new()
-        .name("conn-write".into())
-        .spawn(move || writer::run(write_half, out_rx, writer_closing));
-    if spawned.is_err() {
-        return;
-    }
-    let duplex = Duplex {
-        stream,
-        out: out_tx.clone(),
-    };
-    let ws = WebSocket::from_raw_socket(duplex, WsRole::Server, Some(config));
-    let id = shared.new_session_id();
-    let mut session = Session {
-        id,
-        shared,
-        hub,
-        out: Some(out_tx),
-        socket: Some(kill),
-        joined: false,
-        bad_hellos: 0,
-        limiter: RateLimiter::new(shared.options.limits.max_messages_per_s),
-        closing,
-        started: Instant::now(),
-        last_heard_sent: Instant::now(),
-    };
-    session.run(ws);
+/// Where a session stands after the bytes it was given.
+#[derive(Debug, PartialEq)]
+pub enum Closing {
+    /// Going on.
+    Open,
+    /// Close with this code and reason (a close frame, then the end).
+    Close(CloseCode, Cow<'static, str>),
+    /// Over: the close handshake is done, or the peer is gone.
+    Done,
 }
 
-struct Session<'a> {
+pub struct Session<'a> {
     id: u64,
     shared: &'a Shared,
     hub: Sender<ToHub>,
@@ -112,90 +43,117 @@ struct Session<'a> {
     out: Option<mpsc::SyncSender<Outgoing>>,
     /// Handed to the robot thread at the hello, to cut the connection.
     socket: Option<TcpStream>,
-    joined: bool,
+    /// What the hello made of this client.
+    joined: Option<Joining>,
     bad_hellos: u32,
     limiter: RateLimiter,
-    /// Set by the writer once it has sent a close frame.
-    closing: Arc<AtomicBool>,
-    started: Instant,
+    upgraded: Instant,
+    last_frame: Instant,
     last_heard_sent: Instant,
 }
 
-/// What to do after a frame.
-enum Next {
-    Go,
-    Close(CloseCode, &'static str),
-}
+impl<'a> Session<'a> {
+    pub fn new(
+        id: u64,
+        shared: &'a Shared,
+        hub: Sender<ToHub>,
+        out: mpsc::SyncSender<Outgoing>,
+        socket: TcpStream,
+        upgraded: Instant,
+    ) -> Self {
+        Session {
+            id,
+            shared,
+            hub,
+            out: Some(out),
+            socket: Some(socket),
+            joined: None,
+            bad_hellos: 0,
+            limiter: RateLimiter::new(shared.options.limits.max_messages_per_s),
+            upgraded,
+            last_frame: upgraded,
+            last_heard_sent: upgraded,
+        }
+    }
 
-impl Session<'_> {
-    fn run(&mut self, mut ws: WebSocket<Duplex>) {
-        let close = 'session: loop {
-            let outcome = match ws.read() {
-                Ok(message) => match self.on_frame(&mut ws, message) {
-                    Next::Close(code, why) => Some(Some((code, why))),
-                    Next::Go => None,
-                },
-                Err(tungstenite::Error::Io(e))
-                    if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) =>
-                {
-                    if self.closing.load(Ordering::SeqCst) {
-                        Some(None)
-                    } else if !self.joined && self.started.elapsed() >= HELLO_TIMEOUT {
-                        Some(Some((CloseCode::Policy, "no hello in time")))
-                    } else {
-                        None
+    /// When the session must end unless it hears something, and what its close frame says
+    /// then: the hello's deadline, an observer's idle timeout; `None` for a controller.
+    pub fn deadline(&self) -> Option<(Instant, Cow<'static, str>)> {
+        let d = self.shared.deadlines;
+        match self.joined {
+            None => Some((
+                self.upgraded + d.hello,
+                format!("no hello within {} s", d.hello.as_secs_f64()).into(),
+            )),
+            Some(Joining::Observer) => Some((
+                self.last_frame + d.observer_idle,
+                format!(
+                    "an observer silent for {} s is closed: send something (a ping will do) more often",
+                    d.observer_idle.as_secs_f64()
+                )
+                .into(),
+            )),
+            Some(Joining::Controller) => None,
+        }
+    }
+
+    /// Handles every complete frame the WebSocket holds now.
+    pub fn process(&mut self, ws: &mut WebSocket<Wire>) -> Closing {
+        let outcome = loop {
+            match ws.read() {
+                Ok(Message::Close(_)) => {
+                    // tungstenite has queued the answering close frame: send it, and done.
+                    let _ = ws.flush();
+                    break Closing::Done;
+                }
+                Ok(message) => {
+                    let next = self.on_frame(ws, message);
+                    if next != Closing::Open {
+                        break next;
                     }
                 }
-                Err(tungstenite::Error::Capacity(_)) => {
-                    Some(Some((CloseCode::Size, "frame over the hard size limit")))
+                Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    break Closing::Open;
                 }
-                Err(_) => Some(None),
-            };
-            if ws.flush().is_err() {
-                break 'session None;
-            }
-            if let Some(close) = outcome {
-                break 'session close;
+                Err(tungstenite::Error::Capacity(_)) => {
+                    break Closing::Close(CloseCode::Size, "frame over the hard size limit".into());
+                }
+                Err(_) => break Closing::Done,
             }
         };
-        if self.joined {
+        if ws.flush().is_err() {
+            return Closing::Done;
+        }
+        outcome
+    }
+
+    /// The connection ended: the robot thread forgets it.
+    pub fn leave(&mut self) {
+        if self.joined.is_some() {
             let _ = self.hub.send(ToHub::Leave { session: self.id });
         }
-        if let Some((code, why)) = close {
-            let _ = ws.close(Some(CloseFrame {
-                code,
-                reason: why.into(),
-            }));
-            let _ = ws.flush();
-            // Give the peer a moment to answer the close; it may already be gone.
-            let _ = ws
-                .get_mut()
-                .stream
-                .set_read_timeout(Some(Duration::from_millis(200)));
-            let deadline = Instant::now() + Duration::from_millis(200);
-            while Instant::now() < deadline && ws.read().is_ok() {}
-        }
-        let _ = ws.get_mut().stream.shutdown(std::net::Shutdown::Read);
     }
 
-    fn reply(ws: &mut WebSocket<Duplex>, msg: &ServerMessage) {
+    fn reply(ws: &mut WebSocket<Wire>, msg: &ServerMessage) {
         if let Ok(s) = serde_json::to_string(msg) {
-            let _ = ws.write(Message::text(s));
+            send_text(ws, s);
         }
     }
 
-    fn error(ws: &mut WebSocket<Duplex>, id: Option<u64>, code: ErrorCode, message: String) {
+    fn error(ws: &mut WebSocket<Wire>, id: Option<u64>, code: ErrorCode, message: String) {
         Self::reply(ws, &ServerMessage::Error { id, code, message });
     }
 
-    fn on_frame(&mut self, ws: &mut WebSocket<Duplex>, message: Message) -> Next {
-        if !self.joined && self.started.elapsed() >= HELLO_TIMEOUT {
-            return Next::Close(CloseCode::Policy, "no hello in time");
+    fn on_frame(&mut self, ws: &mut WebSocket<Wire>, message: Message) -> Closing {
+        let now = Instant::now();
+        if self.joined.is_none() && now >= self.upgraded + self.shared.deadlines.hello {
+            return Closing::Close(CloseCode::Policy, "no hello in time".into());
         }
-        if self.joined && self.last_heard_sent.elapsed() >= HEARD_EVERY {
+        self.last_frame = now;
+        if self.joined.is_some() && now.duration_since(self.last_heard_sent) >= HEARD_EVERY {
             // Any frame is a sign of life for the watchdog; telling the robot thread at most
             // every HEARD_EVERY keeps a flood of frames from flooding it too.
-            self.last_heard_sent = Instant::now();
+            self.last_heard_sent = now;
             let _ = self.hub.send(ToHub::Heard { session: self.id });
         }
         let text = match message {
@@ -207,10 +165,11 @@ impl Session<'_> {
                     ErrorCode::BadMessage,
                     "binary frames are not part of the protocol: send JSON text".into(),
                 );
-                return Next::Go;
+                return Closing::Open;
             }
-            Message::Close(_) => return Next::Close(CloseCode::Normal, "bye"),
-            Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => return Next::Go,
+            Message::Close(_) | Message::Ping(_) | Message::Pong(_) | Message::Frame(_) => {
+                return Closing::Open;
+            }
         };
         let limits = &self.shared.options.limits;
         // Size first (a huge frame is not even looked into), then the rate, then the JSON.
@@ -219,9 +178,9 @@ impl Session<'_> {
             if let Some(r) = r {
                 Self::error(ws, r.id, r.code, r.message);
             }
-            return Next::Go;
+            return Closing::Open;
         }
-        if !self.limiter.allow(Instant::now()) {
+        if !self.limiter.allow(now) {
             Self::error(
                 ws,
                 request_id(&text),
@@ -231,13 +190,13 @@ impl Session<'_> {
                     limits.max_messages_per_s
                 ),
             );
-            return Next::Go;
+            return Closing::Open;
         }
         let parsed = match parse_frame(&text, limits.max_message_bytes) {
             Ok(m) => m,
             Err(r) => {
                 Self::error(ws, r.id, r.code, r.message);
-                return Next::Go;
+                return Closing::Open;
             }
         };
         match parsed {
@@ -247,41 +206,41 @@ impl Session<'_> {
                 role,
                 token,
             } => self.on_hello(ws, version, client, role, token),
-            other if !self.joined => {
+            other if self.joined.is_none() => {
                 Self::error(
                     ws,
                     other.id(),
                     ErrorCode::NoHello,
                     "send a hello first".into(),
                 );
-                Next::Go
+                Closing::Open
             }
             other => {
                 let _ = self.hub.send(ToHub::Message {
                     session: self.id,
                     message: other,
                 });
-                Next::Go
+                Closing::Open
             }
         }
     }
 
     fn on_hello(
         &mut self,
-        ws: &mut WebSocket<Duplex>,
+        ws: &mut WebSocket<Wire>,
         version: u32,
         client: String,
         role: Role,
         token: Option<String>,
-    ) -> Next {
-        if self.joined {
+    ) -> Closing {
+        if self.joined.is_some() {
             Self::error(
                 ws,
                 None,
                 ErrorCode::NoHello,
                 "hello was already accepted".into(),
             );
-            return Next::Go;
+            return Closing::Open;
         }
         if version != PROTOCOL_VERSION {
             Self::error(
@@ -290,7 +249,7 @@ impl Session<'_> {
                 ErrorCode::UnsupportedVersion,
                 format!("this bridge speaks protocol version {PROTOCOL_VERSION}, not {version}"),
             );
-            return Next::Go;
+            return Closing::Open;
         }
         if role == Role::Control && !token_matches(token.as_deref(), &self.shared.options.token) {
             self.bad_hellos += 1;
@@ -301,14 +260,38 @@ impl Session<'_> {
                 "control needs the token printed by `headcal serve`".into(),
             );
             if self.bad_hellos >= MAX_BAD_HELLOS {
-                return Next::Close(CloseCode::Policy, "too many bad tokens");
+                return Closing::Close(CloseCode::Policy, "too many bad tokens".into());
             }
-            return Next::Go;
+            return Closing::Open;
+        }
+        let kind = match role {
+            Role::Control => Joining::Controller,
+            Role::Observe => Joining::Observer,
+        };
+        match self.shared.door().join(self.id, kind) {
+            Ok(()) => {}
+            Err(refused @ (JoinRefused::Observers(_) | JoinRefused::Controllers(_))) => {
+                Self::error(
+                    ws,
+                    None,
+                    ErrorCode::TooManyClients,
+                    format!("{refused}: try again later"),
+                );
+                return Closing::Close(CloseCode::Again, "too many clients".into());
+            }
+            Err(JoinRefused::NotWaiting) => {
+                return Closing::Close(
+                    CloseCode::Again,
+                    "the bridge has too many connections waiting for a hello; this one waited longest"
+                        .into(),
+                );
+            }
         }
         let (Some(out), Some(socket)) = (self.out.take(), self.socket.take()) else {
-            return Next::Go;
+            return Closing::Open;
         };
         let client: String = client.chars().take(100).collect();
+        self.joined = Some(kind);
         if self
             .hub
             .send(ToHub::Join {
@@ -320,12 +303,9 @@ impl Session<'_> {
             })
             .is_err()
         {
-            return Next::Close(CloseCode::Away, "the bridge is shutting down");
+            return Closing::Close(CloseCode::Away, "the bridge is shutting down".into());
         }
-        self.joined = true;
-        // Observers may stay quiet for hours: no read timeout from now on.
-        let _ = ws.get_mut().stream.set_read_timeout(None);
-        Next::Go
+        Closing::Open
     }
 }
 

@@ -171,6 +171,11 @@ impl Bridge {
         }
     }
 
+    /// The bridge process's id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     pub fn is_running(&mut self) -> bool {
         self.child.try_wait().expect("wait").is_none()
     }

@@ -60,8 +60,6 @@ pub enum ToHub {
 pub enum Outgoing {
     /// A serialised [`ServerMessage`] (shared between clients of a broadcast).
     Text(Arc<str>),
-    /// Bytes the session's own WebSocket wrote (its error replies, pongs, close frames).
-    Raw(Vec<u8>),
     /// Close the connection with this reason.
     Close(&'static str),
 }

@@ -1,0 +1,234 @@
+//! One accepted TCP connection, to its end: TLS (when the bridge has a certificate), the
+//! request head within its deadline, a static file or the WebSocket upgrade, then the
+//! WebSocket phase's reading loop.
+//!
+//! A WebSocket connection has two threads and one `tungstenite::WebSocket` between them,
+//! behind a lock: this thread reads the socket (blocked in `read`, so it wakes the moment
+//! bytes arrive), feeds the bytes in and handles the frames ([`super::session`]); the writer
+//! thread ([`super::writer`]) waits on the outbox and sends the robot thread's messages
+//! through the same WebSocket. So every frame on the wire, replies and broadcasts, pongs and
+//! close frames, comes from one encoder, and nothing follows a close frame.
+
+use super::Shared;
+use super::admission::Slot;
+use super::http::{self, HeadError};
+use super::hub::ToHub;
+use super::session::{Closing, Session};
+use super::tls;
+use super::transport::{HttpStream, TimedSocket, Wire};
+use super::writer;
+use headcal_core::protocol::HARD_MAX_MESSAGE_BYTES;
+use std::borrow::Cow;
+use std::io::{ErrorKind, Read};
+use std::net::{Shutdown, TcpStream};
+use std::sync::mpsc::{self, Sender};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::protocol::{CloseFrame, Role as WsRole, WebSocketConfig};
+use tungstenite::{Message, WebSocket};
+
+/// Messages queued for one client before it counts as too slow.
+pub const OUTBOX_CAPACITY: usize = 4096;
+/// After our close frame, how long the peer has to answer it before the socket is cut.
+const CLOSE_LINGER: Duration = Duration::from_millis(500);
+
+/// The WebSocket both connection threads use.
+pub type SharedWs = Arc<Mutex<WebSocket<Wire>>>;
+
+/// Locks the WebSocket; a thread that panicked holding it leaves it usable (the worst is a
+/// half-written frame, and the connection then fails on the peer's side).
+pub fn lock(ws: &Mutex<WebSocket<Wire>>) -> MutexGuard<'_, WebSocket<Wire>> {
+    ws.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Serves connection `id`, accepted at `accepted`, to its end.
+pub fn serve(id: u64, sock: TcpStream, accepted: Instant, shared: &Shared, hub: Sender<ToHub>) {
+    let _ = sock.set_nodelay(true);
+    let timed = TimedSocket::new(sock, accepted + shared.deadlines.head);
+    let mut stream = match &shared.tls {
+        None => HttpStream::Plain(timed),
+        Some(config) => match tls::accept(timed, config) {
+            Ok(s) => s,
+            Err(tls::AcceptError::NotTls(timed)) => {
+                let mut plain = HttpStream::Plain(timed);
+                http::respond_error(
+                    &mut plain,
+                    400,
+                    "this bridge speaks HTTPS on this port: open https://… (and wss://… for the WebSocket)",
+                );
+                return http::drain_and_close(&mut plain);
+            }
+            Err(tls::AcceptError::Gone) => return,
+        },
+    };
+    let req = match http::read_head(&mut stream) {
+        Ok(r) => r,
+        Err(HeadError::Gone) if evicted(shared, id) => {
+            return http::respond_error(
+                &mut stream,
+                503,
+                "the bridge has too many connections that have not sent their request; this one waited longest",
+            );
+        }
+        Err(HeadError::Gone) => return,
+        Err(HeadError::TimedOut) => {
+            http::respond_error(
+                &mut stream,
+                408,
+                &format!(
+                    "the request head did not come within {:?}",
+                    shared.deadlines.head
+                ),
+            );
+            return stream.shutdown_write();
+        }
+        Err(HeadError::Bad(status, text)) => {
+            http::respond_error(&mut stream, status, text);
+            return http::drain_and_close(&mut stream);
+        }
+    };
+    if !req.is_upgrade() {
+        http::serve_static(&mut stream, &shared.options.web_dir, &req);
+        return stream.shutdown_write();
+    }
+    if req.path != "/ws" {
+        return http::respond_error(&mut stream, 404, "the WebSocket endpoint is /ws");
+    }
+    if !http::origin_allowed(&req, &shared.allowed_origins) {
+        return http::respond_error(
+            &mut stream,
+            403,
+            "this Origin may not open the bridge's WebSocket (see --allow-origin)",
+        );
+    }
+    let answer = match http::upgrade_response(&req) {
+        Ok(a) => a,
+        Err((status, text)) => return http::respond_error(&mut stream, status, text),
+    };
+    if std::io::Write::write_all(&mut stream, answer.as_bytes()).is_err()
+        || std::io::Write::flush(&mut stream).is_err()
+    {
+        return;
+    }
+    let upgraded = Instant::now();
+    let (Ok(reader), Ok(kill)) = (stream.socket().try_clone(), stream.socket().try_clone()) else {
+        return;
+    };
+    let Ok(wire) = stream.into_wire(req.rest) else {
+        return;
+    };
+    let config = WebSocketConfig::default()
+        .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
+        .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
+    let ws: SharedWs = Arc::new(Mutex::new(WebSocket::from_raw_socket(
+        wire,
+        WsRole::Server,
+        Some(config),
+    )));
+    let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
+    let writer_ws = ws.clone();
+    let spawned = std::thread::Builder::new()
+        .name("conn-write".into())
+        .spawn(move || writer::run(writer_ws, out_rx));
+    if spawned.is_err() {
+        return;
+    }
+    let mut session = Session::new(id, shared, hub, out_tx, kill, upgraded);
+    read_loop(&mut session, reader, &ws, shared, id);
+    session.leave();
+    let mut ws = lock(&ws);
+    ws.get_mut().shutdown_write();
+    let _ = ws.get_ref().socket().shutdown(Shutdown::Both);
+}
+
+fn evicted(shared: &Shared, id: u64) -> bool {
+    shared.door().admission.slot(id) == Some(Slot::Evicted)
+}
+
+/// Reads the socket and hands what comes to the session until the connection ends.
+fn read_loop(
+    session: &mut Session,
+    mut reader: TcpStream,
+    ws: &SharedWs,
+    shared: &Shared,
+    id: u64,
+) {
+    let mut buf = vec![0u8; 16 * 1024];
+    // The peer may have sent frames with its request head.
+    let mut outcome = session.process(&mut lock(ws));
+    let mut linger_until: Option<Instant> = None;
+    loop {
+        match outcome {
+            Closing::Open => {}
+            Closing::Done => return,
+            Closing::Close(code, why) => {
+                let mut w = lock(ws);
+                let _ = w.close(Some(CloseFrame {
+                    code,
+                    reason: why.as_ref().into(),
+                }));
+                let _ = w.flush();
+                linger_until.get_or_insert(Instant::now() + CLOSE_LINGER);
+            }
+        }
+        let deadline = match (linger_until, session.deadline()) {
+            (Some(l), _) => Some(l),
+            (None, Some((d, _))) => Some(d),
+            (None, None) => None,
+        };
+        let timeout = deadline.map(|d| d.saturating_duration_since(Instant::now()));
+        if timeout == Some(Duration::ZERO) {
+            if linger_until.is_some() {
+                return;
+            }
+            let why = session
+                .deadline()
+                .map_or(Cow::Borrowed("timed out"), |(_, w)| w);
+            outcome = Closing::Close(CloseCode::Policy, why);
+            continue;
+        }
+        if reader.set_read_timeout(timeout).is_err() {
+            return;
+        }
+        outcome = match reader.read(&mut buf) {
+            Ok(0) => {
+                if linger_until.is_none() && evicted(shared, id) {
+                    // Our socket's reading side was shut to wake us: say why, then go.
+                    Closing::Close(
+                        CloseCode::Again,
+                        "the bridge has too many connections waiting for a hello; this one waited longest"
+                            .into(),
+                    )
+                } else {
+                    let mut w = lock(ws);
+                    w.get_mut().end();
+                    match session.process(&mut w) {
+                        Closing::Open => Closing::Done,
+                        other => other,
+                    }
+                }
+            }
+            Ok(n) => {
+                let mut w = lock(ws);
+                match w.get_mut().feed(&buf[..n]) {
+                    Ok(()) => session.process(&mut w),
+                    Err(_) => Closing::Done,
+                }
+            }
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                Closing::Open
+            }
+            Err(_) => Closing::Done,
+        };
+        if linger_until.is_some() && matches!(outcome, Closing::Close(..)) {
+            // Already closing: a second close frame must not go out.
+            outcome = Closing::Open;
+        }
+    }
+}
+
+/// Sends one text frame (for the session's replies); a failure shows at the next read.
+pub fn send_text(ws: &mut WebSocket<Wire>, text: String) {
+    let _ = ws.write(Message::text(text));
+}
