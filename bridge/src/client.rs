@@ -1,8 +1,10 @@
 //! A blocking client of the bridge protocol, and the calibration driver over it: the core's
 //! [`Calibration`] state machine with the bridge as its robot (`headcal calibrate
 //! --connect`). The robot's description in the bridge's hello configures the method, so the
-//! same command works for any robot behind any bridge.
+//! same command works for any robot behind any bridge. `ws://` and `wss://` (TLS, see
+//! [`crate::client_stream`]).
 
+use crate::client_stream::{ClientStream, Trust, TrustError};
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
     SessionLimits,
@@ -20,9 +22,12 @@ use tungstenite::{Message, WebSocket};
 /// Why talking to a bridge failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
-    /// The URL is not `ws://host:port/path`, or the host cannot be reached.
+    /// The URL is not `ws://host:port/path` or `wss://…`, or the host cannot be reached.
     #[error("cannot connect to {url}: {message}")]
     Connect { url: String, message: String },
+    /// A `wss://` URL whose TLS cannot be set up (the trusted certificates, the host name).
+    #[error("cannot set up TLS: {0}")]
+    Trust(#[from] TrustError),
     /// The WebSocket failed (the bridge closed, the network broke).
     #[error("connection to the bridge failed: {0}")]
     WebSocket(#[from] tungstenite::Error),
@@ -50,32 +55,60 @@ pub struct Session {
 /// Called with a `status` message's state and text.
 pub type StatusHook = Box<dyn FnMut(&str, &str)>;
 
+/// How often a client pings while it waits on a move, for a bridge whose watchdog stops
+/// the head after `watchdog_s` of silence: three times per watchdog period, but never more
+/// than a quarter of the bridge's message rate (nor more often than every 20 ms).
+pub fn ping_interval(limits: &SessionLimits) -> Duration {
+    let floor = (4.0 / limits.max_messages_per_s.max(1.0)).max(0.02);
+    Duration::from_secs_f64((limits.watchdog_s / 3.0).max(floor))
+}
+
+/// How long a client may stay silent before it pings anyway: a bridge closes observers that
+/// say nothing for its `--observer-idle`, which it keeps at two watchdog periods or more.
+pub fn keepalive_interval(limits: &SessionLimits) -> Duration {
+    Duration::from_secs_f64(limits.watchdog_s.clamp(0.1, 20.0))
+}
+
 /// One connection to a bridge.
 pub struct BridgeClient {
-    ws: WebSocket<TcpStream>,
+    ws: WebSocket<ClientStream>,
     next_id: u64,
     pub session: Session,
     /// Messages received while waiting for something else, oldest first.
     pending: VecDeque<ServerMessage>,
     /// Called with every `status` (stalls, watchdog) while waiting.
     pub on_status: Option<StatusHook>,
+    /// When this client last sent something (for the keep-alive ping).
+    last_sent: Instant,
 }
 
 impl BridgeClient {
-    /// Connects, says hello and waits for the bridge's hello.
-    pub fn connect(url: &str, role: Role, token: Option<&str>) -> Result<Self, ClientError> {
+    /// Connects (`ws://`, or `wss://` trusting `trust`), says hello and waits for the
+    /// bridge's hello.
+    pub fn connect(
+        url: &str,
+        role: Role,
+        token: Option<&str>,
+        trust: &Trust,
+    ) -> Result<Self, ClientError> {
         let fail = |m: String| ClientError::Connect {
             url: url.to_string(),
             message: m,
         };
         let request = url.into_client_request().map_err(|e| fail(e.to_string()))?;
         let uri = request.uri();
-        if uri.scheme_str() != Some("ws") {
-            return Err(fail("only ws:// URLs are supported".into()));
-        }
-        let host = uri.host().ok_or_else(|| fail("no host".into()))?;
-        let port = uri.port_u16().unwrap_or(80);
-        let addr = (host.trim_matches(['[', ']']), port)
+        let tls = match uri.scheme_str() {
+            Some("ws") => false,
+            Some("wss") => true,
+            _ => return Err(fail("only ws:// and wss:// URLs are supported".into())),
+        };
+        let host = uri
+            .host()
+            .ok_or_else(|| fail("no host".into()))?
+            .trim_matches(['[', ']'])
+            .to_string();
+        let port = uri.port_u16().unwrap_or(if tls { 443 } else { 80 });
+        let addr = (host.as_str(), port)
             .to_socket_addrs()
             .map_err(|e| fail(e.to_string()))?
             .next()
@@ -83,6 +116,13 @@ impl BridgeClient {
         let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
             .map_err(|e| fail(e.to_string()))?;
         let _ = stream.set_nodelay(true);
+        // The handshakes (TLS's, then the upgrade) must not wait forever either.
+        let _ = stream.set_read_timeout(Some(Duration::from_secs(10)));
+        let stream = if tls {
+            ClientStream::tls(stream, &host, trust.config()?)?
+        } else {
+            ClientStream::Plain(stream)
+        };
         let (ws, _) = tungstenite::client(request, stream).map_err(|e| fail(e.to_string()))?;
         let mut client = BridgeClient {
             ws,
@@ -96,6 +136,7 @@ impl BridgeClient {
             },
             pending: VecDeque::new(),
             on_status: None,
+            last_sent: Instant::now(),
         };
         client.send(&ClientMessage::Hello {
             version: PROTOCOL_VERSION,
@@ -140,22 +181,33 @@ impl BridgeClient {
     pub fn send(&mut self, msg: &ClientMessage) -> Result<(), ClientError> {
         let text = serde_json::to_string(msg).map_err(|e| ClientError::Protocol(e.to_string()))?;
         self.ws.send(Message::text(text))?;
+        self.last_sent = Instant::now();
         Ok(())
     }
 
-    /// The next message, waiting until `deadline`.
+    /// The next message, waiting until `deadline`; a client silent for its
+    /// [`keepalive_interval`] meanwhile pings, so that the bridge keeps it.
     pub fn recv_until(&mut self, deadline: Instant) -> Result<ServerMessage, ClientError> {
         if let Some(m) = self.pending.pop_front() {
             return Ok(m);
         }
+        let keepalive = keepalive_interval(&self.session.limits);
         loop {
-            let left = deadline.saturating_duration_since(Instant::now());
+            let now = Instant::now();
+            let left = deadline.saturating_duration_since(now);
             if left.is_zero() {
                 return Err(ClientError::Timeout(Duration::ZERO));
             }
+            let ping_at = self.last_sent + keepalive;
+            if !self.session.session.is_empty() && now >= ping_at {
+                let id = self.id();
+                self.send(&ClientMessage::Ping { id })?;
+                continue;
+            }
+            let wait = left.min(ping_at.saturating_duration_since(now));
             self.ws
                 .get_mut()
-                .set_read_timeout(Some(left.max(Duration::from_millis(1))))
+                .set_read_timeout(Some(wait.max(Duration::from_millis(1))))
                 .map_err(tungstenite::Error::Io)?;
             match self.ws.read() {
                 Ok(Message::Text(t)) => {
@@ -236,7 +288,7 @@ impl BridgeClient {
     pub fn move_to(&mut self, target: Joints) -> Result<(Joints, bool), ClientError> {
         let id = self.id();
         self.send(&ClientMessage::Move { id, target })?;
-        let ping = Duration::from_secs_f64((self.session.limits.watchdog_s / 3.0).max(0.02));
+        let ping = ping_interval(&self.session.limits);
         self.wait_for(id, Duration::from_secs(120), Some(ping), |m| match m {
             ServerMessage::MoveDone {
                 id: d,
@@ -333,6 +385,19 @@ pub fn method_config(robot: &RobotDescription, samples_per_pose: usize) -> Metho
     }
 }
 
+/// Aborts a run that cannot go on and sends the `stop` it then owes the robot (the core
+/// queues it; a driver that left without polling it would drop it). The bridge may be
+/// unreachable by now: a stop that fails is given up, the error that ended the run is the
+/// one reported.
+fn abort_with_stop(client: &mut BridgeClient, calibration: &mut Calibration) {
+    calibration.abort();
+    while let Some(command) = calibration.poll_command() {
+        if command == Command::Stop {
+            let _ = client.request_ack(|id| ClientMessage::Stop { id });
+        }
+    }
+}
+
 /// Runs one calibration by `method` against the robot behind `client`, calling `on_event`
 /// for each event. The calibration's clock is the client's wall clock.
 pub fn calibrate(
@@ -372,8 +437,7 @@ pub fn calibrate(
                     calibration.abort();
                 }
                 Err(e) => {
-                    calibration.abort();
-                    let _ = client.request_ack(|id| ClientMessage::Stop { id });
+                    abort_with_stop(client, &mut calibration);
                     return Err(e);
                 }
             },
@@ -393,7 +457,7 @@ pub fn calibrate(
                             continue;
                         }
                         Err(e) => {
-                            calibration.abort();
+                            abort_with_stop(client, &mut calibration);
                             return Err(e);
                         }
                     };

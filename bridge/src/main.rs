@@ -3,6 +3,7 @@
 
 mod cli;
 mod client;
+mod client_stream;
 mod link;
 mod replay;
 mod robot;

@@ -158,3 +158,220 @@ fn the_shutdown_close_frame_reaches_a_streaming_client_last() {
     assert_eq!(u16::from_be_bytes([payload[0], payload[1]]), 1001);
     assert!(bridge.interrupt().success());
 }
+
+/// A connection that sends the first `n` bytes of `bytes` one every `every`, in a thread,
+/// and reports what the bridge answered and when (from the first byte).
+fn trickle(
+    addr: &str,
+    bytes: Vec<u8>,
+    every: Duration,
+    upgrade_first: bool,
+) -> std::thread::JoinHandle<(Vec<u8>, Duration)> {
+    let addr = addr.to_string();
+    std::thread::spawn(move || {
+        let mut s = if upgrade_first {
+            RawWs::connect(&addr).frames.into_inner().0
+        } else {
+            TcpStream::connect(&addr).unwrap()
+        };
+        s.set_read_timeout(Some(every)).unwrap();
+        let start = Instant::now();
+        let mut got = Vec::new();
+        let mut buf = [0u8; 1024];
+        for b in &bytes[..bytes.len() - 1] {
+            if s.write_all(&[*b]).is_err() {
+                break;
+            }
+            match s.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => {
+                    got.extend_from_slice(&buf[..n]);
+                    break;
+                }
+                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+                Err(_) => break,
+            }
+        }
+        let took = start.elapsed();
+        s.set_read_timeout(Some(SECS(2))).unwrap();
+        let _ = s.read_to_end(&mut got);
+        (got, took)
+    })
+}
+
+fn head_bytes(addr: &str) -> Vec<u8> {
+    format!(
+        "GET / HTTP/1.1\r\nHost: {addr}\r\nX-Padding: {}\r\n\r\n",
+        "a".repeat(300)
+    )
+    .into_bytes()
+}
+
+fn hello_frame() -> Vec<u8> {
+    let mut f = Frame::message(
+        r#"{"type":"hello","version":1,"client":"slow","role":"observe"}"#.to_string(),
+        OpCode::Data(Data::Text),
+        true,
+    );
+    f.header_mut().mask = Some([1, 2, 3, 4]);
+    let mut v = Vec::new();
+    f.format(&mut v).unwrap();
+    v
+}
+
+/// A plain `GET /`: the status, or `None` when the bridge closed without answering.
+fn get_status(addr: &str) -> Option<u16> {
+    let mut s = TcpStream::connect(addr).ok()?;
+    s.set_read_timeout(Some(SECS(5))).ok()?;
+    write!(s, "GET / HTTP/1.1\r\nHost: {addr}\r\n\r\n").ok()?;
+    let mut line = [0u8; 12];
+    s.read_exact(&mut line).ok()?;
+    std::str::from_utf8(&line[9..12]).ok()?.parse().ok()
+}
+
+/// The request head and the hello each have an overall deadline, however slowly the bytes
+/// trickle in (on main, only each read had a 5 s timeout: a byte every second lived on).
+#[test]
+fn trickled_heads_and_hellos_are_cut_at_their_deadline() {
+    let bridge = Bridge::start(&["--handshake-timeout", "0.6"]);
+    let every = Duration::from_millis(100);
+    let head = trickle(&bridge.addr, head_bytes(&bridge.addr), every, false);
+    let hello = trickle(&bridge.addr, hello_frame(), every, true);
+    let (got, took) = head.join().unwrap();
+    let text = String::from_utf8_lossy(&got);
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(text.contains("did not come within"), "{text}");
+    assert!(
+        took >= Duration::from_millis(500) && took < SECS(2),
+        "{took:?}"
+    );
+    let (got, took) = hello.join().unwrap();
+    // A close frame (0x88) with 1008 (policy) and the reason.
+    assert_eq!(got.first(), Some(&0x88), "{got:?}");
+    assert_eq!(u16::from_be_bytes([got[2], got[3]]), 1008);
+    assert!(String::from_utf8_lossy(&got).contains("no hello within"));
+    assert!(
+        took >= Duration::from_millis(400) && took < SECS(2),
+        "{took:?}"
+    );
+}
+
+/// More slow connections than the bridge keeps waiting: each newcomer takes the place of
+/// the longest waiting one, which is told so with a 503; a new client is served at once.
+#[test]
+fn a_newcomer_takes_the_place_of_the_longest_waiting_connection() {
+    let bridge = Bridge::start(&["--max-waiting", "4"]);
+    let every = Duration::from_millis(200);
+    let first = trickle(&bridge.addr, head_bytes(&bridge.addr), every, false);
+    std::thread::sleep(Duration::from_millis(300));
+    let others: Vec<_> = (0..3)
+        .map(|_| trickle(&bridge.addr, head_bytes(&bridge.addr), every, false))
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let t0 = Instant::now();
+    assert_eq!(
+        get_status(&bridge.addr),
+        Some(404),
+        "a new client is served"
+    );
+    assert!(t0.elapsed() < SECS(1));
+    let (got, took) = first.join().unwrap();
+    let text = String::from_utf8_lossy(&got);
+    assert!(text.starts_with("HTTP/1.1 503"), "{text}");
+    assert!(text.contains("waited longest"), "{text}");
+    assert!(took < SECS(2), "{took:?}");
+    for o in others {
+        // Cut at their deadline (5 s) or evicted by the next one: never left waiting.
+        let (got, _) = o.join().unwrap();
+        assert!(String::from_utf8_lossy(&got).starts_with("HTTP/1.1 "));
+    }
+}
+
+/// `headcal bench --slow 80`: with 80 connections trickling a byte a second (half request
+/// heads, half hellos), new clients are served within a second (on main, the 64-connection
+/// cap closed them unanswered) and the controller is answered.
+#[test]
+fn the_slow_client_probe_finds_new_clients_served_among_80_slow_ones() {
+    let bridge = Bridge::start(&[]);
+    let out = std::process::Command::new(common::BIN)
+        .args([
+            "bench",
+            "--connect",
+            &bridge.url(),
+            "--token",
+            &bridge.token,
+        ])
+        .args(["--requests", "100", "--clients", "1", "--seconds", "1"])
+        .args([
+            "--slow",
+            "80",
+            "--slow-probes",
+            "5",
+            "--busy-observers",
+            "4",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("slow clients: 80 connections"), "{stdout}");
+    assert!(stdout.contains("5 HTTP GETs (0 unanswered)"), "{stdout}");
+    assert!(
+        stdout.contains("5 WebSocket hellos (0 unanswered)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout
+            .contains("stop -> stopped among the slow clients, 4 observers pinging: 100 requests"),
+        "{stdout}"
+    );
+}
+
+/// Observers have a budget of their own: one too many is refused at its hello with
+/// `too_many_clients` and close code 1013, and a controller still gets in.
+#[test]
+fn observers_beyond_their_cap_are_refused_and_a_controller_still_joins() {
+    let bridge = Bridge::start(&["--max-observers", "2"]);
+    let mut a = bridge.observer();
+    let mut b = bridge.observer();
+    let mut c = RawWs::connect(&bridge.addr);
+    c.send_json(json!({"type":"hello","version":1,"client":"third","role":"observe"}));
+    let err = c.next(SECS(5)).expect("an answer");
+    let err: Value = serde_json::from_str(err.to_text().unwrap()).unwrap();
+    assert_eq!(err["type"], "error", "{err}");
+    assert_eq!(err["code"], "too_many_clients", "{err}");
+    let close = c.next(SECS(5)).expect("a close frame");
+    assert!(is_close(&close));
+    assert_eq!(
+        u16::from_be_bytes([close.payload()[0], close.payload()[1]]),
+        1013
+    );
+    let mut ctl = bridge.controller();
+    assert!(ctl.alive() && a.alive() && b.alive());
+}
+
+/// An observer that says nothing for `--observer-idle` is closed (1008, and why); one that
+/// pings stays.
+#[test]
+fn a_silent_observer_is_closed_at_its_idle_timeout() {
+    let bridge = Bridge::start(&["--observer-idle", "1.5", "--watchdog", "0.5"]);
+    let mut silent = RawWs::connect(&bridge.addr);
+    silent.send_json(json!({"type":"hello","version":1,"client":"silent","role":"observe"}));
+    let mut talker = bridge.observer();
+    let start = Instant::now();
+    let mut close = None;
+    while start.elapsed() < SECS(5) && close.is_none() {
+        assert!(talker.alive());
+        if let Some(f) = silent.next(Duration::from_millis(300))
+            && is_close(&f)
+        {
+            close = Some((f, start.elapsed()));
+        }
+    }
+    let (f, at) = close.expect("the silent observer was closed");
+    assert!(at >= SECS(1) && at < Duration::from_millis(2500), "{at:?}");
+    assert_eq!(u16::from_be_bytes([f.payload()[0], f.payload()[1]]), 1008);
+    assert!(String::from_utf8_lossy(&f.payload()[2..]).contains("silent for 1.5 s"));
+    assert!(talker.alive(), "the observer that pings stays");
+}

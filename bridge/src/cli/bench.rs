@@ -1,10 +1,13 @@
 //! `headcal bench`: measures a running bridge from outside, over loopback: command-to-reply
 //! latency (`ping` → `pong` for any client, `stop` → `stopped` for the controller) and the
-//! IMU stream delivered to several observers at once, counting samples that never arrived.
+//! IMU stream delivered to several observers at once, counting samples that never arrived;
+//! with `--slow N`, the same under a crowd of slow connections ([`super::bench_slow`]).
 
 use crate::client::{BridgeClient, ClientError};
+use crate::client_stream::Trust;
 use anyhow::{Context, bail};
 use headcal_core::protocol::{ClientMessage, Role, ServerMessage, StreamKind, Subscription};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -25,14 +28,36 @@ pub struct BenchArgs {
     /// How long the observers listen (seconds).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// With a wss:// --connect: trust the certificates in this PEM file.
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// Then the slow-client probe: this many connections trickling their request (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub slow: usize,
+    /// Seconds between two bytes of a slow connection.
+    #[arg(long, default_value_t = 1.0)]
+    pub slow_interval: f64,
+    /// New clients (an HTTP GET and a WebSocket hello each) timed among the slow ones.
+    #[arg(long, default_value_t = 20)]
+    pub slow_probes: usize,
+    /// Observers pinging at half the rate limit while the controller is timed among the
+    /// slow connections.
+    #[arg(long, default_value_t = 8)]
+    pub busy_observers: usize,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if args.requests == 0 || args.clients == 0 || !(args.seconds > 0.0 && args.seconds <= 600.0) {
         bail!("--requests and --clients must be at least 1 and --seconds within (0, 600]");
     }
+    if args.slow > 1000 || !(args.slow_interval >= 0.05 && args.slow_interval <= 60.0) {
+        bail!("--slow must be at most 1000 and --slow-interval within [0.05, 60] seconds");
+    }
+    let trust = Trust {
+        ca: args.tls_ca.clone(),
+    };
     // Requests are paced under the bridge's rate limit, so none is refused.
-    let mut ping = BridgeClient::connect(&args.connect, Role::Observe, None)?;
+    let mut ping = BridgeClient::connect(&args.connect, Role::Observe, None, &trust)?;
     let pace = Duration::from_secs_f64(1.5 / ping.session.limits.max_messages_per_s.max(1.0));
     let rtts = time_requests(
         &mut ping,
@@ -44,7 +69,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     print_latency("ping -> pong", &rtts);
     ping.close();
     if let Some(token) = &args.token {
-        let mut ctl = BridgeClient::connect(&args.connect, Role::Control, Some(token))?;
+        let mut ctl = BridgeClient::connect(&args.connect, Role::Control, Some(token), &trust)?;
         if ctl.session.role != Role::Control {
             bail!("another client controls the bridge: cannot time `stop`");
         }
@@ -58,7 +83,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         print_latency("stop -> stopped", &rtts);
         ctl.close();
     }
-    let results = stream_to_observers(&args)?;
+    let results = stream_to_observers(&args, &trust)?;
     let period = 1.0 / results.first().map_or(100.0, |r| r.rate);
     let (mut got, mut missing) = (0u64, 0u64);
     for r in &results {
@@ -74,14 +99,20 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         missing,
         got as f64 / results.len() as f64 / args.seconds
     );
-    Ok(if missing == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(4)
-    })
+    if missing > 0 {
+        return Ok(ExitCode::from(4));
+    }
+    if args.slow > 0 {
+        let report = super::bench_slow::run(&args, &trust)?;
+        if !super::bench_slow::print(&args, &report) {
+            println!("a new client waited a second or more among the slow connections");
+            return Ok(ExitCode::from(5));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
-fn time_requests(
+pub(super) fn time_requests(
     client: &mut BridgeClient,
     n: usize,
     pace: Duration,
@@ -105,7 +136,7 @@ fn time_requests(
     Ok(rtts)
 }
 
-fn print_latency(what: &str, ms: &[f64]) {
+pub(super) fn print_latency(what: &str, ms: &[f64]) {
     let mut v = ms.to_vec();
     v.sort_by(f64::total_cmp);
     let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
@@ -124,13 +155,14 @@ struct StreamResult {
     missing: u64,
 }
 
-fn stream_to_observers(args: &BenchArgs) -> anyhow::Result<Vec<StreamResult>> {
+fn stream_to_observers(args: &BenchArgs, trust: &Trust) -> anyhow::Result<Vec<StreamResult>> {
     let handles: Vec<_> = (0..args.clients)
         .map(|_| {
             let url = args.connect.clone();
             let seconds = args.seconds;
+            let trust = trust.clone();
             std::thread::spawn(move || -> Result<StreamResult, ClientError> {
-                let mut c = BridgeClient::connect(&url, Role::Observe, None)?;
+                let mut c = BridgeClient::connect(&url, Role::Observe, None, &trust)?;
                 let rate = c.session.robot.imu_rate_hz;
                 let period = 1.0 / rate;
                 let id = c.id();

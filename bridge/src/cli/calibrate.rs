@@ -5,9 +5,11 @@ use super::format::{print_report, progress_line};
 use anyhow::{Context, bail};
 use headcal_core::sim::{self, SimConfig, SimTiming, SimulatedHead};
 use headcal_core::{Calibration, ImuKind, Joints, Method, MethodConfig, NoiseModel};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::client::{self, BridgeClient};
+use crate::client_stream::Trust;
 use headcal_core::protocol::{ClientMessage, Role};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -49,6 +51,10 @@ pub struct CalibrateArgs {
     /// With --connect: on success, set the bridge's encoder zero from the result.
     #[arg(long)]
     pub apply_zero: bool,
+    /// With a wss:// --connect: trust the certificates in this PEM file (a self-signed
+    /// bridge's own certificate, or the lab's CA) instead of the system's store.
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -119,7 +125,10 @@ fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
         .token
         .as_deref()
         .context("--connect needs --token (printed by `headcal serve`)")?;
-    let mut bridge = BridgeClient::connect(url, Role::Control, Some(token))
+    let trust = Trust {
+        ca: args.tls_ca.clone(),
+    };
+    let mut bridge = BridgeClient::connect(url, Role::Control, Some(token), &trust)
         .with_context(|| format!("connecting to {url}"))?;
     if bridge.session.role != Role::Control {
         bail!("another client controls the robot behind {url}");

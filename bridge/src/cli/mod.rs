@@ -3,6 +3,7 @@
 //! converge.
 
 mod bench;
+mod bench_slow;
 mod calibrate;
 mod experiment;
 mod export;

@@ -83,6 +83,10 @@ pub struct ServeArgs {
     /// Observers served at once; one more is refused at its hello (too_many_clients).
     #[arg(long, default_value_t = 32)]
     pub max_observers: usize,
+    /// Connections still waiting for their request head or hello at once; one more takes
+    /// the place of the one that has waited longest (which is answered 503).
+    #[arg(long, default_value_t = 128)]
+    pub max_waiting: usize,
     /// Seconds an observer may send nothing (not even a ping) before it is closed.
     #[arg(long, default_value_t = 60.0)]
     pub observer_idle: f64,
@@ -116,8 +120,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     if !(args.handshake_timeout.is_finite() && (0.1..=60.0).contains(&args.handshake_timeout)) {
         bail!("--handshake-timeout must be within [0.1, 60] seconds");
     }
-    if !(1..=1000).contains(&args.max_observers) {
-        bail!("--max-observers must be within [1, 1000]");
+    if !(1..=1000).contains(&args.max_observers) || !(1..=1000).contains(&args.max_waiting) {
+        bail!("--max-observers and --max-waiting must be within [1, 1000]");
     }
     if args.robot != RobotKind::Sim && args.time_scale != 1.0 {
         bail!("--time-scale is for the simulator only");
@@ -170,11 +174,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             (Some(cert), Some(key)) => Some(TlsFiles { cert, key }),
             _ => None,
         },
-        caps: Caps {
-            observers: args.max_observers,
-            total: Caps::default().total - Caps::default().observers + args.max_observers,
-            ..Caps::default()
-        },
+        caps: Caps::with(args.max_waiting, args.max_observers),
         deadlines: Deadlines {
             head: Duration::from_secs_f64(args.handshake_timeout),
             hello: Duration::from_secs_f64(args.handshake_timeout),

@@ -30,11 +30,20 @@ pub struct Caps {
 
 impl Default for Caps {
     fn default() -> Self {
+        Caps::with(128, 32)
+    }
+}
+
+impl Caps {
+    /// `waiting` and `observers` as given, 4 controllers, and room for 32 evicted
+    /// connections still finishing their answer.
+    pub fn with(waiting: usize, observers: usize) -> Self {
+        let controllers = 4;
         Caps {
-            waiting: 64,
-            observers: 32,
-            controllers: 4,
-            total: 64 + 32 + 4 + 32,
+            waiting,
+            observers,
+            controllers,
+            total: waiting + observers + controllers + 32,
         }
     }
 }

@@ -19,7 +19,7 @@ mod writer;
 pub use admission::{Caps, Deadlines};
 pub use hub::HubOptions;
 pub use limits::new_token;
-pub use tls::TlsError;
+pub use tls::{TlsError, provider as tls_provider};
 
 use admission::{Admission, Arrival, JoinRefused, Joining};
 use std::collections::BTreeMap;
