@@ -25,8 +25,9 @@ pub enum ClientError {
     /// The URL is not `ws://host:port/path` or `wss://…`, or the host cannot be reached.
     #[error("cannot connect to {url}: {message}")]
     Connect { url: String, message: String },
-    /// A `wss://` URL whose TLS cannot be set up (the trusted certificates, the host name).
-    #[error("cannot set up TLS: {0}")]
+    /// A `wss://` URL whose TLS cannot be set up (the trusted certificates, the host name,
+    /// a certificate not trusted).
+    #[error(transparent)]
     Trust(#[from] TrustError),
     /// The WebSocket failed (the bridge closed, the network broke).
     #[error("connection to the bridge failed: {0}")]
@@ -64,7 +65,8 @@ pub fn ping_interval(limits: &SessionLimits) -> Duration {
 }
 
 /// How long a client may stay silent before it pings anyway: a bridge closes observers that
-/// say nothing for its `--observer-idle`, which it keeps at two watchdog periods or more.
+/// say nothing for its `--observer-idle`, which `headcal serve` keeps at 1 s and two
+/// watchdog periods or more.
 pub fn keepalive_interval(limits: &SessionLimits) -> Duration {
     Duration::from_secs_f64(limits.watchdog_s.clamp(0.1, 20.0))
 }
@@ -123,7 +125,11 @@ impl BridgeClient {
         } else {
             ClientStream::Plain(stream)
         };
-        let (ws, _) = tungstenite::client(request, stream).map_err(|e| fail(e.to_string()))?;
+        let (ws, _) =
+            tungstenite::client(request, stream).map_err(|e| match rejected_certificate(&e) {
+                Some(why) => ClientError::Trust(TrustError::Rejected(why)),
+                None => fail(e.to_string()),
+            })?;
         let mut client = BridgeClient {
             ws,
             next_id: 1,
@@ -359,6 +365,20 @@ impl BridgeClient {
     }
 }
 
+/// The reason rustls gave for refusing the bridge's certificate, if that is why the
+/// handshake failed.
+fn rejected_certificate(
+    e: &tungstenite::HandshakeError<tungstenite::ClientHandshake<ClientStream>>,
+) -> Option<String> {
+    let tungstenite::HandshakeError::Failure(tungstenite::Error::Io(io)) = e else {
+        return None;
+    };
+    match io.get_ref()?.downcast_ref::<rustls::Error>()? {
+        rustls::Error::InvalidCertificate(why) => Some(format!("{why:?}")),
+        _ => None,
+    }
+}
+
 fn placeholder_robot() -> RobotDescription {
     RobotDescription {
         name: String::new(),
@@ -485,4 +505,34 @@ pub fn calibrate(
         .report()
         .cloned()
         .ok_or_else(|| ClientError::Protocol("the calibration ended without a report".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// For every watchdog `headcal serve` accepts ([0.05, 60] s) and rate limits from
+        /// 160 messages/s (the bridge announces 200; below 160 a quarter of the rate cannot
+        /// feed a 0.05 s watchdog twice), pings come at least twice per watchdog period and
+        /// take at most a quarter of the rate.
+        #[test]
+        fn pings_feed_any_watchdog_within_the_rate(watchdog in prop_oneof![Just(0.05), 0.05f64..=1.0, 0.05f64..=60.0], rate in prop_oneof![Just(160.0), 160.0f64..=1000.0]) {
+            let limits = SessionLimits { watchdog_s: watchdog, max_messages_per_s: rate, ..SessionLimits::default() };
+            let p = ping_interval(&limits).as_secs_f64();
+            // (A nanosecond of slack: a Duration rounds to it.)
+            prop_assert!(p <= watchdog / 2.0 + 1e-9, "{} s for a {} s watchdog", p, watchdog);
+            prop_assert!(p >= 4.0 / rate - 1e-9, "{} s at {} messages/s", p, rate);
+            // The keep-alive stays within the shortest observer idle timeout `headcal serve`
+            // takes: 1 s, and two watchdog periods.
+            prop_assert!(keepalive_interval(&limits).as_secs_f64() < (2.0 * watchdog).max(1.0));
+        }
+    }
+
+    #[test]
+    fn the_default_watchdog_gets_three_pings_per_second() {
+        let p = ping_interval(&SessionLimits::default());
+        assert!((p.as_secs_f64() - 1.0 / 3.0).abs() < 1e-9);
+    }
 }

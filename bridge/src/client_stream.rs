@@ -28,6 +28,12 @@ pub enum TrustError {
     /// The host is not a DNS name or IP address TLS can check a certificate against.
     #[error("{0:?} is not a host name a certificate can be checked against")]
     Host(String),
+    /// The bridge's certificate is not signed by a trusted one (a self-signed bridge
+    /// without `--tls-ca`), or not for this host, or expired.
+    #[error(
+        "the bridge's TLS certificate is not trusted ({0}): pass it, or the CA that signed it, with --tls-ca FILE (PEM), and connect by a name or address it was made for"
+    )]
+    Rejected(String),
     /// rustls refused the configuration.
     #[error("TLS set-up failed: {0}")]
     Rustls(#[from] rustls::Error),
