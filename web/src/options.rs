@@ -201,4 +201,12 @@ mod tests {
         assert_eq!(o.token, None);
         assert!(o.warnings.is_empty());
     }
+
+    #[test]
+    fn a_page_served_over_https_talks_to_its_bridge_over_wss() {
+        // `headcal serve --tls-cert … --tls-key …` serves the page and the WebSocket on one
+        // port: the default bridge address follows the page's scheme.
+        let o = PageOptions::parse(|_| None, "https:", "robot.lab:8443");
+        assert_eq!(o.ws_url, "wss://robot.lab:8443/ws");
+    }
 }

@@ -335,7 +335,7 @@ mod tests {
         let mut buf = [0u8; 1];
         let err = loop {
             match s.read(&mut buf) {
-                Ok(_) => continue,
+                Ok(n) => assert!(n <= 1),
                 Err(e) => break e,
             }
         };

@@ -78,11 +78,17 @@ pub struct Bridge {
 impl Bridge {
     /// Starts one on `listen` (`127.0.0.1:0` for any port) with `token` (or a fresh one).
     pub fn start(listen: &str, token: Option<&str>) -> Bridge {
+        Bridge::start_with(listen, token, &[])
+    }
+
+    /// [`Bridge::start`] with more arguments for `headcal serve` (`--tls-cert`, …).
+    pub fn start_with(listen: &str, token: Option<&str>, extra: &[&str]) -> Bridge {
         let mut cmd = Command::new(headcal_binary());
         cmd.args(["serve", "--robot", "sim", "--listen", listen])
             .args(["--no-record", "--time-scale", "3"])
             .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
-            .arg(root());
+            .arg(root())
+            .args(extra);
         if let Some(t) = token {
             cmd.args(["--token", t]);
         }
