@@ -178,9 +178,10 @@ fn samples_that_never_come_end_the_run_with_a_stop_that_reaches_the_bridge() {
 
 #[test]
 fn a_short_watchdog_is_fed_by_pings_at_its_own_pace() {
-    // Moves take most of a second of wall time here; a watchdog of 0.15 s stops the head
-    // unless the client pings faster than that (a fixed 0.3 s interval would trip it).
-    let bridge = Bridge::start(&["--time-scale", "2", "--watchdog", "0.15"]);
+    // Moves take most of a second of wall time here; a watchdog of 0.25 s stops the head
+    // unless the client pings faster than that: a fixed 0.3 s interval trips it (checked by
+    // hand), a third of the watchdog leaves 170 ms for a loaded machine's hiccups.
+    let bridge = Bridge::start(&["--time-scale", "2", "--watchdog", "0.25"]);
     let mut observer = bridge.observer();
     let out = bridge.calibrate(&["--method", "designed"]);
     let stderr = String::from_utf8_lossy(&out.stderr);

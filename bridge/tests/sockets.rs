@@ -375,3 +375,39 @@ fn a_silent_observer_is_closed_at_its_idle_timeout() {
     assert!(String::from_utf8_lossy(&f.payload()[2..]).contains("silent for 1.5 s"));
     assert!(talker.alive(), "the observer that pings stays");
 }
+
+/// A controller that stops reading (its socket and outbox full of stream data) is still
+/// heard: its `stop` reaches the robot thread at once, since no thread waits on its socket
+/// while holding its WebSocket. (Had the writer held the WebSocket while blocked on the full
+/// socket, the stop would wait for the write timeout and the connection's end.)
+#[test]
+fn a_controller_with_a_stuck_downlink_still_gets_its_stop_through() {
+    let mut bridge = Bridge::start(&["--time-scale", "50"]);
+    let mut observer = bridge.observer();
+    let mut ctl = bridge.controller();
+    let r = ctl.request(json!({"type":"subscribe","streams":[
+        {"stream":"imu","rate_hz":100},{"stream":"encoders","rate_hz":100},{"stream":"motion","rate_hz":100}]}));
+    assert_eq!(r["type"], "ack");
+    // Thousands of messages a second that the controller does not read: the socket's
+    // buffers fill, then the bridge's writer for it blocks.
+    std::thread::sleep(SECS(4));
+    let t0 = Instant::now();
+    ctl.send(json!({"type":"stop","id":4242}));
+    let stopped = observer.expect(SECS(10), "the stop's broadcast", |m| {
+        m["type"] == "stopped" && (m["id"] == 4242 || m["id"].is_null())
+    });
+    let took = t0.elapsed();
+    assert_eq!(
+        stopped["id"], 4242,
+        "the stop itself, not a disconnect: {stopped}"
+    );
+    assert!(took < SECS(1), "{took:?}");
+    drop(ctl);
+    drop(observer);
+    assert!(bridge.interrupt().success());
+    let errors = bridge.errors.lock().unwrap().join("\n");
+    assert!(
+        errors.contains("stream messages dropped"),
+        "the controller's outbox did fill: {errors}"
+    );
+}

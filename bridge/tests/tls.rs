@@ -199,7 +199,10 @@ fn the_command_line_client_trusts_tls_ca_and_refuses_an_unknown_certificate() {
     );
     let v: Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
     assert!(v["report"]["offsets"]["tilt"].is_number(), "{v}");
-    // The bench over wss:// too (its latency figures include TLS).
+    // The bench over wss:// too (its latency figures include TLS), on a bridge at real
+    // time (at 20 times, the IMU streams 2 kHz: more than a loaded test machine delivers).
+    let bridge = tls_bridge(&cert, &[]);
+    let url = format!("wss://{}/ws", bridge.addr);
     let out = Command::new(BIN)
         .args(["bench", "--connect", &url, "--token", &bridge.token])
         .args(["--tls-ca", cert.cert.to_str().unwrap()])

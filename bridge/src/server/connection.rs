@@ -3,25 +3,28 @@
 //! WebSocket phase's reading loop.
 //!
 //! A WebSocket connection has two threads and one `tungstenite::WebSocket` between them,
-//! behind a lock: this thread reads the socket (blocked in `read`, so it wakes the moment
-//! bytes arrive), feeds the bytes in and handles the frames ([`super::session`]); the writer
-//! thread ([`super::writer`]) waits on the outbox and sends the robot thread's messages
-//! through the same WebSocket. So every frame on the wire, replies and broadcasts, pongs and
-//! close frames, comes from one encoder, and nothing follows a close frame.
+//! behind a lock ([`Conn`]): this thread reads the socket (blocked in `read`, so it wakes
+//! the moment bytes arrive), feeds the bytes in and handles the frames
+//! ([`super::session`]); the writer thread ([`super::writer`]) waits on the outbox and sends
+//! the robot thread's messages through the same WebSocket. So every frame on the wire,
+//! replies and broadcasts, pongs and close frames, comes from one encoder, and nothing
+//! follows a close frame. Only the writer thread writes to the socket (and this one, once
+//! the session is over), never under the WebSocket's lock: a peer that does not read holds
+//! up its own output, never the reading of its next message (a `stop`).
 
 use super::Shared;
 use super::admission::Slot;
 use super::http::{self, HeadError};
-use super::hub::ToHub;
+use super::hub::{Outgoing, ToHub};
 use super::session::{Closing, Session};
 use super::tls;
 use super::transport::{HttpStream, TimedSocket, Wire};
 use super::writer;
 use headcal_core::protocol::HARD_MAX_MESSAGE_BYTES;
 use std::borrow::Cow;
-use std::io::{ErrorKind, Read};
+use std::io::{ErrorKind, Read, Write};
 use std::net::{Shutdown, TcpStream};
-use std::sync::mpsc::{self, Sender};
+use std::sync::mpsc::{self, Sender, SyncSender};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tungstenite::protocol::frame::coding::CloseCode;
@@ -33,13 +36,41 @@ pub const OUTBOX_CAPACITY: usize = 4096;
 /// After our close frame, how long the peer has to answer it before the socket is cut.
 const CLOSE_LINGER: Duration = Duration::from_millis(500);
 
-/// The WebSocket both connection threads use.
-pub type SharedWs = Arc<Mutex<WebSocket<Wire>>>;
+/// What both threads of a WebSocket connection share.
+pub struct Conn {
+    ws: Mutex<WebSocket<Wire>>,
+    /// The socket's writing side, held while writing.
+    out: Mutex<TcpStream>,
+}
 
-/// Locks the WebSocket; a thread that panicked holding it leaves it usable (the worst is a
-/// half-written frame, and the connection then fails on the peer's side).
-pub fn lock(ws: &Mutex<WebSocket<Wire>>) -> MutexGuard<'_, WebSocket<Wire>> {
-    ws.lock().unwrap_or_else(|e| e.into_inner())
+/// The connection both threads use.
+pub type SharedWs = Arc<Conn>;
+
+impl Conn {
+    /// Locks the WebSocket; a thread that panicked holding it leaves it usable (the worst
+    /// is a half-written frame, and the connection then fails on the peer's side).
+    pub fn lock(&self) -> MutexGuard<'_, WebSocket<Wire>> {
+        self.ws.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Writes everything the WebSocket has queued for the socket, in order, holding the
+    /// WebSocket's lock only to take the bytes (a write blocks at most
+    /// [`super::transport::WRITE_TIMEOUT`] on a peer that does not read).
+    pub fn write_out(&self) -> std::io::Result<()> {
+        let mut sock = self.out.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            let bytes = self.lock().get_mut().take_output();
+            if bytes.is_empty() {
+                return Ok(());
+            }
+            sock.write_all(&bytes)?;
+        }
+    }
+
+    /// Cuts the connection (both directions): the reading thread wakes and ends.
+    pub fn cut(&self) {
+        let _ = self.lock().get_ref().socket().shutdown(Shutdown::Both);
+    }
 }
 
 /// Serves connection `id`, accepted at `accepted`, to its end.
@@ -112,7 +143,11 @@ pub fn serve(id: u64, sock: TcpStream, accepted: Instant, shared: &Shared, hub: 
         return;
     }
     let upgraded = Instant::now();
-    let (Ok(reader), Ok(kill)) = (stream.socket().try_clone(), stream.socket().try_clone()) else {
+    let (Ok(reader), Ok(kill), Ok(out)) = (
+        stream.socket().try_clone(),
+        stream.socket().try_clone(),
+        stream.socket().try_clone(),
+    ) else {
         return;
     };
     let Ok(wire) = stream.into_wire(req.rest) else {
@@ -121,25 +156,39 @@ pub fn serve(id: u64, sock: TcpStream, accepted: Instant, shared: &Shared, hub: 
     let config = WebSocketConfig::default()
         .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
         .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
-    let ws: SharedWs = Arc::new(Mutex::new(WebSocket::from_raw_socket(
-        wire,
-        WsRole::Server,
-        Some(config),
-    )));
+    let conn: SharedWs = Arc::new(Conn {
+        ws: Mutex::new(WebSocket::from_raw_socket(
+            wire,
+            WsRole::Server,
+            Some(config),
+        )),
+        out: Mutex::new(out),
+    });
     let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
-    let writer_ws = ws.clone();
+    let writer_conn = conn.clone();
     let spawned = std::thread::Builder::new()
         .name("conn-write".into())
-        .spawn(move || writer::run(writer_ws, out_rx));
+        .spawn(move || writer::run(writer_conn, out_rx));
     if spawned.is_err() {
         return;
     }
+    let wake = out_tx.clone();
     let mut session = Session::new(id, shared, hub, out_tx, kill, upgraded);
-    read_loop(&mut session, reader, &ws, shared, id);
+    read_loop(&mut session, reader, &conn, &wake, shared, id);
     session.leave();
-    let mut ws = lock(&ws);
-    ws.get_mut().shutdown_write();
-    let _ = ws.get_ref().socket().shutdown(Shutdown::Both);
+    drop(wake);
+    // The last words (a close frame, TLS's close_notify) go out before the FIN.
+    conn.lock().get_mut().close_tls();
+    let _ = conn.write_out();
+    conn.cut();
+}
+
+/// Has the writer thread send what the reading thread queued (its replies, pongs, a close
+/// frame). A full outbox needs no wake-up: the writer is busy and writes all there is.
+fn wake_writer(conn: &Conn, wake: &SyncSender<Outgoing>) {
+    if conn.lock().get_ref().has_output() {
+        let _ = wake.try_send(Outgoing::Flush);
+    }
 }
 
 fn evicted(shared: &Shared, id: u64) -> bool {
@@ -150,25 +199,29 @@ fn evicted(shared: &Shared, id: u64) -> bool {
 fn read_loop(
     session: &mut Session,
     mut reader: TcpStream,
-    ws: &SharedWs,
+    conn: &Conn,
+    wake: &SyncSender<Outgoing>,
     shared: &Shared,
     id: u64,
 ) {
     let mut buf = vec![0u8; 16 * 1024];
     // The peer may have sent frames with its request head.
-    let mut outcome = session.process(&mut lock(ws));
+    let mut outcome = session.process(&mut conn.lock());
     let mut linger_until: Option<Instant> = None;
     loop {
+        wake_writer(conn, wake);
         match outcome {
             Closing::Open => {}
             Closing::Done => return,
             Closing::Close(code, why) => {
-                let mut w = lock(ws);
+                let mut w = conn.lock();
                 let _ = w.close(Some(CloseFrame {
                     code,
                     reason: why.as_ref().into(),
                 }));
                 let _ = w.flush();
+                drop(w);
+                wake_writer(conn, wake);
                 linger_until.get_or_insert(Instant::now() + CLOSE_LINGER);
             }
         }
@@ -201,7 +254,7 @@ fn read_loop(
                             .into(),
                     )
                 } else {
-                    let mut w = lock(ws);
+                    let mut w = conn.lock();
                     w.get_mut().end();
                     match session.process(&mut w) {
                         Closing::Open => Closing::Done,
@@ -210,7 +263,7 @@ fn read_loop(
                 }
             }
             Ok(n) => {
-                let mut w = lock(ws);
+                let mut w = conn.lock();
                 match w.get_mut().feed(&buf[..n]) {
                     Ok(()) => session.process(&mut w),
                     Err(_) => Closing::Done,

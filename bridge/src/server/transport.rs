@@ -3,8 +3,10 @@
 //!   blocking, every read bounded by the connection's deadline ([`TimedSocket`]);
 //! - the WebSocket phase ([`Wire`]): one `tungstenite::WebSocket<Wire>` per connection, the
 //!   single encoder and decoder of its frames. Its input is what the connection's reading
-//!   thread took off the socket and [`Wire::feed`]s in; its output goes to the socket (through
-//!   TLS when there is TLS). Both connection threads reach it only through one lock.
+//!   thread took off the socket and [`Wire::feed`]s in; its output (encrypted when there is
+//!   TLS) collects in memory until the writing thread [`Wire::take_output`]s it and writes
+//!   it to the socket, outside the WebSocket's lock: no thread ever waits on a slow peer
+//!   while holding it, so the reading thread always gets to the next frame (a `stop`).
 
 use rustls::ServerConnection;
 use std::collections::VecDeque;
@@ -111,17 +113,18 @@ impl HttpStream {
             HttpStream::Plain(s) => Wire {
                 input: VecDeque::from(early),
                 ended: false,
-                out: Transport::Plain(s.sock),
+                output: Vec::new(),
+                tls: None,
+                sock: s.sock,
             },
             HttpStream::Tls(s) => {
                 let rustls::StreamOwned { conn, sock } = *s;
                 Wire {
                     input: VecDeque::from(early),
                     ended: false,
-                    out: Transport::Tls {
-                        conn: Box::new(conn),
-                        sock: sock.sock,
-                    },
+                    output: Vec::new(),
+                    tls: Some(Box::new(conn)),
+                    sock: sock.sock,
                 }
             }
         };
@@ -156,52 +159,56 @@ impl Write for HttpStream {
     }
 }
 
-enum Transport {
-    Plain(TcpStream),
-    Tls {
-        conn: Box<ServerConnection>,
-        sock: TcpStream,
-    },
-}
-
 /// The WebSocket phase's stream (see the module's doc). Reading gives what was fed and then
 /// `WouldBlock` (tungstenite keeps a partial frame for the next call), or the end once the
-/// peer ended its side; writing goes out to the socket at once (blocking, at most
-/// [`WRITE_TIMEOUT`] per write).
+/// peer ended its side; writing never blocks: the bytes for the socket collect in order
+/// until taken.
 pub struct Wire {
     input: VecDeque<u8>,
     /// The peer ended its side (TCP FIN or TLS close_notify): after `input`, the end.
     ended: bool,
-    out: Transport,
+    /// Bytes for the socket, in order (TLS records when there is TLS).
+    output: Vec<u8>,
+    tls: Option<Box<ServerConnection>>,
+    /// The TCP socket under it (never written here).
+    sock: TcpStream,
 }
 
 impl Wire {
     /// The TCP socket under it.
     pub fn socket(&self) -> &TcpStream {
-        match &self.out {
-            Transport::Plain(s) => s,
-            Transport::Tls { sock, .. } => sock,
-        }
+        &self.sock
+    }
+
+    /// The bytes for the socket queued so far, oldest first.
+    pub fn take_output(&mut self) -> Vec<u8> {
+        std::mem::take(&mut self.output)
+    }
+
+    /// Whether bytes wait to be written to the socket.
+    pub fn has_output(&self) -> bool {
+        !self.output.is_empty()
     }
 
     /// Takes bytes the reading thread received from the socket. Under TLS they are
     /// decrypted here; a TLS error (a forged or garbled record) is an `InvalidData` error and
     /// the connection's end.
     pub fn feed(&mut self, mut bytes: &[u8]) -> io::Result<()> {
-        if let Transport::Plain(_) = self.out {
+        if self.tls.is_none() {
             self.input.extend(bytes);
             return Ok(());
         }
         while !bytes.is_empty() {
-            if let Transport::Tls { conn, .. } = &mut self.out {
+            if let Some(conn) = self.tls.as_mut() {
                 conn.read_tls(&mut bytes)?;
                 conn.process_new_packets()
                     .map_err(|e| io::Error::new(ErrorKind::InvalidData, e))?;
             }
             self.drain_plaintext()?;
         }
-        // Alerts, key updates: whatever TLS has to say goes out now.
-        self.push_tls()
+        // Alerts, key updates: whatever TLS has to say goes out too.
+        self.seal();
+        Ok(())
     }
 
     /// The peer ended its side of the TCP connection.
@@ -210,7 +217,7 @@ impl Wire {
     }
 
     fn drain_plaintext(&mut self) -> io::Result<()> {
-        let Transport::Tls { conn, .. } = &mut self.out else {
+        let Some(conn) = self.tls.as_mut() else {
             return Ok(());
         };
         let mut chunk = [0u8; 4096];
@@ -227,22 +234,23 @@ impl Wire {
         }
     }
 
-    fn push_tls(&mut self) -> io::Result<()> {
-        if let Transport::Tls { conn, sock } = &mut self.out {
+    /// Moves TLS's records for the socket into the output.
+    fn seal(&mut self) {
+        if let Some(conn) = self.tls.as_mut() {
             while conn.wants_write() {
-                conn.write_tls(sock)?;
+                // Writing into a Vec cannot fail.
+                let _ = conn.write_tls(&mut self.output);
             }
         }
-        Ok(())
     }
 
-    /// Ends our side: TLS's close_notify, then TCP's FIN.
-    pub fn shutdown_write(&mut self) {
-        if let Transport::Tls { conn, .. } = &mut self.out {
+    /// Queues the end of our side's TLS (close_notify); TCP's FIN is the caller's, once the
+    /// output is written.
+    pub fn close_tls(&mut self) {
+        if let Some(conn) = self.tls.as_mut() {
             conn.send_close_notify();
-            let _ = self.push_tls();
         }
-        let _ = self.socket().shutdown(Shutdown::Write);
+        self.seal();
     }
 }
 
@@ -261,30 +269,29 @@ impl Read for Wire {
 
 impl Write for Wire {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        match &mut self.out {
-            Transport::Plain(s) => s.write(buf),
-            Transport::Tls { conn, .. } => {
-                let n = conn.writer().write(buf)?;
-                self.push_tls()?;
-                if n == 0 && !buf.is_empty() {
-                    // The plaintext buffer was full; it is empty now.
-                    let Transport::Tls { conn, .. } = &mut self.out else {
-                        unreachable!()
-                    };
-                    let n = conn.writer().write(buf)?;
-                    self.push_tls()?;
-                    return Ok(n);
-                }
-                Ok(n)
+        let Some(conn) = self.tls.as_mut() else {
+            self.output.extend_from_slice(buf);
+            return Ok(buf.len());
+        };
+        // rustls takes what fits in its buffer; sealed into records at once, it is empty
+        // again for the rest.
+        let mut done = 0;
+        while done < buf.len() {
+            let n = conn.writer().write(&buf[done..])?;
+            while conn.wants_write() {
+                let _ = conn.write_tls(&mut self.output);
             }
+            if n == 0 {
+                return Err(io::Error::new(ErrorKind::WriteZero, "TLS took nothing"));
+            }
+            done += n;
         }
+        Ok(done)
     }
 
     fn flush(&mut self) -> io::Result<()> {
-        match &mut self.out {
-            Transport::Plain(s) => s.flush(),
-            Transport::Tls { .. } => self.push_tls(),
-        }
+        self.seal();
+        Ok(())
     }
 }
 
@@ -305,6 +312,9 @@ mod tests {
         let (_peer, sock) = pair();
         let stream = HttpStream::Plain(TimedSocket::new(sock, Instant::now() + SECS));
         let mut wire = stream.into_wire(b"ab".to_vec()).unwrap();
+        wire.write_all(b"out").unwrap();
+        assert_eq!(wire.take_output(), b"out");
+        assert!(!wire.has_output());
         wire.feed(b"cd").unwrap();
         let mut buf = [0u8; 8];
         assert_eq!(wire.read(&mut buf).unwrap(), 4);

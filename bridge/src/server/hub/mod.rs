@@ -62,6 +62,9 @@ pub enum Outgoing {
     Text(Arc<str>),
     /// Close the connection with this reason.
     Close(&'static str),
+    /// Write out what the connection's own reading thread queued on its WebSocket (replies,
+    /// pongs, close frames). Only the connection sends this to itself.
+    Flush,
 }
 
 /// The robot thread's settings.
