@@ -104,8 +104,10 @@ impl App {
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
+            // A run that has ended may still owe the robot its stop (the core queues it with
+            // the verdict): it is polled whatever the run state says.
             let may_poll = (allowed && matches!(self.run, RunState::Running | RunState::Stepping))
-                || cal.is_finished();
+                || cal.has_ended();
             if self.waiting != Waiting::Nothing || !may_poll {
                 return;
             }
