@@ -79,11 +79,22 @@ pub struct Bridge {
 impl Bridge {
     /// Starts one on `listen` (`127.0.0.1:0` for any port) with `token` (or a fresh one).
     pub fn start(listen: &str, token: Option<&str>) -> Bridge {
-        Bridge::start_recording(listen, token, None)
+        Bridge::start_with(listen, token, None, &[])
     }
 
     /// [`Bridge::start`], recording its sessions under `data` when given.
     pub fn start_recording(listen: &str, token: Option<&str>, data: Option<&Path>) -> Bridge {
+        Bridge::start_with(listen, token, data, &[])
+    }
+
+    /// [`Bridge::start`], recording under `data` when given, with more arguments for
+    /// `headcal serve` (`--tls-cert`, …).
+    pub fn start_with(
+        listen: &str,
+        token: Option<&str>,
+        data: Option<&Path>,
+        extra: &[&str],
+    ) -> Bridge {
         let mut cmd = Command::new(headcal_binary());
         cmd.args(["serve", "--robot", "sim", "--listen", listen]);
         match data {
@@ -92,7 +103,8 @@ impl Bridge {
         };
         cmd.args(["--time-scale", "3"])
             .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
-            .arg(root());
+            .arg(root())
+            .args(extra);
         if let Some(t) = token {
             cmd.args(["--token", t]);
         }
@@ -458,8 +470,39 @@ pub fn observe(addr: &str) -> Arc<Mutex<Seen>> {
     let sub = json!({"type":"subscribe","id":1,"streams":[{"stream":"motion","rate_hz":20.0}]});
     ws.send(tungstenite::Message::text(sub.to_string()))
         .unwrap();
+    // The bridge closes observers that stay silent (`--observer-idle`, 60 s): this one pings
+    // as a console does, from the reading thread between reads.
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(500)))
+            .unwrap();
+    }
     std::thread::spawn(move || {
-        while let Ok(m) = ws.read() {
+        let mut last_ping = Instant::now();
+        let mut id = 100u64;
+        loop {
+            if last_ping.elapsed() > Duration::from_secs(5) {
+                id += 1;
+                let ping = json!({"type":"ping","id":id});
+                if ws
+                    .send(tungstenite::Message::text(ping.to_string()))
+                    .is_err()
+                {
+                    break;
+                }
+                last_ping = Instant::now();
+            }
+            let m = match ws.read() {
+                Ok(m) => m,
+                Err(tungstenite::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    continue;
+                }
+                Err(_) => break,
+            };
             let Some(v) = m
                 .to_text()
                 .ok()

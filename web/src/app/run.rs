@@ -195,7 +195,8 @@ impl App {
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
-            // An ended run is always polled: it owes its Stop.
+            // A run that has ended may still owe the robot its stop (the core queues it with
+            // the verdict): it is polled whatever the run state says.
             let may_poll = (allowed && matches!(self.run, RunState::Running | RunState::Stepping))
                 || cal.has_ended();
             if self.waiting != Waiting::Nothing || !may_poll {

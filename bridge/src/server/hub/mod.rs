@@ -60,10 +60,11 @@ pub enum ToHub {
 pub enum Outgoing {
     /// A serialised [`ServerMessage`] (shared between clients of a broadcast).
     Text(Arc<str>),
-    /// Bytes the session's own WebSocket wrote (its error replies, pongs, close frames).
-    Raw(Vec<u8>),
     /// Close the connection with this reason.
     Close(&'static str),
+    /// Write out what the connection's own reading thread queued on its WebSocket (replies,
+    /// pongs, close frames). Only the connection sends this to itself.
+    Flush,
 }
 
 /// The robot thread's settings.
