@@ -20,7 +20,7 @@ step "clippy, native"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 step "clippy, wasm32"
-cargo clippy -p headcal-core -p headcal-web --target wasm32-unknown-unknown --locked -- -D warnings
+cargo clippy -p headcal-core -p headcal-hub -p headcal-web --target wasm32-unknown-unknown --locked -- -D warnings
 
 # The end-to-end test (tests/tests/console_e2e.rs) serves the built console, so it is built
 # first; the test then runs inside the one workspace test build (running it with `-p` would

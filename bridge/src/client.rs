@@ -5,7 +5,7 @@
 
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
-    SessionLimits,
+    SessionLimits, StatusState,
 };
 use headcal_core::{
     Calibration, CalibrationReport, Command, Event, Joints, Method, MethodConfig, ObservationError,
@@ -48,7 +48,7 @@ pub struct Session {
 }
 
 /// Called with a `status` message's state and text.
-pub type StatusHook = Box<dyn FnMut(&str, &str)>;
+pub type StatusHook = Box<dyn FnMut(StatusState, &str)>;
 
 /// One connection to a bridge.
 pub struct BridgeClient {
@@ -164,7 +164,7 @@ impl BridgeClient {
                     if let ServerMessage::Status { state, message } = &msg
                         && let Some(f) = self.on_status.as_mut()
                     {
-                        f(state, message);
+                        f(*state, message);
                     }
                     return Ok(msg);
                 }

@@ -12,12 +12,12 @@
 use headcal_core::estimate::cramer_rao_bound;
 use headcal_core::imu::PoseAccumulator;
 use headcal_core::procedure::{VirtualRobot, drive};
-use headcal_core::protocol::RobotDescription;
+use headcal_core::protocol::{ClientMessage, RobotDescription};
 use headcal_core::{
     Calibration, CalibrationReport, Estimate, Event, Joints, Method, MethodConfig, Observation,
     PoseMeasurement,
 };
-use serde::Deserialize;
+use headcal_hub::record::{RECORDING_VERSION, RecordError, RecordEvent, RecordLine};
 use serde::Serialize;
 
 /// How close (radians, per joint) a recorded pose must be to a method's target to stand in
@@ -29,6 +29,11 @@ pub const POSE_MATCH: f64 = 0.01;
 pub enum ReplayError {
     #[error("line {line}: {message}")]
     BadLine { line: usize, message: String },
+    /// The file was written in another version of the recording format.
+    #[error(
+        "line {line}: recording format version {found}; this headcal reads version {RECORDING_VERSION} only (replay it with the headcal that recorded it)"
+    )]
+    Version { line: usize, found: u32 },
     #[error("the recording has no `start` line (not a headcal session recording?)")]
     NoStart,
     #[error("the recording holds no samples")]
@@ -58,21 +63,6 @@ pub struct Recording {
     pub truncated_at_zero: bool,
 }
 
-#[derive(Deserialize)]
-struct Line {
-    kind: String,
-    #[serde(default)]
-    robot: Option<RobotDescription>,
-    #[serde(default)]
-    session: Option<String>,
-    #[serde(default)]
-    samples: Option<Vec<Observation>>,
-    #[serde(default)]
-    encoders: Option<Joints>,
-    #[serde(default)]
-    message: Option<serde_json::Value>,
-}
-
 impl Recording {
     /// Parses JSONL text as written by the bridge's recorder.
     pub fn parse(text: &str) -> Result<Recording, ReplayError> {
@@ -88,37 +78,42 @@ impl Recording {
             if raw.trim().is_empty() {
                 continue;
             }
-            let line: Line = serde_json::from_str(raw).map_err(|e| ReplayError::BadLine {
-                line: i + 1,
-                message: e.to_string(),
+            let line = RecordLine::parse(raw).map_err(|e| match e {
+                RecordError::Version { found } => ReplayError::Version { line: i + 1, found },
+                RecordError::Json(e) => ReplayError::BadLine {
+                    line: i + 1,
+                    message: e.to_string(),
+                },
             })?;
-            match line.kind.as_str() {
-                "start" => {
-                    robot = line.robot;
-                    session = line.session.unwrap_or_default();
+            match line.event {
+                RecordEvent::Start {
+                    robot: r,
+                    session: s,
+                    ..
+                } => {
+                    robot = Some(r);
+                    session = s;
                 }
-                "samples" => {
-                    if let (Some(s), Some(last)) = (line.samples, poses.last_mut()) {
-                        last.observations.extend(s);
+                RecordEvent::Samples { samples, .. } => {
+                    if let Some(last) = poses.last_mut() {
+                        last.observations.extend(samples);
                     }
                 }
-                "move_done" => poses.push(RecordedPose {
-                    reached: line.encoders,
+                RecordEvent::MoveDone { encoders, .. } => poses.push(RecordedPose {
+                    reached: Some(encoders),
                     observations: Vec::new(),
                 }),
-                "zero_applied" => {
+                RecordEvent::ZeroApplied { .. } => {
                     truncated_at_zero = true;
                     break;
                 }
-                "command" => {
-                    if let Some(m) = line.message
-                        && m.get("type").and_then(|t| t.as_str()) == Some("report")
-                        && let Some(r) = m.get("report")
-                    {
-                        report = serde_json::from_value(r.clone()).ok();
-                    }
-                }
-                _ => {}
+                RecordEvent::Command {
+                    message: ClientMessage::Report { report: r, .. },
+                } => report = Some(*r),
+                RecordEvent::Command { .. }
+                | RecordEvent::Stopped { .. }
+                | RecordEvent::Error { .. }
+                | RecordEvent::End { .. } => {}
             }
         }
         let robot = robot.ok_or(ReplayError::NoStart)?;
@@ -262,5 +257,31 @@ pub fn rerun(
     Rerun {
         report: driven.report,
         stopped_early: driven.stopped,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unknown_format_version_is_refused_with_its_line() {
+        let text = "{\"t\":0,\"kind\":\"end\",\"reason\":\"x\"}\n{\"version\":9,\"t\":1,\"kind\":\"teleport\"}\n";
+        let e = Recording::parse(text).unwrap_err();
+        assert!(
+            matches!(e, ReplayError::Version { line: 2, found: 9 }),
+            "{e}"
+        );
+        let said = e.to_string();
+        assert!(
+            said.contains("line 2") && said.contains("version 9"),
+            "{said}"
+        );
+        let e = Recording::parse("{\"t\":0,\"kind\":\"teleport\"}").unwrap_err();
+        assert!(matches!(e, ReplayError::BadLine { line: 1, .. }), "{e}");
+        assert!(matches!(
+            Recording::parse("{\"t\":0,\"kind\":\"end\",\"reason\":\"x\"}"),
+            Err(ReplayError::NoStart)
+        ));
     }
 }

@@ -251,7 +251,17 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
     // Still usable: an observer needs no token.
     let r = ws.hello("observe", None);
     assert_eq!(r["type"], "hello");
+    // Anyone may stop the head (an observer's STOP button works); nothing else.
     let r = ws.request(json!({"type":"stop"}));
+    assert_eq!(r["type"], "stopped", "{r}");
+    assert!(
+        r["reason"]
+            .as_str()
+            .unwrap()
+            .contains("stopped by observer"),
+        "{r}"
+    );
+    let r = ws.request(json!({"type":"sample","count":1}));
     assert_eq!(r["code"], "not_controller");
 
     match bridge.connect_with(Some("http://evil.example")) {
@@ -311,40 +321,8 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
     assert!(joints(&m["encoders"])[0] < 0.9, "{m}");
 }
 
-#[test]
-fn a_silent_controller_mid_move_trips_the_watchdog() {
-    let bridge = Bridge::start(&["--watchdog", "0.5"]);
-    let mut ctl = bridge.controller();
-    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.8,"pan":0.0}}));
-    assert_eq!(r["type"], "ack");
-    // Say nothing: the bridge stops the head after 0.5 s and the move ends short.
-    let s = ctl.expect(SECS(5), "watchdog", |v| {
-        v["type"] == "status" && v["state"] == "watchdog"
-    });
-    assert!(s["message"].as_str().unwrap().contains("silent"), "{s}");
-    let done = ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
-    assert_eq!(done["reached"], false);
-    assert!(joints(&done["encoders"])[1] < 0.75, "{done}");
-    // A controller that pings keeps its move going to the end.
-    let id = ctl.id();
-    ctl.send(json!({"type":"move","id":id,"target":{"tilt":0.0,"swing":0.3,"pan":0.0}}));
-    let done = loop {
-        std::thread::sleep(Duration::from_millis(50));
-        let pid = ctl.id();
-        ctl.send(json!({"type":"ping","id":pid}));
-        if let Some(v) = ctl.recv(Duration::from_millis(10))
-            && v["type"] == "move_done"
-        {
-            break v;
-        }
-        if let Some(v) = ctl.recv(Duration::from_millis(10))
-            && v["type"] == "move_done"
-        {
-            break v;
-        }
-    };
-    assert_eq!(done["reached"], true, "{done}");
-}
+// The watchdog's rules (a silent controller stopped at its deadline, a talking one reaching
+// its target) are tested on virtual time in hub/tests/rules.rs.
 
 #[test]
 fn injected_faults_are_reported() {
@@ -352,6 +330,11 @@ fn injected_faults_are_reported() {
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"inject","fault":{"kind":"imu_stall","seconds":5.0}}));
     assert_eq!(r["type"], "ack", "{r}");
+    // A move (here, one on the spot) during the stall: no samples at its rest yet (those
+    // kept from before it are forgotten), so the request must wait for the stream.
+    let r = ctl.request(json!({"type":"move","target":{"tilt":0.0,"swing":0.0,"pan":0.0}}));
+    assert_eq!(r["type"], "ack", "{r}");
+    ctl.expect(SECS(5), "move_done", |v| v["type"] == "move_done");
     let id = ctl.id();
     ctl.send(json!({"type":"sample","id":id,"count":5}));
     // Whether the stall is noticed before or after the request, the controller is told that
@@ -445,8 +428,21 @@ fn ctrl_c_stops_the_head_and_exits_cleanly() {
         v["type"] == "status" && v["state"] == "shutdown"
     });
     assert!(s["message"].as_str().unwrap().contains("stopped"));
-    let lines = bridge.lines.lock().unwrap().join("\n");
-    assert!(lines.contains("stopped; the head is at rest"), "{lines}");
+    // The process has ended; its last line may still be on its way through the pipe.
+    let deadline = std::time::Instant::now() + SECS(5);
+    let said = || {
+        let lines = bridge.lines.lock().unwrap().join("\n");
+        lines
+            .contains("stopped; the head is at rest")
+            .then_some(())
+            .ok_or(lines)
+    };
+    while said().is_err() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if let Err(lines) = said() {
+        panic!("no last line: {lines}");
+    }
 }
 
 #[test]

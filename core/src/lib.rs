@@ -39,6 +39,8 @@
 //! - [`methods`]: the four calibration methods as planners.
 //! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
 //! - [`sim`]: the simulated head, also the test harness.
+//! - [`timed_head`]: the simulated head on a clock (motion, settling, the IMU at its rate):
+//!   the bridge's `sim` link and the console's offline robot.
 //! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
 
@@ -52,6 +54,7 @@ pub mod procedure;
 pub mod protocol;
 pub mod rng;
 pub mod sim;
+pub mod timed_head;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};
 pub use imu::{ImuError, ImuKind, ImuReading, PoseMeasurement, Validation};
@@ -63,3 +66,4 @@ pub use procedure::{
     Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};
+pub use timed_head::{HeadTiming, TimedHead};

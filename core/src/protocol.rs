@@ -142,7 +142,8 @@ pub enum ClientMessage {
         id: u64,
         target: Joints,
     },
-    /// Stop all motion now. Allowed for the controller; always answered.
+    /// Stop all motion now. Allowed for every client (an observer's console may stop the
+    /// head it watches); always answered.
     Stop {
         id: u64,
     },
@@ -240,6 +241,92 @@ pub enum ErrorCode {
     Internal,
 }
 
+/// What a `status` message reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusState {
+    /// A client took control.
+    ControlTaken,
+    /// Nobody holds control now.
+    ControlFree,
+    /// No IMU sample for longer than five IMU periods (at least 0.2 s); a pending `sample`
+    /// waits for the stream.
+    ImuStalled,
+    /// The IMU stream is back; a pending `sample` goes on.
+    ImuOk,
+    /// The robot link failed: commands are answered with `robot_error` while the bridge
+    /// polls the link once a second.
+    LinkLost,
+    /// The lost link is back (idle): the head is at rest and nothing moves until a client
+    /// commands it.
+    LinkOk,
+    /// The controller went silent or disconnected during a move: the head was stopped.
+    Watchdog,
+    /// `apply_zero` changed the encoder frame (new clients see it in the hello's `zero`).
+    ZeroApplied,
+    /// The bridge is stopping: the head has been stopped.
+    Shutdown,
+    /// A state this build does not know (sent by a newer bridge): show its message.
+    #[serde(other)]
+    Other,
+}
+
+impl StatusState {
+    /// Whether the state means the head was stopped or cannot be trusted to move now: a
+    /// run in progress has ended.
+    pub fn ends_a_run(self) -> bool {
+        matches!(
+            self,
+            StatusState::Watchdog | StatusState::LinkLost | StatusState::Shutdown
+        )
+    }
+
+    /// The state's name on the wire (`"imu_stalled"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StatusState::ControlTaken => "control_taken",
+            StatusState::ControlFree => "control_free",
+            StatusState::ImuStalled => "imu_stalled",
+            StatusState::ImuOk => "imu_ok",
+            StatusState::LinkLost => "link_lost",
+            StatusState::LinkOk => "link_ok",
+            StatusState::Watchdog => "watchdog",
+            StatusState::ZeroApplied => "zero_applied",
+            StatusState::Shutdown => "shutdown",
+            StatusState::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for StatusState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A calibration run that ended before it finished: its controller disconnected (a page
+/// reloaded, a network cut) or went silent and was stopped by the watchdog, while it was
+/// moving or sampling the head or had done so within the last minute without sending its
+/// `report`. The bridge tells it to every later client in its hello, so a reloaded console
+/// can say what happened and offer the recording (`headcal replay FILE` re-estimates it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InterruptedRun {
+    /// The session that ran it (`"s3"`).
+    pub session: String,
+    /// Its client's free text from the hello (`"headcal-web"`).
+    pub client: String,
+    /// Why it ended, in words ("the controller disconnected during a move").
+    pub reason: String,
+    /// When it ended (bridge clock, seconds; compare with the hello's `time`).
+    pub time: f64,
+    /// The recording's file name in the bridge's data folder, when the session was
+    /// recorded.
+    pub recording: Option<String>,
+    /// Moves and `sample` requests the run had made.
+    pub moves: usize,
+    pub samples: usize,
+}
+
 /// Messages from the bridge to a client.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -263,6 +350,11 @@ pub enum ServerMessage {
         zero: Joints,
         /// The bridge's clock now (seconds, robot time), the clock of every `time` field.
         time: f64,
+        /// The last calibration run that ended before it finished (its controller left or
+        /// went silent mid-run), until a controller starts another run. Absent from older
+        /// bridges.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        interrupted: Option<InterruptedRun>,
     },
     /// Your role changed: the answer to `request_control` / `release_control` (with its
     /// id), or control taken away (no id).
@@ -316,10 +408,9 @@ pub enum ServerMessage {
         target: Option<Joints>,
         encoders: Joints,
     },
-    /// Something the operator must know. `state` is one of `imu_stalled`, `imu_ok`,
-    /// `control_taken`, `control_free`, `link_lost`, `watchdog`, `zero_applied`, `shutdown`.
+    /// Something the operator must know, broadcast to every client.
     Status {
-        state: String,
+        state: StatusState,
         message: String,
     },
     Error {
@@ -394,5 +485,72 @@ mod tests {
         let back: SessionLimits =
             serde_json::from_str(&serde_json::to_string(&limits).unwrap()).unwrap();
         assert_eq!(back, limits);
+    }
+
+    #[test]
+    fn status_states_have_their_documented_names() {
+        let s: ServerMessage =
+            serde_json::from_str(r#"{"type":"status","state":"link_ok","message":"back"}"#)
+                .unwrap();
+        assert_eq!(
+            s,
+            ServerMessage::Status {
+                state: StatusState::LinkOk,
+                message: "back".into()
+            }
+        );
+        for state in [
+            StatusState::ControlTaken,
+            StatusState::ControlFree,
+            StatusState::ImuStalled,
+            StatusState::ImuOk,
+            StatusState::LinkLost,
+            StatusState::LinkOk,
+            StatusState::Watchdog,
+            StatusState::ZeroApplied,
+            StatusState::Shutdown,
+        ] {
+            let text = serde_json::to_string(&state).unwrap();
+            assert_eq!(text, format!("\"{}\"", state.as_str()));
+            assert_eq!(serde_json::from_str::<StatusState>(&text).unwrap(), state);
+        }
+        // A newer bridge's state still parses, as one this build does not know.
+        let s: StatusState = serde_json::from_str(r#""battery_low""#).unwrap();
+        assert_eq!(s, StatusState::Other);
+        assert!(StatusState::Watchdog.ends_a_run() && !StatusState::ImuOk.ends_a_run());
+    }
+
+    #[test]
+    fn a_hello_without_interrupted_still_parses() {
+        let robot = serde_json::json!({
+            "name": "x", "link": "sim", "head": crate::HeadModel::icub(),
+            "limits": JointLimits::paper(), "speed_limit": Joints::splat(0.5),
+            "imu": "orientation", "imu_rate_hz": 100.0, "encoder_resolution": 0.0,
+            "noise": NoiseModel::paper(),
+        });
+        let old = serde_json::json!({
+            "type": "hello", "version": 1, "session": "s1", "capabilities": [],
+            "robot": robot, "role": "observe", "limits": SessionLimits::default(),
+            "zero": Joints::ZERO, "time": 1.5,
+        });
+        let m: ServerMessage = serde_json::from_value(old).unwrap();
+        assert!(matches!(
+            m,
+            ServerMessage::Hello {
+                interrupted: None,
+                ..
+            }
+        ));
+        let run = InterruptedRun {
+            session: "s3".into(),
+            client: "headcal-web".into(),
+            reason: "the controller disconnected during a move".into(),
+            time: 12.5,
+            recording: Some("session-1-s3.jsonl".into()),
+            moves: 4,
+            samples: 5,
+        };
+        let text = serde_json::to_string(&run).unwrap();
+        assert_eq!(serde_json::from_str::<InterruptedRun>(&text).unwrap(), run);
     }
 }

@@ -128,6 +128,12 @@ impl SimulatedHead {
         self.encoders = encoders;
     }
 
+    /// Restarts the IMU noise from `seed`; nothing else changes. The timed head gives each
+    /// rest its own noise stream this way ([`crate::timed_head`]).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = Rng::new(seed);
+    }
+
     /// The noiseless reading at the current pose.
     pub fn ideal_reading(&self) -> ImuReading {
         let m = self

@@ -182,7 +182,7 @@ mod tests {
         assert!(parse("nonsense").is_err());
         let m = parse(r#"{"type":"status","state":"watchdog","message":"stopped"}"#).unwrap();
         assert!(
-            matches!(p.decode(m), Some(RobotInput::Status { state, .. }) if state == "watchdog")
+            matches!(p.decode(m), Some(RobotInput::Status { state, .. }) if state == headcal_core::protocol::StatusState::Watchdog)
         );
     }
 

@@ -3,7 +3,7 @@
 //! bridge's protocol; [`OfflineRobot`] answers them itself with the core's simulated head, on
 //! the page's clock, moving smoothly so the 3D view has something honest to show.
 
-use headcal_core::protocol::RobotDescription;
+use headcal_core::protocol::{RobotDescription, StatusState};
 use headcal_core::sim::{SimConfig, SimulatedHead};
 use headcal_core::{Joints, Observation};
 use std::collections::VecDeque;
@@ -52,7 +52,7 @@ pub enum RobotInput {
     },
     /// The bridge's broadcast state (`imu_stalled`, `watchdog`, `link_lost`, ...).
     Status {
-        state: String,
+        state: StatusState,
         message: String,
     },
     Stopped {

@@ -41,15 +41,8 @@ impl RateLimiter {
     }
 }
 
-/// Compares a presented token with the real one in time independent of where they differ.
-pub fn token_matches(presented: Option<&str>, token: &str) -> bool {
-    let Some(p) = presented else { return false };
-    let (a, b) = (p.as_bytes(), token.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
+/// Compares a presented token with the real one (the hub's comparison).
+pub use headcal_hub::token_matches;
 
 /// A fresh 128-bit control token in hex, from the OS's random source. Falls back to the
 /// std hasher's per-process random keys mixed with the clock where `/dev/urandom` is

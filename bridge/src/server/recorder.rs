@@ -1,8 +1,8 @@
-//! Session recordings: one JSONL file per controlling session, one object per line with the
-//! bridge clock `t` and a `kind` (see `docs/protocol.md`, "Recordings"). Written as things
-//! happen and flushed per line, so a crash loses at most the line being written.
+//! Session recordings: one JSONL file per controlling session, one [`RecordLine`] per line
+//! (see `docs/protocol.md`, "Recordings"). The hub decides what is recorded; this writes it,
+//! flushed per line, so a crash loses at most the line being written.
 
-use serde_json::{Value, json};
+use headcal_hub::record::RecordLine;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -33,17 +33,13 @@ impl Recorder {
         &self.path
     }
 
-    /// Appends `{"t": t, "kind": kind, ...fields}`. A write error stops the recording (the
-    /// robot goes on; the bridge says so once on stderr).
-    pub fn write(&mut self, t: f64, kind: &str, fields: Value) {
+    /// Appends one line. A write error stops the recording (the robot goes on; the bridge
+    /// says so once on stderr).
+    pub fn write(&mut self, line: &RecordLine) {
         if self.failed {
             return;
         }
-        let mut line = json!({ "t": t, "kind": kind });
-        if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
-            obj.extend(extra);
-        }
-        let ok = serde_json::to_writer(&mut self.out, &line).is_ok()
+        let ok = serde_json::to_writer(&mut self.out, line).is_ok()
             && self.out.write_all(b"\n").is_ok()
             && self.out.flush().is_ok();
         if !ok {

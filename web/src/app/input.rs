@@ -2,6 +2,7 @@
 
 use super::{App, Connection, Level, VERIFY_SAMPLES, Verify, Waiting};
 use crate::robot::{RobotInput, RobotRequest};
+use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Observation};
 
 impl App {
@@ -78,8 +79,8 @@ impl App {
             RobotInput::Encoders(e) => self.encoders = e,
             RobotInput::Status { state, message } => {
                 // These mean the head was stopped or cannot be trusted to move now.
-                let fatal = matches!(state.as_str(), "watchdog" | "link_lost" | "shutdown");
-                let warn = fatal || state == "imu_stalled";
+                let fatal = state.ends_a_run();
+                let warn = fatal || state == StatusState::ImuStalled;
                 let level = if warn { Level::Error } else { Level::Info };
                 self.say(now, level, format!("bridge: {state}: {message}"));
                 if fatal && self.is_busy() {

@@ -1,5 +1,6 @@
 use super::*;
 use crate::robot::{OfflineRobot, RobotInput};
+use headcal_core::protocol::StatusState;
 
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
 pub fn drive(
@@ -182,7 +183,7 @@ fn the_bridge_watchdog_ends_a_run() {
     app.handle(
         t,
         RobotInput::Status {
-            state: "watchdog".into(),
+            state: StatusState::Watchdog,
             message: "controller silent: head stopped".into(),
         },
     );
@@ -191,7 +192,7 @@ fn the_bridge_watchdog_ends_a_run() {
     app.handle(
         t,
         RobotInput::Status {
-            state: "imu_ok".into(),
+            state: StatusState::ImuOk,
             message: "back".into(),
         },
     );

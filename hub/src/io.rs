@@ -1,0 +1,75 @@
+//! The values that cross the hub's boundary: what it asks a shell to send, to do on the
+//! robot link and to record, and what the link reports back.
+
+use crate::record::RecordLine;
+use headcal_core::protocol::{Fault, ServerMessage};
+use headcal_core::{Joints, Observation};
+
+/// A connection's id, chosen by the shell (unique while the hub runs).
+pub type SessionId = u64;
+
+/// How a message must be delivered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Delivery {
+    /// A reply or a broadcast that must not be lost: a client that cannot take it (its
+    /// outbox is full) is not reading, and the shell drops it ([`crate::Hub::drop_client`]).
+    Reply,
+    /// Stream data: when a client's outbox is full the message is dropped (and counted),
+    /// never the client.
+    Stream,
+}
+
+/// One message for one or more clients (a broadcast is serialised once).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Transmit {
+    pub to: Vec<SessionId>,
+    pub message: ServerMessage,
+    pub delivery: Delivery,
+}
+
+/// What the hub asks of the robot link. The shell executes each at once, in order, and
+/// answers those that say so with one [`LinkEvent`] before it executes the next.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkCommand {
+    /// Advance the link to now: answered by [`LinkEvent::State`] and then one
+    /// [`LinkEvent::Imu`] per sample received since the last poll (oldest first), or by
+    /// [`LinkEvent::Lost`].
+    Poll,
+    /// Start a move to `target` (raw encoder values) at `speed` (rad/s per joint):
+    /// answered by [`LinkEvent::MoveStarted`] or [`LinkEvent::MoveRefused`].
+    Move { target: Joints, speed: Joints },
+    /// Stop all motion now. A failure is a [`LinkEvent::Lost`].
+    Stop,
+    /// Make the simulated robot show a fault: answered by [`LinkEvent::FaultInjected`].
+    Inject { fault: Fault },
+}
+
+/// What the robot link reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkEvent {
+    /// The link after a poll: the latest encoders (raw) and whether a move is still in
+    /// progress, settling included.
+    State { encoders: Joints, moving: bool },
+    /// One IMU sample with its time (the hub's clock) and the raw encoders read with it.
+    Imu { time: f64, observation: Observation },
+    /// The link failed (a poll or a command): the robot cannot be trusted to move.
+    Lost { reason: String },
+    /// The move asked for has started.
+    MoveStarted,
+    /// The robot refused the move (its own limits, a fault, a wrong control mode).
+    MoveRefused { reason: String },
+    /// The answer to [`LinkCommand::Inject`]: `Err` says why the fault was not taken.
+    FaultInjected { result: Result<(), String> },
+}
+
+/// What the hub asks the shell to record: one file per controlling session.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RecordAction {
+    /// Open a new recording for session `session` (its name, e.g. `s3`). The shell may tell
+    /// the hub the file's name ([`crate::Hub::recording_named`]).
+    Open { session: String },
+    /// Append a line to the open recording.
+    Line(Box<RecordLine>),
+    /// Close the open recording.
+    Close,
+}
