@@ -1,11 +1,17 @@
 //! The console's two robots behind one vocabulary: what the console asks of a robot
 //! ([`RobotRequest`]) and what comes back ([`RobotInput`]). The live client maps these to the
-//! bridge's protocol; [`OfflineRobot`] answers them itself with the core's simulated head, on
-//! the page's clock, moving smoothly so the 3D view has something honest to show.
+//! bridge's protocol; [`OfflineRobot`] is the very same robot rules as the bridge's (the
+//! sans-IO hub, `headcal-hub`) driving the core's timed simulated head on the page's clock,
+//! so the demo refuses what a real robot would refuse (a move while moving, a move past a
+//! limit) and moves as one would.
 
-use headcal_core::protocol::{RobotDescription, StatusState};
-use headcal_core::sim::{SimConfig, SimulatedHead};
-use headcal_core::{Joints, Observation};
+use headcal_core::protocol::{
+    ClientMessage, RobotDescription, ServerMessage, StatusState, StreamKind, Subscription,
+};
+use headcal_core::sim::SimConfig;
+use headcal_core::{HeadTiming, Joints, Observation, TimedHead};
+use headcal_hub::sim::{SimRobot, sim_description};
+use headcal_hub::{HubConfig, SessionId};
 use std::collections::VecDeque;
 
 /// Something the console asks the robot to do.
@@ -67,209 +73,193 @@ pub enum RobotInput {
     },
 }
 
-/// A move in progress: linear in joint space, at a fixed speed.
-#[derive(Clone, Copy, Debug)]
-struct Motion {
-    from: Joints,
-    to: Joints,
-    start: f64,
-    duration: f64,
-}
+/// The page's one session with its robot.
+const SESSION: SessionId = 1;
+/// The demo's joint speed (rad/s): faster than a real neck so the demo does not drag.
+pub const OFFLINE_SPEED: f64 = 1.2;
+/// The demo's settling after each move (seconds).
+pub const OFFLINE_SETTLE_S: f64 = 0.15;
+/// The demo IMU's rate, and the rate of the stream the page watches (Hz).
+pub const OFFLINE_IMU_HZ: f64 = 100.0;
+pub const OFFLINE_STREAM_HZ: f64 = 20.0;
+/// The robot's clock advances with the page's, at most this much per call: a sleeping tab
+/// pauses the robot with the page (the page is its only client, so it cannot fall silent
+/// while the robot moves on).
+pub const MAX_STEP_S: f64 = 0.5;
 
-/// The simulated head on real (page) time: moves take time, settle, then answer.
-/// Most stream samples one tick delivers (a second at 20 Hz).
-const STREAM_CATCH_UP: usize = 20;
-
+/// The simulated head behind the hub, on the page's clock.
 pub struct OfflineRobot {
-    head: SimulatedHead,
-    /// The same head with its own noise for the IMU stream: how many stream samples a
-    /// frame takes then never changes the calibration's samples (a seed and a typed truth
-    /// give the same run at any frame rate).
-    stream_head: SimulatedHead,
-    motion: Option<Motion>,
-    /// Samples still owed for a `Sample` request, with when the next is due.
-    sampling: Option<(usize, f64, Vec<Observation>)>,
-    last_stream: f64,
+    robot: SimRobot,
+    /// The robot's clock (seconds) and the page time it was last set from.
+    clock: f64,
+    last_page: Option<f64>,
+    next_id: u64,
     out: VecDeque<RobotInput>,
-    /// Set by `ApplyZero`: encoders read raw + zero, as the bridge does.
-    zero: Joints,
-    /// Joint speed (rad/s); faster than a real neck so the demo does not drag.
-    pub speed: f64,
-    pub settle: f64,
-    pub sample_period: f64,
-    pub stream_period: f64,
 }
 
 impl OfflineRobot {
     pub fn new(config: SimConfig) -> Self {
-        let stream_seed = config.seed ^ 0x5eed_5eed_5eed_5eed;
+        let description = sim_description(
+            "simulated head (offline demo)",
+            &config,
+            Joints::splat(OFFLINE_SPEED),
+            OFFLINE_IMU_HZ,
+        );
+        let timing = HeadTiming {
+            settle: OFFLINE_SETTLE_S,
+            imu_rate_hz: OFFLINE_IMU_HZ,
+        };
+        let head = TimedHead::new(config, timing);
+        let mut robot = SimRobot::new(HubConfig::new("offline"), description, head);
+        robot.join(0.0, SESSION, "headcal-web (offline)", true);
+        robot.handle(
+            0.0,
+            SESSION,
+            ClientMessage::Subscribe {
+                id: 0,
+                streams: vec![Subscription {
+                    stream: StreamKind::Imu,
+                    rate_hz: OFFLINE_STREAM_HZ,
+                }],
+            },
+        );
+        // The hello, the grant and the ack: the console knows it is connected and in control.
+        while robot.poll_outgoing().is_some() {}
         OfflineRobot {
-            stream_head: SimulatedHead::new(SimConfig {
-                seed: stream_seed,
-                ..config.clone()
-            }),
-            head: SimulatedHead::new(config),
-            motion: None,
-            sampling: None,
-            last_stream: f64::NEG_INFINITY,
+            robot,
+            clock: 0.0,
+            last_page: None,
+            next_id: 1,
             out: VecDeque::new(),
-            zero: Joints::ZERO,
-            speed: 1.2,
-            settle: 0.15,
-            sample_period: 0.01,
-            stream_period: 0.05,
         }
     }
 
     pub fn config(&self) -> &SimConfig {
-        self.head.config()
+        self.robot.head().config()
     }
 
     pub fn true_offsets(&self) -> Joints {
-        self.head.true_offsets()
+        self.robot.head().true_offsets()
     }
 
     pub fn is_moving(&self) -> bool {
-        self.motion.is_some()
+        self.robot.head().is_moving()
     }
 
-    /// Where the encoders are now, mid-move included (in the applied zero's frame).
-    pub fn encoders(&self, now: f64) -> Joints {
-        self.raw_encoders(now) + self.zero
+    /// What the encoders read now, mid-move included (in the applied zero's frame).
+    pub fn encoders(&self, _now: f64) -> Joints {
+        self.robot.head().encoders() + self.robot.hub().zero()
     }
 
-    fn raw_encoders(&self, now: f64) -> Joints {
-        match self.motion {
-            Some(m) => {
-                let k = ((now - m.start) / m.duration.max(1e-9)).clamp(0.0, 1.0);
-                let s = k * k * (3.0 - 2.0 * k);
-                m.from + (m.to - m.from) * s
+    /// The robot's clock for page time `now`.
+    fn clock_at(&mut self, now: f64) -> f64 {
+        if let Some(last) = self.last_page {
+            let dt = now - last;
+            if dt.is_finite() && dt > 0.0 {
+                self.clock += dt.min(MAX_STEP_S);
             }
-            None => self.head.encoders(),
         }
+        if now.is_finite() {
+            self.last_page = Some(now);
+        }
+        self.clock
     }
 
     pub fn handle(&mut self, now: f64, request: RobotRequest) {
-        match request {
-            RobotRequest::Move { target } => {
-                let target = target - self.zero;
-                let from = self.raw_encoders(now);
-                if let Err(e) = self.head.config().limits.check(target) {
-                    self.out.push_back(RobotInput::Error {
-                        message: format!("move refused: {e}"),
-                    });
-                    return;
-                }
-                let duration = (target - from).max_abs() / self.speed + self.settle;
-                self.motion = Some(Motion {
-                    from,
-                    to: target,
-                    start: now,
-                    duration,
-                });
-            }
-            RobotRequest::Sample { count } => {
-                self.sampling = Some((count, now, Vec::with_capacity(count)));
-            }
-            RobotRequest::Stop => {
-                let here = self.raw_encoders(now);
-                self.head.set_encoders(here);
-                self.motion = None;
-                self.sampling = None;
-                self.out.push_back(RobotInput::Stopped {
-                    encoders: here + self.zero,
-                    reason: "stop requested".into(),
-                });
-            }
-            RobotRequest::ApplyZero { offsets } => {
-                self.zero = offsets;
-                self.out.push_back(RobotInput::ZeroApplied { offsets });
-            }
-        }
+        let t = self.clock_at(now);
+        let id = self.next_id;
+        self.next_id += 1;
+        let message = match request {
+            RobotRequest::Move { target } => ClientMessage::Move { id, target },
+            RobotRequest::Sample { count } => ClientMessage::Sample { id, count },
+            RobotRequest::Stop => ClientMessage::Stop { id },
+            RobotRequest::ApplyZero { offsets } => ClientMessage::ApplyZero { id, offsets },
+        };
+        self.robot.handle(t, SESSION, message);
+        self.collect();
     }
 
     /// Advances to `now`; returns what the robot reports.
     pub fn tick(&mut self, now: f64) -> Vec<RobotInput> {
-        if let Some(m) = self.motion {
-            let here = self.raw_encoders(now);
-            self.head.set_encoders(here);
-            if now >= m.start + m.duration {
-                self.motion = None;
-                let reached = self.head.move_to(m.to).unwrap_or(here);
-                self.out.push_back(RobotInput::MoveDone {
-                    encoders: reached + self.zero,
-                    reached: true,
-                });
-            }
-        }
-        if let Some((count, mut due, mut got)) = self.sampling.take() {
-            while got.len() < count && due <= now {
-                got.push(self.sample());
-                due += self.sample_period;
-            }
-            if got.len() >= count {
-                self.out.push_back(RobotInput::Samples(got));
-            } else {
-                self.sampling = Some((count, due, got));
-            }
-        }
-        // The stream keeps its rate whatever the page's frame rate: a slow frame gets every
-        // sample due since the last one (at most a second's worth, after a sleeping tab).
-        if now - self.last_stream >= self.stream_period {
-            let due = ((now - self.last_stream) / self.stream_period).floor();
-            let n = if due.is_finite() {
-                (due as usize).min(STREAM_CATCH_UP)
-            } else {
-                1
-            };
-            self.stream_head.set_encoders(self.head.encoders());
-            for k in (0..n).rev() {
-                let mut observation = self.stream_head.sample();
-                observation.encoders = observation.encoders + self.zero;
-                self.out.push_back(RobotInput::Imu {
-                    time: now - k as f64 * self.stream_period,
-                    observation,
-                });
-            }
-            self.last_stream = now;
-        }
+        let t = self.clock_at(now);
+        self.robot.advance(t);
+        self.robot.hub_mut().heard(t, SESSION);
+        self.collect();
         self.out.drain(..).collect()
     }
 
-    fn sample(&mut self) -> Observation {
-        let mut o = self.head.sample();
-        o.encoders = o.encoders + self.zero;
-        o
+    /// The hub's messages to the page, as the console's inputs.
+    fn collect(&mut self) {
+        while let Some(t) = self.robot.poll_outgoing() {
+            if let Some(input) = offline_input(t.message) {
+                self.out.push_back(input);
+            }
+        }
+        // The page is the only client: nothing to record, its log says what matters.
+        let hub = self.robot.hub_mut();
+        while hub.poll_record().is_some() {}
+        while hub.poll_log().is_some() {}
     }
+}
+
+/// What a message from the hub means to the offline console; `None` for what only a
+/// bridge's other clients need (acks, pongs, the lease) or the reply already said.
+fn offline_input(message: ServerMessage) -> Option<RobotInput> {
+    Some(match message {
+        ServerMessage::MoveDone {
+            encoders, reached, ..
+        } => RobotInput::MoveDone { encoders, reached },
+        ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
+        ServerMessage::Stopped {
+            encoders, reason, ..
+        } => RobotInput::Stopped { encoders, reason },
+        ServerMessage::ZeroApplied { offsets, .. } => RobotInput::ZeroApplied { offsets },
+        ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
+        ServerMessage::Encoders { encoders, .. } | ServerMessage::Motion { encoders, .. } => {
+            RobotInput::Encoders(encoders)
+        }
+        ServerMessage::Status {
+            state: StatusState::ControlTaken | StatusState::ControlFree | StatusState::ZeroApplied,
+            ..
+        } => return None,
+        ServerMessage::Status { state, message } => RobotInput::Status { state, message },
+        ServerMessage::Error { message, .. } => RobotInput::Error { message },
+        ServerMessage::Hello { .. }
+        | ServerMessage::Role { .. }
+        | ServerMessage::Ack { .. }
+        | ServerMessage::Pong { .. } => return None,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn moved(inputs: &[RobotInput]) -> bool {
+        inputs
+            .iter()
+            .any(|i| matches!(i, RobotInput::MoveDone { .. }))
+    }
+
     #[test]
     fn a_move_takes_time_then_reports_done() {
         let mut r = OfflineRobot::new(SimConfig::default());
+        r.tick(0.0);
         r.handle(
             0.0,
             RobotRequest::Move {
                 target: Joints::new(0.6, 0.0, 0.0),
             },
         );
-        assert!(
-            r.tick(0.1)
-                .iter()
-                .all(|i| !matches!(i, RobotInput::MoveDone { .. }))
-        );
+        assert!(!moved(&r.tick(0.1)));
+        r.tick(0.3);
         let mid = r.encoders(0.3).tilt;
-        assert!(mid > 0.0 && mid < 0.6);
-        let done = r.tick(2.0);
-        assert!(
-            done.iter()
-                .any(|i| matches!(i, RobotInput::MoveDone { .. }))
-        );
-        r.handle(2.0, RobotRequest::Sample { count: 5 });
-        let s = r.tick(2.1);
+        assert!(mid > 0.0 && mid < 0.6, "{mid}");
+        // 0.6 rad at 1.2 rad/s, then 0.15 s of settling.
+        assert!(!moved(&r.tick(0.6)));
+        assert!(moved(&r.tick(0.7)));
+        r.handle(0.7, RobotRequest::Sample { count: 5 });
+        let s = r.tick(0.8);
         assert!(
             s.iter()
                 .any(|i| matches!(i, RobotInput::Samples(v) if v.len() == 5))
@@ -277,42 +267,97 @@ mod tests {
     }
 
     #[test]
-    fn the_imu_stream_keeps_its_rate_at_a_slow_frame_rate() {
+    fn a_move_while_moving_is_refused_as_the_bridge_refuses_it() {
         let mut r = OfflineRobot::new(SimConfig::default());
-        let count = |inputs: Vec<RobotInput>| {
-            inputs
-                .iter()
-                .filter(|i| matches!(i, RobotInput::Imu { .. }))
-                .count()
-        };
-        assert_eq!(count(r.tick(0.0)), 1);
-        // One frame a second: each brings the second's 20 samples, in time order.
-        let got = r.tick(1.0);
-        let times: Vec<f64> = got
-            .iter()
+        r.tick(0.0);
+        let target = Joints::new(0.6, 0.0, 0.0);
+        r.handle(0.0, RobotRequest::Move { target });
+        r.handle(
+            0.2,
+            RobotRequest::Move {
+                target: Joints::ZERO,
+            },
+        );
+        r.handle(0.2, RobotRequest::Sample { count: 5 });
+        let errors: Vec<String> = r
+            .tick(0.25)
+            .into_iter()
             .filter_map(|i| match i {
-                RobotInput::Imu { time, .. } => Some(*time),
+                RobotInput::Error { message } => Some(message),
                 _ => None,
             })
             .collect();
-        assert_eq!(times.len(), 20);
-        assert!(times.windows(2).all(|w| w[1] > w[0]) && times[19] == 1.0);
-        // A tab asleep for a minute gets a second's worth, not a flood.
-        assert_eq!(count(r.tick(61.0)), STREAM_CATCH_UP);
+        assert_eq!(errors.len(), 2, "{errors:?}");
+        assert!(
+            errors[0].contains("moving") && errors[1].contains("rest"),
+            "{errors:?}"
+        );
+        let m = r.tick(2.0);
+        assert!(
+            m.iter()
+                .any(|i| matches!(i, RobotInput::MoveDone { encoders, reached: true } if (encoders.tilt - 0.6).abs() < 1e-9))
+        );
+        r.handle(
+            2.0,
+            RobotRequest::Move {
+                target: Joints::new(5.0, 0.0, 0.0),
+            },
+        );
+        assert!(r.tick(2.1).iter().any(
+            |i| matches!(i, RobotInput::Error { message } if message.contains("move refused"))
+        ));
+    }
+
+    #[test]
+    fn the_imu_stream_keeps_its_rate_at_a_slow_frame_rate() {
+        let mut r = OfflineRobot::new(SimConfig::default());
+        let times = |inputs: Vec<RobotInput>| -> Vec<f64> {
+            inputs
+                .iter()
+                .filter_map(|i| match i {
+                    RobotInput::Imu { time, .. } => Some(*time),
+                    _ => None,
+                })
+                .collect()
+        };
+        r.tick(0.0);
+        r.tick(0.4);
+        // Frames 0.4 s apart: each brings the 8 samples of its 0.4 s at 20 Hz, in order.
+        let mut all = Vec::new();
+        for k in 2..=6 {
+            let got = times(r.tick(0.4 * k as f64));
+            assert_eq!(got.len(), 8, "frame {k}: {got:?}");
+            all.extend(got);
+        }
+        assert!(all.windows(2).all(|w| (w[1] - w[0] - 0.05).abs() < 1e-9));
+        // A tab asleep for a minute: the robot slept with it, and no flood comes.
+        assert_eq!(times(r.tick(62.0)).len(), 10);
+        assert!(r.clock < 3.0, "the robot's clock: {}", r.clock);
     }
 
     #[test]
     fn stop_freezes_mid_move() {
         let mut r = OfflineRobot::new(SimConfig::default());
+        r.tick(0.0);
         r.handle(
             0.0,
             RobotRequest::Move {
                 target: Joints::new(0.6, 0.0, 0.0),
             },
         );
+        r.tick(0.2);
         r.handle(0.2, RobotRequest::Stop);
-        let here = r.encoders(0.2);
+        let stopped = r.tick(0.2);
+        assert!(
+            stopped
+                .iter()
+                .any(|i| matches!(i, RobotInput::Stopped { .. }))
+        );
+        r.tick(0.5);
+        let here = r.encoders(0.5);
         assert!(!r.is_moving());
+        assert!((here.tilt - 0.24).abs() < 1e-3, "{here}");
+        r.tick(5.0);
         assert_eq!(r.encoders(5.0), here);
     }
 }
