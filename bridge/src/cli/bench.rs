@@ -5,6 +5,7 @@
 use crate::client::{BridgeClient, ClientError};
 use anyhow::{Context, bail};
 use headcal_core::protocol::{ClientMessage, Role, ServerMessage, StreamKind, Subscription};
+use headcal_core::{Joints, Method};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -25,9 +26,39 @@ pub struct BenchArgs {
     /// How long the observers listen (seconds).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Instead of latency and streams: run this many calibrations through the bridge and
+    /// compare each estimate's error with its stated sigma (needs --token and --truth).
+    #[arg(long)]
+    pub calibrations: Option<usize>,
+    /// The simulated head's true offsets in degrees, "tilt,swing,pan" (what `headcal serve
+    /// --robot sim --sim-offsets` was given).
+    #[arg(long, value_parser = super::calibrate::parse_degrees)]
+    pub truth: Option<Joints>,
+    /// The method of the calibrations.
+    #[arg(long, default_value = "designed")]
+    pub method: Method,
+    /// IMU samples averaged per pose in the calibrations.
+    #[arg(long, default_value_t = 10, value_parser = super::positive)]
+    pub samples: usize,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    if let Some(calibrations) = args.calibrations {
+        let Some(truth) = args.truth else {
+            bail!("--calibrations needs --truth (the simulated head's offsets, in degrees)");
+        };
+        if calibrations == 0 {
+            bail!("--calibrations must be at least 1");
+        }
+        return super::bench_accuracy::run(super::bench_accuracy::AccuracyArgs {
+            connect: &args.connect,
+            token: args.token.as_deref(),
+            calibrations,
+            truth,
+            method: args.method,
+            samples: args.samples,
+        });
+    }
     if args.requests == 0 || args.clients == 0 || !(args.seconds > 0.0 && args.seconds <= 600.0) {
         bail!("--requests and --clients must be at least 1 and --seconds within (0, 600]");
     }

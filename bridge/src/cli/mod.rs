@@ -3,6 +3,7 @@
 //! converge.
 
 mod bench;
+mod bench_accuracy;
 mod calibrate;
 mod experiment;
 mod format;
@@ -30,7 +31,8 @@ pub enum Command {
     Experiment(experiment::ExperimentArgs),
     /// Re-run an estimator on a recorded session.
     Replay(replay::ReplayArgs),
-    /// Measure a running bridge: command latency and IMU streaming to many clients.
+    /// Measure a running bridge: command latency and IMU streaming to many clients, or the
+    /// accuracy of live calibrations against their stated sigma (`--calibrations`).
     Bench(bench::BenchArgs),
 }
 

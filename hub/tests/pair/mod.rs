@@ -5,6 +5,8 @@
 
 #![allow(dead_code)]
 
+pub mod calibrate;
+
 use headcal_core::protocol::{ClientMessage, RobotDescription, Role, ServerMessage, StatusState};
 use headcal_core::{HeadTiming, JointLimits, Joints, SimConfig, TimedHead};
 use headcal_hub::sim::{SimRobot, sim_description};
