@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 
 out=web/pkg/headcal_web_bg.wasm
 if [ -f "$out" ] && [ "${1:-}" != "--force" ]; then
-  newer=$(find web/src web/Cargo.toml core/src core/Cargo.toml Cargo.lock Cargo.toml -newer "$out" -type f 2>/dev/null | head -1)
+  newer=$(find web/src web/Cargo.toml core/src core/Cargo.toml hub/src hub/Cargo.toml Cargo.lock Cargo.toml -newer "$out" -type f 2>/dev/null | head -1)
   if [ -z "$newer" ]; then
     echo "build-web: web/pkg is up to date"
     exit 0

@@ -7,7 +7,9 @@
 
 pub mod calibrate;
 
-use headcal_core::protocol::{ClientMessage, RobotDescription, Role, ServerMessage, StatusState};
+use headcal_core::protocol::{
+    ClientMessage, ErrorCode, RobotDescription, Role, ServerMessage, StatusState,
+};
 use headcal_core::{HeadTiming, JointLimits, Joints, SimConfig, TimedHead};
 use headcal_hub::sim::{SimRobot, sim_description};
 use headcal_hub::{Delivery, HubConfig, RecordAction, SessionId};
@@ -264,4 +266,16 @@ pub fn reply_id(m: &ServerMessage) -> Option<u64> {
         | ServerMessage::Error { id, .. } => *id,
         _ => None,
     }
+}
+
+/// The code of an error reply.
+pub fn code(m: &ServerMessage) -> Option<ErrorCode> {
+    match m {
+        ServerMessage::Error { code, .. } => Some(*code),
+        _ => None,
+    }
+}
+
+pub fn is_stopped(m: &ServerMessage) -> bool {
+    matches!(m, ServerMessage::Stopped { .. })
 }
