@@ -167,9 +167,13 @@ fn offline_connect_step_then_abort() {
     click("run");
     run_frames(&c, &mut t, 20.0, |s| s["robot_moving"] == true);
     click("abort");
-    let s = run_frames(&c, &mut t, 1.0, |s| s["run"] == "finished");
+    // The head stops where it is and settles (0.1 s at most), as the bridge's does.
+    let aborted = t;
+    let s = run_frames(&c, &mut t, 1.0, |s| {
+        s["run"] == "finished" && s["robot_moving"] == false
+    });
     assert_eq!(s["report"]["verdict"]["status"], "aborted");
-    assert_eq!(s["robot_moving"], false, "Abort stops the head");
+    assert!(t - aborted <= 150.0, "Abort stops the head: at rest after {} ms", t - aborted);
     c.destroy();
 }
 
