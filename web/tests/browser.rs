@@ -173,7 +173,11 @@ fn offline_connect_step_then_abort() {
         s["run"] == "finished" && s["robot_moving"] == false
     });
     assert_eq!(s["report"]["verdict"]["status"], "aborted");
-    assert!(t - aborted <= 150.0, "Abort stops the head: at rest after {} ms", t - aborted);
+    assert!(
+        t - aborted <= 150.0,
+        "Abort stops the head: at rest after {} ms",
+        t - aborted
+    );
     c.destroy();
 }
 

@@ -6,6 +6,7 @@ mod bench;
 mod bench_accuracy;
 mod calibrate;
 mod experiment;
+mod export;
 mod format;
 mod replay;
 mod serve;
@@ -34,6 +35,8 @@ pub enum Command {
     /// Measure a running bridge: command latency and IMU streaming to many clients, or the
     /// accuracy of live calibrations against their stated sigma (`--calibrations`).
     Bench(bench::BenchArgs),
+    /// Write a calibration's result into the robot's own configuration (iCub: head-calib.xml).
+    Export(export::ExportArgs),
 }
 
 /// A count that must be at least 1 (clap reports a bad value with exit code 2).
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Experiment(a) => experiment::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Export(a) => export::run(a),
     }
 }

@@ -49,7 +49,7 @@ pub fn calibrate(
             }
             Command::Sample { count } => {
                 let (mut taken, mut refused) = (0, 0);
-                while taken < count && !calibration.is_finished() {
+                while taken < count && !calibration.has_ended() {
                     assert!(refused <= 10 * count + 100, "every sample refused");
                     let n = (count - taken).min(100);
                     let reply = p.request(session, |id| ClientMessage::Sample { id, count: n });

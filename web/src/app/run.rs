@@ -105,7 +105,7 @@ impl App {
                 return;
             };
             let may_poll = (allowed && matches!(self.run, RunState::Running | RunState::Stepping))
-                || cal.is_finished();
+                || cal.has_ended();
             if self.waiting != Waiting::Nothing || !may_poll {
                 return;
             }
