@@ -325,6 +325,11 @@ pub struct InterruptedRun {
     /// Moves and `sample` requests the run had made.
     pub moves: usize,
     pub samples: usize,
+    /// Seconds (bridge clock) from the run's last move or `sample` request to its end: 0
+    /// when one was in progress, more when the run was between steps (a paused console, a
+    /// finished run whose client sent no `report`).
+    #[serde(default)]
+    pub idle_s: f64,
 }
 
 /// Messages from the bridge to a client.
@@ -549,6 +554,7 @@ mod tests {
             recording: Some("session-1-s3.jsonl".into()),
             moves: 4,
             samples: 5,
+            idle_s: 0.0,
         };
         let text = serde_json::to_string(&run).unwrap();
         assert_eq!(serde_json::from_str::<InterruptedRun>(&text).unwrap(), run);

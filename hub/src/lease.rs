@@ -228,6 +228,7 @@ impl Hub {
             recording: self.recording.as_ref().and_then(|(_, n)| n.clone()),
             moves: run.moves,
             samples: run.samples,
+            idle_s: if busy { 0.0 } else { self.now - run.last },
         });
         self.run = None;
     }

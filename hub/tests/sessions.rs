@@ -174,6 +174,7 @@ fn a_run_cut_off_mid_move_is_told_to_the_next_hello() {
     );
     assert_eq!(run.recording.as_deref(), Some("session-1-s1.jsonl"));
     assert_eq!((run.moves, run.samples), (2, 1));
+    assert_eq!(run.idle_s, 0.0, "a move was in progress");
     // Every later hello says it too, until a controller works the robot again.
     let ServerMessage::Hello { interrupted, .. } = p.join(3, false) else {
         panic!()
