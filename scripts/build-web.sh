@@ -13,7 +13,7 @@ out=web/pkg/headcal_web_bg.wasm
 # `headcal serve` sends this to browsers that take gzip (with an ETag): 3.9 MB become ~1.35.
 compress() { gzip -9 -n -k -f "$out"; }
 if [ -f "$out" ] && [ "${1:-}" != "--force" ]; then
-  newer=$(find web/src web/Cargo.toml core/src core/Cargo.toml plots/src plots/Cargo.toml Cargo.lock Cargo.toml -newer "$out" -type f 2>/dev/null | head -1)
+  newer=$(find web/src web/Cargo.toml core/src core/Cargo.toml plots/src plots/Cargo.toml hub/src hub/Cargo.toml Cargo.lock Cargo.toml -newer "$out" -type f 2>/dev/null | head -1)
   if [ -z "$newer" ]; then
     if [ ! -f "$out.gz" ] || [ "$out" -nt "$out.gz" ]; then compress; fi
     echo "build-web: web/pkg is up to date"

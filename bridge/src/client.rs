@@ -7,7 +7,7 @@
 use crate::client_stream::{ClientStream, Trust, TrustError};
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
-    SessionLimits,
+    SessionLimits, StatusState,
 };
 use headcal_core::{
     Calibration, CalibrationReport, Command, Event, Joints, Method, MethodConfig, ObservationError,
@@ -88,7 +88,7 @@ pub struct Session {
 }
 
 /// Called with a `status` message's state and text.
-pub type StatusHook = Box<dyn FnMut(&str, &str)>;
+pub type StatusHook = Box<dyn FnMut(StatusState, &str)>;
 
 /// How often a client pings while it waits on a move, for a bridge whose watchdog stops
 /// the head after `watchdog_s` of silence: three times per watchdog period, but never more
@@ -256,7 +256,7 @@ impl BridgeClient {
                     if let ServerMessage::Status { state, message } = &msg
                         && let Some(f) = self.on_status.as_mut()
                     {
-                        f(state, message);
+                        f(*state, message);
                     }
                     return Ok(msg);
                 }

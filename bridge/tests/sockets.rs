@@ -397,8 +397,10 @@ fn a_controller_with_a_stuck_downlink_still_gets_its_stop_through() {
         m["type"] == "stopped" && (m["id"] == 4242 || m["id"].is_null())
     });
     let took = t0.elapsed();
+    // Other clients' copies carry no id (the id is the sender's); the reason tells the
+    // controller's own stop from the release of a cut connection.
     assert_eq!(
-        stopped["id"], 4242,
+        stopped["reason"], "stop requested",
         "the stop itself, not a disconnect: {stopped}"
     );
     assert!(took < SECS(1), "{took:?}");

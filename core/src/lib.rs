@@ -45,6 +45,8 @@
 //! - [`methods`]: the four calibration methods as planners.
 //! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
 //! - [`sim`]: the simulated head, also the test harness.
+//! - [`timed_head`]: the simulated head on a clock (motion, settling, the IMU at its rate):
+//!   the bridge's `sim` link and the console's offline robot.
 //! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
 //! - [`export`]: the result written into a robot's own configuration (the iCub's
@@ -61,6 +63,7 @@ pub mod procedure;
 pub mod protocol;
 pub mod rng;
 pub mod sim;
+pub mod timed_head;
 pub mod urdf;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};
@@ -73,3 +76,4 @@ pub use procedure::{
     IterationEvent, Observation, ObservationError, Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};
+pub use timed_head::{HeadTiming, TimedHead};

@@ -101,20 +101,6 @@ fn default_max_offset() -> f64 {
     30f64.to_radians()
 }
 
-/// A controlling session that ended while its run was under way, as the bridge recorded it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct InterruptedRun {
-    /// The session that had control ("s3").
-    pub session: String,
-    /// Why it ended ("the controller disconnected during a move").
-    pub reason: String,
-    /// When it ended.
-    pub time: f64,
-    /// The recording's file name under the bridge's data folder, when it records
-    /// (`headcal replay <file>` re-estimates it).
-    pub recording: Option<String>,
-}
-
 /// A stream a client can subscribe to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -172,7 +158,8 @@ pub enum ClientMessage {
         id: u64,
         target: Joints,
     },
-    /// Stop all motion now. Allowed for the controller; always answered.
+    /// Stop all motion now. Allowed for every client (an observer's console may stop the
+    /// head it watches); always answered.
     Stop {
         id: u64,
     },
@@ -273,6 +260,97 @@ pub enum ErrorCode {
     TooManyClients,
 }
 
+/// What a `status` message reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusState {
+    /// A client took control.
+    ControlTaken,
+    /// Nobody holds control now.
+    ControlFree,
+    /// No IMU sample for longer than five IMU periods (at least 0.2 s); a pending `sample`
+    /// waits for the stream.
+    ImuStalled,
+    /// The IMU stream is back; a pending `sample` goes on.
+    ImuOk,
+    /// The robot link failed: commands are answered with `robot_error` while the bridge
+    /// polls the link once a second.
+    LinkLost,
+    /// The lost link is back (idle): the head is at rest and nothing moves until a client
+    /// commands it.
+    LinkOk,
+    /// The controller went silent or disconnected during a move: the head was stopped.
+    Watchdog,
+    /// `apply_zero` changed the encoder frame (new clients see it in the hello's `zero`).
+    ZeroApplied,
+    /// The bridge is stopping: the head has been stopped.
+    Shutdown,
+    /// A state this build does not know (sent by a newer bridge): show its message.
+    #[serde(other)]
+    Other,
+}
+
+impl StatusState {
+    /// Whether the state means the head was stopped or cannot be trusted to move now: a
+    /// run in progress has ended.
+    pub fn ends_a_run(self) -> bool {
+        matches!(
+            self,
+            StatusState::Watchdog | StatusState::LinkLost | StatusState::Shutdown
+        )
+    }
+
+    /// The state's name on the wire (`"imu_stalled"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StatusState::ControlTaken => "control_taken",
+            StatusState::ControlFree => "control_free",
+            StatusState::ImuStalled => "imu_stalled",
+            StatusState::ImuOk => "imu_ok",
+            StatusState::LinkLost => "link_lost",
+            StatusState::LinkOk => "link_ok",
+            StatusState::Watchdog => "watchdog",
+            StatusState::ZeroApplied => "zero_applied",
+            StatusState::Shutdown => "shutdown",
+            StatusState::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for StatusState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A calibration run that ended before it finished: its controller disconnected (a page
+/// reloaded, a network cut) or went silent and was stopped by the watchdog, while it was
+/// moving or sampling the head or had done so within the last minute without sending its
+/// `report`. The bridge tells it to every later client in its hello, so a reloaded console
+/// can say what happened and offer the recording (`headcal replay FILE` re-estimates it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InterruptedRun {
+    /// The session that ran it (`"s3"`).
+    pub session: String,
+    /// Its client's free text from the hello (`"headcal-web"`).
+    pub client: String,
+    /// Why it ended, in words ("the controller disconnected during a move").
+    pub reason: String,
+    /// When it ended (bridge clock, seconds; compare with the hello's `time`).
+    pub time: f64,
+    /// The recording's file name in the bridge's data folder, when the session was
+    /// recorded.
+    pub recording: Option<String>,
+    /// Moves and `sample` requests the run had made.
+    pub moves: usize,
+    pub samples: usize,
+    /// Seconds (bridge clock) from the run's last move or `sample` request to its end: 0
+    /// when one was in progress, more when the run was between steps (a paused console, a
+    /// finished run whose client sent no `report`).
+    #[serde(default)]
+    pub idle_s: f64,
+}
+
 /// Messages from the bridge to a client.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -296,9 +374,10 @@ pub enum ServerMessage {
         zero: Joints,
         /// The bridge's clock now (seconds, robot time), the clock of every `time` field.
         time: f64,
-        /// The last controlling session's run, when it ended mid-move or mid-sample (the
-        /// page was reloaded, the link dropped): what a console shows after a reload.
-        #[serde(default)]
+        /// The last calibration run that ended before it finished (its controller left or
+        /// went silent mid-run), until a controller starts another run. Absent from older
+        /// bridges.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         interrupted: Option<InterruptedRun>,
     },
     /// Your role changed: the answer to `request_control` / `release_control` (with its
@@ -353,10 +432,9 @@ pub enum ServerMessage {
         target: Option<Joints>,
         encoders: Joints,
     },
-    /// Something the operator must know. `state` is one of `imu_stalled`, `imu_ok`,
-    /// `control_taken`, `control_free`, `link_lost`, `watchdog`, `zero_applied`, `shutdown`.
+    /// Something the operator must know, broadcast to every client.
     Status {
-        state: String,
+        state: StatusState,
         message: String,
     },
     Error {
@@ -431,5 +509,73 @@ mod tests {
         let back: SessionLimits =
             serde_json::from_str(&serde_json::to_string(&limits).unwrap()).unwrap();
         assert_eq!(back, limits);
+    }
+
+    #[test]
+    fn status_states_have_their_documented_names() {
+        let s: ServerMessage =
+            serde_json::from_str(r#"{"type":"status","state":"link_ok","message":"back"}"#)
+                .unwrap();
+        assert_eq!(
+            s,
+            ServerMessage::Status {
+                state: StatusState::LinkOk,
+                message: "back".into()
+            }
+        );
+        for state in [
+            StatusState::ControlTaken,
+            StatusState::ControlFree,
+            StatusState::ImuStalled,
+            StatusState::ImuOk,
+            StatusState::LinkLost,
+            StatusState::LinkOk,
+            StatusState::Watchdog,
+            StatusState::ZeroApplied,
+            StatusState::Shutdown,
+        ] {
+            let text = serde_json::to_string(&state).unwrap();
+            assert_eq!(text, format!("\"{}\"", state.as_str()));
+            assert_eq!(serde_json::from_str::<StatusState>(&text).unwrap(), state);
+        }
+        // A newer bridge's state still parses, as one this build does not know.
+        let s: StatusState = serde_json::from_str(r#""battery_low""#).unwrap();
+        assert_eq!(s, StatusState::Other);
+        assert!(StatusState::Watchdog.ends_a_run() && !StatusState::ImuOk.ends_a_run());
+    }
+
+    #[test]
+    fn a_hello_without_interrupted_still_parses() {
+        let robot = serde_json::json!({
+            "name": "x", "link": "sim", "head": crate::HeadModel::icub(),
+            "limits": JointLimits::paper(), "speed_limit": Joints::splat(0.5),
+            "imu": "orientation", "imu_rate_hz": 100.0, "encoder_resolution": 0.0,
+            "noise": NoiseModel::paper(),
+        });
+        let old = serde_json::json!({
+            "type": "hello", "version": 1, "session": "s1", "capabilities": [],
+            "robot": robot, "role": "observe", "limits": SessionLimits::default(),
+            "zero": Joints::ZERO, "time": 1.5,
+        });
+        let m: ServerMessage = serde_json::from_value(old).unwrap();
+        assert!(matches!(
+            m,
+            ServerMessage::Hello {
+                interrupted: None,
+                ..
+            }
+        ));
+        let run = InterruptedRun {
+            session: "s3".into(),
+            client: "headcal-web".into(),
+            reason: "the controller disconnected during a move".into(),
+            time: 12.5,
+            recording: Some("session-1-s3.jsonl".into()),
+            moves: 4,
+            samples: 5,
+            idle_s: 0.0,
+        };
+        let text = serde_json::to_string(&run).unwrap();
+        assert_eq!(serde_json::from_str::<InterruptedRun>(&text).unwrap(), run);
     }
 }

@@ -26,8 +26,8 @@ mod checks;
 #[path = "console_e2e/during_run.rs"]
 mod during_run;
 mod e2e;
-#[path = "console_e2e/pending.rs"]
-mod pending;
+#[path = "console_e2e/habits.rs"]
+mod habits;
 
 use e2e::*;
 use fantoccini::Client;
@@ -41,6 +41,7 @@ async fn console_calibrates_offline_and_live_in_headless_chromium() {
     if !should_run("console end-to-end test") {
         return;
     }
+    let _one = one_browser_at_a_time().await;
     let downloads = artifacts().join("downloads");
     let _ = std::fs::remove_dir_all(&downloads);
     std::fs::create_dir_all(&downloads).unwrap();

@@ -3,6 +3,7 @@
 //! converge.
 
 mod bench;
+mod bench_accuracy;
 mod bench_slow;
 mod calibrate;
 mod experiment;
@@ -40,7 +41,8 @@ pub enum Command {
     Model(model::ModelArgs),
     /// Re-run an estimator on a recorded session.
     Replay(replay::ReplayArgs),
-    /// Measure a running bridge: command latency and IMU streaming to many clients.
+    /// Measure a running bridge: command latency and IMU streaming to many clients, or the
+    /// accuracy of live calibrations against their stated sigma (`--calibrations`).
     Bench(bench::BenchArgs),
     /// Write a calibration's result into the robot's own configuration (iCub: head-calib.xml).
     Export(export::ExportArgs),

@@ -529,6 +529,15 @@ pub fn observe(addr: &str) -> Arc<Mutex<Seen>> {
     log
 }
 
+/// Held by each browser test of a test binary for its whole run: the tests of one binary
+/// run on parallel threads, and two bridges and two Chromiums at once on a 2-core machine
+/// make every wait in them a race with the other test. (An async lock: each test has its
+/// own runtime, and tokio's lock needs none.)
+pub async fn one_browser_at_a_time() -> tokio::sync::MutexGuard<'static, ()> {
+    static ONE: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+    ONE.lock().await
+}
+
 /// Why the end-to-end tests cannot run here, if they cannot.
 pub fn prerequisites() -> Result<(), String> {
     if !root().join("web/pkg/headcal_web_bg.wasm").exists() {

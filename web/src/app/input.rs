@@ -1,10 +1,10 @@
 //! Everything the robot or its link reports, and what it changes.
 
 use super::{
-    App, AppliedZero, BridgeStatus, Connection, HelloInfo, Level, StopAnswer, VERIFY_SAMPLES,
-    Verify, Waiting,
+    App, AppliedZero, Connection, HelloInfo, Level, StopAnswer, VERIFY_SAMPLES, Verify, Waiting,
 };
 use crate::robot::{RobotInput, RobotRequest};
+use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Observation};
 
 impl App {
@@ -56,7 +56,7 @@ impl App {
                 self.imu.push(now, observation);
             }
             RobotInput::Encoders(e) => self.encoders = e,
-            RobotInput::Status { state, message } => self.on_status(now, &state, &message),
+            RobotInput::Status { state, message } => self.on_status(now, state, &message),
             RobotInput::Role { controller } => {
                 if let Connection::Connected { session, .. } = &self.connection {
                     self.connection = Connection::Connected {
@@ -173,19 +173,18 @@ impl App {
         self.stop_answer = Some(answer);
     }
 
-    fn on_status(&mut self, now: f64, state: &str, message: &str) {
-        let kind = BridgeStatus::of(state);
-        let warn = kind.ends_a_run() || kind == BridgeStatus::ImuStalled;
+    fn on_status(&mut self, now: f64, state: StatusState, message: &str) {
+        let warn = state.ends_a_run() || state == StatusState::ImuStalled;
         let level = if warn { Level::Error } else { Level::Info };
         self.say(now, level, format!("bridge: {state}: {message}"));
-        if kind.ends_a_run() && self.is_busy() {
-            let why = match kind {
-                BridgeStatus::Watchdog => self.watchdog_words(now),
+        if state.ends_a_run() && self.is_busy() {
+            let why = match state {
+                StatusState::Watchdog => self.watchdog_words(now),
                 _ => format!("the bridge reports {state}: {message}"),
             };
             self.fail_run(now, why);
         }
-        if kind == BridgeStatus::ZeroApplied {
+        if state == StatusState::ZeroApplied {
             if self.own_applies > 0 {
                 self.own_applies -= 1;
             } else {

@@ -168,38 +168,3 @@ pub struct HelloInfo {
     pub watchdog_s: f64,
     pub interrupted: Option<InterruptedRun>,
 }
-
-/// The bridge's `status` states the console acts on. The one place their names are
-/// matched (the protocol may make them an enum).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BridgeStatus {
-    /// The head was stopped because the controller went silent.
-    Watchdog,
-    LinkLost,
-    Shutdown,
-    ImuStalled,
-    /// A zero was applied (by this console or another).
-    ZeroApplied,
-    Other,
-}
-
-impl BridgeStatus {
-    pub fn of(state: &str) -> Self {
-        match state {
-            "watchdog" => BridgeStatus::Watchdog,
-            "link_lost" => BridgeStatus::LinkLost,
-            "shutdown" => BridgeStatus::Shutdown,
-            "imu_stalled" => BridgeStatus::ImuStalled,
-            "zero_applied" => BridgeStatus::ZeroApplied,
-            _ => BridgeStatus::Other,
-        }
-    }
-
-    /// The head was stopped, or cannot be trusted to move now.
-    pub fn ends_a_run(self) -> bool {
-        matches!(
-            self,
-            BridgeStatus::Watchdog | BridgeStatus::LinkLost | BridgeStatus::Shutdown
-        )
-    }
-}

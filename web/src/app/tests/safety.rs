@@ -5,6 +5,7 @@
 use super::super::*;
 use super::{calibrated_at, drive, ready, ready_at};
 use crate::robot::{OfflineRobot, RobotInput, RobotRequest};
+use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Method};
 
 /// The connection a live bridge gives, as the live link reports it.
@@ -117,7 +118,7 @@ fn a_result_is_bound_to_its_session_and_robot() {
     app.handle(
         t,
         RobotInput::Status {
-            state: "zero_applied".into(),
+            state: StatusState::ZeroApplied,
             message: "encoders now read raw + (...)".into(),
         },
     );
@@ -156,7 +157,21 @@ fn withdrawing_a_confirmation_mid_run_stops_the_head_and_pauses() {
     app.set_workspace_clear(t, false);
     assert_eq!(app.poll_request(), Some(RobotRequest::Stop));
     robot.handle(t, RobotRequest::Stop);
+    // The head stops where it is and settles (0.1 s at most), as the bridge's does.
+    let at_stop = robot.encoders(t);
+    let settled = t + 0.2;
+    while t < settled {
+        t += 1.0 / 60.0;
+        for i in robot.tick(t) {
+            app.handle(t, i);
+        }
+        app.tick(t);
+    }
     assert!(!robot.is_moving());
+    assert!(
+        (robot.encoders(t) - at_stop).max_abs() < 1e-9,
+        "stopped where it was"
+    );
     assert_eq!(app.run, RunState::Paused);
     assert!(app.pause_reason.as_deref().unwrap().contains("workspace"));
     // A minute later: nothing asked of the robot, no stall reported.
@@ -225,7 +240,7 @@ fn the_watchdog_verdict_says_how_long_the_page_was_silent() {
     app.handle(
         t,
         RobotInput::Status {
-            state: "watchdog".into(),
+            state: StatusState::Watchdog,
             message: "the controller was silent".into(),
         },
     );

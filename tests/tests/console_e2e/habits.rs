@@ -1,5 +1,6 @@
-//! The console's side of two bridge changes not merged yet (issue 13, points 2 and 7): the
-//! tests are written and ignored; the lead enables them after the merge.
+//! Two habits of technicians, clicked through against a real bridge (issue 13, points 2 and
+//! 7): STOP pressed in whichever tab is in front (an observer's included), and a page
+//! reloaded mid-run.
 
 use crate::e2e::*;
 use crate::last_motion;
@@ -9,11 +10,11 @@ use std::time::{Duration, Instant};
 /// tab's run (the bridge takes `stop` from every session, and says so), the second tab shows
 /// the bridge's answer, and the first tab's run ends saying it was stopped.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs the hub's stop-from-any-session; the lead enables it after the merge"]
 async fn an_observers_stop_stops_the_head() {
     if !should_run("observer STOP end-to-end test") {
         return;
     }
+    let _one = one_browser_at_a_time().await;
     let bridge = Bridge::start("127.0.0.1:0", None);
     let observer = observe(&bridge.addr);
     let downloads = artifacts().join("downloads-observer");
@@ -85,11 +86,11 @@ async fn an_observers_stop_stops_the_head() {
 /// Issue 13, point 7: the page reloaded mid-run; the bridge stops the head, and the
 /// reloaded page says a run was interrupted and how to replay its recording.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs the hub's interrupted run in the hello; the lead enables it after the merge"]
 async fn a_reload_mid_run_says_the_run_was_interrupted() {
     if !should_run("reload mid-run end-to-end test") {
         return;
     }
+    let _one = one_browser_at_a_time().await;
     let data = artifacts().join("reload-data");
     let _ = std::fs::remove_dir_all(&data);
     std::fs::create_dir_all(&data).unwrap();
