@@ -173,6 +173,10 @@ pub struct PoseMeasurement {
     pub up: [f64; 3],
     /// Mean `GRS`, row-major, when the IMU gives the full matrix.
     pub orientation: Option<[[f64; 3]; 3]>,
+    /// Mean specific force (m/s², not normalised), when the IMU is an accelerometer: the
+    /// extended model's bias and scale need the force itself, not only its direction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<[f64; 3]>,
     /// How many samples were averaged.
     pub samples: usize,
     /// RMS over the entries of the samples' standard deviation (0 for one sample).
@@ -206,6 +210,7 @@ pub struct PoseAccumulator {
     encoders: Joints,
     sum: [f64; 9],
     sum_sq: [f64; 9],
+    force_sum: [f64; 3],
     time: f64,
 }
 
@@ -217,6 +222,7 @@ impl PoseAccumulator {
             encoders: Joints::ZERO,
             sum: [0.0; 9],
             sum_sq: [0.0; 9],
+            force_sum: [0.0; 3],
             time: 0.0,
         }
     }
@@ -239,7 +245,10 @@ impl PoseAccumulator {
                 }
                 v
             }
-            ImuReading::SpecificForce { .. } => {
+            ImuReading::SpecificForce { force } => {
+                for (sum, f) in self.force_sum.iter_mut().zip(force) {
+                    *sum += f;
+                }
                 let up = reading.up();
                 [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, up.x, up.y, up.z]
             }
@@ -286,10 +295,12 @@ impl PoseAccumulator {
                 [mean[6], mean[7], mean[8]],
             ]
         });
+        let force = (self.kind == ImuKind::Accelerometer).then(|| self.force_sum.map(|f| f / n));
         Some(PoseMeasurement {
             encoders: self.encoders * (1.0 / n),
             up,
             orientation,
+            force,
             samples: self.n,
             spread,
             time: self.time,
@@ -384,6 +395,7 @@ mod tests {
         assert_eq!(m.up, [0.0, 0.0, 1.0]);
         assert!((m.encoders.tilt - 0.1).abs() < 1e-15);
         assert!(m.orientation.is_none());
+        assert_eq!(m.force, Some([0.0, 0.0, 10.0]));
         assert_eq!(m.time, 11.0);
     }
 }

@@ -44,6 +44,7 @@
 
 pub mod estimate;
 pub mod experiment;
+pub mod extended;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
@@ -52,6 +53,7 @@ pub mod procedure;
 pub mod protocol;
 pub mod rng;
 pub mod sim;
+pub mod timing;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};
 pub use imu::{ImuError, ImuKind, ImuReading, PoseMeasurement, Validation};

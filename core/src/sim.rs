@@ -1,10 +1,15 @@
 //! The simulated head: true offsets, the body's azimuth, the paper's noise (or an
-//! accelerometer's), joint limits and encoder quantisation, on a seeded RNG. It is the
-//! offline demo's robot, the bridge's `sim` link and the test harness, and [`run`] drives a
-//! [`Calibration`] against it on virtual time.
+//! accelerometer's), joint limits and encoder quantisation, on a seeded RNG; and a real
+//! head's error sources: the IMU's misalignment on the head, the accelerometer's bias and
+//! scale, the chest's tilt, and the wobble after a move that biases readings taken before the
+//! head settles. It is the offline demo's robot, the bridge's `sim` link and the test
+//! harness, and [`run`] drives a [`Calibration`] against it on virtual time.
 
+use crate::extended::{ChestTilt, ErrorSources};
+use crate::kinematics::{Axis, rot};
 use crate::procedure::{VirtualRobot, drive};
 use crate::rng::Rng;
+use crate::timing::MotionTiming;
 use crate::{
     Calibration, CalibrationReport, Event, HeadModel, ImuKind, ImuReading, JointLimits, Joints,
     LimitError, NoiseModel, Observation,
@@ -29,6 +34,40 @@ pub struct SimConfig {
     /// Limits on encoder displacement the simulated controller enforces.
     pub limits: JointLimits,
     pub seed: u64,
+    /// The IMU's error sources: misalignment after the nominal mount, and (accelerometer
+    /// only) bias and scale. None by default.
+    pub sources: ErrorSources,
+    /// The chest's tilt from level. Level by default.
+    pub chest: ChestTilt,
+    /// The head's wobble after a move. None by default (readings are exact once moved).
+    pub settling: Settling,
+}
+
+/// The head's wobble after a move: the joints overshoot by `overshoot` times the move and
+/// the oscillation dies out over `duration_s`. Readings taken before then are biased, so a
+/// driver must wait at least `duration_s` after each move (the settle time has a cost and a
+/// reason).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settling {
+    /// Peak overshoot as a fraction of the move (the bridge's `sim` link uses 0.02).
+    pub overshoot: f64,
+    /// Time until the head is at rest (s).
+    pub duration_s: f64,
+}
+
+impl Settling {
+    /// The joints' deviation `u` seconds after a move of `delta` ended: a decaying
+    /// oscillation of three periods, exactly zero from `duration_s` on.
+    pub fn deviation(&self, delta: Joints, u: f64) -> Joints {
+        if self.overshoot == 0.0 || self.duration_s <= 0.0 || !(0.0..self.duration_s).contains(&u) {
+            return Joints::ZERO;
+        }
+        let t = u / self.duration_s;
+        let decay = (-5.0 * t).exp() * (1.0 - t);
+        let wobble = (t * 3.0 * std::f64::consts::TAU).cos();
+        delta * (self.overshoot * decay * wobble)
+    }
 }
 
 impl Default for SimConfig {
@@ -42,6 +81,9 @@ impl Default for SimConfig {
             encoder_resolution: 0.0,
             limits: JointLimits::paper(),
             seed: 1,
+            sources: ErrorSources::NONE,
+            chest: ChestTilt::LEVEL,
+            settling: Settling::default(),
         }
     }
 }
@@ -81,6 +123,9 @@ pub struct SimulatedHead {
     config: SimConfig,
     rng: Rng,
     encoders: Joints,
+    /// The last move, and the time since it ended (for the settling wobble).
+    last_move: Joints,
+    since_move: f64,
 }
 
 impl SimulatedHead {
@@ -89,6 +134,8 @@ impl SimulatedHead {
             rng: Rng::new(config.seed),
             config,
             encoders: Joints::ZERO,
+            last_move: Joints::ZERO,
+            since_move: f64::INFINITY,
         }
     }
 
@@ -116,28 +163,63 @@ impl SimulatedHead {
         }
     }
 
-    /// Moves instantly to `target`, refused outside the limits.
+    /// Moves instantly to `target`, refused outside the limits. The head then wobbles as
+    /// [`SimConfig::settling`] says until [`SimulatedHead::advance`] has passed its duration.
     pub fn move_to(&mut self, target: Joints) -> Result<Joints, LimitError> {
         self.config.limits.check(target)?;
+        self.last_move = target - self.encoders;
+        self.since_move = 0.0;
         self.encoders = target;
         Ok(self.encoders())
     }
 
-    /// Places the head at an encoder displacement without limit checks (tests, faults).
+    /// Places the head at an encoder displacement without limit checks (tests, faults); it
+    /// is at rest there.
     pub fn set_encoders(&mut self, encoders: Joints) {
         self.encoders = encoders;
+        self.since_move = f64::INFINITY;
     }
 
-    /// The noiseless reading at the current pose.
+    /// Lets `seconds` of robot time pass (the settling wobble dies out).
+    pub fn advance(&mut self, seconds: f64) {
+        self.since_move += seconds.max(0.0);
+    }
+
+    /// The true joint angles now, the settling wobble included.
+    fn current_angles(&self) -> Joints {
+        self.true_angles()
+            + self
+                .config
+                .settling
+                .deviation(self.last_move, self.since_move)
+    }
+
+    /// `GRS` as the IMU would report it without noise: `ROTz(psi) · C · 0R3 · 3RS · M`,
+    /// with the chest's tilt `C = ROTx(roll) · ROTy(pitch)` and the misalignment
+    /// `M = ROTz(z) · ROTx(x) · ROTy(y)`.
+    fn true_sensor_rotation(&self) -> nalgebra::Matrix3<f64> {
+        let c = &self.config;
+        let [mx, my, mz] = c.sources.mount;
+        let misalignment = rot(Axis::Z, mz) * rot(Axis::X, mx) * rot(Axis::Y, my);
+        let chest = rot(Axis::X, c.chest.roll) * rot(Axis::Y, c.chest.pitch);
+        rot(Axis::Z, c.psi)
+            * chest
+            * c.head.body_sensor_rotation(self.current_angles())
+            * misalignment
+    }
+
+    /// The noiseless reading at the current pose (for an accelerometer: bias and scale
+    /// applied, `(1 + scale) · g · up + bias` per axis).
     pub fn ideal_reading(&self) -> ImuReading {
-        let m = self
-            .config
-            .head
-            .sensor_rotation(self.true_angles(), self.config.psi);
+        let m = self.true_sensor_rotation();
         match self.config.imu {
             ImuKind::Orientation => ImuReading::from_matrix(&m),
             ImuKind::Accelerometer => {
-                let f: Vector3<f64> = m.row(2).transpose() * self.config.noise.gravity;
+                let s = &self.config.sources;
+                let up: Vector3<f64> = m.row(2).transpose();
+                let f = Vector3::from_fn(|k, _| {
+                    (1.0 + s.scale[k]) * self.config.noise.gravity * up[k] + s.bias[k]
+                });
                 ImuReading::SpecificForce {
                     force: [f.x, f.y, f.z],
                 }
@@ -149,10 +231,7 @@ impl SimulatedHead {
     pub fn sample(&mut self) -> Observation {
         let imu = match self.ideal_reading() {
             ImuReading::Orientation { .. } => {
-                let m = self
-                    .config
-                    .head
-                    .sensor_rotation(self.true_angles(), self.config.psi);
+                let m = self.true_sensor_rotation();
                 ImuReading::from_matrix(&self.config.noise.corrupt_matrix(&m, &mut self.rng))
             }
             ImuReading::SpecificForce { force } => {
@@ -181,6 +260,10 @@ pub struct SimTiming {
     pub settle: f64,
     /// IMU sample period (s): 100 Hz.
     pub sample_period: f64,
+    /// Joint acceleration (rad/s²) of a trapezoidal speed profile; 0: the speed is reached
+    /// at once.
+    #[serde(default)]
+    pub acceleration: f64,
 }
 
 impl Default for SimTiming {
@@ -189,6 +272,30 @@ impl Default for SimTiming {
             speed: 0.5,
             settle: 0.3,
             sample_period: 0.01,
+            acceleration: 0.0,
+        }
+    }
+}
+
+impl SimTiming {
+    /// The same timing as a cost model for pose design.
+    pub fn motion(&self) -> MotionTiming {
+        MotionTiming {
+            speed: Joints::splat(self.speed),
+            acceleration: (self.acceleration > 0.0).then(|| Joints::splat(self.acceleration)),
+            settle_s: self.settle,
+            sample_rate_hz: 1.0 / self.sample_period,
+        }
+    }
+
+    /// The timing a cost model describes (its slowest joint's speed and acceleration).
+    pub fn from_motion(m: &MotionTiming) -> Self {
+        let min = |j: Joints| j.to_array().into_iter().fold(f64::INFINITY, f64::min);
+        SimTiming {
+            speed: min(m.speed),
+            settle: m.settle_s,
+            sample_period: 1.0 / m.sample_rate_hz,
+            acceleration: m.acceleration.map_or(0.0, min),
         }
     }
 }
@@ -204,14 +311,19 @@ impl VirtualRobot for Timed<'_> {
         let from = self.head.encoders();
         // A refused target leaves the head where it is (the procedure then sees it).
         let reached = self.head.move_to(target).unwrap_or(from);
+        // The driver waits the settle time before it samples: the wobble dies out meanwhile.
+        self.head.advance(self.timing.settle);
+        let motion = self.timing.motion();
         Ok((
             reached,
-            (reached - from).max_abs() / self.timing.speed + self.timing.settle,
+            motion.move_seconds(from, reached) + self.timing.settle,
         ))
     }
 
     fn sample(&mut self) -> Result<(Observation, f64), String> {
-        Ok((self.head.sample(), self.timing.sample_period))
+        let obs = self.head.sample();
+        self.head.advance(self.timing.sample_period);
+        Ok((obs, self.timing.sample_period))
     }
 }
 

@@ -81,6 +81,7 @@ impl Planner for PaperBroyden {
                 offsets: Joints::new(tilt0, swing0, pan0),
                 sigma: None,
                 psi: None,
+                extended: None,
             });
         if moves >= self.config.max_moves {
             return Plan {

@@ -83,7 +83,7 @@ impl SafeBroyden {
         let outcome = self.loop_outcome.clone().unwrap_or_default();
         if moves + 1 < self.config.max_moves && !self.tracker.precise_enough(&self.config) {
             let guess = self.tracker.estimate().map(|e| e.offsets);
-            let target = self.design.next(&self.config, poses, guess);
+            let target = self.design.paper_next(&self.config, poses, guess);
             return self.plan_move(
                 target,
                 format!("{outcome}; designed probe to pin the offsets down"),

@@ -1,10 +1,15 @@
 //! Designed poses (ours): each probe pose is the one, inside the joint limits, that most
 //! shrinks the Cramér-Rao bound given the poses so far at the current estimate. The offsets
-//! are the model-based estimate over every pose; the run ends, when the budget is spent or
-//! the uncertainty reaches its target, by moving to the estimated zero and verifying that the
-//! head is upright there.
+//! are the model-based estimate over every pose (the paper's model, or the extended one with
+//! the IMU's error sources); the run ends, when the budget is spent or the uncertainty
+//! reaches its target, by moving to the estimated zero and verifying there.
+//!
+//! With [`MethodConfig::time_optimal`], the poses *and* K per pose are chosen to bring the
+//! head's zero to `target_sigma` in the fewest robot-seconds, and the run stops at the time
+//! budget if it comes first, saying how far it got.
 
-use super::model_based::{ModelTracker, ProbeDesign};
+use super::extended::verify_extended;
+use super::model_based::{ModelTracker, Probe, ProbeDesign};
 use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
 use crate::{Method, PoseMeasurement, Verdict};
 
@@ -15,6 +20,8 @@ pub struct Designed {
     design: ProbeDesign,
     tracker: ModelTracker,
     verifying: bool,
+    /// Why probing stopped early (the time budget), for the final verdict.
+    stop_note: Option<String>,
 }
 
 impl Designed {
@@ -24,6 +31,31 @@ impl Designed {
             config: config.clone(),
             tracker: ModelTracker::default(),
             verifying: false,
+            stop_note: None,
+        }
+    }
+
+    fn final_verdict(&self, last: &PoseMeasurement) -> Verdict {
+        let estimate = self.tracker.estimate();
+        let verdict = match estimate.and_then(|e| e.extended.as_deref()) {
+            Some(ext) if !self.config.model.is_paper() => {
+                verify_extended(&self.config, last, ext, "designed")
+            }
+            _ => verify_verdict(
+                &self.config,
+                last,
+                estimate.and_then(|e| e.sigma),
+                "designed",
+            ),
+        };
+        match (&self.stop_note, verdict) {
+            (Some(note), Verdict::Converged { reason }) => Verdict::Converged {
+                reason: format!("{reason}; {note}"),
+            },
+            (Some(note), Verdict::NotConverged { reason }) => Verdict::NotConverged {
+                reason: format!("{reason}; {note}"),
+            },
+            (_, v) => v,
         }
     }
 }
@@ -41,28 +73,50 @@ impl Planner for Designed {
             return Plan {
                 step: Step::Finish,
                 estimate: self.tracker.estimate().cloned(),
-                verdict: verify_verdict(
-                    &self.config,
-                    last,
-                    self.tracker.estimate().and_then(|e| e.sigma),
-                    "designed",
-                ),
+                verdict: self.final_verdict(last),
             };
         }
         self.tracker.update(&self.config, poses, first_estimate);
         if moves + 1 < self.config.max_moves && !self.tracker.precise_enough(&self.config) {
-            let guess = self.tracker.estimate().map(|e| e.offsets);
-            return Plan {
-                step: Step::MoveTo(self.design.next(&self.config, poses, guess)),
-                estimate: self.tracker.estimate().cloned(),
-                verdict: Verdict::running(format!(
-                    "designed probe pose {} of at most {}",
-                    moves + 1,
-                    self.config.max_moves - 1
-                )),
-            };
+            match self.design.next(&self.config, poses, &self.tracker) {
+                Probe::At(target, samples) => {
+                    let step = match samples {
+                        Some(samples) => Step::Probe { target, samples },
+                        None => Step::MoveTo(target),
+                    };
+                    return Plan {
+                        step,
+                        estimate: self.tracker.estimate().cloned(),
+                        verdict: Verdict::running(format!(
+                            "designed probe pose {} of at most {}",
+                            moves + 1,
+                            self.config.max_moves - 1
+                        )),
+                    };
+                }
+                Probe::OutOfTime(note) => self.stop_note = Some(note),
+            }
         }
         self.tracker.update(&self.config, poses, true);
+        let extended_missing = !self.config.model.is_paper()
+            && self.tracker.estimate().is_none_or(|e| e.extended.is_none());
+        if extended_missing {
+            let why = self
+                .tracker
+                .extended_failure()
+                .unwrap_or("no estimate")
+                .to_string();
+            return Plan {
+                step: Step::Finish,
+                estimate: None,
+                verdict: Verdict::Failed {
+                    reason: format!(
+                        "the designed poses do not determine the {} model: {why}",
+                        self.config.model.set
+                    ),
+                },
+            };
+        }
         match self.tracker.estimate() {
             Some(e) => {
                 self.verifying = true;

@@ -5,15 +5,21 @@
 mod broyden;
 mod broyden_safe;
 mod designed;
+mod extended;
 mod model_based;
+mod refuse;
 mod systematic;
 
 pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
+pub use extended::ExtendedError;
+pub use refuse::Refuse;
 pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
+use crate::extended::{ErrorModel, ExtendedEstimate};
+use crate::timing::MotionTiming;
 use crate::{
     Estimate, EstimateError, HeadModel, ImuKind, JointLimits, Joints, NoiseModel, PoseMeasurement,
     Validation, Verdict,
@@ -67,8 +73,22 @@ impl Method {
         }
     }
 
-    /// The planner that implements this method.
+    /// The planner that implements this method. A configuration the method cannot run (an
+    /// error model it does not fit, or one the IMU cannot give) gets a planner that refuses
+    /// with the reason at the first pose.
     pub fn planner(self, config: &MethodConfig) -> Box<dyn Planner + Send> {
+        if let Err(e) = config.model.check(config.imu) {
+            return Box::new(Refuse::new(self, e.to_string()));
+        }
+        if !config.model.is_paper() && self != Method::Designed {
+            return Box::new(Refuse::new(
+                self,
+                format!(
+                    "{self} fits the paper's three offsets only; the model {} (chest {:?}) needs the designed method",
+                    config.model.set, config.model.chest
+                ),
+            ));
+        }
         match self {
             Method::Systematic => Box::new(Systematic::new(config)),
             Method::Broyden => Box::new(PaperBroyden::new(config)),
@@ -136,6 +156,19 @@ pub struct MethodConfig {
     /// The model-based methods stop probing once every joint's 1-sigma is below this
     /// (radians); the default, about 0.1 degrees, is the iCub's encoder tick.
     pub target_sigma: f64,
+    /// The model the model-based estimator fits: which error sources beside the offsets
+    /// (default: none, the paper's model), the chest's tilt, priors.
+    pub model: ErrorModel,
+    /// The robot's time per pose (moves under the speed limits, settling, samples at the
+    /// IMU's rate): the cost the time-optimal design minimises.
+    pub timing: MotionTiming,
+    /// The designed method chooses its poses *and* K per pose to bring every offset's
+    /// 1-sigma to `target_sigma` in the fewest robot-seconds (instead of K =
+    /// `samples_per_pose` at every pose).
+    pub time_optimal: bool,
+    /// Robot-seconds the time-optimal design may spend, the return to the zero included
+    /// (`None`: bounded by `max_moves` only).
+    pub time_budget_s: Option<f64>,
 }
 
 impl Default for MethodConfig {
@@ -157,6 +190,10 @@ impl Default for MethodConfig {
             move_timeout_s: 30.0,
             prior_half_width: 0.7,
             target_sigma: 0.0017,
+            model: ErrorModel::default(),
+            timing: MotionTiming::default(),
+            time_optimal: false,
+            time_budget_s: None,
         }
     }
 }
@@ -219,6 +256,9 @@ pub struct PlanEstimate {
     pub offsets: Joints,
     pub sigma: Option<Joints>,
     pub psi: Option<f64>,
+    /// The extended model's estimate (error sources and their sigmas), when the method
+    /// fits one; `offsets` and `sigma` are then its offsets.
+    pub extended: Option<Box<ExtendedEstimate>>,
 }
 
 impl From<&Estimate> for PlanEstimate {
@@ -227,6 +267,21 @@ impl From<&Estimate> for PlanEstimate {
             offsets: e.offsets,
             sigma: Some(e.sigma),
             psi: e.psi,
+            extended: None,
+        }
+    }
+}
+
+impl From<&ExtendedEstimate> for PlanEstimate {
+    fn from(e: &ExtendedEstimate) -> Self {
+        PlanEstimate {
+            offsets: e.offsets,
+            sigma: Some(e.offsets_sigma()),
+            psi: e
+                .free
+                .contains(&crate::extended::Parameter::Azimuth)
+                .then(|| e.values[14]),
+            extended: Some(Box::new(e.clone())),
         }
     }
 }
@@ -234,7 +289,13 @@ impl From<&Estimate> for PlanEstimate {
 /// Where to go next.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Step {
+    /// Move there and take `samples_per_pose` samples.
     MoveTo(Joints),
+    /// Move there and take this many samples.
+    Probe {
+        target: Joints,
+        samples: usize,
+    },
     Finish,
 }
 

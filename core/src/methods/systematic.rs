@@ -167,6 +167,7 @@ impl Planner for Systematic {
                         offsets,
                         sigma: None,
                         psi: None,
+                        extended: None,
                     });
                     Plan {
                         step: Step::MoveTo(self.config.limits.clamp(-offsets)),

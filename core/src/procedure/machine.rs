@@ -3,6 +3,7 @@
 use super::report::{CalibrationReport, IterationEvent, SensorEntries};
 use super::{Command, Event, Observation, ObservationError, Verdict};
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
+use crate::extended::ModelReport;
 use crate::imu::PoseAccumulator;
 use crate::methods::{Plan, PlanEstimate, Planner, Step};
 use crate::{ImuError, ImuKind, Joints, Method, MethodConfig, PoseMeasurement};
@@ -34,6 +35,8 @@ pub struct Calibration {
     estimate: Option<PlanEstimate>,
     bound: Option<Joints>,
     residual_history: Vec<f64>,
+    /// Samples the planner asked for at the pose being moved to (else `samples_per_pose`).
+    next_samples: Option<usize>,
     report: Option<CalibrationReport>,
 }
 
@@ -78,6 +81,7 @@ impl Calibration {
             estimate: None,
             bound: None,
             residual_history: Vec::new(),
+            next_samples: None,
             report: None,
         }
     }
@@ -209,7 +213,11 @@ impl Calibration {
                 ),
             });
         }
-        let wanted = self.config.samples_per_pose.max(1);
+        let wanted = self
+            .next_samples
+            .take()
+            .unwrap_or(self.config.samples_per_pose)
+            .max(1);
         self.state = State::Sampling { wanted };
         self.commands.push_back(Command::Sample { count: wanted });
         Ok(())
@@ -281,12 +289,17 @@ impl Calibration {
         let residual_norm = residual[0].hypot(residual[1]);
         self.residual_history.push(residual_norm);
         if let Some(e) = plan.estimate.clone() {
-            self.bound = self.bound_at(e.offsets);
+            self.bound = self.bound_of(&e);
             self.estimate = Some(e);
         }
         let mut verdict = plan.verdict;
         let mut next = None;
-        if let Step::MoveTo(target) = plan.step {
+        let (target, samples) = match plan.step {
+            Step::MoveTo(target) => (Some(target), None),
+            Step::Probe { target, samples } => (Some(target), Some(samples)),
+            Step::Finish => (None, None),
+        };
+        if let Some(target) = target {
             if self.moves >= self.config.max_moves {
                 verdict = Verdict::NotConverged {
                     reason: format!(
@@ -315,9 +328,12 @@ impl Calibration {
             verdict: verdict.clone(),
             moves: self.moves,
             time: now,
+            samples: last.samples,
+            robot_seconds: self.start_time.map_or(0.0, |t| now - t),
         }));
         match next {
             Some(target) => {
+                self.next_samples = samples;
                 self.moves += 1;
                 self.state = State::Moving { target };
                 self.commands.push_back(Command::MoveTo { target });
@@ -333,7 +349,17 @@ impl Calibration {
         }
     }
 
-    /// The bound's 1-sigma for the poses so far, at the given offsets.
+    /// The bound's 1-sigma for the poses so far, at the estimate (for an extended model:
+    /// its full parameter vector, every nuisance marginalised).
+    fn bound_of(&self, estimate: &PlanEstimate) -> Option<Joints> {
+        if self.config.model.is_paper() {
+            return self.bound_at(estimate.offsets);
+        }
+        let x = estimate.extended.as_ref()?.vector();
+        self.config.extended_bound(&x, &self.poses)
+    }
+
+    /// The paper model's bound's 1-sigma for the poses so far, at the given offsets.
     fn bound_at(&self, offsets: Joints) -> Option<Joints> {
         let model = MeasurementModel {
             head: self.config.head,
@@ -356,6 +382,18 @@ impl Calibration {
         ))
     }
 
+    /// The extended model's report, when the estimate has an extended part.
+    fn model_report(&self) -> Option<ModelReport> {
+        let ext = self.estimate.as_ref()?.extended.as_ref()?;
+        Some(ModelReport::build(
+            &self.config.extended_model(),
+            self.config.model.set,
+            &self.config.model.chest,
+            ext,
+            &MethodConfig::visited(&self.poses),
+        ))
+    }
+
     fn finish(&mut self, verdict: Verdict) {
         self.state = State::Done;
         let offsets = self.estimate.as_ref().map(|e| e.offsets);
@@ -374,6 +412,7 @@ impl Calibration {
             robot_seconds: self.start_time.map_or(0.0, |t| self.last_time - t),
             residual_history: self.residual_history.clone(),
             poses: self.poses.clone(),
+            model: self.model_report(),
         };
         self.events
             .push_back(Event::Finished(Box::new(report.clone())));

@@ -1,6 +1,7 @@
 //! What a calibration tells its driver: one event per pose, and the final report.
 
 use super::Verdict;
+use crate::extended::ModelReport;
 use crate::{Joints, Method, PoseMeasurement};
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +56,12 @@ pub struct IterationEvent {
     pub moves: usize,
     /// Driver's clock at the last sample.
     pub time: f64,
+    /// Samples averaged at this pose.
+    #[serde(default)]
+    pub samples: usize,
+    /// Robot-seconds spent so far: from the first input to this pose's last sample.
+    #[serde(default)]
+    pub robot_seconds: f64,
 }
 
 /// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
@@ -84,4 +91,8 @@ pub struct CalibrationReport {
     pub residual_history: Vec<f64>,
     /// Every pose's averaged measurement, for replay.
     pub poses: Vec<PoseMeasurement>,
+    /// With an extended model: the error sources with their sigmas, what the poses could
+    /// and could not separate, what was not estimated, and the chest assumption's effect.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelReport>,
 }

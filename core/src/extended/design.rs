@@ -1,0 +1,410 @@
+//! Pose design for the extended model. The objective is the bound on the head's zero (the
+//! three offsets, every nuisance marginalised); the nuisances are estimated but are not the
+//! goal.
+//!
+//! Two policies share the candidate grid and the information of each candidate:
+//! - **fixed samples** ([`ExtendedDesigner::next_fixed`]): the pose that shrinks the trace of
+//!   the offsets' bound the most, K samples per pose as configured (greedy A-optimal);
+//! - **time-optimal** ([`ExtendedDesigner::plan`]): poses *and* K per pose to bring the
+//!   largest offset 1-sigma to a target in the fewest robot-seconds. Each step takes the
+//!   cheapest (pose, K) that reaches the target, else the one with the largest drop of the
+//!   log-bound per second. Before each step both policies are played forward on the bound
+//!   (at the current estimate) to the target, and the step of the one that gets there sooner
+//!   is taken: the time-optimal design never plans to spend more robot-seconds than the fixed
+//!   one.
+//!
+//! Until the poses identify every parameter the bound does not exist: a weak [`DesignPrior`]
+//! (used only to rank candidates, never in an estimate) keeps it finite.
+
+use super::model::{ExtendedModel, M15, V15};
+use super::{PARAMETERS, Parameter};
+use crate::estimate::design_candidates;
+use crate::timing::MotionTiming;
+use crate::{JointLimits, Joints};
+use nalgebra::{Matrix3, SMatrix};
+
+/// The sample counts the time-optimal design chooses from.
+pub const SAMPLE_OPTIONS: [usize; 6] = [10, 25, 50, 100, 200, 400];
+
+/// Longest plan played forward (poses).
+const MAX_PLAN_POSES: usize = 40;
+
+/// Weak prior 1-sigmas used only to rank candidate poses (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DesignPrior {
+    pub sigma: [f64; PARAMETERS],
+}
+
+impl Default for DesignPrior {
+    /// Offsets 0.7 rad, mount 0.1 rad, bias 0.5 m/s², scale 5%, chest 0.1 rad, azimuth π:
+    /// ten times a realistic head's spreads, so the data decide as soon as they can.
+    fn default() -> Self {
+        let mut sigma = [0.0; PARAMETERS];
+        for (i, s) in sigma.iter_mut().enumerate() {
+            *s = match i {
+                0..=2 => 0.7,
+                3..=5 => 0.1,
+                6..=8 => 0.5,
+                9..=11 => 0.05,
+                12..=13 => 0.1,
+                _ => std::f64::consts::PI,
+            };
+        }
+        DesignPrior { sigma }
+    }
+}
+
+/// A plan's first step and what the whole plan is predicted to cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimePlan {
+    /// Where to go next and how many samples to take there; `None` when the target is
+    /// already reached (by the bound at the current estimate).
+    pub next: Option<(Joints, usize)>,
+    /// Predicted robot-seconds from now to the target, the move back to the zero included.
+    pub predicted_seconds: f64,
+    /// The largest offset 1-sigma the plan ends at (the target, unless the budget or the
+    /// plan length ran out first).
+    pub final_sigma: f64,
+    /// Whether the plan reaches the target within the budget.
+    pub reaches_target: bool,
+    /// The policy chosen: `"time-optimal"` or `"fixed samples"`.
+    pub policy: &'static str,
+}
+
+/// Where a time-optimal plan starts from and what it aims for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanGoal {
+    /// The encoders now (where the next move starts).
+    pub from: Joints,
+    pub timing: MotionTiming,
+    /// The largest offset 1-sigma to reach (radians).
+    pub target: f64,
+    /// Robot-seconds left.
+    pub budget_s: f64,
+    /// K of the fixed policy played forward for comparison.
+    pub fixed_samples: usize,
+}
+
+/// One sample's information at a candidate, as a factor `U` with `I = U Uᵀ`.
+type Factor = SMatrix<f64, PARAMETERS, 9>;
+
+/// Pose design over a fixed candidate grid for the extended model.
+#[derive(Clone, Debug)]
+pub struct ExtendedDesigner {
+    model: ExtendedModel,
+    free: [bool; PARAMETERS],
+    candidates: Vec<Joints>,
+    prior: M15,
+}
+
+/// The bound's state during planning: the inverse information.
+struct Bound {
+    cov: M15,
+}
+
+impl Bound {
+    fn new(info: &M15) -> Option<Self> {
+        let cov = info.cholesky()?.inverse();
+        cov.iter().all(|v| v.is_finite()).then_some(Bound { cov })
+    }
+
+    fn offsets_variance(&self) -> [f64; 3] {
+        [self.cov[(0, 0)], self.cov[(1, 1)], self.cov[(2, 2)]]
+    }
+
+    /// Offsets' variances after adding `k` samples with factor `u` (Woodbury).
+    fn after(&self, u: &Factor, k: f64) -> [f64; 3] {
+        let g = self.cov * u;
+        let s = u.transpose() * g;
+        let mut a = s;
+        for i in 0..9 {
+            a[(i, i)] += 1.0 / k;
+        }
+        let Some(inv) = a.cholesky().map(|c| c.inverse()) else {
+            return self.offsets_variance();
+        };
+        let top = g.fixed_rows::<3>(0).into_owned();
+        let reduce: Matrix3<f64> = top * inv * top.transpose();
+        let v = self.offsets_variance();
+        [
+            v[0] - reduce[(0, 0)],
+            v[1] - reduce[(1, 1)],
+            v[2] - reduce[(2, 2)],
+        ]
+    }
+
+    /// Adds `k` samples with factor `u` for good.
+    fn add(&mut self, u: &Factor, k: f64) {
+        let g = self.cov * u;
+        let mut a = u.transpose() * g;
+        for i in 0..9 {
+            a[(i, i)] += 1.0 / k;
+        }
+        if let Some(inv) = a.cholesky().map(|c| c.inverse()) {
+            self.cov -= g * inv * g.transpose();
+            self.cov = (self.cov + self.cov.transpose()) * 0.5;
+        }
+    }
+}
+
+fn worst(v: &[f64; 3]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
+}
+
+impl ExtendedDesigner {
+    /// A designer for the slots in `free` over a grid of `levels` per joint within `limits`.
+    pub fn new(
+        model: ExtendedModel,
+        free: [bool; PARAMETERS],
+        limits: &JointLimits,
+        levels: usize,
+        prior: &DesignPrior,
+    ) -> Self {
+        let mut p = M15::zeros();
+        for i in 0..PARAMETERS {
+            p[(i, i)] = if free[i] {
+                1.0 / prior.sigma[i].powi(2)
+            } else {
+                1.0
+            };
+        }
+        ExtendedDesigner {
+            model,
+            free,
+            candidates: design_candidates(limits, levels),
+            prior: p,
+        }
+    }
+
+    pub fn candidates(&self) -> &[Joints] {
+        &self.candidates
+    }
+
+    /// The information of `visited` (`(encoders, samples)`) over the free slots, plus the
+    /// design prior.
+    fn information(&self, x: &V15, visited: &[(Joints, f64)]) -> M15 {
+        let mut f = self.model.fisher(x, visited);
+        for i in 0..PARAMETERS {
+            for j in 0..PARAMETERS {
+                if !(self.free[i] && self.free[j]) {
+                    f[(i, j)] = 0.0;
+                }
+            }
+        }
+        f + self.prior
+    }
+
+    /// One sample's information at `e` as a factor over the free slots.
+    fn factor(&self, x: &V15, e: Joints) -> Factor {
+        let (_, j) = self.model.predict_with_jacobian(x, e);
+        let mut u = j.transpose() * self.model.sample_weight.sqrt();
+        for (i, on) in self.free.iter().enumerate() {
+            if !on {
+                u.row_mut(i).fill(0.0);
+            }
+        }
+        u
+    }
+
+    /// The bound's 1-sigma on the offsets for `visited` at `x` (design prior included).
+    pub fn offsets_sigma(&self, x: &V15, visited: &[(Joints, f64)]) -> Option<Joints> {
+        let b = Bound::new(&self.information(x, visited))?;
+        let v = b.offsets_variance();
+        Some(Joints::new(v[0].sqrt(), v[1].sqrt(), v[2].sqrt()))
+    }
+
+    /// The candidate that shrinks the trace of the offsets' bound the most with `samples`
+    /// samples, given `visited`, at the parameters `x`.
+    pub fn next_fixed(&self, x: &V15, visited: &[(Joints, f64)], samples: usize) -> Joints {
+        let Some(bound) = Bound::new(&self.information(x, visited)) else {
+            return self.candidates[0];
+        };
+        let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
+        self.best_fixed(&bound, &factors, samples as f64).0
+    }
+
+    fn best_fixed(&self, bound: &Bound, factors: &[Factor], k: f64) -> (Joints, usize) {
+        let mut best = (f64::INFINITY, 0);
+        for (i, u) in factors.iter().enumerate() {
+            let v = bound.after(u, k);
+            let score = v[0] + v[1] + v[2];
+            if score < best.0 {
+                best = (score, i);
+            }
+        }
+        (self.candidates[best.1], best.1)
+    }
+
+    /// The time-optimal step having visited `visited`, at the parameters `x`, towards `goal`
+    /// (see the module docs).
+    pub fn plan(&self, x: &V15, visited: &[(Joints, f64)], goal: &PlanGoal) -> TimePlan {
+        let PlanGoal {
+            from,
+            ref timing,
+            target,
+            budget_s,
+            fixed_samples,
+        } = *goal;
+        let target_var = target * target;
+        let Some(start) = Bound::new(&self.information(x, visited)) else {
+            return TimePlan {
+                next: None,
+                predicted_seconds: 0.0,
+                final_sigma: f64::INFINITY,
+                reaches_target: false,
+                policy: "time-optimal",
+            };
+        };
+        if worst(&start.offsets_variance()) <= target_var {
+            return TimePlan {
+                next: None,
+                predicted_seconds: 0.0,
+                final_sigma: worst(&start.offsets_variance()).sqrt(),
+                reaches_target: true,
+                policy: "time-optimal",
+            };
+        }
+        let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
+        let fast = self.play(&start, &factors, from, timing, target_var, budget_s, None);
+        let fixed = self.play(
+            &start,
+            &factors,
+            from,
+            timing,
+            target_var,
+            budget_s,
+            Some(fixed_samples.max(1)),
+        );
+        let better_fixed = match (fast.reaches_target, fixed.reaches_target) {
+            (true, true) => fixed.predicted_seconds < fast.predicted_seconds,
+            (false, true) => true,
+            (true, false) => false,
+            (false, false) => fixed.final_sigma < fast.final_sigma,
+        };
+        if better_fixed {
+            TimePlan {
+                policy: "fixed samples",
+                ..fixed
+            }
+        } else {
+            fast
+        }
+    }
+
+    /// Plays one policy forward on the bound: `Some(k)` the fixed policy with K = k, `None`
+    /// the time-optimal one.
+    #[allow(clippy::too_many_arguments)]
+    fn play(
+        &self,
+        start: &Bound,
+        factors: &[Factor],
+        from: Joints,
+        timing: &MotionTiming,
+        target_var: f64,
+        budget_s: f64,
+        fixed: Option<usize>,
+    ) -> TimePlan {
+        let mut bound = Bound { cov: start.cov };
+        let mut at = from;
+        let mut spent = 0.0;
+        let mut first = None;
+        let mut var = worst(&bound.offsets_variance());
+        let home = |at: Joints| timing.pose_seconds(at, Joints::ZERO, 0);
+        for _ in 0..MAX_PLAN_POSES {
+            let step = match fixed {
+                Some(k) => {
+                    let (c, i) = self.best_fixed(&bound, factors, k as f64);
+                    (i, k, timing.pose_seconds(at, c, k))
+                }
+                None => self.best_timed(&bound, factors, at, timing, var, target_var),
+            };
+            let (i, k, cost) = step;
+            if spent + cost + home(self.candidates[i]) > budget_s {
+                break;
+            }
+            bound.add(&factors[i], k as f64);
+            spent += cost;
+            at = self.candidates[i];
+            first.get_or_insert((at, k));
+            var = worst(&bound.offsets_variance());
+            if var <= target_var {
+                break;
+            }
+        }
+        TimePlan {
+            next: first,
+            predicted_seconds: spent + home(at),
+            final_sigma: var.max(0.0).sqrt(),
+            reaches_target: var <= target_var,
+            policy: "time-optimal",
+        }
+    }
+
+    /// The time-optimal policy's step: the cheapest (pose, K) that reaches the target, else
+    /// the largest drop of the log-bound per second. Returns (candidate, K, cost).
+    fn best_timed(
+        &self,
+        bound: &Bound,
+        factors: &[Factor],
+        at: Joints,
+        timing: &MotionTiming,
+        var: f64,
+        target_var: f64,
+    ) -> (usize, usize, f64) {
+        let mut finishing: Option<(f64, usize, usize)> = None;
+        let mut rate: (f64, usize, usize, f64) = (f64::NEG_INFINITY, 0, SAMPLE_OPTIONS[0], 1.0);
+        for (i, u) in factors.iter().enumerate() {
+            let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
+            for &k in &SAMPLE_OPTIONS {
+                let w = worst(&bound.after(u, k as f64)).max(1e-300);
+                let cost = move_s + timing.sample_seconds(k);
+                if w <= target_var {
+                    if finishing.is_none_or(|f| cost < f.0) {
+                        finishing = Some((cost, i, k));
+                    }
+                    continue;
+                }
+                let gain = (var.max(1e-300) / w).ln() / cost;
+                if gain > rate.0 {
+                    rate = (gain, i, k, cost);
+                }
+            }
+        }
+        match finishing {
+            Some((cost, i, k)) => (i, k, cost),
+            None => (rate.1, rate.2, rate.3),
+        }
+    }
+}
+
+/// The offsets' covariance from the information of the free slots of `model` at `x` for
+/// `visited`, without any design prior: the Cramér-Rao bound. `None` when not identifiable.
+pub fn offsets_bound(
+    model: &ExtendedModel,
+    free: &[bool; PARAMETERS],
+    x: &V15,
+    visited: &[(Joints, f64)],
+    priors: &[super::Prior],
+) -> Option<Matrix3<f64>> {
+    let mut f = model.fisher(x, visited);
+    for i in 0..PARAMETERS {
+        for j in 0..PARAMETERS {
+            if !(free[i] && free[j]) {
+                f[(i, j)] = if i == j { 1.0 } else { 0.0 };
+            }
+        }
+    }
+    for p in priors {
+        let i = p.parameter.index();
+        f[(i, i)] += 1.0 / (p.sigma * p.sigma);
+    }
+    let params: Vec<Parameter> = (0..PARAMETERS)
+        .filter(|&i| free[i])
+        .map(Parameter::at)
+        .collect();
+    if !super::Identifiability::of(&f, &params).identifiable() {
+        return None;
+    }
+    let cov = super::fit::covariance(&f)?;
+    Some(cov.fixed_view::<3, 3>(0, 0).into_owned())
+}

@@ -1,0 +1,34 @@
+//! A planner that refuses to run: the configuration asks for what its method cannot do. It
+//! finishes at the first pose (the start, where the head already is) with the reason.
+
+use super::{Plan, Planner, Step};
+use crate::{Method, PoseMeasurement, Verdict};
+
+/// Refuses with a reason at the first pose.
+#[derive(Clone, Debug)]
+pub struct Refuse {
+    method: Method,
+    reason: String,
+}
+
+impl Refuse {
+    pub fn new(method: Method, reason: String) -> Self {
+        Refuse { method, reason }
+    }
+}
+
+impl Planner for Refuse {
+    fn method(&self) -> Method {
+        self.method
+    }
+
+    fn plan(&mut self, _poses: &[PoseMeasurement], _moves: usize) -> Plan {
+        Plan {
+            step: Step::Finish,
+            estimate: None,
+            verdict: Verdict::Failed {
+                reason: format!("refused: {}", self.reason),
+            },
+        }
+    }
+}
