@@ -6,6 +6,8 @@
 //! joint's error is below 0.5 rad. MAE and RMSE are over the successful trials; the bound is
 //! the Cramér-Rao bound of the poses the method visited, at the truth, RMS over all trials.
 
+pub mod realistic;
+
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
 use crate::rng::Rng;
 use crate::sim::{self, SimConfig, SimulatedHead};

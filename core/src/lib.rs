@@ -36,10 +36,16 @@
 //! - [`imu`]: readings, their validation and averaging of K samples per pose.
 //! - [`estimate`]: the model-based estimator (Levenberg-Marquardt), the Cramér-Rao bound,
 //!   the paper's pan equations and pose design.
+//! - [`extended`]: the error sources of a real head beyond the offsets (IMU misalignment,
+//!   accelerometer bias and scale, the chest's tilt as an input), their estimate, the
+//!   identifiability report, and pose design for the head's zero (time-optimal too).
+//! - [`timing`]: robot time per pose (moves, settling, samples), the cost of a calibration.
+//! - [`presets`]: real IMUs' noise, error-source spreads and rates, with their sources.
 //! - [`methods`]: the four calibration methods as planners.
 //! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
 //! - [`sim`]: the simulated head, also the test harness.
-//! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
+//! - [`experiment`]: the paper's Monte Carlo experiment, basin maps, and the realistic
+//!   experiment (an iCub head with a real IMU's error sources).
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
 
 pub mod estimate;
@@ -49,6 +55,7 @@ pub mod imu;
 pub mod joints;
 pub mod kinematics;
 pub mod methods;
+pub mod presets;
 pub mod procedure;
 pub mod protocol;
 pub mod rng;

@@ -20,6 +20,9 @@ pub enum Which {
     Paper(PaperArgs),
     /// Success rate over a tilt x swing grid of start configurations.
     Basin(BasinArgs),
+    /// The realistic iCub head with an IMU preset's error sources: the paper's model, the
+    /// extended one and the time-optimal design.
+    Realistic(super::experiment_realistic::RealisticArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -73,17 +76,22 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<ExitCode> {
     match args.which {
         Which::Paper(a) => run_paper(a),
         Which::Basin(a) => run_basin(a),
+        Which::Realistic(a) => super::experiment_realistic::run(a),
     }
 }
 
-fn jobs(requested: Option<usize>) -> usize {
+pub(super) fn jobs(requested: Option<usize>) -> usize {
     requested
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1)
 }
 
 /// Runs `tasks` on `jobs` threads, keeping their order.
-fn parallel<T: Send, R: Send>(tasks: Vec<T>, jobs: usize, f: impl Fn(T) -> R + Sync) -> Vec<R> {
+pub(super) fn parallel<T: Send, R: Send>(
+    tasks: Vec<T>,
+    jobs: usize,
+    f: impl Fn(T) -> R + Sync,
+) -> Vec<R> {
     let queue = std::sync::Mutex::new(tasks.into_iter().enumerate().collect::<Vec<_>>());
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {

@@ -5,6 +5,7 @@
 mod bench;
 mod calibrate;
 mod experiment;
+mod experiment_realistic;
 mod format;
 mod replay;
 mod serve;
