@@ -232,3 +232,244 @@ fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
     assert!(text.contains("cannot identify"), "{text}");
     assert!(text.contains("mount"), "{text}");
 }
+
+/// Trials are divided by this in wasm (a browser test must not block its page for long; the
+/// full counts run natively).
+const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
+
+#[test]
+fn extended_rmse_is_the_bound_over_2000_trials() {
+    let trials = 2000 / WASM_DIVISOR;
+    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
+        let set = ParameterSet::recommended(kind);
+        let config = realistic_config(kind);
+        let mut rng = Rng::new(2025);
+        let (mut sq, mut bound_sq) = ([0.0; 3], [0.0; 3]);
+        for _ in 0..trials {
+            let truth = Joints::new(
+                rng.uniform(-0.17, 0.17),
+                rng.uniform(-0.17, 0.17),
+                rng.uniform(-0.17, 0.17),
+            );
+            let src = sources(set, kind, &mut rng);
+            let psi = rng.uniform(-3.0, 3.0);
+            let mut head = SimulatedHead::new(SimConfig {
+                offsets: truth,
+                psi,
+                imu: kind,
+                noise: noise(),
+                sources: src,
+                limits: limits(),
+                seed: rng.next_u64(),
+                ..SimConfig::default()
+            });
+            let poses: Vec<PoseMeasurement> = design()
+                .into_iter()
+                .map(|e| measure(&mut head, e, 100))
+                .collect();
+            let est = config
+                .extended_estimate(&poses, None)
+                .expect("identifiable");
+            let x = headcal_core::extended::full_vector(truth, &src, ChestTilt::LEVEL, psi);
+            let bound = config.extended_bound(&x, &poses).expect("a bound");
+            let err = est.offsets - truth;
+            for i in 0..3 {
+                sq[i] += headcal_core::experiment::wrap_angle(err.get(i)).powi(2);
+                bound_sq[i] += bound.get(i).powi(2);
+            }
+        }
+        for (i, name) in Joints::NAMES.iter().enumerate() {
+            let ratio = (sq[i] / bound_sq[i]).sqrt();
+            println!(
+                "{kind:?} {name}: RMSE {:.5} deg, bound {:.5} deg, ratio {ratio:.3}",
+                (sq[i] / trials as f64).sqrt().to_degrees(),
+                (bound_sq[i] / trials as f64).sqrt().to_degrees()
+            );
+            assert!(
+                (0.85..=1.15).contains(&ratio),
+                "{kind:?} {name}: RMSE/bound {ratio}"
+            );
+        }
+    }
+}
+
+#[test]
+fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design() {
+    use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
+    let trials = 16 / WASM_DIVISOR;
+    for k in [25, 100] {
+        let cfg = RealisticConfig {
+            samples_per_pose: k,
+            ..RealisticConfig::default()
+        };
+        let (mut fixed_total, mut fast_total) = (0.0, 0.0);
+        for i in 0..trials {
+            let mut secs = [0.0; 2];
+            for (j, m) in [RealisticMethod::Extended, RealisticMethod::TimeOptimal]
+                .into_iter()
+                .enumerate()
+            {
+                let mc = cfg.method_config(m);
+                let mut head = SimulatedHead::new(cfg.trial_head(i));
+                let mut cal = Calibration::new(Method::Designed, mc.clone());
+                let timing = sim::SimTiming::from_motion(&mc.timing);
+                let r = sim::run_with(&mut cal, &mut head, &timing, |_| {});
+                assert!(
+                    r.verdict.is_success(),
+                    "K {k} trial {i} {m:?}: {:?}",
+                    r.verdict
+                );
+                if m == RealisticMethod::TimeOptimal {
+                    let sigma = r.sigma.expect("a sigma").max_abs();
+                    assert!(sigma <= 1.05 * cfg.target_sigma, "K {k} trial {i}: {sigma}");
+                }
+                secs[j] = r.robot_seconds;
+            }
+            println!(
+                "K {k} trial {i}: fixed {:.2} s, time-optimal {:.2} s",
+                secs[0], secs[1]
+            );
+            assert!(
+                secs[1] <= secs[0],
+                "K {k} trial {i}: time-optimal {:.2} s > fixed {:.2} s",
+                secs[1],
+                secs[0]
+            );
+            fixed_total += secs[0];
+            fast_total += secs[1];
+        }
+        println!(
+            "K {k}: mean fixed {:.2} s, time-optimal {:.2} s",
+            fixed_total / trials as f64,
+            fast_total / trials as f64
+        );
+    }
+}
+
+#[test]
+fn a_given_chest_tilt_is_taken_out_and_an_assumed_level_one_moves_the_zeros_as_reported() {
+    let kind = ImuKind::Accelerometer;
+    let chest = ChestTilt {
+        pitch: 2f64.to_radians(),
+        roll: -1.5f64.to_radians(),
+    };
+    let truth = Joints::new(0.1, -0.05, 0.08);
+    let make = || {
+        SimulatedHead::new(SimConfig {
+            offsets: truth,
+            imu: kind,
+            noise: NoiseModel::none(),
+            chest,
+            limits: limits(),
+            ..SimConfig::default()
+        })
+    };
+    let mut head = make();
+    let poses: Vec<PoseMeasurement> = design()
+        .into_iter()
+        .map(|e| measure(&mut head, e, 1))
+        .collect();
+    let given = MethodConfig {
+        model: ErrorModel {
+            chest: headcal_core::extended::Chest::Given {
+                pitch: chest.pitch,
+                roll: chest.roll,
+            },
+            ..ErrorModel::recommended(kind)
+        },
+        ..realistic_config(kind)
+    };
+    let est = given.extended_estimate(&poses, None).unwrap();
+    assert!(
+        (est.offsets - truth).max_abs() < 1e-9,
+        "{}",
+        est.offsets - truth
+    );
+    // Assumed level: the tilt zero absorbs the chest's pitch exactly (only their sum is
+    // seen), the swing zero about its roll; the report's effect predicts the shift.
+    let level = realistic_config(kind);
+    let est = level.extended_estimate(&poses, None).unwrap();
+    let shift = est.offsets - truth;
+    let visited = MethodConfig::visited(&poses);
+    let effect = headcal_core::extended::chest_effect(
+        &level.extended_model(),
+        &level.free_slots(),
+        &est.vector(),
+        &visited,
+    )
+    .unwrap();
+    assert!((effect[0][0] - 1.0).abs() < 1e-9, "{effect:?}");
+    for (j, name) in Joints::NAMES.iter().enumerate() {
+        let predicted = effect[j][0] * chest.pitch + effect[j][1] * chest.roll;
+        assert!(
+            (shift.get(j) - predicted).abs() < 0.03 * chest.roll.abs(),
+            "{name} shift {} vs predicted {predicted}",
+            shift.get(j)
+        );
+    }
+    assert!(
+        (shift.tilt - chest.pitch).abs() < 0.01 * chest.pitch,
+        "{shift}"
+    );
+}
+
+#[test]
+fn priors_make_a_design_without_pan_estimable_and_the_report_says_what_is_assumed() {
+    let kind = ImuKind::Accelerometer;
+    let mut head = SimulatedHead::new(SimConfig {
+        offsets: Joints::new(0.05, -0.03, 0.1),
+        imu: kind,
+        noise: noise(),
+        limits: limits(),
+        ..SimConfig::default()
+    });
+    let poses: Vec<PoseMeasurement> = design()
+        .into_iter()
+        .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
+        .collect();
+    let prior = |parameter, sigma| headcal_core::extended::Prior {
+        parameter,
+        mean: 0.0,
+        sigma,
+    };
+    let mut config = realistic_config(kind);
+    config.model.priors = vec![
+        prior(Parameter::MountX, 1f64.to_radians()),
+        prior(Parameter::MountY, 1f64.to_radians()),
+    ];
+    let est = config
+        .extended_estimate(&poses, None)
+        .expect("the priors resolve what the poses cannot");
+    // Swing and mount x are seen only through their difference: the swing zero is as
+    // uncertain as the prior on the mount.
+    assert!(est.sigma[1] > 0.5f64.to_radians(), "{}", est.sigma[1]);
+    let report = headcal_core::extended::ModelReport::build(
+        &config.extended_model(),
+        config.model.set,
+        &config.model.chest,
+        &est,
+        &MethodConfig::visited(&poses),
+    );
+    let texts: Vec<&str> = report
+        .not_estimated
+        .iter()
+        .map(|f| f.text.as_str())
+        .collect();
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("mount z") && t.contains("pan offset")),
+        "{texts:?}"
+    );
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("chest pitch") && t.contains("tilt offset")),
+        "{texts:?}"
+    );
+    assert!(
+        report.chest.text.starts_with("chest assumed level"),
+        "{}",
+        report.chest.text
+    );
+}

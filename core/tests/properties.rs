@@ -1,6 +1,7 @@
 //! Property tests (native only: proptest needs OS randomness): Jacobians equal finite
-//! differences for any chain, rotations stay rotations, every method recovers any offsets
-//! within ±30 degrees exactly without noise, and bad inputs always get their error.
+//! differences for any chain (the paper's model and the extended one, every parameter),
+//! rotations stay rotations, every method recovers any offsets within ±30 degrees exactly
+//! without noise, and bad inputs always get their error.
 #![cfg(not(target_arch = "wasm32"))]
 
 use headcal_core::kinematics::{paper_r31_r32, rot};
@@ -103,6 +104,45 @@ proptest! {
                 let r = ImuReading::SpecificForce { force };
                 prop_assert_eq!(v.check(&r).is_ok(), (7.0..=12.5).contains(&norm));
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+    #[test]
+    fn extended_jacobians_equal_central_differences_for_every_parameter(
+        model in chain(),
+        e in joints(1.2),
+        offsets in joints(0.6),
+        small in prop::array::uniform8(-0.1f64..0.1),
+        bias in prop::array::uniform3(-0.3f64..0.3),
+        psi in angle(3.1),
+        accelerometer in any::<bool>(),
+    ) {
+        use headcal_core::extended::{ChestTilt, ErrorSources, ExtendedModel, PARAMETERS, full_vector};
+        let kind = if accelerometer { ImuKind::Accelerometer } else { ImuKind::Orientation };
+        let m = ExtendedModel::new(model, kind, &NoiseModel::paper());
+        let sources = ErrorSources {
+            mount: [small[0], small[1], small[2]],
+            bias,
+            scale: [small[3] * 0.3, small[4] * 0.3, small[5] * 0.3],
+        };
+        let chest = ChestTilt { pitch: small[6], roll: small[7] };
+        let x = full_vector(offsets, &sources, chest, psi);
+        let (value, j) = m.predict_with_jacobian(&x, e);
+        prop_assert!((value - m.predict(&x, e)).norm() < 1e-12);
+        let h = 1e-6;
+        for c in 0..PARAMETERS {
+            let (mut a, mut b) = (x, x);
+            a[c] += h;
+            b[c] -= h;
+            let fd = (m.predict(&a, e) - m.predict(&b, e)) / (2.0 * h);
+            prop_assert!(
+                (fd - j.column(c)).norm() < 1e-6 * (1.0 + j.column(c).norm()),
+                "{:?} slot {}: {} vs {}", kind, c, fd, j.column(c)
+            );
         }
     }
 }

@@ -6,12 +6,15 @@
 //! - **fixed samples** ([`ExtendedDesigner::next_fixed`]): the pose that shrinks the trace of
 //!   the offsets' bound the most, K samples per pose as configured (greedy A-optimal);
 //! - **time-optimal** ([`ExtendedDesigner::plan`]): poses *and* K per pose to bring the
-//!   largest offset 1-sigma to a target in the fewest robot-seconds. Each step takes the
-//!   cheapest (pose, K) that reaches the target, else the one with the largest drop of the
-//!   log-bound per second. Before each step both policies are played forward on the bound
-//!   (at the current estimate) to the target, and the step of the one that gets there sooner
-//!   is taken: the time-optimal design never plans to spend more robot-seconds than the fixed
-//!   one.
+//!   largest offset 1-sigma to a target in the fewest robot-seconds, by rollout. A greedy
+//!   policy takes the cheapest (pose, K) that reaches the target, else the one with the
+//!   largest drop of the log-bound per second. Each step tries a short list of first steps
+//!   (the greedy policy's best few, and the fixed policy's next pose), completes each with
+//!   both policies played forward on the bound (at the current estimate) to the target, the
+//!   move back to the zero included, and takes the first step of the quickest. The fixed
+//!   policy's own plan is among those tried: the time-optimal design never *plans* to spend
+//!   more robot-seconds than the fixed one (what it then spends depends on the noise, as
+//!   the estimate it plans at does).
 //!
 //! Until the poses identify every parameter the bound does not exist: a weak [`DesignPrior`]
 //! (used only to rank candidates, never in an estimate) keeps it finite.
@@ -28,6 +31,21 @@ pub const SAMPLE_OPTIONS: [usize; 6] = [10, 25, 50, 100, 200, 400];
 
 /// Longest plan played forward (poses).
 const MAX_PLAN_POSES: usize = 40;
+/// First steps tried by rollout: the cheapest that reach the target at once, and the best
+/// by log-bound drop per second.
+const SHORTLIST_FINISHING: usize = 3;
+const SHORTLIST_RATED: usize = 6;
+
+/// Whether plan `a` is better than `b`: reaching the target first, then fewer seconds (or,
+/// when neither reaches it, a lower final bound).
+fn better(a: &TimePlan, b: &TimePlan) -> bool {
+    match (a.reaches_target, b.reaches_target) {
+        (true, true) => a.predicted_seconds < b.predicted_seconds,
+        (true, false) => true,
+        (false, true) => false,
+        (false, false) => a.final_sigma < b.final_sigma,
+    }
+}
 
 /// Weak prior 1-sigmas used only to rank candidate poses (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,8 +75,9 @@ impl Default for DesignPrior {
 /// A plan's first step and what the whole plan is predicted to cost.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimePlan {
-    /// Where to go next and how many samples to take there; `None` when the target is
-    /// already reached (by the bound at the current estimate).
+    /// Where to go next and how many samples to take there; `None` when no pose fits in the
+    /// budget. (Whether the target is reached already is the caller's to decide, from its
+    /// estimate: the planned bound includes the design prior.)
     pub next: Option<(Joints, usize)>,
     /// Predicted robot-seconds from now to the target, the move back to the zero included.
     pub predicted_seconds: f64,
@@ -98,6 +117,7 @@ pub struct ExtendedDesigner {
 }
 
 /// The bound's state during planning: the inverse information.
+#[derive(Clone)]
 struct Bound {
     cov: M15,
 }
@@ -255,40 +275,90 @@ impl ExtendedDesigner {
                 policy: "time-optimal",
             };
         };
-        if worst(&start.offsets_variance()) <= target_var {
-            return TimePlan {
-                next: None,
-                predicted_seconds: 0.0,
-                final_sigma: worst(&start.offsets_variance()).sqrt(),
-                reaches_target: true,
-                policy: "time-optimal",
-            };
-        }
         let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
-        let fast = self.play(&start, &factors, from, timing, target_var, budget_s, None);
-        let fixed = self.play(
-            &start,
-            &factors,
-            from,
-            timing,
-            target_var,
-            budget_s,
-            Some(fixed_samples.max(1)),
-        );
-        let better_fixed = match (fast.reaches_target, fixed.reaches_target) {
-            (true, true) => fixed.predicted_seconds < fast.predicted_seconds,
-            (false, true) => true,
-            (true, false) => false,
-            (false, false) => fixed.final_sigma < fast.final_sigma,
-        };
-        if better_fixed {
-            TimePlan {
-                policy: "fixed samples",
-                ..fixed
+        let fixed_k = fixed_samples.max(1);
+        let var = worst(&start.offsets_variance());
+        let mut firsts = self.shortlist(&start, &factors, from, timing, var, target_var);
+        let (_, fixed_first) = self.best_fixed(&start, &factors, fixed_k as f64);
+        firsts.push((fixed_first, fixed_k));
+        let home = |at: Joints| timing.pose_seconds(at, Joints::ZERO, 0);
+        let mut best: Option<TimePlan> = None;
+        for (i, k) in firsts {
+            let c = self.candidates[i];
+            let cost = timing.pose_seconds(from, c, k);
+            if cost + home(c) > budget_s {
+                continue;
             }
-        } else {
-            fast
+            let mut b = start.clone();
+            b.add(&factors[i], k as f64);
+            let after = worst(&b.offsets_variance());
+            let plan = if after <= target_var {
+                TimePlan {
+                    next: Some((c, k)),
+                    predicted_seconds: cost + home(c),
+                    final_sigma: after.max(0.0).sqrt(),
+                    reaches_target: true,
+                    policy: "time-optimal",
+                }
+            } else {
+                let left = budget_s - cost;
+                let fast = self.play(&b, &factors, c, timing, target_var, left, None);
+                let fixed = self.play(&b, &factors, c, timing, target_var, left, Some(fixed_k));
+                let rest = if better(&fixed, &fast) { fixed } else { fast };
+                TimePlan {
+                    next: Some((c, k)),
+                    predicted_seconds: cost + rest.predicted_seconds,
+                    final_sigma: rest.final_sigma,
+                    reaches_target: rest.reaches_target,
+                    policy: "time-optimal",
+                }
+            };
+            if best.as_ref().is_none_or(|b| better(&plan, b)) {
+                best = Some(plan);
+            }
         }
+        best.unwrap_or(TimePlan {
+            next: None,
+            predicted_seconds: 0.0,
+            final_sigma: var.max(0.0).sqrt(),
+            reaches_target: false,
+            policy: "time-optimal",
+        })
+    }
+
+    /// The first steps worth a rollout: the cheapest few that reach the target at once, and
+    /// the few with the largest drop of the log-bound per second.
+    fn shortlist(
+        &self,
+        bound: &Bound,
+        factors: &[Factor],
+        at: Joints,
+        timing: &MotionTiming,
+        var: f64,
+        target_var: f64,
+    ) -> Vec<(usize, usize)> {
+        let mut finishing: Vec<(f64, usize, usize)> = Vec::new();
+        let mut rated: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, u) in factors.iter().enumerate() {
+            let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
+            for &k in &SAMPLE_OPTIONS {
+                let w = worst(&bound.after(u, k as f64)).max(1e-300);
+                let cost = move_s + timing.sample_seconds(k);
+                if w <= target_var {
+                    finishing.push((cost, i, k));
+                } else {
+                    rated.push(((var.max(1e-300) / w).ln() / cost, i, k));
+                }
+            }
+        }
+        finishing.sort_by(|a, b| a.0.total_cmp(&b.0));
+        rated.sort_by(|a, b| b.0.total_cmp(&a.0));
+        finishing
+            .iter()
+            .take(SHORTLIST_FINISHING)
+            .chain(rated.iter().take(SHORTLIST_RATED))
+            .map(|&(_, i, k)| (i, k))
+            .collect()
     }
 
     /// Plays one policy forward on the bound: `Some(k)` the fixed policy with K = k, `None`
