@@ -5,6 +5,7 @@
 //!
 //! Units are the protocol's: radians, rad/s, seconds, Hz.
 
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{Axis, HeadModel, ImuKind, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
@@ -53,6 +54,10 @@ impl Default for JointsConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImuConfig {
+    /// A named IMU (`bno055`, `xsens-mtx`, `paper`; see `headcal_core::presets`): when
+    /// given, it sets `kind`, `rate_hz` and `noise` (whatever the file says for them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<ImuPreset>,
     /// `orientation` (full matrix, Xsens-like) or `accelerometer`.
     pub kind: ImuKind,
     /// Sample rate (Hz).
@@ -64,6 +69,7 @@ pub struct ImuConfig {
 impl Default for ImuConfig {
     fn default() -> Self {
         ImuConfig {
+            preset: None,
             kind: ImuKind::Orientation,
             rate_hz: 100.0,
             noise: NoiseModel::paper(),
@@ -153,10 +159,16 @@ impl RobotConfig {
 
     /// Parses and checks TOML text (`origin` names it in errors).
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let config: RobotConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let mut config: RobotConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: origin.to_string(),
             message: e.to_string(),
         })?;
+        if let Some(preset) = config.imu.preset {
+            let spec = preset.spec();
+            config.imu.kind = spec.kind;
+            config.imu.rate_hz = spec.rate_hz;
+            config.imu.noise = spec.noise;
+        }
         config.validate()?;
         Ok(config)
     }
@@ -253,5 +265,16 @@ mod tests {
             RobotConfig::parse("mount = [[1.0,0.0,0.0],[0.0,1.0,0.0],[0.0,0.0,2.0]]\n", "t")
                 .is_err()
         );
+    }
+
+    #[test]
+    fn an_imu_preset_sets_kind_rate_and_noise() {
+        let c = RobotConfig::parse("[imu]\npreset = \"bno055\"\n", "t").unwrap();
+        let spec = ImuPreset::Bno055.spec();
+        assert_eq!(c.imu.kind, ImuKind::Accelerometer);
+        assert_eq!(c.imu.noise, spec.noise);
+        assert_eq!(c.imu.rate_hz, spec.rate_hz);
+        assert_eq!(RobotConfig::parse(&c.to_toml(), "round trip").unwrap(), c);
+        assert!(RobotConfig::parse("[imu]\npreset = \"mpu6050\"\n", "t").is_err());
     }
 }

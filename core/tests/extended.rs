@@ -240,7 +240,11 @@ const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
 #[test]
 fn extended_rmse_is_the_bound_over_2000_trials() {
     // Natively 2000 trials per IMU kind; in wasm 200 (a test there has 20 s).
-    let trials = if cfg!(target_arch = "wasm32") { 200 } else { 2000 };
+    let trials = if cfg!(target_arch = "wasm32") {
+        200
+    } else {
+        2000
+    };
     for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
         let set = ParameterSet::recommended(kind);
         let config = realistic_config(kind);

@@ -3,6 +3,9 @@
 
 use super::format::{print_report, progress_line};
 use anyhow::{Context, bail};
+use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
+use headcal_core::extended::{ErrorModel, ParameterSet};
+use headcal_core::presets::ImuPreset;
 use headcal_core::sim::{self, SimConfig, SimTiming, SimulatedHead};
 use headcal_core::{Calibration, ImuKind, Joints, Method, MethodConfig, NoiseModel};
 use std::process::ExitCode;
@@ -41,8 +44,29 @@ pub struct CalibrateArgs {
     #[arg(long, value_parser = parse_degrees)]
     pub offsets: Option<Joints>,
     /// The simulated IMU.
-    #[arg(long, value_enum, default_value = "orientation")]
+    #[arg(
+        long,
+        value_enum,
+        default_value = "orientation",
+        conflicts_with = "preset"
+    )]
     pub imu: ImuArg,
+    /// A realistic simulated head: the iCub in its real neck range at 10 deg/s, with this
+    /// IMU preset (bno055, xsens-mtx or paper) and error sources drawn from the seed within
+    /// the preset's spreads.
+    #[arg(long)]
+    pub preset: Option<ImuPreset>,
+    /// The error sources estimated beside the offsets: offsets, offsets+mount,
+    /// offsets+mount+bias+scale, ... (default: offsets; with --preset, what the IMU needs).
+    #[arg(long)]
+    pub model: Option<ParameterSet>,
+    /// Time-optimal design: poses and K per pose to bring every offset's 1-sigma to this
+    /// (degrees) in the fewest robot-seconds.
+    #[arg(long)]
+    pub target_deg: Option<f64>,
+    /// With --target-deg: the robot-seconds the design may spend.
+    #[arg(long, requires = "target_deg")]
+    pub time_budget: Option<f64>,
     /// Print the report as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -75,28 +99,73 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     if let Some(url) = &args.connect {
         return run_connected(url, &args);
     }
-    let mut sim_config = SimConfig::random(args.seed, 30f64.to_radians());
-    if let Some(o) = args.offsets {
-        sim_config.offsets = o;
+    if let Some(t) = args.target_deg
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--target-deg must be a positive angle, got {t}");
     }
-    sim_config.imu = args.imu.into();
-    let config = MethodConfig {
-        imu: sim_config.imu,
-        noise: NoiseModel::paper(),
-        samples_per_pose: args.samples,
-        ..MethodConfig::default()
+    if let Some(b) = args.time_budget
+        && !(b.is_finite() && b > 0.0)
+    {
+        bail!("--time-budget must be a positive number of seconds, got {b}");
+    }
+    let (sim_config, mut config) = match args.preset {
+        Some(preset) => {
+            let realistic = RealisticConfig {
+                seed: args.seed,
+                preset,
+                samples_per_pose: args.samples,
+                ..RealisticConfig::default()
+            };
+            let mut sim_config = realistic.trial_head(0);
+            if let Some(o) = args.offsets {
+                sim_config.offsets = o;
+            }
+            (
+                sim_config,
+                realistic.method_config(RealisticMethod::Extended),
+            )
+        }
+        None => {
+            let mut sim_config = SimConfig::random(args.seed, 30f64.to_radians());
+            if let Some(o) = args.offsets {
+                sim_config.offsets = o;
+            }
+            sim_config.imu = args.imu.into();
+            let config = MethodConfig {
+                imu: sim_config.imu,
+                noise: NoiseModel::paper(),
+                samples_per_pose: args.samples,
+                ..MethodConfig::default()
+            };
+            sim_config.limits = config.limits;
+            (sim_config, config)
+        }
     };
-    sim_config.limits = config.limits;
+    if let Some(set) = args.model {
+        config.model = ErrorModel {
+            set,
+            ..ErrorModel::default()
+        };
+    }
+    if let Some(t) = args.target_deg {
+        config.target_sigma = t.to_radians();
+        config.time_optimal = true;
+        config.time_budget_s = args.time_budget;
+        config.max_moves = config.max_moves.max(40);
+    }
+    let timing = SimTiming::from_motion(&config.timing);
     let truth = sim_config.offsets;
+    let sources = sim_config.sources;
     let mut head = SimulatedHead::new(sim_config);
     let mut calibration = Calibration::new(args.method, config);
-    let report = sim::run_with(&mut calibration, &mut head, &SimTiming::default(), |e| {
+    let report = sim::run_with(&mut calibration, &mut head, &timing, |e| {
         if let Some(line) = progress_line(e) {
             eprintln!("{line}");
         }
     });
     if args.json {
-        let out = serde_json::json!({ "truth": truth, "report": report });
+        let out = serde_json::json!({ "truth": truth, "sources": sources, "report": report });
         println!(
             "{}",
             serde_json::to_string_pretty(&out).context("serialising the report")?
@@ -112,9 +181,15 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// `--connect`: the same procedure with the bridge as the robot. The method is configured
-/// from the robot the bridge describes (limits, IMU, noise); `--seed`, `--offsets` and
-/// `--imu` describe a simulated head and do not apply.
+/// from the robot the bridge describes (limits, IMU, noise); `--seed`, `--offsets`,
+/// `--imu`, `--preset`, `--model` and `--target-deg` describe a simulated run and do not
+/// apply.
 fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    if args.preset.is_some() || args.model.is_some() || args.target_deg.is_some() {
+        bail!(
+            "--preset, --model and --target-deg apply to --robot sim only: the bridge's robot description does not carry them yet"
+        );
+    }
     let token = args
         .token
         .as_deref()

@@ -10,9 +10,18 @@ pub fn progress_line(event: &Event) -> Option<String> {
                 .estimate
                 .map(|e| format!("estimate [{:.3}] deg", e.to_degrees()))
                 .unwrap_or_else(|| "no estimate yet".into());
+            let bound = it
+                .bound
+                .map(|b| {
+                    let d = b.to_degrees();
+                    format!("  bound [{:.4}, {:.4}, {:.4}] deg", d.tilt, d.swing, d.pan)
+                })
+                .unwrap_or_default();
             Some(format!(
-                "pose {:>2}  residual {:.4}  {est}  ({})",
+                "pose {:>2}  K {:>3}  {:>6.1} s  residual {:.4}  {est}{bound}  ({})",
                 it.iteration,
+                it.samples,
+                it.robot_seconds,
                 it.residual_norm,
                 it.verdict.reason()
             ))
@@ -48,6 +57,22 @@ pub fn print_report(report: &CalibrationReport, truth: Option<Joints>) {
     if let (Some(t), Some(o)) = (truth, report.offsets) {
         println!("{}", joints_line("truth", t));
         println!("{}", joints_line("error", o - t));
+    }
+    if let Some(m) = &report.model {
+        println!("model          {}", m.set);
+        for v in &m.parameters {
+            println!(
+                "  {:<12} {:>14}  ± {}",
+                v.parameter.name(),
+                v.parameter.display_value(v.value),
+                v.parameter.display_value(v.sigma)
+            );
+        }
+        println!("identifiable   {}", m.identifiability.summary());
+        for f in &m.not_estimated {
+            println!("not estimated  {}", f.text);
+        }
+        println!("chest          {}", m.chest.text);
     }
     println!(
         "cost           {} poses, {} moves, {} samples ({} refused), {:.1} s robot time",
