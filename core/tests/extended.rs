@@ -478,3 +478,24 @@ fn priors_make_a_design_without_pan_estimable_and_the_report_says_what_is_assume
         report.chest.text
     );
 }
+
+#[test]
+fn the_time_budget_stops_the_design_and_the_verdict_says_how_far_it_got() {
+    use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
+    let cfg = RealisticConfig {
+        target_sigma: 0.005f64.to_radians(),
+        time_budget_s: Some(12.0),
+        ..RealisticConfig::default()
+    };
+    let mc = cfg.method_config(RealisticMethod::TimeOptimal);
+    let mut head = SimulatedHead::new(cfg.trial_head(0));
+    let mut cal = Calibration::new(Method::Designed, mc.clone());
+    let timing = sim::SimTiming::from_motion(&mc.timing);
+    let r = sim::run_with(&mut cal, &mut head, &timing, |_| {});
+    let reason = r.verdict.reason();
+    println!("{:.2} s: {reason}", r.robot_seconds);
+    assert!(reason.contains("time budget of 12.0 s"), "{reason}");
+    assert!(reason.contains("the bound reached"), "{reason}");
+    assert!(r.robot_seconds <= 12.0 + 0.5, "{} s", r.robot_seconds);
+    assert!(r.offsets.is_some());
+}

@@ -17,7 +17,9 @@
 //!   the estimate it plans at does).
 //!
 //! Until the poses identify every parameter the bound does not exist: a weak [`DesignPrior`]
-//! (used only to rank candidates, never in an estimate) keeps it finite.
+//! (used only to rank candidates, never in an estimate) keeps it finite. From the pose on
+//! where the data identify everything, the planned bound is the estimate's own (the
+//! configured priors included, the design prior left out).
 
 use super::model::{ExtendedModel, M15, V15};
 use super::{PARAMETERS, Parameter};
@@ -79,7 +81,8 @@ pub struct TimePlan {
     /// budget. (Whether the target is reached already is the caller's to decide, from its
     /// estimate: the planned bound includes the design prior.)
     pub next: Option<(Joints, usize)>,
-    /// Predicted robot-seconds from now to the target, the move back to the zero included.
+    /// Predicted robot-seconds from now to the target, the move to the zero and the
+    /// verification there included.
     pub predicted_seconds: f64,
     /// The largest offset 1-sigma the plan ends at (the target, unless the budget or the
     /// plan length ran out first).
@@ -100,8 +103,11 @@ pub struct PlanGoal {
     pub target: f64,
     /// Robot-seconds left.
     pub budget_s: f64,
-    /// K of the fixed policy played forward for comparison.
+    /// K of the fixed policy played forward for comparison, and of the verification at
+    /// the zero.
     pub fixed_samples: usize,
+    /// Where the plan ends: the estimated zero pose, where the verification samples.
+    pub zero: Joints,
 }
 
 /// One sample's information at a candidate, as a factor `U` with `I = U Uᵀ`.
@@ -113,7 +119,11 @@ pub struct ExtendedDesigner {
     model: ExtendedModel,
     free: [bool; PARAMETERS],
     candidates: Vec<Joints>,
+    /// The design prior (free slots only).
     prior: M15,
+    /// The estimate's own priors, and the identity on the fixed slots.
+    known: M15,
+    parameters: Vec<Parameter>,
 }
 
 /// The bound's state during planning: the inverse information.
@@ -179,20 +189,31 @@ impl ExtendedDesigner {
         limits: &JointLimits,
         levels: usize,
         prior: &DesignPrior,
+        priors: &[super::Prior],
     ) -> Self {
         let mut p = M15::zeros();
+        let mut known = M15::zeros();
         for i in 0..PARAMETERS {
-            p[(i, i)] = if free[i] {
-                1.0 / prior.sigma[i].powi(2)
+            if free[i] {
+                p[(i, i)] = 1.0 / prior.sigma[i].powi(2);
             } else {
-                1.0
-            };
+                known[(i, i)] = 1.0;
+            }
+        }
+        for q in priors {
+            let i = q.parameter.index();
+            known[(i, i)] += 1.0 / (q.sigma * q.sigma);
         }
         ExtendedDesigner {
             model,
             free,
             candidates: design_candidates(limits, levels),
             prior: p,
+            known,
+            parameters: (0..PARAMETERS)
+                .filter(|&i| free[i])
+                .map(Parameter::at)
+                .collect(),
         }
     }
 
@@ -200,8 +221,10 @@ impl ExtendedDesigner {
         &self.candidates
     }
 
-    /// The information of `visited` (`(encoders, samples)`) over the free slots, plus the
-    /// design prior.
+    /// The information of `visited` (`(encoders, samples)`) over the free slots with the
+    /// estimate's priors: the inverse of the bound the estimate will have. While that does
+    /// not identify every free slot, the design prior is added (so the planned bound exists;
+    /// once the data identify everything, the plan's bound is the estimate's).
     fn information(&self, x: &V15, visited: &[(Joints, f64)]) -> M15 {
         let mut f = self.model.fisher(x, visited);
         for i in 0..PARAMETERS {
@@ -211,7 +234,12 @@ impl ExtendedDesigner {
                 }
             }
         }
-        f + self.prior
+        let f = f + self.known;
+        if super::Identifiability::of(&f, &self.parameters).identifiable() {
+            f
+        } else {
+            f + self.prior
+        }
     }
 
     /// One sample's information at `e` as a factor over the free slots.
@@ -264,6 +292,7 @@ impl ExtendedDesigner {
             target,
             budget_s,
             fixed_samples,
+            zero,
         } = *goal;
         let target_var = target * target;
         let Some(start) = Bound::new(&self.information(x, visited)) else {
@@ -281,7 +310,7 @@ impl ExtendedDesigner {
         let mut firsts = self.shortlist(&start, &factors, from, timing, var, target_var);
         let (_, fixed_first) = self.best_fixed(&start, &factors, fixed_k as f64);
         firsts.push((fixed_first, fixed_k));
-        let home = |at: Joints| timing.pose_seconds(at, Joints::ZERO, 0);
+        let home = |at: Joints| timing.pose_seconds(at, zero, fixed_k);
         let mut best: Option<TimePlan> = None;
         for (i, k) in firsts {
             let c = self.candidates[i];
@@ -302,8 +331,18 @@ impl ExtendedDesigner {
                 }
             } else {
                 let left = budget_s - cost;
-                let fast = self.play(&b, &factors, c, timing, target_var, left, None);
-                let fixed = self.play(&b, &factors, c, timing, target_var, left, Some(fixed_k));
+                let end = (zero, fixed_k);
+                let fast = self.play(&b, &factors, c, timing, target_var, left, end, None);
+                let fixed = self.play(
+                    &b,
+                    &factors,
+                    c,
+                    timing,
+                    target_var,
+                    left,
+                    end,
+                    Some(fixed_k),
+                );
                 let rest = if better(&fixed, &fast) { fixed } else { fast };
                 TimePlan {
                     next: Some((c, k)),
@@ -372,6 +411,7 @@ impl ExtendedDesigner {
         timing: &MotionTiming,
         target_var: f64,
         budget_s: f64,
+        (zero, verify_k): (Joints, usize),
         fixed: Option<usize>,
     ) -> TimePlan {
         let mut bound = Bound { cov: start.cov };
@@ -379,7 +419,7 @@ impl ExtendedDesigner {
         let mut spent = 0.0;
         let mut first = None;
         let mut var = worst(&bound.offsets_variance());
-        let home = |at: Joints| timing.pose_seconds(at, Joints::ZERO, 0);
+        let home = |at: Joints| timing.pose_seconds(at, zero, verify_k);
         for _ in 0..MAX_PLAN_POSES {
             let step = match fixed {
                 Some(k) => {

@@ -106,12 +106,17 @@ impl Planner for Designed {
                 .extended_failure()
                 .unwrap_or("no estimate")
                 .to_string();
+            let note = self
+                .stop_note
+                .as_deref()
+                .map(|n| format!("; {n}"))
+                .unwrap_or_default();
             return Plan {
                 step: Step::Finish,
                 estimate: None,
                 verdict: Verdict::Failed {
                     reason: format!(
-                        "the designed poses do not determine the {} model: {why}",
+                        "the designed poses do not determine the {} model: {why}{note}",
                         self.config.model.set
                     ),
                 },

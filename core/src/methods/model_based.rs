@@ -123,6 +123,7 @@ impl ProbeDesign {
                 &config.limits,
                 DESIGN_LEVELS,
                 &DesignPrior::default(),
+                &config.model.priors,
             ),
         }
     }
@@ -186,6 +187,7 @@ impl ProbeDesign {
             target: config.target_sigma,
             budget_s: left,
             fixed_samples: config.samples_per_pose.max(1),
+            zero: config.limits.clamp(-Joints::new(x[0], x[1], x[2])),
         };
         self.extended.plan(&x, &visited, &goal)
     }
