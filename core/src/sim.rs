@@ -342,3 +342,59 @@ pub fn run_with(
 pub fn run(calibration: &mut Calibration, head: &mut SimulatedHead) -> CalibrationReport {
     run_with(calibration, head, &SimTiming::default(), |_| {})
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Method, MethodConfig};
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    fn settling_head() -> SimulatedHead {
+        SimulatedHead::new(SimConfig {
+            imu: ImuKind::Accelerometer,
+            noise: NoiseModel::none(),
+            settling: Settling {
+                overshoot: 0.02,
+                duration_s: 0.4,
+            },
+            ..SimConfig::default()
+        })
+    }
+
+    #[test]
+    fn readings_before_the_head_settles_are_biased_and_exact_after() {
+        let mut head = settling_head();
+        head.move_to(Joints::new(0.5, 0.0, 0.0)).unwrap();
+        let early = head.ideal_reading().up();
+        head.advance(0.4);
+        let settled = head.ideal_reading().up();
+        let truth = head.config().head.up_in_sensor(head.true_angles());
+        assert!((settled - truth).norm() < 1e-15);
+        // 2% of a 0.5 rad move: about 0.01 rad off right after the move.
+        assert!((early - truth).norm() > 0.005, "{}", (early - truth).norm());
+    }
+
+    #[test]
+    fn skipping_the_settle_time_biases_a_calibration() {
+        let run_with_settle = |settle: f64| {
+            let mut head = settling_head();
+            let truth = head.true_offsets();
+            let config = MethodConfig {
+                imu: ImuKind::Accelerometer,
+                ..MethodConfig::default()
+            };
+            let mut cal = Calibration::new(Method::Designed, config);
+            let timing = SimTiming {
+                settle,
+                ..SimTiming::default()
+            };
+            let report = run_with(&mut cal, &mut head, &timing, |_| {});
+            (report.offsets.unwrap() - truth).max_abs()
+        };
+        let settled = run_with_settle(0.4);
+        let hurried = run_with_settle(0.0);
+        assert!(settled < 1e-9, "{settled}");
+        assert!(hurried > 1e-3, "{hurried}");
+    }
+}
