@@ -126,45 +126,77 @@ pub struct ExtendedDesigner {
     parameters: Vec<Parameter>,
 }
 
-/// The bound's state during planning: the inverse information.
+/// The bound's state during planning: the inverse information (design prior included
+/// while needed), and the data's own information, which must identify every free slot
+/// before a plan may count as done (the estimator refuses otherwise).
 #[derive(Clone)]
 struct Bound {
     cov: M15,
+    data: M15,
+    identified: bool,
+}
+
+/// What adding some samples at a candidate would do.
+struct After {
+    /// The offsets' variances.
+    variance: [f64; 3],
+    /// `ln det(I + k Uᵀ C U)`: the drop of the log-determinant of the whole covariance
+    /// (every parameter), the D-optimal criterion.
+    log_det_gain: f64,
 }
 
 impl Bound {
-    fn new(info: &M15) -> Option<Self> {
+    fn new(info: &M15, data: M15, parameters: &[Parameter]) -> Option<Self> {
         let cov = info.cholesky()?.inverse();
-        cov.iter().all(|v| v.is_finite()).then_some(Bound { cov })
+        let identified = identified(&data, parameters);
+        cov.iter().all(|v| v.is_finite()).then_some(Bound {
+            cov,
+            data,
+            identified,
+        })
     }
 
     fn offsets_variance(&self) -> [f64; 3] {
         [self.cov[(0, 0)], self.cov[(1, 1)], self.cov[(2, 2)]]
     }
 
-    /// Offsets' variances after adding `k` samples with factor `u` (Woodbury).
-    fn after(&self, u: &Factor, k: f64) -> [f64; 3] {
+    /// The effect of adding `k` samples with factor `u` (Woodbury, determinant lemma).
+    fn after(&self, u: &Factor, k: f64) -> After {
         let g = self.cov * u;
         let s = u.transpose() * g;
         let mut a = s;
         for i in 0..9 {
             a[(i, i)] += 1.0 / k;
         }
-        let Some(inv) = a.cholesky().map(|c| c.inverse()) else {
-            return self.offsets_variance();
+        let Some(chol) = a.cholesky() else {
+            return After {
+                variance: self.offsets_variance(),
+                log_det_gain: 0.0,
+            };
         };
+        let l = chol.l_dirty();
+        let log_det_gain = (0..9).map(|i| (k * l[(i, i)] * l[(i, i)]).ln()).sum();
+        let inv = chol.inverse();
         let top = g.fixed_rows::<3>(0).into_owned();
         let reduce: Matrix3<f64> = top * inv * top.transpose();
         let v = self.offsets_variance();
-        [
-            v[0] - reduce[(0, 0)],
-            v[1] - reduce[(1, 1)],
-            v[2] - reduce[(2, 2)],
-        ]
+        After {
+            variance: [
+                v[0] - reduce[(0, 0)],
+                v[1] - reduce[(1, 1)],
+                v[2] - reduce[(2, 2)],
+            ],
+            log_det_gain,
+        }
+    }
+
+    /// Whether the data would identify every free slot after adding `k` samples at `u`.
+    fn identified_after(&self, u: &Factor, k: f64, parameters: &[Parameter]) -> bool {
+        self.identified || identified(&(self.data + u * u.transpose() * k), parameters)
     }
 
     /// Adds `k` samples with factor `u` for good.
-    fn add(&mut self, u: &Factor, k: f64) {
+    fn add(&mut self, u: &Factor, k: f64, parameters: &[Parameter]) {
         let g = self.cov * u;
         let mut a = u.transpose() * g;
         for i in 0..9 {
@@ -174,7 +206,44 @@ impl Bound {
             self.cov -= g * inv * g.transpose();
             self.cov = (self.cov + self.cov.transpose()) * 0.5;
         }
+        self.data += u * u.transpose() * k;
+        if !self.identified {
+            self.identified = identified(&self.data, parameters);
+        }
     }
+}
+
+/// Whether `info` identifies every one of `parameters` (the estimator's own test). A
+/// Cholesky factor of the scaled matrix rules out most non-identifiable cases cheaply: its
+/// smallest pivot is never below the smallest eigenvalue.
+fn identified(info: &M15, parameters: &[Parameter]) -> bool {
+    let mut scaled = *info;
+    let d: Vec<f64> = (0..PARAMETERS).map(|i| info[(i, i)]).collect();
+    let top = parameters.iter().map(|p| d[p.index()]).fold(0.0, f64::max);
+    let mut on = [false; PARAMETERS];
+    for p in parameters {
+        let i = p.index();
+        if !(d[i].is_finite() && d[i] > super::identify::NOT_SEPARABLE * top) {
+            return false;
+        }
+        on[i] = true;
+    }
+    for i in 0..PARAMETERS {
+        for j in 0..PARAMETERS {
+            scaled[(i, j)] = match (on[i], on[j]) {
+                (true, true) => info[(i, j)] / (d[i] * d[j]).sqrt(),
+                _ => f64::from(i == j),
+            };
+        }
+    }
+    let Some(chol) = scaled.cholesky() else {
+        return false;
+    };
+    let l = chol.l_dirty();
+    if (0..PARAMETERS).any(|i| l[(i, i)] * l[(i, i)] < super::identify::NOT_SEPARABLE) {
+        return false;
+    }
+    super::Identifiability::of(info, parameters).identifiable()
 }
 
 fn worst(v: &[f64; 3]) -> f64 {
@@ -226,6 +295,17 @@ impl ExtendedDesigner {
     /// not identify every free slot, the design prior is added (so the planned bound exists;
     /// once the data identify everything, the plan's bound is the estimate's).
     fn information(&self, x: &V15, visited: &[(Joints, f64)]) -> M15 {
+        let f = self.data_information(x, visited);
+        if identified(&f, &self.parameters) {
+            f
+        } else {
+            f + self.prior
+        }
+    }
+
+    /// The information of `visited` over the free slots with the estimate's priors (the
+    /// identity on fixed slots), without the design prior.
+    fn data_information(&self, x: &V15, visited: &[(Joints, f64)]) -> M15 {
         let mut f = self.model.fisher(x, visited);
         for i in 0..PARAMETERS {
             for j in 0..PARAMETERS {
@@ -234,12 +314,15 @@ impl ExtendedDesigner {
                 }
             }
         }
-        let f = f + self.known;
-        if super::Identifiability::of(&f, &self.parameters).identifiable() {
-            f
-        } else {
-            f + self.prior
-        }
+        f + self.known
+    }
+
+    fn bound(&self, x: &V15, visited: &[(Joints, f64)]) -> Option<Bound> {
+        Bound::new(
+            &self.information(x, visited),
+            self.data_information(x, visited),
+            &self.parameters,
+        )
     }
 
     /// One sample's information at `e` as a factor over the free slots.
@@ -256,7 +339,7 @@ impl ExtendedDesigner {
 
     /// The bound's 1-sigma on the offsets for `visited` at `x` (design prior included).
     pub fn offsets_sigma(&self, x: &V15, visited: &[(Joints, f64)]) -> Option<Joints> {
-        let b = Bound::new(&self.information(x, visited))?;
+        let b = self.bound(x, visited)?;
         let v = b.offsets_variance();
         Some(Joints::new(v[0].sqrt(), v[1].sqrt(), v[2].sqrt()))
     }
@@ -264,7 +347,7 @@ impl ExtendedDesigner {
     /// The candidate that shrinks the trace of the offsets' bound the most with `samples`
     /// samples, given `visited`, at the parameters `x`.
     pub fn next_fixed(&self, x: &V15, visited: &[(Joints, f64)], samples: usize) -> Joints {
-        let Some(bound) = Bound::new(&self.information(x, visited)) else {
+        let Some(bound) = self.bound(x, visited) else {
             return self.candidates[0];
         };
         let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
@@ -274,13 +357,38 @@ impl ExtendedDesigner {
     fn best_fixed(&self, bound: &Bound, factors: &[Factor], k: f64) -> (Joints, usize) {
         let mut best = (f64::INFINITY, 0);
         for (i, u) in factors.iter().enumerate() {
-            let v = bound.after(u, k);
+            let v = bound.after(u, k).variance;
             let score = v[0] + v[1] + v[2];
             if score < best.0 {
                 best = (score, i);
             }
         }
         (self.candidates[best.1], best.1)
+    }
+
+    /// While the data do not identify every parameter: the (pose, K) with the largest
+    /// D-optimal gain (the whole covariance's log-determinant drop) per second, K from
+    /// `ks`. Returns (candidate, K, cost).
+    fn best_identifying(
+        &self,
+        bound: &Bound,
+        factors: &[Factor],
+        at: Joints,
+        timing: &MotionTiming,
+        ks: &[usize],
+    ) -> (usize, usize, f64) {
+        let mut best = (f64::NEG_INFINITY, 0, ks[0], 1.0);
+        for (i, u) in factors.iter().enumerate() {
+            let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
+            for &k in ks {
+                let cost = move_s + timing.sample_seconds(k);
+                let rate = bound.after(u, k as f64).log_det_gain / cost;
+                if rate > best.0 {
+                    best = (rate, i, k, cost);
+                }
+            }
+        }
+        (best.1, best.2, best.3)
     }
 
     /// The time-optimal step having visited `visited`, at the parameters `x`, towards `goal`
@@ -295,7 +403,7 @@ impl ExtendedDesigner {
             zero,
         } = *goal;
         let target_var = target * target;
-        let Some(start) = Bound::new(&self.information(x, visited)) else {
+        let Some(start) = self.bound(x, visited) else {
             return TimePlan {
                 next: None,
                 predicted_seconds: 0.0,
@@ -310,6 +418,12 @@ impl ExtendedDesigner {
         let mut firsts = self.shortlist(&start, &factors, from, timing, var, target_var);
         let (_, fixed_first) = self.best_fixed(&start, &factors, fixed_k as f64);
         firsts.push((fixed_first, fixed_k));
+        if !start.identified {
+            for ks in [&[fixed_k][..], &SAMPLE_OPTIONS[..]] {
+                let (i, k, _) = self.best_identifying(&start, &factors, from, timing, ks);
+                firsts.push((i, k));
+            }
+        }
         let home = |at: Joints| timing.pose_seconds(at, zero, fixed_k);
         let mut best: Option<TimePlan> = None;
         for (i, k) in firsts {
@@ -319,9 +433,9 @@ impl ExtendedDesigner {
                 continue;
             }
             let mut b = start.clone();
-            b.add(&factors[i], k as f64);
+            b.add(&factors[i], k as f64, &self.parameters);
             let after = worst(&b.offsets_variance());
-            let plan = if after <= target_var {
+            let plan = if after <= target_var && b.identified {
                 TimePlan {
                     next: Some((c, k)),
                     predicted_seconds: cost + home(c),
@@ -381,7 +495,7 @@ impl ExtendedDesigner {
         for (i, u) in factors.iter().enumerate() {
             let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
             for &k in &SAMPLE_OPTIONS {
-                let w = worst(&bound.after(u, k as f64)).max(1e-300);
+                let w = worst(&bound.after(u, k as f64).variance).max(1e-300);
                 let cost = move_s + timing.sample_seconds(k);
                 if w <= target_var {
                     finishing.push((cost, i, k));
@@ -394,6 +508,7 @@ impl ExtendedDesigner {
         rated.sort_by(|a, b| b.0.total_cmp(&a.0));
         finishing
             .iter()
+            .filter(|&&(_, i, k)| bound.identified_after(&factors[i], k as f64, &self.parameters))
             .take(SHORTLIST_FINISHING)
             .chain(rated.iter().take(SHORTLIST_RATED))
             .map(|&(_, i, k)| (i, k))
@@ -414,7 +529,7 @@ impl ExtendedDesigner {
         (zero, verify_k): (Joints, usize),
         fixed: Option<usize>,
     ) -> TimePlan {
-        let mut bound = Bound { cov: start.cov };
+        let mut bound = start.clone();
         let mut at = from;
         let mut spent = 0.0;
         let mut first = None;
@@ -422,6 +537,12 @@ impl ExtendedDesigner {
         let home = |at: Joints| timing.pose_seconds(at, zero, verify_k);
         for _ in 0..MAX_PLAN_POSES {
             let step = match fixed {
+                Some(k) if !bound.identified => {
+                    self.best_identifying(&bound, factors, at, timing, &[k])
+                }
+                None if !bound.identified => {
+                    self.best_identifying(&bound, factors, at, timing, &SAMPLE_OPTIONS)
+                }
                 Some(k) => {
                     let (c, i) = self.best_fixed(&bound, factors, k as f64);
                     (i, k, timing.pose_seconds(at, c, k))
@@ -432,26 +553,31 @@ impl ExtendedDesigner {
             if spent + cost + home(self.candidates[i]) > budget_s {
                 break;
             }
-            bound.add(&factors[i], k as f64);
+            bound.add(&factors[i], k as f64, &self.parameters);
             spent += cost;
             at = self.candidates[i];
             first.get_or_insert((at, k));
             var = worst(&bound.offsets_variance());
-            if var <= target_var {
+            if var <= target_var && bound.identified {
                 break;
             }
         }
         TimePlan {
             next: first,
             predicted_seconds: spent + home(at),
-            final_sigma: var.max(0.0).sqrt(),
-            reaches_target: var <= target_var,
+            final_sigma: if bound.identified {
+                var.max(0.0).sqrt()
+            } else {
+                f64::INFINITY
+            },
+            reaches_target: var <= target_var && bound.identified,
             policy: "time-optimal",
         }
     }
 
-    /// The time-optimal policy's step: the cheapest (pose, K) that reaches the target, else
-    /// the largest drop of the log-bound per second. Returns (candidate, K, cost).
+    /// The time-optimal policy's step once the data identify every parameter: the cheapest
+    /// (pose, K) that reaches the target, else the largest drop of the log-bound per second.
+    /// Returns (candidate, K, cost).
     fn best_timed(
         &self,
         bound: &Bound,
@@ -466,7 +592,7 @@ impl ExtendedDesigner {
         for (i, u) in factors.iter().enumerate() {
             let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
             for &k in &SAMPLE_OPTIONS {
-                let w = worst(&bound.after(u, k as f64)).max(1e-300);
+                let w = worst(&bound.after(u, k as f64).variance).max(1e-300);
                 let cost = move_s + timing.sample_seconds(k);
                 if w <= target_var {
                     if finishing.is_none_or(|f| cost < f.0) {
