@@ -299,10 +299,19 @@ fn extended_rmse_is_the_bound_over_2000_trials() {
 }
 
 #[test]
-fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design() {
+fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k25() {
+    time_optimal_is_never_slower(25);
+}
+
+#[test]
+fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k100() {
+    time_optimal_is_never_slower(100);
+}
+
+fn time_optimal_is_never_slower(k: usize) {
     use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
     let trials = 16 / WASM_DIVISOR;
-    for k in [25, 100] {
+    {
         let cfg = RealisticConfig {
             samples_per_pose: k,
             ..RealisticConfig::default()
