@@ -238,14 +238,23 @@ fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
 const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
 
 #[test]
-fn extended_rmse_is_the_bound_over_2000_trials() {
-    // Natively 2000 trials per IMU kind; in wasm 200 (a test there has 20 s).
+fn extended_rmse_is_the_bound_over_2000_trials_accelerometer() {
+    rmse_is_the_bound(ImuKind::Accelerometer);
+}
+
+#[test]
+fn extended_rmse_is_the_bound_over_2000_trials_orientation() {
+    rmse_is_the_bound(ImuKind::Orientation);
+}
+
+/// Natively 2000 trials; in wasm 200 (a browser test must not block its page for 20 s).
+fn rmse_is_the_bound(kind: ImuKind) {
     let trials = if cfg!(target_arch = "wasm32") {
         200
     } else {
         2000
     };
-    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
+    {
         let set = ParameterSet::recommended(kind);
         let config = realistic_config(kind);
         let mut rng = Rng::new(2025);
