@@ -42,12 +42,18 @@
 //! - [`imu`]: readings, their validation and averaging of K samples per pose.
 //! - [`estimate`]: the model-based estimator (Levenberg-Marquardt), the Cramér-Rao bound,
 //!   the paper's pan equations and pose design.
+//! - [`extended`]: the error sources of a real head beyond the offsets (IMU misalignment,
+//!   accelerometer bias and scale, the chest's tilt as an input), their estimate, the
+//!   identifiability report, and pose design for the head's zero (time-optimal too).
+//! - [`timing`]: robot time per pose (moves, settling, samples), the cost of a calibration.
+//! - [`presets`]: real IMUs' noise, error-source spreads and rates, with their sources.
 //! - [`methods`]: the four calibration methods as planners.
 //! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
 //! - [`sim`]: the simulated head, also the test harness.
 //! - [`timed_head`]: the simulated head on a clock (motion, settling, the IMU at its rate):
 //!   the bridge's `sim` link and the console's offline robot.
-//! - [`experiment`]: the paper's Monte Carlo experiment and basin maps.
+//! - [`experiment`]: the paper's Monte Carlo experiment, basin maps, and the realistic
+//!   experiment (an iCub head with a real IMU's error sources).
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
 //! - [`export`]: the result written into a robot's own configuration (the iCub's
 //!   `head-calib.xml` `calibrationDelta`), text in, text out, with a diff.
@@ -55,15 +61,18 @@
 pub mod estimate;
 pub mod experiment;
 pub mod export;
+pub mod extended;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
 pub mod methods;
+pub mod presets;
 pub mod procedure;
 pub mod protocol;
 pub mod rng;
 pub mod sim;
 pub mod timed_head;
+pub mod timing;
 pub mod urdf;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};

@@ -198,6 +198,7 @@ mod tests {
             residual_history: vec![],
             poses: vec![],
             chain_check: None,
+            model: None,
         }
     }
 

@@ -7,6 +7,7 @@ mod bench_accuracy;
 mod bench_slow;
 mod calibrate;
 mod experiment;
+mod experiment_realistic;
 mod experiment_tables;
 mod export;
 mod figures;

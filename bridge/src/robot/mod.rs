@@ -12,6 +12,7 @@ mod model;
 
 pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source};
 
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
@@ -70,6 +71,10 @@ impl Default for JointsConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImuConfig {
+    /// A named IMU (`bno055`, `xsens-mtx`, `paper`; see `headcal_core::presets`): when
+    /// given, it sets `kind`, `rate_hz` and `noise` (whatever the file says for them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<ImuPreset>,
     /// `orientation` (full matrix, Xsens-like) or `accelerometer`.
     pub kind: ImuKind,
     /// Sample rate (Hz).
@@ -81,6 +86,7 @@ pub struct ImuConfig {
 impl Default for ImuConfig {
     fn default() -> Self {
         ImuConfig {
+            preset: None,
             kind: ImuKind::Orientation,
             rate_hz: 100.0,
             noise: NoiseModel::paper(),
@@ -216,6 +222,12 @@ impl RobotConfig {
             message: e.to_string(),
         };
         let mut config: RobotConfig = toml::from_str(text).map_err(parse_error)?;
+        if let Some(preset) = config.imu.preset {
+            let spec = preset.spec();
+            config.imu.kind = spec.kind;
+            config.imu.rate_hz = spec.rate_hz;
+            config.imu.noise = spec.noise;
+        }
         let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
         let has = |k: &str| table.contains_key(k);
         let axes = table

@@ -93,3 +93,14 @@ fn a_urdf_gives_chain_limits_and_speed_relative_to_the_file() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_imu_preset_sets_kind_rate_and_noise() {
+    let c = RobotConfig::parse("[imu]\npreset = \"bno055\"\n", "t").unwrap();
+    let spec = ImuPreset::Bno055.spec();
+    assert_eq!(c.imu.kind, ImuKind::Accelerometer);
+    assert_eq!(c.imu.noise, spec.noise);
+    assert_eq!(c.imu.rate_hz, spec.rate_hz);
+    assert_eq!(RobotConfig::parse(&c.to_toml(), "round trip").unwrap(), c);
+    assert!(RobotConfig::parse("[imu]\npreset = \"mpu6050\"\n", "t").is_err());
+}

@@ -4,6 +4,7 @@ use super::check::{ChainCheck, ChainCheckReport, CheckStep};
 use super::report::{CalibrationReport, IterationEvent, SensorEntries};
 use super::{Command, Event, Observation, ObservationError, Verdict};
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
+use crate::extended::ModelReport;
 use crate::imu::PoseAccumulator;
 use crate::methods::{Plan, PlanEstimate, Planner, Step};
 use crate::{ImuError, ImuKind, Joints, Method, MethodConfig, PoseMeasurement};
@@ -41,7 +42,8 @@ pub struct Calibration {
     check_report: Option<ChainCheckReport>,
     /// Where the check started (the method starts there too).
     check_start: Option<Joints>,
-    /// Samples to take after the move in progress.
+    /// Samples to take after the move in progress (the chain check's, or the K the planner
+    /// chose for the pose; else `samples_per_pose`).
     pending_samples: Option<usize>,
     /// Samples asked for at this pose so far (in commands of at most
     /// [`MAX_SAMPLES_PER_COMMAND`]).
@@ -357,12 +359,17 @@ impl Calibration {
         let residual_norm = residual[0].hypot(residual[1]);
         self.residual_history.push(residual_norm);
         if let Some(e) = plan.estimate.clone() {
-            self.bound = self.bound_at(e.offsets);
+            self.bound = self.bound_of(&e);
             self.estimate = Some(e);
         }
         let mut verdict = plan.verdict;
         let mut next = None;
-        if let Step::MoveTo(target) = plan.step {
+        let (target, samples) = match plan.step {
+            Step::MoveTo(target) => (Some(target), None),
+            Step::Probe { target, samples } => (Some(target), Some(samples)),
+            Step::Finish => (None, None),
+        };
+        if let Some(target) = target {
             if self.moves >= self.config.max_moves {
                 verdict = Verdict::NotConverged {
                     reason: format!(
@@ -391,9 +398,12 @@ impl Calibration {
             verdict: verdict.clone(),
             moves: self.moves,
             time: now,
+            samples: last.samples,
+            robot_seconds: self.start_time.map_or(0.0, |t| now - t),
         }));
         match next {
             Some(target) => {
+                self.pending_samples = samples;
                 self.moves += 1;
                 self.state = State::Moving { target };
                 self.commands.push_back(Command::MoveTo { target });
@@ -465,7 +475,17 @@ impl Calibration {
         }
     }
 
-    /// The bound's 1-sigma for the poses so far, at the given offsets.
+    /// The bound's 1-sigma for the poses so far, at the estimate (for an extended model:
+    /// its full parameter vector, every nuisance marginalised).
+    fn bound_of(&self, estimate: &PlanEstimate) -> Option<Joints> {
+        if self.config.model.is_paper() {
+            return self.bound_at(estimate.offsets);
+        }
+        let x = estimate.extended.as_ref()?.vector();
+        self.config.extended_bound(&x, &self.poses)
+    }
+
+    /// The paper model's bound's 1-sigma for the poses so far, at the given offsets.
     fn bound_at(&self, offsets: Joints) -> Option<Joints> {
         let model = MeasurementModel {
             head: self.config.head,
@@ -488,6 +508,18 @@ impl Calibration {
         ))
     }
 
+    /// The extended model's report, when the estimate has an extended part.
+    fn model_report(&self) -> Option<ModelReport> {
+        let ext = self.estimate.as_ref()?.extended.as_ref()?;
+        Some(ModelReport::build(
+            &self.config.extended_model(),
+            self.config.model.set,
+            &self.config.model.chest,
+            ext,
+            &MethodConfig::visited(&self.poses),
+        ))
+    }
+
     fn finish(&mut self, verdict: Verdict) {
         self.state = State::Done;
         let offsets = self.estimate.as_ref().map(|e| e.offsets);
@@ -507,6 +539,7 @@ impl Calibration {
             residual_history: self.residual_history.clone(),
             poses: self.poses.clone(),
             chain_check: self.check_report.clone(),
+            model: self.model_report(),
         };
         self.events
             .push_back(Event::Finished(Box::new(report.clone())));

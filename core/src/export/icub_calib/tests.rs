@@ -51,6 +51,7 @@ fn report(verdict: Verdict, offsets_deg: Option<[f64; 3]>) -> CalibrationReport 
         residual_history: vec![],
         poses: vec![],
         chain_check: None,
+        model: None,
     }
 }
 
