@@ -4,8 +4,10 @@
 # web/pkg is newer than every input. Needs what scripts/setup.sh installs.
 #
 # wasm-opt: Debian's binaryen corrupts wgpu modules (TOOLCHAIN.md), so wasm-pack's own
-# step is off (web/Cargo.toml). If npm's binaryen@132 is present (HEADCAL_WASM_OPT=1 and
-# npm available), it shrinks the module further; without it the module is still < 1.5 MB gz.
+# step is off (web/Cargo.toml). scripts/setup.sh installs npm's binaryen@132 into a cache;
+# when it is there, `wasm-opt -Oz` shrinks the module (4.48 MB -> 3.41 MB raw, 1.52 MB ->
+# 1.32 MB gzipped on 3449a84; about 85 s on 2 cores). HEADCAL_WASM_OPT=0 skips it (a
+# faster build for local work; the module may then be over its 1.5 MB gzipped budget).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -28,10 +30,15 @@ CARGO_PROFILE_RELEASE_LTO=true CARGO_PROFILE_RELEASE_CODEGEN_UNITS=1 \
   wasm-pack build web --release --target web --out-dir pkg --no-pack
 test -f "$out" || { echo "build-web: wasm-pack produced no $out" >&2; exit 1; }
 
-if [ "${HEADCAL_WASM_OPT:-0}" = 1 ] && command -v npm >/dev/null; then
-  if [ ! -x node_modules/.bin/wasm-opt ]; then npm install --no-save --silent binaryen@132; fi
-  node_modules/.bin/wasm-opt -Oz --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals "$out" -o "$out.opt"
-  mv "$out.opt" "$out"
+wasm_opt="${XDG_CACHE_HOME:-$HOME/.cache}/headcal/binaryen-132/node_modules/.bin/wasm-opt"
+if [ "${HEADCAL_WASM_OPT:-1}" != 0 ]; then
+  if [ -x "$wasm_opt" ]; then
+    "$wasm_opt" -Oz --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext \
+      --enable-mutable-globals "$out" -o "$out.opt"
+    mv "$out.opt" "$out"
+  else
+    echo "build-web: $wasm_opt is missing (scripts/setup.sh installs it): the .wasm is not optimised" >&2
+  fi
 fi
 compress
 raw=$(stat -c %s "$out"); gz=$(stat -c %s "$out.gz")

@@ -33,6 +33,23 @@ if [ "$need_wasm" = 1 ]; then
   fi
 fi
 
+# binaryen 132 (wasm-opt) from the npm registry, for scripts/build-web.sh: it keeps the
+# console's .wasm inside its budget. Never Debian's binaryen (108): its modules crash at
+# load (TOOLCHAIN.md).
+if [ "$need_wasm" = 1 ]; then
+  binaryen="${XDG_CACHE_HOME:-$HOME/.cache}/headcal/binaryen-132"
+  if [ ! -x "$binaryen/node_modules/.bin/wasm-opt" ]; then
+    if command -v npm >/dev/null 2>&1; then
+      echo "setup: installing binaryen@132 (wasm-opt) into $binaryen"
+      mkdir -p "$binaryen"
+      npm install --prefix "$binaryen" --no-save --no-audit --no-fund --silent binaryen@132 ||
+        echo "setup: could not install binaryen@132: the console's .wasm will not be optimised (and may be over its budget)" >&2
+    else
+      echo "setup: npm is missing: binaryen@132 (wasm-opt) cannot be installed; the console's .wasm will not be optimised" >&2
+    fi
+  fi
+fi
+
 if [ "$need_browser" = 1 ]; then
   if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
     echo "setup: installing chromium and chromium-driver"
