@@ -203,6 +203,17 @@ pub struct Rerun {
     pub stopped_early: Option<String>,
 }
 
+/// Why a recording cannot answer what the method asks.
+#[derive(Debug, thiserror::Error)]
+enum ReplayStop {
+    /// The method asks for a pose the recording never visited.
+    #[error("{method} asks for the pose ({target:.4}) rad, which the recording never visited")]
+    PoseNotVisited { method: Method, target: Joints },
+    /// The method wants more samples at a pose than the recording has.
+    #[error("pose {pose} of the recording has {have} samples; the method wanted more")]
+    OutOfSamples { pose: usize, have: usize },
+}
+
 /// The recording as a robot: a move goes to the recorded pose at that target (each pose
 /// used once), a sample is the next recorded observation there.
 struct Replayed<'a> {
@@ -215,7 +226,9 @@ struct Replayed<'a> {
 }
 
 impl VirtualRobot for Replayed<'_> {
-    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), String> {
+    type Error = ReplayStop;
+
+    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), ReplayStop> {
         let poses = &self.rec.poses;
         let found = (0..poses.len()).find(|&k| {
             !self.used[k]
@@ -225,10 +238,10 @@ impl VirtualRobot for Replayed<'_> {
                     .is_some_and(|e| (e - target).max_abs() <= POSE_MATCH)
         });
         let Some(k) = found else {
-            return Err(format!(
-                "{} asks for the pose ({target:.4}) rad, which the recording never visited",
-                self.method
-            ));
+            return Err(ReplayStop::PoseNotVisited {
+                method: self.method,
+                target,
+            });
         };
         self.used[k] = true;
         self.current = k;
@@ -236,14 +249,11 @@ impl VirtualRobot for Replayed<'_> {
         Ok((poses[k].reached.unwrap_or(target), 1.0))
     }
 
-    fn sample(&mut self) -> Result<(Observation, f64), String> {
+    fn sample(&mut self) -> Result<(Observation, f64), ReplayStop> {
         let obs = &self.rec.poses[self.current].observations;
-        let o = obs.get(self.cursor).ok_or_else(|| {
-            format!(
-                "pose {} of the recording has {} samples; the method wanted more",
-                self.current,
-                obs.len()
-            )
+        let o = obs.get(self.cursor).ok_or(ReplayStop::OutOfSamples {
+            pose: self.current,
+            have: obs.len(),
         })?;
         self.cursor += 1;
         Ok((*o, 0.01))
@@ -270,7 +280,7 @@ pub fn rerun(
     let driven = drive(&mut calibration, &mut robot, on_event);
     Rerun {
         report: driven.report,
-        stopped_early: driven.stopped,
+        stopped_early: driven.stopped.map(|why| why.to_string()),
     }
 }
 

@@ -7,44 +7,59 @@ use std::fmt;
 /// One value per neck joint, in chain order (radians unless stated otherwise).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Joints {
+    /// The first joint of the chain (iCub: neck pitch), about [`HeadModel::axes`]' first
+    /// axis (the paper's y).
+    ///
+    /// [`HeadModel::axes`]: crate::HeadModel::axes
     pub tilt: f64,
+    /// The second joint (iCub: neck roll), about the second axis (the paper's x).
     pub swing: f64,
+    /// The third joint (iCub: neck yaw), about the third axis (the paper's z).
     pub pan: f64,
 }
 
 impl Joints {
+    /// Every joint at 0.
     pub const ZERO: Joints = Joints::new(0.0, 0.0, 0.0);
     /// Joint names in chain order, as used in messages and reports.
     pub const NAMES: [&'static str; 3] = ["tilt", "swing", "pan"];
 
+    /// The joints in chain order.
     pub const fn new(tilt: f64, swing: f64, pan: f64) -> Self {
         Joints { tilt, swing, pan }
     }
 
+    /// The same value `v` on every joint.
     pub fn splat(v: f64) -> Self {
         Joints::new(v, v, v)
     }
 
+    /// From `[tilt, swing, pan]`.
     pub fn from_array(a: [f64; 3]) -> Self {
         Joints::new(a[0], a[1], a[2])
     }
 
+    /// As `[tilt, swing, pan]`.
     pub fn to_array(self) -> [f64; 3] {
         [self.tilt, self.swing, self.pan]
     }
 
+    /// From the column vector `(tilt, swing, pan)`.
     pub fn from_vector(v: &Vector3<f64>) -> Self {
         Joints::new(v[0], v[1], v[2])
     }
 
+    /// As the column vector `(tilt, swing, pan)`, for the linear algebra.
     pub fn to_vector(self) -> Vector3<f64> {
         Vector3::new(self.tilt, self.swing, self.pan)
     }
 
+    /// `f` applied to each joint.
     pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Joints::new(f(self.tilt), f(self.swing), f(self.pan))
     }
 
+    /// `f` applied joint by joint to `self` and `o`.
     pub fn zip(self, o: Joints, f: impl Fn(f64, f64) -> f64) -> Self {
         Joints::new(
             f(self.tilt, o.tilt),
@@ -58,38 +73,50 @@ impl Joints {
         self.tilt.abs().max(self.swing.abs()).max(self.pan.abs())
     }
 
+    /// The Euclidean norm of the three values.
     pub fn norm(self) -> f64 {
         self.to_vector().norm()
     }
 
+    /// Whether no value is NaN or infinite.
     pub fn is_finite(self) -> bool {
         self.tilt.is_finite() && self.swing.is_finite() && self.pan.is_finite()
     }
 
+    /// Each value converted from radians to degrees.
     pub fn to_degrees(self) -> Self {
         self.map(f64::to_degrees)
     }
 
+    /// Each value converted from degrees to radians.
     pub fn to_radians(self) -> Self {
         self.map(f64::to_radians)
     }
 
     /// Reads "tilt,swing,pan" in degrees (as typed on a command line) into radians.
-    pub fn parse_degrees(s: &str) -> Result<Joints, String> {
+    pub fn parse_degrees(s: &str) -> Result<Joints, ParseJointsError> {
         let v: Vec<f64> = s
             .split(',')
-            .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+            .map(|p| {
+                let part = p.trim();
+                part.parse::<f64>()
+                    .map_err(|source| ParseJointsError::NotANumber {
+                        part: part.to_string(),
+                        source,
+                    })
+            })
             .collect::<Result<_, _>>()?;
         match v.as_slice() {
             [t, sw, p] if v.iter().all(|x| x.is_finite()) => {
                 Ok(Joints::new(*t, *sw, *p).to_radians())
             }
-            _ => Err(format!(
-                "expected three finite numbers \"tilt,swing,pan\" in degrees, got {s:?}"
-            )),
+            _ => Err(ParseJointsError::NotThreeFinite {
+                input: s.to_string(),
+            }),
         }
     }
 
+    /// The `i`-th joint in chain order (0 tilt, 1 swing, 2 pan); panics for `i > 2`.
     pub fn get(self, i: usize) -> f64 {
         self.to_array()[i]
     }
@@ -134,6 +161,25 @@ impl fmt::Display for Joints {
     }
 }
 
+/// Text that [`Joints::parse_degrees`] cannot read as three angles.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ParseJointsError {
+    /// One comma-separated part is not a number.
+    #[error("{part:?}: {source}")]
+    NotANumber {
+        /// The part as typed (trimmed).
+        part: String,
+        /// What the number parser said.
+        source: std::num::ParseFloatError,
+    },
+    /// The text is not exactly three finite numbers.
+    #[error("expected three finite numbers \"tilt,swing,pan\" in degrees, got {input:?}")]
+    NotThreeFinite {
+        /// The text as given.
+        input: String,
+    },
+}
+
 /// A commanded displacement that the limits refuse.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LimitError {
@@ -143,9 +189,13 @@ pub enum LimitError {
     /// The target lies outside the joint's range.
     #[error("{joint} target {value:.4} rad is outside [{min:.4}, {max:.4}] rad")]
     OutOfRange {
+        /// The joint's name ([`Joints::NAMES`]).
         joint: &'static str,
+        /// The refused target (encoder displacement, radians).
         value: f64,
+        /// The joint's lower limit (radians).
         min: f64,
+        /// The joint's upper limit (radians).
         max: f64,
     },
 }
@@ -157,7 +207,9 @@ pub enum LimitError {
 /// may have at power-up.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
+    /// The lowest commanded encoder displacement of each joint (radians).
     pub min: Joints,
+    /// The highest commanded encoder displacement of each joint (radians).
     pub max: Joints,
 }
 
@@ -228,8 +280,23 @@ mod tests {
     fn degrees_typed_as_tilt_swing_pan_read_as_radians() {
         let j = Joints::parse_degrees(" 14, -9 ,12").unwrap();
         assert!((j - Joints::new(14.0, -9.0, 12.0).to_radians()).norm() < 1e-15);
-        for bad in ["1,2", "1,2,3,4", "a,2,3", "1,NaN,3", "1,inf,3", ""] {
-            assert!(Joints::parse_degrees(bad).is_err(), "{bad:?} accepted");
+        for bad in ["1,2", "1,2,3,4", "1,NaN,3", "1,inf,3"] {
+            assert!(
+                matches!(
+                    Joints::parse_degrees(bad),
+                    Err(ParseJointsError::NotThreeFinite { .. })
+                ),
+                "{bad:?} accepted"
+            );
+        }
+        for bad in ["a,2,3", ""] {
+            assert!(
+                matches!(
+                    Joints::parse_degrees(bad),
+                    Err(ParseJointsError::NotANumber { .. })
+                ),
+                "{bad:?} accepted"
+            );
         }
     }
 

@@ -77,7 +77,7 @@ pub mod urdf;
 
 pub use estimate::{Estimate, EstimateError, NoiseModel};
 pub use imu::{ImuError, ImuKind, ImuReading, PoseMeasurement, Validation};
-pub use joints::{JointLimits, Joints, LimitError};
+pub use joints::{JointLimits, Joints, LimitError, ParseJointsError};
 pub use kinematics::{Axis, ChainShapeError, HeadModel, JointAxis};
 pub use methods::{Method, MethodConfig};
 pub use procedure::{

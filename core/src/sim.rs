@@ -313,7 +313,10 @@ struct Timed<'a> {
 }
 
 impl VirtualRobot for Timed<'_> {
-    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), String> {
+    /// The simulated head always goes on.
+    type Error = std::convert::Infallible;
+
+    fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), Self::Error> {
         let from = self.head.encoders();
         // A refused target leaves the head where it is (the procedure then sees it).
         let reached = self.head.move_to(target).unwrap_or(from);
@@ -326,7 +329,7 @@ impl VirtualRobot for Timed<'_> {
         ))
     }
 
-    fn sample(&mut self) -> Result<(Observation, f64), String> {
+    fn sample(&mut self) -> Result<(Observation, f64), Self::Error> {
         let obs = self.head.sample();
         self.head.advance(self.timing.sample_period);
         Ok((obs, self.timing.sample_period))

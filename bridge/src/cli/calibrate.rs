@@ -97,7 +97,7 @@ impl From<ImuArg> for ImuKind {
 }
 
 /// Parses "tilt,swing,pan" in degrees (for clap).
-pub fn parse_degrees(s: &str) -> Result<Joints, String> {
+pub fn parse_degrees(s: &str) -> Result<Joints, headcal_core::ParseJointsError> {
     Joints::parse_degrees(s)
 }
 

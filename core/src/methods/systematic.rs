@@ -103,6 +103,20 @@ pub(crate) fn newton_zero(c: &[[f64; 6]; 2]) -> Option<[f64; 2]> {
 /// The fewest probe poses the 6-coefficient fits of eqs 17-18 need.
 pub const MIN_PROBE_POSES: usize = 6;
 
+/// Why the probe poses give no estimate (the run fails with this reason).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+enum SolveError {
+    /// The least-squares fit of eqs 17-18 is singular or not finite.
+    #[error("the probe poses do not determine the fit")]
+    Underdetermined,
+    /// Newton's method found no zero of the fitted model near the start pose.
+    #[error("Newton's method on the fitted model did not converge")]
+    NoZero,
+    /// Eqs 29-31 need tilt at the start pose to see pan.
+    #[error("pan is unobservable: no tilt at the start pose")]
+    PanUnobservable,
+}
+
 /// Planner of the systematic method.
 #[derive(Clone, Debug)]
 pub struct Systematic {
@@ -114,6 +128,8 @@ pub struct Systematic {
 }
 
 impl Systematic {
+    /// A planner for `config` (its probe poses, or the default ring fitted inside the limits
+    /// once the start pose is known).
     pub fn new(config: &MethodConfig) -> Self {
         let default_ring = config.probe_poses.is_empty();
         let probes = if default_ring {
@@ -129,7 +145,7 @@ impl Systematic {
         }
     }
 
-    fn solve(&self, poses: &[PoseMeasurement]) -> Result<Joints, String> {
+    fn solve(&self, poses: &[PoseMeasurement]) -> Result<Joints, SolveError> {
         let start = poses[0].encoders;
         let points: Vec<([f64; 2], [f64; 2])> = poses
             .iter()
@@ -141,9 +157,8 @@ impl Systematic {
                 )
             })
             .collect();
-        let c = fit_coefficients(&points).ok_or("the probe poses do not determine the fit")?;
-        let [a, b] =
-            newton_zero(&c).ok_or("Newton's method on the fitted model did not converge")?;
+        let c = fit_coefficients(&points).ok_or(SolveError::Underdetermined)?;
+        let [a, b] = newton_zero(&c).ok_or(SolveError::NoZero)?;
         // The zero is at start + (a, b): offsets = -(start + (a, b)).
         let tilt0 = -(start.tilt + a);
         let swing0 = -(start.swing + b);
@@ -157,7 +172,7 @@ impl Systematic {
         .map(|m| (m.encoders, m.up_vector(), m.samples as f64 / var))
         .collect();
         let pan0 = pan_least_squares(&self.config.head, tilt0, swing0, &pan_poses)
-            .ok_or("pan is unobservable: no tilt at the start pose")?;
+            .ok_or(SolveError::PanUnobservable)?;
         Ok(Joints::new(tilt0, swing0, pan0))
     }
 }

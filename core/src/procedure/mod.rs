@@ -30,7 +30,7 @@ mod machine;
 mod report;
 
 pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
-pub use drive::{Driven, VirtualRobot, drive};
+pub use drive::{DriveStop, Driven, VirtualRobot, drive};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
 
