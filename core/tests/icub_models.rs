@@ -19,7 +19,7 @@ use headcal_core::sim::{self, SimConfig, SimulatedHead};
 use headcal_core::urdf::{ChainSpec, Urdf};
 use headcal_core::{Calibration, HeadModel, ImuKind, Joints, Method, MethodConfig, NoiseModel};
 use nalgebra::Vector3;
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 
 mod icub;
 use icub::{PlainFk, ROBOTS, models, models_dir};
@@ -65,7 +65,7 @@ fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
                 rng.uniform(-3.0, 3.0),
                 rng.uniform(-3.0, 3.0),
             );
-            let angles: HashMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
+            let angles: BTreeMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
             let r = fk.rotation(imu, &angles);
             let up = r.transpose() * Vector3::z();
             worst = worst.max((head.model.up_in_sensor(q) - up).norm());
@@ -86,7 +86,7 @@ fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
                 rng.uniform(-1.0, 1.0),
                 rng.uniform(-1.0, 1.0),
             );
-            let mut angles: HashMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
+            let mut angles: BTreeMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
             angles.extend(TORSO.into_iter().zip(torso));
             let up = fk.rotation(imu, &angles).transpose() * Vector3::z();
             let e = (tilted.model.up_in_sensor(q) - up).norm();

@@ -2,7 +2,7 @@
 
 use super::UrdfError;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::fmt;
 
 /// A URDF joint's type.
@@ -82,8 +82,8 @@ pub struct Urdf {
     links: Vec<String>,
     joints: Vec<UrdfJoint>,
     /// Index of the joint whose child is each link.
-    parent_of: HashMap<String, usize>,
-    by_name: HashMap<String, usize>,
+    parent_of: BTreeMap<String, usize>,
+    by_name: BTreeMap<String, usize>,
 }
 
 fn numbers<const N: usize>(
@@ -192,9 +192,9 @@ impl Urdf {
             return Err(UrdfError::NotARobot(robot.tag_name().name().to_string()));
         }
         let mut links = Vec::new();
-        let mut link_set = HashMap::new();
+        let mut link_set = BTreeMap::new();
         let mut joints = Vec::new();
-        let mut by_name = HashMap::new();
+        let mut by_name = BTreeMap::new();
         for node in robot.children().filter(|n| n.is_element()) {
             match node.tag_name().name() {
                 "link" => {
@@ -223,7 +223,7 @@ impl Urdf {
                 _ => {}
             }
         }
-        let mut parent_of: HashMap<String, usize> = HashMap::new();
+        let mut parent_of: BTreeMap<String, usize> = BTreeMap::new();
         for (i, j) in joints.iter().enumerate() {
             for (link, role) in [(&j.parent, "parent"), (&j.child, "child")] {
                 if !link_set.contains_key(link) {
@@ -257,7 +257,7 @@ impl Urdf {
     /// Every link reaches a root going up: with one parent per link, the only way not to is
     /// a loop.
     fn check_acyclic(&self) -> Result<(), UrdfError> {
-        let mut done: HashMap<&str, bool> = HashMap::new();
+        let mut done: BTreeMap<&str, bool> = BTreeMap::new();
         for start in &self.links {
             let mut path: Vec<&str> = Vec::new();
             let mut link = start.as_str();

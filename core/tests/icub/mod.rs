@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 pub const ROBOTS: &str = "icub_models-3.2.0.data/data/share/iCub/robots";
@@ -54,7 +54,7 @@ pub fn models(dir: &Path) -> Vec<(String, String)> {
 /// frame with the given joint angles (others at zero).
 pub struct PlainFk {
     /// The joint above each child link.
-    parent: HashMap<String, Above>,
+    parent: BTreeMap<String, Above>,
 }
 
 /// A joint as the plain kinematics needs it.
@@ -79,7 +79,7 @@ fn three(s: Option<&str>, default: [f64; 3]) -> [f64; 3] {
 impl PlainFk {
     pub fn new(text: &str) -> Self {
         let doc = roxmltree::Document::parse(text).unwrap();
-        let mut parent = HashMap::new();
+        let mut parent = BTreeMap::new();
         for j in doc
             .root_element()
             .children()
@@ -109,7 +109,7 @@ impl PlainFk {
         self.parent.values().any(|v| v.name == name)
     }
 
-    pub fn rotation(&self, link: &str, angles: &HashMap<&str, f64>) -> Matrix3<f64> {
+    pub fn rotation(&self, link: &str, angles: &BTreeMap<&str, f64>) -> Matrix3<f64> {
         let mut r = Rotation3::identity();
         let mut at = link.to_string();
         while let Some(j) = self.parent.get(&at) {
