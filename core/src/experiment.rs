@@ -29,8 +29,11 @@ pub const SUCCESS_THRESHOLD: f64 = 0.5;
 /// One row of a table published in the paper: MAE per joint and failures out of 10.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PaperRow {
+    /// Mean absolute error per joint over the successful trials (radians).
     pub mae: Joints,
+    /// Trials that failed (some joint off by [`SUCCESS_THRESHOLD`] or more, or no estimate).
     pub failures: usize,
+    /// Trials in the row (the paper ran 10).
     pub trials: usize,
 }
 
@@ -95,12 +98,17 @@ pub fn paper_row(method: Method, config_index: usize) -> Option<PaperRow> {
 /// How the experiment is run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentConfig {
+    /// Trials per method and start configuration (the paper: 10).
     pub trials: usize,
+    /// The seed every trial's truth and noise derive from ([`trial_sim_config`]).
     pub seed: u64,
     /// IMU samples averaged per pose (the paper: 1).
     pub samples_per_pose: usize,
+    /// The IMU noise the simulator draws and the estimators assume.
     pub noise: NoiseModel,
+    /// The methods to run, in the order of the results.
     pub methods: Vec<Method>,
+    /// What the simulated IMU reports (the paper: the full orientation).
     pub imu: ImuKind,
 }
 
@@ -140,12 +148,15 @@ impl ExperimentConfig {
 pub struct TrialOutcome {
     /// Estimate minus truth (pan wrapped to (-π, π]); `None` when there was no estimate.
     pub error: Option<Joints>,
+    /// Whether every joint's error is under [`SUCCESS_THRESHOLD`] (the paper's scoring).
     pub success: bool,
     /// Whether the method's own verdict was "converged" (its online diagnosis).
     pub converged: bool,
     /// The bound's 1-sigma at the truth for the poses visited.
     pub bound: Option<Joints>,
+    /// Moves the run made.
     pub moves: usize,
+    /// Robot time the run took (seconds: moves, settling, samples).
     pub robot_seconds: f64,
 }
 
@@ -221,16 +232,22 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// The start configuration of a result.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StartConfig {
+    /// The start-up offset of tilt (radians, the truth `theta0`).
     pub tilt: f64,
+    /// The start-up offset of swing (radians); pan's is drawn uniform in [-π/6, π/6].
     pub swing: f64,
 }
 
 /// Statistics of one method on one start configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MethodResult {
+    /// The method.
     pub method: Method,
+    /// The start configuration.
     pub config: StartConfig,
+    /// Trials run.
     pub trials: usize,
+    /// Trials that failed (see [`TrialOutcome::success`]).
     pub failures: usize,
     /// Trials whose own verdict was not "converged" (false alarms where it succeeded).
     pub not_converged: usize,
@@ -240,7 +257,9 @@ pub struct MethodResult {
     pub rmse: Joints,
     /// The bound's 1-sigma, RMS over all trials (radians).
     pub crb: Joints,
+    /// Moves per trial, on average over all trials.
     pub mean_moves: f64,
+    /// Robot seconds per trial, on average over all trials.
     pub mean_robot_seconds: f64,
 }
 
@@ -259,6 +278,7 @@ pub struct Tally {
 }
 
 impl Tally {
+    /// Counts one trial's outcome.
     pub fn add(&mut self, t: &TrialOutcome) {
         self.trials += 1;
         self.not_converged += usize::from(!t.converged);
@@ -296,6 +316,7 @@ impl Tally {
         self.seconds += o.seconds;
     }
 
+    /// The statistics so far, labelled with `method` and `config`.
     pub fn result(&self, method: Method, config: StartConfig) -> MethodResult {
         let ok = (self.trials - self.failures).max(1) as f64;
         let bn = self.bound_n.max(1) as f64;
@@ -364,11 +385,13 @@ pub fn paper_experiment(exp: &ExperimentConfig) -> Vec<MethodResult> {
 /// Success rate of one method over a grid of start configurations.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasinMap {
+    /// The method.
     pub method: Method,
     /// Start tilts (radians), one per column.
     pub tilts: Vec<f64>,
     /// Start swings (radians), one per row.
     pub swings: Vec<f64>,
+    /// Trials per cell.
     pub trials_per_cell: usize,
     /// `success[row][column]`: the fraction of successful trials.
     pub success: Vec<Vec<f64>>,

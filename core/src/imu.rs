@@ -21,12 +21,19 @@ pub enum ImuKind {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ImuReading {
     /// `GRS`, row-major.
-    Orientation { matrix: [[f64; 3]; 3] },
+    Orientation {
+        /// The rows of `GRS` (dimensionless, a rotation up to noise).
+        matrix: [[f64; 3]; 3],
+    },
     /// Specific force in the sensor frame, m/s² (at rest: `+g` times the up direction).
-    SpecificForce { force: [f64; 3] },
+    SpecificForce {
+        /// The force along the sensor's x, y, z (m/s²).
+        force: [f64; 3],
+    },
 }
 
 impl ImuReading {
+    /// An orientation reading from the matrix `GRS`.
     pub fn from_matrix(m: &Matrix3<f64>) -> Self {
         ImuReading::Orientation {
             matrix: [
@@ -37,6 +44,7 @@ impl ImuReading {
         }
     }
 
+    /// The kind of IMU that gives this reading.
     pub fn kind(&self) -> ImuKind {
         match self {
             ImuReading::Orientation { .. } => ImuKind::Orientation,
@@ -52,6 +60,7 @@ impl ImuReading {
         }
     }
 
+    /// `GRS` as a matrix; `None` for an accelerometer's reading.
     pub fn matrix(&self) -> Option<Matrix3<f64>> {
         match self {
             ImuReading::Orientation { matrix } => Some(Matrix3::from_fn(|r, c| matrix[r][c])),
@@ -72,16 +81,31 @@ pub enum ImuError {
         "IMU matrix is not a rotation: |RᵀR − I| = {orthogonality:.3} (tolerance {tolerance:.3}), det = {determinant:.3}"
     )]
     NotRotation {
+        /// The Frobenius norm of `RᵀR − I`.
         orthogonality: f64,
+        /// The matrix's determinant.
         determinant: f64,
+        /// The largest orthogonality accepted ([`Validation::orthogonality_tolerance`]).
         tolerance: f64,
     },
     /// The specific force is too weak or too strong to be gravity at rest.
     #[error("implausible acceleration {magnitude:.3} m/s² (expected {min:.1} to {max:.1} at rest)")]
-    ImplausibleAcceleration { magnitude: f64, min: f64, max: f64 },
+    ImplausibleAcceleration {
+        /// The force's magnitude (m/s²).
+        magnitude: f64,
+        /// The smallest magnitude accepted (m/s², [`Validation::gravity_range`]).
+        min: f64,
+        /// The largest magnitude accepted (m/s²).
+        max: f64,
+    },
     /// The reading is of another kind than the procedure was configured for.
     #[error("expected a {expected:?} reading, got {got:?}")]
-    WrongKind { expected: ImuKind, got: ImuKind },
+    WrongKind {
+        /// The kind the procedure was configured for.
+        expected: ImuKind,
+        /// The kind of the reading.
+        got: ImuKind,
+    },
     /// The encoders that came with it are outside the joint limits or not finite.
     #[error("encoders: {0}")]
     Encoders(#[from] LimitError),
@@ -186,10 +210,12 @@ pub struct PoseMeasurement {
 }
 
 impl PoseMeasurement {
+    /// The mean up direction as a vector (sensor frame, unit length up to noise).
     pub fn up_vector(&self) -> Vector3<f64> {
         Vector3::from(self.up)
     }
 
+    /// The mean `GRS` as a matrix, when the IMU gives the full matrix.
     pub fn orientation_matrix(&self) -> Option<Matrix3<f64>> {
         self.orientation.map(|m| Matrix3::from_fn(|r, c| m[r][c]))
     }
@@ -215,6 +241,7 @@ pub struct PoseAccumulator {
 }
 
 impl PoseAccumulator {
+    /// An empty accumulator for readings of `kind`.
     pub fn new(kind: ImuKind) -> Self {
         PoseAccumulator {
             kind,
@@ -227,10 +254,12 @@ impl PoseAccumulator {
         }
     }
 
+    /// How many samples were pushed.
     pub fn len(&self) -> usize {
         self.n
     }
 
+    /// Whether no sample was pushed yet.
     pub fn is_empty(&self) -> bool {
         self.n == 0
     }

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 #![doc = include_str!("../README.md")]
 //!
 //! Vestibular calibration of a three-joint robot neck (Santos & Bernardino, "Vestibular

@@ -81,18 +81,24 @@ impl Spreads {
 /// What a preset says about its IMU.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PresetSpec {
+    /// What the IMU reports (the presets here are accelerometers or full orientations).
     pub kind: ImuKind,
     /// Noise per sample at `rate_hz`.
     pub noise: NoiseModel,
+    /// The sample rate (Hz).
     pub rate_hz: f64,
+    /// How far the error sources of one unit may be off (the realistic experiment draws within
+    /// them).
     pub spreads: Spreads,
     /// The head's wobble after a move.
     pub settling: Settling,
 }
 
 impl ImuPreset {
+    /// Every preset, in the order the experiment lists them.
     pub const ALL: [ImuPreset; 3] = [ImuPreset::Bno055, ImuPreset::XsensMtx, ImuPreset::Paper];
 
+    /// The name on the command line (`"xsens-mtx"`).
     pub fn name(self) -> &'static str {
         match self {
             ImuPreset::Bno055 => "bno055",

@@ -56,9 +56,15 @@ impl Default for SessionLimits {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Fault {
     /// The IMU stream stops for `seconds` (robot time).
-    ImuStall { seconds: f64 },
+    ImuStall {
+        /// How long the stream stays silent (seconds of robot time).
+        seconds: f64,
+    },
     /// The next move stops after `fraction` (0 to 1) of its way.
-    StopShort { fraction: f64 },
+    StopShort {
+        /// How far along its way the move stops: 0 at the start, 1 at the target.
+        fraction: f64,
+    },
     /// The robot link drops: every later poll fails until the bridge restarts.
     LinkDrop,
     /// Clears every pending fault (a dropped link stays dropped).
@@ -72,12 +78,15 @@ pub struct RobotDescription {
     pub name: String,
     /// Which link drives it ("sim", "yarp").
     pub link: String,
+    /// The kinematic chain: joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
     /// Limits on commanded encoder displacements (radians).
     pub limits: JointLimits,
     /// Largest joint speed (rad/s) per joint.
     pub speed_limit: Joints,
+    /// What the IMU reports: a full orientation or only the accelerometer's specific force.
     pub imu: ImuKind,
+    /// The IMU's sample rate (Hz); `imu` subscriptions are capped at it.
     pub imu_rate_hz: f64,
     /// Encoder tick (radians), 0 when unknown.
     pub encoder_resolution: f64,
@@ -116,6 +125,7 @@ pub enum StreamKind {
 /// One subscription request.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Subscription {
+    /// Which stream.
     pub stream: StreamKind,
     /// Wanted rate; the bridge caps it at the source's rate.
     pub rate_hz: f64,
@@ -137,66 +147,90 @@ pub enum Role {
 pub enum ClientMessage {
     /// Must be the first message.
     Hello {
+        /// The protocol version the client speaks ([`PROTOCOL_VERSION`]); any other
+        /// version is answered with [`ErrorCode::UnsupportedVersion`].
         version: u32,
         /// Free text ("headcal-web 0.1.0").
         client: String,
+        /// The role asked for.
         role: Role,
         /// The control token printed by `headcal serve`; needed for `Control`.
         #[serde(default)]
         token: Option<String>,
     },
+    /// Starts streams (or changes their rates). Answered by `ack`.
     Subscribe {
+        /// The request id, echoed by the reply.
         id: u64,
+        /// The streams wanted, each with its rate.
         streams: Vec<Subscription>,
     },
+    /// Stops streams. Answered by `ack`.
     Unsubscribe {
+        /// The request id, echoed by the reply.
         id: u64,
+        /// The streams to stop.
         streams: Vec<StreamKind>,
     },
     /// Move to an absolute encoder displacement (radians). Answered by `ack`, then `move_done`.
     Move {
+        /// The request id, echoed by `ack` and `move_done`.
         id: u64,
+        /// The target: encoder displacement plus the applied zero (radians), inside the limits.
         target: Joints,
     },
     /// Stop all motion now. Allowed for every client (an observer's console may stop the
     /// head it watches); always answered.
     Stop {
+        /// The request id, echoed by `stopped`.
         id: u64,
     },
     /// Take `count` IMU samples at rest (1 to [`MAX_SAMPLES_PER_REQUEST`]). Answered by
     /// `samples`.
     Sample {
+        /// The request id, echoed by `samples`.
         id: u64,
+        /// How many samples to take.
         count: usize,
     },
     /// Set the encoder offsets from a calibration, so that the encoders read true angles.
     ApplyZero {
+        /// The request id, echoed by `zero_applied`.
         id: u64,
+        /// The offsets (radians, each finite and within ±π); they replace the previous zero.
         offsets: Joints,
     },
     /// Records a finished calibration's report in the session's recording.
     Report {
+        /// The request id, echoed by `ack`.
         id: u64,
+        /// The finished calibration's report.
         report: Box<CalibrationReport>,
     },
     /// Liveness (also keeps the watchdog fed during long moves).
     Ping {
+        /// The request id, echoed by `pong`.
         id: u64,
     },
     /// Asks for control after the hello (e.g. an observer taking over once the controller
     /// left). Answered by `role`, or an error (`unauthorized`, `control_taken`).
     RequestControl {
+        /// The request id, echoed by `role`.
         id: u64,
+        /// The control token printed by `headcal serve`.
         token: String,
     },
     /// Gives control back; the head is stopped first. Answered by `role`.
     ReleaseControl {
+        /// The request id, echoed by `role`.
         id: u64,
     },
     /// Test and demo only: makes the simulated robot show a fault. Answered by `ack`, or
     /// `unsupported` when the bridge was not started with `--allow-faults`.
     Inject {
+        /// The request id, echoed by `ack`.
         id: u64,
+        /// The fault to show.
         fault: Fault,
     },
 }
@@ -341,8 +375,9 @@ pub struct InterruptedRun {
     /// The recording's file name in the bridge's data folder, when the session was
     /// recorded.
     pub recording: Option<String>,
-    /// Moves and `sample` requests the run had made.
+    /// The moves the run had made.
     pub moves: usize,
+    /// The `sample` requests the run had made.
     pub samples: usize,
     /// Seconds (bridge clock) from the run's last move or `sample` request to its end: 0
     /// when one was in progress, more when the run was between steps (a paused console, a
@@ -359,13 +394,18 @@ pub struct InterruptedRun {
     reason = "messages are built, serialised and dropped one at a time; boxing the hello would only complicate every client's patterns"
 )]
 pub enum ServerMessage {
+    /// The bridge's answer to the client's hello: the session, the robot, the limits, the
+    /// zero and the clock.
     Hello {
+        /// The protocol version the bridge speaks ([`PROTOCOL_VERSION`]).
         version: u32,
         /// Unique per connection.
         session: String,
         /// Feature names: "imu", "encoders", "motion", "sample", "apply_zero", "record".
         capabilities: Vec<String>,
+        /// The robot, its limits already shifted by `zero`.
         robot: RobotDescription,
+        /// The role the client got (an observer when control was asked for but taken).
         role: Role,
         /// The limits this connection is held to.
         limits: SessionLimits,
@@ -383,64 +423,99 @@ pub enum ServerMessage {
     /// Your role changed: the answer to `request_control` / `release_control` (with its
     /// id), or control taken away (no id).
     Role {
+        /// The id of the request it answers; none when control was taken away.
         id: Option<u64>,
+        /// The client's role now.
         role: Role,
     },
     /// A command was accepted (a move has started, a subscription is active).
     Ack {
+        /// The id of the request accepted.
         id: u64,
     },
     /// A move ended: at rest at `encoders`; `reached` is false when it stopped short.
     MoveDone {
+        /// The id of the `move`.
         id: u64,
+        /// The encoders at rest (protocol frame: raw plus zero, radians).
         encoders: Joints,
+        /// Whether the head ended within 0.01 rad (plus the encoder tick) of the target.
         reached: bool,
     },
     /// The answer to `sample`: the samples, their mean and RMS spread per entry.
     Samples {
+        /// The id of the `sample`.
         id: u64,
+        /// The samples, each with the encoders read with it, oldest first.
         samples: Vec<Observation>,
+        /// The entry-by-entry mean of the samples (not re-orthonormalised).
         mean: ImuReading,
+        /// The RMS over the entries of the samples' standard deviation (0 for one sample).
         spread: f64,
     },
     /// Motion stopped (answer to `stop`, or the watchdog).
     Stopped {
+        /// The `stop`'s id, only in the copy to the client that sent it; none for the other
+        /// clients and for the watchdog's and a release's stops.
         id: Option<u64>,
+        /// Where the head came to rest (protocol frame, radians).
         encoders: Joints,
+        /// Why, in words (`"stop requested"`, `"stopped by observer headcal-web (s4)"`).
         reason: String,
     },
+    /// The answer to `apply_zero`: the encoder frame changed.
     ZeroApplied {
+        /// The id of the `apply_zero`.
         id: u64,
+        /// The offsets now applied (radians): protocol encoders = raw + offsets.
         offsets: Joints,
     },
+    /// The answer to `ping`.
     Pong {
+        /// The id of the `ping`.
         id: u64,
+        /// The bridge's clock when it answered (seconds, robot time).
         time: f64,
     },
-    /// Stream data.
+    /// IMU stream data.
     Imu {
+        /// When the sample was taken (bridge clock, seconds).
         time: f64,
+        /// The sample and the encoders read with it.
         observation: Observation,
     },
+    /// Encoder stream data.
     Encoders {
+        /// When the encoders were read (bridge clock, seconds).
         time: f64,
+        /// The encoders (protocol frame, radians).
         encoders: Joints,
     },
+    /// Motion stream data.
     Motion {
+        /// When the state was read (bridge clock, seconds).
         time: f64,
+        /// Whether a move is in progress.
         moving: bool,
+        /// The move's target, while one is in progress (protocol frame, radians).
         target: Option<Joints>,
+        /// The encoders (protocol frame, radians).
         encoders: Joints,
     },
     /// Something the operator must know, broadcast to every client.
     Status {
+        /// What happened.
         state: StatusState,
+        /// The same in words, for the operator.
         message: String,
     },
+    /// A request refused (or a failure while carrying it out); the connection stays open.
     Error {
         /// The id of the request it answers, when known.
         id: Option<u64>,
+        /// The stable code.
         code: ErrorCode,
+        /// What went wrong, in words.
         message: String,
     },
 }

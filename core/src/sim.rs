@@ -22,17 +22,21 @@ use std::f64::consts::PI;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SimConfig {
+    /// The chain: the joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
     /// The true start-up offsets: true angle = encoder + offset.
     pub offsets: Joints,
     /// The body's azimuth (`GR0 = ROTz(psi)`).
     pub psi: f64,
+    /// What the simulated IMU reports.
     pub imu: ImuKind,
+    /// The IMU noise drawn on every sample.
     pub noise: NoiseModel,
     /// Encoder tick (radians); 0 for ideal encoders. iCub neck: about 0.087 degrees.
     pub encoder_resolution: f64,
     /// Limits on encoder displacement the simulated controller enforces.
     pub limits: JointLimits,
+    /// The seed of the head's noise (the same seed, the same samples).
     pub seed: u64,
     /// The IMU's error sources: misalignment after the nominal mount, and (accelerometer
     /// only) bias and scale. None by default.
@@ -129,6 +133,7 @@ pub struct SimulatedHead {
 }
 
 impl SimulatedHead {
+    /// A head at the encoder zero (the power-up pose: true angles = the offsets), at rest.
     pub fn new(config: SimConfig) -> Self {
         SimulatedHead {
             rng: Rng::new(config.seed),
@@ -139,6 +144,7 @@ impl SimulatedHead {
         }
     }
 
+    /// What the head is.
     pub fn config(&self) -> &SimConfig {
         &self.config
     }

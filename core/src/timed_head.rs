@@ -182,6 +182,7 @@ impl TimedHead {
         self.head.config()
     }
 
+    /// The head's motion, settling and IMU timing.
     pub fn timing(&self) -> HeadTiming {
         self.timing
     }

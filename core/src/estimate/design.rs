@@ -38,6 +38,7 @@ pub struct PoseDesigner {
 }
 
 impl PoseDesigner {
+    /// A designer over a grid of `levels` values per joint spanning `limits` (`levels >= 2`).
     pub fn new(model: MeasurementModel, limits: &JointLimits, levels: usize) -> Self {
         PoseDesigner {
             model,
@@ -45,6 +46,7 @@ impl PoseDesigner {
         }
     }
 
+    /// The candidate poses (encoder displacements, radians) the designer picks from.
     pub fn candidates(&self) -> &[Joints] {
         &self.candidates
     }

@@ -21,6 +21,7 @@ pub struct LmOptions {
     pub initial: Option<Joints>,
     /// Whether to search the grid for a start.
     pub grid: bool,
+    /// Levenberg-Marquardt iterations per start before giving up.
     pub max_iterations: usize,
 }
 

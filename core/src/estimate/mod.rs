@@ -111,12 +111,20 @@ impl Estimate {
 pub enum EstimateError {
     /// Fewer poses than the parameters need.
     #[error("too few poses: {got} (need at least {need})")]
-    TooFewPoses { got: usize, need: usize },
+    TooFewPoses {
+        /// Poses given.
+        got: usize,
+        /// Poses needed.
+        need: usize,
+    },
     /// The poses do not determine every offset (e.g. pan with no tilt anywhere).
     #[error(
         "the poses do not determine the offsets (information matrix condition {condition:.1e})"
     )]
-    NotIdentifiable { condition: f64 },
+    NotIdentifiable {
+        /// The information matrix's condition number (largest over smallest eigenvalue).
+        condition: f64,
+    },
     /// The iteration produced a non-finite value.
     #[error("the estimate diverged to a non-finite value")]
     NonFinite,

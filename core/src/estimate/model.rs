@@ -8,8 +8,11 @@ use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 /// One pose as the estimator sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoseData {
+    /// The mean encoder displacement at the pose (radians).
     pub encoders: Joints,
+    /// The mean up direction in the sensor frame (row 3 of `GRS`, unit length up to noise).
     pub up: Vector3<f64>,
+    /// The mean `GRS`, when the IMU gives the full matrix.
     pub orientation: Option<Matrix3<f64>>,
     /// Inverse variance of one entry of the averaged reading (samples / per-sample variance).
     pub weight: f64,
@@ -31,6 +34,7 @@ impl PoseData {
 /// Which part of the reading the model fits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeasurementModel {
+    /// The chain: the joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
     /// Fit the full matrix with the azimuth `psi` as a nuisance parameter (needs every pose to
     /// carry an orientation); otherwise fit row 3 (the up direction) only.
@@ -47,10 +51,12 @@ pub(crate) struct Normal {
 }
 
 impl MeasurementModel {
+    /// Parameters estimated: the three offsets, and `psi` with the full matrix.
     pub fn parameter_count(&self) -> usize {
         if self.full_matrix { 4 } else { 3 }
     }
 
+    /// Residuals each pose contributes: nine entries of `GRS`, or the up direction's three.
     pub fn residuals_per_pose(&self) -> usize {
         if self.full_matrix { 9 } else { 3 }
     }

@@ -32,6 +32,7 @@ use std::f64::consts::PI;
 /// A real head's geometry, range and speeds, and the limits calibration may command.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RealisticHead {
+    /// The chain: the joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
     /// The true joint range (radians): the robot's declared limits.
     pub range: JointLimits,
@@ -85,18 +86,24 @@ pub fn realistic_head() -> RealisticHead {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RealisticMethod {
+    /// The designed method with the paper's three-offset model, K samples at every pose.
     Paper,
+    /// The designed method with the extended model, K samples at every pose.
     Extended,
+    /// The designed method with the extended model, poses and K chosen for the fewest
+    /// robot-seconds to the target 1-sigma.
     TimeOptimal,
 }
 
 impl RealisticMethod {
+    /// The three, in the order the experiment reports them.
     pub const ALL: [RealisticMethod; 3] = [
         RealisticMethod::Paper,
         RealisticMethod::Extended,
         RealisticMethod::TimeOptimal,
     ];
 
+    /// The name on the command line and in the JSON (`"time-optimal"`).
     pub fn name(self) -> &'static str {
         match self {
             RealisticMethod::Paper => "paper",
@@ -117,8 +124,11 @@ impl RealisticMethod {
 /// How the experiment is run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RealisticConfig {
+    /// Trials; each runs every method on the same head.
     pub trials: usize,
+    /// The seed every trial's head derives from ([`RealisticConfig::trial_head`]).
     pub seed: u64,
+    /// The IMU: its kind, noise, rate, error-source spreads and wobble.
     pub preset: ImuPreset,
     /// K for the fixed-K methods, and K at the start and the verification of the
     /// time-optimal one.
@@ -208,7 +218,9 @@ pub struct RealisticOutcome {
     pub converged: bool,
     /// The method's own model's bound's 1-sigma at the truth for the poses it visited.
     pub bound: Option<Joints>,
+    /// Robot time the run took (seconds).
     pub robot_seconds: f64,
+    /// Poses measured (the start and the verification included).
     pub poses: usize,
 }
 
@@ -270,7 +282,9 @@ pub struct RealisticTally {
 /// Mean and largest robot-seconds.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Seconds {
+    /// The mean over the trials (seconds).
     pub mean: f64,
+    /// The largest (seconds).
     pub max: f64,
 }
 
@@ -278,9 +292,13 @@ pub struct Seconds {
 /// `headcal experiment realistic --json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RealisticResult {
+    /// The method's name ([`RealisticMethod::name`]).
     pub method: String,
+    /// The model it fits ([`RealisticMethod::model`]).
     pub model: String,
+    /// Trials run.
     pub trials: usize,
+    /// Trials with no estimate or one off by [`SUCCESS_THRESHOLD`] or more.
     pub failures: usize,
     /// Trials whose own verdict was not "converged" (failures included).
     pub flagged: usize,
@@ -290,12 +308,14 @@ pub struct RealisticResult {
     pub max: Joints,
     /// The bound's 1-sigma, RMS over the trials.
     pub bound: Joints,
+    /// Robot time per calibration.
     pub robot_seconds: Seconds,
     /// Mean poses per calibration (the start and the verification included).
     pub mean_poses: f64,
 }
 
 impl RealisticTally {
+    /// Counts one trial's outcome.
     pub fn add(&mut self, o: &RealisticOutcome) {
         self.trials += 1;
         self.seconds += o.robot_seconds;
@@ -319,6 +339,7 @@ impl RealisticTally {
         }
     }
 
+    /// Adds another tally's trials (from a parallel chunk).
     pub fn merge(&mut self, o: &RealisticTally) {
         self.trials += o.trials;
         self.failures += o.failures;
@@ -334,6 +355,7 @@ impl RealisticTally {
         self.poses += o.poses;
     }
 
+    /// The statistics so far, labelled with `method`.
     pub fn result(&self, method: RealisticMethod) -> RealisticResult {
         let ok = (self.trials - self.failures).max(1) as f64;
         let n = self.trials.max(1) as f64;

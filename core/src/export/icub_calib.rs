@@ -70,33 +70,55 @@ impl Default for NeckJoints {
 pub enum IcubCalibError {
     /// The file is not XML that yarprobotinterface could read (the file's fault).
     #[error("malformed XML, line {line}: {reason}")]
-    MalformedXml { line: usize, reason: String },
+    MalformedXml {
+        /// The 1-based line where reading failed.
+        line: usize,
+        /// What the XML reader said.
+        reason: String,
+    },
     /// No `<device type="parametricCalibratorEth">` in the file.
     #[error(
         "no <device type=\"{CALIBRATOR}\"> in the file (devices found: {found}); a CAN iCub's \
          parametricCalibrator has no calibrationDelta"
     )]
-    NoCalibrator { found: String },
+    NoCalibrator {
+        /// The device types the file has, for the message.
+        found: String,
+    },
     /// The calibrator does not look like the head's (its name and deviceName lack "head").
     #[error(
         "the calibrator on line {line} is \"{name}\", not a head's: give the head's calibrator \
          file (calibrators/head-calib.xml), or allow any device if this robot names it otherwise"
     )]
-    NotTheHead { line: usize, name: String },
+    NotTheHead {
+        /// The calibrator's line.
+        line: usize,
+        /// Its `name` attribute.
+        name: String,
+    },
     /// The calibrator has no `calibrationDelta` in its `CALIBRATION` group.
     #[error(
         "the {CALIBRATOR} on line {line} has no <param name=\"calibrationDelta\"> in its \
          <group name=\"CALIBRATION\">"
     )]
-    NoCalibrationDelta { line: usize },
+    NoCalibrationDelta {
+        /// The calibrator's line.
+        line: usize,
+    },
     /// More than one candidate: which one the robot reads is not for headcal to guess.
     #[error("calibrationDelta appears more than once (lines {lines:?}): keep one")]
-    Ambiguous { lines: Vec<usize> },
+    Ambiguous {
+        /// The lines of every candidate.
+        lines: Vec<usize>,
+    },
     /// Fewer values than the neck's largest index needs.
     #[error("calibrationDelta on line {line} has {found} values; the neck needs index {needed}")]
     TooFewValues {
+        /// The values' line.
         line: usize,
+        /// How many values it holds.
         found: usize,
+        /// The largest neck index ([`NeckJoints::indices`]).
         needed: usize,
     },
     /// The value count differs from the part's `joints` (the calibrator itself refuses that).
@@ -105,22 +127,36 @@ pub enum IcubCalibError {
          the calibrator refuses such a file; fix it first"
     )]
     CountMismatch {
+        /// The values' line.
         line: usize,
+        /// How many values it holds.
         found: usize,
+        /// The part's `joints` in its `GENERAL` group.
         joints: usize,
     },
     /// A value that is not a finite number.
     #[error("calibrationDelta on line {line}: \"{token}\" is not a number")]
-    NotANumber { line: usize, token: String },
+    NotANumber {
+        /// The values' line.
+        line: usize,
+        /// The offending token as written.
+        token: String,
+    },
     /// Markup or CDATA inside the param's values.
     #[error("calibrationDelta on line {line} holds markup, not only numbers")]
-    NotPlainText { line: usize },
+    NotPlainText {
+        /// The values' line.
+        line: usize,
+    },
     /// The neck mapping itself is wrong (the caller's input).
     #[error("bad neck mapping: {0}")]
     BadMapping(String),
     /// The calibration did not converge: its offsets must not reach a robot.
     #[error("the calibration did not converge ({reason}): nothing to write")]
-    NotConverged { reason: String },
+    NotConverged {
+        /// The report's verdict, in words.
+        reason: String,
+    },
     /// A converged report without offsets, or with non-finite ones.
     #[error("the report holds no usable offsets")]
     NoOffsets,
@@ -131,11 +167,18 @@ pub enum IcubCalibError {
 pub enum CalibWarning {
     /// A neck joint's `calibrationType` is one whose firmware was not read for this.
     UncheckedType {
+        /// The joint's index in the part (as in `calibrationDelta`).
         joint: usize,
+        /// Its `calibrationType` as written.
         calibration_type: String,
     },
     /// A correction over [`LARGE_CORRECTION_DEG`].
-    LargeCorrection { joint: usize, degrees: f64 },
+    LargeCorrection {
+        /// The joint's index in the part (as in `calibrationDelta`).
+        joint: usize,
+        /// The correction (degrees).
+        degrees: f64,
+    },
 }
 
 impl std::fmt::Display for CalibWarning {
@@ -165,14 +208,18 @@ pub struct CalibPatch {
     pub text: String,
     /// 1-based line of the `calibrationDelta` values.
     pub line: usize,
-    /// The delta's neck values before and after (degrees, chain order tilt, swing, pan).
+    /// The delta's neck values before (degrees, chain order tilt, swing, pan).
     pub old_deg: [f64; 3],
+    /// The delta's neck values after, as written: `old_deg + correction_deg` (degrees, chain
+    /// order).
     pub new_deg: [f64; 3],
     /// What was added (degrees, quantised to 0.001).
     pub correction_deg: [f64; 3],
-    /// The tokens as written before and after.
+    /// The neck's tokens as written before.
     pub old_tokens: [String; 3],
+    /// The neck's tokens as written after, in the style of the row's other values.
     pub new_tokens: [String; 3],
+    /// What a person should read before using the file.
     pub warnings: Vec<CalibWarning>,
 }
 

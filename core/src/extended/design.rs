@@ -53,6 +53,7 @@ fn better(a: &TimePlan, b: &TimePlan) -> bool {
 /// Weak prior 1-sigmas used only to rank candidate poses (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DesignPrior {
+    /// 1-sigma per parameter slot, in each parameter's unit.
     pub sigma: [f64; PARAMETERS],
 }
 
@@ -99,6 +100,7 @@ pub struct TimePlan {
 pub struct PlanGoal {
     /// The encoders now (where the next move starts).
     pub from: Joints,
+    /// Moves, settling and sampling: what each pose costs in robot-seconds.
     pub timing: MotionTiming,
     /// The largest offset 1-sigma to reach (radians).
     pub target: f64,
@@ -164,6 +166,7 @@ impl ExtendedDesigner {
         }
     }
 
+    /// The candidate poses (encoder displacements, radians) the designer picks from.
     pub fn candidates(&self) -> &[Joints] {
         &self.candidates
     }

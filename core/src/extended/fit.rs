@@ -13,11 +13,14 @@ use serde::{Deserialize, Serialize};
 pub struct FitOptions {
     /// Which slots are estimated; the others stay at the start's values.
     pub free: [bool; PARAMETERS],
+    /// Gaussian priors on any slots, added to the information.
     pub priors: Vec<Prior>,
+    /// Levenberg-Marquardt iterations before giving up.
     pub max_iterations: usize,
 }
 
 impl FitOptions {
+    /// Estimates the slots marked `free`, with no priors and 200 iterations at most.
     pub fn new(free: [bool; PARAMETERS]) -> Self {
         FitOptions {
             free,
@@ -44,19 +47,22 @@ pub struct ExtendedEstimate {
     /// 1-sigma of every estimated slot (0 for fixed ones), from the inverse information
     /// (priors included).
     pub sigma: [f64; PARAMETERS],
-    /// The offsets (the head's zero) and their covariance, every nuisance marginalised.
+    /// The offsets `theta0` (the head's zero, radians), every nuisance marginalised.
     pub offsets: Joints,
+    /// The offsets' covariance (rad², rows and columns tilt, swing, pan).
     pub offsets_covariance: [[f64; 3]; 3],
     /// Weighted sum of squared residuals at the optimum (priors excluded).
     pub chi_square: f64,
     /// Residual count minus estimated parameters.
     pub dof: usize,
+    /// Levenberg-Marquardt iterations taken.
     pub iterations: usize,
     /// What the poses could and could not tell apart, at the optimum.
     pub identifiability: Identifiability,
 }
 
 impl ExtendedEstimate {
+    /// Every slot's value as the parameter vector.
     pub fn vector(&self) -> V15 {
         V15::from_column_slice(&self.values)
     }

@@ -39,6 +39,7 @@ pub enum Severity {
 /// One combination the design cannot (or can hardly) tell apart.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Finding {
+    /// How bad it is: not seen, not separable, or poorly separated.
     pub severity: Severity,
     /// The parameters involved, largest share first.
     pub parameters: Vec<Parameter>,
@@ -57,6 +58,7 @@ pub struct Identifiability {
     pub rank: usize,
     /// Its condition number (largest over smallest eigenvalue; infinite when singular).
     pub condition: f64,
+    /// Every parameter not seen and every combination not (or hardly) separated.
     pub findings: Vec<Finding>,
 }
 

@@ -70,12 +70,14 @@ pub struct ErrorSources {
 }
 
 impl ErrorSources {
+    /// No error sources: a perfectly mounted, unbiased, unscaled IMU (the paper's).
     pub const NONE: ErrorSources = ErrorSources {
         mount: [0.0; 3],
         bias: [0.0; 3],
         scale: [0.0; 3],
     };
 
+    /// Whether every value is finite.
     pub fn is_finite(&self) -> bool {
         self.mount
             .iter()
@@ -88,11 +90,14 @@ impl ErrorSources {
 /// The chest's tilt from level: `C = ROTx(roll) · ROTy(pitch)` (radians).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ChestTilt {
+    /// Rotation about the y axis of the level frame `{0}` (radians).
     pub pitch: f64,
+    /// Rotation about the x axis of the level frame `{0}` (radians).
     pub roll: f64,
 }
 
 impl ChestTilt {
+    /// A level chest.
     pub const LEVEL: ChestTilt = ChestTilt {
         pitch: 0.0,
         roll: 0.0,
@@ -110,10 +115,16 @@ pub enum Chest {
     Level,
     /// Given (from a second IMU on the chest or waist, or a level): the zeros found are the
     /// chest's.
-    Given { pitch: f64, roll: f64 },
+    Given {
+        /// Rotation about the y axis of the level frame `{0}` (radians).
+        pitch: f64,
+        /// Rotation about the x axis of the level frame `{0}` (radians).
+        roll: f64,
+    },
 }
 
 impl Chest {
+    /// The tilt assumed: zero for [`Chest::Level`].
     pub fn tilt(&self) -> ChestTilt {
         match *self {
             Chest::Level => ChestTilt::LEVEL,
@@ -125,7 +136,9 @@ impl Chest {
 /// A Gaussian prior on one parameter (e.g. a datasheet's bias spec).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Prior {
+    /// The parameter it holds.
     pub parameter: Parameter,
+    /// The prior's mean, in the parameter's unit ([`Parameter::unit`]).
     pub mean: f64,
     /// 1-sigma, in the parameter's unit; must be positive.
     pub sigma: f64,
@@ -135,8 +148,11 @@ pub struct Prior {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ErrorModel {
+    /// Which error sources are estimated beside the offsets.
     pub set: ParameterSet,
+    /// The chest's tilt, an input.
     pub chest: Chest,
+    /// Priors on any parameters (a datasheet's spreads).
     pub priors: Vec<Prior>,
 }
 

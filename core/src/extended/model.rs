@@ -19,6 +19,7 @@ pub type ReadingJacobian = SMatrix<f64, 9, PARAMETERS>;
 /// One pose as the extended estimator sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExtendedPose {
+    /// The mean encoder displacement at the pose (radians).
     pub encoders: Joints,
     /// Mean specific force (m/s², entries 0-2) or mean `GRS` row-major (entries 0-8).
     pub value: Reading,
@@ -41,7 +42,9 @@ pub enum PoseError {
 /// The measurement model over every parameter slot, for one head and IMU.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExtendedModel {
+    /// The chain: the joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
+    /// What the IMU reports, and so which entries of the reading are used.
     pub kind: ImuKind,
     /// Magnitude of gravity assumed (m/s²). A local gravity off by a fraction is absorbed by
     /// the scale, when the scale is estimated.

@@ -10,20 +10,39 @@ use std::str::FromStr;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Parameter {
+    /// Slot 0: the tilt joint's start-up offset `theta0` (radians).
     TiltOffset,
+    /// Slot 1: the swing joint's start-up offset (radians).
     SwingOffset,
+    /// Slot 2: the pan joint's start-up offset (radians).
     PanOffset,
+    /// Slot 3: the IMU's misalignment about the sensor's x after the nominal mount (radians).
     MountX,
+    /// Slot 4: the misalignment about the sensor's y (radians).
     MountY,
+    /// Slot 5: the misalignment about the sensor's z (radians; not separable from the pan
+    /// offset on the iCub's chain).
     MountZ,
+    /// Slot 6: the accelerometer's bias along the sensor's x (m/s²).
     BiasX,
+    /// Slot 7: the bias along the sensor's y (m/s²).
     BiasY,
+    /// Slot 8: the bias along the sensor's z (m/s²).
     BiasZ,
+    /// Slot 9: the accelerometer's scale error along the sensor's x (the reading is `1 + s`
+    /// times the truth).
     ScaleX,
+    /// Slot 10: the scale error along the sensor's y.
     ScaleY,
+    /// Slot 11: the scale error along the sensor's z.
     ScaleZ,
+    /// Slot 12: the chest's pitch from level (radians; an input, not separable from the tilt
+    /// offset).
     ChestPitch,
+    /// Slot 13: the chest's roll from level (radians; an input).
     ChestRoll,
+    /// Slot 14: the body's azimuth `psi` about the vertical, `GR0 = ROTz(psi)` (radians;
+    /// orientation IMUs only).
     Azimuth,
 }
 
@@ -31,8 +50,11 @@ pub enum Parameter {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Unit {
+    /// Radians (angles: offsets, mount, chest, azimuth).
     Radian,
+    /// Metres per second squared (the accelerometer's bias).
     MetrePerSecondSquared,
+    /// A dimensionless ratio (the accelerometer's scale error).
     Ratio,
 }
 
@@ -90,6 +112,7 @@ impl Parameter {
         }
     }
 
+    /// The unit of the parameter's value.
     pub fn unit(self) -> Unit {
         match self.index() {
             6..=8 => Unit::MetrePerSecondSquared,
@@ -126,8 +149,11 @@ impl fmt::Display for Parameter {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub struct ParameterSet {
+    /// Estimate the IMU's mount misalignment (its x and y parts).
     pub mount: bool,
+    /// Estimate the accelerometer's bias (accelerometers only).
     pub bias: bool,
+    /// Estimate the accelerometer's scale errors (accelerometers only).
     pub scale: bool,
 }
 
@@ -157,6 +183,7 @@ impl ParameterSet {
         }
     }
 
+    /// Whether the set is the paper's model, the offsets alone.
     pub fn is_offsets_only(&self) -> bool {
         *self == ParameterSet::OFFSETS
     }

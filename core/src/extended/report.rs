@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 /// One estimated parameter.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParameterValue {
+    /// Which parameter.
     pub parameter: Parameter,
     /// In the parameter's unit (rad, m/s², or a ratio).
     pub value: f64,
@@ -22,6 +23,7 @@ pub struct ParameterValue {
 /// The chest assumption and its effect on the zeros.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChestReport {
+    /// What the model assumed of the chest (level, or a given tilt).
     pub assumption: Chest,
     /// How the estimated offsets move per radian of chest tilt the model does not know
     /// (rows: tilt, swing, pan; columns: pitch, roll), from the design's information.
@@ -33,6 +35,7 @@ pub struct ChestReport {
 /// The extended model's part of a calibration report.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelReport {
+    /// The error sources estimated beside the offsets.
     pub set: ParameterSet,
     /// Every estimated parameter but the offsets (which the report carries already), with
     /// its sigma.
@@ -42,9 +45,11 @@ pub struct ModelReport {
     /// Combinations with parameters that were not estimated (the mount's z, the chest): what
     /// the robot's model or the chest assumption decides instead of the data.
     pub not_estimated: Vec<Finding>,
+    /// The chest assumption and its effect on the zeros.
     pub chest: ChestReport,
     /// Chi-square of the fit and its degrees of freedom.
     pub chi_square: f64,
+    /// The fit's degrees of freedom: residuals minus estimated parameters.
     pub dof: usize,
 }
 

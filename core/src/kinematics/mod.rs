@@ -10,7 +10,7 @@ mod axis;
 mod shape;
 
 pub use axis::{Axis, AxisError, JointAxis};
-pub use shape::ChainShapeError;
+pub use shape::{ChainShapeError, PAPER_FORM_TOLERANCE};
 
 use crate::Joints;
 use nalgebra::{Matrix3, Vector3};
@@ -118,6 +118,7 @@ impl HeadModel {
         }
     }
 
+    /// `3RS`, the IMU's orientation in the head frame `{3}`, as a matrix.
     pub fn mount_matrix(&self) -> Matrix3<f64> {
         Matrix3::from_fn(|r, c| self.mount[r][c])
     }

@@ -23,15 +23,21 @@ pub enum ChainShapeError {
         "the {first} and {second} axes are {degrees:.3} degrees apart, not 90: the paper's methods need three orthogonal joints (use broyden-safe or designed)"
     )]
     NotOrthogonal {
+        /// The first joint's name (`tilt`, `swing`).
         first: &'static str,
+        /// The second joint's name.
         second: &'static str,
+        /// The angle between the two axes (degrees).
         degrees: f64,
     },
     /// The last joint (pan) does not turn about the vertical at zero.
     #[error(
         "the pan axis is {degrees:.3} degrees from the vertical at zero: the paper's methods need pan about the vertical (use broyden-safe or designed)"
     )]
-    PanNotVertical { degrees: f64 },
+    PanNotVertical {
+        /// The pan axis's angle from the vertical with every joint at zero (degrees).
+        degrees: f64,
+    },
     /// The mount or the base is not a rotation, or two consecutive axes are parallel.
     #[error(
         "the chain is not a valid model (mount and base must be rotations, consecutive axes not parallel)"

@@ -49,6 +49,7 @@ pub struct PaperBroyden {
 }
 
 impl PaperBroyden {
+    /// A planner for `config`, as Algorithm 1 is published.
     pub fn new(config: &MethodConfig) -> Self {
         PaperBroyden {
             config: config.clone(),

@@ -54,6 +54,7 @@ pub struct SafeBroyden {
 }
 
 impl SafeBroyden {
+    /// A planner for `config`.
     pub fn new(config: &MethodConfig) -> Self {
         SafeBroyden {
             config: config.clone(),

@@ -25,6 +25,7 @@ pub struct Designed {
 }
 
 impl Designed {
+    /// A planner for `config` (the paper's model or the extended one, as `config.model` says).
     pub fn new(config: &MethodConfig) -> Self {
         Designed {
             design: ProbeDesign::new(config),

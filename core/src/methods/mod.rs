@@ -45,6 +45,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The four, in the order menus and the experiment list them.
     pub const ALL: [Method; 4] = [
         Method::Systematic,
         Method::Broyden,
@@ -52,6 +53,7 @@ impl Method {
         Method::Designed,
     ];
 
+    /// The name on the command line and in the protocol (`"broyden-safe"`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Systematic => "systematic",
@@ -125,12 +127,15 @@ impl FromStr for Method {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct MethodConfig {
+    /// The chain: the joint axes, the IMU's mount `3RS` and the base `0RB`.
     pub head: HeadModel,
     /// Limits on commanded encoder displacements.
     pub limits: JointLimits,
+    /// What the IMU reports.
     pub imu: ImuKind,
     /// The noise the estimators and the bound assume.
     pub noise: NoiseModel,
+    /// What IMU samples are accepted.
     pub validation: Validation,
     /// IMU samples averaged per pose (the paper: 1).
     pub samples_per_pose: usize,
@@ -279,8 +284,12 @@ impl MethodConfig {
 /// What a planner believes now.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanEstimate {
+    /// The start-up offsets `theta0` believed now (radians): true angle = encoder + offset.
     pub offsets: Joints,
+    /// Their 1-sigma (radians), where the method has a bound for them.
     pub sigma: Option<Joints>,
+    /// The body's azimuth `psi` about the vertical (radians), where it was estimated (orientation
+    /// IMUs only).
     pub psi: Option<f64>,
     /// The extended model's estimate (error sources and their sigmas), when the method
     /// fits one; `offsets` and `sigma` are then its offsets.
@@ -319,16 +328,21 @@ pub enum Step {
     MoveTo(Joints),
     /// Move there and take this many samples.
     Probe {
+        /// The encoder displacement to move to (radians).
         target: Joints,
+        /// How many samples to take there.
         samples: usize,
     },
+    /// Stop: the plan's verdict is final.
     Finish,
 }
 
 /// A planner's answer after a pose.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
+    /// What to do next.
     pub step: Step,
+    /// The belief after this pose, when the method has one.
     pub estimate: Option<PlanEstimate>,
     /// `Running` while moving on; final when `step` is `Finish`.
     pub verdict: Verdict,
@@ -336,6 +350,7 @@ pub struct Plan {
 
 /// A calibration method: one trait for every solver.
 pub trait Planner {
+    /// Which method this planner implements.
     fn method(&self) -> Method;
     /// Called after each pose with every pose measured so far (the last is new) and the
     /// moves made; returns the next step.

@@ -12,6 +12,7 @@ pub struct Refuse {
 }
 
 impl Refuse {
+    /// A planner of `method` that fails at the first pose with `reason`.
     pub fn new(method: Method, reason: String) -> Self {
         Refuse { method, reason }
     }

@@ -134,10 +134,12 @@ impl Calibration {
         self.check.is_some()
     }
 
+    /// The method running.
     pub fn method(&self) -> Method {
         self.planner.method()
     }
 
+    /// The configuration the calibration was started with.
     pub fn config(&self) -> &MethodConfig {
         &self.config
     }

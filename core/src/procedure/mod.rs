@@ -42,9 +42,15 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Command {
     /// Move to this encoder displacement (radians), settle, then `handle_motion_done`.
-    MoveTo { target: Joints },
+    MoveTo {
+        /// The encoder displacement to reach (radians), inside the configured limits.
+        target: Joints,
+    },
     /// Take `count` IMU samples at the current pose and feed each to `handle_observation`.
-    Sample { count: usize },
+    Sample {
+        /// How many samples (1 to [`MAX_SAMPLES_PER_COMMAND`]).
+        count: usize,
+    },
     /// Stop all motion now.
     Stop,
 }
@@ -52,7 +58,9 @@ pub enum Command {
 /// One IMU sample with the encoders read at the same time.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
+    /// The encoders when the sample was taken (encoder displacement, radians).
     pub encoders: Joints,
+    /// The IMU's sample.
     pub imu: ImuReading,
 }
 
@@ -78,28 +86,43 @@ pub enum ObservationError {
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum Verdict {
     /// Still running.
-    Running { reason: String },
+    Running {
+        /// What the procedure is doing, in words ("probe pose 3 of 10").
+        reason: String,
+    },
     /// Finished, and the data agree with the result (upright at the noise floor).
-    Converged { reason: String },
+    Converged {
+        /// Why the result is trusted, in words.
+        reason: String,
+    },
     /// Finished, but the result cannot be trusted; the reason says why.
-    NotConverged { reason: String },
+    NotConverged {
+        /// Why the result cannot be trusted, in words.
+        reason: String,
+    },
     /// Stopped by `abort()`.
     Aborted,
     /// Stopped: no result could be produced; the reason says why.
-    Failed { reason: String },
+    Failed {
+        /// Why no result could be produced, in words.
+        reason: String,
+    },
 }
 
 impl Verdict {
+    /// A running verdict with its reason.
     pub fn running(reason: impl Into<String>) -> Self {
         Verdict::Running {
             reason: reason.into(),
         }
     }
 
+    /// Whether the calibration has finished (any verdict but [`Verdict::Running`]).
     pub fn is_final(&self) -> bool {
         !matches!(self, Verdict::Running { .. })
     }
 
+    /// Whether it finished with a result the data agree with ([`Verdict::Converged`]).
     pub fn is_success(&self) -> bool {
         matches!(self, Verdict::Converged { .. })
     }
@@ -125,12 +148,23 @@ pub enum Event {
     /// A pose was measured and the method decided what to do next.
     Iteration(IterationEvent),
     /// Something noteworthy that does not stop the procedure (e.g. a motor stopped short).
-    Warning { message: String },
+    Warning {
+        /// What happened, in words.
+        message: String,
+    },
     /// No progress: the IMU stream or a move has stalled since `since` (driver's clock).
-    Stalled { waiting_for: String, since: f64 },
+    Stalled {
+        /// What the procedure waits for, in words ("IMU samples (3 of 10 received at this
+        /// pose)", "the move to … to finish").
+        waiting_for: String,
+        /// When it last made progress (seconds, the driver's clock).
+        since: f64,
+    },
     /// The chain check before the method: a probe move (`passed` none), or its verdict.
     ChainCheck {
+        /// The probe move, or the verdict, in words.
         message: String,
+        /// `None` for a probe move; the verdict: whether the chain matches the model.
         passed: Option<bool>,
     },
     /// The procedure ended.

@@ -8,14 +8,20 @@ use serde::{Deserialize, Serialize};
 /// The entries of `GRS` the paper tracks in its Table III. `r13`, `r23` need the full matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorEntries {
+    /// `R31`: the up direction's x in the sensor frame.
     pub r31: f64,
+    /// `R32`: the up direction's y in the sensor frame.
     pub r32: f64,
+    /// `R13`, with the full matrix only.
     pub r13: Option<f64>,
+    /// `R23`, with the full matrix only.
     pub r23: Option<f64>,
+    /// `R33`: the up direction's z in the sensor frame.
     pub r33: f64,
 }
 
 impl SensorEntries {
+    /// The entries of a pose's mean measurement.
     pub fn of(m: &PoseMeasurement) -> Self {
         let (r13, r23) = match m.orientation {
             Some(o) => (Some(o[0][2]), Some(o[1][2])),
@@ -42,6 +48,7 @@ pub struct IterationEvent {
     pub entries: SensorEntries,
     /// Upright residual (head-frame up, first two components); zero when upright.
     pub residual: [f64; 2],
+    /// The residual's Euclidean norm.
     pub residual_norm: f64,
     /// The method's current estimate of the offsets.
     pub estimate: Option<Joints>,
@@ -51,6 +58,7 @@ pub struct IterationEvent {
     pub bound: Option<Joints>,
     /// Where the method moves next, if anywhere.
     pub next: Option<Joints>,
+    /// How the calibration stands after this pose.
     pub verdict: Verdict,
     /// Moves commanded so far.
     pub moves: usize,
@@ -67,7 +75,9 @@ pub struct IterationEvent {
 /// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationReport {
+    /// The method that ran.
     pub method: Method,
+    /// How the calibration ended, with its reason.
     pub verdict: Verdict,
     /// Start-up offsets `theta0`: true angle = encoder + offset (radians). `None` when the
     /// procedure stopped before any estimate.
@@ -82,8 +92,11 @@ pub struct CalibrationReport {
     pub psi: Option<f64>,
     /// Poses measured (the start pose included).
     pub iterations: usize,
+    /// Moves commanded (the chain check's excluded).
     pub moves: usize,
+    /// IMU samples accepted.
     pub samples: usize,
+    /// IMU samples refused by validation ([`Validation`](crate::Validation)).
     pub rejected_samples: usize,
     /// Driver's time from the first input to the last (robot time spent).
     pub robot_seconds: f64,

@@ -40,7 +40,9 @@ impl Default for ChainSpec {
 /// One neck joint as the URDF describes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChainJoint {
+    /// The joint's name in the URDF (iCub: `neck_pitch`).
     pub name: String,
+    /// Its URDF type (revolute for a neck joint headcal accepts).
     pub kind: JointKind,
     /// Its axis in the base frame with every joint at zero.
     pub axis: JointAxis,
@@ -51,13 +53,17 @@ pub struct ChainJoint {
 /// The chain found in a URDF and the model it makes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfHead {
+    /// The head model: the three axes, the IMU's mount `3RS` and the base `0RB`, in the base frame.
     pub model: HeadModel,
     /// The robot's name (`<robot name>`).
     pub robot: String,
     /// The tree's root, whose +z is up (REP 103).
     pub root_link: String,
+    /// The link the neck sits on, frame `{B}` (iCub: `chest`).
     pub base_link: String,
+    /// The link the IMU is fixed to, frame `{S}`.
     pub imu_link: String,
+    /// The three neck joints in chain order (tilt, swing, pan).
     pub joints: [ChainJoint; 3],
     /// The revolute joints between the root and the base, with the angles the base
     /// rotation was computed at (radians).
@@ -246,9 +252,13 @@ pub enum UrdfLimitError {
         "joint {joint:?}'s range [{lower_deg:.1}, {upper_deg:.1}] degrees leaves nothing once shrunk by {shrink_deg:.1} degrees on each side (margin plus the largest start-up offset): give the limits in the configuration"
     )]
     TooNarrow {
+        /// The joint's name.
         joint: String,
+        /// The URDF's lower limit (degrees, true angle).
         lower_deg: f64,
+        /// The URDF's upper limit (degrees, true angle).
         upper_deg: f64,
+        /// How much was taken off each side (degrees): the margin plus the largest start-up offset.
         shrink_deg: f64,
     },
     /// A negative or non-finite margin or offset.

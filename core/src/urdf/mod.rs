@@ -36,26 +36,48 @@ pub enum UrdfError {
     NotARobot(String),
     /// A required attribute or element is missing.
     #[error("{element} has no {what}")]
-    Missing { element: String, what: String },
+    Missing {
+        /// The element that lacks it (`joint "neck_pitch"`, `a <link>`).
+        element: String,
+        /// What is missing (`name attribute`, `<parent link="…"/>`).
+        what: String,
+    },
     /// A number that does not read as one (or is not finite).
     #[error("{element}: {attribute}=\"{value}\" is not {expected}")]
     BadNumber {
+        /// The element the attribute belongs to.
         element: String,
+        /// The attribute's name (`xyz`, `lower`).
         attribute: &'static str,
+        /// The attribute's text as written.
         value: String,
+        /// What it should be (`a finite number`, `three finite numbers`).
         expected: &'static str,
     },
     /// Two links or two joints share a name.
     #[error("the URDF has two {kind}s named {name:?}")]
-    Duplicate { kind: &'static str, name: String },
+    Duplicate {
+        /// `link` or `joint`.
+        kind: &'static str,
+        /// The shared name.
+        name: String,
+    },
     /// A joint type the URDF specification does not define.
     #[error("joint {joint:?} has type {kind:?}, which URDF does not define")]
-    UnknownJointType { joint: String, kind: String },
+    UnknownJointType {
+        /// The joint's name.
+        joint: String,
+        /// The type as written.
+        kind: String,
+    },
     /// A joint's parent or child link is not defined.
     #[error("joint {joint:?} names link {link:?} as its {role}, but the URDF defines no such link")]
     UndefinedLink {
+        /// The joint's name.
         joint: String,
+        /// The link it names.
         link: String,
+        /// `parent` or `child`.
         role: &'static str,
     },
     /// A link is the child of two joints.
@@ -63,8 +85,11 @@ pub enum UrdfError {
         "link {link:?} is the child of two joints, {first:?} and {second:?}: a URDF must be a tree"
     )]
     TwoParents {
+        /// The link's name.
         link: String,
+        /// The first joint that has it as child.
         first: String,
+        /// The second joint that has it as child.
         second: String,
     },
     /// The joints form a loop.
@@ -73,8 +98,12 @@ pub enum UrdfError {
     /// A link the chain needs does not exist.
     #[error("the URDF has no link {link:?} ({role}){hint}")]
     MissingLink {
+        /// The link's name as configured.
         link: String,
+        /// What the chain wants it for (`the base link`, `the IMU link`).
         role: &'static str,
+        /// More for the message, with its leading space (may be empty): what else was looked
+        /// for, what to configure.
         hint: String,
     },
     /// A joint the chain needs does not exist.
@@ -84,7 +113,12 @@ pub enum UrdfError {
     MissingJoint(String),
     /// A named neck joint is not a rotation.
     #[error("joint {joint:?} is {kind}, not revolute: headcal calibrates three revolute joints")]
-    WrongJointType { joint: String, kind: JointKind },
+    WrongJointType {
+        /// The joint's name.
+        joint: String,
+        /// Its type in the URDF.
+        kind: JointKind,
+    },
     /// The same joint named twice in the chain.
     #[error("joint {0:?} is listed twice among the neck joints")]
     RepeatedJoint(String),
@@ -93,16 +127,23 @@ pub enum UrdfError {
         "the IMU link {imu:?} is not below the base link {base:?} (path up from the IMU: {path})"
     )]
     NotBelow {
+        /// The IMU link.
         imu: String,
+        /// The base link.
         base: String,
+        /// The links from the IMU up to the root, for the message.
         path: String,
     },
     /// A named joint is not on the path from the base to the IMU.
     #[error("joint {joint:?} is not on the chain from {base:?} to {imu:?} (that chain: {chain})")]
     NotOnChain {
+        /// The joint's name.
         joint: String,
+        /// The base link.
         base: String,
+        /// The IMU link.
         imu: String,
+        /// The joints that are on the chain, for the message.
         chain: String,
     },
     /// A joint between the base and the IMU moves but is not one of the three.
@@ -110,15 +151,23 @@ pub enum UrdfError {
         "joint {joint:?} ({kind}) lies between {base:?} and the IMU but is not one of the neck joints: list it, or pick a base link below it"
     )]
     ExtraJoint {
+        /// The joint's name.
         joint: String,
+        /// Its type.
         kind: JointKind,
+        /// The base link.
         base: String,
     },
     /// The named joints are not in chain order.
     #[error(
         "the neck joints are listed as {listed}, but the chain from the base runs {found}: list them in chain order (tilt, swing, pan)"
     )]
-    Order { listed: String, found: String },
+    Order {
+        /// The joints as configured.
+        listed: String,
+        /// The same joints in the order the chain runs from the base.
+        found: String,
+    },
     /// A joint's axis is the zero vector or not finite.
     #[error("joint {0:?} has no usable axis (zero or not finite)")]
     BadAxis(String),
@@ -126,7 +175,12 @@ pub enum UrdfError {
     #[error(
         "an angle is given for joint {joint:?}, but it is not a revolute joint between the root link and {base:?}"
     )]
-    NotABaseJoint { joint: String, base: String },
+    NotABaseJoint {
+        /// The joint given an angle.
+        joint: String,
+        /// The base link.
+        base: String,
+    },
 }
 
 /// `ROTz(yaw) · ROTy(pitch) · ROTx(roll)`: a URDF origin's `rpy`.

@@ -9,11 +9,17 @@ use std::fmt;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JointKind {
+    /// Turns about its axis between `<limit lower upper>`.
     Revolute,
+    /// Turns about its axis without limits.
     Continuous,
+    /// Slides along its axis (metres).
     Prismatic,
+    /// Does not move: a rigid link between its parent and child.
     Fixed,
+    /// Moves freely in all six degrees of freedom.
     Floating,
+    /// Moves in the plane normal to its axis.
     Planar,
 }
 
@@ -52,7 +58,9 @@ impl fmt::Display for JointKind {
 /// A joint's `<limit>`: radians and rad/s for a revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfLimit {
+    /// The lower limit (radians; 0 when not written).
     pub lower: f64,
+    /// The upper limit (radians; 0 when not written).
     pub upper: f64,
     /// The joint's velocity limit, when given (often a placeholder such as 100 or 50000).
     pub velocity: Option<f64>,
@@ -61,9 +69,13 @@ pub struct UrdfLimit {
 /// One `<joint>`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UrdfJoint {
+    /// The `name` attribute.
     pub name: String,
+    /// The `type` attribute.
     pub kind: JointKind,
+    /// The `<parent link>`: the link it hangs from.
     pub parent: String,
+    /// The `<child link>`: the link it moves.
     pub child: String,
     /// `<origin rpy>` (radians).
     pub rpy: [f64; 3],
@@ -71,6 +83,7 @@ pub struct UrdfJoint {
     pub xyz: [f64; 3],
     /// `<axis xyz>` in the joint frame, as written (default `1 0 0`).
     pub axis: [f64; 3],
+    /// The `<limit>`, when given.
     pub limit: Option<UrdfLimit>,
 }
 

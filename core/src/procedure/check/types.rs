@@ -68,6 +68,7 @@ pub enum Finding {
 pub struct JointFinding {
     /// Chain index (0 tilt, 1 swing, 2 pan).
     pub joint: usize,
+    /// The joint's name in the robot's model (`joint_names`: the URDF's, or tilt, swing, pan).
     pub name: String,
     /// The move (radians of encoder displacement).
     pub step: f64,
@@ -79,20 +80,25 @@ pub struct JointFinding {
     pub angle_deg: f64,
     /// The measured change over its noise.
     pub snr: f64,
+    /// What the probe says of the joint.
     pub finding: Finding,
 }
 
 /// The check's outcome, in the final report.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChainCheckReport {
+    /// Whether every probed joint turned as the model says.
     pub passed: bool,
     /// The verdict in words: what agreed, what did not and the likely fix.
     pub verdict: String,
     /// Angle between the up direction measured at the start and the model's (degrees).
     pub start_angle_deg: f64,
+    /// Each probed joint's finding, in chain order.
     pub joints: Vec<JointFinding>,
     /// What the check could not verify.
     pub not_checked: Vec<String>,
+    /// The check's moves (its probes and the move back to the start).
     pub moves: usize,
+    /// The check's IMU samples.
     pub samples: usize,
 }
