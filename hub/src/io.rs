@@ -22,8 +22,11 @@ pub enum Delivery {
 /// One message for one or more clients (a broadcast is serialised once).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transmit {
+    /// The sessions to send it to.
     pub to: Vec<SessionId>,
+    /// The message.
     pub message: ServerMessage,
+    /// Whether it may be dropped for a slow client.
     pub delivery: Delivery,
 }
 
@@ -37,11 +40,19 @@ pub enum LinkCommand {
     Poll,
     /// Start a move to `target` (raw encoder values) at `speed` (rad/s per joint):
     /// answered by [`LinkEvent::MoveStarted`] or [`LinkEvent::MoveRefused`].
-    Move { target: Joints, speed: Joints },
+    Move {
+        /// Where to go (raw encoder values, radians).
+        target: Joints,
+        /// The largest speed of each joint (rad/s): the robot's `speed_limit`.
+        speed: Joints,
+    },
     /// Stop all motion now. A failure is a [`LinkEvent::Lost`].
     Stop,
     /// Make the simulated robot show a fault: answered by [`LinkEvent::FaultInjected`].
-    Inject { fault: Fault },
+    Inject {
+        /// The fault to show.
+        fault: Fault,
+    },
 }
 
 /// What the robot link reports.
@@ -49,22 +60,41 @@ pub enum LinkCommand {
 pub enum LinkEvent {
     /// The link after a poll: the latest encoders (raw) and whether a move is still in
     /// progress, settling included.
-    State { encoders: Joints, moving: bool },
+    State {
+        /// The latest encoders (raw, radians).
+        encoders: Joints,
+        /// Whether a move is in progress, settling included.
+        moving: bool,
+    },
     /// One IMU sample with its time (the hub's clock) and the raw encoders read with it.
-    Imu { time: f64, observation: Observation },
+    Imu {
+        /// When the sample was taken (the hub's clock, robot seconds).
+        time: f64,
+        /// The sample and the raw encoders read with it.
+        observation: Observation,
+    },
     /// The end of a poll's answer (after its [`LinkEvent::State`] and its samples): the hub
     /// judges the IMU stream's health only now, with every sample the poll brought in
     /// (judged at the tick, before the poll, a stream would look stalled whenever a tick
     /// spans more than the stall time, as at `--time-scale 50`).
     Polled,
     /// The link failed (a poll or a command): the robot cannot be trusted to move.
-    Lost { reason: String },
+    Lost {
+        /// Why, in words (for the operator and the `link_lost` status).
+        reason: String,
+    },
     /// The move asked for has started.
     MoveStarted,
     /// The robot refused the move (its own limits, a fault, a wrong control mode).
-    MoveRefused { reason: String },
+    MoveRefused {
+        /// Why, in words (sent to the controller).
+        reason: String,
+    },
     /// The answer to [`LinkCommand::Inject`]: `Err` says why the fault was not taken.
-    FaultInjected { result: Result<(), String> },
+    FaultInjected {
+        /// `Ok` when the fault was taken; `Err` says why not.
+        result: Result<(), String>,
+    },
 }
 
 /// What the hub asks the shell to record: one file per controlling session.
@@ -72,7 +102,10 @@ pub enum LinkEvent {
 pub enum RecordAction {
     /// Open a new recording for session `session` (its name, e.g. `s3`). The shell may tell
     /// the hub the file's name ([`crate::Hub::recording_named`]).
-    Open { session: String },
+    Open {
+        /// The session's name (`s3`).
+        session: String,
+    },
     /// Append a line to the open recording.
     Line(Box<RecordLine>),
     /// Close the open recording.

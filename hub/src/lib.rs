@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! The robot's rules as a sans-IO state machine, in the style of quinn-proto's `Connection`
 //! and of the core's `Calibration`: the [`Hub`] knows no sockets, no clock, no files and no
 //! robot. It holds the sessions and the control lease (one controller, token checked), the

@@ -18,10 +18,12 @@ fn first_version() -> u32 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RecordLine {
     #[serde(default = "first_version")]
+    /// The recording format's version ([`RECORDING_VERSION`]; 1 when absent).
     pub version: u32,
     /// Bridge clock (seconds, robot time).
     pub t: f64,
     #[serde(flatten)]
+    /// What happened (the line's `kind` and its fields).
     pub event: RecordEvent,
 }
 
@@ -35,9 +37,12 @@ pub struct RecordLine {
 pub enum RecordEvent {
     /// A client took control: the session's first line.
     Start {
+        /// The session's name (`s3`).
         session: String,
         #[serde(default)]
+        /// The client's free text from its hello (empty in older recordings).
         client: String,
+        /// The protocol version the bridge spoke.
         protocol: u32,
         /// The robot as the session's hello described it (limits in its encoder frame).
         robot: RobotDescription,
@@ -45,25 +50,38 @@ pub enum RecordEvent {
         zero: Joints,
     },
     /// A command from the controller, as received.
-    Command { message: ClientMessage },
+    Command {
+        /// The message as received (protocol frame: raw encoders plus the zero).
+        message: ClientMessage,
+    },
     /// A move ended (as the `move_done` reply).
     MoveDone {
+        /// The `move`'s id.
         id: u64,
+        /// Where the head came to rest (protocol frame, radians).
         encoders: Joints,
+        /// Whether it ended within the tolerance of the target.
         reached: bool,
     },
     /// A `sample` request's answer (every observation, as the `samples` reply).
     Samples {
+        /// The `sample`'s id.
         id: u64,
+        /// Every observation returned, oldest first (protocol frame).
         samples: Vec<Observation>,
+        /// Their entry-by-entry mean.
         mean: ImuReading,
+        /// The RMS over the entries of the samples' standard deviation (0 for one sample).
         spread: f64,
     },
     /// The head was stopped: by a `stop` (from `by`, when not the controller), by the
     /// watchdog, by a release.
     Stopped {
+        /// The `stop`'s id, when a `stop` request caused it.
         id: Option<u64>,
+        /// Where the head came to rest (protocol frame, radians).
         encoders: Joints,
+        /// Why, in words.
         reason: String,
         /// The session and client that sent the `stop`, when it was not the controller.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -71,14 +89,25 @@ pub enum RecordEvent {
     },
     /// An error the hub sent the controller.
     Error {
+        /// The id of the request it answers, when known.
         id: Option<u64>,
+        /// The stable code.
         code: ErrorCode,
+        /// What went wrong, in words.
         message: String,
     },
     /// The encoder frame changed: what follows is in another frame.
-    ZeroApplied { id: u64, offsets: Joints },
+    ZeroApplied {
+        /// The `apply_zero`'s id.
+        id: u64,
+        /// The offsets now applied (radians): protocol encoders = raw + offsets.
+        offsets: Joints,
+    },
     /// Control ended: the session's last line.
-    End { reason: String },
+    End {
+        /// Why control ended, in words ("the controller disconnected").
+        reason: String,
+    },
 }
 
 /// Why a line is not a recording line this build can read.
@@ -88,7 +117,10 @@ pub enum RecordError {
     #[error(
         "recording format version {found}; this headcal reads version {RECORDING_VERSION} only (read it with the headcal that wrote it)"
     )]
-    Version { found: u32 },
+    Version {
+        /// The version the line says.
+        found: u32,
+    },
     /// Not JSON, or not a known line.
     #[error("not a recording line: {0}")]
     Json(#[from] serde_json::Error),

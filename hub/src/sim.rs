@@ -54,6 +54,7 @@ impl SimRobot {
         robot
     }
 
+    /// The hub, to read its state.
     pub fn hub(&self) -> &Hub {
         &self.hub
     }
@@ -64,6 +65,7 @@ impl SimRobot {
         &mut self.hub
     }
 
+    /// The simulated head (its truth included), to read its state.
     pub fn head(&self) -> &TimedHead {
         &self.head
     }
