@@ -9,18 +9,22 @@ use std::fmt::Write;
 /// A drawn panel: its SVG and the size it was drawn at.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Panel {
+    /// The chart's `<svg>` element as text.
     pub svg: String,
+    /// The size it was drawn at (CSS pixels).
     pub size: Size,
 }
 
 /// A titled, captioned grid of panels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Figure {
+    /// The title above the panels.
     pub title: String,
     /// What the figure shows and the command and seed that made it; wrapped to the width.
     pub caption: String,
     /// Panels per row.
     pub columns: usize,
+    /// The panels, row by row.
     pub panels: Vec<Panel>,
 }
 

@@ -10,8 +10,11 @@ use std::fmt::Write;
 /// A heat map. [`HeatMap::to_svg`] draws it at a size.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct HeatMap {
+    /// Drawn above the map; `None` where a heading names it.
     pub title: Option<String>,
+    /// The x axis's label.
     pub x_label: String,
+    /// The y axis's label.
     pub y_label: String,
     /// Column values (x), left to right.
     pub columns: Vec<f64>,

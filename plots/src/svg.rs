@@ -58,8 +58,11 @@ pub fn text_width(text: &str) -> f64 {
 /// Text anchors.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Anchor {
+    /// Text starts at the point.
     Start,
+    /// Text is centred on the point.
     Middle,
+    /// Text ends at the point.
     End,
 }
 
