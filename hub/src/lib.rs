@@ -1,11 +1,9 @@
 #![warn(missing_docs)]
-//! The robot's rules as a sans-IO state machine, in the style of quinn-proto's `Connection`
-//! and of the core's `Calibration`: the [`Hub`] knows no sockets, no clock, no files and no
-//! robot. It holds the sessions and the control lease (one controller, token checked), the
-//! joint limits and the zero, the busy rules (one move or one `sample` at a time), the
-//! watchdog (a silent controller's move is stopped), the IMU's health (a stall pauses
-//! sampling), and what gets recorded. A shell feeds it what happens and carries out what it
-//! asks:
+#![doc = include_str!("../README.md")]
+//!
+//! ## Driving a hub
+//!
+//! A shell feeds the [`Hub`] what happens and carries out what it asks:
 //!
 //! - inputs, each with the time (seconds of robot time): [`Hub::join`], [`Hub::handle`] (a
 //!   client's message), [`Hub::heard`], [`Hub::leave`], [`Hub::drop_client`],
@@ -14,10 +12,6 @@
 //!   to do on the robot link), [`Hub::poll_record`] (recording lines), [`Hub::poll_log`]
 //!   (lines for the operator's log), and [`Hub::poll_timeout`] (when to call
 //!   [`Hub::tick`] next).
-//!
-//! Two shells drive it: the bridge's robot thread (`headcal serve`: sockets, the wall clock,
-//! the recorder's file, a real or simulated robot link) and [`sim::SimRobot`] (the core's
-//! timed simulated head on virtual time: the console's offline robot and the tests).
 //!
 //! Encoder values inside the hub are raw (the link's); every value in the protocol is raw
 //! plus the zero set by `apply_zero`.

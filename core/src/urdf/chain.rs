@@ -42,7 +42,7 @@ impl Default for ChainSpec {
 pub struct ChainJoint {
     /// The joint's name in the URDF (iCub: `neck_pitch`).
     pub name: String,
-    /// Its URDF type (revolute for a neck joint headcal accepts).
+    /// Its URDF type: revolute or continuous (the chain takes rotations only).
     pub kind: JointKind,
     /// Its axis in the base frame with every joint at zero.
     pub axis: JointAxis,

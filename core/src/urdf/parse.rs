@@ -58,9 +58,9 @@ impl fmt::Display for JointKind {
 /// A joint's `<limit>`: radians and rad/s for a revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfLimit {
-    /// The lower limit (radians; 0 when not written).
+    /// The lower limit (radians; metres for a prismatic joint; 0 when not written).
     pub lower: f64,
-    /// The upper limit (radians; 0 when not written).
+    /// The upper limit (radians; metres for a prismatic joint; 0 when not written).
     pub upper: f64,
     /// The joint's velocity limit, when given (often a placeholder such as 100 or 50000).
     pub velocity: Option<f64>,
