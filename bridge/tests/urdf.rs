@@ -13,7 +13,7 @@ use headcal_core::rng::Rng;
 use icub::{PlainFk, ROBOTS, models, models_dir};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -51,7 +51,7 @@ fn headcal_model_prints_the_up_direction_of_the_urdfs_own_kinematics() {
             .map(|x| x.as_f64().unwrap())
             .collect();
         let imu = v["imu_link"].as_str().unwrap();
-        let angles: HashMap<&str, f64> = ["neck_pitch", "neck_roll", "neck_yaw"]
+        let angles: BTreeMap<&str, f64> = ["neck_pitch", "neck_roll", "neck_yaw"]
             .into_iter()
             .zip(q)
             .collect();
