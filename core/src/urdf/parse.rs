@@ -2,18 +2,24 @@
 
 use super::UrdfError;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::fmt;
 
 /// A URDF joint's type.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JointKind {
+    /// Turns about its axis between `<limit lower upper>`.
     Revolute,
+    /// Turns about its axis without limits.
     Continuous,
+    /// Slides along its axis (metres).
     Prismatic,
+    /// Does not move: a rigid link between its parent and child.
     Fixed,
+    /// Moves freely in all six degrees of freedom.
     Floating,
+    /// Moves in the plane normal to its axis.
     Planar,
 }
 
@@ -52,7 +58,9 @@ impl fmt::Display for JointKind {
 /// A joint's `<limit>`: radians and rad/s for a revolute joint.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UrdfLimit {
+    /// The lower limit (radians; metres for a prismatic joint; 0 when not written).
     pub lower: f64,
+    /// The upper limit (radians; metres for a prismatic joint; 0 when not written).
     pub upper: f64,
     /// The joint's velocity limit, when given (often a placeholder such as 100 or 50000).
     pub velocity: Option<f64>,
@@ -61,9 +69,13 @@ pub struct UrdfLimit {
 /// One `<joint>`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UrdfJoint {
+    /// The `name` attribute.
     pub name: String,
+    /// The `type` attribute.
     pub kind: JointKind,
+    /// The `<parent link>`: the link it hangs from.
     pub parent: String,
+    /// The `<child link>`: the link it moves.
     pub child: String,
     /// `<origin rpy>` (radians).
     pub rpy: [f64; 3],
@@ -71,6 +83,7 @@ pub struct UrdfJoint {
     pub xyz: [f64; 3],
     /// `<axis xyz>` in the joint frame, as written (default `1 0 0`).
     pub axis: [f64; 3],
+    /// The `<limit>`, when given.
     pub limit: Option<UrdfLimit>,
 }
 
@@ -82,8 +95,8 @@ pub struct Urdf {
     links: Vec<String>,
     joints: Vec<UrdfJoint>,
     /// Index of the joint whose child is each link.
-    parent_of: HashMap<String, usize>,
-    by_name: HashMap<String, usize>,
+    parent_of: BTreeMap<String, usize>,
+    by_name: BTreeMap<String, usize>,
 }
 
 fn numbers<const N: usize>(
@@ -192,9 +205,9 @@ impl Urdf {
             return Err(UrdfError::NotARobot(robot.tag_name().name().to_string()));
         }
         let mut links = Vec::new();
-        let mut link_set = HashMap::new();
+        let mut link_set = BTreeMap::new();
         let mut joints = Vec::new();
-        let mut by_name = HashMap::new();
+        let mut by_name = BTreeMap::new();
         for node in robot.children().filter(|n| n.is_element()) {
             match node.tag_name().name() {
                 "link" => {
@@ -223,7 +236,7 @@ impl Urdf {
                 _ => {}
             }
         }
-        let mut parent_of: HashMap<String, usize> = HashMap::new();
+        let mut parent_of: BTreeMap<String, usize> = BTreeMap::new();
         for (i, j) in joints.iter().enumerate() {
             for (link, role) in [(&j.parent, "parent"), (&j.child, "child")] {
                 if !link_set.contains_key(link) {
@@ -257,7 +270,7 @@ impl Urdf {
     /// Every link reaches a root going up: with one parent per link, the only way not to is
     /// a loop.
     fn check_acyclic(&self) -> Result<(), UrdfError> {
-        let mut done: HashMap<&str, bool> = HashMap::new();
+        let mut done: BTreeMap<&str, bool> = BTreeMap::new();
         for start in &self.links {
             let mut path: Vec<&str> = Vec::new();
             let mut link = start.as_str();
