@@ -101,6 +101,9 @@ fn an_imu_preset_sets_kind_rate_and_noise() {
     assert_eq!(c.imu.kind, ImuKind::Accelerometer);
     assert_eq!(c.imu.noise, spec.noise);
     assert_eq!(c.imu.rate_hz, spec.rate_hz);
-    assert_eq!(RobotConfig::parse(&c.to_toml(), "round trip").unwrap(), c);
+    // Written out, every value is in the file: the provenance becomes `Config`, the values stay.
+    let back = RobotConfig::parse(&c.to_toml(), "round trip").unwrap();
+    assert_eq!(back.imu, c.imu);
+    assert_eq!(back.to_toml(), c.to_toml());
     assert!(RobotConfig::parse("[imu]\npreset = \"mpu6050\"\n", "t").is_err());
 }
