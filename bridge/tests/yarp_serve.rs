@@ -399,12 +399,17 @@ fn a_killed_bridge_is_said_once() {
         all
     });
     let deadline = Instant::now() + Duration::from_secs(30);
-    while !lines
-        .recv_timeout(deadline.saturating_duration_since(Instant::now()))
-        .expect("calibrate reports its first pose")
-        .trim_start()
-        .starts_with("pose")
-    {}
+    loop {
+        match lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            Ok(line) if line.trim_start().starts_with("pose") => break,
+            Ok(_) => {}
+            Err(e) => {
+                let _ = child.kill();
+                let said = reader.join().expect("stderr reader");
+                panic!("calibrate never reported a pose ({e}); it said:\n{said}");
+            }
+        }
+    }
     rig.serve.child.kill().expect("kill the bridge");
     let status = child.wait().expect("calibrate ends");
     let err = reader.join().expect("stderr reader");
