@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The console's tests: the web crate's tests in headless Chromium (DOM, state transitions,
 # render pixels on WebGL2 and WebGPU; flags in web/webdriver.json), then the end-to-end
-# test (tests/tests/console_e2e.rs: headless Chromium driving the console served by
+# test (tests/tests/console_e2e/: headless Chromium driving the console served by
 # `headcal serve --robot sim`). Run from anywhere; needs scripts/setup.sh's tools.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -22,7 +22,7 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "clippy, wasm32"
 cargo clippy -p headcal-core -p headcal-hub -p headcal-plots -p headcal-web --target wasm32-unknown-unknown --locked -- -D warnings
 
-# The end-to-end test (tests/tests/console_e2e.rs) serves the built console, so it is built
+# The end-to-end test (tests/tests/console_e2e/) serves the built console, so it is built
 # first; the test then runs inside the one workspace test build (running it with `-p` would
 # resolve other features and rebuild half the dependencies).
 step "build the console (wasm)"

@@ -2,12 +2,12 @@
 //! wrong types, huge numbers, NaN, binary and oversized frames. Every bad message must get
 //! an error reply, the process must not crash, and the session must stay usable.
 
-mod common;
-
-use common::{Bridge, SECS, Ws};
+use headcal_testkit::serve::{Bridge, SECS, Ws};
 use serde_json::{Value, json};
 use std::time::Duration;
 use tungstenite::Message;
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// xorshift64*: deterministic, so a failure replays with the same seed.
 struct Rng(u64);
@@ -130,7 +130,7 @@ fn error_reply(ws: &mut Ws, what: &str) -> Value {
 
 #[test]
 fn random_and_malformed_messages_get_an_error_each_and_the_session_survives() {
-    let mut bridge = Bridge::start(&["--time-scale", "10"]);
+    let mut bridge = Bridge::start(BIN, &["--time-scale", "10"]);
     let mut ws = bridge.controller();
     let mut rng = Rng(0x5eed_1234_abcd_0001);
     for round in 0..300 {
@@ -197,7 +197,7 @@ fn random_and_malformed_messages_get_an_error_each_and_the_session_survives() {
 
 #[test]
 fn a_flood_is_rate_limited_and_the_connection_kept() {
-    let bridge = Bridge::start(&[]);
+    let bridge = Bridge::start(BIN, &[]);
     let mut ws = bridge.observer();
     for i in 0..1000u64 {
         ws.send(json!({"type":"ping","id":i}));

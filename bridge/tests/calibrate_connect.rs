@@ -2,15 +2,15 @@
 //! early still owes the robot its `stop`, and the bridge's recording shows whether it came;
 //! the client's pings follow the bridge's watchdog, whatever it is.
 
-mod common;
-
-use common::Bridge;
+use headcal_testkit::serve::Bridge;
 use serde_json::{Value, json};
 use std::io::ErrorKind;
 use std::net::TcpListener;
 use std::time::Duration;
 use tungstenite::Message;
 use tungstenite::stream::MaybeTlsStream;
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// The `command` lines of every recording the bridge wrote, as (session, message type).
 fn recorded_commands(bridge: &Bridge) -> Vec<(String, String)> {
@@ -110,9 +110,9 @@ fn refusing_proxy(bridge_url: String) -> String {
 /// move, the core owes a stop, and the driver must send it before it leaves.
 #[test]
 fn a_refused_move_ends_the_run_with_a_stop_that_reaches_the_bridge() {
-    let bridge = Bridge::start(&["--time-scale", "20"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "20"]);
     let url = refusing_proxy(bridge.url());
-    let out = std::process::Command::new(common::BIN)
+    let out = std::process::Command::new(BIN)
         .args(["calibrate", "--connect", &url, "--token", &bridge.token])
         .args(["--method", "designed"])
         .output()
@@ -136,7 +136,7 @@ fn a_refused_move_ends_the_run_with_a_stop_that_reaches_the_bridge() {
 #[test]
 fn a_lost_link_ends_the_run_with_a_stop_that_reaches_the_bridge() {
     // On main the driver returned the sample's error without polling the core's stop.
-    let bridge = Bridge::start(&["--allow-faults", "--time-scale", "20"]);
+    let bridge = Bridge::start(BIN, &["--allow-faults", "--time-scale", "20"]);
     inject_then_release(&bridge, json!({"kind":"link_drop"}));
     let out = bridge.calibrate(&["--method", "designed"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -154,7 +154,7 @@ fn a_lost_link_ends_the_run_with_a_stop_that_reaches_the_bridge() {
 fn samples_that_never_come_end_the_run_with_a_stop_that_reaches_the_bridge() {
     // On main the driver returned the error without polling the core's stop: the recording
     // had no stop.
-    let bridge = Bridge::start(&["--allow-faults", "--time-scale", "20"]);
+    let bridge = Bridge::start(BIN, &["--allow-faults", "--time-scale", "20"]);
     // The IMU stops for an hour of robot time: every sample request ends in imu_stalled.
     inject_then_release(&bridge, json!({"kind":"imu_stall","seconds":3600}));
     let out = bridge.calibrate(&["--method", "designed"]);
@@ -181,7 +181,7 @@ fn a_short_watchdog_is_fed_by_pings_at_its_own_pace() {
     // Moves take most of a second of wall time here; a watchdog of 0.25 s stops the head
     // unless the client pings faster than that: a fixed 0.3 s interval trips it (checked by
     // hand), a third of the watchdog leaves 170 ms for a loaded machine's hiccups.
-    let bridge = Bridge::start(&["--time-scale", "2", "--watchdog", "0.25"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "2", "--watchdog", "0.25"]);
     let mut observer = bridge.observer();
     let out = bridge.calibrate(&["--method", "designed"]);
     let stderr = String::from_utf8_lossy(&out.stderr);

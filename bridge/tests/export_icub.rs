@@ -2,12 +2,12 @@
 //! (or a session recording) and a head calibrator file laid out like a real iCub's (the
 //! core's hand-written imitation of robots-configuration iCubGenova02's head-calib.xml).
 
-mod common;
-
-use common::{BIN, Bridge, temp_dir};
+use headcal_testkit::serve::{Bridge, temp_dir};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 const CALIB: &str = include_str!("../../core/src/export/icub_calib/testdata/genova02.xml");
 /// The neck's values of calibrationDelta in that file (degrees).
@@ -286,7 +286,7 @@ fn export_recording(rec: &Path, tag: &str) -> (Option<i32>, String, String) {
 
 #[test]
 fn a_recorded_session_exports_the_report_it_stored_with_its_zero() {
-    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "9"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "20", "--sim-seed", "9"]);
     let out = bridge.calibrate(&[
         "--method",
         "designed",

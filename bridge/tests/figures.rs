@@ -3,14 +3,14 @@
 //! functions draw the same bytes from the same data; the progress bar never reaches a
 //! non-terminal stderr.
 
-mod common;
-
-use common::{BIN, temp_dir};
 use headcal_core::IterationEvent;
+use headcal_testkit::serve::temp_dir;
 use roxmltree::{Document, Node};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 fn headcal(args: &[&str]) -> Output {
     let out = Command::new(BIN).args(args).output().expect("runs headcal");

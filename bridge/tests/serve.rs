@@ -1,13 +1,13 @@
 //! `headcal serve --robot sim` as a real process, talked to over real sockets.
 
-mod common;
-
-use common::{BIN, Bridge, SECS, joints, replay, temp_dir};
+use headcal_testkit::serve::{Bridge, SECS, joints, replay, temp_dir};
 use serde_json::json;
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::process::Command;
 use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// A plain HTTP GET: (status, headers+body text).
 fn http_get(addr: &str, path: &str) -> (u16, String, Vec<u8>) {
@@ -37,7 +37,7 @@ fn the_wasm_is_served_precompressed_with_an_etag() {
     std::fs::write(web.join("web/pkg/headcal_web_bg.wasm"), &raw).unwrap();
     // Written after the module: fresh. (Not real gzip: the bridge never decodes it.)
     std::fs::write(web.join("web/pkg/headcal_web_bg.wasm.gz"), b"gz-bytes").unwrap();
-    let bridge = Bridge::start(&["--web", web.to_str().unwrap()]);
+    let bridge = Bridge::start(BIN, &["--web", web.to_str().unwrap()]);
     let path = "/web/pkg/headcal_web_bg.wasm";
     let chrome = "Accept-Encoding: gzip, deflate, br, zstd\r\n";
     let (status, head, body) = http_get_with(&bridge.addr, path, chrome);
@@ -89,7 +89,7 @@ fn hello_version_check_and_static_files() {
     std::fs::create_dir_all(web.join("web/pkg")).unwrap();
     std::fs::write(web.join("web/pkg/headcal_web_bg.wasm"), b"\0asm\x01\0\0\0").unwrap();
     std::fs::write(web.join("Cargo.toml"), "secret").unwrap();
-    let bridge = Bridge::start(&["--web", web.to_str().unwrap()]);
+    let bridge = Bridge::start(BIN, &["--web", web.to_str().unwrap()]);
 
     let (status, head, body) = http_get(&bridge.addr, "/?token=x");
     assert_eq!(status, 200);
@@ -157,7 +157,7 @@ fn hello_version_check_and_static_files() {
 
 #[test]
 fn full_calibration_over_the_protocol_matches_the_truth() {
-    let bridge = Bridge::start(&["--time-scale", "20", "--sim-seed", "7"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "20", "--sim-seed", "7"]);
     // An observer watches the whole run: it must see the motion but may not command.
     let mut observer = bridge.observer();
     let r =
@@ -203,7 +203,7 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
     let text = std::fs::read_to_string(&recs[0]).unwrap();
     assert!(text.lines().next().unwrap().contains("\"kind\":\"start\""));
     assert!(text.contains("\"kind\":\"samples\"") && text.contains("\"type\":\"report\""));
-    let (ok, r) = replay(&recs[0], &[]);
+    let (ok, r) = replay(BIN, &recs[0], &[]);
     assert!(ok, "{r}");
     let again = joints(&r["reestimate"]["estimate"]["offsets"]);
     for i in 0..3 {
@@ -212,12 +212,12 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
             "replay {again:?} vs {found:?}"
         );
     }
-    let (ok, r) = replay(&recs[0], &["--method", "designed", "--samples", "10"]);
+    let (ok, r) = replay(BIN, &recs[0], &["--method", "designed", "--samples", "10"]);
     assert!(ok, "{r}");
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
     // Another method follows the recording only while it asks for poses it visited.
-    let (ok, r) = replay(&recs[0], &["--method", "systematic"]);
+    let (ok, r) = replay(BIN, &recs[0], &["--method", "systematic"]);
     assert!(!ok, "a replay that stops early fails");
     assert!(
         r["stopped_early"]
@@ -266,7 +266,7 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
 
 #[test]
 fn a_second_client_is_an_observer_until_control_is_free() {
-    let bridge = Bridge::start(&["--time-scale", "10"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10"]);
     let mut first = bridge.controller();
     let mut second = bridge.connect();
     let hello = second.hello("control", Some(&bridge.token));
@@ -298,7 +298,7 @@ fn a_second_client_is_an_observer_until_control_is_free() {
 
 #[test]
 fn a_wrong_token_and_a_foreign_origin_are_refused() {
-    let bridge = Bridge::start(&[]);
+    let bridge = Bridge::start(BIN, &[]);
     let mut ws = bridge.connect();
     let r = ws.hello("control", Some("not-the-token"));
     assert_eq!(r["type"], "error");
@@ -349,7 +349,7 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
 
 #[test]
 fn a_controller_that_disconnects_mid_move_stops_the_head() {
-    let bridge = Bridge::start(&[]);
+    let bridge = Bridge::start(BIN, &[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
     // 1 rad at 0.5 rad/s: 2 s. The head must stop well short of it (with room for a loaded
@@ -379,11 +379,11 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
 }
 
 // The watchdog's rules (a silent controller stopped at its deadline, a talking one reaching
-// its target) are tested on virtual time in hub/tests/rules.rs.
+// its target) are tested on virtual time in hub/tests/hub/rules.rs.
 
 #[test]
 fn injected_faults_are_reported() {
-    let bridge = Bridge::start(&["--time-scale", "10", "--allow-faults"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10", "--allow-faults"]);
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"inject","fault":{"kind":"imu_stall","seconds":5.0}}));
     assert_eq!(r["type"], "ack", "{r}");
@@ -430,7 +430,7 @@ fn injected_faults_are_reported() {
     assert_eq!(r["code"], "robot_error");
     assert!(ctl.alive());
 
-    let plain = Bridge::start(&[]);
+    let plain = Bridge::start(BIN, &[]);
     let mut ctl = plain.controller();
     let r = ctl.request(json!({"type":"inject","fault":{"kind":"link_drop"}}));
     assert_eq!(r["code"], "unsupported");
@@ -438,7 +438,7 @@ fn injected_faults_are_reported() {
 
 #[test]
 fn moves_past_a_limit_are_refused() {
-    let bridge = Bridge::start(&["--time-scale", "10"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10"]);
     let mut ctl = bridge.controller();
     for target in [
         json!({"tilt":1.5,"swing":0.0,"pan":0.0}),
@@ -473,7 +473,7 @@ fn moves_past_a_limit_are_refused() {
 
 #[test]
 fn ctrl_c_stops_the_head_and_exits_cleanly() {
-    let mut bridge = Bridge::start(&[]);
+    let mut bridge = Bridge::start(BIN, &[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"move","target":{"tilt":0.8,"swing":0.0,"pan":0.0}}));
@@ -533,7 +533,10 @@ noise = { orientation_variance = 0.0034, accel_std = 0.5, gravity = 9.81 }
 "#,
     )
     .unwrap();
-    let bridge = Bridge::start(&["--config", path.to_str().unwrap(), "--time-scale", "5"]);
+    let bridge = Bridge::start(
+        BIN,
+        &["--config", path.to_str().unwrap(), "--time-scale", "5"],
+    );
     let mut ctl = bridge.connect();
     let hello = ctl.hello("control", Some(&bridge.token));
     assert_eq!(hello["robot"]["name"], "test head");
@@ -590,7 +593,7 @@ noise = { orientation_variance = 0.0034, accel_std = 0.5, gravity = 9.81 }
 fn a_client_that_does_not_read_cannot_stall_the_others() {
     // 5000 IMU messages per second for a client that never reads: its socket buffers and
     // outbox fill, and the bridge must go on serving everyone else on time.
-    let mut bridge = Bridge::start(&["--time-scale", "50"]);
+    let mut bridge = Bridge::start(BIN, &["--time-scale", "50"]);
     let mut lazy = bridge.observer();
     let r = lazy.request(json!({"type":"subscribe","streams":[
         {"stream":"imu","rate_hz":100},{"stream":"encoders","rate_hz":100},{"stream":"motion","rate_hz":100}]}));

@@ -2,15 +2,15 @@
 //! with tungstenite's own frame decoder, not the bridge's), the deadlines and caps that keep
 //! slow or idle clients from locking others out.
 
-mod common;
-
-use common::{Bridge, SECS};
+use headcal_testkit::serve::{Bridge, SECS};
 use serde_json::{Value, json};
 use std::io::{ErrorKind, Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 use tungstenite::protocol::frame::coding::{CloseCode, Control, Data, OpCode};
 use tungstenite::protocol::frame::{Frame, FrameSocket};
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// A WebSocket client that sees every frame: the upgrade done by hand, frames through
 /// tungstenite's `FrameSocket` (masked, as a client's must be).
@@ -95,7 +95,7 @@ fn frames_to_the_end(ws: &mut RawWs, timeout: Duration) -> Vec<Frame> {
 /// reply must be the last frame on the wire.
 #[test]
 fn no_frame_follows_the_bridges_close_frame() {
-    let bridge = Bridge::start(&["--time-scale", "50"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "50"]);
     for round in 0..20 {
         let mut ws = RawWs::connect(&bridge.addr);
         ws.send_json(json!({"type":"hello","version":1,"client":"raw","role":"observe"}));
@@ -127,7 +127,7 @@ fn no_frame_follows_the_bridges_close_frame() {
 /// follows it.
 #[test]
 fn the_shutdown_close_frame_reaches_a_streaming_client_last() {
-    let mut bridge = Bridge::start(&[]);
+    let mut bridge = Bridge::start(BIN, &[]);
     let mut ws = RawWs::connect(&bridge.addr);
     ws.send_json(json!({"type":"hello","version":1,"client":"raw","role":"observe"}));
     ws.send_json(json!({"type":"subscribe","id":1,"streams":[{"stream":"imu","rate_hz":100}]}));
@@ -233,7 +233,7 @@ fn get_status(addr: &str) -> Option<u16> {
 /// trickle in (on main, only each read had a 5 s timeout: a byte every second lived on).
 #[test]
 fn trickled_heads_and_hellos_are_cut_at_their_deadline() {
-    let bridge = Bridge::start(&["--handshake-timeout", "0.6"]);
+    let bridge = Bridge::start(BIN, &["--handshake-timeout", "0.6"]);
     let every = Duration::from_millis(100);
     let head = trickle(&bridge.addr, head_bytes(&bridge.addr), every, false);
     let hello = trickle(&bridge.addr, hello_frame(), every, true);
@@ -260,7 +260,7 @@ fn trickled_heads_and_hellos_are_cut_at_their_deadline() {
 /// the longest waiting one, which is told so with a 503; a new client is served at once.
 #[test]
 fn a_newcomer_takes_the_place_of_the_longest_waiting_connection() {
-    let bridge = Bridge::start(&["--max-waiting", "4"]);
+    let bridge = Bridge::start(BIN, &["--max-waiting", "4"]);
     let every = Duration::from_millis(200);
     let first = trickle(&bridge.addr, head_bytes(&bridge.addr), every, false);
     std::thread::sleep(Duration::from_millis(300));
@@ -292,8 +292,8 @@ fn a_newcomer_takes_the_place_of_the_longest_waiting_connection() {
 /// cap closed them unanswered) and the controller is answered.
 #[test]
 fn the_slow_client_probe_finds_new_clients_served_among_80_slow_ones() {
-    let bridge = Bridge::start(&[]);
-    let out = std::process::Command::new(common::BIN)
+    let bridge = Bridge::start(BIN, &[]);
+    let out = std::process::Command::new(BIN)
         .args([
             "bench",
             "--connect",
@@ -332,7 +332,7 @@ fn the_slow_client_probe_finds_new_clients_served_among_80_slow_ones() {
 /// `too_many_clients` and close code 1013, and a controller still gets in.
 #[test]
 fn observers_beyond_their_cap_are_refused_and_a_controller_still_joins() {
-    let bridge = Bridge::start(&["--max-observers", "2"]);
+    let bridge = Bridge::start(BIN, &["--max-observers", "2"]);
     let mut a = bridge.observer();
     let mut b = bridge.observer();
     let mut c = RawWs::connect(&bridge.addr);
@@ -355,7 +355,7 @@ fn observers_beyond_their_cap_are_refused_and_a_controller_still_joins() {
 /// pings stays.
 #[test]
 fn a_silent_observer_is_closed_at_its_idle_timeout() {
-    let bridge = Bridge::start(&["--observer-idle", "1.5", "--watchdog", "0.5"]);
+    let bridge = Bridge::start(BIN, &["--observer-idle", "1.5", "--watchdog", "0.5"]);
     let mut silent = RawWs::connect(&bridge.addr);
     silent.send_json(json!({"type":"hello","version":1,"client":"silent","role":"observe"}));
     let mut talker = bridge.observer();
@@ -382,7 +382,7 @@ fn a_silent_observer_is_closed_at_its_idle_timeout() {
 /// socket, the stop would wait for the write timeout and the connection's end.)
 #[test]
 fn a_controller_with_a_stuck_downlink_still_gets_its_stop_through() {
-    let mut bridge = Bridge::start(&["--time-scale", "50"]);
+    let mut bridge = Bridge::start(BIN, &["--time-scale", "50"]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"subscribe","streams":[

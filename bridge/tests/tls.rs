@@ -2,9 +2,7 @@
 //! this test makes (rcgen), talked to by a real TLS client (rustls under tungstenite) and by
 //! headcal's own command-line client.
 
-mod common;
-
-use common::{BIN, Bridge, SECS, temp_dir};
+use headcal_testkit::serve::{Bridge, SECS, temp_dir};
 use rustls::pki_types::CertificateDer;
 use rustls::pki_types::pem::PemObject;
 use rustls::{ClientConfig, ClientConnection, RootCertStore, StreamOwned};
@@ -17,6 +15,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// A self-signed certificate for 127.0.0.1 and localhost, written as PEM files.
 struct Cert {
@@ -45,7 +45,7 @@ fn tls_bridge(cert: &Cert, extra: &[&str]) -> Bridge {
         cert.key.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    Bridge::start(&args)
+    Bridge::start(BIN, &args)
 }
 
 #[allow(deprecated)]

@@ -4,18 +4,16 @@
 //! --robot sim --config` simulates that head inside its limits and a calibration through the
 //! protocol recovers its offsets; a real robot's link refuses to start without a model.
 
-mod common;
-#[path = "../../core/tests/icub/mod.rs"]
-mod icub;
-
-use common::{BIN, Bridge, joints, temp_dir};
 use headcal_core::rng::Rng;
-use icub::{PlainFk, ROBOTS, models, models_dir};
+use headcal_testkit::icub::{PlainFk, ROBOTS, models, models_dir};
+use headcal_testkit::serve::{Bridge, joints, temp_dir};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 fn model_urdf(robot: &str) -> Option<PathBuf> {
     Some(models_dir()?.join(ROBOTS).join(robot).join("model.urdf"))
@@ -174,7 +172,10 @@ fn a_simulated_urdf_head_calibrates_through_the_bridge_inside_its_limits() {
             urdf.to_str().unwrap()
         ),
     );
-    let bridge = Bridge::start(&["--config", cfg.to_str().unwrap(), "--time-scale", "20"]);
+    let bridge = Bridge::start(
+        BIN,
+        &["--config", cfg.to_str().unwrap(), "--time-scale", "20"],
+    );
     let lines = bridge.lines.lock().unwrap().join("\n");
     assert!(
         lines.contains("headcal: model: chain from") && lines.contains("limits (URDF)"),
@@ -242,7 +243,10 @@ fn old_defaults_on(robot: &str) {
         "urdf-old-defaults",
         &format!("[sim]\nseed = 4\nurdf = {:?}\n", urdf.to_str().unwrap()),
     );
-    let bridge = Bridge::start(&["--config", cfg.to_str().unwrap(), "--time-scale", "20"]);
+    let bridge = Bridge::start(
+        BIN,
+        &["--config", cfg.to_str().unwrap(), "--time-scale", "20"],
+    );
     let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{stderr}");

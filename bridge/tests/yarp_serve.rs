@@ -1,24 +1,26 @@
-//! `headcal serve --robot yarp` end to end, as CI runs it: the YARP test peer (`yarp-peer`,
-//! a name server, the iCub head's board in either YARP generation and an IMU that follows
-//! the head) is the robot, `headcal serve` drives it over YARP's binary carrier, and
-//! `headcal calibrate --connect` runs a full calibration through the bridge's WebSocket.
-//! Also: a port that vanishes mid-calibration and a reply that comes too late.
+//! `headcal serve --robot yarp` end to end, as CI runs it: the YARP test peer
+//! ([`headcal_yarp::peer`], in this test's process: a name server, the iCub head's board in
+//! either YARP generation and an IMU that follows the head) is the robot, the `headcal
+//! serve` process drives it over YARP's binary carrier, and `headcal calibrate --connect`
+//! runs a full calibration through the bridge's WebSocket. Also: a port that vanishes
+//! mid-calibration and a reply that comes too late. (The `yarp-peer` program around the
+//! same peer is tested in yarp/tests/peer_program.rs.)
 
+use headcal_yarp::bottle::Generation;
+use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks};
 use serde_json::Value;
-use std::io::{BufRead, BufReader, Write};
-use std::process::{Child, ChildStdin, Command, Output, Stdio};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const HEADCAL: &str = env!("CARGO_BIN_EXE_headcal");
-const PEER: &str = env!("CARGO_BIN_EXE_yarp-peer");
 
 /// A child process whose stdout lines arrive on a channel and whose stderr is kept;
 /// killed when dropped.
 struct Proc {
     child: Child,
-    stdin: Option<ChildStdin>,
     lines: Receiver<String>,
     stderr: Arc<Mutex<String>>,
 }
@@ -27,7 +29,6 @@ impl Proc {
     fn spawn(bin: &str, args: &[&str]) -> Proc {
         let mut child = Command::new(bin)
             .args(args)
-            .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -48,10 +49,8 @@ impl Proc {
                 k.push('\n');
             }
         });
-        let stdin = child.stdin.take();
         Proc {
             child,
-            stdin,
             lines,
             stderr,
         }
@@ -76,13 +75,6 @@ impl Proc {
             }
         }
     }
-
-    fn send(&mut self, command: &str) {
-        let stdin = self.stdin.as_mut().expect("stdin");
-        writeln!(stdin, "{command}").expect("write to the peer");
-        stdin.flush().expect("flush");
-        self.wait_for(&format!("yarp-peer: ok {command}"));
-    }
 }
 
 impl Drop for Proc {
@@ -93,7 +85,7 @@ impl Drop for Proc {
 }
 
 struct Rig {
-    peer: Proc,
+    peer: Peer,
     serve: Proc,
     url: String,
     token: String,
@@ -101,19 +93,25 @@ struct Rig {
     _dir: std::path::PathBuf,
 }
 
-fn rig(generation: &str) -> Rig {
-    rig_with(generation, &[])
+fn rig(generation: Generation) -> Rig {
+    rig_with(generation, Quirks::default(), false)
 }
 
-/// A peer of `generation` started with `peer_args` too, and `headcal serve` driving it.
-fn rig_with(generation: &str, peer_args: &[&str]) -> Rig {
-    let mut args = vec!["--name-server-port", "0", "--generation", generation];
-    args.extend(peer_args);
-    let peer = Proc::spawn(PEER, &args);
-    let ns = peer.wait_for("yarp-peer: name server ");
-    let truth: Value = serde_json::from_str(&peer.wait_for("yarp-peer: truth ")).unwrap();
-    let o = &truth["offsets"];
-    let truth = ["tilt", "swing", "pan"].map(|k| o[k].as_f64().unwrap());
+/// A peer of `generation` with the board's `quirks` (and its eyes moving on their own when
+/// `eyes_moving`), and `headcal serve` driving it.
+fn rig_with(generation: Generation, quirks: Quirks, eyes_moving: bool) -> Rig {
+    let peer = Peer::start(PeerConfig {
+        generation,
+        // As `yarp-peer` plays by default.
+        offsets: headcal_core::Joints::parse_degrees("6.9,-4.6,5.7").unwrap(),
+        quirks,
+        eyes_moving,
+        ..PeerConfig::default()
+    })
+    .expect("the peer starts on 127.0.0.1");
+    let ns = peer.name_server();
+    let truth = peer.true_offsets().to_array();
+    let generation = format!("{generation:?}");
     let dir = std::env::temp_dir().join(format!(
         "headcal-yarp-{}-{generation}-{}",
         std::process::id(),
@@ -189,12 +187,12 @@ fn finish(child: Child) -> (Output, String) {
 
 #[test]
 fn serve_robot_yarp_calibrates_yarp3_and_yarp4() {
-    for generation in ["v3", "v4"] {
+    for generation in [Generation::V3, Generation::V4] {
         let rig = rig(generation);
         let (out, err) = finish(calibrate(&rig));
         assert!(
             out.status.success(),
-            "{generation}: calibrate failed: {err}"
+            "{generation:?}: calibrate failed: {err}"
         );
         let json: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
         let offsets = &json["report"]["offsets"];
@@ -202,7 +200,7 @@ fn serve_robot_yarp_calibrates_yarp3_and_yarp4() {
             let got = offsets[k].as_f64().unwrap();
             assert!(
                 (got - rig.truth[i]).abs() < 0.02,
-                "{generation} {k}: {got} vs truth {}",
+                "{generation:?} {k}: {got} vs truth {}",
                 rig.truth[i]
             );
         }
@@ -211,11 +209,11 @@ fn serve_robot_yarp_calibrates_yarp3_and_yarp4() {
 
 /// Starts a calibration, waits until its first pose is measured (the head then moves to
 /// the next), injects `fault`, and returns what `calibrate` said.
-fn calibrate_with_fault(fault: &str) -> String {
-    calibrate_with_fault_on(&mut rig("v3"), fault)
+fn calibrate_with_fault(fault: impl FnOnce(&mut Peer)) -> String {
+    calibrate_with_fault_on(&mut rig(Generation::V3), fault)
 }
 
-fn calibrate_with_fault_on(rig: &mut Rig, fault: &str) -> String {
+fn calibrate_with_fault_on(rig: &mut Rig, fault: impl FnOnce(&mut Peer)) -> String {
     let mut child = calibrate(rig);
     let stderr = child.stderr.take().expect("stderr");
     let (tx, lines) = channel();
@@ -238,17 +236,17 @@ fn calibrate_with_fault_on(rig: &mut Rig, fault: &str) -> String {
             break;
         }
     }
-    rig.peer.send(fault);
+    fault(&mut rig.peer);
     let status = child.wait().expect("calibrate ends");
     let err = reader.join().expect("stderr reader");
-    assert!(!status.success(), "calibrated despite `{fault}`: {err}");
+    assert!(!status.success(), "calibrated despite the fault: {err}");
     err
 }
 
 #[test]
 fn a_vanished_imu_port_stops_the_calibration_with_a_clear_error() {
-    let mut rig = rig("v3");
-    let err = calibrate_with_fault_on(&mut rig, "vanish imu");
+    let mut rig = rig(Generation::V3);
+    let err = calibrate_with_fault_on(&mut rig, |p| p.vanish(PeerPort::Imu));
     assert!(
         err.contains("measures:o") && err.contains("head stopped"),
         "unclear error: {err}"
@@ -275,7 +273,7 @@ fn a_vanished_imu_port_stops_the_calibration_with_a_clear_error() {
 
 #[test]
 fn a_late_reply_stops_the_calibration_with_a_clear_error() {
-    let err = calibrate_with_fault("delay 3000");
+    let err = calibrate_with_fault(|p| p.set_reply_delay(Duration::from_millis(3000)));
     assert!(
         err.contains("rpc:i") && err.contains("did not answer"),
         "unclear error: {err}"
@@ -284,10 +282,12 @@ fn a_late_reply_stops_the_calibration_with_a_clear_error() {
 
 #[test]
 fn the_bridge_serves_the_robot_again_once_a_vanished_port_is_back() {
-    let mut rig = rig("v3");
-    let err = calibrate_with_fault_on(&mut rig, "vanish imu");
+    let mut rig = rig(Generation::V3);
+    let err = calibrate_with_fault_on(&mut rig, |p| p.vanish(PeerPort::Imu));
     assert!(err.contains("measures:o"), "unclear error: {err}");
-    rig.peer.send("restore imu");
+    rig.peer
+        .restore(PeerPort::Imu)
+        .expect("the IMU port opens again");
     // The bridge polls the lost link once a second and the link reconnects with backoff.
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
@@ -357,20 +357,28 @@ fn no_name_server_at_start_up_says_what_to_do() {
 fn a_board_that_never_reports_done_calibrates_through_the_bridge() {
     // Issue 12: against fakeMotionControl every calibration ended "did not answer within
     // 10s". The peer plays it; the bridge says once how moves end.
-    for generation in ["v3", "v4"] {
-        let rig = rig_with(generation, &["--fake-motion-control", "--eyes-moving"]);
+    for generation in [Generation::V3, Generation::V4] {
+        // As `yarp-peer --fake-motion-control --eyes-moving` plays it.
+        let fake = Quirks {
+            never_done: true,
+            ignores_stop: true,
+            instant: true,
+            no_axis_info: true,
+            no_group_calls: false,
+        };
+        let rig = rig_with(generation, fake, true);
         let (out, err) = finish(calibrate(&rig));
         assert!(
             out.status.success(),
-            "{generation}: calibrate failed: {err}"
+            "{generation:?}: calibrate failed: {err}"
         );
         let serve = rig.serve.stderr();
         assert_eq!(
             serve.matches("moves end by the encoders").count(),
             1,
-            "{generation}: {serve}"
+            "{generation:?}: {serve}"
         );
-        if generation == "v4" {
+        if generation == Generation::V4 {
             // getAxesRPC answers `([err6]) 0` on a board without IAxisInfo.
             assert!(
                 serve.contains("(getAxesRPC) answered ([err6]) 0")
@@ -385,7 +393,7 @@ fn a_board_that_never_reports_done_calibrates_through_the_bridge() {
 fn a_killed_bridge_is_said_once() {
     // Issue 12: the CLI printed "Connection reset without closing handshake" three times
     // in one line when the bridge was killed.
-    let mut rig = rig("v3");
+    let mut rig = rig(Generation::V3);
     let mut child = calibrate(&rig);
     let stderr = child.stderr.take().expect("stderr");
     let (tx, lines) = channel();

@@ -21,8 +21,7 @@ use headcal_core::{Calibration, HeadModel, ImuKind, Joints, Method, MethodConfig
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
-mod icub;
-use icub::{PlainFk, ROBOTS, models, models_dir};
+use headcal_testkit::icub::{PlainFk, ROBOTS, models, models_dir};
 
 const NECK: [&str; 3] = ["neck_pitch", "neck_roll", "neck_yaw"];
 const TORSO: [&str; 3] = ["torso_pitch", "torso_roll", "torso_yaw"];

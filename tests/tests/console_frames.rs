@@ -7,10 +7,8 @@
 //! A measurement, not a check: ignored by `cargo test`; `scripts/bench-web.sh` runs it and
 //! prints one `frame-probe:` JSON line for docs/benchmarks.md.
 
-mod e2e;
-
-use e2e::*;
 use fantoccini::Client;
+use headcal_tests::e2e::*;
 use serde_json::{Value, json};
 use std::time::Duration;
 

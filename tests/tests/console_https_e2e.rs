@@ -5,12 +5,10 @@
 //!
 //! Chromium does not trust the test's self-signed certificate; the browser runs with
 //! `--ignore-certificate-errors` (a test-only flag: a technician's browser trusts the
-//! bridge's certificate as docs/tls.md says). Skipped like console_e2e.rs unless
+//! bridge's certificate as docs/tls.md says). Skipped like console_e2e/ unless
 //! HEADCAL_E2E=1 (or HEADCAL_E2E_REQUIRED=1).
 
-mod e2e;
-
-use e2e::*;
+use headcal_tests::e2e::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_console_over_https_connects_with_wss_and_takes_control() {

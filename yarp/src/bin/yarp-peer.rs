@@ -1,0 +1,145 @@
+//! `yarp-peer`: a YARP robot on 127.0.0.1 without YARP installed — a name server, the
+//! iCub head's control board (YARP 3.x vocab RPC or 4.x thrift) and an IMU whose
+//! accelerometer follows the commanded head pose — to try `headcal serve --robot yarp`
+//! without a robot. It runs [`headcal_yarp::peer`] as a program.
+
+use clap::Parser;
+use headcal_core::Joints;
+use std::time::Duration;
+
+use headcal_yarp::bottle::Generation;
+use headcal_yarp::imu::ImuFormat;
+use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Gen {
+    /// YARP 3.x: /ROBOT/head/rpc:i, vocab RPC.
+    V3,
+    /// YARP 4.x: /ROBOT/head/nws/rpc:i, thrift RPC.
+    V4,
+}
+
+/// A YARP robot (name server, iCub head control board, IMU) on 127.0.0.1.
+#[derive(Debug, Parser)]
+#[command(name = "yarp-peer", version)]
+struct Args {
+    /// The name server's TCP port (YARP's default is 10000; 0: any free port).
+    #[arg(long, default_value_t = 10000)]
+    name_server_port: u16,
+    /// Which YARP generation to play.
+    #[arg(long, value_enum, default_value = "v3")]
+    generation: Gen,
+    /// The robot prefix.
+    #[arg(long, default_value = "/icub")]
+    robot: String,
+    /// Play the legacy /ROBOT/inertial port instead of the multiple-analog-sensors one.
+    #[arg(long)]
+    legacy_imu: bool,
+    /// The true neck offsets in degrees, "tilt,swing,pan".
+    #[arg(long, default_value = "6.9,-4.6,5.7")]
+    offsets: String,
+    /// Accelerometer noise per component (m/s²).
+    #[arg(long, default_value_t = 0.05)]
+    accel_std: f64,
+    /// Seed of the IMU noise.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    /// Play YARP's fakeMotionControl as issue 12 found it: the board never reports a move
+    /// done, ignores stops, reaches targets at once and has no IAxisInfo.
+    #[arg(long)]
+    fake_motion_control: bool,
+    /// The eyes (head axes 3-5) keep moving on their own.
+    #[arg(long)]
+    eyes_moving: bool,
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    let offsets = match Joints::parse_degrees(&args.offsets) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("yarp-peer: --offsets: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let (imu_format, imu_port) = if args.legacy_imu {
+        (ImuFormat::Legacy, "{robot}/inertial".to_string())
+    } else {
+        (
+            ImuFormat::MultipleAnalogSensors { sensor: 0 },
+            "{robot}/head/inertials/measures:o".to_string(),
+        )
+    };
+    let config = PeerConfig {
+        generation: match args.generation {
+            Gen::V3 => Generation::V3,
+            Gen::V4 => Generation::V4,
+        },
+        robot: args.robot,
+        imu_format,
+        imu_port,
+        offsets,
+        accel_std: args.accel_std,
+        seed: args.seed,
+        name_server_port: args.name_server_port,
+        quirks: Quirks {
+            never_done: args.fake_motion_control,
+            ignores_stop: args.fake_motion_control,
+            instant: args.fake_motion_control,
+            no_axis_info: args.fake_motion_control,
+            no_group_calls: false,
+        },
+        eyes_moving: args.eyes_moving,
+        ..PeerConfig::default()
+    };
+    let peer = match Peer::start(config) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("yarp-peer: cannot start: {e}");
+            return std::process::ExitCode::from(1);
+        }
+    };
+    // These lines are read by people and by the integration tests: keep their shape.
+    println!("yarp-peer: name server {}", peer.name_server());
+    println!(
+        "yarp-peer: truth {}",
+        serde_json::json!({ "offsets": peer.true_offsets() })
+    );
+    println!(
+        "yarp-peer: commands on stdin: vanish rpc|state|imu, restore rpc|state|imu, delay MS, \
+         silent imu|state on|off"
+    );
+    control(peer)
+}
+
+/// Fault injection from stdin, one command a line; at end of input the peer runs on.
+fn control(mut peer: Peer) -> std::process::ExitCode {
+    let port = |w: &str| match w {
+        "rpc" => Some(PeerPort::Rpc),
+        "state" => Some(PeerPort::State),
+        "imu" => Some(PeerPort::Imu),
+        _ => None,
+    };
+    for line in std::io::stdin().lines() {
+        let Ok(line) = line else { break };
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let done = match words.as_slice() {
+            ["vanish", p] => port(p).map(|p| peer.vanish(p)),
+            ["restore", p] => port(p).and_then(|p| peer.restore(p).ok()),
+            ["delay", ms] => ms
+                .parse::<u64>()
+                .ok()
+                .map(|ms| peer.set_reply_delay(Duration::from_millis(ms))),
+            ["silent", p, on] => port(p).map(|p| peer.set_silent(p, *on == "on")),
+            [] => Some(()),
+            _ => None,
+        };
+        match done {
+            Some(()) => println!("yarp-peer: ok {line}"),
+            None => println!("yarp-peer: unknown command {line:?}"),
+        }
+    }
+    loop {
+        std::thread::sleep(Duration::from_secs(3600));
+    }
+}

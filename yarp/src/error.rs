@@ -1,0 +1,101 @@
+//! What can go wrong talking to a YARP robot, said so that an operator can act on it.
+
+use std::time::Duration;
+
+/// A YARP failure. The link maps each to a [`LinkError`] kind; the text
+/// always names the port involved.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum YarpError {
+    /// Nothing listens where the robot should be (connection refused, no route).
+    #[error("cannot reach {what}: {reason}")]
+    Unreachable { what: String, reason: String },
+    /// No name server where the configuration says (or the address is not one).
+    #[error(
+        "no YARP name server at {addr} (is `yarpserver` running? `--yarp-name-server` sets \
+         the address): {reason}"
+    )]
+    NoNameServer { addr: String, reason: String },
+    /// The name server does not know this port: the robot (or that part of it) is not
+    /// running, or the robot prefix is wrong.
+    #[error("the YARP name server does not know {0}")]
+    NotRegistered(String),
+    /// The connection closed or was reset.
+    #[error("{0} closed the connection")]
+    Closed(String),
+    /// No answer within the time allowed.
+    #[error("{what} did not answer within {after:?}")]
+    Timeout { what: String, after: Duration },
+    /// The peer sent bytes that are not the YARP binary protocol (the peer's fault).
+    #[error("{what} sent malformed data: {detail}")]
+    Protocol { what: String, detail: String },
+    /// The robot answered, but refused (`[fail]`, `[nak]`, a non-ok return value); `what`
+    /// names the port and the call, `reply` is the answer in YARP's text form.
+    #[error("{what} answered {reply}")]
+    Refused { what: String, reply: String },
+    /// A move the board answered for but that did not end in time.
+    #[error(transparent)]
+    Unfinished(#[from] super::motion::Unfinished),
+}
+
+/// What [`crate::YarpLink`] reports, by kind, so that a driver can tell a lost robot from a
+/// refusal. Each says what happened on the robot side, whole: the bridge reports the
+/// `Disconnected` and `Timeout` ones as "robot link lost: ...", so they carry no prefix of
+/// their own.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkError {
+    /// The robot (or a port of it) is gone: connection refused, reset or closed.
+    #[error("{0}")]
+    Disconnected(String),
+    /// The robot did not answer, or did not finish a move, in time.
+    #[error("{0}")]
+    Timeout(String),
+    /// The robot refused a command (fault, wrong control mode, out of range), or the link
+    /// refused it before sending (outside the limits, no fresh encoder reading).
+    #[error("robot refused the command: {0}")]
+    Refused(String),
+    /// The robot sent something this link does not understand.
+    #[error("robot protocol error: {0}")]
+    Protocol(String),
+}
+
+impl From<YarpError> for LinkError {
+    fn from(e: YarpError) -> LinkError {
+        let text = e.to_string();
+        match e {
+            YarpError::Unreachable { .. }
+            | YarpError::NoNameServer { .. }
+            | YarpError::NotRegistered(_)
+            | YarpError::Closed(_) => LinkError::Disconnected(text),
+            YarpError::Timeout { .. } | YarpError::Unfinished(_) => LinkError::Timeout(text),
+            YarpError::Protocol { .. } => LinkError::Protocol(text),
+            YarpError::Refused { .. } => LinkError::Refused(text),
+        }
+    }
+}
+
+impl YarpError {
+    pub fn protocol(what: &str, detail: impl std::fmt::Display) -> Self {
+        YarpError::Protocol {
+            what: what.to_string(),
+            detail: detail.to_string(),
+        }
+    }
+
+    /// Maps an I/O error on `what` to the matching variant.
+    pub fn io(what: &str, e: &std::io::Error, timeout: Duration) -> Self {
+        use std::io::ErrorKind::*;
+        match e.kind() {
+            WouldBlock | TimedOut => YarpError::Timeout {
+                what: what.to_string(),
+                after: timeout,
+            },
+            UnexpectedEof | ConnectionReset | ConnectionAborted | BrokenPipe => {
+                YarpError::Closed(what.to_string())
+            }
+            _ => YarpError::Unreachable {
+                what: what.to_string(),
+                reason: e.to_string(),
+            },
+        }
+    }
+}
