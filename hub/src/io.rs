@@ -3,6 +3,7 @@
 
 use crate::record::RecordLine;
 use headcal_core::protocol::{Fault, ServerMessage};
+use headcal_core::timed_head::FaultError;
 use headcal_core::{Joints, Observation};
 
 /// A connection's id, chosen by the shell (unique while the hub runs).
@@ -92,9 +93,22 @@ pub enum LinkEvent {
     },
     /// The answer to [`LinkCommand::Inject`]: `Err` says why the fault was not taken.
     FaultInjected {
-        /// `Ok` when the fault was taken; `Err` says why not.
-        result: Result<(), String>,
+        /// `Ok` when the fault was taken; `Err` says why not (the controller is told).
+        result: Result<(), InjectError>,
     },
+}
+
+/// Why a robot link did not take an injected fault (the controller asked for it; the hub
+/// answers it with this text).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum InjectError {
+    /// The fault's parameters are out of range: the message says which and the range.
+    #[error(transparent)]
+    Invalid(#[from] FaultError),
+    /// This link is a real robot's: only the simulated head (`headcal serve --robot sim`)
+    /// takes injected faults.
+    #[error("this robot link cannot inject faults: only the simulated robot (--robot sim) can")]
+    Unsupported,
 }
 
 /// What the hub asks the shell to record: one file per controlling session.
@@ -110,4 +124,22 @@ pub enum RecordAction {
     Line(Box<RecordLine>),
     /// Close the open recording.
     Close,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use headcal_core::timed_head::check_fault;
+
+    #[test]
+    fn an_inject_error_says_what_to_fix() {
+        let invalid =
+            InjectError::from(check_fault(&Fault::StopShort { fraction: 2.0 }).unwrap_err());
+        assert!(matches!(invalid, InjectError::Invalid(_)));
+        assert_eq!(
+            invalid.to_string(),
+            "invalid fault: fraction must be within [0, 1]"
+        );
+        assert!(InjectError::Unsupported.to_string().contains("--robot sim"));
+    }
 }

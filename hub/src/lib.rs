@@ -24,7 +24,7 @@ mod robot;
 pub mod sim;
 mod streams;
 
-pub use io::{Delivery, LinkCommand, LinkEvent, RecordAction, SessionId, Transmit};
+pub use io::{Delivery, InjectError, LinkCommand, LinkEvent, RecordAction, SessionId, Transmit};
 pub use lease::token_matches;
 pub use streams::STATE_STREAM_MAX_HZ;
 

@@ -56,7 +56,9 @@ impl Hub {
                 if let Some((session, id)) = self.injects.pop_front() {
                     match result {
                         Ok(()) => self.send(session, ServerMessage::Ack { id }),
-                        Err(e) => self.error(session, Some(id), ErrorCode::BadMessage, e),
+                        Err(e) => {
+                            self.error(session, Some(id), ErrorCode::BadMessage, e.to_string())
+                        }
                     }
                 }
             }

@@ -4,7 +4,7 @@
 //! offline robot runs on it (on the page's clock), and so do the hub's tests (on a clock
 //! of their own, with no sleeps).
 
-use crate::{Hub, HubConfig, LinkCommand, LinkEvent, SessionId, Transmit};
+use crate::{Hub, HubConfig, InjectError, LinkCommand, LinkEvent, SessionId, Transmit};
 use headcal_core::protocol::{ClientMessage, RobotDescription};
 use headcal_core::timed_head::TimedHeadError;
 use headcal_core::{Joints, SimConfig, TimedHead};
@@ -172,7 +172,7 @@ impl SimRobot {
                     }
                 }
                 LinkCommand::Inject { fault } => {
-                    let result = self.head.inject(fault, t).map_err(|e| e.to_string());
+                    let result = self.head.inject(fault, t).map_err(InjectError::from);
                     self.hub.handle_link(t, LinkEvent::FaultInjected { result });
                     if self.head.is_dropped() {
                         // The link is gone this very instant (and no poll will come by

@@ -89,16 +89,30 @@ pub struct PortCommand {
     pub text: String,
 }
 
+/// Why a message's payload does not start with a port command: the sender does not speak
+/// YARP's binary carrier as `PortCommand.cpp` writes it (the peer's fault).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CommandError {
+    /// Fewer than the 8 bytes of a port command's header.
+    #[error("message of {0} bytes has no port command (8 bytes at least)")]
+    TooShort(usize),
+    /// The header's fifth byte is not `~`.
+    #[error("port command header {0:02x?} lacks '~'")]
+    NoTilde([u8; 8]),
+    /// A text command (`ch = 0`) whose text has no terminating NUL.
+    #[error("port command text is not NUL-terminated")]
+    Unterminated,
+}
+
 /// Splits a message payload into its port command and the bytes after it.
-pub fn split_command(payload: &[u8]) -> Result<(PortCommand, &[u8]), String> {
+pub fn split_command(payload: &[u8]) -> Result<(PortCommand, &[u8]), CommandError> {
     let Some(header) = payload.get(..8) else {
-        return Err(format!(
-            "message of {} bytes has no port command",
-            payload.len()
-        ));
+        return Err(CommandError::TooShort(payload.len()));
     };
     if header[4] != b'~' {
-        return Err(format!("port command header {header:02x?} lacks '~'"));
+        let mut h = [0; 8];
+        h.copy_from_slice(header);
+        return Err(CommandError::NoTilde(h));
     }
     let rest = &payload[8..];
     if header[5] != 0 {
@@ -112,7 +126,7 @@ pub fn split_command(payload: &[u8]) -> Result<(PortCommand, &[u8]), String> {
     }
     // `ch = 0`: NUL-terminated text follows (PortCommand::read, `expectText('\0')`).
     let Some(nul) = rest.iter().position(|&b| b == 0) else {
-        return Err("port command text is not NUL-terminated".into());
+        return Err(CommandError::Unterminated);
     };
     let text = String::from_utf8_lossy(&rest[..nul]).into_owned();
     let key = text.bytes().next().unwrap_or(0);
@@ -396,9 +410,13 @@ mod tests {
             (c.key, c.text.as_str(), rest),
             (b'D', "D 17 1.25", &b"BOTTLE"[..])
         );
-        assert!(split_command(b"short").is_err());
-        assert!(split_command(&[0, 0, 0, 0, b'x', b'd', 0, 1]).is_err());
-        assert!(split_command(&[0, 0, 0, 0, b'~', 0, 0, 1, b'd']).is_err());
+        assert_eq!(split_command(b"short"), Err(CommandError::TooShort(5)));
+        let header = [0, 0, 0, 0, b'x', b'd', 0, 1];
+        assert_eq!(split_command(&header), Err(CommandError::NoTilde(header)));
+        assert_eq!(
+            split_command(&[0, 0, 0, 0, b'~', 0, 0, 1, b'd']),
+            Err(CommandError::Unterminated)
+        );
     }
 
     #[test]

@@ -10,6 +10,64 @@ use headcal_core::{HeadModel, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
+/// What makes a [`HeadSpec`] or a [`YarpConfig`] unsafe or unusable, said with the key to
+/// fix (the bridge fills the spec from its robot configuration, the config is its `[link]`
+/// table).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The head's joint limits are not finite with min <= max.
+    #[error("joint limits are not finite with min <= max (check [limits])")]
+    Limits,
+    /// A speed limit is not a finite positive number.
+    #[error("speed limits must be finite and positive (check speed_limit)")]
+    SpeedLimit,
+    /// Two chain joints map to the same YARP axis.
+    #[error(
+        "the three joints must map to three different YARP axes, not {0:?} (check \
+         joints.indices)"
+    )]
+    SharedAxis([usize; 3]),
+    /// The settling time is outside [0, 10] s.
+    #[error("the settling time must be within [0, 10] s, not {0}")]
+    SettleTime(f64),
+    /// The head model is degenerate (not three rotation axes and a rotation mount).
+    #[error("the head model is not valid (check [joints] axes and mount, or [model])")]
+    HeadModel,
+    /// A joint sign other than +1 or -1.
+    #[error("[link] signs must each be +1 or -1, not {0:?}")]
+    Signs([f64; 3]),
+    /// A timeout or period that is not a finite positive number of seconds.
+    #[error("[link] {key} must be a positive number of seconds, not {value}")]
+    Timeout {
+        /// The key in `[link]`.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A port prefix that does not start with `/`.
+    #[error("[link] {key} is a port prefix and starts with '/', not {value:?}")]
+    Prefix {
+        /// `robot` or `local`.
+        key: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// The arrival tolerance is outside (0, 5] degrees.
+    #[error("[link] arrival_tolerance_deg must be within (0, 5] degrees, not {0}")]
+    ArrivalTolerance(f64),
+    /// The still tolerance is not positive or exceeds the arrival tolerance.
+    #[error(
+        "[link] still_tolerance_deg must be positive and at most arrival_tolerance_deg \
+         ({arrival}), not {still}"
+    )]
+    StillTolerance {
+        /// `still_tolerance_deg`.
+        still: f64,
+        /// `arrival_tolerance_deg`.
+        arrival: f64,
+    },
+}
+
 /// The head behind the link, in the core's terms.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeadSpec {
@@ -56,23 +114,23 @@ impl HeadSpec {
     }
 
     /// Checks what would make the link unsafe.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if !self.limits.is_valid() {
-            return Err("joint limits are not finite with min <= max".into());
+            return Err(ConfigError::Limits);
         }
         if !self.speed_limit.is_finite() || self.speed_limit.to_array().iter().any(|&s| s <= 0.0) {
-            return Err("speed limits must be finite and positive".into());
+            return Err(ConfigError::SpeedLimit);
         }
         let mut a = self.axes;
         a.sort_unstable();
         if a[0] == a[1] || a[1] == a[2] {
-            return Err("the three joints must map to three different YARP axes".into());
+            return Err(ConfigError::SharedAxis(self.axes));
         }
         if !(self.settle_s.is_finite() && (0.0..=10.0).contains(&self.settle_s)) {
-            return Err("the settling time must be within [0, 10] s".into());
+            return Err(ConfigError::SettleTime(self.settle_s));
         }
         if !self.head.is_valid() {
-            return Err("the head model is not valid".into());
+            return Err(ConfigError::HeadModel);
         }
         Ok(())
     }
@@ -166,33 +224,36 @@ impl YarpConfig {
     }
 
     /// Checks what would make the link unsafe or unusable, before connecting.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if self.signs.iter().any(|&s| s != 1.0 && s != -1.0) {
-            return Err("joint signs must be +1 or -1".into());
+            return Err(ConfigError::Signs(self.signs));
         }
-        for t in [
-            self.connect_timeout_s,
-            self.reply_timeout_s,
-            self.stream_timeout_s,
-            self.move_timeout_s,
-            self.motion_check_s,
-            self.reconnect_s,
+        for (key, value) in [
+            ("connect_timeout_s", self.connect_timeout_s),
+            ("reply_timeout_s", self.reply_timeout_s),
+            ("stream_timeout_s", self.stream_timeout_s),
+            ("move_timeout_s", self.move_timeout_s),
+            ("motion_check_s", self.motion_check_s),
+            ("reconnect_s", self.reconnect_s),
         ] {
-            if !(t.is_finite() && t > 0.0) {
-                return Err("timeouts must be positive".into());
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ConfigError::Timeout { key, value });
             }
         }
-        if !self.robot.starts_with('/') || !self.local.starts_with('/') {
-            return Err("port prefixes start with '/'".into());
+        for (key, value) in [("robot", &self.robot), ("local", &self.local)] {
+            if !value.starts_with('/') {
+                return Err(ConfigError::Prefix {
+                    key,
+                    value: value.clone(),
+                });
+            }
         }
         let (arrival, still) = (self.arrival_tolerance_deg, self.still_tolerance_deg);
         if !(arrival.is_finite() && arrival > 0.0 && arrival <= 5.0) {
-            return Err("arrival_tolerance_deg must be within (0, 5] degrees".into());
+            return Err(ConfigError::ArrivalTolerance(arrival));
         }
         if !(still.is_finite() && still > 0.0 && still <= arrival) {
-            return Err(
-                "still_tolerance_deg must be positive and at most arrival_tolerance_deg".into(),
-            );
+            return Err(ConfigError::StillTolerance { still, arrival });
         }
         Ok(())
     }
@@ -262,13 +323,52 @@ mod tests {
             MoveDoneRule::BoardOrEncoders
         );
         assert!(toml::from_str::<YarpConfig>("move_done = \"sometimes\"").is_err());
-        for (arrival, still) in [(0.0, 0.0), (6.0, 0.1), (0.5, 0.6), (f64::NAN, 0.1)] {
+        for (arrival, still, arrival_wrong) in [
+            (0.0, 0.0, true),
+            (6.0, 0.1, true),
+            (0.5, 0.6, false),
+            (f64::NAN, 0.1, true),
+        ] {
             let bad = YarpConfig {
                 arrival_tolerance_deg: arrival,
                 still_tolerance_deg: still,
                 ..YarpConfig::default()
             };
-            assert!(bad.validate().is_err(), "{arrival} {still}");
+            let err = bad.validate().unwrap_err();
+            if arrival_wrong {
+                assert!(
+                    matches!(err, ConfigError::ArrivalTolerance(a) if a.to_bits() == arrival.to_bits()),
+                    "{err}"
+                );
+            } else {
+                assert_eq!(err, ConfigError::StillTolerance { still, arrival });
+            }
+        }
+    }
+
+    #[test]
+    fn a_link_with_an_unsafe_configuration_is_refused_before_it_connects() {
+        // Nothing listens on port 1: the configuration is refused before any connection.
+        let bad = YarpConfig {
+            name_server: "127.0.0.1:1".into(),
+            signs: [1.0, 0.0, 1.0],
+            ..YarpConfig::default()
+        };
+        match crate::YarpLink::connect(bad, HeadSpec::icub()) {
+            Err(crate::LinkError::Invalid(ConfigError::Signs(s))) => {
+                assert_eq!(s, [1.0, 0.0, 1.0]);
+            }
+            Err(e) => panic!("{e:?}"),
+            Ok(_) => panic!("connected with an unsafe configuration"),
+        }
+        let spec = HeadSpec {
+            axes: [1, 1, 2],
+            ..HeadSpec::icub()
+        };
+        match crate::YarpLink::connect(YarpConfig::default(), spec) {
+            Err(crate::LinkError::Invalid(ConfigError::SharedAxis(a))) => assert_eq!(a, [1, 1, 2]),
+            Err(e) => panic!("{e:?}"),
+            Ok(_) => panic!("connected with two joints on one axis"),
         }
     }
 
@@ -280,11 +380,45 @@ mod tests {
             signs: [1.0, 0.5, 1.0],
             ..YarpConfig::default()
         };
-        assert!(bad.validate().is_err());
+        assert_eq!(bad.validate(), Err(ConfigError::Signs([1.0, 0.5, 1.0])));
+        let bad = YarpConfig {
+            reply_timeout_s: 0.0,
+            ..YarpConfig::default()
+        };
+        assert_eq!(
+            bad.validate(),
+            Err(ConfigError::Timeout {
+                key: "reply_timeout_s",
+                value: 0.0
+            })
+        );
+        let bad = YarpConfig {
+            robot: "icub".into(),
+            ..YarpConfig::default()
+        };
+        let err = bad.validate().unwrap_err();
+        assert_eq!(
+            err,
+            ConfigError::Prefix {
+                key: "robot",
+                value: "icub".into()
+            }
+        );
+        assert!(err.to_string().contains("[link] robot"), "{err}");
         let bad = HeadSpec {
             axes: [0, 0, 2],
             ..HeadSpec::icub()
         };
-        assert!(bad.validate().is_err());
+        assert_eq!(bad.validate(), Err(ConfigError::SharedAxis([0, 0, 2])));
+        let bad = HeadSpec {
+            settle_s: 11.0,
+            ..HeadSpec::icub()
+        };
+        assert_eq!(bad.validate(), Err(ConfigError::SettleTime(11.0)));
+        let bad = HeadSpec {
+            speed_limit: Joints::new(0.3, 0.0, 0.3),
+            ..HeadSpec::icub()
+        };
+        assert_eq!(bad.validate(), Err(ConfigError::SpeedLimit));
     }
 }

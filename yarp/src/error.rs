@@ -56,6 +56,10 @@ pub enum LinkError {
     /// The robot sent something this link does not understand.
     #[error("robot protocol error: {0}")]
     Protocol(String),
+    /// The link was not started: its configuration or the head's spec is unsafe or
+    /// unusable (the operator's to fix, before anything is sent).
+    #[error("invalid YARP configuration: {0}")]
+    Invalid(#[from] crate::config::ConfigError),
 }
 
 impl From<YarpError> for LinkError {

@@ -54,38 +54,66 @@ fn finite3(values: &[Value]) -> Option<[f64; 3]> {
     }
 }
 
+/// Why an IMU message has no accelerometer reading in it. The robot's side is at fault,
+/// or the configuration's `imu_format` (or its `sensor`) does not match the port.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ImuError {
+    /// A legacy `/inertial` message too short for its accelerations.
+    #[error(
+        "legacy inertial message has {0} values, expected {LEGACY_LEN} (is the port a \
+         multiple-analog-sensors one? set imu_format)"
+    )]
+    LegacyTooShort(usize),
+    /// A legacy message's accelerations are not three finite numbers.
+    #[error("legacy inertial accelerations are not three finite numbers")]
+    LegacyNotFinite,
+    /// A multiple-analog-sensors message with the wrong number of fields.
+    #[error(
+        "measures message has {0} fields, expected {MAS_FIELDS_MIN} (YARP 3.5) to \
+         {MAS_FIELDS} (is the port the legacy /inertial one? set imu_format)"
+    )]
+    FieldCount(usize),
+    /// The accelerometers' field is not a list.
+    #[error("accelerometer field is not a list")]
+    NotAList,
+    /// The configured accelerometer is not among those the server writes.
+    #[error(
+        "accelerometer {sensor} missing: the server has {count} (imu_format's sensor counts \
+         from 0)"
+    )]
+    NoSuchSensor {
+        /// The configured sensor.
+        sensor: usize,
+        /// How many the message has.
+        count: usize,
+    },
+    /// The accelerometer is not `((x y z) timestamp)` with finite numbers.
+    #[error("accelerometer is not ((x y z) timestamp) with finite x, y, z: {0}")]
+    Malformed(String),
+}
+
 /// Extracts the accelerometer from one IMU message.
-pub fn accelerometer(items: &[Value], format: ImuFormat) -> Result<AccelSample, String> {
+pub fn accelerometer(items: &[Value], format: ImuFormat) -> Result<AccelSample, ImuError> {
     match format {
         ImuFormat::Legacy => {
             if items.len() < LEGACY_LEN {
-                return Err(format!(
-                    "legacy inertial message has {} values, expected {LEGACY_LEN}",
-                    items.len()
-                ));
+                return Err(ImuError::LegacyTooShort(items.len()));
             }
-            let force = finite3(&items[LEGACY_ACCEL..])
-                .ok_or("legacy inertial accelerations are not three finite numbers")?;
+            let force = finite3(&items[LEGACY_ACCEL..]).ok_or(ImuError::LegacyNotFinite)?;
             Ok(AccelSample { force, stamp: None })
         }
         ImuFormat::MultipleAnalogSensors { sensor } => {
             if !(MAS_FIELDS_MIN..=MAS_FIELDS).contains(&items.len()) {
-                return Err(format!(
-                    "measures message has {} fields, expected {MAS_FIELDS_MIN} (YARP 3.5) to \
-                     {MAS_FIELDS}",
-                    items.len()
-                ));
+                return Err(ImuError::FieldCount(items.len()));
             }
             let sensors = items[MAS_ACCELEROMETERS]
                 .as_list()
-                .ok_or("accelerometer field is not a list")?;
-            let one = sensors.get(sensor).ok_or_else(|| {
-                format!(
-                    "accelerometer {sensor} missing: the server has {}",
-                    sensors.len()
-                )
+                .ok_or(ImuError::NotAList)?;
+            let one = sensors.get(sensor).ok_or(ImuError::NoSuchSensor {
+                sensor,
+                count: sensors.len(),
             })?;
-            let bad = || format!("accelerometer is not ((x y z) timestamp): {one}");
+            let bad = || ImuError::Malformed(one.to_string());
             let [values, stamp] = one.as_list().ok_or_else(bad)? else {
                 return Err(bad());
             };
@@ -141,15 +169,33 @@ mod tests {
         );
         let b = accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 1 }).unwrap();
         assert_eq!(b.force, [1.0, 2.0, 3.0]);
-        assert!(accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 2 }).is_err());
+        assert_eq!(
+            accelerometer(&fields, ImuFormat::MultipleAnalogSensors { sensor: 2 }),
+            Err(ImuError::NoSuchSensor {
+                sensor: 2,
+                count: 2
+            })
+        );
         // YARP 3.5 writes 10 fields (multipleAnalogSensorsSerializations.thrift of the
         // yarp-middleware 3.5.0 sdist ends at PositionSensors; seen on a real 3.5).
         let mas = ImuFormat::MultipleAnalogSensors { sensor: 0 };
         assert_eq!(accelerometer(&fields[..10], mas).unwrap(), a);
-        assert!(accelerometer(&fields[..9], mas).is_err());
+        assert_eq!(
+            accelerometer(&fields[..9], mas),
+            Err(ImuError::FieldCount(9))
+        );
         let mut thirteen = fields.clone();
         thirteen.push(Value::List(vec![]));
-        assert!(accelerometer(&thirteen, mas).is_err());
+        assert_eq!(accelerometer(&thirteen, mas), Err(ImuError::FieldCount(13)));
+        let mut flat = fields.clone();
+        flat[1] = Value::Float64(1.0);
+        assert_eq!(accelerometer(&flat, mas), Err(ImuError::NotAList));
+        let mut short = fields.clone();
+        short[1] = Value::List(vec![Value::List(vec![Value::Float64(1.0)])]);
+        assert!(matches!(
+            accelerometer(&short, mas),
+            Err(ImuError::Malformed(_))
+        ));
     }
 
     #[test]
@@ -159,9 +205,15 @@ mod tests {
             accelerometer(&v, ImuFormat::Legacy).unwrap().force,
             [3.0, 4.0, 5.0]
         );
-        assert!(accelerometer(&v[..11], ImuFormat::Legacy).is_err());
+        assert_eq!(
+            accelerometer(&v[..11], ImuFormat::Legacy),
+            Err(ImuError::LegacyTooShort(11))
+        );
         let mut nan = v.clone();
         nan[4] = Value::Float64(f64::NAN);
-        assert!(accelerometer(&nan, ImuFormat::Legacy).is_err());
+        assert_eq!(
+            accelerometer(&nan, ImuFormat::Legacy),
+            Err(ImuError::LegacyNotFinite)
+        );
     }
 }

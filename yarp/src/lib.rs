@@ -36,7 +36,7 @@ pub mod rpc;
 pub mod session;
 pub mod stream;
 
-pub use config::{HeadSpec, YarpConfig};
+pub use config::{ConfigError, HeadSpec, YarpConfig};
 pub use error::{LinkError, YarpError};
 pub use link::YarpLink;
 

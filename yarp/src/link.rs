@@ -67,10 +67,8 @@ impl YarpLink {
     /// generation (unless configured), opens the control board and both streams, and reads
     /// the encoders once. A robot that is not there is a clear [`LinkError::Disconnected`].
     pub fn connect(config: YarpConfig, spec: HeadSpec) -> Result<YarpLink, LinkError> {
-        config
-            .validate()
-            .and_then(|()| spec.validate())
-            .map_err(|e| LinkError::Refused(format!("invalid YARP configuration: {e}")))?;
+        config.validate()?;
+        spec.validate()?;
         let motion = MotionTracker::new(config.completion(spec.settle_s));
         let mut link = YarpLink {
             generation: config.generation.unwrap_or(Generation::V3),
@@ -204,6 +202,7 @@ impl YarpLink {
             LinkError::Timeout(m) => LinkError::Timeout(format!("{m}; {stop}")),
             LinkError::Refused(m) => LinkError::Refused(format!("{m}; {stop}")),
             LinkError::Protocol(m) => LinkError::Protocol(format!("{m}; {stop}")),
+            invalid @ LinkError::Invalid(_) => invalid,
         };
         if !refused {
             self.fault(err.clone());

@@ -52,8 +52,23 @@ pub fn registration_reply(c: &Contact) -> String {
     )
 }
 
+/// Why a name server's answer cannot be read: what listens at the configured address is
+/// not a YARP name server, or it answered cut short (check `name_server`).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum NameReplyError {
+    /// A `registration` line without its name, ip and port.
+    #[error("incomplete registration line {0:?}")]
+    Incomplete(String),
+    /// A `registration` line whose port is not a TCP port number.
+    #[error("bad port in registration line {0:?}")]
+    BadPort(String),
+    /// The answer never ended with YARP's end-of-message line.
+    #[error("answer without {END_OF_MESSAGE:?} (is this a YARP name server?): {0:?}")]
+    Unterminated(String),
+}
+
 /// Parses a query answer: `Ok(None)` when the name is unknown.
-pub fn parse_reply(text: &str) -> Result<Option<Contact>, String> {
+pub fn parse_reply(text: &str) -> Result<Option<Contact>, NameReplyError> {
     for line in text.lines() {
         let words: Vec<&str> = line.split_whitespace().collect();
         if words.first() != Some(&"registration") {
@@ -67,11 +82,11 @@ pub fn parse_reply(text: &str) -> Result<Option<Contact>, String> {
         };
         let (Some(name), Some(host), Some(port)) = (field("name"), field("ip"), field("port"))
         else {
-            return Err(format!("incomplete registration line {line:?}"));
+            return Err(NameReplyError::Incomplete(line.to_string()));
         };
         let port = port
             .parse::<u16>()
-            .map_err(|_| format!("bad port in registration line {line:?}"))?;
+            .map_err(|_| NameReplyError::BadPort(line.to_string()))?;
         return Ok(Some(Contact {
             name,
             host,
@@ -82,7 +97,7 @@ pub fn parse_reply(text: &str) -> Result<Option<Contact>, String> {
     if text.contains(END_OF_MESSAGE) {
         Ok(None)
     } else {
-        Err(format!("answer without {END_OF_MESSAGE:?}: {text:?}"))
+        Err(NameReplyError::Unterminated(text.to_string()))
     }
 }
 
@@ -151,8 +166,19 @@ mod tests {
 
     #[test]
     fn broken_replies_are_errors() {
-        assert!(parse_reply("").is_err());
-        assert!(parse_reply("registration name /x ip 1.2.3.4 port 99999 type tcp\r\n").is_err());
-        assert!(parse_reply("registration name /x\r\n*** end of message\r\n").is_err());
+        assert_eq!(
+            parse_reply(""),
+            Err(NameReplyError::Unterminated(String::new()))
+        );
+        assert_eq!(
+            parse_reply("registration name /x ip 1.2.3.4 port 99999 type tcp\r\n"),
+            Err(NameReplyError::BadPort(
+                "registration name /x ip 1.2.3.4 port 99999 type tcp".into()
+            ))
+        );
+        assert_eq!(
+            parse_reply("registration name /x\r\n*** end of message\r\n"),
+            Err(NameReplyError::Incomplete("registration name /x".into()))
+        );
     }
 }

@@ -3,6 +3,7 @@
 //! read first. The patching is the core's (`headcal_core::export::icub_calib`); this file
 //! reads the inputs and writes the output.
 
+use super::{ArgError, three};
 use crate::replay::Recording;
 use crate::robot::RobotConfig;
 use anyhow::{Context, bail};
@@ -60,26 +61,19 @@ pub struct IcubArgs {
     pub any_device: bool,
 }
 
-fn parse_indices(s: &str) -> Result<[usize; 3], String> {
-    let v: Vec<usize> = s
-        .split(',')
-        .map(|x| x.trim().parse::<usize>().map_err(|e| format!("{x:?}: {e}")))
-        .collect::<Result<_, _>>()?;
-    v.try_into()
-        .map_err(|v: Vec<usize>| format!("three indices, not {}", v.len()))
+fn parse_indices(s: &str) -> Result<[usize; 3], ArgError> {
+    three(s, |x| {
+        x.parse::<usize>()
+            .map_err(|_| ArgError::NotWhole(x.to_string()))
+    })
 }
 
-fn parse_signs(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| match x.trim() {
-            "1" | "+1" => Ok(1.0),
-            "-1" => Ok(-1.0),
-            other => Err(format!("a sign is +1 or -1, not {other:?}")),
-        })
-        .collect::<Result<_, _>>()?;
-    v.try_into()
-        .map_err(|v: Vec<f64>| format!("three signs, not {}", v.len()))
+fn parse_signs(s: &str) -> Result<[f64; 3], ArgError> {
+    three(s, |x| match x {
+        "1" | "+1" => Ok(1.0),
+        "-1" => Ok(-1.0),
+        other => Err(ArgError::NotSign(other.to_string())),
+    })
 }
 
 pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
@@ -273,10 +267,13 @@ mod tests {
     #[test]
     fn parses_indices_and_signs() {
         assert_eq!(parse_indices("0,1,2"), Ok([0, 1, 2]));
-        assert!(parse_indices("0,1").is_err());
+        assert_eq!(parse_indices(" 2, 0 ,1"), Ok([2, 0, 1]));
+        assert_eq!(parse_indices("0,1"), Err(ArgError::NotThree(2)));
+        assert_eq!(parse_indices("0,x,2"), Err(ArgError::NotWhole("x".into())));
         assert_eq!(parse_signs("1,-1,+1"), Ok([1.0, -1.0, 1.0]));
-        assert!(parse_signs("1,0.5,1").is_err());
-        assert!(parse_signs("1,1").is_err());
+        assert_eq!(parse_signs("1,0.5,1"), Err(ArgError::NotSign("0.5".into())));
+        assert_eq!(parse_signs("1,1"), Err(ArgError::NotThree(2)));
+        assert_eq!(parse_signs("1,1,1,1"), Err(ArgError::NotThree(4)));
     }
 
     #[test]

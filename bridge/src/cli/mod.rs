@@ -49,13 +49,41 @@ pub enum Command {
     Export(export::ExportArgs),
 }
 
+/// Why a command-line value was refused. clap prints it after the option's name and exits
+/// with code 2, so each says what a good value looks like.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ArgError {
+    /// A count of 0 where at least one is needed.
+    #[error("must be at least 1")]
+    Zero,
+    /// Not a whole number (a count, or a joint's index on the robot's board).
+    #[error("{0:?} is not a whole number (0, 1, 2, ...)")]
+    NotWhole(String),
+    /// A joint sign other than +1 or -1.
+    #[error("a sign is +1 or -1, not {0:?}")]
+    NotSign(String),
+    /// A list that is not three values, one per neck joint (tilt, swing, pan).
+    #[error("three values separated by commas (tilt,swing,pan), not {0}")]
+    NotThree(usize),
+}
+
 /// A count that must be at least 1 (clap reports a bad value with exit code 2).
-pub fn positive(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(0) => Err("must be at least 1".into()),
+pub fn positive(s: &str) -> Result<usize, ArgError> {
+    match s.trim().parse::<usize>() {
+        Ok(0) => Err(ArgError::Zero),
         Ok(n) => Ok(n),
-        Err(e) => Err(e.to_string()),
+        Err(_) => Err(ArgError::NotWhole(s.to_string())),
     }
+}
+
+/// Three comma-separated values, each read by `one`.
+pub fn three<T>(s: &str, one: impl Fn(&str) -> Result<T, ArgError>) -> Result<[T; 3], ArgError> {
+    let v: Vec<T> = s
+        .split(',')
+        .map(|x| one(x.trim()))
+        .collect::<Result<_, _>>()?;
+    v.try_into()
+        .map_err(|v: Vec<T>| ArgError::NotThree(v.len()))
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -67,5 +95,29 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_and_triples_say_what_is_wrong() {
+        assert_eq!(positive("3"), Ok(3));
+        assert_eq!(positive("0"), Err(ArgError::Zero));
+        assert_eq!(positive("-1"), Err(ArgError::NotWhole("-1".into())));
+        assert_eq!(three("1,2,3", positive), Ok([1, 2, 3]));
+        assert_eq!(three("1,2", positive), Err(ArgError::NotThree(2)));
+        assert_eq!(three("1,0,3", positive), Err(ArgError::Zero));
+    }
+
+    #[test]
+    fn clap_reports_the_reason() {
+        let err = Cli::try_parse_from(["headcal", "experiment", "paper", "--trials", "0"])
+            .map(|_| ())
+            .unwrap_err();
+        assert_eq!(err.kind(), clap::error::ErrorKind::ValueValidation);
+        assert!(err.to_string().contains("must be at least 1"), "{err}");
     }
 }

@@ -14,6 +14,7 @@ impl From<headcal_yarp::LinkError> for LinkError {
             Y::Timeout(m) => LinkError::Timeout(m),
             Y::Refused(m) => LinkError::Refused(m),
             Y::Protocol(m) => LinkError::Protocol(m),
+            invalid @ Y::Invalid(_) => LinkError::Refused(invalid.to_string()),
         }
     }
 }
@@ -77,5 +78,13 @@ mod tests {
             assert_eq!(got.to_string(), text);
             assert_eq!(got, want);
         }
+        // A link that never started is a refusal, saying what to fix.
+        let invalid =
+            headcal_yarp::LinkError::Invalid(headcal_yarp::ConfigError::Signs([1.0, 2.0, 1.0]));
+        let got = LinkError::from(invalid);
+        assert!(
+            matches!(&got, LinkError::Refused(m) if m.contains("[link] signs")),
+            "{got}"
+        );
     }
 }

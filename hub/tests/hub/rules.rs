@@ -303,6 +303,13 @@ fn an_imu_stall_pauses_sampling_and_a_long_one_abandons_it() {
         fault: Fault::ImuStall { seconds: -1.0 },
     });
     assert_eq!(code(&m.message), Some(ErrorCode::BadMessage));
+    // The reply says which parameter and its range (InjectError::Invalid).
+    assert!(
+        matches!(&m.message, ServerMessage::Error { message, .. }
+            if message.contains("seconds must be within (0, 3600]")),
+        "{:?}",
+        m.message
+    );
 }
 
 #[test]

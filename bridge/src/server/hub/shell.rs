@@ -7,7 +7,8 @@ use crate::link::sim::FaultHandle;
 use crate::server::recorder::Recorder;
 use headcal_core::protocol::{ErrorCode, ServerMessage};
 use headcal_hub::{
-    Delivery, Hub, HubConfig, LinkCommand, LinkEvent, RecordAction, SessionId, Transmit,
+    Delivery, Hub, HubConfig, InjectError, LinkCommand, LinkEvent, RecordAction, SessionId,
+    Transmit,
 };
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
@@ -250,8 +251,8 @@ impl Shell {
             },
             LinkCommand::Inject { fault } => LinkEvent::FaultInjected {
                 result: match &self.faults {
-                    Some(f) => f.inject(fault, now).map_err(|e| e.to_string()),
-                    None => Err("this robot link cannot inject faults".into()),
+                    Some(f) => f.inject(fault, now).map_err(InjectError::from),
+                    None => Err(InjectError::Unsupported),
                 },
             },
         };
