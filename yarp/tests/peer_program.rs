@@ -1,10 +1,14 @@
 //! The `yarp-peer` program (the test peer of `headcal_yarp::peer` as a process, for trying
 //! `headcal serve --robot yarp` without a robot): what it prints, that a [`YarpLink`]
-//! reads its head, and its fault commands on stdin.
+//! reads its head, its fault commands on stdin, and with `--urdf` the head of an official
+//! iCub model (held against a plain forward kinematics of the URDF, not headcal's own).
 
 use headcal_core::Joints;
+use headcal_testkit::icub::{PlainFk, ROBOTS, models_dir};
 use headcal_yarp::{HeadSpec, LinkError, YarpConfig, YarpLink};
+use nalgebra::Vector3;
 use serde_json::Value;
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
@@ -129,4 +133,124 @@ fn the_program_plays_a_robot_a_link_reads_and_takes_faults_from_stdin() {
             if m.contains("/icub/head/inertials/measures:o")),
         "{err:?}"
     );
+}
+
+/// Connects a link to the peer at `ns` and returns it with its clock's start, once the
+/// encoder stream has delivered a reading.
+fn link_to(ns: String) -> (YarpLink, Instant) {
+    let config = YarpConfig {
+        name_server: ns,
+        reply_timeout_s: 1.0,
+        stream_timeout_s: 1.5,
+        ..YarpConfig::default()
+    };
+    let mut link = YarpLink::connect(config, HeadSpec::icub()).expect("the link connects");
+    let start = Instant::now();
+    while !link.has_encoder_reading() {
+        link.poll(start.elapsed().as_secs_f64())
+            .expect("the peer streams");
+        assert!(start.elapsed() < Duration::from_secs(5), "no encoders");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    (link, start)
+}
+
+#[test]
+fn with_urdf_the_imu_follows_the_official_models_own_kinematics() {
+    let Some(dir) = models_dir() else { return };
+    for robot in ["iCubGenova04", "iCubGenova11", "iCubGazeboV2_5"] {
+        let path = dir.join(ROBOTS).join(robot).join("model.urdf");
+        // No noise: the accelerometer reads exactly g·up at the true angles (the offsets,
+        // the head at rest at zero displacement).
+        let peer = Program::start(&[
+            "--name-server-port",
+            "0",
+            "--urdf",
+            path.to_str().unwrap(),
+            "--offsets",
+            "3,-2,4",
+            "--accel-std",
+            "0",
+        ]);
+        let model = peer.wait_for("yarp-peer: model: chain from ");
+        assert!(
+            model.contains("neck_pitch -> neck_roll -> neck_yaw"),
+            "{model}"
+        );
+        let ns = peer.wait_for("yarp-peer: name server ");
+        let (mut link, start) = link_to(ns);
+        let mut samples = Vec::new();
+        while samples.len() < 5 {
+            link.poll(start.elapsed().as_secs_f64())
+                .expect("the peer streams");
+            samples.extend(link.take_imu());
+            assert!(start.elapsed() < Duration::from_secs(5), "no IMU samples");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let fk = PlainFk::new(&std::fs::read_to_string(&path).unwrap());
+        let imu = if fk.has("head_imu_0") {
+            "head_imu_0"
+        } else {
+            "imu_frame"
+        };
+        let truth = Joints::parse_degrees("3,-2,4").unwrap().to_array();
+        let angles: BTreeMap<&str, f64> = ["neck_pitch", "neck_roll", "neck_yaw"]
+            .into_iter()
+            .zip(truth)
+            .collect();
+        let up = fk.rotation(imu, &angles).transpose() * Vector3::z();
+        for (_, o) in samples {
+            let headcal_core::ImuReading::SpecificForce { force } = o.imu else {
+                panic!("an accelerometer reading");
+            };
+            let f = Vector3::from(force);
+            let err = (f.normalize() - up).norm();
+            assert!(err < 1e-9, "{robot}: {f} vs g·{up} ({err:e})");
+            assert!(
+                (f.norm() - 9.81).abs() < 1e-9,
+                "{robot}: |f| = {}",
+                f.norm()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_urdf_without_the_chain_is_refused_saying_why() {
+    let dir = std::env::temp_dir().join(format!("yarp-peer-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("arm.urdf");
+    std::fs::write(
+        &path,
+        r#"<robot name="arm"><link name="chest"/><link name="head"/>
+<joint name="neck_pitch" type="revolute"><parent link="chest"/><child link="head"/>
+<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#,
+    )
+    .unwrap();
+    for (args, says) in [
+        (vec!["--urdf", path.to_str().unwrap()], "imu_frame"),
+        (
+            vec!["--urdf", path.to_str().unwrap(), "--imu-link", "head"],
+            "neck_roll",
+        ),
+        (
+            vec!["--urdf", "/nonexistent/model.urdf"],
+            "reading the URDF",
+        ),
+        (
+            vec!["--urdf", path.to_str().unwrap(), "--joints", "a,b"],
+            "three joint names",
+        ),
+        (vec!["--base-link", "chest"], "--urdf"),
+    ] {
+        let out = Command::new(PEER)
+            .args(["--name-server-port", "0"])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

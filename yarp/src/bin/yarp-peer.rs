@@ -5,11 +5,14 @@
 
 use clap::Parser;
 use headcal_core::Joints;
+use std::path::PathBuf;
 use std::time::Duration;
 
+use headcal_core::HeadModel;
+use headcal_core::urdf::ChainSpec;
 use headcal_yarp::bottle::Generation;
 use headcal_yarp::imu::ImuFormat;
-use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks};
+use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks, urdf_head};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Gen {
@@ -51,6 +54,38 @@ struct Args {
     /// The eyes (head axes 3-5) keep moving on their own.
     #[arg(long)]
     eyes_moving: bool,
+    /// Simulate the head this URDF describes (an iCub's `model.urdf` of the icub-models
+    /// package) instead of the paper's chain: the same file as the bridge's `[model] urdf`.
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<PathBuf>,
+    /// With --urdf: the link the neck sits on, as `[model] base_link`.
+    #[arg(long, value_name = "LINK", default_value = "chest", requires = "urdf")]
+    base_link: String,
+    /// With --urdf: the three neck joints in chain order (tilt, swing, pan), as `[model]
+    /// joints`.
+    #[arg(
+        long,
+        value_name = "A,B,C",
+        default_value = "neck_pitch,neck_roll,neck_yaw",
+        requires = "urdf",
+        value_parser = three_names
+    )]
+    joints: [String; 3],
+    /// With --urdf: the IMU's link, as `[model] imu_link` (default: head_imu_0, else
+    /// imu_frame).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    imu_link: Option<String>,
+}
+
+/// Why `--joints` was refused.
+#[derive(Debug, thiserror::Error)]
+#[error("three joint names separated by commas (tilt,swing,pan), not {0}")]
+struct NotThreeNames(usize);
+
+fn three_names(s: &str) -> Result<[String; 3], NotThreeNames> {
+    let v: Vec<String> = s.split(',').map(|x| x.trim().to_string()).collect();
+    v.try_into()
+        .map_err(|v: Vec<String>| NotThreeNames(v.len()))
 }
 
 fn main() -> std::process::ExitCode {
@@ -60,6 +95,35 @@ fn main() -> std::process::ExitCode {
         Err(e) => {
             eprintln!("yarp-peer: --offsets: {e}");
             return std::process::ExitCode::from(2);
+        }
+    };
+    let head = match &args.urdf {
+        None => HeadModel::icub(),
+        Some(path) => {
+            let spec = ChainSpec {
+                base_link: args.base_link.clone(),
+                joints: args.joints.clone(),
+                imu_link: args.imu_link.clone(),
+                base_angles: Vec::new(),
+            };
+            match urdf_head(path, &spec) {
+                Ok(h) => {
+                    println!(
+                        "yarp-peer: model: chain from {} ({} -> {} -> {} -> {}, IMU {})",
+                        path.display(),
+                        h.base_link,
+                        h.joints[0].name,
+                        h.joints[1].name,
+                        h.joints[2].name,
+                        h.imu_link
+                    );
+                    h.model
+                }
+                Err(e) => {
+                    eprintln!("yarp-peer: --urdf: {e}");
+                    return std::process::ExitCode::from(2);
+                }
+            }
         }
     };
     let (imu_format, imu_port) = if args.legacy_imu {
@@ -76,6 +140,7 @@ fn main() -> std::process::ExitCode {
             Gen::V4 => Generation::V4,
         },
         robot: args.robot,
+        head,
         imu_format,
         imu_port,
         offsets,

@@ -3,6 +3,10 @@
 //! and an IMU (multiple-analog-sensors or legacy `/inertial`) whose accelerometer follows
 //! the commanded head pose. All over the binary carrier, on 127.0.0.1.
 //!
+//! The head is the paper's iCub chain ([`HeadModel::icub`]) or any [`HeadModel`], such as
+//! one read from a robot's URDF ([`urdf_head`], the core's reader, as the bridge's
+//! `[model]` reads it).
+//!
 //! The board can play YARP's `fakeMotionControl` ([`Quirks`]: never done, stops ignored,
 //! no `IAxisInfo`), and the eyes on the same board can move on their own the whole time.
 //! Faults can be injected while it runs: a port vanishes, replies come late, a stream
@@ -19,10 +23,12 @@ pub use robot::{Quirks, Robot};
 use super::bottle::{self, Generation, ListStyle, Value};
 use super::imu::ImuFormat;
 use super::name::Contact;
-use headcal_core::Joints;
+use headcal_core::urdf::{ChainSpec, Urdf, UrdfError, UrdfHead};
+use headcal_core::{HeadModel, Joints};
 use port::{PortServer, Service};
 use std::collections::{HashMap, HashSet};
 use std::net::SocketAddr;
+use std::path::Path;
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -30,8 +36,14 @@ use std::time::{Duration, Instant};
 /// What the peer plays.
 #[derive(Clone, Debug)]
 pub struct PeerConfig {
+    /// The YARP generation its board and carrier speak.
     pub generation: Generation,
+    /// The robot prefix (`/icub`).
     pub robot: String,
+    /// The chain the IMU follows: the axes, the mount and the base (its accelerometer is
+    /// `gravity · head.up_in_sensor(encoders + offsets)`).
+    pub head: HeadModel,
+    /// How the IMU port writes its data.
     pub imu_format: ImuFormat,
     /// The IMU port's name (`{robot}` is replaced).
     pub imu_port: String,
@@ -39,9 +51,11 @@ pub struct PeerConfig {
     pub offsets: Joints,
     /// Accelerometer noise per component (m/s²).
     pub accel_std: f64,
+    /// The seed of the IMU's noise.
     pub seed: u64,
-    /// Stream periods: IMU and encoders.
+    /// The IMU stream's period.
     pub imu_period: Duration,
+    /// The encoder stream's period.
     pub state_period: Duration,
     /// The name server's TCP port (0: any free one).
     pub name_server_port: u16,
@@ -56,6 +70,7 @@ impl Default for PeerConfig {
         PeerConfig {
             generation: Generation::V3,
             robot: "/icub".into(),
+            head: HeadModel::icub(),
             imu_format: ImuFormat::MultipleAnalogSensors { sensor: 0 },
             imu_port: "{robot}/head/inertials/measures:o".into(),
             offsets: Joints::new(0.12, -0.08, 0.1),
@@ -73,9 +88,48 @@ impl Default for PeerConfig {
 /// Which of the peer's ports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PeerPort {
+    /// The control board's RPC port (`rpc:i`, 3.x, or `nws/rpc:i`, 4.x).
     Rpc,
+    /// The encoder stream (`state:o`).
     State,
+    /// The IMU's stream.
     Imu,
+}
+
+/// Why a URDF gives the peer no head.
+#[derive(Debug, thiserror::Error)]
+pub enum PeerUrdfError {
+    /// The file cannot be read.
+    #[error("reading the URDF {path}: {error}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// The file is not a URDF with the chain asked for (the core's reader says what is
+    /// missing: a link, a joint, the chain's order).
+    #[error("the URDF {path}: {error}")]
+    Urdf {
+        /// The file.
+        path: String,
+        /// Why.
+        error: UrdfError,
+    },
+}
+
+/// The head the URDF at `path` describes along `spec`'s chain (the names of the bridge's
+/// `[model]`: base link, the three neck joints, the IMU's link), read by the core's reader
+/// as `headcal serve` reads it, so that the peer simulates the very head the bridge models.
+pub fn urdf_head(path: &Path, spec: &ChainSpec) -> Result<UrdfHead, PeerUrdfError> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| PeerUrdfError::Read {
+        path: shown.clone(),
+        error,
+    })?;
+    Urdf::parse(&text)
+        .and_then(|u| u.head_chain(spec))
+        .map_err(|error| PeerUrdfError::Urdf { path: shown, error })
 }
 
 /// State shared by the peer's threads.
@@ -143,8 +197,11 @@ pub struct Peer {
 }
 
 impl Peer {
+    /// Starts the name server and the robot's ports on 127.0.0.1 (each on a free TCP
+    /// port; the name server on `config.name_server_port`), each served by its own thread.
     pub fn start(config: PeerConfig) -> std::io::Result<Peer> {
         let mut robot = Robot::new(config.offsets, config.accel_std, config.seed);
+        robot.head = config.head;
         robot.quirks = config.quirks;
         robot.eyes_moving = config.eyes_moving;
         let shared = Arc::new(Shared {
@@ -187,6 +244,7 @@ impl Peer {
         Ok(())
     }
 
+    /// What it plays.
     pub fn config(&self) -> &PeerConfig {
         &self.config
     }
@@ -241,6 +299,7 @@ impl Peer {
         self.shared.violations.load(Ordering::SeqCst)
     }
 
+    /// The true neck offsets (radians, chain order): true angle = encoder + offset.
     pub fn true_offsets(&self) -> Joints {
         self.config.offsets
     }
