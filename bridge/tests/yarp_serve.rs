@@ -3,11 +3,16 @@
 //! either YARP generation and an IMU that follows the head) is the robot, the `headcal
 //! serve` process drives it over YARP's binary carrier, and `headcal calibrate --connect`
 //! runs a full calibration through the bridge's WebSocket. Also: a port that vanishes
-//! mid-calibration and a reply that comes too late. (The `yarp-peer` program around the
+//! mid-calibration and a reply that comes too late; and an official iCub URDF's head on
+//! both sides (the peer simulating it, the bridge's `[model] urdf`) calibrated to within
+//! 3 sigma. (The `yarp-peer` program around the
 //! same peer is tested in yarp/tests/peer_program.rs.)
 
+use headcal_core::urdf::ChainSpec;
+use headcal_testkit::icub::{ROBOTS, models_dir};
+use headcal_testkit::serve::joints;
 use headcal_yarp::bottle::Generation;
-use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks};
+use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks, urdf_head};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
@@ -100,37 +105,47 @@ fn rig(generation: Generation) -> Rig {
 /// A peer of `generation` with the board's `quirks` (and its eyes moving on their own when
 /// `eyes_moving`), and `headcal serve` driving it.
 fn rig_with(generation: Generation, quirks: Quirks, eyes_moving: bool) -> Rig {
-    let peer = Peer::start(PeerConfig {
+    let peer = PeerConfig {
         generation,
         // As `yarp-peer` plays by default.
         offsets: headcal_core::Joints::parse_degrees("6.9,-4.6,5.7").unwrap(),
         quirks,
         eyes_moving,
         ..PeerConfig::default()
-    })
-    .expect("the peer starts on 127.0.0.1");
+    };
+    // The peer simulates the paper's chain (HeadModel::icub) with ±60 degrees of range: the
+    // chain and the limits are written out, as a real robot needs.
+    let model = "speed_limit = { tilt = 2.0, swing = 2.0, pan = 2.0 }\n\
+                 mount = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n\
+                 limits = { min = { tilt = -1.0, swing = -1.0, pan = -1.0 }, max = { tilt = 1.0, swing = 1.0, pan = 1.0 } }\n\
+                 [joints]\naxes = [\"y\", \"x\", \"z\"]\n\
+                 [imu]\nkind = \"accelerometer\"\n\
+                 noise = { orientation_variance = 0.0034, accel_std = 0.1, gravity = 9.81 }\n";
+    rig_of(peer, model)
+}
+
+/// The peer `peer`, and `headcal serve --robot yarp` driving it with the robot
+/// configuration `model` (the chain, limits, speeds and IMU; the `[link]` table pointing at
+/// the peer is added here).
+fn rig_of(peer: PeerConfig, model: &str) -> Rig {
+    let generation = format!("{:?}", peer.generation);
+    let peer = Peer::start(peer).expect("the peer starts on 127.0.0.1");
     let ns = peer.name_server();
     let truth = peer.true_offsets().to_array();
-    let generation = format!("{generation:?}");
     let dir = std::env::temp_dir().join(format!(
         "headcal-yarp-{}-{generation}-{}",
         std::process::id(),
-        Instant::now().elapsed().as_nanos()
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
     ));
     std::fs::create_dir_all(&dir).unwrap();
     let config = dir.join("robot.toml");
     std::fs::write(
         &config,
         format!(
-            // The peer simulates the paper's chain (HeadModel::icub) with ±60 degrees of
-            // range: the chain and the limits are written out, as a real robot needs.
-            "speed_limit = {{ tilt = 2.0, swing = 2.0, pan = 2.0 }}\n\
-             mount = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]\n\
-             limits = {{ min = {{ tilt = -1.0, swing = -1.0, pan = -1.0 }}, max = {{ tilt = 1.0, swing = 1.0, pan = 1.0 }} }}\n\
-             [joints]\naxes = [\"y\", \"x\", \"z\"]\n\
-             [imu]\nkind = \"accelerometer\"\n\
-             noise = {{ orientation_variance = 0.0034, accel_std = 0.1, gravity = 9.81 }}\n\
-             [link]\nname_server = \"{ns}\"\nreply_timeout_s = 1.0\nstream_timeout_s = 1.5\n"
+            "{model}[link]\nname_server = \"{ns}\"\nreply_timeout_s = 1.0\nstream_timeout_s = 1.5\n"
         ),
     )
     .unwrap();
@@ -426,4 +441,108 @@ fn a_killed_bridge_is_said_once() {
         last.contains("went away") || last.contains("closed"),
         "{last}"
     );
+}
+
+#[test]
+fn an_official_urdf_head_calibrates_through_the_peer_within_three_sigma() {
+    // Issue 9: the head an official iCub URDF describes, simulated by the peer from that
+    // URDF (the core's reader, as `yarp-peer --urdf` does), and the bridge's `[model] urdf`
+    // the same file: the calibration recovers the peer's offsets within 3 sigma of the
+    // uncertainty it reports. (icub-models 3.2.0 has no iCubGenova09; iCubGenova04 and
+    // iCubGenova11 are real robots' models.)
+    let Some(dir) = models_dir() else { return };
+    // A v2.5-type head over YARP 3, a newer one over YARP 4.
+    for (robot, generation) in [
+        ("iCubGenova04", Generation::V3),
+        ("iCubGenova11", Generation::V4),
+    ] {
+        let urdf = dir.join(ROBOTS).join(robot).join("model.urdf");
+        calibrate_urdf_head(&urdf, generation);
+    }
+}
+
+fn calibrate_urdf_head(urdf: &std::path::Path, generation: Generation) {
+    let head = urdf_head(urdf, &ChainSpec::default()).expect("the official model reads");
+    let peer = PeerConfig {
+        generation,
+        head: head.model.clone(),
+        // Within the 5 degrees of start-up offset the URDF's limits leave room for.
+        offsets: headcal_core::Joints::parse_degrees("3.4,-2.6,4.1").unwrap(),
+        accel_std: 0.05,
+        seed: 3,
+        ..PeerConfig::default()
+    };
+    // The chain and the limits from the URDF; faster than the iCub's 10 deg/s so the test
+    // is short; the IMU noise the peer has.
+    let model = format!(
+        "speed_limit = {{ tilt = 1.0, swing = 1.0, pan = 1.0 }}\n\
+         [model]\nurdf = {:?}\n\
+         [imu]\nkind = \"accelerometer\"\n\
+         noise = {{ orientation_variance = 0.0034, accel_std = 0.05, gravity = 9.81 }}\n",
+        urdf.to_str().unwrap()
+    );
+    let rig = rig_of(peer, &model);
+    let out = Command::new(HEADCAL)
+        .args([
+            "calibrate",
+            "--connect",
+            &rig.url,
+            "--token",
+            &rig.token,
+            "--method",
+            "designed",
+            "--samples",
+            "20",
+            "--json",
+        ])
+        .output()
+        .expect("run headcal calibrate");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "{} {generation:?}: calibrate failed: {err}",
+        urdf.display()
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+    let report = &v["report"];
+    assert_eq!(report["chain_check"]["passed"], true, "{report}");
+    let (found, sigma, bound) = (
+        joints(&report["offsets"]),
+        joints(&report["sigma"]),
+        joints(&report["bound"]),
+    );
+    for (i, k) in ["tilt", "swing", "pan"].iter().enumerate() {
+        let e = (found[i] - rig.truth[i]).abs();
+        eprintln!(
+            "{} {generation:?} {k}: error {:.4} deg, sigma {:.4} deg, bound {:.4} deg",
+            urdf.display(),
+            e.to_degrees(),
+            sigma[i].to_degrees(),
+            bound[i].to_degrees()
+        );
+        assert!(
+            sigma[i] > 0.0 && sigma[i] < 0.5f64.to_radians(),
+            "{k}: sigma {}",
+            sigma[i]
+        );
+        assert!(
+            e <= 3.0 * sigma[i],
+            "{k}: {} vs truth {} (error {e:e}, sigma {:e})",
+            found[i],
+            rig.truth[i],
+            sigma[i]
+        );
+    }
+    // Every pose inside the URDF's limits shrunk by the default margin (2 degrees) and
+    // largest start-up offset (5 degrees).
+    let limits = head
+        .calibration_limits(2f64.to_radians(), 5f64.to_radians())
+        .expect("the URDF has neck limits");
+    let (lo, hi) = (limits.min.to_array(), limits.max.to_array());
+    for pose in report["poses"].as_array().unwrap() {
+        let e = joints(&pose["encoders"]);
+        for i in 0..3 {
+            assert!(e[i] >= lo[i] - 1e-6 && e[i] <= hi[i] + 1e-6, "{pose}");
+        }
+    }
 }
