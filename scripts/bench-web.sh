@@ -10,6 +10,8 @@ cd "$(dirname "$0")/.."
 wasm=web/pkg/headcal_web_bg.wasm
 echo "wasm-size: {\"raw\":$(stat -c %s $wasm),\"gzip_9\":$(gzip -9 -c $wasm | wc -c)}"
 cargo run --quiet --release -p headcal-web --example bench_core -- 20
+# The harness builds the headcal it runs (the same command); built here, that build is not
+# inside the timed test run.
 cargo build --quiet -p headcal-bridge --bin headcal
 # Full output in tests/artifacts/, the figures on stdout.
 mkdir -p tests/artifacts

@@ -13,7 +13,7 @@ echo "==> the console's wasm package"
 ./scripts/build-web.sh
 
 echo "==> end-to-end: console + headcal serve in headless Chromium"
-cargo build -p headcal-bridge --bin headcal
+# (the harness builds the headcal it runs: tests/src/e2e/mod.rs, headcal_binary)
 HEADCAL_E2E_REQUIRED=1 cargo test -p headcal-tests --test console_e2e -- --nocapture
 HEADCAL_E2E_REQUIRED=1 cargo test -p headcal-tests --test console_https_e2e -- --nocapture
 echo "test-web: screenshots and timings in tests/artifacts/"
