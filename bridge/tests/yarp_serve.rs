@@ -465,7 +465,7 @@ fn calibrate_urdf_head(urdf: &std::path::Path, generation: Generation) {
     let head = urdf_head(urdf, &ChainSpec::default()).expect("the official model reads");
     let peer = PeerConfig {
         generation,
-        head: head.model.clone(),
+        head: head.model,
         // Within the 5 degrees of start-up offset the URDF's limits leave room for.
         offsets: headcal_core::Joints::parse_degrees("3.4,-2.6,4.1").unwrap(),
         accel_std: 0.05,
