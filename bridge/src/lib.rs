@@ -6,6 +6,8 @@
 //! The robot links: the simulated head (the core's timed head) and the iCub over YARP
 //! ([`headcal_yarp`]); the robot's rules are the hub's ([`headcal_hub`]).
 
+#![warn(missing_docs)]
+
 mod cli;
 mod client;
 mod client_stream;

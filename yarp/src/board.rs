@@ -13,8 +13,11 @@ use super::bottle::Value;
 use super::error::YarpError;
 use super::rpc::RpcPort;
 
+/// The head's control board over its RPC port, in the YARP generation it speaks.
 pub enum Board {
+    /// YARP 3.x: vocab RPC on `/<robot>/head/rpc:i`.
     V3(RpcPort),
+    /// YARP 4.x: thrift RPC on `/<robot>/head/nws/rpc:i`.
     V4(RpcPort),
 }
 
@@ -39,6 +42,7 @@ impl Board {
         matches!(self, Board::V4(_))
     }
 
+    /// Whether the RPC connection is still usable (not closed by a failure).
     pub fn is_open(&self) -> bool {
         match self {
             Board::V3(p) | Board::V4(p) => p.is_open(),

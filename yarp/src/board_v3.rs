@@ -14,14 +14,17 @@ fn v(s: &str) -> Value {
     Value::vocab(s)
 }
 
+/// `[get] [axes]`: how many axes the board has.
 pub fn get_axes() -> Vec<Value> {
     vec![v("get"), v("axes")]
 }
 
+/// `[get] [encs]`: every axis's encoder (degrees).
 pub fn get_encoders() -> Vec<Value> {
     vec![v("get"), v("encs")]
 }
 
+/// `[set] [vel] axis deg/s`: the reference speed of `axis`'s position moves.
 pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
     vec![
         v("set"),
@@ -31,6 +34,7 @@ pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
     ]
 }
 
+/// `[set] [pos] axis deg`: a position move of `axis`.
 pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
     vec![
         v("set"),
@@ -40,14 +44,17 @@ pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
     ]
 }
 
+/// `[get] [name] axis`: the axis's name (`IAxisInfo`).
 pub fn get_name(axis: usize) -> Vec<Value> {
     vec![v("get"), v("name"), Value::Int32(axis as i32)]
 }
 
+/// `[get] [don] axis`: whether `axis`'s move is done.
 pub fn motion_done(axis: usize) -> Vec<Value> {
     vec![v("get"), v("don"), Value::Int32(axis as i32)]
 }
 
+/// `[set] [sto] axis`: stops `axis`.
 pub fn stop(axis: usize) -> Vec<Value> {
     vec![v("set"), v("sto"), Value::Int32(axis as i32)]
 }
@@ -86,6 +93,7 @@ fn get_value<'a>(what: &str, reply: &'a [Value], key: &str) -> Result<&'a Value,
     }
 }
 
+/// The axis count in the reply to [`get_axes`] (`what` names the port in errors).
 pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
     get_value(what, reply, "axes")?
         .as_int()
@@ -94,10 +102,12 @@ pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
         .ok_or_else(|| YarpError::protocol(what, "axis count is not a small integer"))
 }
 
+/// The encoders (degrees) in the reply to [`get_encoders`].
 pub fn parse_encoders(what: &str, reply: &[Value]) -> Result<Vec<f64>, YarpError> {
     numbers(what, get_value(what, reply, "encs")?)
 }
 
+/// The axis name in the reply to [`get_name`].
 pub fn parse_name(what: &str, reply: &[Value]) -> Result<String, YarpError> {
     get_value(what, reply, "name")?
         .as_str()
@@ -105,6 +115,7 @@ pub fn parse_name(what: &str, reply: &[Value]) -> Result<String, YarpError> {
         .ok_or_else(|| YarpError::protocol(what, "axis name is not a string"))
 }
 
+/// The done flag in the reply to [`motion_done`].
 pub fn parse_flag(what: &str, reply: &[Value]) -> Result<bool, YarpError> {
     flag(get_value(what, reply, "don")?)
         .ok_or_else(|| YarpError::protocol(what, "motion-done flag is not a boolean"))

@@ -33,18 +33,22 @@ fn joints(axes: &[usize]) -> Value {
     Value::List(axes.iter().map(|&a| Value::Int32(a as i32)).collect())
 }
 
+/// `getAxesRPC`: how many axes the board has.
 pub fn get_axes() -> Vec<Value> {
     call("getAxesRPC", vec![])
 }
 
+/// `getAxisNameRPC axis`: the axis's name (`IAxisInfo`).
 pub fn get_axis_name(axis: usize) -> Vec<Value> {
     call("getAxisNameRPC", vec![Value::Int32(axis as i32)])
 }
 
+/// `getEncoderAllRPC`: every axis's encoder (degrees).
 pub fn get_encoders() -> Vec<Value> {
     call("getEncoderAllRPC", vec![])
 }
 
+/// `setTrajSpeedOneRPC axis deg/s`: the reference speed of `axis`'s position moves.
 pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
     call(
         "setTrajSpeedOneRPC",
@@ -52,6 +56,7 @@ pub fn set_speed(axis: usize, deg_s: f64) -> Vec<Value> {
     )
 }
 
+/// `positionMoveOneRPC axis deg`: a position move of `axis`.
 pub fn position_move(axis: usize, deg: f64) -> Vec<Value> {
     call(
         "positionMoveOneRPC",
@@ -124,6 +129,7 @@ fn field<'a>(what: &str, reply: &'a [Value]) -> Result<&'a Value, YarpError> {
     })
 }
 
+/// The axis count in the reply to [`get_axes`] (`what` names the port in errors).
 pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
     field(what, reply)?
         .as_int()
@@ -132,6 +138,7 @@ pub fn parse_axes(what: &str, reply: &[Value]) -> Result<usize, YarpError> {
         .ok_or_else(|| YarpError::protocol(what, "axis count is not a small integer"))
 }
 
+/// The axis name in the reply to [`get_axis_name`].
 pub fn parse_name(what: &str, reply: &[Value]) -> Result<String, YarpError> {
     field(what, reply)?
         .as_str()
@@ -139,10 +146,12 @@ pub fn parse_name(what: &str, reply: &[Value]) -> Result<String, YarpError> {
         .ok_or_else(|| YarpError::protocol(what, "axis name is not a string"))
 }
 
+/// The encoders (degrees) in the reply to [`get_encoders`].
 pub fn parse_encoders(what: &str, reply: &[Value]) -> Result<Vec<f64>, YarpError> {
     numbers(what, field(what, reply)?)
 }
 
+/// A boolean return value (a done check's flag).
 pub fn parse_flag(what: &str, reply: &[Value]) -> Result<bool, YarpError> {
     flag(field(what, reply)?).ok_or_else(|| YarpError::protocol(what, "flag is not a boolean"))
 }

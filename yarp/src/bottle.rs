@@ -40,13 +40,21 @@ pub enum Generation {
     V4,
 }
 
+/// INT8 (`yarp/os/Bottle.h`, both generations).
 pub const TAG_INT8: i32 = 32;
+/// INT16.
 pub const TAG_INT16: i32 = 64;
+/// INT32.
 pub const TAG_INT32: i32 = 1;
+/// INT64.
 pub const TAG_INT64: i32 = 1 + 16;
+/// VOCAB32 (a 4-character vocab).
 pub const TAG_VOCAB32: i32 = 1 + 8;
+/// STRING (length-prefixed, NUL-terminated).
 pub const TAG_STRING: i32 = 4;
+/// BLOB (length-prefixed bytes).
 pub const TAG_BLOB: i32 = 4 + 8;
+/// LIST (or'ed with the element tag for a homogeneous list).
 pub const TAG_LIST: i32 = 256;
 /// 3.x FLOAT64 (`yarp/os/Bottle.h`: `2 + 8`).
 pub const TAG_V3_FLOAT64: i32 = 2 + 8;
@@ -67,6 +75,7 @@ pub const MAX_DEPTH: usize = 16;
 pub enum Value {
     /// INT32 (INT8 and INT16 are widened to it when decoded).
     Int32(i32),
+    /// INT64.
     Int64(i64),
     /// FLOAT64 (FLOAT32 is widened to it when decoded).
     Float64(f64),
@@ -74,8 +83,11 @@ pub enum Value {
     Vocab32(u32),
     /// A 4.x vocab of up to 8 characters.
     Vocab64(u64),
+    /// A string (its NUL is not kept).
     String(String),
+    /// Raw bytes.
     Blob(Vec<u8>),
+    /// A nested list.
     List(Vec<Value>),
 }
 
@@ -87,10 +99,20 @@ pub enum DecodeError {
     Truncated(usize),
     /// A type tag this generation does not define.
     #[error("unknown bottle tag {tag} at byte {at}")]
-    UnknownTag { tag: i32, at: usize },
+    UnknownTag {
+        /// The tag read.
+        tag: i32,
+        /// Where (byte offset).
+        at: usize,
+    },
     /// A negative length or count, or one larger than the bytes left.
     #[error("impossible length {len} at byte {at}")]
-    BadLength { len: i64, at: usize },
+    BadLength {
+        /// The length read.
+        len: i64,
+        /// Where (byte offset).
+        at: usize,
+    },
     /// Lists nested deeper than [`MAX_DEPTH`].
     #[error("bottle nested too deep")]
     TooDeep,
@@ -133,6 +155,7 @@ pub fn vocab_text(v: u64) -> String {
 }
 
 impl Value {
+    /// The 4-character vocab `s` (`[ok]`, `[get]`, ...).
     pub fn vocab(s: &str) -> Value {
         Value::Vocab32(vocab(s))
     }
@@ -151,6 +174,7 @@ impl Value {
         self.as_vocab().is_some_and(|v| v == s)
     }
 
+    /// An integer of either width.
     pub fn as_int(&self) -> Option<i64> {
         match *self {
             Value::Int32(i) => Some(i64::from(i)),
@@ -169,6 +193,7 @@ impl Value {
         }
     }
 
+    /// A list's items.
     pub fn as_list(&self) -> Option<&[Value]> {
         match self {
             Value::List(l) => Some(l),
@@ -176,6 +201,7 @@ impl Value {
         }
     }
 
+    /// A string's text.
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::String(s) => Some(s),

@@ -218,6 +218,7 @@ impl Connection {
         Ok((c, name))
     }
 
+    /// What this connection is, for messages (`/icub/head/rpc:i`).
     pub fn what(&self) -> &str {
         &self.what
     }

@@ -157,6 +157,7 @@ pub struct YarpConfig {
     pub state: String,
     /// The IMU's streaming port.
     pub imu_port: String,
+    /// How the IMU port writes its data (multiple-analog-sensors, or the legacy `/inertial`).
     pub imu_format: ImuFormat,
     /// Prefix of the names this bridge connects as (each connection gets its own name:
     /// YARP drops an older input that reuses a sender name).

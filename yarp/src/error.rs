@@ -8,13 +8,23 @@ use std::time::Duration;
 pub enum YarpError {
     /// Nothing listens where the robot should be (connection refused, no route).
     #[error("cannot reach {what}: {reason}")]
-    Unreachable { what: String, reason: String },
+    Unreachable {
+        /// The port or server.
+        what: String,
+        /// The system's reason.
+        reason: String,
+    },
     /// No name server where the configuration says (or the address is not one).
     #[error(
         "no YARP name server at {addr} (is `yarpserver` running? `--yarp-name-server` sets \
          the address): {reason}"
     )]
-    NoNameServer { addr: String, reason: String },
+    NoNameServer {
+        /// The configured address.
+        addr: String,
+        /// The system's reason.
+        reason: String,
+    },
     /// The name server does not know this port: the robot (or that part of it) is not
     /// running, or the robot prefix is wrong.
     #[error("the YARP name server does not know {0}")]
@@ -24,14 +34,29 @@ pub enum YarpError {
     Closed(String),
     /// No answer within the time allowed.
     #[error("{what} did not answer within {after:?}")]
-    Timeout { what: String, after: Duration },
+    Timeout {
+        /// The port or server.
+        what: String,
+        /// How long it was given.
+        after: Duration,
+    },
     /// The peer sent bytes that are not the YARP binary protocol (the peer's fault).
     #[error("{what} sent malformed data: {detail}")]
-    Protocol { what: String, detail: String },
+    Protocol {
+        /// The port or server.
+        what: String,
+        /// What was wrong with it.
+        detail: String,
+    },
     /// The robot answered, but refused (`[fail]`, `[nak]`, a non-ok return value); `what`
     /// names the port and the call, `reply` is the answer in YARP's text form.
     #[error("{what} answered {reply}")]
-    Refused { what: String, reply: String },
+    Refused {
+        /// The port and the call.
+        what: String,
+        /// The answer, in YARP's text form.
+        reply: String,
+    },
     /// A move the board answered for but that did not end in time.
     #[error(transparent)]
     Unfinished(#[from] super::motion::Unfinished),
@@ -78,6 +103,7 @@ impl From<YarpError> for LinkError {
 }
 
 impl YarpError {
+    /// A [`YarpError::Protocol`] from `what` sent `detail`.
     pub fn protocol(what: &str, detail: impl std::fmt::Display) -> Self {
         YarpError::Protocol {
             what: what.to_string(),

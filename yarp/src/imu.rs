@@ -24,6 +24,7 @@ pub const MAS_FIELDS: usize = 12;
 pub const MAS_FIELDS_MIN: usize = 10;
 /// Where the accelerations start in a legacy inertial message.
 pub const LEGACY_ACCEL: usize = 3;
+/// The number of doubles in a legacy inertial message.
 pub const LEGACY_LEN: usize = 12;
 
 /// How the IMU port writes its data.
@@ -31,7 +32,10 @@ pub const LEGACY_LEN: usize = 12;
 #[serde(rename_all = "snake_case", tag = "format")]
 pub enum ImuFormat {
     /// The multiple-analog-sensors server; `sensor` picks one of its accelerometers.
-    MultipleAnalogSensors { sensor: usize },
+    MultipleAnalogSensors {
+        /// Which of the server's accelerometers (from 0).
+        sensor: usize,
+    },
     /// The legacy `/inertial` port of 12 doubles.
     Legacy,
 }
@@ -40,7 +44,9 @@ pub enum ImuFormat {
 /// own timestamp when it gives one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AccelSample {
+    /// Specific force (m/s²), sensor frame.
     pub force: [f64; 3],
+    /// The sensor's own timestamp (s), when it gives one.
     pub stamp: Option<f64>,
 }
 

@@ -19,6 +19,8 @@
 //! - [`peer`]: a YARP robot in-process (name server, control board of either generation,
 //!   IMU that follows the head's pose): the test harness, and the `yarp-peer` binary.
 
+#![warn(missing_docs)]
+
 pub mod board;
 pub mod board_v3;
 pub mod board_v4;

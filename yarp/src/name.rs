@@ -18,8 +18,11 @@ const MAX_REPLY: usize = 8192;
 /// Where a port listens, as the name server registers it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Contact {
+    /// The port's name (`/icub/head/rpc:i`).
     pub name: String,
+    /// Where it listens: the host.
     pub host: String,
+    /// Where it listens: the TCP port.
     pub port: u16,
     /// The carrier the port registered (`tcp`); we always speak the binary tcp carrier.
     pub carrier: String,

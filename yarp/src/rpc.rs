@@ -12,6 +12,8 @@ use super::error::YarpError;
 use super::name::Contact;
 use std::time::{Duration, Instant};
 
+/// An RPC connection to one port (a control board's `rpc:i`): a request, then its reply,
+/// with a deadline; closed for good after a failure.
 pub struct RpcPort {
     conn: Option<Connection>,
     generation: Generation,
@@ -41,6 +43,7 @@ impl RpcPort {
         })
     }
 
+    /// The port's name, for messages.
     pub fn what(&self) -> &str {
         &self.what
     }

@@ -25,11 +25,18 @@ const QUEUE: usize = 1000;
 #[derive(Debug)]
 pub enum StreamEvent {
     /// One message, decoded, with when it arrived.
-    Data { at: Instant, items: Vec<Value> },
+    Data {
+        /// When it arrived (this process's clock).
+        at: Instant,
+        /// The Bottle's items.
+        items: Vec<Value>,
+    },
     /// The stream ended: the port vanished, fell silent, or sent garbage. Nothing follows.
     Failed(YarpError),
 }
 
+/// A streaming port read on its own thread: what it received, drained by the link's poll
+/// (each message with when it arrived).
 pub struct StreamReader {
     rx: Receiver<StreamEvent>,
     stop: Arc<AtomicBool>,
@@ -72,6 +79,7 @@ impl StreamReader {
         })
     }
 
+    /// The port's name, for messages.
     pub fn what(&self) -> &str {
         &self.what
     }

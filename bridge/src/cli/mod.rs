@@ -26,6 +26,7 @@ use std::process::ExitCode;
 #[command(name = "headcal", version, about, propagate_version = true)]
 pub struct Cli {
     #[command(subcommand)]
+    /// The subcommand.
     pub command: Command,
 }
 
@@ -86,6 +87,7 @@ pub fn three<T>(s: &str, one: impl Fn(&str) -> Result<T, ArgError>) -> Result<[T
         .map_err(|v: Vec<T>| ArgError::NotThree(v.len()))
 }
 
+/// Runs the subcommand; the exit code says how it ended (module docs).
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Serve(a) => serve::run(a),

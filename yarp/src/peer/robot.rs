@@ -38,14 +38,17 @@ pub struct Quirks {
 
 /// The robot's state. Angles in degrees, as on the wire.
 pub struct Robot {
+    /// The chain the IMU follows.
     pub head: HeadModel,
     /// True offsets (radians, chain order): true angle = encoder + offset.
     pub offsets: Joints,
     /// Standard deviation of each accelerometer component (m/s²).
     pub accel_std: f64,
+    /// Gravity (m/s²).
     pub gravity: f64,
     /// Mechanical limits the board refuses to go past (degrees, every axis).
     pub range_deg: f64,
+    /// Where the board departs from a truthful one.
     pub quirks: Quirks,
     /// The eyes keep moving between ±10° on their own.
     pub eyes_moving: bool,
@@ -59,6 +62,7 @@ pub struct Robot {
 }
 
 impl Robot {
+    /// At zero, still, with the paper's chain; `seed` seeds the IMU noise.
     pub fn new(offsets: Joints, accel_std: f64, seed: u64) -> Robot {
         Robot {
             head: HeadModel::icub(),
@@ -100,6 +104,7 @@ impl Robot {
         }
     }
 
+    /// Every axis's encoder now (degrees).
     pub fn encoders(&mut self) -> [f64; AXES] {
         self.advance();
         self.pos
@@ -130,6 +135,7 @@ impl Robot {
         true
     }
 
+    /// Sets `axis`'s reference speed; refused for a bad axis or speed.
     pub fn set_speed(&mut self, axis: usize, deg_s: f64) -> bool {
         if axis >= AXES || !deg_s.is_finite() || deg_s <= 0.0 {
             return false;
@@ -138,6 +144,7 @@ impl Robot {
         true
     }
 
+    /// Stops `axis` (unless the board ignores stops); refused for a bad axis.
     pub fn stop(&mut self, axis: usize) -> bool {
         self.advance();
         if axis >= AXES {
