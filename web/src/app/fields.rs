@@ -2,6 +2,9 @@
 //! used when it cannot (shown beside it, with the range allowed). Nothing is clamped or
 //! ignored in silence: an invalid field blocks what depends on it until it is corrected.
 
+use super::model::ModelChoice;
+use headcal_core::experiment::realistic::RealisticConfig;
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::MAX_SAMPLES_PER_REQUEST;
 use headcal_core::sim::SimConfig;
 use headcal_core::{Joints, MethodConfig};
@@ -51,6 +54,36 @@ pub fn samples(text: &str) -> Result<usize, String> {
     }
 }
 
+/// The largest target the designed method takes (degrees): beyond it, the fixed design's
+/// first poses already give more than anyone should trust.
+pub const MAX_TARGET_DEG: f64 = 5.0;
+
+/// The designed method's target 1σ on the head's zero (degrees, `--target-deg`): empty for
+/// the fixed design (K samples at every pose), else a number above 0 and at most
+/// [`MAX_TARGET_DEG`].
+pub fn target_deg(text: &str) -> Result<Option<f64>, String> {
+    let t = text.trim();
+    if t.is_empty() {
+        return Ok(None);
+    }
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_TARGET_DEG => Ok(Some(v)),
+        _ => Err(format!(
+            "{t:?}: a number above 0 and at most {MAX_TARGET_DEG} (degrees), or empty for K samples at every pose"
+        )),
+    }
+}
+
+/// The offline demo's IMU preset: empty for the paper's head (no error sources), else a
+/// preset's name (`bno055`, `xsens-mtx`, `paper`).
+pub fn sim_preset(text: &str) -> Result<Option<ImuPreset>, String> {
+    let t = text.trim();
+    if t.is_empty() || t == "none" {
+        return Ok(None);
+    }
+    t.parse().map(Some).map_err(|e| format!("{e}"))
+}
+
 /// The offline demo's seed: a whole number from 0 to [`MAX_SEED`].
 pub fn seed(text: &str) -> Result<u64, String> {
     let t = text.trim();
@@ -66,6 +99,12 @@ pub struct Form {
     pub truth: [String; 3],
     pub seed: String,
     pub samples: String,
+    /// The designed method's target (degrees), empty for the fixed design.
+    pub target: String,
+    /// The offline demo's IMU preset, empty for none.
+    pub preset: String,
+    /// The designed method's model set ([`super::model::ModelChoice::value`]).
+    pub model: String,
     errors: BTreeMap<&'static str, String>,
 }
 
@@ -75,6 +114,9 @@ impl Default for Form {
             truth: Default::default(),
             seed: "1".into(),
             samples: "10".into(),
+            target: String::new(),
+            preset: String::new(),
+            model: "auto".into(),
             errors: BTreeMap::new(),
         }
     }
@@ -91,6 +133,23 @@ impl Form {
             "samples" => {
                 self.samples = text.into();
                 ("samples", samples(text).map(drop))
+            }
+            "target" => {
+                self.target = text.into();
+                ("target", target_deg(text).map(drop))
+            }
+            "model" => {
+                self.model = text.into();
+                (
+                    "model",
+                    ModelChoice::parse(text)
+                        .map(drop)
+                        .map_err(|e| e.to_string()),
+                )
+            }
+            "sim-preset" => {
+                self.preset = text.into();
+                ("sim-preset", sim_preset(text).map(drop))
             }
             other => match TRUTH_FIELDS.iter().position(|f| *f == other) {
                 Some(k) => {
@@ -114,18 +173,49 @@ impl Form {
 
     /// The first invalid field of the offline demo's setup, in words.
     pub fn sim_blocked(&self) -> Option<String> {
-        ["truth-tilt", "truth-swing", "truth-pan", "seed"]
-            .iter()
-            .find_map(|f| self.error(f).map(|e| format!("{f}: {e}")))
+        [
+            "truth-tilt",
+            "truth-swing",
+            "truth-pan",
+            "seed",
+            "sim-preset",
+        ]
+        .iter()
+        .find_map(|f| self.error(f).map(|e| format!("{f}: {e}")))
     }
 
-    /// The simulated head the offline demo's fields describe.
+    /// The offline demo's preset, when one is chosen and valid.
+    pub fn preset(&self) -> Option<ImuPreset> {
+        sim_preset(&self.preset).ok().flatten()
+    }
+
+    /// The designed method's model choice (auto while the field is in error).
+    pub fn model(&self) -> ModelChoice {
+        ModelChoice::parse(&self.model).unwrap_or_default()
+    }
+
+    /// The designed method's target (degrees), when one is typed and valid.
+    pub fn target(&self) -> Option<f64> {
+        target_deg(&self.target).ok().flatten()
+    }
+
+    /// The simulated head the offline demo's fields describe: with a preset, the realistic
+    /// iCub head of `headcal experiment realistic` (its range, its IMU, error sources drawn
+    /// from the seed within the preset's spreads); else the paper's head.
     pub fn sim_config(&self) -> Result<SimConfig, String> {
         if let Some(why) = self.sim_blocked() {
             return Err(why);
         }
         let seed = seed(&self.seed)?;
-        let mut sim = SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians());
+        let mut sim = match sim_preset(&self.preset)? {
+            Some(preset) => RealisticConfig {
+                seed,
+                preset,
+                ..RealisticConfig::default()
+            }
+            .trial_head(0),
+            None => SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians()),
+        };
         let mut o = sim.offsets.to_array();
         for (k, text) in self.truth.iter().enumerate() {
             if let Some(v) = truth_deg(text)? {

@@ -22,6 +22,7 @@
 mod binding;
 pub mod fields;
 mod input;
+pub mod model;
 mod run;
 mod state;
 pub mod summary;
@@ -32,6 +33,8 @@ pub use state::*;
 
 use crate::monitor::{ImuMonitor, ImuStatus};
 use crate::robot::RobotRequest;
+use headcal_core::extended::ErrorModel;
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::{InterruptedRun, RobotDescription};
 use headcal_core::sim::SimConfig;
 use headcal_core::{
@@ -43,6 +46,9 @@ pub struct App {
     pub mode: Mode,
     pub connection: Connection,
     pub robot: Option<RobotDescription>,
+    /// The IMU preset the robot names (the offline demo's choice, or the bridge's robot
+    /// description): with one, the model choice `auto` is what that IMU needs.
+    pub preset: Option<ImuPreset>,
     pub method: Method,
     /// The configuration every calibration starts from (robot's limits, IMU, noise).
     pub config: MethodConfig,
@@ -151,6 +157,7 @@ impl App {
             mode,
             connection: Connection::Disconnected,
             robot: None,
+            preset: None,
             method: Method::Designed,
             config: MethodConfig {
                 samples_per_pose: 10,
@@ -213,7 +220,20 @@ impl App {
     /// The offline demo's robot is "connected" as soon as it exists: a new robot, so any
     /// earlier result and every confirmation are gone.
     pub fn connect_offline(&mut self, now: f64, sim: &SimConfig) {
+        self.connect_offline_preset(now, sim, None)
+    }
+
+    /// [`App::connect_offline`] to a head whose IMU is `preset` (its error sources are in
+    /// `sim`). The method plans with the demo robot's own speed, settling and rate.
+    pub fn connect_offline_preset(&mut self, now: f64, sim: &SimConfig, preset: Option<ImuPreset>) {
         self.mode = Mode::Offline;
+        self.preset = preset;
+        self.config.timing = headcal_core::timing::MotionTiming {
+            speed: Joints::splat(crate::robot::OFFLINE_SPEED),
+            acceleration: None,
+            settle_s: crate::robot::OFFLINE_SETTLE_S,
+            sample_rate_hz: crate::robot::OFFLINE_IMU_HZ,
+        };
         self.forget_result(now, "a new simulated head was started");
         self.withdraw_confirmations(now, "a new simulated head");
         self.config.head = sim.head;
@@ -278,13 +298,44 @@ impl App {
         self.confirmations_missing()
     }
 
-    /// Why a calibration may not start now: [`App::motion_blocked`], or a field in error.
+    /// Why a calibration may not start now: [`App::motion_blocked`], or a field in error,
+    /// or a model the IMU cannot have.
     pub fn start_blocked(&self, now: f64) -> Option<String> {
-        self.motion_blocked(now).or_else(|| {
-            self.form
-                .error("samples")
-                .map(|e| format!("samples/pose: {e}"))
-        })
+        self.motion_blocked(now)
+            .or_else(|| {
+                self.form
+                    .error("samples")
+                    .map(|e| format!("samples/pose: {e}"))
+            })
+            .or_else(|| self.run_config().err())
+    }
+
+    /// The configuration the next calibration runs with: [`App::config`], and for the
+    /// designed method the model set and the target chosen on the page.
+    pub fn run_config(&self) -> Result<MethodConfig, String> {
+        let mut config = self.config.clone();
+        if self.method != Method::Designed {
+            return Ok(config);
+        }
+        for (field, name) in [("model", "model"), ("target", "target")] {
+            if let Some(e) = self.form.error(field) {
+                return Err(format!("{name}: {e}"));
+            }
+        }
+        let set = self.form.model().resolve(config.imu, self.preset);
+        set.check(config.imu).map_err(|e| format!("model: {e}"))?;
+        config.model = ErrorModel {
+            set,
+            ..ErrorModel::default()
+        };
+        if let Some(t) = self.form.target() {
+            // `headcal calibrate --target-deg`: poses and K chosen for the fewest
+            // robot-seconds to this 1σ, with room for the moves it takes.
+            config.target_sigma = t.to_radians();
+            config.time_optimal = true;
+            config.max_moves = config.max_moves.max(40);
+        }
+        Ok(config)
     }
 
     /// A typed field's new text: validated, and taken when valid. `false` for a field the

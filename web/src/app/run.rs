@@ -13,7 +13,17 @@ impl App {
         if self.is_busy() {
             return Err("busy".into());
         }
-        self.calibration = Some(Calibration::new(self.method, self.config.clone()));
+        let config = self.run_config()?;
+        let what = if self.method == headcal_core::Method::Designed {
+            let target = match self.form.target() {
+                Some(t) => format!(", time-optimal to ±{t}° (1σ)"),
+                None => format!(", {} samples per pose", config.samples_per_pose),
+            };
+            format!("{} (model {}{target})", self.method, config.model.set)
+        } else {
+            self.method.to_string()
+        };
+        self.calibration = Some(Calibration::new(self.method, config));
         self.iterations.clear();
         self.report = None;
         self.origin = Some(self.origin_here());
@@ -29,11 +39,7 @@ impl App {
         self.started_at = Some(now);
         self.finished_at = None;
         self.run = run;
-        self.say(
-            now,
-            Level::Info,
-            format!("calibration started: {}", self.method),
-        );
+        self.say(now, Level::Info, format!("calibration started: {what}"));
         self.pump(now);
         Ok(())
     }

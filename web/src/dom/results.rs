@@ -2,6 +2,7 @@
 //! and the paper's Table III.
 
 use super::{Dom, esc};
+use crate::app::model;
 use crate::app::summary::{self, UncertaintyKind};
 use crate::app::{App, Verify};
 use crate::calib_export::CalibView;
@@ -15,7 +16,7 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 pub fn table3(app: &App) -> String {
     let mut h = String::from(
-        "<thead><tr><th>it</th><th>tilt°</th><th>swing°</th><th>pan°</th><th>r31</th><th>r32</th><th>r13</th><th>r23</th><th>r33</th><th>|residual|</th><th>moves</th><th>verdict</th></tr></thead><tbody>",
+        "<thead><tr><th>it</th><th>tilt°</th><th>swing°</th><th>pan°</th><th>r31</th><th>r32</th><th>r13</th><th>r23</th><th>r33</th><th>|residual|</th><th>moves</th><th>robot s</th><th>bound° tilt swing pan</th><th>verdict</th></tr></thead><tbody>",
     );
     for it in app.iterations.iter().rev() {
         let e = it.encoders.to_degrees();
@@ -30,7 +31,7 @@ pub fn table3(app: &App) -> String {
         };
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{:+.2}</td><td>{:+.2}</td><td>{:+.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td title=\"{}\">{v}</td></tr>",
+            "<tr><td>{}</td><td>{:+.2}</td><td>{:+.2}</td><td>{:+.2}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td>{:.1}</td><td>{}</td><td title=\"{}\">{v}</td></tr>",
             it.iteration,
             e.tilt,
             e.swing,
@@ -42,11 +43,18 @@ pub fn table3(app: &App) -> String {
             opt(Some(x.r33), 4),
             it.residual_norm,
             it.moves,
+            it.robot_seconds,
+            it.bound.map_or("—".into(), |b| format!(
+                "{:.3} {:.3} {:.3}",
+                b.tilt.to_degrees(),
+                b.swing.to_degrees(),
+                b.pan.to_degrees()
+            )),
             esc(it.verdict.reason())
         );
     }
     if app.iterations.is_empty() {
-        h.push_str("<tr><td colspan=\"12\" class=\"hint\" style=\"text-align:left\">No iterations yet.</td></tr>");
+        h.push_str("<tr><td colspan=\"14\" class=\"hint\" style=\"text-align:left\">No iterations yet.</td></tr>");
     }
     h.push_str("</tbody>");
     h
@@ -145,6 +153,14 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
         format!(" (robot {:.1} s)", r.robot_seconds)
     });
     let _ = write!(m, "<span>time</span><span>{elapsed:.1} s{robot}</span>");
+    // During the run: robot-seconds spent and the bound reached after the last pose.
+    if let (None, Some(it)) = (report, app.last_iteration()) {
+        let _ = write!(
+            m,
+            "<span>last pose</span><span id=\"pose-progress\">{}</span>",
+            esc(&model::pose_progress(it))
+        );
+    }
     if let Some(b) = report.and_then(|r| r.bound) {
         let _ = write!(
             m,
@@ -184,8 +200,44 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
         );
     }
     dom.set_html("meta", &m);
+    dom.set_html(
+        "model-result",
+        &report
+            .and_then(|r| r.model.as_ref())
+            .map_or(String::new(), |mr| model_html(&model::ModelView::of(mr))),
+    );
 
     dom.enable("dl-json", report.is_none().then_some("no report yet"));
+}
+
+/// The extended model's error sources with their 1σ, the identifiability verdict, what the
+/// data did not decide, and the chest assumption.
+fn model_html(v: &model::ModelView) -> String {
+    let mut h = format!(
+        "<table id=\"model-params\"><thead><tr><th>model {}</th><th>value</th><th>1σ</th></tr></thead><tbody>",
+        esc(&v.set)
+    );
+    for p in &v.parameters {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>± {}</td></tr>",
+            esc(p.name),
+            esc(&p.value),
+            esc(&p.sigma)
+        );
+    }
+    h.push_str("</tbody></table>");
+    let _ = write!(
+        h,
+        "<div id=\"model-verdict\" class=\"{}\">identifiable: {}</div>",
+        if v.identified { "ok" } else { "bad" },
+        esc(&v.verdict)
+    );
+    for line in &v.not_estimated {
+        let _ = write!(h, "<div class=\"hint\">not estimated: {}</div>", esc(line));
+    }
+    let _ = write!(h, "<div class=\"hint\">{}</div>", esc(&v.chest));
+    h
 }
 
 /// The robot's own calibrator file: the patched head-calib.xml, its diff, or what is

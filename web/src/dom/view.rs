@@ -38,6 +38,24 @@ pub fn fill_methods(dom: &Dom, current: Method) {
     dom.set_html("method", &html);
 }
 
+/// The designed method's model sets: `auto` first (the command line's default).
+pub fn fill_models(dom: &Dom, current: &str) {
+    use crate::app::model::{ModelChoice, SETS};
+    let mut html = String::new();
+    let choices = std::iter::once(ModelChoice::Auto).chain(SETS.into_iter().map(ModelChoice::Set));
+    for c in choices {
+        let v = c.value();
+        let sel = if v == current { " selected" } else { "" };
+        let _ = write!(
+            html,
+            "<option value=\"{}\"{sel}>{}</option>",
+            esc(&v),
+            esc(&c.label())
+        );
+    }
+    dom.set_html("model", &html);
+}
+
 fn label(m: Method) -> &'static str {
     match m {
         Method::Systematic => "Paper: systematic (Newton)",
@@ -275,6 +293,14 @@ fn fields(dom: &Dom, app: &App) {
     dom.set_text("truth-err", &truth_err.join("; "));
     dom.set_invalid("seed-in", f.error("seed").is_some());
     dom.set_text("seed-err", f.error("seed").unwrap_or(""));
+    dom.set_invalid("target-in", f.error("target").is_some());
+    let designed_err: Vec<String> = ["model", "target"]
+        .iter()
+        .filter_map(|name| f.error(name).map(|e| format!("{name}: {e}")))
+        .collect();
+    dom.set_text("target-err", &designed_err.join("; "));
+    dom.set_invalid("sim-preset", f.error("sim-preset").is_some());
+    dom.set_text("sim-preset-err", f.error("sim-preset").unwrap_or(""));
     dom.set_invalid("samples-in", f.error("samples").is_some());
     dom.set_text(
         "samples-err",
@@ -316,6 +342,10 @@ fn controls(dom: &Dom, app: &App, now: f64) {
         (!app.is_calibrating()).then_some("no calibration under way"),
     );
     dom.enable("method", (!idle).then_some("a calibration is under way"));
+    dom.show("designed-opts", app.method == Method::Designed);
+    for id in ["model", "target-in"] {
+        dom.enable(id, (!idle).then_some("a calibration is under way"));
+    }
     dom.enable(
         "samples-in",
         (!idle).then_some("a calibration is under way"),

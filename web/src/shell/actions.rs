@@ -54,9 +54,10 @@ impl Inner {
                 if app.is_busy() {
                     Err("finish or abort the run first".to_string())
                 } else {
+                    let preset = app.form.preset();
                     app.form.sim_config().map(|sim| {
                         self.offline = Some(OfflineRobot::new(sim.clone()));
-                        app.connect_offline(now, &sim);
+                        app.connect_offline_preset(now, &sim, preset);
                     })
                 }
             }

@@ -149,6 +149,7 @@ impl Console {
         // The wall clock for exports: Unix seconds at page time 0.
         app.unix_at_zero = js_sys::Date::now() / 1000.0 - perf_now() / 1000.0;
         view::fill_methods(&dom, app.method);
+        view::fill_models(&dom, &app.form.model);
         app.say(
             0.0,
             Level::Info,

@@ -2,6 +2,7 @@ use super::*;
 use crate::robot::{OfflineRobot, RobotInput};
 use headcal_core::protocol::StatusState;
 
+mod extended;
 mod safety;
 
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
@@ -9,7 +10,7 @@ pub fn drive(
     app: &mut App,
     robot: &mut OfflineRobot,
     t: &mut f64,
-    until: impl Fn(&App, f64) -> bool,
+    until: impl FnMut(&App, f64) -> bool,
 ) {
     drive_at(app, robot, t, 1.0 / 60.0, until)
 }
@@ -20,7 +21,7 @@ pub(super) fn drive_at(
     robot: &mut OfflineRobot,
     t: &mut f64,
     dt: f64,
-    until: impl Fn(&App, f64) -> bool,
+    mut until: impl FnMut(&App, f64) -> bool,
 ) {
     for _ in 0..100_000 {
         if until(app, *t) {
