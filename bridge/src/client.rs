@@ -5,6 +5,7 @@
 //! [`crate::client_stream`]).
 
 use crate::client_stream::{ClientStream, Trust, TrustError};
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
     SessionLimits, StatusState,
@@ -85,6 +86,8 @@ pub struct Session {
     pub role: Role,
     pub limits: SessionLimits,
     pub zero: Joints,
+    /// The IMU preset the bridge's robot names, if any.
+    pub imu_preset: Option<ImuPreset>,
 }
 
 /// Called with a `status` message's state and text.
@@ -173,6 +176,7 @@ impl BridgeClient {
                 role: Role::Observe,
                 limits: SessionLimits::default(),
                 zero: Joints::ZERO,
+                imu_preset: None,
             },
             pending: VecDeque::new(),
             on_status: None,
@@ -193,6 +197,7 @@ impl BridgeClient {
                     role,
                     limits,
                     zero,
+                    imu_preset,
                     ..
                 } => {
                     client.session = Session {
@@ -201,6 +206,7 @@ impl BridgeClient {
                         role,
                         limits,
                         zero,
+                        imu_preset,
                     };
                     return Ok(client);
                 }
@@ -434,6 +440,12 @@ pub fn method_config(robot: &RobotDescription, samples_per_pose: usize) -> Metho
     MethodConfig::for_robot(robot, samples_per_pose)
 }
 
+/// [`method_config`] for the session's robot, with the extended model its IMU preset needs
+/// when the bridge names one.
+pub fn session_config(session: &Session, samples_per_pose: usize) -> MethodConfig {
+    method_config(&session.robot, samples_per_pose).with_preset(session.imu_preset)
+}
+
 /// Aborts a run that cannot go on and sends the `stop` it then owes the robot (the core
 /// queues it; a driver that left without polling it would drop it). The bridge may be
 /// unreachable by now: a stop that fails is given up, the error that ended the run is the
@@ -453,9 +465,20 @@ pub fn calibrate(
     client: &mut BridgeClient,
     method: Method,
     samples_per_pose: usize,
+    on_event: impl FnMut(&Event),
+) -> Result<CalibrationReport, ClientError> {
+    let config = session_config(&client.session, samples_per_pose);
+    calibrate_with(client, method, config, on_event)
+}
+
+/// [`calibrate`] with a configuration of the caller's (e.g. [`session_config`] with another
+/// model or a target).
+pub fn calibrate_with(
+    client: &mut BridgeClient,
+    method: Method,
+    config: MethodConfig,
     mut on_event: impl FnMut(&Event),
 ) -> Result<CalibrationReport, ClientError> {
-    let config = method_config(&client.session.robot, samples_per_pose);
     let mut calibration = Calibration::new(method, config);
     let start = Instant::now();
     let now = || start.elapsed().as_secs_f64();

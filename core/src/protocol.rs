@@ -419,6 +419,11 @@ pub enum ServerMessage {
         /// bridges.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         interrupted: Option<InterruptedRun>,
+        /// The IMU preset the robot's configuration names (`[imu] preset`), if any: a client
+        /// takes the extended model that IMU needs ([`crate::MethodConfig::with_preset`]).
+        /// Absent from older bridges and for robots without one.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        imu_preset: Option<crate::presets::ImuPreset>,
     },
     /// Your role changed: the answer to `request_control` / `release_control` (with its
     /// id), or control taken away (no id).
@@ -637,6 +642,7 @@ mod tests {
             m,
             ServerMessage::Hello {
                 interrupted: None,
+                imu_preset: None,
                 ..
             }
         ));

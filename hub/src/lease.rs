@@ -69,6 +69,7 @@ impl Hub {
             zero: self.zero,
             time: self.now,
             interrupted: self.interrupted.clone(),
+            imu_preset: self.config.imu_preset,
         };
         self.send(session, hello);
         if role == Role::Control {

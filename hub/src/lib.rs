@@ -65,6 +65,8 @@ pub struct HubConfig {
     pub allow_faults: bool,
     /// Robot seconds per wall second: the watchdog's `watchdog_s` is wall time.
     pub time_scale: f64,
+    /// The IMU preset the robot's configuration names, announced in the hello.
+    pub imu_preset: Option<headcal_core::presets::ImuPreset>,
 }
 
 impl HubConfig {
@@ -76,6 +78,7 @@ impl HubConfig {
             record: false,
             allow_faults: false,
             time_scale: 1.0,
+            imu_preset: None,
         }
     }
 

@@ -146,11 +146,13 @@ pub fn hello_info(message: &ServerMessage) -> Option<HelloInfo> {
             zero,
             limits,
             interrupted,
+            imu_preset,
             ..
         } => Some(HelloInfo {
             zero: *zero,
             watchdog_s: limits.watchdog_s,
             interrupted: interrupted.clone(),
+            imu_preset: *imu_preset,
         }),
         _ => None,
     }

@@ -105,16 +105,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     if let Some(url) = &args.connect {
         return run_connected(url, &args);
     }
-    if let Some(t) = args.target_deg
-        && !(t.is_finite() && t > 0.0)
-    {
-        bail!("--target-deg must be a positive angle, got {t}");
-    }
-    if let Some(b) = args.time_budget
-        && !(b.is_finite() && b > 0.0)
-    {
-        bail!("--time-budget must be a positive number of seconds, got {b}");
-    }
+    check_target_args(&args)?;
     let (sim_config, mut config) = match args.preset {
         Some(preset) => {
             let realistic = RealisticConfig {
@@ -148,18 +139,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
             (sim_config, config)
         }
     };
-    if let Some(set) = args.model {
-        config.model = ErrorModel {
-            set,
-            ..ErrorModel::default()
-        };
-    }
-    if let Some(t) = args.target_deg {
-        config.target_sigma = t.to_radians();
-        config.time_optimal = true;
-        config.time_budget_s = args.time_budget;
-        config.max_moves = config.max_moves.max(40);
-    }
+    apply_model_args(&mut config, &args);
     let timing = SimTiming::from_motion(&config.timing);
     let truth = sim_config.offsets;
     let sources = sim_config.sources;
@@ -186,14 +166,46 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// Refuses a `--target-deg` or `--time-budget` that is not positive.
+fn check_target_args(args: &CalibrateArgs) -> anyhow::Result<()> {
+    if let Some(t) = args.target_deg
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--target-deg must be a positive angle, got {t}");
+    }
+    if let Some(b) = args.time_budget
+        && !(b.is_finite() && b > 0.0)
+    {
+        bail!("--time-budget must be a positive number of seconds, got {b}");
+    }
+    Ok(())
+}
+
+/// `--model` and `--target-deg` (with `--time-budget`) on a method configuration.
+fn apply_model_args(config: &mut MethodConfig, args: &CalibrateArgs) {
+    if let Some(set) = args.model {
+        config.model = ErrorModel {
+            set,
+            ..ErrorModel::default()
+        };
+    }
+    if let Some(t) = args.target_deg {
+        config.target_sigma = t.to_radians();
+        config.time_optimal = true;
+        config.time_budget_s = args.time_budget;
+        config.max_moves = config.max_moves.max(40);
+    }
+}
+
 /// `--connect`: the same procedure with the bridge as the robot. The method is configured
-/// from the robot the bridge describes (limits, IMU, noise); `--seed`, `--offsets`,
-/// `--imu`, `--preset`, `--model` and `--target-deg` describe a simulated run and do not
-/// apply.
+/// from the robot the bridge describes (limits, IMU, noise, speeds) and, when the bridge
+/// names the robot's IMU preset, with the extended model that IMU needs; `--model` and
+/// `--target-deg` apply as in a simulated run. `--seed`, `--offsets`, `--imu` and
+/// `--preset` describe a simulated head and do not apply.
 fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
-    if args.preset.is_some() || args.model.is_some() || args.target_deg.is_some() {
+    if args.preset.is_some() {
         bail!(
-            "--preset, --model and --target-deg apply to --robot sim only: the bridge's robot description does not carry them yet"
+            "--preset describes a simulated head: with --connect the bridge's robot configuration names its IMU (`[imu] preset`)"
         );
     }
     let token = args
@@ -221,7 +233,18 @@ fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             bridge.session.zero
         );
     }
-    let report = client::calibrate(&mut bridge, args.method, args.samples, |e| {
+    let mut config = client::session_config(&bridge.session, args.samples);
+    check_target_args(args)?;
+    apply_model_args(&mut config, args);
+    eprintln!(
+        "model {}{}",
+        config.model.set,
+        match bridge.session.imu_preset {
+            Some(p) => format!(" (the robot's IMU preset: {p})"),
+            None => String::new(),
+        }
+    );
+    let report = client::calibrate_with(&mut bridge, args.method, config, |e| {
         if let Some(line) = progress_line(e) {
             eprintln!("{line}");
         }

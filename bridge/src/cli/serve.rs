@@ -219,7 +219,7 @@ fn open_link(
             // The simulator's truth, for tests and demos (no secret: it is a simulation).
             println!(
                 "headcal: sim truth {}",
-                serde_json::json!({ "offsets": truth.offsets, "psi": truth.psi, "seed": config.sim.seed })
+                serde_json::json!({ "offsets": truth.offsets, "psi": truth.psi, "seed": config.sim.seed, "sources": truth.sources, "chest": truth.chest })
             );
             Ok((Box::new(link), Some(faults)))
         }

@@ -2,10 +2,19 @@
 //! speed limit, settling, the IMU at its rate, encoder quantisation) on the bridge's clock.
 //! Faults can be injected through a [`FaultHandle`] so tests can see what the bridge does
 //! when a robot misbehaves.
+//!
+//! With `[imu] preset`, the head has that IMU's error sources: its misalignment, and for an
+//! accelerometer its bias and scale, drawn from `[sim] seed` within the preset's spreads
+//! (unless `[sim] sources` gives them or `[sim] draw_sources = false`), and the chest's tilt
+//! `[sim] chest` (level by default): a realistic head, whose zero the paper's three-offset
+//! model gets wrong by about the misalignment (see `docs/robot-config.md`).
 
 use super::{HeadLink, LinkError};
 use crate::robot::RobotConfig;
+use headcal_core::extended::ErrorSources;
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::{Fault, RobotDescription};
+use headcal_core::rng::Rng;
 use headcal_core::timed_head::{FaultError, TimedHeadError, check_fault};
 use headcal_core::{HeadTiming, Joints, Observation, SimConfig, TimedHead};
 use std::sync::{Arc, Mutex};
@@ -36,7 +45,26 @@ impl FaultHandle {
 pub struct SimLink {
     head: TimedHead,
     description: RobotDescription,
+    preset: Option<ImuPreset>,
     faults: FaultHandle,
+}
+
+/// The simulated IMU's error sources: `[sim] sources` if given, else drawn from the seed
+/// within the preset's spreads (with a preset and `draw_sources`), else none.
+pub fn sim_sources(config: &RobotConfig) -> ErrorSources {
+    if let Some(s) = config.sim.sources {
+        return s;
+    }
+    match config.imu.preset {
+        Some(p) if config.sim.draw_sources => {
+            // Its own stream of the seed: the truth's offsets stay those of the same seed
+            // without a preset.
+            p.spec()
+                .spreads
+                .draw(&mut Rng::derive(config.sim.seed, 0x50_75_72_63))
+        }
+        _ => ErrorSources::NONE,
+    }
 }
 
 impl SimLink {
@@ -55,6 +83,8 @@ impl SimLink {
         sim.noise = config.imu.noise;
         sim.encoder_resolution = config.encoder_resolution;
         sim.limits = config.limits;
+        sim.sources = sim_sources(config);
+        sim.chest = config.sim.chest.unwrap_or_default();
         let timing = HeadTiming {
             settle: config.settle_s,
             imu_rate_hz: config.imu.rate_hz,
@@ -63,6 +93,7 @@ impl SimLink {
         let link = SimLink {
             head: TimedHead::new(sim.clone(), timing),
             description: config.description("sim"),
+            preset: config.imu.preset,
             faults: faults.clone(),
         };
         (link, faults, sim)
@@ -114,11 +145,50 @@ impl HeadLink for SimLink {
     fn stop(&mut self) -> Result<(), LinkError> {
         self.head.stop().map_err(link_error)
     }
+
+    fn imu_preset(&self) -> Option<ImuPreset> {
+        self.preset
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_preset_gives_the_head_its_error_sources_seeded_or_as_written() {
+        let parse = |t: &str| RobotConfig::parse(t, "t").unwrap();
+        let bno = parse("[imu]\npreset = \"bno055\"\n[sim]\nseed = 4\n");
+        let (_, _, truth) = SimLink::new(&bno);
+        let s = truth.sources;
+        assert!(
+            s.mount[0] != 0.0 && s.bias[2] != 0.0 && s.scale[1] != 0.0,
+            "{s:?}"
+        );
+        assert!(s.mount[..2].iter().all(|m| m.abs() <= 1f64.to_radians()));
+        assert!(s.bias.iter().all(|b| b.abs() <= 0.05) && s.mount[2] == 0.0);
+        assert_eq!(SimLink::new(&bno).2.sources, s, "seeded");
+        assert_eq!(
+            SimLink::new(&bno).0.imu_preset(),
+            Some(ImuPreset::Bno055),
+            "the link announces it"
+        );
+        let other = parse("[imu]\npreset = \"bno055\"\n[sim]\nseed = 5\n");
+        assert_ne!(SimLink::new(&other).2.sources, s);
+        // Without a preset, the paper's perfect IMU; with draw_sources off, too.
+        assert_eq!(SimLink::new(&parse("")).2.sources, ErrorSources::NONE);
+        let off = parse("[imu]\npreset = \"bno055\"\n[sim]\ndraw_sources = false\n");
+        assert_eq!(SimLink::new(&off).2.sources, ErrorSources::NONE);
+        let given = parse(
+            "[sim]\nsources = { mount = [0.01, -0.02, 0.0], bias = [0.0, 0.0, 0.03] }\nchest = { pitch = 0.01, roll = -0.005 }\n",
+        );
+        let (_, _, t) = SimLink::new(&given);
+        assert_eq!(t.sources.mount, [0.01, -0.02, 0.0]);
+        assert_eq!(t.sources.bias, [0.0, 0.0, 0.03]);
+        assert_eq!((t.chest.pitch, t.chest.roll), (0.01, -0.005));
+        assert!(RobotConfig::parse("[sim]\nsources = { mount = [1.0, 0.0, 0.0] }\n", "t").is_err());
+        assert!(RobotConfig::parse("[sim]\nchest = { pitch = 0.9, roll = 0.0 }\n", "t").is_err());
+    }
 
     #[test]
     fn faults_take_effect_as_of_their_injection() {

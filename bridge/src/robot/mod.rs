@@ -12,6 +12,7 @@ mod model;
 
 pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source};
 
+use headcal_core::extended::{ChestTilt, ErrorSources};
 use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::RobotDescription;
 use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel};
@@ -109,6 +110,16 @@ pub struct SimSection {
     /// differ from the chain headcal is told (`[model]`), to see the chain check catch it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub urdf: Option<std::path::PathBuf>,
+    /// With `[imu] preset`: draw the IMU's error sources from `seed` within the preset's
+    /// spreads (default true). Ignored when `sources` is given.
+    pub draw_sources: bool,
+    /// The IMU's error sources, as written (`mount` radians about x, y, z; `bias` m/s² and
+    /// `scale` ratios per sensor axis); default: drawn with a preset, else none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sources: Option<ErrorSources>,
+    /// The chest's tilt from level (`pitch`, `roll`, radians); default level.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chest: Option<ChestTilt>,
 }
 
 impl Default for SimSection {
@@ -118,6 +129,9 @@ impl Default for SimSection {
             psi: None,
             seed: 1,
             urdf: None,
+            draw_sources: true,
+            sources: None,
+            chest: None,
         }
     }
 }
@@ -441,6 +455,22 @@ impl RobotConfig {
             && !(o.is_finite() && o.max_abs() <= std::f64::consts::PI)
         {
             return bad("sim.offsets must be finite and within ±pi");
+        }
+        if let Some(s) = &self.sim.sources {
+            let within = |v: &[f64; 3], max: f64| v.iter().all(|x| x.is_finite() && x.abs() <= max);
+            if !(within(&s.mount, 0.2) && within(&s.bias, 1.0) && within(&s.scale, 0.2)) {
+                return bad(
+                    "sim.sources: mount within ±0.2 rad, bias within ±1 m/s², scale within ±0.2",
+                );
+            }
+        }
+        if let Some(c) = self.sim.chest
+            && !(c.pitch.is_finite()
+                && c.roll.is_finite()
+                && c.pitch.abs() < 0.5
+                && c.roll.abs() < 0.5)
+        {
+            return bad("sim.chest: pitch and roll finite and within ±0.5 rad");
         }
         Ok(())
     }

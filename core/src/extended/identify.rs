@@ -43,7 +43,9 @@ pub struct Finding {
     pub severity: Severity,
     /// The parameters involved, largest share first.
     pub parameters: Vec<Parameter>,
-    /// Largest eigenvalue over this combination's (infinite when not seen).
+    /// Largest eigenvalue over this combination's (infinite when not seen; JSON, which has
+    /// no infinity, writes that as `null`).
+    #[serde(with = "super::json_float::infinite")]
     pub condition: f64,
     /// In words, e.g. "mount z and pan offset: only their sum is seen".
     pub text: String,
@@ -56,7 +58,9 @@ pub struct Identifiability {
     pub parameters: Vec<Parameter>,
     /// Rank of their (scaled) information matrix.
     pub rank: usize,
-    /// Its condition number (largest over smallest eigenvalue; infinite when singular).
+    /// Its condition number (largest over smallest eigenvalue; infinite when singular,
+    /// `null` in JSON).
+    #[serde(with = "super::json_float::infinite")]
     pub condition: f64,
     /// Every parameter not seen and every combination not (or hardly) separated.
     pub findings: Vec<Finding>,

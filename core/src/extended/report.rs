@@ -26,7 +26,9 @@ pub struct ChestReport {
     /// What the model assumed of the chest (level, or a given tilt).
     pub assumption: Chest,
     /// How the estimated offsets move per radian of chest tilt the model does not know
-    /// (rows: tilt, swing, pan; columns: pitch, roll), from the design's information.
+    /// (rows: tilt, swing, pan; columns: pitch, roll), from the design's information; NaN
+    /// (`null` in JSON) where the design's information cannot say.
+    #[serde(with = "super::json_float::nan_matrix")]
     pub effect: [[f64; 2]; 3],
     /// The assumption and its effect in words.
     pub text: String,

@@ -211,8 +211,19 @@ impl Default for MethodConfig {
 }
 
 impl MethodConfig {
-    /// The configuration for the robot a bridge describes: its chain, limits, IMU and
-    /// noise, and the chain check on, with the robot's joint names and expected offsets.
+    /// The model a robot whose IMU is `preset` needs: the set the core recommends for its
+    /// kind ([`ErrorModel::recommended`]); without a preset, the configuration as it is (the
+    /// paper's three offsets by default), as `headcal calibrate --model` leaves it.
+    pub fn with_preset(mut self, preset: Option<crate::presets::ImuPreset>) -> Self {
+        if preset.is_some() {
+            self.model = ErrorModel::recommended(self.imu);
+        }
+        self
+    }
+
+    /// The configuration for the robot a bridge describes: its chain, limits, IMU, noise,
+    /// speeds and IMU rate (the robot time the time-optimal design plans with), and the
+    /// chain check on, with the robot's joint names and expected offsets.
     pub fn for_robot(robot: &RobotDescription, samples_per_pose: usize) -> Self {
         MethodConfig {
             head: robot.head,
@@ -220,6 +231,11 @@ impl MethodConfig {
             imu: robot.imu,
             noise: robot.noise,
             samples_per_pose,
+            timing: MotionTiming {
+                speed: robot.speed_limit,
+                sample_rate_hz: robot.imu_rate_hz,
+                ..MotionTiming::default()
+            },
             chain_check: ChainCheckConfig {
                 enabled: true,
                 names: robot.joint_names.clone(),

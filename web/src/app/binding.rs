@@ -49,6 +49,7 @@ impl App {
         self.mode = mode;
         self.connection = Connection::Disconnected;
         self.robot = None;
+        self.preset = None;
         self.robot_zero = Joints::ZERO;
         self.hidden_truth = None;
         self.truth_revealed = false;

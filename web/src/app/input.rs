@@ -114,8 +114,11 @@ impl App {
             self.config.limits = r.limits;
             self.config.imu = r.imu;
             self.config.noise = r.noise;
-            // The chain check runs before the method on a robot.
-            self.config.chain_check = headcal_core::MethodConfig::for_robot(r, 1).chain_check;
+            // The chain check runs before the method on a robot; the time-optimal design
+            // plans with its speeds and IMU rate.
+            let robot_config = headcal_core::MethodConfig::for_robot(r, 1);
+            self.config.chain_check = robot_config.chain_check;
+            self.config.timing = robot_config.timing;
         }
         self.robot = robot;
         let name = self.robot_name();
@@ -148,6 +151,14 @@ impl App {
     /// What the live link's hello adds to [`RobotInput::Connected`] (called right after it).
     pub fn on_hello(&mut self, now: f64, hello: HelloInfo) {
         self.robot_zero = hello.zero;
+        self.preset = hello.imu_preset;
+        if let Some(p) = hello.imu_preset {
+            self.say(
+                now,
+                Level::Info,
+                format!("the robot's IMU is a {p} (its preset): the model choice auto fits what it needs"),
+            );
+        }
         if hello.watchdog_s.is_finite() && hello.watchdog_s > 0.0 {
             self.watchdog_s = hello.watchdog_s;
         }

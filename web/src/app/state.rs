@@ -167,4 +167,6 @@ pub struct HelloInfo {
     /// The controller's keep-alive deadline during moves (seconds).
     pub watchdog_s: f64,
     pub interrupted: Option<InterruptedRun>,
+    /// The IMU preset the bridge's robot names, if any.
+    pub imu_preset: Option<headcal_core::presets::ImuPreset>,
 }

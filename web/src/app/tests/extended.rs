@@ -187,3 +187,57 @@ fn the_export_carries_the_error_sources_their_sigmas_and_the_identifiability() {
     );
     assert!(model["chest"]["text"].as_str().unwrap().contains("level"));
 }
+
+#[test]
+fn a_live_robot_that_names_its_imu_preset_gets_the_model_it_needs() {
+    let mut app = App::new(Mode::Live);
+    let robot = headcal_core::protocol::RobotDescription {
+        name: "realistic head".into(),
+        link: "sim".into(),
+        head: headcal_core::HeadModel::icub(),
+        limits: headcal_core::JointLimits::paper(),
+        speed_limit: Joints::splat(0.2),
+        imu: headcal_core::ImuKind::Accelerometer,
+        imu_rate_hz: 50.0,
+        encoder_resolution: 0.0,
+        noise: headcal_core::NoiseModel::default(),
+        joint_names: Joints::NAMES.map(String::from),
+        max_offset: 0.2,
+    };
+    let hello = |preset| crate::app::HelloInfo {
+        zero: Joints::ZERO,
+        watchdog_s: 1.0,
+        interrupted: None,
+        imu_preset: preset,
+    };
+    app.handle(
+        0.0,
+        RobotInput::Connected {
+            session: "s1".into(),
+            robot: Some(robot.clone()),
+            controller: true,
+        },
+    );
+    app.on_hello(0.0, hello(Some(ImuPreset::Bno055)));
+    let config = app.run_config().unwrap();
+    assert_eq!(config.model.set.to_string(), "offsets+mount+bias+scale");
+    // The time-optimal design plans with the robot's own speeds and rate.
+    assert_eq!(config.timing.speed, Joints::splat(0.2));
+    assert_eq!(config.timing.sample_rate_hz, 50.0);
+    // A robot without a preset: the paper's model, unless chosen.
+    app.handle(
+        1.0,
+        RobotInput::Connected {
+            session: "s2".into(),
+            robot: Some(robot),
+            controller: true,
+        },
+    );
+    app.on_hello(1.0, hello(None));
+    assert!(app.run_config().unwrap().model.is_paper());
+    assert!(app.set_field("model", "offsets+mount+bias"));
+    assert_eq!(
+        app.run_config().unwrap().model.set.to_string(),
+        "offsets+mount+bias"
+    );
+}

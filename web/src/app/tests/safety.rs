@@ -38,6 +38,7 @@ fn live_hello(app: &mut App, t: f64, session: &str, robot: &str) {
             zero: Joints::ZERO,
             watchdog_s: 1.0,
             interrupted: None,
+            imu_preset: None,
         },
     );
 }
