@@ -113,3 +113,80 @@ fn calibrate_with_a_preset_reports_the_error_sources_and_the_time() {
     assert!(stderr.contains(" s  residual"), "{stderr}");
     assert!(stderr.contains("bound ["), "{stderr}");
 }
+
+/// The official iCub models' robots folder in the cache `scripts/setup.sh` fills, if there.
+fn icub_robots() -> Option<std::path::PathBuf> {
+    let home = std::env::var_os("HOME")?;
+    let dir = std::path::Path::new(&home)
+        .join(".cache/headcal/icub-models-3.2.0/icub_models-3.2.0.data/data/share/iCub/robots");
+    dir.is_dir().then_some(dir)
+}
+
+#[test]
+fn experiment_realistic_runs_on_a_urdf_chain_or_says_it_uses_the_built_in_one() {
+    // No iCub models where it looks by default: the built-in chain, with a note.
+    let empty = std::env::temp_dir().join(format!("headcal-nocache-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_headcal"))
+        .args(["experiment", "realistic", "--trials", "2", "--json"])
+        .env("XDG_CACHE_HOME", &empty)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("note:") && stderr.contains("iCubGenova09") && stderr.contains("built-in"),
+        "{stderr}"
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["head"], "the built-in iCub chain");
+
+    // A URDF that is not there is an error, not a silent fallback.
+    let out = headcal(&[
+        "experiment",
+        "realistic",
+        "--trials",
+        "1",
+        "--urdf",
+        "/nonexistent/model.urdf",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/model.urdf"));
+
+    // An official iCub's URDF: its own chain and limits (skipped without the cache).
+    let Some(robots) = icub_robots() else {
+        eprintln!(
+            "skipped the URDF part: the official iCub models are not cached (scripts/setup.sh)"
+        );
+        return;
+    };
+    let urdf = robots.join("iCubGazeboV2_7/model.urdf");
+    let out = headcal(&[
+        "experiment",
+        "realistic",
+        "--trials",
+        "3",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        v["head"].as_str().unwrap().contains("iCubGazeboV2_7"),
+        "{}",
+        v["head"]
+    );
+    let results = v["results"].as_array().unwrap();
+    // The paper's model is biased by the error sources on this chain too; the extended one
+    // is not.
+    assert_eq!(results[1]["failures"], 0);
+    assert!(
+        results[1]["rmse"]["tilt"].as_f64().unwrap()
+            < 0.2 * results[0]["rmse"]["tilt"].as_f64().unwrap()
+    );
+}

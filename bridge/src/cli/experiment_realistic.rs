@@ -1,13 +1,60 @@
 //! `headcal experiment realistic`: the realistic iCub head with an IMU preset's error
-//! sources, the paper's model beside the extended one and the time-optimal design.
+//! sources, the paper's model beside the extended one and the time-optimal design. The head
+//! is a URDF's chain (`--urdf`; by default the iCubGenova09 model of the official iCub models
+//! in headcal's cache, when it is there), else the built-in iCub chain, with a note.
 
 use super::experiment::{jobs, parallel};
+use crate::robot::{ModelSection, read_urdf};
 use anyhow::{Context, bail};
 use headcal_core::experiment::realistic::{
-    RealisticConfig, RealisticMethod, RealisticResult, RealisticTally, realistic_head, run_trials,
+    RealisticConfig, RealisticHead, RealisticMethod, RealisticResult, RealisticTally,
+    realistic_head, run_trials,
 };
 use headcal_core::presets::ImuPreset;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// The robot whose URDF the experiment uses by default, from the official iCub models.
+pub const DEFAULT_ROBOT: &str = "iCubGenova09";
+
+/// Where `scripts/setup.sh` unpacks the official iCub models (icub-models 3.2.0), and the
+/// robots' folder inside.
+const MODELS_CACHE: &str = "headcal/icub-models-3.2.0";
+const ROBOTS: &str = "icub_models-3.2.0.data/data/share/iCub/robots";
+
+/// The default URDF: [`DEFAULT_ROBOT`]'s `model.urdf` in the cache (`$XDG_CACHE_HOME`, else
+/// `~/.cache`), whether or not it is there.
+pub fn default_urdf() -> PathBuf {
+    let cache = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| Path::new(&h).join(".cache")))
+        .unwrap_or_else(|| PathBuf::from(".cache"));
+    cache
+        .join(MODELS_CACHE)
+        .join(ROBOTS)
+        .join(DEFAULT_ROBOT)
+        .join("model.urdf")
+}
+
+/// The head the experiment runs on, and where it came from in words.
+fn head(urdf: Option<&Path>) -> anyhow::Result<(RealisticHead, String)> {
+    let (path, given) = match urdf {
+        Some(p) => (p.to_path_buf(), true),
+        None => (default_urdf(), false),
+    };
+    if !given && !path.is_file() {
+        eprintln!(
+            "note: {} is not there ({DEFAULT_ROBOT} of the official iCub models, which scripts/setup.sh caches): the built-in iCub chain is used; --urdf FILE gives a robot's",
+            path.display()
+        );
+        return Ok((realistic_head(), "the built-in iCub chain".into()));
+    }
+    let urdf = read_urdf(&path, &ModelSection::default())
+        .with_context(|| format!("the head of {}", path.display()))?;
+    let head = RealisticHead::from_urdf(&urdf)
+        .with_context(|| format!("the neck limits of {}", path.display()))?;
+    Ok((head, format!("{} ({})", urdf.robot, path.display())))
+}
 
 #[derive(Debug, clap::Args)]
 pub struct RealisticArgs {
@@ -32,6 +79,11 @@ pub struct RealisticArgs {
     /// Worker threads (default: the machine's cores).
     #[arg(long, value_parser = super::positive)]
     pub jobs: Option<usize>,
+    /// The robot's URDF: its neck chain and joint limits (default: the iCubGenova09 model
+    /// of the official iCub models in headcal's cache when present, else the built-in iCub
+    /// chain).
+    #[arg(long)]
+    pub urdf: Option<PathBuf>,
     /// One JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -49,7 +101,9 @@ pub fn run(a: RealisticArgs) -> anyhow::Result<ExitCode> {
     {
         bail!("--time-budget must be a positive number of seconds, got {b}");
     }
+    let (head, head_name) = head(a.urdf.as_deref())?;
     let cfg = RealisticConfig {
+        head,
         trials: a.trials,
         seed: a.seed,
         preset: a.preset,
@@ -85,6 +139,7 @@ pub fn run(a: RealisticArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         let out = serde_json::json!({
             "preset": cfg.preset,
+            "head": head_name,
             "trials": cfg.trials,
             "seed": cfg.seed,
             "samples": cfg.samples_per_pose,
@@ -96,7 +151,7 @@ pub fn run(a: RealisticArgs) -> anyhow::Result<ExitCode> {
             serde_json::to_string(&out).context("serialising results")?
         );
     } else {
-        print_table(&cfg, &results);
+        print_table(&cfg, &head_name, &results);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -106,8 +161,8 @@ fn deg3(j: headcal_core::Joints) -> String {
     format!("{:.4} {:.4} {:.4}", d.tilt, d.swing, d.pan)
 }
 
-fn print_table(cfg: &RealisticConfig, results: &[RealisticResult]) {
-    let head = realistic_head();
+fn print_table(cfg: &RealisticConfig, head_name: &str, results: &[RealisticResult]) {
+    let head = cfg.head;
     let l = head.limits();
     let spec = cfg.preset.spec();
     println!(
@@ -120,7 +175,7 @@ fn print_table(cfg: &RealisticConfig, results: &[RealisticResult]) {
         cfg.seed
     );
     println!(
-        "Head: iCub chain, commanded range tilt {:.0}..{:.0}, swing {:.0}..{:.0}, pan {:.0}..{:.0} deg; {:.0} deg/s; settle {:.1} s; start-up offsets up to {:.0} deg",
+        "Head: {head_name}, commanded range tilt {:.0}..{:.0}, swing {:.0}..{:.0}, pan {:.0}..{:.0} deg; {:.0} deg/s; settle {:.1} s; start-up offsets up to {:.0} deg",
         l.min.tilt.to_degrees(),
         l.max.tilt.to_degrees(),
         l.min.swing.to_degrees(),

@@ -10,7 +10,7 @@
 
 mod model;
 
-pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source};
+pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source, read_urdf};
 
 use headcal_core::extended::{ChestTilt, ErrorSources};
 use headcal_core::presets::ImuPreset;

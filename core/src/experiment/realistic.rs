@@ -25,6 +25,7 @@ use crate::presets::ImuPreset;
 use crate::rng::Rng;
 use crate::sim::{self, SimConfig, SimTiming, SimulatedHead};
 use crate::timing::MotionTiming;
+use crate::urdf::{UrdfHead, UrdfLimitError};
 use crate::{Calibration, HeadModel, JointLimits, Joints, Method, MethodConfig};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -56,13 +57,36 @@ impl RealisticHead {
     }
 }
 
+impl RealisticHead {
+    /// The realistic head of a robot's URDF chain: its joints' limits as the range, the
+    /// speed [`realistic_head`]'s (10°/s, or the URDF's velocity limit where lower), and
+    /// otherwise as [`realistic_head`] (offsets up to 10°, a 2° margin, 0.5 s of settling).
+    /// Refused when a neck joint has no limit or one too narrow for the offsets and margin.
+    pub fn from_urdf(urdf: &UrdfHead) -> Result<RealisticHead, UrdfLimitError> {
+        let base = realistic_head();
+        let range = urdf.calibration_limits(0.0, 0.0)?;
+        // Checks the commanded range is not empty.
+        urdf.calibration_limits(base.margin, base.max_offset)?;
+        Ok(RealisticHead {
+            head: urdf.model,
+            range,
+            timing: MotionTiming {
+                speed: urdf.speed_limit(base.timing.speed.tilt),
+                ..base.timing
+            },
+            ..base
+        })
+    }
+}
+
 /// The realistic iCub head: the built-in iCub chain (`HeadModel::icub()`), the neck range of
 /// the iCub's models (neck_pitch -40°..+22°, neck_roll ±20°, neck_yaw ±50°), start-up
 /// offsets up to 10° and a 2° margin (commanded pitch -28°..+10°, roll ±8°, yaw ±38°), 10°/s
 /// as the iCub's calibrators move the head, and 0.5 s of settling (an assumption, longer
 /// than the presets' 0.4 s wobble).
 ///
-/// The one place to swap in a URDF-built head.
+/// A robot's own chain and range come from its URDF instead: [`RealisticHead::from_urdf`]
+/// (`headcal experiment realistic --urdf`).
 pub fn realistic_head() -> RealisticHead {
     let d = |v: f64| v.to_radians();
     RealisticHead {
@@ -139,6 +163,9 @@ pub struct RealisticConfig {
     pub time_budget_s: Option<f64>,
     /// Moves the fixed-K methods may make (the paper's budget: 10).
     pub max_moves: usize,
+    /// The head: [`realistic_head`] (the built-in iCub chain), or one built from a robot's
+    /// URDF ([`RealisticHead::from_urdf`]).
+    pub head: RealisticHead,
 }
 
 impl Default for RealisticConfig {
@@ -151,6 +178,7 @@ impl Default for RealisticConfig {
             target_sigma: 0.05f64.to_radians(),
             time_budget_s: None,
             max_moves: 10,
+            head: realistic_head(),
         }
     }
 }
@@ -158,7 +186,7 @@ impl Default for RealisticConfig {
 impl RealisticConfig {
     /// The method configuration of `method` on the realistic head.
     pub fn method_config(&self, method: RealisticMethod) -> MethodConfig {
-        let rh = realistic_head();
+        let rh = self.head;
         let spec = self.preset.spec();
         let timing = MotionTiming {
             sample_rate_hz: spec.rate_hz,
@@ -189,7 +217,7 @@ impl RealisticConfig {
     /// Trial `i`'s simulated head: offsets within the largest start-up offset, a random
     /// azimuth, error sources within the preset's spreads (the same for every method).
     pub fn trial_head(&self, i: usize) -> SimConfig {
-        let rh = realistic_head();
+        let rh = self.head;
         let spec = self.preset.spec();
         let mut rng = Rng::derive(self.seed ^ 0x5EA1, i as u64);
         let m = rh.max_offset;
