@@ -158,9 +158,39 @@ pub fn hello_info(message: &ServerMessage) -> Option<HelloInfo> {
     }
 }
 
+/// A text frame from the bridge that is not a message of the protocol (the bridge's fault,
+/// or another server on that address).
+#[derive(Debug, thiserror::Error)]
+#[error("unreadable message from the bridge: {0}")]
+pub struct UnreadableMessage(#[from] serde_json::Error);
+
 /// Parses one text frame from the bridge.
-pub fn parse(text: &str) -> Result<ServerMessage, String> {
-    serde_json::from_str(text).map_err(|e| format!("unreadable message from the bridge: {e}"))
+pub fn parse(text: &str) -> Result<ServerMessage, UnreadableMessage> {
+    Ok(serde_json::from_str(text)?)
+}
+
+/// A bridge address the technician typed that cannot be a bridge's socket. Each shows the
+/// page's own bridge address (`example`) as the form to follow.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BridgeUrlError {
+    /// Not a `ws://` or `wss://` URL (`hint` adds what an `http://` address means).
+    #[error("the bridge address must start with ws:// or wss://, as {example}{hint} (got {url:?})")]
+    Scheme {
+        /// The page's own bridge address.
+        example: String,
+        /// Extra advice, or empty.
+        hint: &'static str,
+        /// What was typed.
+        url: String,
+    },
+    /// No host, or spaces in it.
+    #[error("the bridge address needs a host and no spaces, as {example} (got {url:?})")]
+    Host {
+        /// The page's own bridge address.
+        example: String,
+        /// What was typed.
+        url: String,
+    },
 }
 
 /// Reconnect delays: 0.5 s doubling to 8 s, so a restarting bridge is found quickly and a
@@ -193,7 +223,7 @@ pub fn default_url(protocol: &str, host: &str) -> String {
 /// path on the page's own server). `example` is this page's own bridge address, shown in
 /// every refusal. An address without a path gets the bridge's `/ws`, and says so.
 /// Returns the URL to open and, when it was completed, a note for the log.
-pub fn bridge_url(input: &str, example: &str) -> Result<(String, Option<String>), String> {
+pub fn bridge_url(input: &str, example: &str) -> Result<(String, Option<String>), BridgeUrlError> {
     let url = input.trim();
     let Some((scheme, rest)) = url
         .strip_prefix("ws://")
@@ -206,15 +236,18 @@ pub fn bridge_url(input: &str, example: &str) -> Result<(String, Option<String>)
             }
             _ => "",
         };
-        return Err(format!(
-            "the bridge address must start with ws:// or wss://, as {example}{hint} (got {url:?})"
-        ));
+        return Err(BridgeUrlError::Scheme {
+            example: example.into(),
+            hint,
+            url: url.into(),
+        });
     };
     let host = rest.split(['/', '?', '#']).next().unwrap_or("");
     if host.is_empty() || host.chars().any(char::is_whitespace) || rest.contains(' ') {
-        return Err(format!(
-            "the bridge address needs a host and no spaces, as {example} (got {url:?})"
-        ));
+        return Err(BridgeUrlError::Host {
+            example: example.into(),
+            url: url.into(),
+        });
     }
     let path = &rest[host.len()..];
     if path.is_empty() || path == "/" {
@@ -281,7 +314,7 @@ mod tests {
             "ws://a b/ws",
             "",
         ] {
-            let e = bridge_url(bad, example).unwrap_err();
+            let e = bridge_url(bad, example).unwrap_err().to_string();
             assert!(e.contains(example), "{bad:?}: {e}");
             assert!(
                 !e.contains("8030/ws,"),
@@ -291,6 +324,7 @@ mod tests {
         assert!(
             bridge_url("http://robot:8030/", example)
                 .unwrap_err()
+                .to_string()
                 .contains("http:// is the page")
         );
     }

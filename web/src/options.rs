@@ -27,14 +27,19 @@ pub enum Backend {
     WebGl2,
 }
 
+/// A `?backend=` value that names no graphics API.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown backend {0:?} (auto, webgpu, webgl2)")]
+pub struct UnknownBackend(pub String);
+
 impl std::str::FromStr for Backend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownBackend;
+    fn from_str(s: &str) -> Result<Self, UnknownBackend> {
         match s.to_ascii_lowercase().as_str() {
             "auto" => Ok(Backend::Auto),
             "webgpu" => Ok(Backend::WebGpu),
             "webgl2" | "webgl" | "gl" => Ok(Backend::WebGl2),
-            other => Err(format!("unknown backend {other:?} (auto, webgpu, webgl2)")),
+            other => Err(UnknownBackend(other.into())),
         }
     }
 }

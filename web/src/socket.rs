@@ -24,6 +24,25 @@ pub enum SocketEvent {
 
 type Handler = Closure<dyn FnMut(web_sys::Event)>;
 
+/// Why the link to the bridge could not do what was asked.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SocketError {
+    /// The browser refused to open the WebSocket (a malformed URL, a blocked port).
+    #[error("cannot open {url}: {reason}")]
+    Open {
+        /// The address.
+        url: String,
+        /// The browser's reason.
+        reason: String,
+    },
+    /// Request control without a token.
+    #[error("paste the control token first (headcal serve prints it)")]
+    NoToken,
+    /// No open connection to the bridge.
+    #[error("not connected")]
+    NotConnected,
+}
+
 struct Socket {
     ws: WebSocket,
     inbox: Rc<RefCell<VecDeque<SocketEvent>>>,
@@ -31,9 +50,11 @@ struct Socket {
 }
 
 impl Socket {
-    fn open(url: &str) -> Result<Socket, String> {
-        let ws = WebSocket::new(url)
-            .map_err(|e| format!("cannot open {url}: {}", crate::dom::js_error(&e)))?;
+    fn open(url: &str) -> Result<Socket, SocketError> {
+        let ws = WebSocket::new(url).map_err(|e| SocketError::Open {
+            url: url.into(),
+            reason: crate::dom::js_error(&e),
+        })?;
         let inbox: Rc<RefCell<VecDeque<SocketEvent>>> = Rc::default();
         let mut handlers = Vec::new();
         let mut on = |name: &'static str, f: Box<dyn FnMut(web_sys::Event)>| {
@@ -167,8 +188,9 @@ impl LiveLink {
                 };
             }
             Err(e) => {
-                app.say(now, Level::Error, e.clone());
-                app.connection = Connection::Failed { reason: e };
+                let reason = e.to_string();
+                app.say(now, Level::Error, reason.clone());
+                app.connection = Connection::Failed { reason };
             }
         }
     }
@@ -232,12 +254,17 @@ impl LiveLink {
     }
 
     /// Asks the bridge for control with `token` (an observer taking over).
-    pub fn request_control(&mut self, now: f64, token: &str, app: &mut App) -> Result<(), String> {
+    pub fn request_control(
+        &mut self,
+        now: f64,
+        token: &str,
+        app: &mut App,
+    ) -> Result<(), SocketError> {
         if token.trim().is_empty() {
-            return Err("paste the control token first (headcal serve prints it)".into());
+            return Err(SocketError::NoToken);
         }
         if !self.was_connected {
-            return Err("not connected".into());
+            return Err(SocketError::NotConnected);
         }
         let msg = self.protocol.request_control(token);
         self.control_request = msg.id();
@@ -246,7 +273,7 @@ impl LiveLink {
             app.say(now, Level::Info, "control requested");
             Ok(())
         } else {
-            Err("not connected".into())
+            Err(SocketError::NotConnected)
         }
     }
 
@@ -270,7 +297,7 @@ impl LiveLink {
                 }
                 SocketEvent::Message(text) => match parse(&text) {
                     Ok(msg) => self.message(now, msg, app),
-                    Err(e) => app.say(now, Level::Error, e),
+                    Err(e) => app.say(now, Level::Error, e.to_string()),
                 },
                 SocketEvent::Error => {}
                 SocketEvent::Closed { code, reason } => self.closed(now, code, reason, app),

@@ -1,7 +1,7 @@
 //! A result belongs to the robot, session and zero it was computed in; the confirmations
 //! belong to the robot the technician looked at. Both go when the robot changes under them.
 
-use super::{App, Connection, Level, Mode, RunState, Waiting};
+use super::{App, AppError, Connection, Level, Mode, RunState, Waiting};
 use headcal_core::Joints;
 use serde::Serialize;
 
@@ -33,9 +33,9 @@ pub struct AppliedZero {
 impl App {
     /// Switches between the offline demo and the live robot: a different robot, so the
     /// result, its truth and every confirmation go. Refused while something moves.
-    pub fn switch_mode(&mut self, now: f64, mode: Mode) -> Result<(), String> {
+    pub fn switch_mode(&mut self, now: f64, mode: Mode) -> Result<(), AppError> {
         if self.is_busy() {
-            return Err("finish or abort the run first".into());
+            return Err(AppError::Busy("finish or abort the run first"));
         }
         if mode == self.mode {
             return Ok(());

@@ -2,6 +2,7 @@
 //! used when it cannot (shown beside it, with the range allowed). Nothing is clamped or
 //! ignored in silence: an invalid field blocks what depends on it until it is corrected.
 
+use super::error::{AppError, FieldError};
 use super::model::ModelChoice;
 use headcal_core::experiment::realistic::RealisticConfig;
 use headcal_core::presets::ImuPreset;
@@ -29,7 +30,7 @@ pub const TRUTH_FIELDS: [&str; 3] = ["truth-tilt", "truth-swing", "truth-pan"];
 pub const MAX_SEED: u64 = (1 << 53) - 1;
 
 /// A true offset in degrees: empty is random, else a number within ±[`truth_max_deg`].
-pub fn truth_deg(text: &str) -> Result<Option<f64>, String> {
+pub fn truth_deg(text: &str) -> Result<Option<f64>, FieldError> {
     let t = text.trim();
     if t.is_empty() {
         return Ok(None);
@@ -37,20 +38,19 @@ pub fn truth_deg(text: &str) -> Result<Option<f64>, String> {
     let max = truth_max_deg();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() && v.abs() <= max => Ok(Some(v)),
-        _ => Err(format!(
-            "{t:?}: a number from -{max:.0} to {max:.0} (degrees), or empty for random"
-        )),
+        _ => Err(FieldError::Truth {
+            text: t.into(),
+            max,
+        }),
     }
 }
 
 /// Samples per pose: a whole number from 1 to the bridge's largest request.
-pub fn samples(text: &str) -> Result<usize, String> {
+pub fn samples(text: &str) -> Result<usize, FieldError> {
     let t = text.trim();
     match t.parse::<usize>() {
         Ok(n) if (1..=MAX_SAMPLES_PER_REQUEST).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "{t:?}: a whole number from 1 to {MAX_SAMPLES_PER_REQUEST}"
-        )),
+        _ => Err(FieldError::Samples(t.into())),
     }
 }
 
@@ -61,35 +61,33 @@ pub const MAX_TARGET_DEG: f64 = 5.0;
 /// The designed method's target 1σ on the head's zero (degrees, `--target-deg`): empty for
 /// the fixed design (K samples at every pose), else a number above 0 and at most
 /// [`MAX_TARGET_DEG`].
-pub fn target_deg(text: &str) -> Result<Option<f64>, String> {
+pub fn target_deg(text: &str) -> Result<Option<f64>, FieldError> {
     let t = text.trim();
     if t.is_empty() {
         return Ok(None);
     }
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_TARGET_DEG => Ok(Some(v)),
-        _ => Err(format!(
-            "{t:?}: a number above 0 and at most {MAX_TARGET_DEG} (degrees), or empty for K samples at every pose"
-        )),
+        _ => Err(FieldError::Target(t.into())),
     }
 }
 
 /// The offline demo's IMU preset: empty for the paper's head (no error sources), else a
 /// preset's name (`bno055`, `xsens-mtx`, `paper`).
-pub fn sim_preset(text: &str) -> Result<Option<ImuPreset>, String> {
+pub fn sim_preset(text: &str) -> Result<Option<ImuPreset>, FieldError> {
     let t = text.trim();
     if t.is_empty() || t == "none" {
         return Ok(None);
     }
-    t.parse().map(Some).map_err(|e| format!("{e}"))
+    Ok(Some(t.parse()?))
 }
 
 /// The offline demo's seed: a whole number from 0 to [`MAX_SEED`].
-pub fn seed(text: &str) -> Result<u64, String> {
+pub fn seed(text: &str) -> Result<u64, FieldError> {
     let t = text.trim();
     match t.parse::<u64>() {
         Ok(n) if n <= MAX_SEED => Ok(n),
-        _ => Err(format!("{t:?}: a whole number from 0 to {MAX_SEED}")),
+        _ => Err(FieldError::Seed(t.into())),
     }
 }
 
@@ -105,7 +103,7 @@ pub struct Form {
     pub preset: String,
     /// The designed method's model set ([`super::model::ModelChoice::value`]).
     pub model: String,
-    errors: BTreeMap<&'static str, String>,
+    errors: BTreeMap<&'static str, FieldError>,
 }
 
 impl Default for Form {
@@ -125,7 +123,7 @@ impl Default for Form {
 impl Form {
     /// Takes a field's new text; `false` for a field this form does not hold.
     pub fn set(&mut self, name: &str, text: &str) -> bool {
-        let (key, check): (&'static str, Result<(), String>) = match name {
+        let (key, check): (&'static str, Result<(), FieldError>) = match name {
             "seed" => {
                 self.seed = text.into();
                 ("seed", seed(text).map(drop))
@@ -142,9 +140,7 @@ impl Form {
                 self.model = text.into();
                 (
                     "model",
-                    ModelChoice::parse(text)
-                        .map(drop)
-                        .map_err(|e| e.to_string()),
+                    ModelChoice::parse(text).map(drop).map_err(Into::into),
                 )
             }
             "sim-preset" => {
@@ -167,12 +163,12 @@ impl Form {
     }
 
     /// Why a field's text cannot be used, if it cannot.
-    pub fn error(&self, name: &str) -> Option<&str> {
-        self.errors.get(name).map(String::as_str)
+    pub fn error(&self, name: &str) -> Option<&FieldError> {
+        self.errors.get(name)
     }
 
-    /// The first invalid field of the offline demo's setup, in words.
-    pub fn sim_blocked(&self) -> Option<String> {
+    /// The first invalid field of the offline demo's setup.
+    pub fn sim_blocked(&self) -> Option<AppError> {
         [
             "truth-tilt",
             "truth-swing",
@@ -181,7 +177,12 @@ impl Form {
             "sim-preset",
         ]
         .iter()
-        .find_map(|f| self.error(f).map(|e| format!("{f}: {e}")))
+        .find_map(|&field| {
+            self.error(field).map(|e| AppError::Field {
+                field,
+                error: e.clone(),
+            })
+        })
     }
 
     /// The offline demo's preset, when one is chosen and valid.
@@ -202,12 +203,13 @@ impl Form {
     /// The simulated head the offline demo's fields describe: with a preset, the realistic
     /// iCub head of `headcal experiment realistic` (its range, its IMU, error sources drawn
     /// from the seed within the preset's spreads); else the paper's head.
-    pub fn sim_config(&self) -> Result<SimConfig, String> {
+    pub fn sim_config(&self) -> Result<SimConfig, AppError> {
         if let Some(why) = self.sim_blocked() {
             return Err(why);
         }
-        let seed = seed(&self.seed)?;
-        let mut sim = match sim_preset(&self.preset)? {
+        let field = |field| move |error| AppError::Field { field, error };
+        let seed = seed(&self.seed).map_err(field("seed"))?;
+        let mut sim = match sim_preset(&self.preset).map_err(field("sim-preset"))? {
             Some(preset) => RealisticConfig {
                 seed,
                 preset,
@@ -218,7 +220,7 @@ impl Form {
         };
         let mut o = sim.offsets.to_array();
         for (k, text) in self.truth.iter().enumerate() {
-            if let Some(v) = truth_deg(text)? {
+            if let Some(v) = truth_deg(text).map_err(field(TRUTH_FIELDS[k]))? {
                 o[k] = v.to_radians();
             }
         }
@@ -233,16 +235,17 @@ mod tests {
 
     #[test]
     fn out_of_range_values_are_refused_with_the_range() {
-        let e = truth_deg("-9999").unwrap_err();
+        let e = truth_deg("-9999").unwrap_err().to_string();
         assert!(e.contains("-40 to 40"), "{e}");
         assert_eq!(truth_deg(" 12.5 ").unwrap(), Some(12.5));
         assert_eq!(truth_deg("").unwrap(), None);
         assert!(truth_deg("NaN").is_err() && truth_deg("inf").is_err());
         for bad in ["0", "1000", "1.5", "-3", "ten"] {
-            assert!(samples(bad).unwrap_err().contains("1 to 100"), "{bad}");
+            let e = samples(bad).unwrap_err().to_string();
+            assert!(e.contains("1 to 100"), "{bad}");
         }
         assert_eq!(samples("100").unwrap(), 100);
-        assert!(seed("-1").unwrap_err().contains("from 0"));
+        assert!(seed("-1").unwrap_err().to_string().contains("from 0"));
         assert_eq!(seed("42").unwrap(), 42);
     }
 
@@ -253,7 +256,8 @@ mod tests {
         assert!(f.set("truth-tilt", "-9999"));
         assert!(f.set("seed", "-1"));
         assert!(f.error("truth-tilt").is_some() && f.error("seed").is_some());
-        assert!(f.sim_config().unwrap_err().starts_with("truth-tilt"));
+        let e = f.sim_config().unwrap_err().to_string();
+        assert!(e.starts_with("truth-tilt"), "{e}");
         f.set("truth-tilt", "5");
         f.set("seed", "3");
         let sim = f.sim_config().unwrap();

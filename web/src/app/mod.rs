@@ -20,6 +20,7 @@
 //! reports), [`summary`] (the result in honest words), [`fields`] (typed inputs, validated).
 
 mod binding;
+pub mod error;
 pub mod fields;
 mod input;
 pub mod model;
@@ -29,6 +30,7 @@ pub mod summary;
 mod verify;
 
 pub use binding::{AppliedZero, ResultOrigin};
+pub use error::{AppError, FieldError};
 pub use state::*;
 
 use crate::monitor::{ImuMonitor, ImuStatus};
@@ -300,30 +302,34 @@ impl App {
 
     /// Why a calibration may not start now: [`App::motion_blocked`], or a field in error,
     /// or a model the IMU cannot have.
-    pub fn start_blocked(&self, now: f64) -> Option<String> {
-        self.motion_blocked(now)
-            .or_else(|| {
-                self.form
-                    .error("samples")
-                    .map(|e| format!("samples/pose: {e}"))
-            })
-            .or_else(|| self.run_config().err())
+    pub fn start_blocked(&self, now: f64) -> Option<AppError> {
+        if let Some(why) = self.motion_blocked(now) {
+            return Some(AppError::Blocked(why));
+        }
+        self.run_config().err()
     }
 
     /// The configuration the next calibration runs with: [`App::config`], and for the
     /// designed method the model set and the target chosen on the page.
-    pub fn run_config(&self) -> Result<MethodConfig, String> {
+    pub fn run_config(&self) -> Result<MethodConfig, AppError> {
         let mut config = self.config.clone();
+        let mut fields = vec![("samples", "samples/pose")];
+        if self.method == Method::Designed {
+            fields.extend([("model", "model"), ("target", "target")]);
+        }
+        for (key, field) in fields {
+            if let Some(e) = self.form.error(key) {
+                return Err(AppError::Field {
+                    field,
+                    error: e.clone(),
+                });
+            }
+        }
         if self.method != Method::Designed {
             return Ok(config);
         }
-        for (field, name) in [("model", "model"), ("target", "target")] {
-            if let Some(e) = self.form.error(field) {
-                return Err(format!("{name}: {e}"));
-            }
-        }
         let set = self.form.model().resolve(config.imu, self.preset);
-        set.check(config.imu).map_err(|e| format!("model: {e}"))?;
+        set.check(config.imu)?;
         config.model = ErrorModel {
             set,
             ..ErrorModel::default()

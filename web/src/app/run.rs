@@ -1,17 +1,17 @@
 //! Step, Run, Pause, Abort and Stop, and driving the core's calibration between them.
 
-use super::{App, Level, RunState, Verify, Waiting, verdict_text};
+use super::{App, AppError, Level, RunState, Verify, Waiting, verdict_text};
 use crate::robot::RobotRequest;
 use headcal_core::{Calibration, Command, Event, Verdict};
 
 impl App {
-    pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), String> {
+    pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), AppError> {
         if let Some(why) = self.start_blocked(now) {
             self.say(now, Level::Warn, format!("cannot start: {why}"));
             return Err(why);
         }
         if self.is_busy() {
-            return Err("busy".into());
+            return Err(AppError::Busy("busy"));
         }
         let config = self.run_config()?;
         let what = if self.method == headcal_core::Method::Designed {
@@ -45,19 +45,19 @@ impl App {
     }
 
     /// One iteration: start a calibration if none is under way, else resume until the next.
-    pub fn step(&mut self, now: f64) -> Result<(), String> {
+    pub fn step(&mut self, now: f64) -> Result<(), AppError> {
         self.drive(now, RunState::Stepping)
     }
 
     /// Run to the end (or resume).
-    pub fn run_all(&mut self, now: f64) -> Result<(), String> {
+    pub fn run_all(&mut self, now: f64) -> Result<(), AppError> {
         self.drive(now, RunState::Running)
     }
 
     /// Starts a calibration driven as `mode` (Stepping or Running), or switches the one under
     /// way to it. Resuming needs control and both confirmations; after a halt (a withdrawn
     /// confirmation stopped the head) also a still head, as a start does.
-    fn drive(&mut self, now: f64, mode: RunState) -> Result<(), String> {
+    fn drive(&mut self, now: f64, mode: RunState) -> Result<(), AppError> {
         match self.run {
             RunState::Idle | RunState::Finished => self.begin(now, mode),
             current if current == mode => Ok(()),
@@ -71,10 +71,10 @@ impl App {
                 };
                 if let Some(why) = blocked {
                     self.say(now, Level::Warn, format!("cannot resume: {why}"));
-                    return Err(why);
+                    return Err(AppError::Blocked(why));
                 }
                 if self.halting {
-                    return Err("wait: the head is still stopping".into());
+                    return Err(AppError::Stopping);
                 }
                 if self.run == RunState::Paused {
                     self.say(now, Level::Info, "resumed");

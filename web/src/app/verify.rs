@@ -1,7 +1,7 @@
 //! After the calibration: move to the estimated zero, check the head reads upright at the
 //! noise floor, and only then apply the zero on the robot.
 
-use super::{App, Level, Verify, VerifyResult};
+use super::{App, AppError, Level, Verify, VerifyResult};
 use crate::robot::RobotRequest;
 use headcal_core::Observation;
 
@@ -28,19 +28,19 @@ impl App {
     }
 
     /// Moves to the estimated zero pose and samples there: upright, at the noise floor?
-    pub fn start_verify(&mut self, now: f64) -> Result<(), String> {
+    pub fn start_verify(&mut self, now: f64) -> Result<(), AppError> {
         let target = self
             .report
             .as_ref()
             .and_then(|r| r.zero_pose)
-            .ok_or("no estimate to verify")?;
+            .ok_or(AppError::NoEstimate)?;
         if let Some(why) = self.verify_blocked(now) {
-            return Err(why);
+            return Err(AppError::Blocked(why));
         }
         if let Err(e) = self.config.limits.check(target) {
-            let why = format!("the zero pose is outside the limits: {e}");
-            self.say(now, Level::Error, why.clone());
-            return Err(why);
+            let e = AppError::from(e);
+            self.say(now, Level::Error, e.to_string());
+            return Err(e);
         }
         self.verify = Some(Verify::Moving { target });
         self.outbox.push_back(RobotRequest::Move { target });
@@ -74,15 +74,15 @@ impl App {
 
     /// Applies the verified result's zero on the robot. The robot takes an absolute zero:
     /// the result's offsets on top of the zero it was computed in.
-    pub fn apply_zero(&mut self, now: f64) -> Result<(), String> {
+    pub fn apply_zero(&mut self, now: f64) -> Result<(), AppError> {
         if let Some(why) = self.apply_blocked() {
-            return Err(why);
+            return Err(AppError::Blocked(why));
         }
         let offsets = self
             .report
             .as_ref()
             .and_then(|r| r.offsets)
-            .ok_or("no estimate")?;
+            .ok_or(AppError::NoEstimate)?;
         let base = self.origin.as_ref().map_or(self.robot_zero, |o| o.zero);
         self.outbox.push_back(RobotRequest::ApplyZero {
             offsets: base + offsets,

@@ -292,7 +292,8 @@ fn fields(dom: &Dom, app: &App) {
     }
     dom.set_text("truth-err", &truth_err.join("; "));
     dom.set_invalid("seed-in", f.error("seed").is_some());
-    dom.set_text("seed-err", f.error("seed").unwrap_or(""));
+    let text = |name| f.error(name).map_or(String::new(), |e| e.to_string());
+    dom.set_text("seed-err", &text("seed"));
     dom.set_invalid("target-in", f.error("target").is_some());
     let designed_err: Vec<String> = ["model", "target"]
         .iter()
@@ -300,7 +301,7 @@ fn fields(dom: &Dom, app: &App) {
         .collect();
     dom.set_text("target-err", &designed_err.join("; "));
     dom.set_invalid("sim-preset", f.error("sim-preset").is_some());
-    dom.set_text("sim-preset-err", f.error("sim-preset").unwrap_or(""));
+    dom.set_text("sim-preset-err", &text("sim-preset"));
     dom.set_invalid("samples-in", f.error("samples").is_some());
     dom.set_text(
         "samples-err",
@@ -312,7 +313,7 @@ fn fields(dom: &Dom, app: &App) {
 /// Step/Run need the checks, Pause a run, Abort anything under way; Verify and Apply a
 /// result of this robot and session.
 fn controls(dom: &Dom, app: &App, now: f64) {
-    let blocked = app.start_blocked(now);
+    let blocked = app.start_blocked(now).map(|e| e.to_string());
     let idle = matches!(app.run, RunState::Idle | RunState::Finished);
     let resume_block = if app.run == RunState::Paused {
         app.control_blocked()

@@ -8,6 +8,49 @@ mod readback;
 
 pub use readback::sleep_ms;
 
+/// Why the 3D view cannot be drawn: the browser's graphics, not the page's state.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// Multisampling other than 1 or 4 was asked for (the caller's bug).
+    #[error("{0} samples: 1 or 4")]
+    Samples(u32),
+    /// The canvas refused a drawing surface.
+    #[error("cannot draw on the canvas: {0}")]
+    Canvas(#[from] wgpu::CreateSurfaceError),
+    /// No graphics adapter for the backend asked for.
+    #[error("no graphics adapter ({backend:?}): {reason}")]
+    NoAdapter {
+        /// The backend asked for.
+        backend: Backend,
+        /// The browser's or wgpu's reason.
+        reason: String,
+    },
+    /// The adapter refused a device with the limits WebGL2 has.
+    #[error("the graphics device was refused: {0}")]
+    Device(#[from] wgpu::RequestDeviceError),
+    /// The adapter cannot present to this canvas.
+    #[error("the canvas cannot be presented to by this adapter")]
+    NotPresentable,
+    /// [`Renderer::render`] on a renderer made to draw offscreen (the caller's bug).
+    #[error("this renderer draws offscreen only")]
+    OffscreenOnly,
+    /// Offscreen rendering on a renderer made to present (the caller's bug).
+    #[error("offscreen rendering needs a renderer made with present = false")]
+    NotOffscreen,
+    /// The surface reported a validation error.
+    #[error("surface validation error")]
+    SurfaceValidation,
+    /// Reading the offscreen frame back failed.
+    #[error("readback failed: {0}")]
+    Readback(#[from] wgpu::BufferAsyncError),
+    /// The mapped readback buffer could not be read.
+    #[error("readback map failed: {0}")]
+    ReadbackMap(String),
+    /// The readback did not complete in about ten seconds.
+    #[error("readback timed out")]
+    ReadbackTimeout,
+}
+
 use crate::scene::{Camera, HeadScene, Mesh, Vertex, build_mesh, palette};
 use web_sys::HtmlCanvasElement;
 use wgpu::util::DeviceExt;
@@ -80,7 +123,7 @@ fn has_navigator_gpu() -> bool {
 async fn surface_and_adapter(
     canvas: HtmlCanvasElement,
     backend: Backend,
-) -> Result<(wgpu::Surface<'static>, wgpu::Adapter), String> {
+) -> Result<(wgpu::Surface<'static>, wgpu::Adapter), RenderError> {
     let options = |surface| wgpu::RequestAdapterOptions {
         power_preference: wgpu::PowerPreference::default(),
         force_fallback_adapter: false,
@@ -97,28 +140,33 @@ async fn surface_and_adapter(
         mark("headcal:instance");
         match webgpu.request_adapter(&options(None)).await {
             Ok(adapter) => {
-                let surface = webgpu
-                    .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
-                    .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
+                let surface = webgpu.create_surface(wgpu::SurfaceTarget::Canvas(canvas))?;
                 return Ok((surface, adapter));
             }
             Err(e) if backend == Backend::WebGpu => {
-                return Err(format!("no graphics adapter (WebGpu): {e}"));
+                return Err(RenderError::NoAdapter {
+                    backend,
+                    reason: e.to_string(),
+                });
             }
             Err(_) => {}
         }
     } else if backend == Backend::WebGpu {
-        return Err("no graphics adapter (WebGpu): this browser has no WebGPU".into());
+        return Err(RenderError::NoAdapter {
+            backend,
+            reason: "this browser has no WebGPU".into(),
+        });
     }
     let gl = instance(wgpu::Backends::GL);
     mark("headcal:instance");
-    let surface = gl
-        .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
-        .map_err(|e| format!("cannot draw on the canvas: {e}"))?;
+    let surface = gl.create_surface(wgpu::SurfaceTarget::Canvas(canvas))?;
     let adapter = gl
         .request_adapter(&options(Some(&surface)))
         .await
-        .map_err(|e| format!("no graphics adapter ({backend:?}): {e}"))?;
+        .map_err(|e| RenderError::NoAdapter {
+            backend,
+            reason: e.to_string(),
+        })?;
     Ok((surface, adapter))
 }
 
@@ -131,9 +179,9 @@ impl Renderer {
         backend: Backend,
         present: bool,
         samples: u32,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RenderError> {
         if samples != 1 && samples != 4 {
-            return Err(format!("{samples} samples: 1 or 4"));
+            return Err(RenderError::Samples(samples));
         }
         let (w, h) = (canvas.width().max(1), canvas.height().max(1));
         let (surface, adapter) = surface_and_adapter(canvas, backend).await?;
@@ -151,14 +199,13 @@ impl Renderer {
                     .using_resolution(adapter.limits()),
                 ..Default::default()
             })
-            .await
-            .map_err(|e| format!("the graphics device was refused: {e}"))?;
+            .await?;
         mark("headcal:device");
 
         let (surface, format) = if present {
             let mut config = surface
                 .get_default_config(&adapter, w, h)
-                .ok_or("the canvas cannot be presented to by this adapter")?;
+                .ok_or(RenderError::NotPresentable)?;
             // Palette colours are display values: prefer a non-sRGB format so they show as
             // written and the offscreen render test sees the same numbers.
             let caps = surface.get_capabilities(&adapter);
@@ -410,9 +457,9 @@ impl Renderer {
     }
 
     /// Draws `scene` on the canvas.
-    pub fn render(&mut self, scene: &HeadScene, camera: &Camera) -> Result<(), String> {
+    pub fn render(&mut self, scene: &HeadScene, camera: &Camera) -> Result<(), RenderError> {
         let Some((surface, config)) = self.surface.as_ref() else {
-            return Err("this renderer draws offscreen only".into());
+            return Err(RenderError::OffscreenOnly);
         };
         let (w, h) = (config.width, config.height);
         let frame = match surface.get_current_texture() {
@@ -426,7 +473,7 @@ impl Renderer {
                 return Ok(());
             }
             wgpu::CurrentSurfaceTexture::Validation => {
-                return Err("surface validation error".into());
+                return Err(RenderError::SurfaceValidation);
             }
         };
         let view = frame.texture.create_view(&Default::default());

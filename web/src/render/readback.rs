@@ -4,7 +4,7 @@
 //! `poll(wait)` never yields to the event loop that completes the map: so poll, sleep ~10 ms
 //! on a JS timer, and check again.
 
-use super::Renderer;
+use super::{RenderError, Renderer};
 use crate::scene::{Camera, HeadScene};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -34,9 +34,9 @@ impl Renderer {
         camera: &Camera,
         width: u32,
         height: u32,
-    ) -> Result<Vec<u8>, String> {
+    ) -> Result<Vec<u8>, RenderError> {
         if self.format != FORMAT {
-            return Err("offscreen rendering needs a renderer made with present = false".into());
+            return Err(RenderError::NotOffscreen);
         }
         let texture = self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen"),
@@ -91,17 +91,17 @@ impl Renderer {
         for _ in 0..1000 {
             let _ = self.device.poll(wgpu::PollType::Poll);
             if let Some(r) = done.borrow_mut().take() {
-                r.map_err(|e| format!("readback failed: {e}"))?;
+                r?;
                 let data = buffer
                     .slice(..)
                     .get_mapped_range()
-                    .map_err(|e| format!("readback map failed: {e:?}"))?
+                    .map_err(|e| RenderError::ReadbackMap(format!("{e:?}")))?
                     .to_vec();
                 buffer.unmap();
                 return Ok(data);
             }
             sleep_ms(10).await;
         }
-        Err("readback timed out".into())
+        Err(RenderError::ReadbackTimeout)
     }
 }

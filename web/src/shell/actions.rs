@@ -1,11 +1,11 @@
 //! What the page's controls do: buttons, fields, orbit and zoom, exports.
 
-use super::Inner;
-use crate::app::{Connection, Level, Mode};
+use super::{Inner, ShellError};
+use crate::app::{AppError, Connection, Level, Mode};
 use crate::basin::BasinJob;
 use crate::dom::UiEvent;
 use crate::robot::OfflineRobot;
-use crate::socket::LiveLink;
+use crate::socket::{LiveLink, SocketError};
 use headcal_core::Method;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -26,7 +26,7 @@ impl Inner {
 
     fn action(&mut self, now: f64, a: &str) {
         let app = &mut self.app;
-        let result = match a {
+        let result: Result<(), ShellError> = match a {
             "stop" => {
                 app.stop_now(now);
                 Ok(())
@@ -40,7 +40,7 @@ impl Inner {
                 if mode == app.mode {
                     Ok(())
                 } else {
-                    let switched = app.switch_mode(now, mode);
+                    let switched = app.switch_mode(now, mode).map_err(ShellError::from);
                     if switched.is_ok() {
                         if let Some(mut l) = self.live.take() {
                             l.disconnect(now, &mut self.app);
@@ -52,21 +52,26 @@ impl Inner {
             }
             "sim-start" => {
                 if app.is_busy() {
-                    Err("finish or abort the run first".to_string())
+                    Err(AppError::Busy("finish or abort the run first").into())
                 } else {
                     let preset = app.form.preset();
-                    app.form.sim_config().map(|sim| {
-                        self.offline = Some(OfflineRobot::new(sim.clone()));
-                        app.connect_offline_preset(now, &sim, preset);
-                    })
+                    app.form
+                        .sim_config()
+                        .map(|sim| {
+                            self.offline = Some(OfflineRobot::new(sim.clone()));
+                            app.connect_offline_preset(now, &sim, preset);
+                        })
+                        .map_err(ShellError::from)
                 }
             }
             "connect" | "watch" => self.connect(now, a == "watch"),
             "request-control" => {
                 let token = self.dom.input_value("token-in");
                 match self.live.as_mut() {
-                    Some(l) => l.request_control(now, &token, &mut self.app),
-                    None => Err("not connected".into()),
+                    Some(l) => l
+                        .request_control(now, &token, &mut self.app)
+                        .map_err(ShellError::from),
+                    None => Err(SocketError::NotConnected.into()),
                 }
             }
             "disconnect" => {
@@ -82,8 +87,8 @@ impl Inner {
                 app.interrupted = None;
                 Ok(())
             }
-            "step" => app.step(now),
-            "run" => app.run_all(now),
+            "step" => app.step(now).map_err(ShellError::from),
+            "run" => app.run_all(now).map_err(ShellError::from),
             "pause" => {
                 app.pause(now);
                 Ok(())
@@ -92,8 +97,8 @@ impl Inner {
                 app.abort(now);
                 Ok(())
             }
-            "verify" => app.start_verify(now),
-            "apply" => app.apply_zero(now),
+            "verify" => app.start_verify(now).map_err(ShellError::from),
+            "apply" => app.apply_zero(now).map_err(ShellError::from),
             "dl-json" | "dl-config" | "copy" => self.export(now, a),
             "basin-start" => {
                 let half = self.basin_range_deg.to_radians();
@@ -111,7 +116,7 @@ impl Inner {
                 self.basin_running = false;
                 Ok(())
             }
-            other => Err(format!("unknown action {other}")),
+            other => Err(ShellError::UnknownAction(other.into())),
         };
         if let Err(e) = result {
             self.app.say(now, Level::Warn, format!("{a}: {e}"));
@@ -125,13 +130,14 @@ impl Inner {
     }
 
     /// Connect (with the token) or Watch only (without), to the address typed.
-    fn connect(&mut self, now: f64, watch: bool) -> Result<(), String> {
+    fn connect(&mut self, now: f64, watch: bool) -> Result<(), ShellError> {
         let example = self.options.example_url.clone();
-        let checked = crate::live::bridge_url(&self.dom.input_value("url-in"), &example);
+        let checked = crate::live::bridge_url(&self.dom.input_value("url-in"), &example)
+            .map_err(ShellError::from);
         let token = self.dom.input_value("token-in").trim().to_string();
         let checked = checked.and_then(|u| {
             if !watch && token.is_empty() {
-                Err("no control token: paste the one `headcal serve` printed (its URL ends in ?token=…), or press Watch only to observe".to_string())
+                Err(ShellError::NoToken)
             } else {
                 Ok(u)
             }
@@ -158,7 +164,9 @@ impl Inner {
                 if let Some(mut l) = self.live.take() {
                     l.disconnect(now, &mut self.app);
                 }
-                self.app.connection = Connection::Failed { reason: e.clone() };
+                self.app.connection = Connection::Failed {
+                    reason: e.to_string(),
+                };
                 Err(e)
             }
         }
@@ -188,11 +196,11 @@ impl Inner {
         }
     }
 
-    fn export(&mut self, now: f64, what: &str) -> Result<(), String> {
+    fn export(&mut self, now: f64, what: &str) -> Result<(), ShellError> {
         let bridge = self.live.as_ref().map(|l| l.url.clone());
         let zero = super::frame::run_zero(&self.app);
         let ctx = crate::export::ExportContext::of(&self.app, now, bridge.as_deref())
-            .ok_or("no report yet")?;
+            .ok_or(ShellError::NoReport)?;
         let calib = self.calib.view(Some(ctx.report), zero);
         // What the export panel shows: whether it was applied, then the robot's file.
         let snippet = crate::export::with_applied_note(&ctx, calib.text());
@@ -202,14 +210,12 @@ impl Inner {
                 download("headcal-report.json", "application/json", &json)?
             }
             "dl-config" => {
-                let (name, text) = calib
-                    .download()
-                    .ok_or("choose the robot's head-calib.xml first")?;
+                let (name, text) = calib.download().ok_or(ShellError::NoCalibFile)?;
                 download(name, "application/xml", text)?
             }
             _ => {
                 let clip = web_sys::window()
-                    .ok_or("no window")?
+                    .ok_or(ShellError::NoPage("window"))?
                     .navigator()
                     .clipboard();
                 // The write is a promise: say what happened when it settles, not before.
@@ -239,8 +245,8 @@ impl Inner {
 }
 
 /// Saves `text` as a file through a temporary link.
-fn download(name: &str, mime: &str, text: &str) -> Result<(), String> {
-    let err = |e: JsValue| format!("download failed: {}", crate::dom::js_error(&e));
+fn download(name: &str, mime: &str, text: &str) -> Result<(), ShellError> {
+    let err = |e: JsValue| ShellError::Download(crate::dom::js_error(&e));
     let parts = js_sys::Array::of1(&JsValue::from_str(text));
     let opts = web_sys::BlobPropertyBag::new();
     opts.set_type(mime);
@@ -248,12 +254,12 @@ fn download(name: &str, mime: &str, text: &str) -> Result<(), String> {
     let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
     let doc = web_sys::window()
         .and_then(|w| w.document())
-        .ok_or("no document")?;
+        .ok_or(ShellError::NoPage("document"))?;
     let a: web_sys::HtmlAnchorElement = doc
         .create_element("a")
         .map_err(err)?
         .dyn_into()
-        .map_err(|_| "not an anchor")?;
+        .map_err(|_| ShellError::Download("not an anchor".into()))?;
     a.set_href(&url);
     a.set_download(name);
     a.click();

@@ -1,7 +1,7 @@
 //! Reading the robot's head-calib.xml that the technician chose (the browser reads a file
 //! asynchronously: the text arrives in a later frame) and saving the patched one.
 
-use super::Inner;
+use super::{Inner, ShellError};
 use crate::app::Level;
 use crate::calib_export::CalibFile;
 use wasm_bindgen::JsCast;
@@ -35,8 +35,10 @@ impl Inner {
         let slot = self.calib_read.clone();
         wasm_bindgen_futures::spawn_local(async move {
             let text = match wasm_bindgen_futures::JsFuture::from(promise).await {
-                Ok(v) => v.as_string().ok_or_else(|| "not text".to_string()),
-                Err(e) => Err(crate::dom::js_error(&e)),
+                Ok(v) => v
+                    .as_string()
+                    .ok_or_else(|| ShellError::FileRead("not text".into())),
+                Err(e) => Err(ShellError::FileRead(crate::dom::js_error(&e))),
             };
             *slot.borrow_mut() = Some((name, text));
         });

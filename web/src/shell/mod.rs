@@ -6,12 +6,15 @@
 
 mod actions;
 mod calib_file;
+mod error;
 mod frame;
 mod panic;
 mod stats;
 mod ticker;
 
 pub use panic::{install_panic_hook, show_error};
+
+pub use error::ShellError;
 
 use crate::app::{App, Level, Mode};
 use crate::basin::BasinJob;
@@ -44,7 +47,7 @@ const TICK_MS_IDLE: f64 = 100.0;
 type Notices = Rc<RefCell<Vec<(Level, String)>>>;
 
 /// A file the browser finished reading: its name and text, or why it could not.
-type CalibRead = Rc<RefCell<Option<(String, Result<String, String>)>>>;
+type CalibRead = Rc<RefCell<Option<(String, Result<String, ShellError>)>>>;
 
 struct Inner {
     app: App,

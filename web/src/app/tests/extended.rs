@@ -107,13 +107,21 @@ fn the_model_choice_is_taken_and_refused_where_the_imu_cannot_have_it() {
     let why = app
         .start_blocked(t)
         .expect("an orientation IMU has no bias");
-    assert!(why.contains("orientation"), "{why}");
+    assert!(
+        matches!(why, AppError::Model(_)) && why.to_string().contains("orientation"),
+        "{why}"
+    );
     assert!(app.run_all(t).is_err());
     assert!(app.poll_request().is_none(), "nothing moved");
     assert!(app.set_field("model", "offsets"));
     assert!(app.run_config().unwrap().model.is_paper());
     assert!(app.set_field("model", "offsets+gyro"));
-    assert!(app.start_blocked(t).unwrap().starts_with("model:"));
+    assert!(
+        app.start_blocked(t)
+            .unwrap()
+            .to_string()
+            .starts_with("model:")
+    );
     // Without a preset, auto is the paper's model (the command line's default).
     let (app, _, _) = ready();
     assert!(app.run_config().unwrap().model.is_paper());
@@ -122,7 +130,12 @@ fn the_model_choice_is_taken_and_refused_where_the_imu_cannot_have_it() {
 #[test]
 fn a_target_makes_the_design_time_optimal_and_each_pose_shows_its_cost_and_bound() {
     let (mut app, mut robot, mut t) = ready_with("bno055", &[("target", "x")]);
-    assert!(app.start_blocked(t).unwrap().starts_with("target:"));
+    assert!(
+        app.start_blocked(t)
+            .unwrap()
+            .to_string()
+            .starts_with("target:")
+    );
     assert!(app.set_field("target", "0.1"));
     let config = app.run_config().unwrap();
     assert!(config.time_optimal);

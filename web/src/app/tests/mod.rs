@@ -85,7 +85,7 @@ fn nothing_moves_before_the_checks_pass() {
     let mut app = App::new(Mode::Offline);
     assert!(app.step(0.0).is_err());
     app.connect_offline(0.0, &sim);
-    assert!(app.run_all(0.0).unwrap_err().contains("IMU"));
+    assert!(app.run_all(0.0).unwrap_err().to_string().contains("IMU"));
     assert!(app.poll_request().is_none());
 }
 

@@ -114,7 +114,12 @@ fn a_result_is_bound_to_its_session_and_robot() {
     );
     let why = app.verify_blocked(t).unwrap();
     assert!(why.contains("session offline demo"), "{why}");
-    assert!(app.apply_zero(t).unwrap_err().contains("session"));
+    assert!(
+        app.apply_zero(t)
+            .unwrap_err()
+            .to_string()
+            .contains("session")
+    );
     // A zero applied by someone else: every encoder value moved; the result goes.
     app.handle(
         t,
@@ -192,7 +197,12 @@ fn withdrawing_a_confirmation_mid_run_stops_the_head_and_pauses() {
             .skip((said as usize).min(app.log.len()))
             .all(|l| !l.text.contains("stalled"))
     );
-    assert!(app.run_all(t).unwrap_err().contains("workspace"));
+    assert!(
+        app.run_all(t)
+            .unwrap_err()
+            .to_string()
+            .contains("workspace")
+    );
     app.set_workspace_clear(t, true);
     app.run_all(t).unwrap();
     drive(&mut app, &mut robot, &mut t, |a, _| {
@@ -307,7 +317,12 @@ fn a_zero_applies_once_and_a_second_one_adds_to_it() {
     assert!(verified(&mut app, &mut robot, &mut t).pass);
     app.apply_zero(t).unwrap();
     drive(&mut app, &mut robot, &mut t, |a, _| a.applied.is_some());
-    assert!(app.apply_zero(t).unwrap_err().contains("already applied"));
+    assert!(
+        app.apply_zero(t)
+            .unwrap_err()
+            .to_string()
+            .contains("already applied")
+    );
     assert!(
         app.verify_blocked(t).is_some(),
         "the old zero pose means nothing now"
@@ -345,7 +360,7 @@ fn a_zero_applies_once_and_a_second_one_adds_to_it() {
 fn a_bad_field_blocks_run_with_its_range() {
     let (mut app, _robot, t) = ready();
     assert!(app.set_field("samples", "0"));
-    let why = app.run_all(t).unwrap_err();
+    let why = app.run_all(t).unwrap_err().to_string();
     assert!(why.contains("1 to 100"), "{why}");
     assert_eq!(
         app.config.samples_per_pose, 10,
