@@ -36,6 +36,31 @@ fn tick_box(id: &str) {
         .unwrap();
 }
 
+/// Sets an input's or a select's value and sends the change event the page listens for.
+fn set_field(id: &str, value: &str) {
+    let el = doc()
+        .get_element_by_id(id)
+        .unwrap_or_else(|| panic!("#{id}"));
+    if let Some(i) = el.dyn_ref::<web_sys::HtmlInputElement>() {
+        i.set_value(value);
+    } else {
+        el.dyn_ref::<web_sys::HtmlSelectElement>()
+            .unwrap_or_else(|| panic!("#{id} is an input or a select"))
+            .set_value(value);
+    }
+    let init = web_sys::EventInit::new();
+    init.set_bubbles(true);
+    el.dispatch_event(&web_sys::Event::new_with_event_init_dict("change", &init).unwrap())
+        .unwrap();
+}
+
+fn html(id: &str) -> String {
+    doc()
+        .get_element_by_id(id)
+        .unwrap_or_else(|| panic!("#{id}"))
+        .inner_html()
+}
+
 fn disabled(id: &str) -> bool {
     doc()
         .get_element_by_id(id)
@@ -86,6 +111,11 @@ fn builds_the_console_page() {
         d.query_selector_all("#method option").unwrap().length(),
         4,
         "four methods"
+    );
+    assert_eq!(
+        d.query_selector_all("#model option").unwrap().length(),
+        5,
+        "auto and four model sets"
     );
     for id in [
         "stop",
@@ -539,4 +569,60 @@ fn browser_errors_read_as_name_and_message() {
     let e = web_sys::WebSocket::new("ftp://example.invalid/").unwrap_err();
     let said = js_error(&e);
     assert!(said.starts_with("SyntaxError: "), "{said}");
+}
+
+/// Issue 10: a realistic head (the BNO055 preset) in the offline demo: each pose's
+/// robot-seconds and bound during the run, then the extended parameters with their sigmas
+/// and the identifiability verdict in the results panel.
+#[wasm_bindgen_test]
+fn a_preset_head_shows_each_poses_cost_and_the_extended_result() {
+    fresh_root("t-model");
+    let c = Console::new();
+    c.mount("t-model").unwrap();
+    let mut t = 0.0;
+    set_field("target-in", "0");
+    c.frame(t);
+    assert!(
+        html("target-err").contains("target:"),
+        "{}",
+        html("target-err")
+    );
+    set_field("target-in", "");
+    set_field("sim-preset", "bno055");
+    set_field("samples-in", "50");
+    click("sim-start");
+    run_frames(&c, &mut t, 3.0, |s| s["connected"] == true);
+    run_frames(&c, &mut t, 3.0, |_| {
+        html("steps").contains("live and still")
+    });
+    tick_box("ws-clear");
+    tick_box("limits-ok");
+    c.frame(t);
+    click("run");
+    run_frames(&c, &mut t, 30.0, |_| {
+        doc()
+            .get_element_by_id("pose-progress")
+            .and_then(|e| e.text_content())
+            .is_some_and(|p| {
+                p.starts_with("pose 1 ") && p.contains("robot-s") && p.contains("bound ")
+            })
+    });
+    let s = run_frames(&c, &mut t, 60.0, |s| s["run"] == "finished");
+    assert_eq!(s["report"]["verdict"]["status"], "converged", "{s}");
+    let model = html("model-result");
+    for part in [
+        "model offsets+mount+bias+scale",
+        "mount x",
+        "bias z",
+        "scale z",
+        "± ",
+        "identifiable: rank 11 of 11",
+        "only their sum is seen",
+        "mount z is not estimated",
+        "chest assumed level",
+    ] {
+        assert!(model.contains(part), "{part:?} in {model}");
+    }
+    assert!(html("table3").contains("robot s"));
+    c.destroy();
 }
