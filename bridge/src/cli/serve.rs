@@ -186,6 +186,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             hello: Duration::from_secs_f64(args.handshake_timeout),
             observer_idle: Duration::from_secs_f64(args.observer_idle),
         },
+        imu_preset: config.imu.preset,
     };
     let scheme = if options.tls.is_some() {
         "https"

@@ -44,11 +44,6 @@ pub trait HeadLink: Send {
     fn is_moving(&self) -> bool;
     /// Stops all motion now.
     fn stop(&mut self) -> Result<(), LinkError>;
-    /// The IMU preset the robot's configuration names (`[imu] preset`), announced to clients
-    /// so they fit the model that IMU needs. None by default.
-    fn imu_preset(&self) -> Option<headcal_core::presets::ImuPreset> {
-        None
-    }
 }
 
 pub mod sim;

@@ -12,7 +12,6 @@
 use super::{HeadLink, LinkError};
 use crate::robot::RobotConfig;
 use headcal_core::extended::ErrorSources;
-use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::{Fault, RobotDescription};
 use headcal_core::rng::Rng;
 use headcal_core::timed_head::{FaultError, TimedHeadError, check_fault};
@@ -45,7 +44,6 @@ impl FaultHandle {
 pub struct SimLink {
     head: TimedHead,
     description: RobotDescription,
-    preset: Option<ImuPreset>,
     faults: FaultHandle,
 }
 
@@ -93,7 +91,6 @@ impl SimLink {
         let link = SimLink {
             head: TimedHead::new(sim.clone(), timing),
             description: config.description("sim"),
-            preset: config.imu.preset,
             faults: faults.clone(),
         };
         (link, faults, sim)
@@ -145,10 +142,6 @@ impl HeadLink for SimLink {
     fn stop(&mut self) -> Result<(), LinkError> {
         self.head.stop().map_err(link_error)
     }
-
-    fn imu_preset(&self) -> Option<ImuPreset> {
-        self.preset
-    }
 }
 
 #[cfg(test)]
@@ -168,11 +161,6 @@ mod tests {
         assert!(s.mount[..2].iter().all(|m| m.abs() <= 1f64.to_radians()));
         assert!(s.bias.iter().all(|b| b.abs() <= 0.05) && s.mount[2] == 0.0);
         assert_eq!(SimLink::new(&bno).2.sources, s, "seeded");
-        assert_eq!(
-            SimLink::new(&bno).0.imu_preset(),
-            Some(ImuPreset::Bno055),
-            "the link announces it"
-        );
         let other = parse("[imu]\npreset = \"bno055\"\n[sim]\nseed = 5\n");
         assert_ne!(SimLink::new(&other).2.sources, s);
         // Without a preset, the paper's perfect IMU; with draw_sources off, too.

@@ -92,6 +92,9 @@ pub struct ServeOptions {
     pub caps: Caps,
     /// How long a request head and a hello may take, and an observer stay silent.
     pub deadlines: Deadlines,
+    /// The IMU preset the robot's configuration names (`[imu] preset`), announced in every
+    /// hello so that clients fit the model that IMU needs.
+    pub imu_preset: Option<headcal_core::presets::ImuPreset>,
 }
 
 /// What the connection threads share.
@@ -194,6 +197,7 @@ impl Server {
             time_scale: options.time_scale,
             allow_faults: options.allow_faults && faults.is_some(),
             limits: options.limits,
+            imu_preset: options.imu_preset,
         };
         let hub = std::thread::Builder::new()
             .name("robot".into())

@@ -60,4 +60,6 @@ pub struct HubOptions {
     pub time_scale: f64,
     pub allow_faults: bool,
     pub limits: SessionLimits,
+    /// The IMU preset announced in the hello.
+    pub imu_preset: Option<headcal_core::presets::ImuPreset>,
 }

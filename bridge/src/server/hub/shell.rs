@@ -74,7 +74,7 @@ pub fn run(
         record: opts.data_dir.is_some(),
         allow_faults: opts.allow_faults && faults.is_some(),
         time_scale: scale,
-        imu_preset: link.imu_preset(),
+        imu_preset: opts.imu_preset,
     };
     let clock = Clock {
         start: Instant::now(),
