@@ -186,6 +186,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             hello: Duration::from_secs_f64(args.handshake_timeout),
             observer_idle: Duration::from_secs_f64(args.observer_idle),
         },
+        imu_preset: config.imu.preset,
     };
     let scheme = if options.tls.is_some() {
         "https"
@@ -219,7 +220,7 @@ fn open_link(
             // The simulator's truth, for tests and demos (no secret: it is a simulation).
             println!(
                 "headcal: sim truth {}",
-                serde_json::json!({ "offsets": truth.offsets, "psi": truth.psi, "seed": config.sim.seed })
+                serde_json::json!({ "offsets": truth.offsets, "psi": truth.psi, "seed": config.sim.seed, "sources": truth.sources, "chest": truth.chest })
             );
             Ok((Box::new(link), Some(faults)))
         }

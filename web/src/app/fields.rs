@@ -2,6 +2,10 @@
 //! used when it cannot (shown beside it, with the range allowed). Nothing is clamped or
 //! ignored in silence: an invalid field blocks what depends on it until it is corrected.
 
+use super::error::{AppError, FieldError};
+use super::model::ModelChoice;
+use headcal_core::experiment::realistic::RealisticConfig;
+use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::MAX_SAMPLES_PER_REQUEST;
 use headcal_core::sim::SimConfig;
 use headcal_core::{Joints, MethodConfig};
@@ -26,7 +30,7 @@ pub const TRUTH_FIELDS: [&str; 3] = ["truth-tilt", "truth-swing", "truth-pan"];
 pub const MAX_SEED: u64 = (1 << 53) - 1;
 
 /// A true offset in degrees: empty is random, else a number within ±[`truth_max_deg`].
-pub fn truth_deg(text: &str) -> Result<Option<f64>, String> {
+pub fn truth_deg(text: &str) -> Result<Option<f64>, FieldError> {
     let t = text.trim();
     if t.is_empty() {
         return Ok(None);
@@ -34,29 +38,56 @@ pub fn truth_deg(text: &str) -> Result<Option<f64>, String> {
     let max = truth_max_deg();
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() && v.abs() <= max => Ok(Some(v)),
-        _ => Err(format!(
-            "{t:?}: a number from -{max:.0} to {max:.0} (degrees), or empty for random"
-        )),
+        _ => Err(FieldError::Truth {
+            text: t.into(),
+            max,
+        }),
     }
 }
 
 /// Samples per pose: a whole number from 1 to the bridge's largest request.
-pub fn samples(text: &str) -> Result<usize, String> {
+pub fn samples(text: &str) -> Result<usize, FieldError> {
     let t = text.trim();
     match t.parse::<usize>() {
         Ok(n) if (1..=MAX_SAMPLES_PER_REQUEST).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "{t:?}: a whole number from 1 to {MAX_SAMPLES_PER_REQUEST}"
-        )),
+        _ => Err(FieldError::Samples(t.into())),
     }
 }
 
+/// The largest target the designed method takes (degrees): beyond it, the fixed design's
+/// first poses already give more than anyone should trust.
+pub const MAX_TARGET_DEG: f64 = 5.0;
+
+/// The designed method's target 1σ on the head's zero (degrees, `--target-deg`): empty for
+/// the fixed design (K samples at every pose), else a number above 0 and at most
+/// [`MAX_TARGET_DEG`].
+pub fn target_deg(text: &str) -> Result<Option<f64>, FieldError> {
+    let t = text.trim();
+    if t.is_empty() {
+        return Ok(None);
+    }
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_TARGET_DEG => Ok(Some(v)),
+        _ => Err(FieldError::Target(t.into())),
+    }
+}
+
+/// The offline demo's IMU preset: empty for the paper's head (no error sources), else a
+/// preset's name (`bno055`, `xsens-mtx`, `paper`).
+pub fn sim_preset(text: &str) -> Result<Option<ImuPreset>, FieldError> {
+    let t = text.trim();
+    if t.is_empty() || t == "none" {
+        return Ok(None);
+    }
+    Ok(Some(t.parse()?))
+}
+
 /// The offline demo's seed: a whole number from 0 to [`MAX_SEED`].
-pub fn seed(text: &str) -> Result<u64, String> {
+pub fn seed(text: &str) -> Result<u64, FieldError> {
     let t = text.trim();
     match t.parse::<u64>() {
         Ok(n) if n <= MAX_SEED => Ok(n),
-        _ => Err(format!("{t:?}: a whole number from 0 to {MAX_SEED}")),
+        _ => Err(FieldError::Seed(t.into())),
     }
 }
 
@@ -66,7 +97,13 @@ pub struct Form {
     pub truth: [String; 3],
     pub seed: String,
     pub samples: String,
-    errors: BTreeMap<&'static str, String>,
+    /// The designed method's target (degrees), empty for the fixed design.
+    pub target: String,
+    /// The offline demo's IMU preset, empty for none.
+    pub preset: String,
+    /// The designed method's model set ([`super::model::ModelChoice::value`]).
+    pub model: String,
+    errors: BTreeMap<&'static str, FieldError>,
 }
 
 impl Default for Form {
@@ -75,6 +112,9 @@ impl Default for Form {
             truth: Default::default(),
             seed: "1".into(),
             samples: "10".into(),
+            target: String::new(),
+            preset: String::new(),
+            model: "auto".into(),
             errors: BTreeMap::new(),
         }
     }
@@ -83,7 +123,7 @@ impl Default for Form {
 impl Form {
     /// Takes a field's new text; `false` for a field this form does not hold.
     pub fn set(&mut self, name: &str, text: &str) -> bool {
-        let (key, check): (&'static str, Result<(), String>) = match name {
+        let (key, check): (&'static str, Result<(), FieldError>) = match name {
             "seed" => {
                 self.seed = text.into();
                 ("seed", seed(text).map(drop))
@@ -91,6 +131,21 @@ impl Form {
             "samples" => {
                 self.samples = text.into();
                 ("samples", samples(text).map(drop))
+            }
+            "target" => {
+                self.target = text.into();
+                ("target", target_deg(text).map(drop))
+            }
+            "model" => {
+                self.model = text.into();
+                (
+                    "model",
+                    ModelChoice::parse(text).map(drop).map_err(Into::into),
+                )
+            }
+            "sim-preset" => {
+                self.preset = text.into();
+                ("sim-preset", sim_preset(text).map(drop))
             }
             other => match TRUTH_FIELDS.iter().position(|f| *f == other) {
                 Some(k) => {
@@ -108,27 +163,64 @@ impl Form {
     }
 
     /// Why a field's text cannot be used, if it cannot.
-    pub fn error(&self, name: &str) -> Option<&str> {
-        self.errors.get(name).map(String::as_str)
+    pub fn error(&self, name: &str) -> Option<&FieldError> {
+        self.errors.get(name)
     }
 
-    /// The first invalid field of the offline demo's setup, in words.
-    pub fn sim_blocked(&self) -> Option<String> {
-        ["truth-tilt", "truth-swing", "truth-pan", "seed"]
-            .iter()
-            .find_map(|f| self.error(f).map(|e| format!("{f}: {e}")))
+    /// The first invalid field of the offline demo's setup.
+    pub fn sim_blocked(&self) -> Option<AppError> {
+        [
+            "truth-tilt",
+            "truth-swing",
+            "truth-pan",
+            "seed",
+            "sim-preset",
+        ]
+        .iter()
+        .find_map(|&field| {
+            self.error(field).map(|e| AppError::Field {
+                field,
+                error: e.clone(),
+            })
+        })
     }
 
-    /// The simulated head the offline demo's fields describe.
-    pub fn sim_config(&self) -> Result<SimConfig, String> {
+    /// The offline demo's preset, when one is chosen and valid.
+    pub fn preset(&self) -> Option<ImuPreset> {
+        sim_preset(&self.preset).ok().flatten()
+    }
+
+    /// The designed method's model choice (auto while the field is in error).
+    pub fn model(&self) -> ModelChoice {
+        ModelChoice::parse(&self.model).unwrap_or_default()
+    }
+
+    /// The designed method's target (degrees), when one is typed and valid.
+    pub fn target(&self) -> Option<f64> {
+        target_deg(&self.target).ok().flatten()
+    }
+
+    /// The simulated head the offline demo's fields describe: with a preset, the realistic
+    /// iCub head of `headcal experiment realistic` (its range, its IMU, error sources drawn
+    /// from the seed within the preset's spreads); else the paper's head.
+    pub fn sim_config(&self) -> Result<SimConfig, AppError> {
         if let Some(why) = self.sim_blocked() {
             return Err(why);
         }
-        let seed = seed(&self.seed)?;
-        let mut sim = SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians());
+        let field = |field| move |error| AppError::Field { field, error };
+        let seed = seed(&self.seed).map_err(field("seed"))?;
+        let mut sim = match sim_preset(&self.preset).map_err(field("sim-preset"))? {
+            Some(preset) => RealisticConfig {
+                seed,
+                preset,
+                ..RealisticConfig::default()
+            }
+            .trial_head(0),
+            None => SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians()),
+        };
         let mut o = sim.offsets.to_array();
         for (k, text) in self.truth.iter().enumerate() {
-            if let Some(v) = truth_deg(text)? {
+            if let Some(v) = truth_deg(text).map_err(field(TRUTH_FIELDS[k]))? {
                 o[k] = v.to_radians();
             }
         }
@@ -143,16 +235,17 @@ mod tests {
 
     #[test]
     fn out_of_range_values_are_refused_with_the_range() {
-        let e = truth_deg("-9999").unwrap_err();
+        let e = truth_deg("-9999").unwrap_err().to_string();
         assert!(e.contains("-40 to 40"), "{e}");
         assert_eq!(truth_deg(" 12.5 ").unwrap(), Some(12.5));
         assert_eq!(truth_deg("").unwrap(), None);
         assert!(truth_deg("NaN").is_err() && truth_deg("inf").is_err());
         for bad in ["0", "1000", "1.5", "-3", "ten"] {
-            assert!(samples(bad).unwrap_err().contains("1 to 100"), "{bad}");
+            let e = samples(bad).unwrap_err().to_string();
+            assert!(e.contains("1 to 100"), "{bad}");
         }
         assert_eq!(samples("100").unwrap(), 100);
-        assert!(seed("-1").unwrap_err().contains("from 0"));
+        assert!(seed("-1").unwrap_err().to_string().contains("from 0"));
         assert_eq!(seed("42").unwrap(), 42);
     }
 
@@ -163,7 +256,8 @@ mod tests {
         assert!(f.set("truth-tilt", "-9999"));
         assert!(f.set("seed", "-1"));
         assert!(f.error("truth-tilt").is_some() && f.error("seed").is_some());
-        assert!(f.sim_config().unwrap_err().starts_with("truth-tilt"));
+        let e = f.sim_config().unwrap_err().to_string();
+        assert!(e.starts_with("truth-tilt"), "{e}");
         f.set("truth-tilt", "5");
         f.set("seed", "3");
         let sim = f.sim_config().unwrap();

@@ -1,19 +1,29 @@
 //! Step, Run, Pause, Abort and Stop, and driving the core's calibration between them.
 
-use super::{App, Level, RunState, Verify, Waiting, verdict_text};
+use super::{App, AppError, Level, RunState, Verify, Waiting, verdict_text};
 use crate::robot::RobotRequest;
 use headcal_core::{Calibration, Command, Event, Verdict};
 
 impl App {
-    pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), String> {
+    pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), AppError> {
         if let Some(why) = self.start_blocked(now) {
             self.say(now, Level::Warn, format!("cannot start: {why}"));
             return Err(why);
         }
         if self.is_busy() {
-            return Err("busy".into());
+            return Err(AppError::Busy("busy"));
         }
-        self.calibration = Some(Calibration::new(self.method, self.config.clone()));
+        let config = self.run_config()?;
+        let what = if self.method == headcal_core::Method::Designed {
+            let target = match self.form.target() {
+                Some(t) => format!(", time-optimal to ±{t}° (1σ)"),
+                None => format!(", {} samples per pose", config.samples_per_pose),
+            };
+            format!("{} (model {}{target})", self.method, config.model.set)
+        } else {
+            self.method.to_string()
+        };
+        self.calibration = Some(Calibration::new(self.method, config));
         self.iterations.clear();
         self.report = None;
         self.origin = Some(self.origin_here());
@@ -29,29 +39,25 @@ impl App {
         self.started_at = Some(now);
         self.finished_at = None;
         self.run = run;
-        self.say(
-            now,
-            Level::Info,
-            format!("calibration started: {}", self.method),
-        );
+        self.say(now, Level::Info, format!("calibration started: {what}"));
         self.pump(now);
         Ok(())
     }
 
     /// One iteration: start a calibration if none is under way, else resume until the next.
-    pub fn step(&mut self, now: f64) -> Result<(), String> {
+    pub fn step(&mut self, now: f64) -> Result<(), AppError> {
         self.drive(now, RunState::Stepping)
     }
 
     /// Run to the end (or resume).
-    pub fn run_all(&mut self, now: f64) -> Result<(), String> {
+    pub fn run_all(&mut self, now: f64) -> Result<(), AppError> {
         self.drive(now, RunState::Running)
     }
 
     /// Starts a calibration driven as `mode` (Stepping or Running), or switches the one under
     /// way to it. Resuming needs control and both confirmations; after a halt (a withdrawn
     /// confirmation stopped the head) also a still head, as a start does.
-    fn drive(&mut self, now: f64, mode: RunState) -> Result<(), String> {
+    fn drive(&mut self, now: f64, mode: RunState) -> Result<(), AppError> {
         match self.run {
             RunState::Idle | RunState::Finished => self.begin(now, mode),
             current if current == mode => Ok(()),
@@ -65,10 +71,10 @@ impl App {
                 };
                 if let Some(why) = blocked {
                     self.say(now, Level::Warn, format!("cannot resume: {why}"));
-                    return Err(why);
+                    return Err(AppError::Blocked(why));
                 }
                 if self.halting {
-                    return Err("wait: the head is still stopping".into());
+                    return Err(AppError::Stopping);
                 }
                 if self.run == RunState::Paused {
                     self.say(now, Level::Info, "resumed");

@@ -6,12 +6,15 @@
 
 mod actions;
 mod calib_file;
+mod error;
 mod frame;
 mod panic;
 mod stats;
 mod ticker;
 
 pub use panic::{install_panic_hook, show_error};
+
+pub use error::ShellError;
 
 use crate::app::{App, Level, Mode};
 use crate::basin::BasinJob;
@@ -44,7 +47,7 @@ const TICK_MS_IDLE: f64 = 100.0;
 type Notices = Rc<RefCell<Vec<(Level, String)>>>;
 
 /// A file the browser finished reading: its name and text, or why it could not.
-type CalibRead = Rc<RefCell<Option<(String, Result<String, String>)>>>;
+type CalibRead = Rc<RefCell<Option<(String, Result<String, ShellError>)>>>;
 
 struct Inner {
     app: App,
@@ -149,6 +152,7 @@ impl Console {
         // The wall clock for exports: Unix seconds at page time 0.
         app.unix_at_zero = js_sys::Date::now() / 1000.0 - perf_now() / 1000.0;
         view::fill_methods(&dom, app.method);
+        view::fill_models(&dom, &app.form.model);
         app.say(
             0.0,
             Level::Info,
