@@ -4,10 +4,10 @@
 //! the head's zero within its uncertainty; the paper's three-offset model, on the same head,
 //! is off by about the IMU's misalignment.
 
-mod common;
-
-use common::{Bridge, joints, temp_dir};
+use headcal_testkit::serve::{Bridge, joints, temp_dir};
 use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
 /// Starts a bridge whose robot names the BNO055 preset, on a seeded head.
 fn bno055_bridge() -> Bridge {
@@ -17,7 +17,10 @@ fn bno055_bridge() -> Bridge {
         "name = \"realistic head\"\n[imu]\npreset = \"bno055\"\n[sim]\nseed = 3\n",
     )
     .unwrap();
-    Bridge::start(&["--config", path.to_str().unwrap(), "--time-scale", "20"])
+    Bridge::start(
+        BIN,
+        &["--config", path.to_str().unwrap(), "--time-scale", "20"],
+    )
 }
 
 /// Runs `headcal calibrate --connect … --json` with `args`; returns the report.
