@@ -13,6 +13,55 @@ use headcal_core::{
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
+/// Gives the page's event loop a turn in wasm. A browser test that computes for long without
+/// one blocks the test runner's WebDriver calls, which give up after 20 s (seen on a loaded
+/// machine), so the long loops below await a `setTimeout(0)` every few trials. Natively it is
+/// ready at once.
+#[cfg(target_arch = "wasm32")]
+async fn breathe() {
+    let promise = js_sys::Promise::new(&mut |resolve, _reject| {
+        let global = js_sys::global();
+        let set_timeout: js_sys::Function = js_sys::Reflect::get(&global, &"setTimeout".into())
+            .expect("setTimeout")
+            .into();
+        set_timeout
+            .call2(&global, &resolve, &0.into())
+            .expect("setTimeout(resolve, 0)");
+    });
+    wasm_bindgen_futures::JsFuture::from(promise)
+        .await
+        .expect("a timer resolves");
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+async fn breathe() {}
+
+/// Runs an async test body natively, where nothing in it ever waits: one poll finishes it.
+#[cfg(not(target_arch = "wasm32"))]
+fn finish<F: std::future::Future>(body: F) -> F::Output {
+    use std::task::{Context, Poll, Waker};
+    let mut body = std::pin::pin!(body);
+    match body.as_mut().poll(&mut Context::from_waker(Waker::noop())) {
+        Poll::Ready(v) => v,
+        Poll::Pending => unreachable!("nothing waits natively"),
+    }
+}
+
+/// A test whose body may `breathe().await`: a plain test natively, an async one in wasm.
+macro_rules! long_test {
+    (fn $name:ident() $body:block) => {
+        #[cfg(not(target_arch = "wasm32"))]
+        #[test]
+        fn $name() {
+            finish(async $body)
+        }
+
+        #[cfg(target_arch = "wasm32")]
+        #[test]
+        async fn $name() $body
+    };
+}
+
 /// A BNO055-class accelerometer and an Xsens-class orientation sensor's per-sample noise.
 fn noise() -> NoiseModel {
     NoiseModel {
@@ -237,18 +286,20 @@ fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
 /// full counts run natively).
 const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
 
-#[test]
-fn extended_rmse_is_the_bound_over_2000_trials_accelerometer() {
-    rmse_is_the_bound(ImuKind::Accelerometer);
+long_test! {
+    fn extended_rmse_is_the_bound_over_2000_trials_accelerometer() {
+        rmse_is_the_bound(ImuKind::Accelerometer).await
+    }
 }
 
-#[test]
-fn extended_rmse_is_the_bound_over_2000_trials_orientation() {
-    rmse_is_the_bound(ImuKind::Orientation);
+long_test! {
+    fn extended_rmse_is_the_bound_over_2000_trials_orientation() {
+        rmse_is_the_bound(ImuKind::Orientation).await
+    }
 }
 
 /// Natively 2000 trials; in wasm 200 (a browser test must not block its page for 20 s).
-fn rmse_is_the_bound(kind: ImuKind) {
+async fn rmse_is_the_bound(kind: ImuKind) {
     let trials = if cfg!(target_arch = "wasm32") {
         200
     } else {
@@ -259,7 +310,10 @@ fn rmse_is_the_bound(kind: ImuKind) {
         let config = realistic_config(kind);
         let mut rng = Rng::new(2025);
         let (mut sq, mut bound_sq) = ([0.0; 3], [0.0; 3]);
-        for _ in 0..trials {
+        for trial in 0..trials {
+            if trial % 10 == 9 {
+                breathe().await;
+            }
             let truth = Joints::new(
                 rng.uniform(-0.17, 0.17),
                 rng.uniform(-0.17, 0.17),
@@ -307,17 +361,19 @@ fn rmse_is_the_bound(kind: ImuKind) {
     }
 }
 
-#[test]
-fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k25() {
-    time_optimal_is_never_slower(25);
+long_test! {
+    fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k25() {
+        time_optimal_is_never_slower(25).await
+    }
 }
 
-#[test]
-fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k100() {
-    time_optimal_is_never_slower(100);
+long_test! {
+    fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k100() {
+        time_optimal_is_never_slower(100).await
+    }
 }
 
-fn time_optimal_is_never_slower(k: usize) {
+async fn time_optimal_is_never_slower(k: usize) {
     use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
     let trials = 16 / WASM_DIVISOR;
     {
@@ -327,6 +383,7 @@ fn time_optimal_is_never_slower(k: usize) {
         };
         let (mut fixed_total, mut fast_total) = (0.0, 0.0);
         for i in 0..trials {
+            breathe().await;
             let mut secs = [0.0; 2];
             for (j, m) in [RealisticMethod::Extended, RealisticMethod::TimeOptimal]
                 .into_iter()
