@@ -10,17 +10,95 @@ use crate::pair::Pair;
 use crate::pair::calibrate::calibrate;
 use headcal_core::protocol::ServerMessage;
 use headcal_core::{Joints, Method};
+use std::fmt;
 
-#[test]
-fn live_designed_estimates_are_within_their_stated_sigma() {
-    let runs: usize = std::env::var("HEADCAL_LIVE_RUNS")
+/// RMS(error/sigma) within this range on every joint: the stated sigma is honest (the
+/// spread of an RMS over 100 runs is about 1/sqrt(200) = 7%, so a true 1.0 stays well
+/// inside).
+pub const HONEST: std::ops::RangeInclusive<f64> = 0.8..=1.2;
+
+/// The runs to measure: `HEADCAL_LIVE_RUNS`, default 100.
+pub fn live_runs() -> usize {
+    std::env::var("HEADCAL_LIVE_RUNS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(100);
-    let (mut z2, mut e2, mut s2) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-    let mut worst = [0.0f64; 3];
+        .unwrap_or(100)
+}
+
+/// The figures of a number of runs, per joint.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Ratios {
+    runs: usize,
+    z2: [f64; 3],
+    e2: [f64; 3],
+    s2: [f64; 3],
+    worst: [f64; 3],
+}
+
+impl Ratios {
+    fn add(&mut self, err: Joints, sigma: Joints) {
+        for i in 0..3 {
+            let z = err.get(i) / sigma.get(i);
+            self.z2[i] += z * z;
+            self.e2[i] += err.get(i).powi(2);
+            self.s2[i] += sigma.get(i).powi(2);
+            self.worst[i] = self.worst[i].max(z.abs());
+        }
+        self.runs += 1;
+    }
+
+    /// RMS(error/sigma) per joint.
+    pub fn ratio(&self) -> [f64; 3] {
+        self.z2.map(|z| (z / self.runs.max(1) as f64).sqrt())
+    }
+
+    /// Fails unless every joint's RMS(error/sigma) is within [`HONEST`].
+    pub fn assert_honest(&self, runs: usize) {
+        for (i, r) in self.ratio().iter().enumerate() {
+            assert!(
+                HONEST.contains(r),
+                "joint {i}: RMS(error/sigma) {r:.2} over {runs} runs, outside [0.8, 1.2]: the stated sigma is {}",
+                if *r > 1.0 { "too small" } else { "too large" }
+            );
+        }
+    }
+}
+
+impl fmt::Display for Ratios {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.runs.max(1) as f64;
+        let deg = |v: [f64; 3]| v.map(|x| (x / n).sqrt().to_degrees());
+        let (e, s, r, w) = (deg(self.e2), deg(self.s2), self.ratio(), self.worst);
+        let se = r.map(|r| r / (2.0 * n).sqrt());
+        write!(
+            f,
+            "{} designed runs, 10 samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2} (± {:.2}/{:.2}/{:.2}), worst |error|/sigma {:.1}/{:.1}/{:.1}",
+            self.runs,
+            e[0],
+            e[1],
+            e[2],
+            s[0],
+            s[1],
+            s[2],
+            r[0],
+            r[1],
+            r[2],
+            se[0],
+            se[1],
+            se[2],
+            w[0],
+            w[1],
+            w[2]
+        )
+    }
+}
+
+/// Runs `runs` designed calibrations (10 samples per pose), the `k`-th on the pair
+/// `make(k)` builds, and sums their errors against the sigma each reports.
+pub fn measure(runs: usize, mut make: impl FnMut(usize) -> Pair) -> Ratios {
+    let mut ratios = Ratios::default();
     for k in 0..runs {
-        let mut p = Pair::new(Pair::default_config(), 5000 + k as u64);
+        let mut p = make(k);
         let ServerMessage::Hello { robot, .. } = p.join(1, true) else {
             panic!("hello")
         };
@@ -29,37 +107,15 @@ fn live_designed_estimates_are_within_their_stated_sigma() {
         let (Some(found), Some(sigma)) = (report.offsets, report.sigma) else {
             panic!("run {k}: no estimate: {:?}", report.verdict)
         };
-        let err: Joints = found - truth;
-        for i in 0..3 {
-            let z = err.get(i) / sigma.get(i);
-            z2[i] += z * z;
-            e2[i] += err.get(i).powi(2);
-            s2[i] += sigma.get(i).powi(2);
-            worst[i] = worst[i].max(z.abs());
-        }
+        ratios.add(found - truth, sigma);
     }
-    let n = runs as f64;
-    let deg = |v: f64| (v / n).sqrt().to_degrees();
-    let ratio: Vec<f64> = z2.iter().map(|z| (z / n).sqrt()).collect();
-    println!(
-        "live-accuracy: {runs} designed runs, 10 samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2}, worst |error|/sigma {:.1}/{:.1}/{:.1}",
-        deg(e2[0]),
-        deg(e2[1]),
-        deg(e2[2]),
-        deg(s2[0]),
-        deg(s2[1]),
-        deg(s2[2]),
-        ratio[0],
-        ratio[1],
-        ratio[2],
-        worst[0],
-        worst[1],
-        worst[2]
-    );
-    for (i, r) in ratio.iter().enumerate() {
-        assert!(
-            *r <= 1.2,
-            "joint {i}: RMS(error/sigma) {r:.2} over {runs} runs: the stated sigma is too small"
-        );
-    }
+    ratios
+}
+
+#[test]
+fn live_designed_estimates_are_within_their_stated_sigma() {
+    let runs = live_runs();
+    let ratios = measure(runs, |k| Pair::new(Pair::default_config(), 5000 + k as u64));
+    println!("live-accuracy: {ratios}");
+    ratios.assert_honest(runs);
 }
