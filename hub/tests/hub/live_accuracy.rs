@@ -7,9 +7,9 @@
 //! prints the figures for N runs (default 100).
 
 use crate::pair::Pair;
-use crate::pair::calibrate::calibrate;
+use crate::pair::calibrate::calibrate_with;
 use headcal_core::protocol::ServerMessage;
-use headcal_core::{Joints, Method};
+use headcal_core::{Joints, Method, MethodConfig};
 use std::fmt;
 
 /// RMS(error/sigma) within this range on every joint: the stated sigma is honest (the
@@ -93,8 +93,9 @@ impl fmt::Display for Ratios {
     }
 }
 
-/// Runs `runs` designed calibrations (10 samples per pose), the `k`-th on the pair
-/// `make(k)` builds, and sums their errors against the sigma each reports.
+/// Runs `runs` designed calibrations (10 samples per pose) as the bridge's client runs them
+/// (`MethodConfig::for_robot`: the robot's description, the chain check first), the `k`-th
+/// on the pair `make(k)` builds, and sums their errors against the sigma each reports.
 pub fn measure(runs: usize, mut make: impl FnMut(usize) -> Pair) -> Ratios {
     let mut ratios = Ratios::default();
     for k in 0..runs {
@@ -102,7 +103,8 @@ pub fn measure(runs: usize, mut make: impl FnMut(usize) -> Pair) -> Ratios {
         let ServerMessage::Hello { robot, .. } = p.join(1, true) else {
             panic!("hello")
         };
-        let report = calibrate(&mut p, 1, &robot, Method::Designed, 10);
+        let config = MethodConfig::for_robot(&robot, 10);
+        let report = calibrate_with(&mut p, 1, Method::Designed, config);
         let truth = p.robot.head().true_offsets();
         let (Some(found), Some(sigma)) = (report.offsets, report.sigma) else {
             panic!("run {k}: no estimate: {:?}", report.verdict)

@@ -21,34 +21,62 @@ use headcal_testkit::icub::{ROBOTS, models_dir};
 const MARGIN_DEG: f64 = 2.0;
 const MAX_OFFSET_DEG: f64 = 5.0;
 
-#[test]
-fn designed_estimates_on_an_official_urdf_head_are_within_their_stated_sigma() {
-    let Some(dir) = models_dir() else { return };
-    let path = dir.join(ROBOTS).join("iCubGenova04/model.urdf");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let head = Urdf::parse(&text)
-        .and_then(|u| u.head_chain(&ChainSpec::default()))
-        .unwrap();
-    let limits = head
-        .calibration_limits(MARGIN_DEG.to_radians(), MAX_OFFSET_DEG.to_radians())
-        .unwrap();
-    let speed = head.speed_limit(10f64.to_radians());
-    let runs = live_runs();
-    let ratios: Ratios = crate::live_accuracy::measure(runs, |k| {
-        let sim = SimConfig {
-            head: head.model,
-            limits,
+/// The simulated head an official iCub model's URDF describes, as `headcal serve --robot sim
+/// --config` builds it from `[model] urdf`: its chain, the limits and speed derived from the
+/// URDF, 0.3 s settling, the 100 Hz IMU with the paper's noise, the 0.087° tick; the truth
+/// drawn from `seed` within ±5°. `None` (after saying why) without the cached models.
+pub struct UrdfHeadSim {
+    head: headcal_core::urdf::UrdfHead,
+    limits: headcal_core::JointLimits,
+}
+
+impl UrdfHeadSim {
+    /// `robot`'s head (a folder of the models' `robots/`).
+    pub fn new(robot: &str) -> Option<Self> {
+        let dir = models_dir()?;
+        let path = dir.join(ROBOTS).join(robot).join("model.urdf");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let head = Urdf::parse(&text)
+            .and_then(|u| u.head_chain(&ChainSpec::default()))
+            .unwrap();
+        let limits = head
+            .calibration_limits(MARGIN_DEG.to_radians(), MAX_OFFSET_DEG.to_radians())
+            .unwrap();
+        Some(UrdfHeadSim { head, limits })
+    }
+
+    /// The simulated head of run `seed`: its own truth and noise stream.
+    pub fn sim(&self, seed: u64) -> SimConfig {
+        SimConfig {
+            head: self.head.model,
+            limits: self.limits,
             encoder_resolution: TICK,
-            ..SimConfig::random(7000 + k as u64, MAX_OFFSET_DEG.to_radians())
-        };
-        let mut description = sim_description("iCubGenova04 head", &sim, speed, 100.0);
+            ..SimConfig::random(seed, MAX_OFFSET_DEG.to_radians())
+        }
+    }
+
+    /// The hub over `sim`, described as the bridge describes this head.
+    pub fn pair(&self, sim: SimConfig) -> Pair {
+        let speed = self.head.speed_limit(10f64.to_radians());
+        let mut description = sim_description(&self.head.robot, &sim, speed, 100.0);
         description.max_offset = MAX_OFFSET_DEG.to_radians();
+        description.noise = headcal_core::NoiseModel::paper();
         Pair::with(
             Pair::default_config(),
             description,
             TimedHead::new(sim, HeadTiming::default()),
         )
-    });
+    }
+}
+
+#[test]
+fn designed_estimates_on_an_official_urdf_head_are_within_their_stated_sigma() {
+    let Some(head) = UrdfHeadSim::new("iCubGenova04") else {
+        return;
+    };
+    let runs = live_runs();
+    let ratios: Ratios =
+        crate::live_accuracy::measure(runs, |k| head.pair(head.sim(7000 + k as u64)));
     println!("urdf-accuracy (iCubGenova04): {ratios}");
     ratios.assert_honest(runs);
 }

@@ -31,7 +31,18 @@ pub fn calibrate(
     method: Method,
     samples_per_pose: usize,
 ) -> CalibrationReport {
-    let mut calibration = Calibration::new(method, method_config(robot, samples_per_pose));
+    calibrate_with(p, session, method, method_config(robot, samples_per_pose))
+}
+
+/// Runs one calibration by `method` with `config` from session `session` (the controller);
+/// returns its report.
+pub fn calibrate_with(
+    p: &mut Pair,
+    session: u64,
+    method: Method,
+    config: MethodConfig,
+) -> CalibrationReport {
+    let mut calibration = Calibration::new(method, config);
     loop {
         while calibration.poll_event().is_some() {}
         if calibration.is_finished() {
