@@ -71,8 +71,10 @@ pub fn run(args: AccuracyArgs) -> anyhow::Result<ExitCode> {
     let rms_deg = |v: [f64; 3]| v.map(|x| (x / n).sqrt().to_degrees());
     let ratio = sums.z2.map(|z| (z / n).sqrt());
     let (e, s, w) = (rms_deg(sums.e2), rms_deg(sums.s2), sums.worst);
+    // The standard error of an RMS of N standard normals: about RMS / sqrt(2N).
+    let se = ratio.map(|r| r / (2.0 * n).sqrt());
     println!(
-        "live accuracy: {} {} calibrations, {} samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2}, worst |error|/sigma {:.1}/{:.1}/{:.1}",
+        "live accuracy: {} {} calibrations, {} samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2} (± {:.2}/{:.2}/{:.2}), worst |error|/sigma {:.1}/{:.1}/{:.1}",
         sums.runs,
         args.method,
         args.samples,
@@ -85,6 +87,9 @@ pub fn run(args: AccuracyArgs) -> anyhow::Result<ExitCode> {
         ratio[0],
         ratio[1],
         ratio[2],
+        se[0],
+        se[1],
+        se[2],
         w[0],
         w[1],
         w[2]
