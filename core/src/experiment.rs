@@ -7,6 +7,9 @@
 //! the Cramér-Rao bound of the poses the method visited, at the truth, RMS over all trials.
 
 pub mod realistic;
+mod sigma_check;
+
+pub use sigma_check::SigmaCheck;
 
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
 use crate::rng::Rng;

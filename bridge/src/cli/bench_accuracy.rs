@@ -7,6 +7,7 @@
 
 use crate::client::{self, BridgeClient};
 use anyhow::{Context, bail};
+use headcal_core::experiment::SigmaCheck;
 use headcal_core::protocol::Role;
 use headcal_core::{Joints, Method};
 use std::process::ExitCode;
@@ -23,16 +24,6 @@ pub struct AccuracyArgs<'a> {
     pub samples: usize,
 }
 
-/// The figures of N runs.
-#[derive(Clone, Copy, Debug, Default)]
-struct Sums {
-    runs: usize,
-    z2: [f64; 3],
-    e2: [f64; 3],
-    s2: [f64; 3],
-    worst: [f64; 3],
-}
-
 pub fn run(args: AccuracyArgs) -> anyhow::Result<ExitCode> {
     let token = args
         .token
@@ -45,7 +36,7 @@ pub fn run(args: AccuracyArgs) -> anyhow::Result<ExitCode> {
     if bridge.session.zero != Joints::ZERO {
         bail!("the bridge has a zero applied: the truth given is in the raw frame");
     }
-    let mut sums = Sums::default();
+    let mut sums = SigmaCheck::default();
     for k in 0..args.calibrations {
         let report = client::calibrate(&mut bridge, args.method, args.samples, |_| {})
             .with_context(|| format!("calibration {}", k + 1))?;
@@ -57,42 +48,15 @@ pub fn run(args: AccuracyArgs) -> anyhow::Result<ExitCode> {
             );
         };
         let err = found - args.truth;
-        for i in 0..3 {
-            let z = err.get(i) / sigma.get(i);
-            sums.z2[i] += z * z;
-            sums.e2[i] += err.get(i).powi(2);
-            sums.s2[i] += sigma.get(i).powi(2);
-            sums.worst[i] = sums.worst[i].max(z.abs());
-        }
-        sums.runs += 1;
+        sums.add(err, sigma);
     }
     bridge.close();
-    let n = sums.runs.max(1) as f64;
-    let rms_deg = |v: [f64; 3]| v.map(|x| (x / n).sqrt().to_degrees());
-    let ratio = sums.z2.map(|z| (z / n).sqrt());
-    let (e, s, w) = (rms_deg(sums.e2), rms_deg(sums.s2), sums.worst);
-    // The standard error of an RMS of N standard normals: about RMS / sqrt(2N).
-    let se = ratio.map(|r| r / (2.0 * n).sqrt());
+    let ratio = sums.ratio();
     println!(
-        "live accuracy: {} {} calibrations, {} samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2} (± {:.2}/{:.2}/{:.2}), worst |error|/sigma {:.1}/{:.1}/{:.1}",
-        sums.runs,
+        "live accuracy: {} {} calibrations, {} samples/pose: {sums}",
+        sums.runs(),
         args.method,
         args.samples,
-        e[0],
-        e[1],
-        e[2],
-        s[0],
-        s[1],
-        s[2],
-        ratio[0],
-        ratio[1],
-        ratio[2],
-        se[0],
-        se[1],
-        se[2],
-        w[0],
-        w[1],
-        w[2]
     );
     Ok(if ratio.iter().all(|r| *r <= 1.2) {
         ExitCode::SUCCESS

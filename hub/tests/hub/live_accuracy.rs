@@ -8,8 +8,9 @@
 
 use crate::pair::Pair;
 use crate::pair::calibrate::calibrate_with;
+use headcal_core::experiment::SigmaCheck;
 use headcal_core::protocol::ServerMessage;
-use headcal_core::{Joints, Method, MethodConfig};
+use headcal_core::{Method, MethodConfig};
 use std::fmt;
 
 /// RMS(error/sigma) within this range on every joint: the stated sigma is honest (the
@@ -25,31 +26,15 @@ pub fn live_runs() -> usize {
         .unwrap_or(100)
 }
 
-/// The figures of a number of runs, per joint.
+/// The figures of a number of designed runs (the core's [`SigmaCheck`]), with this suite's
+/// verdict.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Ratios {
-    runs: usize,
-    z2: [f64; 3],
-    e2: [f64; 3],
-    s2: [f64; 3],
-    worst: [f64; 3],
-}
+pub struct Ratios(pub SigmaCheck);
 
 impl Ratios {
-    fn add(&mut self, err: Joints, sigma: Joints) {
-        for i in 0..3 {
-            let z = err.get(i) / sigma.get(i);
-            self.z2[i] += z * z;
-            self.e2[i] += err.get(i).powi(2);
-            self.s2[i] += sigma.get(i).powi(2);
-            self.worst[i] = self.worst[i].max(z.abs());
-        }
-        self.runs += 1;
-    }
-
     /// RMS(error/sigma) per joint.
     pub fn ratio(&self) -> [f64; 3] {
-        self.z2.map(|z| (z / self.runs.max(1) as f64).sqrt())
+        self.0.ratio()
     }
 
     /// Fails unless every joint's RMS(error/sigma) is within [`HONEST`].
@@ -66,29 +51,11 @@ impl Ratios {
 
 impl fmt::Display for Ratios {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let n = self.runs.max(1) as f64;
-        let deg = |v: [f64; 3]| v.map(|x| (x / n).sqrt().to_degrees());
-        let (e, s, r, w) = (deg(self.e2), deg(self.s2), self.ratio(), self.worst);
-        let se = r.map(|r| r / (2.0 * n).sqrt());
         write!(
             f,
-            "{} designed runs, 10 samples/pose: RMS error {:.3}/{:.3}/{:.3} deg, RMS sigma {:.3}/{:.3}/{:.3} deg, RMS(error/sigma) {:.2}/{:.2}/{:.2} (± {:.2}/{:.2}/{:.2}), worst |error|/sigma {:.1}/{:.1}/{:.1}",
-            self.runs,
-            e[0],
-            e[1],
-            e[2],
-            s[0],
-            s[1],
-            s[2],
-            r[0],
-            r[1],
-            r[2],
-            se[0],
-            se[1],
-            se[2],
-            w[0],
-            w[1],
-            w[2]
+            "{} designed runs, 10 samples/pose: {}",
+            self.0.runs(),
+            self.0
         )
     }
 }
@@ -109,7 +76,7 @@ pub fn measure(runs: usize, mut make: impl FnMut(usize) -> Pair) -> Ratios {
         let (Some(found), Some(sigma)) = (report.offsets, report.sigma) else {
             panic!("run {k}: no estimate: {:?}", report.verdict)
         };
-        ratios.add(found - truth, sigma);
+        ratios.0.add(found - truth, sigma);
     }
     ratios
 }
