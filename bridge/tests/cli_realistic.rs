@@ -135,7 +135,9 @@ fn experiment_realistic_runs_on_a_urdf_chain_or_says_it_uses_the_built_in_one() 
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(
-        stderr.contains("note:") && stderr.contains("iCubGenova09") && stderr.contains("built-in"),
+        stderr.contains("note:")
+            && stderr.contains("iCubGazeboV2_7")
+            && stderr.contains("built-in"),
         "{stderr}"
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -1,7 +1,8 @@
 //! `headcal experiment realistic`: the realistic iCub head with an IMU preset's error
 //! sources, the paper's model beside the extended one and the time-optimal design. The head
-//! is a URDF's chain (`--urdf`; by default the iCubGenova09 model of the official iCub models
-//! in headcal's cache, when it is there), else the built-in iCub chain, with a note.
+//! is a URDF's chain (`--urdf`; by default the iCubGazeboV2_7 model, the current iCub
+//! version's, of the official iCub models in headcal's cache, when it is there), else the
+//! built-in iCub chain, with a note.
 
 use super::experiment::{jobs, parallel};
 use crate::robot::{ModelSection, read_urdf};
@@ -14,8 +15,10 @@ use headcal_core::presets::ImuPreset;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// The robot whose URDF the experiment uses by default, from the official iCub models.
-pub const DEFAULT_ROBOT: &str = "iCubGenova09";
+/// The robot whose URDF the experiment uses by default, from the official iCub models: the
+/// model of the current iCub version (v2.7), which icub-models 3.2.0 ships (it has no
+/// iCubGenova09, the iCub 3).
+pub const DEFAULT_ROBOT: &str = "iCubGazeboV2_7";
 
 /// Where `scripts/setup.sh` unpacks the official iCub models (icub-models 3.2.0), and the
 /// robots' folder inside.
@@ -79,7 +82,7 @@ pub struct RealisticArgs {
     /// Worker threads (default: the machine's cores).
     #[arg(long, value_parser = super::positive)]
     pub jobs: Option<usize>,
-    /// The robot's URDF: its neck chain and joint limits (default: the iCubGenova09 model
+    /// The robot's URDF: its neck chain and joint limits (default: the iCubGazeboV2_7 model
     /// of the official iCub models in headcal's cache when present, else the built-in iCub
     /// chain).
     #[arg(long)]
