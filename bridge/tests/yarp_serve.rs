@@ -174,20 +174,27 @@ fn rig_of(peer: PeerConfig, model: &str) -> Rig {
     }
 }
 
+/// `headcal calibrate --connect` to the rig's bridge with `method` and `samples` per pose,
+/// the report as JSON on stdout.
+fn calibrate_command(rig: &Rig, method: &str, samples: &str) -> Command {
+    let mut c = Command::new(HEADCAL);
+    c.args([
+        "calibrate",
+        "--connect",
+        &rig.url,
+        "--token",
+        &rig.token,
+        "--method",
+        method,
+        "--samples",
+        samples,
+        "--json",
+    ]);
+    c
+}
+
 fn calibrate(rig: &Rig) -> Child {
-    Command::new(HEADCAL)
-        .args([
-            "calibrate",
-            "--connect",
-            &rig.url,
-            "--token",
-            &rig.token,
-            "--method",
-            "broyden-safe",
-            "--samples",
-            "5",
-            "--json",
-        ])
+    calibrate_command(rig, "broyden-safe", "5")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -487,19 +494,7 @@ fn calibrate_urdf_head(urdf: &std::path::Path, generation: Generation) {
         urdf.to_str().unwrap()
     );
     let rig = rig_of(peer, &model);
-    let out = Command::new(HEADCAL)
-        .args([
-            "calibrate",
-            "--connect",
-            &rig.url,
-            "--token",
-            &rig.token,
-            "--method",
-            "designed",
-            "--samples",
-            "20",
-            "--json",
-        ])
+    let out = calibrate_command(&rig, "designed", "20")
         .output()
         .expect("run headcal calibrate");
     let err = String::from_utf8_lossy(&out.stderr);
