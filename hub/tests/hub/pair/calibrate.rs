@@ -9,21 +9,8 @@ use headcal_core::{
     Calibration, CalibrationReport, Command, Method, MethodConfig, ObservationError,
 };
 
-/// The method configuration for the robot a hello describes (as the bridge's client builds
-/// it).
-pub fn method_config(robot: &RobotDescription, samples_per_pose: usize) -> MethodConfig {
-    MethodConfig {
-        head: robot.head,
-        limits: robot.limits,
-        imu: robot.imu,
-        noise: robot.noise,
-        samples_per_pose,
-        ..MethodConfig::default()
-    }
-}
-
-/// Runs one calibration by `method` from session `session` (the controller); returns its
-/// report.
+/// Runs one calibration by `method` from session `session` (the controller), configured as
+/// the bridge's client configures it (`MethodConfig::for_robot`); returns its report.
 pub fn calibrate(
     p: &mut Pair,
     session: u64,
@@ -31,7 +18,12 @@ pub fn calibrate(
     method: Method,
     samples_per_pose: usize,
 ) -> CalibrationReport {
-    calibrate_with(p, session, method, method_config(robot, samples_per_pose))
+    calibrate_with(
+        p,
+        session,
+        method,
+        MethodConfig::for_robot(robot, samples_per_pose),
+    )
 }
 
 /// Runs one calibration by `method` with `config` from session `session` (the controller);
