@@ -38,6 +38,11 @@ echo "test: the console's .wasm is $gz bytes gzipped (budget 1,500,000)"
 step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium)"
 HEADCAL_E2E_REQUIRED=1 cargo test --workspace --locked
 
+# The runner's per-test timeout (20 s by default) is for a hung test, not a slow machine:
+# the wasm suites hold no long statistics (those run natively), but a loaded 2-core machine
+# can take several times as long as an idle one.
+export WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-120}"
+
 step "core tests in wasm: Node.js"
 wasm-pack test --node core
 
@@ -45,6 +50,7 @@ step "core tests in wasm: headless Chromium"
 WASM_BINDGEN_USE_BROWSER=1 wasm-pack test --headless --chrome core
 
 step "console tests in wasm: headless Chromium (DOM, state, render on WebGL2 and WebGPU)"
-WASM_BINDGEN_TEST_TIMEOUT="${WASM_BINDGEN_TEST_TIMEOUT:-60}" wasm-pack test --headless --chrome web
+wasm-pack test --headless --chrome web
 
 step "all checks passed"
+printf 'test: every check passed in %dm%02ds\n' $(((SECONDS - started) / 60)) $(((SECONDS - started) % 60))

@@ -13,56 +13,6 @@ use headcal_core::{
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-/// Gives the page's event loop a turn in wasm. A browser test that computes for long without
-/// one blocks the test runner's WebDriver calls, which give up after 20 s (seen on a loaded
-/// machine), so the long loops below await a `setTimeout(0)` every few trials. Natively it is
-/// ready at once.
-#[cfg(target_arch = "wasm32")]
-async fn breathe() {
-    let promise = js_sys::Promise::new(&mut |resolve, _reject| {
-        let global = js_sys::global();
-        let set_timeout: js_sys::Function = js_sys::Reflect::get(&global, &"setTimeout".into())
-            .expect("setTimeout")
-            .into();
-        set_timeout
-            .call2(&global, &resolve, &0.into())
-            .expect("setTimeout(resolve, 0)");
-    });
-    wasm_bindgen_futures::JsFuture::from(promise)
-        .await
-        .expect("a timer resolves");
-}
-
-#[cfg(not(target_arch = "wasm32"))]
-async fn breathe() {}
-
-/// Runs an async test body natively, where nothing in it ever waits: one poll finishes it.
-#[cfg(not(target_arch = "wasm32"))]
-fn finish<F: std::future::Future>(body: F) -> F::Output {
-    use std::task::{Context, Poll, Waker};
-    let mut body = std::pin::pin!(body);
-    match body.as_mut().poll(&mut Context::from_waker(Waker::noop())) {
-        Poll::Ready(v) => v,
-        Poll::Pending => unreachable!("nothing waits natively"),
-    }
-}
-
-/// A test whose body may `breathe().await`: a plain test natively, an async one in wasm.
-macro_rules! long_test {
-    (fn $name:ident() $body:block) => {
-        #[cfg(not(target_arch = "wasm32"))]
-        #[test]
-        fn $name() {
-            finish(async $body)
-        }
-
-        #[cfg(target_arch = "wasm32")]
-        #[test]
-        async fn $name() $body
-    };
-}
-
-/// A BNO055-class accelerometer and an Xsens-class orientation sensor's per-sample noise.
 fn noise() -> NoiseModel {
     NoiseModel {
         orientation_variance: 0.05f64.to_radians().powi(2),
@@ -282,38 +232,31 @@ fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
     assert!(text.contains("mount"), "{text}");
 }
 
-/// Trials are divided by this in wasm (a browser test must not block its page for long; the
-/// full counts run natively).
-const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
+// The statistics below run natively only: the full counts are what the claims need, and a
+// browser test that computes for long blocks the test runner's WebDriver calls (they gave up
+// after 15-20 s on a loaded machine). The wasm build is proven right by the exact-recovery
+// tests above and by `a_few_noisy_extended_estimates_land_within_4_sigma`, which run in both.
 
-long_test! {
-    fn extended_rmse_is_the_bound_over_2000_trials_accelerometer() {
-        rmse_is_the_bound(ImuKind::Accelerometer).await
-    }
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn extended_rmse_is_the_bound_over_2000_trials_accelerometer() {
+    rmse_is_the_bound(ImuKind::Accelerometer, 2000);
 }
 
-long_test! {
-    fn extended_rmse_is_the_bound_over_2000_trials_orientation() {
-        rmse_is_the_bound(ImuKind::Orientation).await
-    }
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn extended_rmse_is_the_bound_over_2000_trials_orientation() {
+    rmse_is_the_bound(ImuKind::Orientation, 2000);
 }
 
-/// Natively 2000 trials; in wasm 200 (a browser test must not block its page for 20 s).
-async fn rmse_is_the_bound(kind: ImuKind) {
-    let trials = if cfg!(target_arch = "wasm32") {
-        200
-    } else {
-        2000
-    };
-    {
-        let set = ParameterSet::recommended(kind);
-        let config = realistic_config(kind);
-        let mut rng = Rng::new(2025);
-        let (mut sq, mut bound_sq) = ([0.0; 3], [0.0; 3]);
-        for trial in 0..trials {
-            if trial % 10 == 9 {
-                breathe().await;
-            }
+/// Each joint's squared error and squared bound per trial, `trials` fixed-seed noisy
+/// calibrations of the recommended extended model on a fixed design.
+fn noisy_trials(kind: ImuKind, trials: usize) -> Vec<([f64; 3], [f64; 3])> {
+    let set = ParameterSet::recommended(kind);
+    let config = realistic_config(kind);
+    let mut rng = Rng::new(2025);
+    (0..trials)
+        .map(|_| {
             let truth = Joints::new(
                 rng.uniform(-0.17, 0.17),
                 rng.uniform(-0.17, 0.17),
@@ -341,41 +284,67 @@ async fn rmse_is_the_bound(kind: ImuKind) {
             let x = headcal_core::extended::full_vector(truth, &src, ChestTilt::LEVEL, psi);
             let bound = config.extended_bound(&x, &poses).expect("a bound");
             let err = est.offsets - truth;
+            let mut sq = [0.0; 3];
+            let mut bound_sq = [0.0; 3];
             for i in 0..3 {
-                sq[i] += headcal_core::experiment::wrap_angle(err.get(i)).powi(2);
-                bound_sq[i] += bound.get(i).powi(2);
+                sq[i] = headcal_core::experiment::wrap_angle(err.get(i)).powi(2);
+                bound_sq[i] = bound.get(i).powi(2);
+            }
+            (sq, bound_sq)
+        })
+        .collect()
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn rmse_is_the_bound(kind: ImuKind, trials: usize) {
+    let runs = noisy_trials(kind, trials);
+    for (i, name) in Joints::NAMES.iter().enumerate() {
+        let sq: f64 = runs.iter().map(|r| r.0[i]).sum();
+        let bound_sq: f64 = runs.iter().map(|r| r.1[i]).sum();
+        let ratio = (sq / bound_sq).sqrt();
+        println!(
+            "{kind:?} {name}: RMSE {:.5} deg, bound {:.5} deg, ratio {ratio:.3}",
+            (sq / trials as f64).sqrt().to_degrees(),
+            (bound_sq / trials as f64).sqrt().to_degrees()
+        );
+        assert!(
+            (0.85..=1.15).contains(&ratio),
+            "{kind:?} {name}: RMSE/bound {ratio}"
+        );
+    }
+}
+
+/// The same noisy fits as the 2000-trial statistics, a few of them, natively and in wasm:
+/// each joint's error within 4 of its own bound (a Gaussian error beyond 4 sigma is a
+/// 6e-5 event; 60 of them pass with probability 0.996, and the seed is fixed).
+#[test]
+fn a_few_noisy_extended_estimates_land_within_4_sigma() {
+    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
+        for (t, (sq, bound_sq)) in noisy_trials(kind, 10).into_iter().enumerate() {
+            for i in 0..3 {
+                let z = (sq[i] / bound_sq[i]).sqrt();
+                assert!(z < 4.0, "{kind:?} trial {t} joint {i}: {z:.2} sigma off");
             }
         }
-        for (i, name) in Joints::NAMES.iter().enumerate() {
-            let ratio = (sq[i] / bound_sq[i]).sqrt();
-            println!(
-                "{kind:?} {name}: RMSE {:.5} deg, bound {:.5} deg, ratio {ratio:.3}",
-                (sq[i] / trials as f64).sqrt().to_degrees(),
-                (bound_sq[i] / trials as f64).sqrt().to_degrees()
-            );
-            assert!(
-                (0.85..=1.15).contains(&ratio),
-                "{kind:?} {name}: RMSE/bound {ratio}"
-            );
-        }
     }
 }
 
-long_test! {
-    fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k25() {
-        time_optimal_is_never_slower(25).await
-    }
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k25() {
+    time_optimal_is_never_slower(25);
 }
 
-long_test! {
-    fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k100() {
-        time_optimal_is_never_slower(100).await
-    }
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn time_optimal_never_spends_more_robot_seconds_than_the_fixed_design_k100() {
+    time_optimal_is_never_slower(100);
 }
 
-async fn time_optimal_is_never_slower(k: usize) {
+#[cfg(not(target_arch = "wasm32"))]
+fn time_optimal_is_never_slower(k: usize) {
     use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
-    let trials = 16 / WASM_DIVISOR;
+    let trials = 16;
     {
         let cfg = RealisticConfig {
             samples_per_pose: k,
@@ -383,7 +352,6 @@ async fn time_optimal_is_never_slower(k: usize) {
         };
         let (mut fixed_total, mut fast_total) = (0.0, 0.0);
         for i in 0..trials {
-            breathe().await;
             let mut secs = [0.0; 2];
             for (j, m) in [RealisticMethod::Extended, RealisticMethod::TimeOptimal]
                 .into_iter()

@@ -1,22 +1,29 @@
 //! Statistics with fixed seeds: the model-based estimator reaches the Cramér-Rao bound, the
 //! paper's Broyden diverges as often as the paper's noise makes it, ours does not.
 
+use headcal_core::Method;
+#[cfg(not(target_arch = "wasm32"))]
 use headcal_core::estimate::{
     LmOptions, MeasurementModel, PoseData, cramer_rao_bound, estimate_offsets,
 };
 use headcal_core::experiment::{self, ExperimentConfig, PAPER_CONFIGS, StartConfig};
+#[cfg(not(target_arch = "wasm32"))]
 use headcal_core::rng::Rng;
+#[cfg(not(target_arch = "wasm32"))]
 use headcal_core::sim::{SimConfig, SimulatedHead};
-use headcal_core::{HeadModel, Joints, Method, NoiseModel, PoseMeasurement};
+#[cfg(not(target_arch = "wasm32"))]
+use headcal_core::{HeadModel, Joints, NoiseModel, PoseMeasurement};
 
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-/// Trials are divided by this in wasm: a browser test must not block its page for long (the
-/// test runner's WebDriver calls time out), and the full counts run natively.
-const WASM_DIVISOR: usize = if cfg!(target_arch = "wasm32") { 4 } else { 1 };
+// The statistics run natively only, at the counts their claims need: a browser test that
+// computes for long blocks the test runner's WebDriver calls (they gave up after 15-20 s on a
+// loaded machine). In wasm, `a_few_noisy_designed_calibrations_land_within_4_sigma` and the
+// exact-recovery suites prove the build right.
 
 /// Eleven poses spread over the limits (a fixed design, not the designed method's).
+#[cfg(not(target_arch = "wasm32"))]
 fn poses() -> Vec<Joints> {
     let mut v = vec![Joints::ZERO];
     for k in 0..10 {
@@ -30,9 +37,10 @@ fn poses() -> Vec<Joints> {
     v
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 #[test]
 fn estimator_rmse_is_the_cramer_rao_bound_over_2000_trials_natively() {
-    let trials = 2000 / WASM_DIVISOR;
+    let trials = 2000;
     let noise = NoiseModel::paper();
     let model = MeasurementModel {
         head: HeadModel::icub(),
@@ -93,9 +101,10 @@ fn run(method: Method, trials: usize, seed: u64) -> Vec<experiment::MethodResult
         .collect()
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 #[test]
 fn paper_broyden_diverges_about_one_run_in_eight_and_ours_does_not() {
-    let trials = 240 / WASM_DIVISOR;
+    let trials = 240;
     let paper = run(Method::Broyden, trials, 7);
     let ours = run(Method::BroydenSafe, trials, 7);
     let paper_failures: usize = paper.iter().map(|r| r.failures).sum();
@@ -125,9 +134,24 @@ fn paper_broyden_diverges_about_one_run_in_eight_and_ours_does_not() {
     }
 }
 
+/// A few designed calibrations on the paper's head and noise, natively and in wasm: none
+/// fails, and each start configuration's RMSE over its 3 trials is within 3 of its bound (the
+/// full statistics below need 160 trials per configuration).
+#[test]
+fn a_few_noisy_designed_calibrations_land_within_3_sigma() {
+    for r in run(Method::Designed, 3, 11) {
+        assert_eq!(r.failures, 0, "{:?}", r.config);
+        for i in 0..3 {
+            let ratio = r.rmse.get(i) / r.crb.get(i);
+            assert!(ratio < 3.0, "{:?} joint {i}: RMSE/CRB {ratio}", r.config);
+        }
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 #[test]
 fn designed_method_reaches_the_bound_with_no_failure() {
-    for r in run(Method::Designed, 160 / WASM_DIVISOR, 11) {
+    for r in run(Method::Designed, 160, 11) {
         assert_eq!(r.failures, 0);
         for i in 0..3 {
             let ratio = r.rmse.get(i) / r.crb.get(i);
@@ -140,9 +164,10 @@ fn designed_method_reaches_the_bound_with_no_failure() {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 #[test]
 fn weighted_least_squares_pan_beats_equations_29_to_31() {
-    let trials = 400 / WASM_DIVISOR;
+    let trials = 400;
     let mut sq = [0.0; 2];
     let mut rng = Rng::new(99);
     for _ in 0..trials {
@@ -168,4 +193,5 @@ fn weighted_least_squares_pan_beats_equations_29_to_31() {
     assert!(wls < 0.8 * paper, "WLS pan {wls} vs eqs 29-31 {paper}");
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 const PI12: f64 = std::f64::consts::PI / 12.0;
