@@ -10,8 +10,8 @@ use headcal_core::{
     Calibration, ImuKind, JointLimits, Joints, Method, MethodConfig, NoiseModel, PoseMeasurement,
 };
 
-#[cfg(target_arch = "wasm32")]
-use wasm_bindgen_test::wasm_bindgen_test as test;
+#[macro_use]
+mod common;
 
 fn noise() -> NoiseModel {
     NoiseModel {
@@ -91,58 +91,59 @@ fn every_set(kind: ImuKind) -> Vec<ParameterSet> {
     v
 }
 
-#[test]
-fn every_parameter_of_every_set_is_recovered_exactly_without_noise() {
-    let mut rng = Rng::new(77);
-    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
-        for set in every_set(kind) {
-            for trial in 0..4 {
-                let truth = Joints::new(
-                    rng.uniform(-0.17, 0.17),
-                    rng.uniform(-0.17, 0.17),
-                    rng.uniform(-0.17, 0.17),
-                );
-                let src = sources(set, kind, &mut rng);
-                let psi = rng.uniform(-3.0, 3.0);
-                let mut head = SimulatedHead::new(SimConfig {
-                    offsets: truth,
-                    psi,
-                    imu: kind,
-                    noise: NoiseModel::none(),
-                    sources: src,
-                    limits: limits(),
-                    ..SimConfig::default()
-                });
-                let poses: Vec<PoseMeasurement> = design()
-                    .into_iter()
-                    .map(|e| measure(&mut head, e, 1))
-                    .collect();
-                let config = MethodConfig {
-                    imu: kind,
-                    noise: noise(),
-                    limits: limits(),
-                    model: ErrorModel {
-                        set,
-                        ..ErrorModel::default()
-                    },
-                    ..MethodConfig::default()
-                };
-                let est = config
-                    .extended_estimate(&poses, None)
-                    .unwrap_or_else(|e| panic!("{kind:?} {set} trial {trial}: {e}"));
-                let want = headcal_core::extended::full_vector(truth, &src, ChestTilt::LEVEL, psi);
-                for p in &est.free {
-                    let i = p.index();
-                    let mut err = est.values[i] - want[i];
-                    if *p == Parameter::Azimuth {
-                        err = headcal_core::experiment::wrap_angle(err);
-                    }
-                    assert!(
-                        err.abs() < 1e-9,
-                        "{kind:?} {set} trial {trial}: {p} off by {err:e}"
+yielding_test! {
+    fn every_parameter_of_every_set_is_recovered_exactly_without_noise() {
+        let mut rng = Rng::new(77);
+        for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
+            for set in every_set(kind) {
+                for trial in 0..4 {
+                    let truth = Joints::new(
+                        rng.uniform(-0.17, 0.17),
+                        rng.uniform(-0.17, 0.17),
+                        rng.uniform(-0.17, 0.17),
                     );
+                    let src = sources(set, kind, &mut rng);
+                    let psi = rng.uniform(-3.0, 3.0);
+                    let mut head = SimulatedHead::new(SimConfig {
+                        offsets: truth,
+                        psi,
+                        imu: kind,
+                        noise: NoiseModel::none(),
+                        sources: src,
+                        limits: limits(),
+                        ..SimConfig::default()
+                    });
+                    let poses: Vec<PoseMeasurement> = design()
+                        .into_iter()
+                        .map(|e| measure(&mut head, e, 1))
+                        .collect();
+                    let config = MethodConfig {
+                        imu: kind,
+                        noise: noise(),
+                        limits: limits(),
+                        model: ErrorModel {
+                            set,
+                            ..ErrorModel::default()
+                        },
+                        ..MethodConfig::default()
+                    };
+                    let est = config
+                        .extended_estimate(&poses, None)
+                        .unwrap_or_else(|e| panic!("{kind:?} {set} trial {trial}: {e}"));
+                    let want = headcal_core::extended::full_vector(truth, &src, ChestTilt::LEVEL, psi);
+                    for p in &est.free {
+                        let i = p.index();
+                        let mut err = est.values[i] - want[i];
+                        if *p == Parameter::Azimuth {
+                            err = headcal_core::experiment::wrap_angle(err);
+                        }
+                        assert!(
+                            err.abs() < 1e-9,
+                            "{kind:?} {set} trial {trial}: {p} off by {err:e}"
+                        );
+                    }
+                    assert_eq!(est.free.len(), set.parameters(kind).len());
                 }
-                assert_eq!(est.free.len(), set.parameters(kind).len());
             }
         }
     }
@@ -160,76 +161,100 @@ fn realistic_config(kind: ImuKind) -> MethodConfig {
     }
 }
 
-#[test]
-fn the_designed_method_recovers_the_head_and_its_imu_exactly_without_noise() {
-    let mut rng = Rng::new(78);
-    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
-        for time_optimal in [false, true] {
-            for trial in 0..3 {
-                let set = ParameterSet::recommended(kind);
-                let truth = Joints::new(
-                    rng.uniform(-0.17, 0.17),
-                    rng.uniform(-0.17, 0.17),
-                    rng.uniform(-0.17, 0.17),
-                );
-                let src = sources(set, kind, &mut rng);
-                let mut head = SimulatedHead::new(SimConfig {
-                    offsets: truth,
-                    psi: rng.uniform(-3.0, 3.0),
-                    imu: kind,
-                    noise: NoiseModel::none(),
-                    sources: src,
-                    limits: limits(),
-                    ..SimConfig::default()
-                });
-                let config = MethodConfig {
-                    time_optimal,
-                    target_sigma: 0.01f64.to_radians(),
-                    ..realistic_config(kind)
-                };
-                let mut cal = Calibration::new(Method::Designed, config);
-                let report = sim::run(&mut cal, &mut head);
-                let what = format!("{kind:?} time-optimal {time_optimal} trial {trial}");
-                let est = report
-                    .offsets
-                    .unwrap_or_else(|| panic!("{what}: {:?}", report.verdict));
-                assert!((est - truth).max_abs() < 1e-9, "{what}: {est} vs {truth}");
-                assert!(report.verdict.is_success(), "{what}: {:?}", report.verdict);
-                let model = report.model.expect("an extended report");
-                for v in &model.parameters {
-                    let want = match v.parameter.index() {
-                        i @ 3..=5 => src.mount[i - 3],
-                        i @ 6..=8 => src.bias[i - 6],
-                        i @ 9..=11 => src.scale[i - 9],
-                        _ => continue,
-                    };
-                    assert!((v.value - want).abs() < 1e-9, "{what}: {}", v.parameter);
-                }
-            }
+yielding_test! {
+    fn the_designed_method_recovers_the_head_and_its_imu_exactly_without_noise_accelerometer() {
+        designed_recovers_exactly(ImuKind::Accelerometer, false);
+    }
+}
+
+yielding_test! {
+    fn the_time_optimal_design_recovers_the_head_and_its_imu_exactly_without_noise_accelerometer() {
+        designed_recovers_exactly(ImuKind::Accelerometer, true);
+    }
+}
+
+yielding_test! {
+    fn the_designed_method_recovers_the_head_and_its_imu_exactly_without_noise_orientation() {
+        designed_recovers_exactly(ImuKind::Orientation, false);
+    }
+}
+
+yielding_test! {
+    fn the_time_optimal_design_recovers_the_head_and_its_imu_exactly_without_noise_orientation() {
+        designed_recovers_exactly(ImuKind::Orientation, true);
+    }
+}
+
+/// Designed calibrations of noise-free heads with drawn IMU error sources recover the
+/// offsets and every estimated source to 1e-9. Each plans its poses (seconds of computation
+/// in a browser on a loaded machine): one head per case in wasm, three natively.
+fn designed_recovers_exactly(kind: ImuKind, time_optimal: bool) {
+    let trials = if cfg!(target_arch = "wasm32") { 1 } else { 3 };
+    let mut rng = Rng::new(78 + 2 * kind as u64 + time_optimal as u64);
+    for trial in 0..trials {
+        let set = ParameterSet::recommended(kind);
+        let truth = Joints::new(
+            rng.uniform(-0.17, 0.17),
+            rng.uniform(-0.17, 0.17),
+            rng.uniform(-0.17, 0.17),
+        );
+        let src = sources(set, kind, &mut rng);
+        let mut head = SimulatedHead::new(SimConfig {
+            offsets: truth,
+            psi: rng.uniform(-3.0, 3.0),
+            imu: kind,
+            noise: NoiseModel::none(),
+            sources: src,
+            limits: limits(),
+            ..SimConfig::default()
+        });
+        let config = MethodConfig {
+            time_optimal,
+            target_sigma: 0.01f64.to_radians(),
+            ..realistic_config(kind)
+        };
+        let mut cal = Calibration::new(Method::Designed, config);
+        let report = sim::run(&mut cal, &mut head);
+        let what = format!("{kind:?} time-optimal {time_optimal} trial {trial}");
+        let est = report
+            .offsets
+            .unwrap_or_else(|| panic!("{what}: {:?}", report.verdict));
+        assert!((est - truth).max_abs() < 1e-9, "{what}: {est} vs {truth}");
+        assert!(report.verdict.is_success(), "{what}: {:?}", report.verdict);
+        let model = report.model.expect("an extended report");
+        for v in &model.parameters {
+            let want = match v.parameter.index() {
+                i @ 3..=5 => src.mount[i - 3],
+                i @ 6..=8 => src.bias[i - 6],
+                i @ 9..=11 => src.scale[i - 9],
+                _ => continue,
+            };
+            assert!((v.value - want).abs() < 1e-9, "{what}: {}", v.parameter);
         }
     }
 }
 
-#[test]
-fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
-    let kind = ImuKind::Accelerometer;
-    let mut head = SimulatedHead::new(SimConfig {
-        offsets: Joints::new(0.05, -0.03, 0.1),
-        imu: kind,
-        noise: noise(),
-        limits: limits(),
-        ..SimConfig::default()
-    });
-    let poses: Vec<PoseMeasurement> = design()
-        .into_iter()
-        .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
-        .collect();
-    let config = realistic_config(kind);
-    let err = config.extended_estimate(&poses, None).unwrap_err();
-    let text = err.to_string();
-    println!("{text}");
-    assert!(text.contains("cannot identify"), "{text}");
-    assert!(text.contains("mount"), "{text}");
+yielding_test! {
+    fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
+        let kind = ImuKind::Accelerometer;
+        let mut head = SimulatedHead::new(SimConfig {
+            offsets: Joints::new(0.05, -0.03, 0.1),
+            imu: kind,
+            noise: noise(),
+            limits: limits(),
+            ..SimConfig::default()
+        });
+        let poses: Vec<PoseMeasurement> = design()
+            .into_iter()
+            .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
+            .collect();
+        let config = realistic_config(kind);
+        let err = config.extended_estimate(&poses, None).unwrap_err();
+        let text = err.to_string();
+        println!("{text}");
+        assert!(text.contains("cannot identify"), "{text}");
+        assert!(text.contains("mount"), "{text}");
+    }
 }
 
 // The statistics below run natively only: the full counts are what the claims need, and a
@@ -314,16 +339,17 @@ fn rmse_is_the_bound(kind: ImuKind, trials: usize) {
     }
 }
 
-/// The same noisy fits as the 2000-trial statistics, a few of them, natively and in wasm:
-/// each joint's error within 4 of its own bound (a Gaussian error beyond 4 sigma is a
-/// 6e-5 event; 60 of them pass with probability 0.996, and the seed is fixed).
-#[test]
-fn a_few_noisy_extended_estimates_land_within_4_sigma() {
-    for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
-        for (t, (sq, bound_sq)) in noisy_trials(kind, 10).into_iter().enumerate() {
-            for i in 0..3 {
-                let z = (sq[i] / bound_sq[i]).sqrt();
-                assert!(z < 4.0, "{kind:?} trial {t} joint {i}: {z:.2} sigma off");
+// The same noisy fits as the 2000-trial statistics, a few of them, natively and in wasm:
+// each joint's error within 4 of its own bound (a Gaussian error beyond 4 sigma is a
+// 6e-5 event; 60 of them pass with probability 0.996, and the seed is fixed).
+yielding_test! {
+    fn a_few_noisy_extended_estimates_land_within_4_sigma() {
+        for kind in [ImuKind::Accelerometer, ImuKind::Orientation] {
+            for (t, (sq, bound_sq)) in noisy_trials(kind, 10).into_iter().enumerate() {
+                for i in 0..3 {
+                    let z = (sq[i] / bound_sq[i]).sqrt();
+                    assert!(z < 4.0, "{kind:?} trial {t} joint {i}: {z:.2} sigma off");
+                }
             }
         }
     }
@@ -394,151 +420,154 @@ fn time_optimal_is_never_slower(k: usize) {
     }
 }
 
-#[test]
-fn a_given_chest_tilt_is_taken_out_and_an_assumed_level_one_moves_the_zeros_as_reported() {
-    let kind = ImuKind::Accelerometer;
-    let chest = ChestTilt {
-        pitch: 2f64.to_radians(),
-        roll: -1.5f64.to_radians(),
-    };
-    let truth = Joints::new(0.1, -0.05, 0.08);
-    let make = || {
-        SimulatedHead::new(SimConfig {
-            offsets: truth,
-            imu: kind,
-            noise: NoiseModel::none(),
-            chest,
-            limits: limits(),
-            ..SimConfig::default()
-        })
-    };
-    let mut head = make();
-    let poses: Vec<PoseMeasurement> = design()
-        .into_iter()
-        .map(|e| measure(&mut head, e, 1))
-        .collect();
-    let given = MethodConfig {
-        model: ErrorModel {
-            chest: headcal_core::extended::Chest::Given {
-                pitch: chest.pitch,
-                roll: chest.roll,
+yielding_test! {
+    fn a_given_chest_tilt_is_taken_out_and_an_assumed_level_one_moves_the_zeros_as_reported() {
+        let kind = ImuKind::Accelerometer;
+        let chest = ChestTilt {
+            pitch: 2f64.to_radians(),
+            roll: -1.5f64.to_radians(),
+        };
+        let truth = Joints::new(0.1, -0.05, 0.08);
+        let make = || {
+            SimulatedHead::new(SimConfig {
+                offsets: truth,
+                imu: kind,
+                noise: NoiseModel::none(),
+                chest,
+                limits: limits(),
+                ..SimConfig::default()
+            })
+        };
+        let mut head = make();
+        let poses: Vec<PoseMeasurement> = design()
+            .into_iter()
+            .map(|e| measure(&mut head, e, 1))
+            .collect();
+        let given = MethodConfig {
+            model: ErrorModel {
+                chest: headcal_core::extended::Chest::Given {
+                    pitch: chest.pitch,
+                    roll: chest.roll,
+                },
+                ..ErrorModel::recommended(kind)
             },
-            ..ErrorModel::recommended(kind)
-        },
-        ..realistic_config(kind)
-    };
-    let est = given.extended_estimate(&poses, None).unwrap();
-    assert!(
-        (est.offsets - truth).max_abs() < 1e-9,
-        "{}",
-        est.offsets - truth
-    );
-    // Assumed level: the tilt zero absorbs the chest's pitch exactly (only their sum is
-    // seen), the swing zero about its roll; the report's effect predicts the shift.
-    let level = realistic_config(kind);
-    let est = level.extended_estimate(&poses, None).unwrap();
-    let shift = est.offsets - truth;
-    let visited = MethodConfig::visited(&poses);
-    let effect = headcal_core::extended::chest_effect(
-        &level.extended_model(),
-        &level.free_slots(),
-        &est.vector(),
-        &visited,
-    )
-    .unwrap();
-    assert!((effect[0][0] - 1.0).abs() < 1e-9, "{effect:?}");
-    for (j, name) in Joints::NAMES.iter().enumerate() {
-        let predicted = effect[j][0] * chest.pitch + effect[j][1] * chest.roll;
+            ..realistic_config(kind)
+        };
+        let est = given.extended_estimate(&poses, None).unwrap();
         assert!(
-            (shift.get(j) - predicted).abs() < 0.03 * chest.roll.abs(),
-            "{name} shift {} vs predicted {predicted}",
-            shift.get(j)
+            (est.offsets - truth).max_abs() < 1e-9,
+            "{}",
+            est.offsets - truth
+        );
+        // Assumed level: the tilt zero absorbs the chest's pitch exactly (only their sum is
+        // seen), the swing zero about its roll; the report's effect predicts the shift.
+        let level = realistic_config(kind);
+        let est = level.extended_estimate(&poses, None).unwrap();
+        let shift = est.offsets - truth;
+        let visited = MethodConfig::visited(&poses);
+        let effect = headcal_core::extended::chest_effect(
+            &level.extended_model(),
+            &level.free_slots(),
+            &est.vector(),
+            &visited,
+        )
+        .unwrap();
+        assert!((effect[0][0] - 1.0).abs() < 1e-9, "{effect:?}");
+        for (j, name) in Joints::NAMES.iter().enumerate() {
+            let predicted = effect[j][0] * chest.pitch + effect[j][1] * chest.roll;
+            assert!(
+                (shift.get(j) - predicted).abs() < 0.03 * chest.roll.abs(),
+                "{name} shift {} vs predicted {predicted}",
+                shift.get(j)
+            );
+        }
+        assert!(
+            (shift.tilt - chest.pitch).abs() < 0.01 * chest.pitch,
+            "{shift}"
         );
     }
-    assert!(
-        (shift.tilt - chest.pitch).abs() < 0.01 * chest.pitch,
-        "{shift}"
-    );
 }
 
-#[test]
-fn priors_make_a_design_without_pan_estimable_and_the_report_says_what_is_assumed() {
-    let kind = ImuKind::Accelerometer;
-    let mut head = SimulatedHead::new(SimConfig {
-        offsets: Joints::new(0.05, -0.03, 0.1),
-        imu: kind,
-        noise: noise(),
-        limits: limits(),
-        ..SimConfig::default()
-    });
-    let poses: Vec<PoseMeasurement> = design()
-        .into_iter()
-        .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
-        .collect();
-    let prior = |parameter, sigma| headcal_core::extended::Prior {
-        parameter,
-        mean: 0.0,
-        sigma,
-    };
-    let mut config = realistic_config(kind);
-    config.model.priors = vec![
-        prior(Parameter::MountX, 1f64.to_radians()),
-        prior(Parameter::MountY, 1f64.to_radians()),
-    ];
-    let est = config
-        .extended_estimate(&poses, None)
-        .expect("the priors resolve what the poses cannot");
-    // Swing and mount x are seen only through their difference: the swing zero is as
-    // uncertain as the prior on the mount.
-    assert!(est.sigma[1] > 0.5f64.to_radians(), "{}", est.sigma[1]);
-    let report = headcal_core::extended::ModelReport::build(
-        &config.extended_model(),
-        config.model.set,
-        &config.model.chest,
-        &est,
-        &MethodConfig::visited(&poses),
-    );
-    let texts: Vec<&str> = report
-        .not_estimated
-        .iter()
-        .map(|f| f.text.as_str())
-        .collect();
-    assert!(
-        texts
+yielding_test! {
+    fn priors_make_a_design_without_pan_estimable_and_the_report_says_what_is_assumed() {
+        let kind = ImuKind::Accelerometer;
+        let mut head = SimulatedHead::new(SimConfig {
+            offsets: Joints::new(0.05, -0.03, 0.1),
+            imu: kind,
+            noise: noise(),
+            limits: limits(),
+            ..SimConfig::default()
+        });
+        let poses: Vec<PoseMeasurement> = design()
+            .into_iter()
+            .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
+            .collect();
+        let prior = |parameter, sigma| headcal_core::extended::Prior {
+            parameter,
+            mean: 0.0,
+            sigma,
+        };
+        let mut config = realistic_config(kind);
+        config.model.priors = vec![
+            prior(Parameter::MountX, 1f64.to_radians()),
+            prior(Parameter::MountY, 1f64.to_radians()),
+        ];
+        let est = config
+            .extended_estimate(&poses, None)
+            .expect("the priors resolve what the poses cannot");
+        // Swing and mount x are seen only through their difference: the swing zero is as
+        // uncertain as the prior on the mount.
+        assert!(est.sigma[1] > 0.5f64.to_radians(), "{}", est.sigma[1]);
+        let report = headcal_core::extended::ModelReport::build(
+            &config.extended_model(),
+            config.model.set,
+            &config.model.chest,
+            &est,
+            &MethodConfig::visited(&poses),
+        );
+        let texts: Vec<&str> = report
+            .not_estimated
             .iter()
-            .any(|t| t.contains("mount z") && t.contains("pan offset")),
-        "{texts:?}"
-    );
-    assert!(
-        texts
-            .iter()
-            .any(|t| t.contains("chest pitch") && t.contains("tilt offset")),
-        "{texts:?}"
-    );
-    assert!(
-        report.chest.text.starts_with("chest assumed level"),
-        "{}",
-        report.chest.text
-    );
+            .map(|f| f.text.as_str())
+            .collect();
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains("mount z") && t.contains("pan offset")),
+            "{texts:?}"
+        );
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains("chest pitch") && t.contains("tilt offset")),
+            "{texts:?}"
+        );
+        assert!(
+            report.chest.text.starts_with("chest assumed level"),
+            "{}",
+            report.chest.text
+        );
+    }
 }
 
-#[test]
-fn the_time_budget_stops_the_design_and_the_verdict_says_how_far_it_got() {
-    use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
-    let cfg = RealisticConfig {
-        target_sigma: 0.005f64.to_radians(),
-        time_budget_s: Some(12.0),
-        ..RealisticConfig::default()
-    };
-    let mc = cfg.method_config(RealisticMethod::TimeOptimal);
-    let mut head = SimulatedHead::new(cfg.trial_head(0));
-    let mut cal = Calibration::new(Method::Designed, mc.clone());
-    let timing = sim::SimTiming::from_motion(&mc.timing);
-    let r = sim::run_with(&mut cal, &mut head, &timing, |_| {});
-    let reason = r.verdict.reason();
-    println!("{:.2} s: {reason}", r.robot_seconds);
-    assert!(reason.contains("time budget of 12.0 s"), "{reason}");
-    assert!(reason.contains("the bound reached"), "{reason}");
-    assert!(r.robot_seconds <= 12.0 + 0.5, "{} s", r.robot_seconds);
-    assert!(r.offsets.is_some());
+yielding_test! {
+    fn the_time_budget_stops_the_design_and_the_verdict_says_how_far_it_got() {
+        use headcal_core::experiment::realistic::{RealisticConfig, RealisticMethod};
+        let cfg = RealisticConfig {
+            target_sigma: 0.005f64.to_radians(),
+            time_budget_s: Some(12.0),
+            ..RealisticConfig::default()
+        };
+        let mc = cfg.method_config(RealisticMethod::TimeOptimal);
+        let mut head = SimulatedHead::new(cfg.trial_head(0));
+        let mut cal = Calibration::new(Method::Designed, mc.clone());
+        let timing = sim::SimTiming::from_motion(&mc.timing);
+        let r = sim::run_with(&mut cal, &mut head, &timing, |_| {});
+        let reason = r.verdict.reason();
+        println!("{:.2} s: {reason}", r.robot_seconds);
+        assert!(reason.contains("time budget of 12.0 s"), "{reason}");
+        assert!(reason.contains("the bound reached"), "{reason}");
+        assert!(r.robot_seconds <= 12.0 + 0.5, "{} s", r.robot_seconds);
+        assert!(r.offsets.is_some());
+    }
 }
