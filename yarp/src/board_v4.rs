@@ -181,14 +181,35 @@ mod tests {
         assert_eq!(bytes, expected);
     }
 
+    /// Hex bytes (`"00 01 00 00"`) as YARP's logs and issue 18 quote them.
+    fn hex(s: &str) -> Vec<u8> {
+        s.split_whitespace()
+            .map(|b| u8::from_str_radix(b, 16).expect("hex byte"))
+            .collect()
+    }
+
     #[test]
-    fn group_calls_write_the_joints_as_wire_writer_does() {
-        // WireWriter::writeListBegin: `LIST n`, then writeI32 per element: `INT32 j`.
+    fn group_calls_write_the_joints_as_yarp_4_reads_them() {
+        // Issue 18, from YARP 4.0.0: the joint list of `stopGroupRPC (0 1 2)` that the board
+        // accepts, as `WireWriter::writeListBegin(BOTTLE_TAG_INT32, 3)` and `writeBlock`
+        // write it (the generated `ControlBoardMsgs.cpp`): tag 257, the count, raw int32s.
+        // The mixed form (`00 01 00 00 03 00 00 00 01 00 00 00 00 00 00 00 ...`) is
+        // refused with only the carrier's ack.
+        let list = "01 01 00 00 03 00 00 00 00 00 00 00 01 00 00 00 02 00 00 00";
+        let mut stop = hex("00 01 00 00 02 00 00 00 04 00 00 00 0c 00 00 00");
+        stop.extend(b"stopGroupRPC");
+        stop.extend(hex(list));
         let bytes = encode(&stop_group(&[0, 1, 2]), Generation::V4, ListStyle::Wire);
-        let mut expected = words(&[256, 2, 4, 12]);
-        expected.extend(b"stopGroupRPC");
-        expected.extend(words(&[256, 3, 1, 0, 1, 1, 1, 2]));
-        assert_eq!(bytes, expected);
+        assert_eq!(bytes, stop, "{bytes:02x?}");
+        let mut done = hex("00 01 00 00 02 00 00 00 04 00 00 00 17 00 00 00");
+        done.extend(b"checkMotionDoneGroupRPC");
+        done.extend(hex(list));
+        let bytes = encode(
+            &motion_done_group(&[0, 1, 2]),
+            Generation::V4,
+            ListStyle::Wire,
+        );
+        assert_eq!(bytes, done, "{bytes:02x?}");
     }
 
     #[test]

@@ -259,26 +259,54 @@ pub enum ListStyle {
     /// As `yarp::os::Bottle` writes them: a list whose elements all share one scalar type is
     /// specialised (`LIST + tag`, untagged elements). A `Vector<double>` is written so.
     Bottle,
-    /// As YARP's thrift `WireWriter` writes them: every list mixed (`LIST`), every element
-    /// tagged. Thrift RPC calls are written so.
+    /// As YARP's thrift `WireWriter` writes them: the call (or reply) itself and every
+    /// struct a mixed list (`LIST`, every element tagged, `writeListHeader`); a thrift
+    /// `list<i32>` or `list<double>` (and a `yarp::sig::Vector`) specialised: `LIST + INT32`
+    /// or `LIST + FLOAT64`, the count, then the raw values (`writeListBegin(tag, n)` and
+    /// `writeBlock`, the generated `ControlBoardMsgs.cpp` of YARP 4.0.0). YARP 4's reader
+    /// refuses a mixed list where it expects a `list<i32>` (`_etype.code !=
+    /// expected_tag`), so the form matters. Here a nested, non-empty list whose elements
+    /// are all [`Value::Int32`] or all [`Value::Float64`] is such a list: no struct this
+    /// crate writes or answers has only `i32` or only `double` fields. Thrift RPC calls
+    /// are written so.
     Wire,
 }
 
 /// Encodes a top-level Bottle (a list) for `generation`.
 pub fn encode(items: &[Value], generation: Generation, style: ListStyle) -> Vec<u8> {
     let mut out = Vec::with_capacity(64);
-    encode_list(items, generation, style, &mut out);
+    encode_list(items, generation, style, true, &mut out);
     out
+}
+
+/// The element tag a list is specialised on, if it is (see [`ListStyle`]).
+fn shared_tag(items: &[Value], generation: Generation, style: ListStyle, top: bool) -> Option<i32> {
+    let first = items.first()?.tag(generation);
+    if first == TAG_LIST || items.iter().any(|v| v.tag(generation) != first) {
+        return None;
+    }
+    match style {
+        ListStyle::Bottle => Some(first),
+        // A thrift `list<i32>` / `list<double>`; the call itself is never one.
+        ListStyle::Wire => {
+            let numbers = matches!(items[0], Value::Int32(_) | Value::Float64(_));
+            (!top && numbers).then_some(first)
+        }
+    }
 }
 
 fn put_i32(out: &mut Vec<u8>, v: i32) {
     out.extend_from_slice(&v.to_le_bytes());
 }
 
-fn encode_list(items: &[Value], generation: Generation, style: ListStyle, out: &mut Vec<u8>) {
-    let shared = items.first().map(|v| v.tag(generation)).filter(|&t| {
-        style == ListStyle::Bottle && t != TAG_LIST && items.iter().all(|v| v.tag(generation) == t)
-    });
+fn encode_list(
+    items: &[Value],
+    generation: Generation,
+    style: ListStyle,
+    top: bool,
+    out: &mut Vec<u8>,
+) {
+    let shared = shared_tag(items, generation, style, top);
     put_i32(out, TAG_LIST | shared.unwrap_or(0));
     put_i32(out, items.len() as i32);
     for v in items {
@@ -308,7 +336,7 @@ fn encode_payload(v: &Value, generation: Generation, style: ListStyle, out: &mut
             put_i32(out, b.len() as i32);
             out.extend_from_slice(b);
         }
-        Value::List(items) => encode_list(items, generation, style, out),
+        Value::List(items) => encode_list(items, generation, style, false, out),
     }
 }
 
