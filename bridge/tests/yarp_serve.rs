@@ -386,7 +386,7 @@ fn a_board_that_never_reports_done_calibrates_through_the_bridge() {
             ignores_stop: true,
             instant: true,
             no_axis_info: true,
-            no_group_calls: false,
+            ..Quirks::default()
         };
         let rig = rig_with(generation, fake, true);
         let (out, err) = finish(calibrate(&rig));

@@ -61,7 +61,12 @@ impl Board {
         };
         let port = self.port();
         let what = format!("{} ({text})", port.what());
-        port.call(&cmd).map(|reply| (what, reply))
+        match port.call(&cmd) {
+            Ok(reply) => Ok((what, reply)),
+            // Said with the call, as a refusal is.
+            Err(YarpError::NoAnswer { .. }) => Err(YarpError::NoAnswer { what }),
+            Err(e) => Err(e),
+        }
     }
 
     /// Number of axes (iCub head: 6, the neck's 3 and the eyes' 3).
@@ -133,15 +138,15 @@ impl Board {
         Ok(true)
     }
 
-    /// Stops `axes`: 4.x `stopGroupRPC` (and `stopAllRPC` if that is refused), 3.x
-    /// `[set] [sto] j` for each, every axis tried even if one fails.
+    /// Stops `axes`: 4.x `stopGroupRPC` (and `stopAllRPC` if that is refused or not
+    /// answered), 3.x `[set] [sto] j` for each, every axis tried even if one fails.
     pub fn stop(&mut self, axes: &[usize]) -> Result<Stopped, YarpError> {
         if self.is_v4() {
             return match self.expect_ok(v4::stop_group(axes)) {
                 Ok(()) => Ok(Stopped::Neck),
-                Err(YarpError::Refused { what, reply }) => self
+                Err(e @ (YarpError::Refused { .. } | YarpError::NoAnswer { .. })) => self
                     .expect_ok(v4::stop_all())
-                    .map(|()| Stopped::AllAxes(format!("{what} answered {reply}"))),
+                    .map(|()| Stopped::AllAxes(e.to_string())),
                 Err(e) => Err(e),
             };
         }

@@ -3,8 +3,13 @@
 //! served by `ControlBoardServerImpl.cpp` of `controlBoard_nws_yarp`, robotology/yarp).
 //!
 //! A call is a Bottle of the method name (a string without NUL) and its arguments, written
-//! as YARP's `WireWriter` writes them (`src/libYARP_os/src/yarp/os/idl/WireWriter.cpp`:
-//! every list mixed, every element tagged; a `list<i32>` is `LIST n (INT32 j)...`).
+//! as YARP's `WireWriter` writes them (`src/libYARP_os/src/yarp/os/idl/WireWriter.cpp`,
+//! and the generated `idl_generated_code/ControlBoardMsgs.cpp`, tag v4.0.0): the call a
+//! mixed list (`writeListHeader`), every scalar argument tagged; a `list<i32>` specialised,
+//! `LIST|INT32` (257), the count, the raw int32s (`writeListBegin(BOTTLE_TAG_INT32, n)`,
+//! `writeBlock`). The generated reader of a `list<i32>` refuses any other form
+//! (`readArgs`: `_etype.code != expected_tag`), and the board then answers with the
+//! carrier's ack alone ([`YarpError::NoAnswer`]).
 //!
 //! Replies, as YARP 4.0.0 sent them (issue 12): return values are `VOCAB32` (tag 9):
 //! - a method that returns only a status (`yReturnValue`) answers a bare `[ok]`, or

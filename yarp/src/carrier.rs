@@ -287,12 +287,26 @@ impl Connection {
 
     /// Reads an RPC reply Bottle. It comes with no length, so bytes are read until they
     /// decode as one complete Bottle; what follows it (the ack) stays buffered.
+    ///
+    /// A board that could not read the call answers with the ack alone (`YA 0 RP`): that
+    /// ack is consumed and the answer is [`YarpError::NoAnswer`], not a malformed reply
+    /// (a Bottle never starts with `YA`: its first tag would be 16729, no YARP tag).
     pub fn read_reply(
         &mut self,
         generation: super::bottle::Generation,
         deadline: Instant,
     ) -> Result<Vec<super::bottle::Value>, YarpError> {
         loop {
+            if self.acks && self.buf.starts_with(b"YA") {
+                if self.buf.len() < 8 {
+                    self.fill(deadline)?;
+                    continue;
+                }
+                self.read_ack(deadline)?;
+                return Err(YarpError::NoAnswer {
+                    what: self.what.clone(),
+                });
+            }
             match super::bottle::decode_prefix(&self.buf, generation) {
                 Ok((items, used)) => {
                     self.buf.drain(..used);

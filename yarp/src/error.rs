@@ -57,6 +57,19 @@ pub enum YarpError {
         /// The answer, in YARP's text form.
         reply: String,
     },
+    /// The board answered the call with the carrier's acknowledgement alone (`YA 0 RP`,
+    /// `59 41 00 00 00 00 52 50`) and no reply: YARP's reader could not read the call and
+    /// logged `read() Command failed` (YARP 4.0.0's `ControlBoard_nws_yarp::read`), as a
+    /// 4.x board does with a `list<i32>` written as a mixed list. The exchange is over (the
+    /// ack ends it), so the connection stays in step; nothing of the command was carried
+    /// out.
+    #[error(
+        "{what}: the board did not answer the command (only the carrier's acknowledgement          came back: the board could not read the call; YARP logs `read() Command failed`)"
+    )]
+    NoAnswer {
+        /// The port and the call.
+        what: String,
+    },
     /// A move the board answered for but that did not end in time.
     #[error(transparent)]
     Unfinished(#[from] super::motion::Unfinished),
@@ -97,7 +110,8 @@ impl From<YarpError> for LinkError {
             | YarpError::Closed(_) => LinkError::Disconnected(text),
             YarpError::Timeout { .. } | YarpError::Unfinished(_) => LinkError::Timeout(text),
             YarpError::Protocol { .. } => LinkError::Protocol(text),
-            YarpError::Refused { .. } => LinkError::Refused(text),
+            // The robot is there and in step, and did not do it: a refusal.
+            YarpError::Refused { .. } | YarpError::NoAnswer { .. } => LinkError::Refused(text),
         }
     }
 }

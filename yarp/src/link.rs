@@ -18,8 +18,9 @@
 //!   a fresh connection if the old one is in doubt — and makes the link *faulted*: every
 //!   call then returns the error until a reconnect succeeds, and a reconnect never resumes
 //!   a move. Why a reconnect fails is said once per change of reason.
-//! - A refusal by the robot (`[fail]`, `[nak]`, a non-ok status) stops the head and is
-//!   returned; the link stays up.
+//! - A refusal by the robot (`[fail]`, `[nak]`, a non-ok status, or a call answered by the
+//!   carrier's ack alone, which the board could not read) stops the head and is returned;
+//!   the link stays up.
 
 use super::board::Stopped;
 use super::board_v3::numbers;
@@ -170,8 +171,8 @@ impl YarpLink {
             self.notices.say(
                 "stop",
                 format!(
-                    "the board refused the neck-only stop ({why}); every axis was stopped \
-                     with stopAllRPC instead, the eyes too"
+                    "the neck-only stop did not reach the board ({why}); every axis was \
+                     stopped with stopAllRPC instead, the eyes too"
                 ),
             );
         }
@@ -189,7 +190,8 @@ impl YarpLink {
     /// Handles a failure: stops the head, and unless the robot merely refused, faults the
     /// link. Returns the error to report, saying whether the stop was confirmed.
     fn fail(&mut self, e: YarpError) -> LinkError {
-        let refused = matches!(e, YarpError::Refused { .. });
+        // The robot refused, or could not read the call: it is there and in step.
+        let refused = matches!(e, YarpError::Refused { .. } | YarpError::NoAnswer { .. });
         self.motion.stop();
         // If the RPC connection is the one that failed it is already closed, and `halt`
         // stops the head on a fresh one.
@@ -290,8 +292,9 @@ impl YarpLink {
             };
             match s.board.motion_done(&axes) {
                 Ok(done) => self.motion.on_board(now, done),
-                // A board that does not offer the check: the encoders still end the move.
-                Err(e @ YarpError::Refused { .. })
+                // A board that does not offer the check, or cannot read it: the encoders
+                // still end the move.
+                Err(e @ (YarpError::Refused { .. } | YarpError::NoAnswer { .. }))
                     if self.config.move_done == MoveDoneRule::BoardOrEncoders =>
                 {
                     self.notices.say(

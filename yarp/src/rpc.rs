@@ -4,7 +4,9 @@
 //! A call that fails in any way (a reply that never comes, one that comes late, garbage)
 //! leaves the connection out of step: the next reply read could be the previous call's.
 //! So the connection is shut and never reused; the owner must open a new one. This is what
-//! keeps a late `[ok]` from being taken as the answer to a later command.
+//! keeps a late `[ok]` from being taken as the answer to a later command. The one
+//! exception is a call answered by the ack alone ([`YarpError::NoAnswer`]): the ack ends
+//! the exchange, so nothing more can come for it.
 
 use super::bottle::{self, Generation, ListStyle, Value};
 use super::carrier::{CMD_DATA, Connection};
@@ -71,7 +73,11 @@ impl RpcPort {
             conn.read_ack(deadline)?;
             Ok(reply)
         })();
-        if result.is_err() {
+        // A call the board could not read ends with its ack: the connection is in step.
+        if result
+            .as_ref()
+            .is_err_and(|e| !matches!(e, YarpError::NoAnswer { .. }))
+        {
             if let Some(c) = self.conn.take() {
                 c.shutdown();
             }

@@ -144,7 +144,7 @@ impl Ports<'_> {
             Ok(n) => Some(n),
             // A board without IAxisInfo answers getAxesRPC `([err6]) 0` (YARP 4.0.0): its
             // encoder count says as much.
-            Err(e @ YarpError::Refused { .. }) => {
+            Err(e @ (YarpError::Refused { .. } | YarpError::NoAnswer { .. })) => {
                 notices.say(
                     "axes",
                     format!("{e}; counting the axes from the encoder reading instead"),
@@ -186,9 +186,9 @@ fn describe_axes(board: &mut Board, spec: &HeadSpec) -> Result<String, YarpError
     for (joint, &axis) in ["tilt", "swing", "pan"].iter().zip(&spec.axes) {
         let name = match board.axis_name(axis) {
             Ok(n) => format!("{n:?}"),
-            Err(YarpError::Refused { .. } | YarpError::Protocol { .. }) if board.is_open() => {
-                "(no name)".into()
-            }
+            Err(
+                YarpError::Refused { .. } | YarpError::NoAnswer { .. } | YarpError::Protocol { .. },
+            ) if board.is_open() => "(no name)".into(),
             Err(e) => return Err(e),
         };
         parts.push(format!("{joint} = axis {axis} {name}"));

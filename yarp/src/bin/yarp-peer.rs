@@ -152,7 +152,7 @@ fn main() -> std::process::ExitCode {
             ignores_stop: args.fake_motion_control,
             instant: args.fake_motion_control,
             no_axis_info: args.fake_motion_control,
-            no_group_calls: false,
+            ..Quirks::default()
         },
         eyes_moving: args.eyes_moving,
         ..PeerConfig::default()

@@ -17,6 +17,7 @@ mod name_server;
 mod port;
 mod robot;
 mod rpc;
+mod wire;
 
 pub use robot::{Quirks, Robot};
 
@@ -141,6 +142,7 @@ pub struct Shared {
     log: Mutex<Vec<(Instant, String)>>,
     bad_handshakes: AtomicUsize,
     violations: AtomicUsize,
+    unread: AtomicUsize,
     counter: AtomicI32,
 }
 
@@ -181,10 +183,20 @@ impl Shared {
         f(&mut lock(&self.robot))
     }
 
-    fn handle(&self, generation: Generation, req: &[Value]) -> (Vec<Value>, ListStyle) {
+    /// The reply to `req` (decoded from `body`), or `None` if the board cannot read it.
+    fn handle(
+        &self,
+        generation: Generation,
+        req: &[Value],
+        body: &[u8],
+    ) -> Option<(Vec<Value>, ListStyle)> {
         lock(&self.log).push((Instant::now(), bottle::to_text(req)));
         let n = self.counter.fetch_add(1, Ordering::SeqCst);
-        self.with_robot(|r| rpc::handle(generation, req, r, n))
+        let reply = self.with_robot(|r| rpc::handle(generation, req, body, r, n));
+        if reply.is_none() {
+            self.unread.fetch_add(1, Ordering::SeqCst);
+        }
+        reply
     }
 }
 
@@ -212,6 +224,7 @@ impl Peer {
             log: Mutex::new(Vec::new()),
             bad_handshakes: AtomicUsize::new(0),
             violations: AtomicUsize::new(0),
+            unread: AtomicUsize::new(0),
             counter: AtomicI32::new(0),
         });
         let name_server =
@@ -297,6 +310,12 @@ impl Peer {
     /// Requests that were malformed or not canonically encoded.
     pub fn violations(&self) -> usize {
         self.shared.violations.load(Ordering::SeqCst)
+    }
+
+    /// Requests the board could not read (answered with the carrier's ack alone, as YARP
+    /// 4.0.0 answers a `list<i32>` written as a mixed list).
+    pub fn unread(&self) -> usize {
+        self.shared.unread.load(Ordering::SeqCst)
     }
 
     /// The true neck offsets (radians, chain order): true angle = encoder + offset.

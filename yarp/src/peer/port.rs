@@ -162,7 +162,7 @@ fn answer(
     if bottle::encode(&req, generation, style) != body {
         shared.count_violation();
     }
-    let (reply, reply_style) = shared.handle(generation, &req);
+    let reply = shared.handle(generation, &req, body);
     // A slow robot: the reply comes late (or, with a long delay, never).
     let until = Instant::now() + shared.reply_delay();
     while Instant::now() < until {
@@ -171,7 +171,9 @@ fn answer(
         }
         std::thread::sleep(POLL);
     }
-    if reply_wanted {
+    // A call the board cannot read gets no reply, only the ack (YARP 4.0.0:
+    // `read() Command failed`).
+    if let (true, Some((reply, reply_style))) = (reply_wanted, reply) {
         let bytes = bottle::encode(&reply, generation, reply_style);
         if conn.send_raw(&bytes, IO_TIMEOUT).is_err() {
             return false;

@@ -34,6 +34,10 @@ pub struct Quirks {
     /// 4.x only: the board does not know `stopGroupRPC` and `checkMotionDoneGroupRPC`
     /// (answers `[fail]`, as to any unknown method).
     pub no_group_calls: bool,
+    /// 4.x only: the board cannot read `stopGroupRPC` and `checkMotionDoneGroupRPC` and
+    /// answers them with the carrier's ack alone, as YARP 4.0.0 answered the mixed joint
+    /// list headcal once wrote (issue 18).
+    pub unreadable_group_calls: bool,
 }
 
 /// The robot's state. Angles in degrees, as on the wire.

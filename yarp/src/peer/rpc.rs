@@ -7,6 +7,7 @@
 
 use super::super::bottle::{Generation, ListStyle, Value};
 use super::robot::{AXES, Robot};
+use super::wire::{Args, read_call};
 
 fn v(s: &str) -> Value {
     Value::vocab(s)
@@ -27,21 +28,30 @@ fn axis(x: Option<&Value>) -> Option<usize> {
         .filter(|&a| a < AXES)
 }
 
-fn axes(x: Option<&Value>) -> Option<Vec<usize>> {
-    let list = x?.as_list()?;
-    list.iter().map(|a| axis(Some(a))).collect()
+fn axis_of(j: i32) -> Option<usize> {
+    usize::try_from(j).ok().filter(|&a| a < AXES)
 }
 
-/// Answers one request: the reply and how its lists are written.
+/// Answers one request (`req` decoded, `body` its bytes): the reply and how its lists are
+/// written, or `None` where the board cannot read the call (4.x: as YARP 4.0.0's
+/// generated reader, [`super::wire`]): it then answers with the carrier's ack alone.
 pub fn handle(
     generation: Generation,
     req: &[Value],
+    body: &[u8],
     robot: &mut Robot,
     counter: i32,
-) -> (Vec<Value>, ListStyle) {
+) -> Option<(Vec<Value>, ListStyle)> {
     match generation {
-        Generation::V3 => (v3(req, robot, counter), ListStyle::Bottle),
-        Generation::V4 => v4(req, robot),
+        Generation::V3 => Some((v3(req, robot, counter), ListStyle::Bottle)),
+        Generation::V4 => {
+            let (name, args) = read_call(body, generation)?;
+            let group_call = matches!(name.as_str(), "stopGroupRPC" | "checkMotionDoneGroupRPC");
+            if group_call && robot.quirks.unreadable_group_calls {
+                return None;
+            }
+            Some(v4(&name, &args, robot))
+        }
     }
 }
 
@@ -100,15 +110,21 @@ fn status(ok: bool) -> &'static str {
     if ok { "ok" } else { "err1" }
 }
 
-fn v4(req: &[Value], robot: &mut Robot) -> (Vec<Value>, ListStyle) {
+fn v4(name: &str, args: &Args, robot: &mut Robot) -> (Vec<Value>, ListStyle) {
     let wire = |r: Vec<Value>| (r, ListStyle::Wire);
     // A status-only method: a bare `[ok]` or `[err1]`.
     let bare = |ok: bool| wire(vec![v(status(ok))]);
     let flag = |b: bool| v(if b { "ok" } else { "fail" });
-    let name = req.first().and_then(Value::as_str).unwrap_or_default();
-    let j = axis(req.get(1));
-    let x = req.get(2).and_then(Value::as_f64);
-    let group = axes(req.get(1));
+    let (j, x, group) = match args {
+        Args::Axis(j) => (axis_of(*j), None, None),
+        Args::AxisValue(j, x) => (axis_of(*j), Some(*x), None),
+        Args::Axes(g) => (
+            None,
+            None,
+            g.iter().map(|&a| axis_of(a)).collect::<Option<Vec<_>>>(),
+        ),
+        Args::None | Args::Unknown => (None, None, None),
+    };
     let groups = !robot.quirks.no_group_calls;
     match name {
         "getAxesRPC" if robot.quirks.no_axis_info => wire(vec![ret("err6"), Value::Int32(0)]),
@@ -157,9 +173,17 @@ mod tests {
     use super::*;
     use headcal_core::Joints;
 
+    /// The reply's bytes to `req` written as the link writes calls (empty: the ack alone).
     fn answer(g: Generation, robot: &mut Robot, req: Vec<Value>) -> Vec<u8> {
-        let (reply, style) = handle(g, &req, robot, 1);
-        encode(&reply, g, style)
+        let style = match g {
+            Generation::V3 => ListStyle::Bottle,
+            Generation::V4 => ListStyle::Wire,
+        };
+        let body = encode(&req, g, style);
+        match handle(g, &req, &body, robot, 1) {
+            Some((reply, style)) => encode(&reply, g, style),
+            None => vec![],
+        }
     }
 
     fn call(name: &str, args: Vec<Value>) -> Vec<Value> {

@@ -90,7 +90,7 @@ fn fake_motion_control(generation: Generation) -> Peer {
             ignores_stop: true,
             instant: true,
             no_axis_info: true,
-            no_group_calls: false,
+            ..Quirks::default()
         },
         ..PeerConfig::default()
     })

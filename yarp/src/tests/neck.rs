@@ -88,3 +88,185 @@ fn a_4x_board_without_group_calls_is_stopped_whole_and_moves_end_by_the_encoders
         "{notices:?}"
     );
 }
+
+/// Hex bytes as issue 18 quotes them.
+fn hex(s: &str) -> Vec<u8> {
+    s.split_whitespace()
+        .map(|b| u8::from_str_radix(b, 16).unwrap())
+        .collect()
+}
+
+#[test]
+fn the_4x_board_refuses_a_mixed_joint_list_with_its_ack_alone() {
+    // Issue 18's raw probe against YARP 4.0.0, replayed against the peer: `stopGroupRPC
+    // (0 1 2)` with the joints as headcal once wrote them (a mixed list) is answered by
+    // the carrier's ack alone, `59 41 00 00 00 00 52 50`; as YARP writes them (tag 257,
+    // raw int32s) by `[ok]`, and the stop arrives.
+    use super::super::carrier::{CMD_DATA, Connection};
+    use super::super::error::YarpError;
+    use super::super::name;
+    use std::time::{Duration, Instant};
+    let peer = start(Generation::V4, Quirks::default());
+    let contact = name::query(
+        peer.name_server(),
+        "/icub/head/nws/rpc:i",
+        Duration::from_secs(1),
+    )
+    .unwrap()
+    .expect("the peer's board is registered");
+    let mut conn = Connection::connect(
+        contact.socket_addr().unwrap(),
+        &contact.name,
+        "/probe/rpc",
+        Duration::from_secs(1),
+    )
+    .unwrap();
+    let call = |list: &str| {
+        let mut b = hex("00 01 00 00 02 00 00 00 04 00 00 00 0c 00 00 00");
+        b.extend(b"stopGroupRPC");
+        b.extend(hex(list));
+        b
+    };
+    let mixed = call(
+        "00 01 00 00 03 00 00 00 01 00 00 00 00 00 00 00 01 00 00 00 01 00 00 00 01 00 00 00 \
+         02 00 00 00",
+    );
+    let specialised = call("01 01 00 00 03 00 00 00 00 00 00 00 01 00 00 00 02 00 00 00");
+    let deadline = || Instant::now() + Duration::from_secs(1);
+    conn.send_message(&[&CMD_DATA, &mixed], Duration::from_secs(1))
+        .unwrap();
+    match conn.read_reply(Generation::V4, deadline()) {
+        Err(YarpError::NoAnswer { what }) => assert_eq!(what, "/icub/head/nws/rpc:i"),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(peer.stops(), [0; 6]);
+    assert_eq!(peer.unread(), 1);
+    // The ack ended that exchange: the same connection carries the next call.
+    conn.send_message(&[&CMD_DATA, &specialised], Duration::from_secs(1))
+        .unwrap();
+    let reply = conn.read_reply(Generation::V4, deadline()).unwrap();
+    conn.read_ack(deadline()).unwrap();
+    assert_eq!(
+        super::super::bottle::to_text(&reply),
+        "[ok]",
+        "the status-only reply"
+    );
+    assert_eq!(peer.stops(), [1, 1, 1, 0, 0, 0]);
+    assert_eq!(peer.unread(), 1);
+}
+
+#[test]
+fn the_link_speaks_the_joint_lists_yarp_4_reads() {
+    // What the link sends is what YARP 4.0.0 reads: the group calls are answered
+    // (`([ok])` and `(([ok]) [ok])`), none goes unread, every request canonical.
+    let peer = start(Generation::V4, Quirks::default());
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
+    let clock = Clock::new();
+    wait_for_encoders(&mut link, &clock);
+    link.start_move(Joints::new(0.02, 0.0, 0.0), Joints::splat(1.0))
+        .unwrap();
+    poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
+    link.stop().unwrap();
+    let commands = peer.commands();
+    assert!(
+        commands
+            .iter()
+            .any(|c| c == "\"checkMotionDoneGroupRPC\" (0 1 2)"),
+        "{commands:?}"
+    );
+    assert_eq!(peer.unread(), 0, "{commands:?}");
+    assert_eq!(peer.violations(), 0);
+    assert_eq!(peer.stops(), [1, 1, 1, 0, 0, 0]);
+    let notices = link.take_notices();
+    assert!(
+        notices
+            .iter()
+            .any(|n| n.contains("the board reports moves done")),
+        "{notices:?}"
+    );
+}
+
+#[test]
+fn a_4x_board_that_cannot_read_the_group_calls_is_stopped_whole_and_said_so() {
+    // Issue 18: a group call answered by the ack alone is its own error ("the board did
+    // not answer the command"), not malformed data; the fallbacks of a refused group call
+    // engage (moves end by the encoders, the stop goes to every axis), and the link stays
+    // up.
+    let peer = start(
+        Generation::V4,
+        Quirks {
+            unreadable_group_calls: true,
+            ..Quirks::default()
+        },
+    );
+    let mut link = connect(&peer, config_for(&peer)).unwrap();
+    let clock = Clock::new();
+    wait_for_encoders(&mut link, &clock);
+    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
+        .unwrap();
+    poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
+    let notices = link.take_notices();
+    assert!(
+        notices
+            .iter()
+            .any(|n| n.contains("(checkMotionDoneGroupRPC (0 1 2))")
+                && n.contains("the board did not answer the command")
+                && n.contains("moves end when the encoders settle")),
+        "{notices:?}"
+    );
+    assert!(
+        notices.iter().all(|n| !n.contains("malformed")),
+        "{notices:?}"
+    );
+    link.stop().unwrap();
+    assert_eq!(peer.stops(), [1, 1, 1, 1, 1, 1]);
+    let notices = link.take_notices();
+    assert!(
+        notices.iter().any(|n| n.contains("(stopGroupRPC (0 1 2))")
+            && n.contains("did not answer the command")
+            && n.contains("stopAllRPC instead, the eyes too")),
+        "{notices:?}"
+    );
+    // Still up: the next move is accepted.
+    link.poll(clock.now()).unwrap();
+    link.start_move(Joints::new(0.0, 0.0, 0.0), Joints::splat(1.0))
+        .unwrap();
+}
+
+#[test]
+fn with_move_done_board_an_unread_motion_check_is_a_refusal_not_a_lost_link() {
+    use super::super::motion::MoveDoneRule;
+    let peer = start(
+        Generation::V4,
+        Quirks {
+            unreadable_group_calls: true,
+            ..Quirks::default()
+        },
+    );
+    let config = super::super::YarpConfig {
+        move_done: MoveDoneRule::Board,
+        ..config_for(&peer)
+    };
+    let mut link = connect(&peer, config).unwrap();
+    let clock = Clock::new();
+    wait_for_encoders(&mut link, &clock);
+    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
+        .unwrap();
+    let start = std::time::Instant::now();
+    let err = loop {
+        if let Err(e) = link.poll(clock.now()) {
+            break e;
+        }
+        assert!(start.elapsed().as_secs() < 5, "no error");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    let text = err.to_string();
+    assert!(
+        matches!(err, crate::LinkError::Refused(_))
+            && text.contains("did not answer the command")
+            && text.contains("head stopped"),
+        "{text}"
+    );
+    // The head was stopped (every axis: the neck-only stop is not read either).
+    assert_eq!(peer.stops(), [1, 1, 1, 1, 1, 1]);
+}
