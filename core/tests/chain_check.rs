@@ -432,3 +432,71 @@ fn sample_commands_stay_within_one_requests_samples() {
     assert_eq!(largest, MAX_SAMPLES_PER_COMMAND);
     assert!(commands > report.iterations + check.moves + 1);
 }
+
+#[test]
+fn each_check_move_is_said_with_the_joint_it_probes() {
+    // Issue 18: the roll probe (from the pitch probe's pose back to the start, then roll)
+    // was said as "moving neck_pitch by -3.0°": the joint that changed most, not the one
+    // probed. Each move names the joint it probes and its step from where it is measured.
+    let limits = icub_limits();
+    let config = MethodConfig {
+        head: HeadModel::icub(),
+        limits,
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        samples_per_pose: 10,
+        chain_check: ChainCheckConfig {
+            enabled: true,
+            names: NAMES.map(String::from),
+            max_offset: 5f64.to_radians(),
+            ..ChainCheckConfig::default()
+        },
+        ..MethodConfig::default()
+    };
+    let sim_config = SimConfig {
+        head: HeadModel::icub(),
+        offsets: Joints::new(0.03, -0.02, 0.04),
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        limits,
+        seed: 5,
+        ..SimConfig::default()
+    };
+    let mut head = SimulatedHead::new(sim_config);
+    let mut cal = Calibration::new(Method::Designed, config);
+    let mut said = Vec::new();
+    let report = sim::run_with(&mut cal, &mut head, &Default::default(), |e| {
+        if let Event::ChainCheck {
+            message,
+            passed: None,
+        } = e
+        {
+            said.push(message.clone());
+        }
+    });
+    let check = report.chain_check.as_ref().expect("the check ran");
+    assert!(check.passed, "{}", check.verdict);
+    // The probes, in order: tilt and swing by their small steps, then the tilt before pan,
+    // then pan; each said with its own joint.
+    let joints: Vec<&str> = said
+        .iter()
+        .map(|m| {
+            NAMES
+                .into_iter()
+                .find(|n| m.starts_with(&format!("chain check: moving {n} by ")))
+                .unwrap_or_else(|| panic!("{m}"))
+        })
+        .collect();
+    assert_eq!(
+        joints,
+        ["neck_pitch", "neck_roll", "neck_pitch", "neck_yaw"],
+        "{said:#?}"
+    );
+    for (m, f) in [&said[0], &said[1], &said[3]]
+        .into_iter()
+        .zip(&check.joints)
+    {
+        let step = format!("by {:+.1}°", f.step.to_degrees());
+        assert!(m.contains(&step), "{m} vs {f:?}");
+    }
+}

@@ -425,7 +425,12 @@ impl Calibration {
     fn apply_check(&mut self, now: f64, step: CheckStep, here: Joints, start: Joints) {
         let names = &self.config.chain_check.names;
         match step {
-            CheckStep::MoveTo { target, samples } => {
+            CheckStep::MoveTo {
+                target,
+                samples,
+                joint,
+                step,
+            } => {
                 if let Err(e) = self.config.limits.check(target) {
                     self.check = None;
                     self.fail(
@@ -434,15 +439,13 @@ impl Calibration {
                     );
                     return;
                 }
-                let d = target - here;
-                let j = (0..3)
-                    .max_by(|&a, &b| d.get(a).abs().total_cmp(&d.get(b).abs()))
-                    .unwrap_or(0);
+                // The joint the move probes, not the one that changes most from here (the
+                // swing probe also takes tilt back to the start).
                 self.events.push_back(Event::ChainCheck {
                     message: format!(
                         "chain check: moving {} by {:+.1}°, {samples} samples",
-                        names[j],
-                        d.get(j).to_degrees()
+                        names[joint],
+                        step.to_degrees()
                     ),
                     passed: None,
                 });

@@ -34,8 +34,15 @@ use nalgebra::{Matrix3x2, Vector3};
 /// What the check wants next.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum CheckStep {
-    /// Move there, then take this many samples.
-    MoveTo { target: Joints, samples: usize },
+    /// Move there, then take this many samples. The move probes `joint` by `step`
+    /// (radians) from the pose it is measured against (the start, or the tilted pose for
+    /// pan), whatever else changes on the way back there: that is what is said.
+    MoveTo {
+        target: Joints,
+        samples: usize,
+        joint: usize,
+        step: f64,
+    },
     /// Finished.
     Done(ChainCheckReport),
 }
@@ -210,12 +217,14 @@ impl ChainCheck {
         &self.config.names[j]
     }
 
-    fn move_to(&mut self, target: Joints, samples: usize) -> CheckStep {
+    fn move_to(&mut self, target: Joints, samples: usize, joint: usize, step: f64) -> CheckStep {
         self.moves += 1;
         // The steps were sized to the room there is; the clamp only removes rounding.
         CheckStep::MoveTo {
             target: self.limits.clamp(target),
             samples,
+            joint,
+            step,
         }
     }
 
@@ -288,7 +297,7 @@ impl ChainCheck {
                 self.stage = Stage::Panned;
                 let k =
                     self.samples_for(self.predicted_from(2, from, &pose.up_vector(), pan).norm());
-                self.move_to(from + along(2, pan), k)
+                self.move_to(from + along(2, pan), k, 2, pan)
             }
             Stage::Panned => {
                 let tilted = self.tilted.clone().expect("the tilted pose was measured");
@@ -316,7 +325,7 @@ impl ChainCheck {
                 self.stage = Stage::Probe(j);
                 let target = start + along(j, self.small[j]);
                 let k = self.samples_for(self.predicted(start, target).norm());
-                return self.move_to(target, k);
+                return self.move_to(target, k, j, self.small[j]);
             }
         }
         // Tilt and swing judged: stop on any mismatch before the larger tilt.
@@ -355,7 +364,7 @@ impl ChainCheck {
         let tilted = start + along(0, tilt);
         let pan = self.config.pan_step;
         let k = self.samples_for(self.predicted(tilted, tilted + along(2, pan)).norm());
-        self.move_to(tilted, k)
+        self.move_to(tilted, k, 0, tilt)
     }
 
     /// Compares the IMU's response between two poses with the model's.
