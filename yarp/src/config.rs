@@ -268,6 +268,7 @@ impl YarpConfig {
             settle_s,
             check_every_s: self.motion_check_s,
             timeout_s: self.move_timeout_s,
+            board_grace_s: super::motion::BOARD_GRACE_S,
         }
     }
 

@@ -307,12 +307,25 @@ impl YarpLink {
             }
         }
         if let Some(end) = self.motion.poll(now)? {
+            // One rule per session (motion.rs): this changes at most once, and is said so.
             let why = match end {
-                MoveEnd::BoardDone => "the board reports moves done".to_string(),
+                MoveEnd::BoardDone => format!(
+                    "the board reports moves done: moves end {} s after it says so",
+                    self.spec.settle_s
+                ),
                 MoveEnd::EncodersSettled => format!(
                     "moves end by the encoders (within {}° of the target and still for {} \
-                     s): the board did not report them done",
-                    self.config.arrival_tolerance_deg, self.spec.settle_s
+                     s){}",
+                    self.config.arrival_tolerance_deg,
+                    self.spec.settle_s,
+                    match self.config.move_done {
+                        MoveDoneRule::Encoders => " as move_done = \"encoders\" says".into(),
+                        _ => format!(
+                            ": the board did not report them done (within {} s of the \
+                             encoders settling, or does not offer the check)",
+                            super::motion::BOARD_GRACE_S
+                        ),
+                    }
                 ),
             };
             self.notices.say("move end", why);

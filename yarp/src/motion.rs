@@ -10,6 +10,15 @@
 //!   within the still tolerance of one reading for the settling time
 //!   ([`MoveEnd::EncodersSettled`]).
 //!
+//! One rule, not a race: with [`MoveDoneRule::BoardOrEncoders`] a board that reports moves
+//! done decides when they end, and the encoders end a move only when the board has not said
+//! done [`Completion::board_grace_s`] after the encoders settled. From then on the board is
+//! taken for one that does not report moves done and only the encoders end moves, so every
+//! move of a session ends by the same evidence (at most one change, said once by the link).
+//! (Before, whichever came first ended each move: on a real servo the encoders come within
+//! the tolerance a little before the board's reference trajectory ends, so long moves ended
+//! by the encoders and short ones by the board, alternately.)
+//!
 //! A move that meets neither within the move timeout is [`Unfinished`], with what the board
 //! and the encoders last said.
 //!
@@ -79,7 +88,15 @@ pub struct Completion {
     pub check_every_s: f64,
     /// Longest a move may take.
     pub timeout_s: f64,
+    /// With [`MoveDoneRule::BoardOrEncoders`]: how long after the encoders settled the
+    /// board may still report the move done ([`BOARD_GRACE_S`]).
+    pub board_grace_s: f64,
 }
+
+/// How long after the encoders settle a board that reports moves done is waited for (s):
+/// a real board reports done when its reference trajectory ends, a little after the
+/// encoders come within the arrival tolerance (0.17 s on a long move, issue 18).
+pub const BOARD_GRACE_S: f64 = 1.0;
 
 /// A move that did not end within the move timeout.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -105,6 +122,9 @@ struct Moving {
     last: Option<Joints>,
     /// Since when the encoders have been at the target and within `still` of `anchor`.
     still_since: Option<(f64, Joints)>,
+    /// When the encoders settled (at the target, still for the settling time), while the
+    /// board may still say done.
+    settled_at: Option<f64>,
 }
 
 enum State {
@@ -147,6 +167,7 @@ impl MotionTracker {
             not_done: 0,
             last: None,
             still_since: None,
+            settled_at: None,
         });
     }
 
@@ -209,15 +230,24 @@ impl MotionTracker {
         }
         if (q - m.target).max_abs() > rule.arrival {
             m.still_since = None;
+            m.settled_at = None;
             return;
         }
         match m.still_since {
             Some((since, anchor)) if (q - anchor).max_abs() <= rule.still => {
                 if t - since >= rule.settle_s {
-                    self.finish(MoveEnd::EncodersSettled);
+                    if rule.rule == MoveDoneRule::Encoders {
+                        self.finish(MoveEnd::EncodersSettled);
+                    } else {
+                        // The board may still say done, within its grace.
+                        m.settled_at.get_or_insert(t);
+                    }
                 }
             }
-            _ => m.still_since = Some((t, q)),
+            _ => {
+                m.still_since = Some((t, q));
+                m.settled_at = None;
+            }
         }
     }
 
@@ -232,6 +262,15 @@ impl MotionTracker {
     pub fn poll(&mut self, now: f64) -> Result<Option<MoveEnd>, Unfinished> {
         match &self.state {
             State::Settling { until } if now >= *until => self.finish(MoveEnd::BoardDone),
+            State::Moving(Moving {
+                settled_at: Some(at),
+                ..
+            }) if now >= at + self.rule.board_grace_s => {
+                // The board did not say done in its grace: it is one that does not report
+                // moves done, and from now on the encoders alone end moves.
+                self.rule.rule = MoveDoneRule::Encoders;
+                self.finish(MoveEnd::EncodersSettled);
+            }
             State::Moving(m) if now - m.started > self.rule.timeout_s => {
                 let err = self.unfinished(m);
                 self.state = State::Idle;
@@ -301,6 +340,7 @@ mod tests {
             settle_s: 0.3,
             check_every_s: 0.05,
             timeout_s: 10.0,
+            board_grace_s: BOARD_GRACE_S,
         }
     }
 
@@ -338,10 +378,50 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(end, MoveEnd::EncodersSettled);
-        assert!((0.3..0.32).contains(&t), "ended at {t}");
+        // Settled at 0.3 s, then the board's grace.
+        assert!((1.3..1.32).contains(&t), "ended at {t}");
         assert!(!m.is_moving());
         assert_eq!(m.last_end(), Some(MoveEnd::EncodersSettled));
         assert_eq!(m.poll(t + 1.0), Ok(None), "reported once");
+        // The board is not asked again: the next move ends as soon as the encoders settle.
+        m.start(10.0, TARGET);
+        assert!(!m.wants_board_check(11.0));
+        let (t, end) = drive(&mut m, 10.0, 15.0, |_| TARGET, |_| panic!("asked"))
+            .unwrap()
+            .unwrap();
+        assert_eq!(end, MoveEnd::EncodersSettled);
+        assert!((10.3..10.32).contains(&t), "ended at {t}");
+    }
+
+    #[test]
+    fn a_board_that_says_done_after_the_encoders_settle_ends_every_move() {
+        // Issue 18: on a real servo the encoders settle 0.17 s before the board's reference
+        // ends on a long move (and after it on a short one); each move ended by whichever
+        // came first, and the link said so alternately. The board decides, every time.
+        let mut m = MotionTracker::new(rule(MoveDoneRule::BoardOrEncoders));
+        for (i, lag) in [0.17, -0.1, 0.5, 0.17, 0.9].into_iter().enumerate() {
+            let t0 = 10.0 * i as f64;
+            m.start(t0, TARGET);
+            // At the target from 1 s on; the board says done at 1.3 s + lag, after the
+            // encoders settled at 1.3 s when the lag is positive.
+            let at = |t: f64| {
+                if t - t0 >= 1.0 {
+                    TARGET
+                } else {
+                    TARGET + Joints::splat(0.1)
+                }
+            };
+            let (t, end) = drive(&mut m, t0, t0 + 5.0, at, |t| t - t0 >= 1.3 + lag)
+                .unwrap()
+                .unwrap();
+            assert_eq!(end, MoveEnd::BoardDone, "move {i}, lag {lag}");
+            let done = t0 + 1.3 + lag;
+            assert!(
+                // (after one check interval at most, and the 10 ms steps' rounding)
+                t >= done + 0.3 && t < done + 0.38,
+                "move {i}: ended at {t}, done at {done}"
+            );
+        }
     }
 
     #[test]
@@ -364,9 +444,10 @@ mod tests {
         let mut m = MotionTracker::new(rule(MoveDoneRule::BoardOrEncoders));
         m.start(0.0, TARGET);
         assert_eq!(drive(&mut m, 0.0, 0.8, creep, |_| false).unwrap(), None);
-        // It stops on the target at 0.9 s: settled within 0.3 s of its last 0.1° of creep.
+        // It stops on the target at 0.9 s: settled within 0.3 s of its last 0.1° of creep,
+        // then the board's grace (it never says done).
         let (t, _) = drive(&mut m, 0.8, 3.0, creep, |_| false).unwrap().unwrap();
-        assert!((1.1..1.25).contains(&t), "ended at {t}");
+        assert!((2.1..2.25).contains(&t), "ended at {t}");
     }
 
     #[test]

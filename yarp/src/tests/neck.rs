@@ -270,3 +270,48 @@ fn with_move_done_board_an_unread_motion_check_is_a_refusal_not_a_lost_link() {
     // The head was stopped (every axis: the neck-only stop is not read either).
     assert_eq!(peer.stops(), [1, 1, 1, 1, 1, 1]);
 }
+
+#[test]
+fn moves_end_by_one_rule_said_once() {
+    // Issue 18: moves ended by whichever evidence came first, the encoders on some moves
+    // and the board on others, and the log alternated "moves end by the encoders" / "the
+    // board reports moves done". A board that reports done decides every move; a board
+    // that never does leaves it to the encoders, every move; each is said once.
+    use super::super::motion::MoveEnd;
+    for (never_done, want) in [
+        (false, MoveEnd::BoardDone),
+        (true, MoveEnd::EncodersSettled),
+    ] {
+        for generation in [Generation::V3, Generation::V4] {
+            let peer = Peer::start(PeerConfig {
+                generation,
+                quirks: Quirks {
+                    never_done,
+                    ..Quirks::default()
+                },
+                ..PeerConfig::default()
+            })
+            .unwrap();
+            let mut link = connect(&peer, config_for(&peer)).unwrap();
+            let clock = Clock::new();
+            wait_for_encoders(&mut link, &clock);
+            for i in 0..4 {
+                let tilt = if i % 2 == 0 { 0.06 } else { -0.04 };
+                link.start_move(Joints::new(tilt, 0.02 * i as f64, 0.0), Joints::splat(1.0))
+                    .unwrap();
+                poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
+                assert_eq!(
+                    link.last_move_end(),
+                    Some(want),
+                    "{generation:?}, never_done {never_done}, move {i}"
+                );
+            }
+            let said: Vec<String> = link
+                .take_notices()
+                .into_iter()
+                .filter(|n| n.contains("moves end") || n.contains("moves done"))
+                .collect();
+            assert_eq!(said.len(), 1, "{generation:?}: {said:?}");
+        }
+    }
+}
