@@ -28,7 +28,7 @@ use super::bottle::{Generation, Value};
 use super::config::{HeadSpec, YarpConfig};
 use super::error::{LinkError, YarpError};
 use super::imu;
-use super::motion::{MotionTracker, MoveDoneRule, MoveEnd};
+use super::motion::{IDLE_WINDOW_S, IdleWatch, MotionTracker, MoveDoneRule, MoveEnd};
 use super::notice::{NoticeSink, Notices};
 use super::session::{Ports, Session};
 use super::stream::StreamEvent;
@@ -50,6 +50,8 @@ pub struct YarpLink {
     encoders_at: Option<f64>,
     samples: Vec<(f64, Observation)>,
     motion: MotionTracker,
+    /// The head moving while no move is commanded.
+    idle: IdleWatch,
     fault: Option<LinkError>,
     /// The latest `now` given to `poll`; `None` before the first poll.
     now: Option<f64>,
@@ -71,6 +73,7 @@ impl YarpLink {
         config.validate()?;
         spec.validate()?;
         let motion = MotionTracker::new(config.completion(spec.settle_s));
+        let idle = IdleWatch::new(&config.completion(spec.settle_s));
         let mut link = YarpLink {
             generation: config.generation.unwrap_or(Generation::V3),
             config,
@@ -80,6 +83,7 @@ impl YarpLink {
             encoders_at: None,
             samples: Vec::new(),
             motion,
+            idle,
             fault: None,
             now: None,
             reconnect_at: 0.0,
@@ -140,6 +144,7 @@ impl YarpLink {
         self.encoders_at = None;
         self.session = Some(session);
         self.motion = MotionTracker::new(self.config.completion(self.spec.settle_s));
+        self.idle = IdleWatch::new(&self.config.completion(self.spec.settle_s));
         self.samples.clear();
         Ok(())
     }
@@ -268,6 +273,20 @@ impl YarpLink {
                 })?;
                 self.encoders_at = Some(t);
                 self.motion.on_encoders(t, self.encoders);
+                if !self.motion.is_moving()
+                    && let Some(moved) = self.idle.on_encoders(t, self.encoders)
+                {
+                    self.notices.say(
+                        "unasked",
+                        format!(
+                            "the head moved without a command from headcal ({:.1} degrees \
+                             in {} s; another program, or a hand?): it counts as moving, \
+                             and no sample is taken, until it is still again",
+                            moved.to_degrees(),
+                            IDLE_WINDOW_S
+                        ),
+                    );
+                }
             } else {
                 let a = imu::accelerometer(&items, self.config.imu_format).map_err(|e| {
                     YarpError::protocol(&imu_name, format!("{e} in ({})", imu::describe(&items)))
@@ -307,6 +326,8 @@ impl YarpLink {
             }
         }
         if let Some(end) = self.motion.poll(now)? {
+            // The commanded motion is over: what the encoders do next is the head's own.
+            self.idle.reset();
             // One rule per session (motion.rs): this changes at most once, and is said so.
             let why = match end {
                 MoveEnd::BoardDone => format!(
@@ -454,21 +475,25 @@ impl YarpLink {
         match self.command_move(target, speed) {
             Ok(()) => {
                 self.motion.start(now, target);
+                self.idle.reset();
                 Ok(())
             }
             Err(e) => Err(self.fail(e)),
         }
     }
 
-    /// Whether a move is still in progress (settling included).
+    /// Whether a move is still in progress (settling included), or the head moves without
+    /// a command from this link (another program's, a hand) and is not yet still again:
+    /// either way its readings are not of a pose at rest.
     pub fn is_moving(&self) -> bool {
-        self.motion.is_moving()
+        self.motion.is_moving() || self.idle.is_moving()
     }
 
     /// Stops all motion now: on the current connection, or on a fresh one if it is in
     /// doubt.
     pub fn stop(&mut self) -> Result<(), LinkError> {
         self.motion.stop();
+        self.idle.reset();
         match self.halt() {
             Ok(()) => Ok(()),
             Err(e) => {

@@ -328,9 +328,125 @@ impl MotionTracker {
     }
 }
 
+/// How far back [`IdleWatch`] compares the encoders (s).
+pub const IDLE_WINDOW_S: f64 = 0.5;
+
+/// Watches the encoders while no move is commanded: a head that moves anyway (another
+/// program's command, a hand) counts as moving until it is still again, so that nothing
+/// takes its readings from before for the pose it is in (issue 18: a calibration started
+/// from samples of the pose the head had been moved away from).
+///
+/// It moves when a joint's encoder changes by more than the arrival tolerance within
+/// [`IDLE_WINDOW_S`] (faster than 1°/s with the defaults: a slow creep after a move, or
+/// the jitter of a still board, does not count); it is still again once the encoders stay
+/// within the still tolerance of one reading for the settling time.
+pub struct IdleWatch {
+    threshold: f64,
+    still: f64,
+    settle_s: f64,
+    recent: std::collections::VecDeque<(f64, Joints)>,
+    /// While it moves: since when the encoders have been within `still` of `anchor`.
+    moving: Option<(f64, Joints)>,
+}
+
+impl IdleWatch {
+    /// A watch with `rule`'s tolerances and settling time, that has seen nothing.
+    pub fn new(rule: &Completion) -> IdleWatch {
+        IdleWatch {
+            threshold: rule.arrival,
+            still: rule.still,
+            settle_s: rule.settle_s,
+            recent: std::collections::VecDeque::new(),
+            moving: None,
+        }
+    }
+
+    /// Forgets what it saw (a commanded move starts or ends: that motion is not one).
+    pub fn reset(&mut self) {
+        self.recent.clear();
+        self.moving = None;
+    }
+
+    /// Whether the head is moving without a command.
+    pub fn is_moving(&self) -> bool {
+        self.moving.is_some()
+    }
+
+    /// An encoder reading `q` at `t` while no move is commanded. Returns how far the head
+    /// moved within the window when it starts moving without a command.
+    pub fn on_encoders(&mut self, t: f64, q: Joints) -> Option<Joints> {
+        if let Some((since, anchor)) = self.moving {
+            if (q - anchor).max_abs() > self.still {
+                self.moving = Some((t, q));
+            } else if t - since >= self.settle_s {
+                self.moving = None;
+                self.recent.clear();
+                self.recent.push_back((t, q));
+            }
+            return None;
+        }
+        while self
+            .recent
+            .front()
+            .is_some_and(|&(old, _)| old < t - IDLE_WINDOW_S)
+        {
+            self.recent.pop_front();
+        }
+        let moved = self.recent.front().map(|&(_, old)| q - old);
+        self.recent.push_back((t, q));
+        let moved = moved.filter(|d| d.max_abs() > self.threshold)?;
+        self.moving = Some((t, q));
+        Some(moved)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_head_moved_without_a_command_moves_until_still() {
+        let mut w = IdleWatch::new(&rule(MoveDoneRule::BoardOrEncoders));
+        let mut t: f64 = 0.0;
+        // Still, with a tick of jitter, then a creep of 0.25°/s: not moving.
+        while t < 3.0 {
+            let jitter: f64 = if (t * 100.0) as i64 % 2 == 0 {
+                0.088
+            } else {
+                0.0
+            };
+            let creep = 0.25 * (t - 1.0).max(0.0);
+            let q = TARGET + Joints::new((jitter + creep).to_radians(), 0.0, 0.0);
+            assert_eq!(w.on_encoders(t, q), None, "at {t}");
+            t += 0.01;
+        }
+        assert!(!w.is_moving());
+        // Another program moves pan at 10°/s for 1 s: moving within a tenth of a second.
+        let base = TARGET + Joints::new(0.5f64.to_radians(), 0.0, 0.0);
+        let pan =
+            |t: f64| base + Joints::new(0.0, 0.0, (10.0 * (t - 3.0).clamp(0.0, 1.0)).to_radians());
+        let mut started = None;
+        while t < 4.0 {
+            if let Some(d) = w.on_encoders(t, pan(t)) {
+                started.get_or_insert((t, d));
+            }
+            t += 0.01;
+        }
+        let (at, moved) = started.expect("seen moving");
+        assert!(at < 3.1 && moved.get(2) > 0.0, "{at} {moved:?}");
+        assert!(w.is_moving());
+        // Still at the new pose: still again after the settling time (0.3 s).
+        while t < 4.29 {
+            w.on_encoders(t, pan(t));
+            assert!(w.is_moving(), "at {t}");
+            t += 0.01;
+        }
+        while t < 4.4 {
+            w.on_encoders(t, pan(t));
+            t += 0.01;
+        }
+        assert!(!w.is_moving());
+    }
 
     fn rule(r: MoveDoneRule) -> Completion {
         Completion {

@@ -11,15 +11,43 @@ use super::bottle::{self, Generation, Value};
 use super::carrier::{CMD_REVERSE, Connection, split_command};
 use super::error::YarpError;
 use super::name::Contact;
+use std::collections::VecDeque;
 use std::net::TcpStream;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// Messages kept while the link is not draining (10 s at 100 Hz); later ones are dropped.
-const QUEUE: usize = 1000;
+/// Messages kept while the link is not draining (10 s at 100 Hz). A stream keeps its
+/// newest messages: beyond this the oldest are dropped, so a link that drains late reads
+/// the head as it is, not as it was (issue 18: the next calibration started from the
+/// samples of 10 s before).
+pub const QUEUE: usize = 1000;
+
+/// What the reader thread hands over: the newest [`QUEUE`] messages, then how it ended.
+#[derive(Default)]
+struct Inbox {
+    events: VecDeque<StreamEvent>,
+    /// Messages dropped (the oldest) because the link did not drain.
+    dropped: u64,
+    /// The thread has ended (it said why, unless asked to stop).
+    ended: bool,
+}
+
+type Shared = Arc<Mutex<Inbox>>;
+
+fn lock(inbox: &Mutex<Inbox>) -> std::sync::MutexGuard<'_, Inbox> {
+    inbox.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Ends the reader thread's inbox, whatever way the thread leaves (a panic included).
+struct EndGuard(Shared);
+
+impl Drop for EndGuard {
+    fn drop(&mut self) {
+        lock(&self.0).ended = true;
+    }
+}
 
 /// What the reader thread saw.
 #[derive(Debug)]
@@ -38,7 +66,7 @@ pub enum StreamEvent {
 /// A streaming port read on its own thread: what it received, drained by the link's poll
 /// (each message with when it arrived).
 pub struct StreamReader {
-    rx: Receiver<StreamEvent>,
+    inbox: Shared,
     stop: Arc<AtomicBool>,
     socket: Option<TcpStream>,
     thread: Option<JoinHandle<()>>,
@@ -60,18 +88,21 @@ impl StreamReader {
         conn.send_message(&[&CMD_REVERSE], connect_timeout)?;
         conn.read_ack(Instant::now() + connect_timeout)?;
         let socket = conn.try_clone_stream();
-        let (tx, rx) = sync_channel(QUEUE);
+        let inbox = Shared::default();
         let stop = Arc::new(AtomicBool::new(false));
-        let stop2 = Arc::clone(&stop);
+        let (stop2, inbox2) = (Arc::clone(&stop), Arc::clone(&inbox));
         let thread = std::thread::Builder::new()
             .name(format!("yarp-read {}", contact.name))
-            .spawn(move || read_loop(conn, generation, silence, &tx, &stop2))
+            .spawn(move || {
+                let guard = EndGuard(inbox2);
+                read_loop(conn, generation, silence, &guard.0, &stop2);
+            })
             .map_err(|e| YarpError::Unreachable {
                 what: contact.name.clone(),
                 reason: format!("cannot start a reader thread: {e}"),
             })?;
         Ok(StreamReader {
-            rx,
+            inbox,
             stop,
             socket,
             thread: Some(thread),
@@ -84,22 +115,34 @@ impl StreamReader {
         &self.what
     }
 
-    /// Everything received since the last call, oldest first.
+    /// What was received since the last call (at most the newest [`QUEUE`] messages),
+    /// oldest first.
     pub fn drain(&self) -> Vec<StreamEvent> {
-        let mut out = Vec::new();
-        loop {
-            match self.rx.try_recv() {
-                Ok(e) => out.push(e),
-                Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => {
-                    // The thread ended without saying why (it always says; belt and braces).
-                    out.push(StreamEvent::Failed(YarpError::Closed(self.what.clone())));
-                    break;
-                }
-            }
+        let mut inbox = lock(&self.inbox);
+        let mut out: Vec<StreamEvent> = inbox.events.drain(..).collect();
+        let failed = out.iter().any(|e| matches!(e, StreamEvent::Failed(_)));
+        if inbox.ended && !failed {
+            // The thread ended without saying why (it always says; belt and braces).
+            out.push(StreamEvent::Failed(YarpError::Closed(self.what.clone())));
         }
         out
     }
+
+    /// How many messages were dropped, the oldest first, because they were not drained.
+    pub fn dropped(&self) -> u64 {
+        lock(&self.inbox).dropped
+    }
+}
+
+/// Queues `event`, dropping the oldest message if the inbox is full (a failure is never
+/// dropped: nothing follows it).
+fn push(inbox: &Mutex<Inbox>, event: StreamEvent) {
+    let mut inbox = lock(inbox);
+    if inbox.events.len() >= QUEUE {
+        inbox.events.pop_front();
+        inbox.dropped += 1;
+    }
+    inbox.events.push_back(event);
 }
 
 impl Drop for StreamReader {
@@ -118,14 +161,11 @@ fn read_loop(
     mut conn: Connection,
     generation: Generation,
     silence: Duration,
-    tx: &SyncSender<StreamEvent>,
+    inbox: &Mutex<Inbox>,
     stop: &AtomicBool,
 ) {
     let what = conn.what().to_string();
-    let fail = |e: YarpError| {
-        // try_send: a full queue must never block this thread (Drop joins it).
-        let _ = tx.try_send(StreamEvent::Failed(e));
-    };
+    let fail = |e: YarpError| push(inbox, StreamEvent::Failed(e));
     while !stop.load(Ordering::SeqCst) {
         let payload = match conn.read_message(Instant::now() + silence) {
             Ok(p) => p,
@@ -149,13 +189,7 @@ fn read_loop(
             continue; // not data (an administrative command): nothing for us
         }
         match bottle::decode(body, generation) {
-            Ok(items) => {
-                if let Err(std::sync::mpsc::TrySendError::Disconnected(_)) =
-                    tx.try_send(StreamEvent::Data { at, items })
-                {
-                    return;
-                }
-            }
+            Ok(items) => push(inbox, StreamEvent::Data { at, items }),
             Err(e) => return fail(YarpError::protocol(&what, e)),
         }
     }

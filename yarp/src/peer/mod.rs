@@ -323,6 +323,18 @@ impl Peer {
         self.config.offsets
     }
 
+    /// Moves `axis` to `deg` (at its reference speed) behind the link's back, as another
+    /// program's command or a hand would: nothing is received on the RPC port. Returns
+    /// whether the board accepted the target (inside its range).
+    pub fn move_head(&self, axis: usize, deg: f64) -> bool {
+        self.shared.with_robot(|r| r.move_to(axis, deg))
+    }
+
+    /// Every axis's encoder now (degrees).
+    pub fn encoders(&self) -> [f64; robot::AXES] {
+        self.shared.with_robot(|r| r.encoders())
+    }
+
     /// Whether any neck axis is still moving toward its target.
     pub fn is_moving(&self) -> bool {
         !self.shared.with_robot(|r| r.at_target(0..3))

@@ -5,6 +5,7 @@
 mod calibrate;
 mod driver;
 mod faults;
+mod fresh;
 mod garbage;
 mod neck;
 
