@@ -546,3 +546,50 @@ fn calibrate_urdf_head(urdf: &std::path::Path, generation: Generation) {
         }
     }
 }
+
+#[test]
+fn a_head_moved_between_two_runs_is_calibrated_from_where_it_is() {
+    // Issue 18: with the head moved behind headcal's back between two runs, the second
+    // started from the samples of the pose before (kept while the bridge was idle), and
+    // its first move jumped by the difference. It must start from where the head is.
+    for generation in [Generation::V3, Generation::V4] {
+        let rig = rig(generation);
+        let (out, err) = finish(calibrate(&rig));
+        assert!(out.status.success(), "{generation:?}: run 1 failed: {err}");
+        // Someone else moves the head (the peer's 10 deg/s), and it is still again.
+        let before = rig.peer.encoders();
+        let moved = [before[0] + 12.0, before[1] - 5.0, before[2] + 15.0];
+        for (axis, &deg) in moved.iter().enumerate() {
+            assert!(rig.peer.move_head(axis, deg), "{deg} on axis {axis}");
+        }
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while rig.peer.is_moving() {
+            assert!(Instant::now() < deadline, "the peer's head never stopped");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        // The bridge counts the head as moving until it has been still for settle_s
+        // (0.3 s); a sample asked before that is refused as busy. A second later (well
+        // inside the 10 s of rest samples the bridge keeps) the next run starts.
+        std::thread::sleep(Duration::from_secs(1));
+        let (out, err) = finish(calibrate(&rig));
+        assert!(out.status.success(), "{generation:?}: run 2 failed: {err}");
+        let json: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+        let first = &json["report"]["poses"][0]["encoders"];
+        for (i, k) in ["tilt", "swing", "pan"].iter().enumerate() {
+            let got = first[k].as_f64().unwrap().to_degrees();
+            assert!(
+                (got - moved[i]).abs() < 0.2,
+                "{generation:?}: run 2 started at {k} {got:.2}°, the head is at {:.2}° \
+                 (it was at {:.2}°)",
+                moved[i],
+                before[i]
+            );
+            let offset = json["report"]["offsets"][k].as_f64().unwrap();
+            assert!(
+                (offset - rig.truth[i]).abs() < 0.02,
+                "{generation:?} {k}: {offset} vs truth {}",
+                rig.truth[i]
+            );
+        }
+    }
+}
