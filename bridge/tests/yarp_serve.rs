@@ -593,3 +593,62 @@ fn a_head_moved_between_two_runs_is_calibrated_from_where_it_is() {
         }
     }
 }
+
+/// Sends SIGTERM to the rig's bridge; returns its exit status and its last "stopped" line.
+fn terminate(rig: &mut Rig) -> (std::process::ExitStatus, String) {
+    let pid = rig.serve.child.id().to_string();
+    Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .expect("kill -TERM");
+    let said = rig.serve.wait_for("headcal: stopped;");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(s) = rig.serve.child.try_wait().expect("wait") {
+            return (s, said);
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the bridge did not end on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_stop_that_does_not_reach_the_board_is_not_called_at_rest() {
+    // Issue 18: on SIGTERM serve printed "stopped; the head is at rest" although the board
+    // had never received a stop. A board that cannot read the neck-only stop is stopped
+    // whole (stopAllRPC), and that is a stop; a board that is gone is not stopped, and
+    // serve says so and fails.
+    let unreadable = Quirks {
+        unreadable_group_calls: true,
+        ..Quirks::default()
+    };
+    let mut whole = rig_with(Generation::V4, unreadable, false);
+    std::thread::sleep(Duration::from_millis(500));
+    let (status, said) = terminate(&mut whole);
+    assert!(status.success(), "{status:?}: {said}");
+    assert_eq!(said, "the head is at rest");
+    // (The hub's own shutdown stops the head once more.)
+    let stops = whole.peer.stops();
+    assert!(
+        stops.iter().all(|&n| n >= 1),
+        "stopAllRPC reached every axis: {stops:?}"
+    );
+    assert!(
+        whole.serve.stderr().contains("stopAllRPC instead"),
+        "{}",
+        whole.serve.stderr()
+    );
+
+    let mut gone = rig(Generation::V4);
+    std::thread::sleep(Duration::from_millis(500));
+    gone.peer.vanish(PeerPort::Rpc);
+    let (status, said) = terminate(&mut gone);
+    assert!(!status.success(), "{status:?}: {said}");
+    assert!(
+        said.starts_with("the head's stop was NOT confirmed") && said.contains("nws/rpc:i"),
+        "{said}"
+    );
+}

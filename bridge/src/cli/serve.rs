@@ -6,7 +6,7 @@ use crate::link::HeadLink;
 use crate::link::sim::{FaultHandle, SimLink};
 use crate::link::yarp::{HeadSpec, YarpConfig, YarpLink};
 use crate::robot::RobotConfig;
-use crate::server::{Caps, Deadlines, ServeOptions, Server, TlsFiles};
+use crate::server::{Caps, Deadlines, Parting, ServeOptions, Server, TlsFiles};
 use anyhow::{Context, bail};
 use headcal_core::Joints;
 use headcal_core::protocol::SessionLimits;
@@ -204,9 +204,18 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let stop = server.shutdown_handle();
     // Ctrl-C, SIGTERM and SIGHUP all stop the head before the process ends.
     ctrlc::set_handler(move || stop.shutdown()).context("installing the Ctrl-C handler")?;
-    server.wait();
-    println!("headcal: stopped; the head is at rest");
-    Ok(ExitCode::SUCCESS)
+    // Said "at rest" only when the link confirmed the stop (issue 18: a stop that never
+    // reached the board was reported so).
+    match server.wait() {
+        Parting::AtRest => {
+            println!("headcal: stopped; the head is at rest");
+            Ok(ExitCode::SUCCESS)
+        }
+        Parting::Unconfirmed(why) => {
+            println!("headcal: stopped; the head's stop was NOT confirmed: {why}");
+            Ok(ExitCode::FAILURE)
+        }
+    }
 }
 
 /// Opens the robot link of `kind`; the simulator also yields its fault injector.

@@ -17,7 +17,7 @@ mod transport;
 mod writer;
 
 pub use admission::{Caps, Deadlines};
-pub use hub::HubOptions;
+pub use hub::{HubOptions, Parting};
 pub use limits::new_token;
 pub use tls::{TlsError, provider as tls_provider};
 
@@ -161,7 +161,7 @@ pub struct Server {
     local: SocketAddr,
     shared: Arc<Shared>,
     hub_tx: mpsc::Sender<hub::ToHub>,
-    hub: Option<JoinHandle<()>>,
+    hub: Option<JoinHandle<hub::Parting>>,
 }
 
 impl Server {
@@ -239,17 +239,21 @@ impl Server {
     }
 
     /// Waits until the robot thread has stopped the head and ended (after a shutdown), then
-    /// up to a second for the connections to send their last messages and close.
-    pub fn wait(mut self) {
-        if let Some(h) = self.hub.take() {
-            let _ = h.join();
-        }
+    /// up to a second for the connections to send their last messages and close. Says how
+    /// the head was left: at rest only if the link confirmed the stop.
+    pub fn wait(mut self) -> hub::Parting {
+        let parting = match self.hub.take().map(JoinHandle::join) {
+            Some(Ok(p)) => p,
+            Some(Err(_)) => hub::Parting::Unconfirmed("the robot thread panicked".into()),
+            None => hub::Parting::Unconfirmed("the robot thread had already ended".into()),
+        };
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(1);
         while self.shared.connections.load(Ordering::SeqCst) > 0
             && std::time::Instant::now() < deadline
         {
             std::thread::sleep(std::time::Duration::from_millis(10));
         }
+        parting
     }
 }
 

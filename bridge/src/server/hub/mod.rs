@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::SyncSender;
 
-pub use shell::run;
+pub use shell::{Parting, run};
 
 /// What a connection tells the robot thread.
 pub enum ToHub {

@@ -57,13 +57,23 @@ struct Shell {
     dropped: u64,
 }
 
-/// Runs the robot thread until shutdown (or until every sender is gone).
+/// How the robot thread left the head when it shut down.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Parting {
+    /// The link confirmed the stop, and the head came to rest.
+    AtRest,
+    /// The stop was not confirmed (it failed, or the head still moved after it): why.
+    Unconfirmed(String),
+}
+
+/// Runs the robot thread until shutdown (or until every sender is gone); says how it left
+/// the head.
 pub fn run(
     link: Box<dyn HeadLink>,
     faults: Option<FaultHandle>,
     opts: HubOptions,
     rx: Receiver<ToHub>,
-) {
+) -> Parting {
     let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
         opts.time_scale
     } else {
@@ -109,7 +119,7 @@ pub fn run(
             }
         }
     }
-    shell.shutdown();
+    shell.shutdown()
 }
 
 impl Shell {
@@ -316,18 +326,35 @@ impl Shell {
         }
     }
 
-    fn shutdown(&mut self) {
-        if self.hub.link_lost().is_none() && self.link.stop().is_ok() {
-            // Let the head come to rest before the clients are told and the process ends.
-            let deadline = Instant::now() + SHUTDOWN_REST;
-            while self.link.is_moving() && Instant::now() < deadline {
-                std::thread::sleep(TICK);
-                let now = self.now();
-                if self.link.poll(now).is_err() {
-                    break;
+    fn shutdown(&mut self) -> Parting {
+        // A lost link is asked too: its stop may reach the robot on a fresh connection
+        // (the YARP link's does). Only a stop the link confirms counts.
+        let lost = self.hub.link_lost().map(str::to_string);
+        let parting = match self.link.stop() {
+            Ok(()) => {
+                // Let the head come to rest before the clients are told and the process ends.
+                let deadline = Instant::now() + SHUTDOWN_REST;
+                while self.link.is_moving() && Instant::now() < deadline {
+                    std::thread::sleep(TICK);
+                    let now = self.now();
+                    if self.link.poll(now).is_err() {
+                        break;
+                    }
+                }
+                if self.link.is_moving() {
+                    Parting::Unconfirmed(format!(
+                        "the head still moved {} s after the stop",
+                        SHUTDOWN_REST.as_secs_f64()
+                    ))
+                } else {
+                    Parting::AtRest
                 }
             }
-        }
+            Err(e) => Parting::Unconfirmed(match lost {
+                Some(lost) => format!("the robot link was lost ({lost}), and the stop: {e}"),
+                None => format!("the stop failed: {e}"),
+            }),
+        };
         let now = self.now();
         self.hub.shutdown(now);
         self.flush();
@@ -345,5 +372,6 @@ impl Shell {
                 self.dropped
             );
         }
+        parting
     }
 }
