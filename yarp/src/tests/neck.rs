@@ -153,6 +153,28 @@ fn the_4x_board_refuses_a_mixed_joint_list_with_its_ack_alone() {
     );
     assert_eq!(peer.stops(), [1, 1, 1, 0, 0, 0]);
     assert_eq!(peer.unread(), 1);
+    // `checkMotionDoneGroupRPC (0 1 2)` as YARP writes it: `(([ok]) [ok])`, the status
+    // nested (`return_checkMotionDoneGroup::write`) and the flag a VOCAB32 (`writeBool`).
+    let mut done = hex("00 01 00 00 02 00 00 00 04 00 00 00 17 00 00 00");
+    done.extend(b"checkMotionDoneGroupRPC");
+    done.extend(hex(
+        "01 01 00 00 03 00 00 00 00 00 00 00 01 00 00 00 02 00 00 00",
+    ));
+    conn.send_message(&[&CMD_DATA, &done], Duration::from_secs(1))
+        .unwrap();
+    let reply = conn.read_reply(Generation::V4, deadline()).unwrap();
+    conn.read_ack(deadline()).unwrap();
+    assert_eq!(super::super::bottle::to_text(&reply), "([ok]) [ok]");
+    assert_eq!(
+        super::super::bottle::encode(
+            &reply,
+            Generation::V4,
+            super::super::bottle::ListStyle::Wire
+        ),
+        hex(
+            "00 01 00 00 02 00 00 00 00 01 00 00 01 00 00 00 09 00 00 00 6f 6b 00 00 09 00 00 00 6f 6b 00 00"
+        )
+    );
 }
 
 #[test]
