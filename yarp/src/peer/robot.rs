@@ -38,6 +38,10 @@ pub struct Quirks {
     /// answers them with the carrier's ack alone, as YARP 4.0.0 answered the mixed joint
     /// list headcal once wrote (issue 18).
     pub unreadable_group_calls: bool,
+    /// The board reports a move done this many milliseconds after the axes reached their
+    /// targets, as a real board does when its reference trajectory ends after the encoders
+    /// came within the tolerance (0.17 s on a long move, issue 18). 0: at once.
+    pub done_lag_ms: u64,
 }
 
 /// The robot's state. Angles in degrees, as on the wire.
@@ -61,6 +65,8 @@ pub struct Robot {
     speed: [f64; AXES],
     /// Stop commands received per axis.
     stops: [u32; AXES],
+    /// When each axis reached its target (`None` while it moves).
+    arrived: [Option<Instant>; AXES],
     last: Instant,
     rng: Rng,
 }
@@ -80,6 +86,7 @@ impl Robot {
             target: [0.0; AXES],
             speed: [10.0; AXES],
             stops: [0; AXES],
+            arrived: [Some(Instant::now()); AXES],
             last: Instant::now(),
             rng: Rng::new(seed),
         }
@@ -105,6 +112,11 @@ impl Robot {
             } else {
                 self.pos[j] + step * d.signum()
             };
+            if self.pos[j] != self.target[j] {
+                self.arrived[j] = None;
+            } else if self.arrived[j].is_none() {
+                self.arrived[j] = Some(now);
+            }
         }
     }
 
@@ -123,7 +135,13 @@ impl Robot {
 
     /// What the board reports for `axes`: at target, unless it never reports done.
     pub fn reports_done(&mut self, axes: impl IntoIterator<Item = usize>) -> bool {
-        !self.quirks.never_done && self.at_target(axes)
+        self.advance();
+        let lag = std::time::Duration::from_millis(self.quirks.done_lag_ms);
+        let now = Instant::now();
+        !self.quirks.never_done
+            && axes.into_iter().all(|a| {
+                a < AXES && self.arrived[a].is_some_and(|at| now.duration_since(at) >= lag)
+            })
     }
 
     /// Starts a move of `axis` to `deg`; refused outside the range or for a bad axis.
@@ -132,9 +150,13 @@ impl Robot {
         if axis >= AXES || !deg.is_finite() || deg.abs() > self.range_deg {
             return false;
         }
+        if self.target[axis] != deg || self.pos[axis] != deg {
+            self.arrived[axis] = None;
+        }
         self.target[axis] = deg;
         if self.quirks.instant {
             self.pos[axis] = deg;
+            self.arrived[axis] = Some(Instant::now());
         }
         true
     }

@@ -300,6 +300,8 @@ fn moves_end_by_one_rule_said_once() {
     // board reports moves done". A board that reports done decides every move; a board
     // that never does leaves it to the encoders, every move; each is said once.
     use super::super::motion::MoveEnd;
+    // The board says done 0.17 s after the axes arrive (a real board's reference ends so
+    // on a long move), after the encoders settled (0.1 s here).
     for (never_done, want) in [
         (false, MoveEnd::BoardDone),
         (true, MoveEnd::EncodersSettled),
@@ -309,6 +311,7 @@ fn moves_end_by_one_rule_said_once() {
                 generation,
                 quirks: Quirks {
                     never_done,
+                    done_lag_ms: 170,
                     ..Quirks::default()
                 },
                 ..PeerConfig::default()
