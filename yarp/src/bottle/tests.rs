@@ -269,3 +269,32 @@ proptest! {
         let _ = decode(&words(&ws), g);
     }
 }
+
+#[test]
+fn wire_style_specialises_thrift_number_lists_only() {
+    // YARP 4.0.0's WireWriter (issue 18): a call or a struct is a mixed list
+    // (`writeListHeader`); a `list<i32>` / `list<double>` is `writeListBegin(tag, n)` and the
+    // raw values: 257 / 276 (4.x FLOAT64 = 20).
+    let call = vec![
+        Value::Int32(7),
+        Value::Int32(8),
+        Value::List(vec![Value::Int32(0), Value::Int32(1)]),
+        Value::List(vec![Value::Float64(1.5)]),
+        Value::List(vec![Value::vocab("ok")]),
+        Value::List(vec![]),
+    ];
+    let mut expected = words(&[256, 6, 1, 7, 1, 8, 257, 2, 0, 1, 276, 1]);
+    expected.extend(1.5f64.to_le_bytes());
+    expected.extend(words(&[256, 1, 9]));
+    expected.extend(b"ok\0\0");
+    expected.extend(words(&[256, 0]));
+    assert_eq!(encode(&call, Generation::V4, ListStyle::Wire), expected);
+    assert_eq!(decode(&expected, Generation::V4).unwrap(), call);
+    // In 3.x a list<double> would be 256 | 10.
+    let v3 = encode(
+        &[Value::List(vec![Value::Float64(1.5)])],
+        Generation::V3,
+        ListStyle::Wire,
+    );
+    assert_eq!(&v3[8..16], &words(&[266, 1])[..]);
+}
