@@ -54,6 +54,14 @@ struct Args {
     /// The eyes (head axes 3-5) keep moving on their own.
     #[arg(long)]
     eyes_moving: bool,
+    /// 4.x: the board cannot read stopGroupRPC and checkMotionDoneGroupRPC and answers them
+    /// with the carrier's ack alone (as YARP 4.0.0 answered a mixed joint list, issue 18).
+    #[arg(long)]
+    unreadable_group_calls: bool,
+    /// The board reports a move done this many ms after the axes arrive (a real board's
+    /// reference trajectory ends after the encoders come within the tolerance).
+    #[arg(long, value_name = "MS", default_value_t = 0)]
+    done_lag_ms: u64,
     /// Simulate the head this URDF describes (an iCub's `model.urdf` of the icub-models
     /// package) instead of the paper's chain: the same file as the bridge's `[model] urdf`.
     #[arg(long, value_name = "FILE")]
@@ -152,6 +160,8 @@ fn main() -> std::process::ExitCode {
             ignores_stop: args.fake_motion_control,
             instant: args.fake_motion_control,
             no_axis_info: args.fake_motion_control,
+            unreadable_group_calls: args.unreadable_group_calls,
+            done_lag_ms: args.done_lag_ms,
             ..Quirks::default()
         },
         eyes_moving: args.eyes_moving,
