@@ -386,7 +386,7 @@ fn a_board_that_never_reports_done_calibrates_through_the_bridge() {
             ignores_stop: true,
             instant: true,
             no_axis_info: true,
-            no_group_calls: false,
+            ..Quirks::default()
         };
         let rig = rig_with(generation, fake, true);
         let (out, err) = finish(calibrate(&rig));
@@ -545,4 +545,110 @@ fn calibrate_urdf_head(urdf: &std::path::Path, generation: Generation) {
             assert!(e[i] >= lo[i] - 1e-6 && e[i] <= hi[i] + 1e-6, "{pose}");
         }
     }
+}
+
+#[test]
+fn a_head_moved_between_two_runs_is_calibrated_from_where_it_is() {
+    // Issue 18: with the head moved behind headcal's back between two runs, the second
+    // started from the samples of the pose before (kept while the bridge was idle), and
+    // its first move jumped by the difference. It must start from where the head is.
+    for generation in [Generation::V3, Generation::V4] {
+        let rig = rig(generation);
+        let (out, err) = finish(calibrate(&rig));
+        assert!(out.status.success(), "{generation:?}: run 1 failed: {err}");
+        // Someone else moves the head (the peer's 10 deg/s), and it is still again.
+        let before = rig.peer.encoders();
+        let moved = [before[0] + 12.0, before[1] - 5.0, before[2] + 15.0];
+        for (axis, &deg) in moved.iter().enumerate() {
+            assert!(rig.peer.move_head(axis, deg), "{deg} on axis {axis}");
+        }
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while rig.peer.is_moving() {
+            assert!(Instant::now() < deadline, "the peer's head never stopped");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        // The bridge counts the head as moving until it has been still for settle_s
+        // (0.3 s); a sample asked before that is refused as busy. A second later (well
+        // inside the 10 s of rest samples the bridge keeps) the next run starts.
+        std::thread::sleep(Duration::from_secs(1));
+        let (out, err) = finish(calibrate(&rig));
+        assert!(out.status.success(), "{generation:?}: run 2 failed: {err}");
+        let json: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+        let first = &json["report"]["poses"][0]["encoders"];
+        for (i, k) in ["tilt", "swing", "pan"].iter().enumerate() {
+            let got = first[k].as_f64().unwrap().to_degrees();
+            assert!(
+                (got - moved[i]).abs() < 0.2,
+                "{generation:?}: run 2 started at {k} {got:.2}°, the head is at {:.2}° \
+                 (it was at {:.2}°)",
+                moved[i],
+                before[i]
+            );
+            let offset = json["report"]["offsets"][k].as_f64().unwrap();
+            assert!(
+                (offset - rig.truth[i]).abs() < 0.02,
+                "{generation:?} {k}: {offset} vs truth {}",
+                rig.truth[i]
+            );
+        }
+    }
+}
+
+/// Sends SIGTERM to the rig's bridge; returns its exit status and its last "stopped" line.
+fn terminate(rig: &mut Rig) -> (std::process::ExitStatus, String) {
+    let pid = rig.serve.child.id().to_string();
+    Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .expect("kill -TERM");
+    let said = rig.serve.wait_for("headcal: stopped;");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(s) = rig.serve.child.try_wait().expect("wait") {
+            return (s, said);
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the bridge did not end on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_stop_that_does_not_reach_the_board_is_not_called_at_rest() {
+    // Issue 18: on SIGTERM serve printed "stopped; the head is at rest" although the board
+    // had never received a stop. A board that cannot read the neck-only stop is stopped
+    // whole (stopAllRPC), and that is a stop; a board that is gone is not stopped, and
+    // serve says so and fails.
+    let unreadable = Quirks {
+        unreadable_group_calls: true,
+        ..Quirks::default()
+    };
+    let mut whole = rig_with(Generation::V4, unreadable, false);
+    std::thread::sleep(Duration::from_millis(500));
+    let (status, said) = terminate(&mut whole);
+    assert!(status.success(), "{status:?}: {said}");
+    assert_eq!(said, "the head is at rest");
+    // (The hub's own shutdown stops the head once more.)
+    let stops = whole.peer.stops();
+    assert!(
+        stops.iter().all(|&n| n >= 1),
+        "stopAllRPC reached every axis: {stops:?}"
+    );
+    assert!(
+        whole.serve.stderr().contains("stopAllRPC instead"),
+        "{}",
+        whole.serve.stderr()
+    );
+
+    let mut gone = rig(Generation::V4);
+    std::thread::sleep(Duration::from_millis(500));
+    gone.peer.vanish(PeerPort::Rpc);
+    let (status, said) = terminate(&mut gone);
+    assert!(!status.success(), "{status:?}: {said}");
+    assert!(
+        said.starts_with("the head's stop was NOT confirmed") && said.contains("nws/rpc:i"),
+        "{said}"
+    );
 }

@@ -18,8 +18,9 @@
 //!   a fresh connection if the old one is in doubt — and makes the link *faulted*: every
 //!   call then returns the error until a reconnect succeeds, and a reconnect never resumes
 //!   a move. Why a reconnect fails is said once per change of reason.
-//! - A refusal by the robot (`[fail]`, `[nak]`, a non-ok status) stops the head and is
-//!   returned; the link stays up.
+//! - A refusal by the robot (`[fail]`, `[nak]`, a non-ok status, or a call answered by the
+//!   carrier's ack alone, which the board could not read) stops the head and is returned;
+//!   the link stays up.
 
 use super::board::Stopped;
 use super::board_v3::numbers;
@@ -27,7 +28,7 @@ use super::bottle::{Generation, Value};
 use super::config::{HeadSpec, YarpConfig};
 use super::error::{LinkError, YarpError};
 use super::imu;
-use super::motion::{MotionTracker, MoveDoneRule, MoveEnd};
+use super::motion::{IDLE_WINDOW_S, IdleWatch, MotionTracker, MoveDoneRule, MoveEnd};
 use super::notice::{NoticeSink, Notices};
 use super::session::{Ports, Session};
 use super::stream::StreamEvent;
@@ -49,6 +50,8 @@ pub struct YarpLink {
     encoders_at: Option<f64>,
     samples: Vec<(f64, Observation)>,
     motion: MotionTracker,
+    /// The head moving while no move is commanded.
+    idle: IdleWatch,
     fault: Option<LinkError>,
     /// The latest `now` given to `poll`; `None` before the first poll.
     now: Option<f64>,
@@ -70,6 +73,7 @@ impl YarpLink {
         config.validate()?;
         spec.validate()?;
         let motion = MotionTracker::new(config.completion(spec.settle_s));
+        let idle = IdleWatch::new(&config.completion(spec.settle_s));
         let mut link = YarpLink {
             generation: config.generation.unwrap_or(Generation::V3),
             config,
@@ -79,6 +83,7 @@ impl YarpLink {
             encoders_at: None,
             samples: Vec::new(),
             motion,
+            idle,
             fault: None,
             now: None,
             reconnect_at: 0.0,
@@ -139,6 +144,7 @@ impl YarpLink {
         self.encoders_at = None;
         self.session = Some(session);
         self.motion = MotionTracker::new(self.config.completion(self.spec.settle_s));
+        self.idle = IdleWatch::new(&self.config.completion(self.spec.settle_s));
         self.samples.clear();
         Ok(())
     }
@@ -170,8 +176,8 @@ impl YarpLink {
             self.notices.say(
                 "stop",
                 format!(
-                    "the board refused the neck-only stop ({why}); every axis was stopped \
-                     with stopAllRPC instead, the eyes too"
+                    "the neck-only stop did not reach the board ({why}); every axis was \
+                     stopped with stopAllRPC instead, the eyes too"
                 ),
             );
         }
@@ -189,7 +195,8 @@ impl YarpLink {
     /// Handles a failure: stops the head, and unless the robot merely refused, faults the
     /// link. Returns the error to report, saying whether the stop was confirmed.
     fn fail(&mut self, e: YarpError) -> LinkError {
-        let refused = matches!(e, YarpError::Refused { .. });
+        // The robot refused, or could not read the call: it is there and in step.
+        let refused = matches!(e, YarpError::Refused { .. } | YarpError::NoAnswer { .. });
         self.motion.stop();
         // If the RPC connection is the one that failed it is already closed, and `halt`
         // stops the head on a fresh one.
@@ -266,6 +273,20 @@ impl YarpLink {
                 })?;
                 self.encoders_at = Some(t);
                 self.motion.on_encoders(t, self.encoders);
+                if !self.motion.is_moving()
+                    && let Some(moved) = self.idle.on_encoders(t, self.encoders)
+                {
+                    self.notices.say(
+                        "unasked",
+                        format!(
+                            "the head moved without a command from headcal ({:.1} degrees \
+                             in {} s; another program, or a hand?): it counts as moving, \
+                             and no sample is taken, until it is still again",
+                            moved.to_degrees(),
+                            IDLE_WINDOW_S
+                        ),
+                    );
+                }
             } else {
                 let a = imu::accelerometer(&items, self.config.imu_format).map_err(|e| {
                     YarpError::protocol(&imu_name, format!("{e} in ({})", imu::describe(&items)))
@@ -290,8 +311,9 @@ impl YarpLink {
             };
             match s.board.motion_done(&axes) {
                 Ok(done) => self.motion.on_board(now, done),
-                // A board that does not offer the check: the encoders still end the move.
-                Err(e @ YarpError::Refused { .. })
+                // A board that does not offer the check, or cannot read it: the encoders
+                // still end the move.
+                Err(e @ (YarpError::Refused { .. } | YarpError::NoAnswer { .. }))
                     if self.config.move_done == MoveDoneRule::BoardOrEncoders =>
                 {
                     self.notices.say(
@@ -304,12 +326,27 @@ impl YarpLink {
             }
         }
         if let Some(end) = self.motion.poll(now)? {
+            // The commanded motion is over: what the encoders do next is the head's own.
+            self.idle.reset();
+            // One rule per session (motion.rs): this changes at most once, and is said so.
             let why = match end {
-                MoveEnd::BoardDone => "the board reports moves done".to_string(),
+                MoveEnd::BoardDone => format!(
+                    "the board reports moves done: moves end {} s after it says so",
+                    self.spec.settle_s
+                ),
                 MoveEnd::EncodersSettled => format!(
                     "moves end by the encoders (within {}° of the target and still for {} \
-                     s): the board did not report them done",
-                    self.config.arrival_tolerance_deg, self.spec.settle_s
+                     s){}",
+                    self.config.arrival_tolerance_deg,
+                    self.spec.settle_s,
+                    match self.config.move_done {
+                        MoveDoneRule::Encoders => " as move_done = \"encoders\" says".into(),
+                        _ => format!(
+                            ": the board did not report them done (within {} s of the \
+                             encoders settling, or does not offer the check)",
+                            super::motion::BOARD_GRACE_S
+                        ),
+                    }
                 ),
             };
             self.notices.say("move end", why);
@@ -438,21 +475,25 @@ impl YarpLink {
         match self.command_move(target, speed) {
             Ok(()) => {
                 self.motion.start(now, target);
+                self.idle.reset();
                 Ok(())
             }
             Err(e) => Err(self.fail(e)),
         }
     }
 
-    /// Whether a move is still in progress (settling included).
+    /// Whether a move is still in progress (settling included), or the head moves without
+    /// a command from this link (another program's, a hand) and is not yet still again:
+    /// either way its readings are not of a pose at rest.
     pub fn is_moving(&self) -> bool {
-        self.motion.is_moving()
+        self.motion.is_moving() || self.idle.is_moving()
     }
 
     /// Stops all motion now: on the current connection, or on a fresh one if it is in
     /// doubt.
     pub fn stop(&mut self) -> Result<(), LinkError> {
         self.motion.stop();
+        self.idle.reset();
         match self.halt() {
             Ok(()) => Ok(()),
             Err(e) => {

@@ -10,6 +10,15 @@
 //!   within the still tolerance of one reading for the settling time
 //!   ([`MoveEnd::EncodersSettled`]).
 //!
+//! One rule, not a race: with [`MoveDoneRule::BoardOrEncoders`] a board that reports moves
+//! done decides when they end, and the encoders end a move only when the board has not said
+//! done [`Completion::board_grace_s`] after the encoders settled. From then on the board is
+//! taken for one that does not report moves done and only the encoders end moves, so every
+//! move of a session ends by the same evidence (at most one change, said once by the link).
+//! (Before, whichever came first ended each move: on a real servo the encoders come within
+//! the tolerance a little before the board's reference trajectory ends, so long moves ended
+//! by the encoders and short ones by the board, alternately.)
+//!
 //! A move that meets neither within the move timeout is [`Unfinished`], with what the board
 //! and the encoders last said.
 //!
@@ -79,7 +88,15 @@ pub struct Completion {
     pub check_every_s: f64,
     /// Longest a move may take.
     pub timeout_s: f64,
+    /// With [`MoveDoneRule::BoardOrEncoders`]: how long after the encoders settled the
+    /// board may still report the move done ([`BOARD_GRACE_S`]).
+    pub board_grace_s: f64,
 }
+
+/// How long after the encoders settle a board that reports moves done is waited for (s):
+/// a real board reports done when its reference trajectory ends, a little after the
+/// encoders come within the arrival tolerance (0.17 s on a long move, issue 18).
+pub const BOARD_GRACE_S: f64 = 1.0;
 
 /// A move that did not end within the move timeout.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -105,6 +122,9 @@ struct Moving {
     last: Option<Joints>,
     /// Since when the encoders have been at the target and within `still` of `anchor`.
     still_since: Option<(f64, Joints)>,
+    /// When the encoders settled (at the target, still for the settling time), while the
+    /// board may still say done.
+    settled_at: Option<f64>,
 }
 
 enum State {
@@ -147,6 +167,7 @@ impl MotionTracker {
             not_done: 0,
             last: None,
             still_since: None,
+            settled_at: None,
         });
     }
 
@@ -209,15 +230,24 @@ impl MotionTracker {
         }
         if (q - m.target).max_abs() > rule.arrival {
             m.still_since = None;
+            m.settled_at = None;
             return;
         }
         match m.still_since {
             Some((since, anchor)) if (q - anchor).max_abs() <= rule.still => {
                 if t - since >= rule.settle_s {
-                    self.finish(MoveEnd::EncodersSettled);
+                    if rule.rule == MoveDoneRule::Encoders {
+                        self.finish(MoveEnd::EncodersSettled);
+                    } else {
+                        // The board may still say done, within its grace.
+                        m.settled_at.get_or_insert(t);
+                    }
                 }
             }
-            _ => m.still_since = Some((t, q)),
+            _ => {
+                m.still_since = Some((t, q));
+                m.settled_at = None;
+            }
         }
     }
 
@@ -232,6 +262,15 @@ impl MotionTracker {
     pub fn poll(&mut self, now: f64) -> Result<Option<MoveEnd>, Unfinished> {
         match &self.state {
             State::Settling { until } if now >= *until => self.finish(MoveEnd::BoardDone),
+            State::Moving(Moving {
+                settled_at: Some(at),
+                ..
+            }) if now >= at + self.rule.board_grace_s => {
+                // The board did not say done in its grace: it is one that does not report
+                // moves done, and from now on the encoders alone end moves.
+                self.rule.rule = MoveDoneRule::Encoders;
+                self.finish(MoveEnd::EncodersSettled);
+            }
             State::Moving(m) if now - m.started > self.rule.timeout_s => {
                 let err = self.unfinished(m);
                 self.state = State::Idle;
@@ -289,9 +328,125 @@ impl MotionTracker {
     }
 }
 
+/// How far back [`IdleWatch`] compares the encoders (s).
+pub const IDLE_WINDOW_S: f64 = 0.5;
+
+/// Watches the encoders while no move is commanded: a head that moves anyway (another
+/// program's command, a hand) counts as moving until it is still again, so that nothing
+/// takes its readings from before for the pose it is in (issue 18: a calibration started
+/// from samples of the pose the head had been moved away from).
+///
+/// It moves when a joint's encoder changes by more than the arrival tolerance within
+/// [`IDLE_WINDOW_S`] (faster than 1°/s with the defaults: a slow creep after a move, or
+/// the jitter of a still board, does not count); it is still again once the encoders stay
+/// within the still tolerance of one reading for the settling time.
+pub struct IdleWatch {
+    threshold: f64,
+    still: f64,
+    settle_s: f64,
+    recent: std::collections::VecDeque<(f64, Joints)>,
+    /// While it moves: since when the encoders have been within `still` of `anchor`.
+    moving: Option<(f64, Joints)>,
+}
+
+impl IdleWatch {
+    /// A watch with `rule`'s tolerances and settling time, that has seen nothing.
+    pub fn new(rule: &Completion) -> IdleWatch {
+        IdleWatch {
+            threshold: rule.arrival,
+            still: rule.still,
+            settle_s: rule.settle_s,
+            recent: std::collections::VecDeque::new(),
+            moving: None,
+        }
+    }
+
+    /// Forgets what it saw (a commanded move starts or ends: that motion is not one).
+    pub fn reset(&mut self) {
+        self.recent.clear();
+        self.moving = None;
+    }
+
+    /// Whether the head is moving without a command.
+    pub fn is_moving(&self) -> bool {
+        self.moving.is_some()
+    }
+
+    /// An encoder reading `q` at `t` while no move is commanded. Returns how far the head
+    /// moved within the window when it starts moving without a command.
+    pub fn on_encoders(&mut self, t: f64, q: Joints) -> Option<Joints> {
+        if let Some((since, anchor)) = self.moving {
+            if (q - anchor).max_abs() > self.still {
+                self.moving = Some((t, q));
+            } else if t - since >= self.settle_s {
+                self.moving = None;
+                self.recent.clear();
+                self.recent.push_back((t, q));
+            }
+            return None;
+        }
+        while self
+            .recent
+            .front()
+            .is_some_and(|&(old, _)| old < t - IDLE_WINDOW_S)
+        {
+            self.recent.pop_front();
+        }
+        let moved = self.recent.front().map(|&(_, old)| q - old);
+        self.recent.push_back((t, q));
+        let moved = moved.filter(|d| d.max_abs() > self.threshold)?;
+        self.moving = Some((t, q));
+        Some(moved)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_head_moved_without_a_command_moves_until_still() {
+        let mut w = IdleWatch::new(&rule(MoveDoneRule::BoardOrEncoders));
+        let mut t: f64 = 0.0;
+        // Still, with a tick of jitter, then a creep of 0.25°/s: not moving.
+        while t < 3.0 {
+            let jitter: f64 = if (t * 100.0) as i64 % 2 == 0 {
+                0.088
+            } else {
+                0.0
+            };
+            let creep = 0.25 * (t - 1.0).max(0.0);
+            let q = TARGET + Joints::new((jitter + creep).to_radians(), 0.0, 0.0);
+            assert_eq!(w.on_encoders(t, q), None, "at {t}");
+            t += 0.01;
+        }
+        assert!(!w.is_moving());
+        // Another program moves pan at 10°/s for 1 s: moving within a tenth of a second.
+        let base = TARGET + Joints::new(0.5f64.to_radians(), 0.0, 0.0);
+        let pan =
+            |t: f64| base + Joints::new(0.0, 0.0, (10.0 * (t - 3.0).clamp(0.0, 1.0)).to_radians());
+        let mut started = None;
+        while t < 4.0 {
+            if let Some(d) = w.on_encoders(t, pan(t)) {
+                started.get_or_insert((t, d));
+            }
+            t += 0.01;
+        }
+        let (at, moved) = started.expect("seen moving");
+        assert!(at < 3.1 && moved.get(2) > 0.0, "{at} {moved:?}");
+        assert!(w.is_moving());
+        // Still at the new pose: still again after the settling time (0.3 s).
+        while t < 4.29 {
+            w.on_encoders(t, pan(t));
+            assert!(w.is_moving(), "at {t}");
+            t += 0.01;
+        }
+        while t < 4.4 {
+            w.on_encoders(t, pan(t));
+            t += 0.01;
+        }
+        assert!(!w.is_moving());
+    }
 
     fn rule(r: MoveDoneRule) -> Completion {
         Completion {
@@ -301,6 +456,7 @@ mod tests {
             settle_s: 0.3,
             check_every_s: 0.05,
             timeout_s: 10.0,
+            board_grace_s: BOARD_GRACE_S,
         }
     }
 
@@ -338,10 +494,50 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(end, MoveEnd::EncodersSettled);
-        assert!((0.3..0.32).contains(&t), "ended at {t}");
+        // Settled at 0.3 s, then the board's grace.
+        assert!((1.3..1.32).contains(&t), "ended at {t}");
         assert!(!m.is_moving());
         assert_eq!(m.last_end(), Some(MoveEnd::EncodersSettled));
         assert_eq!(m.poll(t + 1.0), Ok(None), "reported once");
+        // The board is not asked again: the next move ends as soon as the encoders settle.
+        m.start(10.0, TARGET);
+        assert!(!m.wants_board_check(11.0));
+        let (t, end) = drive(&mut m, 10.0, 15.0, |_| TARGET, |_| panic!("asked"))
+            .unwrap()
+            .unwrap();
+        assert_eq!(end, MoveEnd::EncodersSettled);
+        assert!((10.3..10.32).contains(&t), "ended at {t}");
+    }
+
+    #[test]
+    fn a_board_that_says_done_after_the_encoders_settle_ends_every_move() {
+        // Issue 18: on a real servo the encoders settle 0.17 s before the board's reference
+        // ends on a long move (and after it on a short one); each move ended by whichever
+        // came first, and the link said so alternately. The board decides, every time.
+        let mut m = MotionTracker::new(rule(MoveDoneRule::BoardOrEncoders));
+        for (i, lag) in [0.17, -0.1, 0.5, 0.17, 0.9].into_iter().enumerate() {
+            let t0 = 10.0 * i as f64;
+            m.start(t0, TARGET);
+            // At the target from 1 s on; the board says done at 1.3 s + lag, after the
+            // encoders settled at 1.3 s when the lag is positive.
+            let at = |t: f64| {
+                if t - t0 >= 1.0 {
+                    TARGET
+                } else {
+                    TARGET + Joints::splat(0.1)
+                }
+            };
+            let (t, end) = drive(&mut m, t0, t0 + 5.0, at, |t| t - t0 >= 1.3 + lag)
+                .unwrap()
+                .unwrap();
+            assert_eq!(end, MoveEnd::BoardDone, "move {i}, lag {lag}");
+            let done = t0 + 1.3 + lag;
+            assert!(
+                // (after one check interval at most, and the 10 ms steps' rounding)
+                t >= done + 0.3 && t < done + 0.38,
+                "move {i}: ended at {t}, done at {done}"
+            );
+        }
     }
 
     #[test]
@@ -364,9 +560,10 @@ mod tests {
         let mut m = MotionTracker::new(rule(MoveDoneRule::BoardOrEncoders));
         m.start(0.0, TARGET);
         assert_eq!(drive(&mut m, 0.0, 0.8, creep, |_| false).unwrap(), None);
-        // It stops on the target at 0.9 s: settled within 0.3 s of its last 0.1° of creep.
+        // It stops on the target at 0.9 s: settled within 0.3 s of its last 0.1° of creep,
+        // then the board's grace (it never says done).
         let (t, _) = drive(&mut m, 0.8, 3.0, creep, |_| false).unwrap().unwrap();
-        assert!((1.1..1.25).contains(&t), "ended at {t}");
+        assert!((2.1..2.25).contains(&t), "ended at {t}");
     }
 
     #[test]
