@@ -8,8 +8,11 @@
 //!
 //! Units are the protocol's: radians, rad/s, seconds, Hz.
 
+mod from_icub;
+pub mod icub_config;
 mod model;
 
+pub use from_icub::FromIcub;
 pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source, read_urdf};
 
 use headcal_core::extended::{ChestTilt, ErrorSources};
@@ -43,6 +46,15 @@ pub enum ConfigError {
     /// A real robot's link was asked for with what only suits a simulation.
     #[error("{0}")]
     NotForARealRobot(String),
+    /// The robot's robots-configuration folder (`icub_config`, `--icub-config`) could not
+    /// be read; the error names the file.
+    #[error("the robot's configuration {origin}: {error}")]
+    Icub {
+        /// The folder (or main file) given.
+        origin: String,
+        /// What is wrong, naming the file.
+        error: Box<icub_config::IcubConfigError>,
+    },
 }
 
 /// The neck joints as the robot numbers and orients them.
@@ -142,6 +154,11 @@ impl Default for SimSection {
 pub struct RobotConfig {
     /// Human-readable name shown by the console.
     pub name: String,
+    /// The robot's folder of robots-configuration (relative to this file), read for what
+    /// the keys here do not give: the name, the URDF (icub-models), the IMU, the neck's
+    /// indices and the YARP ports (docs/icub-calibration.md, "The robot's own files").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub icub_config: Option<std::path::PathBuf>,
     /// The chain from the robot's URDF; without `urdf`, `joints.axes` and `mount` give it.
     pub model: ModelSection,
     pub joints: JointsConfig,
@@ -184,6 +201,7 @@ impl RobotConfig {
         let model = ModelSection::default();
         RobotConfig {
             name: "iCub head".into(),
+            icub_config: None,
             limits: model.icub_limits(),
             model,
             joints: JointsConfig::default(),
@@ -231,6 +249,35 @@ impl RobotConfig {
 
     /// Parses and checks TOML text, reading a URDF it names relative to `dir`.
     pub fn parse_in(text: &str, origin: &str, dir: &Path) -> Result<Self, ConfigError> {
+        Self::parse_with_icub(text, origin, dir, None)
+    }
+
+    /// [`RobotConfig::load`], with the robot's robots-configuration folder `icub` (relative
+    /// to the current folder; over the file's `icub_config`).
+    pub fn load_with_icub(path: &Path, icub: Option<&Path>) -> Result<Self, ConfigError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: shown.clone(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::parse_with_icub(&text, &shown, dir, icub)
+    }
+
+    /// A configuration from the robot's robots-configuration folder alone (built-in
+    /// defaults for the rest).
+    pub fn from_icub(icub: &Path) -> Result<Self, ConfigError> {
+        Self::parse_with_icub("", "--icub-config", Path::new("."), Some(icub))
+    }
+
+    /// Parses and checks TOML text, with the robot's own files (`icub`, else the text's
+    /// `icub_config` relative to `dir`) filling what the text does not give.
+    pub fn parse_with_icub(
+        text: &str,
+        origin: &str,
+        dir: &Path,
+        icub: Option<&Path>,
+    ) -> Result<Self, ConfigError> {
         let parse_error = |e: toml::de::Error| ConfigError::Parse {
             path: origin.to_string(),
             message: e.to_string(),
@@ -248,12 +295,14 @@ impl RobotConfig {
             .get("joints")
             .and_then(|j| j.as_table())
             .is_some_and(|t| t.contains_key("axes"));
+        let icub = config.apply_icub(&table, dir, icub)?;
         config
             .resolve(dir, has("mount") || axes, has("limits"), has("speed_limit"))
             .map_err(|error| ConfigError::Model {
                 origin: origin.to_string(),
                 error: Box::new(error),
             })?;
+        config.resolved.icub = icub;
         config.validate()?;
         Ok(config)
     }
@@ -282,6 +331,7 @@ impl RobotConfig {
             head: given(chain_given),
             limits: given(limits_given),
             speed: given(speed_given),
+            icub: None,
         };
         if !limits_given {
             self.limits = self.model.icub_limits();

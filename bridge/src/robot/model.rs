@@ -115,6 +115,8 @@ pub struct Resolved {
     pub head: Source,
     pub limits: Source,
     pub speed: Source,
+    /// What the robot's own files gave (`icub_config`, `--icub-config`).
+    pub icub: Option<Box<super::FromIcub>>,
 }
 
 /// Why `[model]` could not be resolved.

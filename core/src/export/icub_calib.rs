@@ -23,7 +23,8 @@
 //! bridge when the calibration ran).
 
 use super::diff::unified_diff;
-use super::number::{decimals, format_like, quantise};
+use super::number::quantise;
+use super::rewrite::rewrite;
 use super::xml_scan::line_of;
 use crate::{CalibrationReport, Joints};
 use locate::find;
@@ -344,37 +345,21 @@ pub fn patch_calibration_delta(
             });
         }
     }
-    let old_deg: [f64; 3] = std::array::from_fn(|k| values[neck.indices[k]]);
-    let new_deg: [f64; 3] = std::array::from_fn(|k| old_deg[k] + correction_deg[k]);
-    let old_tokens: [String; 3] =
-        std::array::from_fn(|k| text[found.delta[neck.indices[k]].clone()].to_string());
-    // The row's style: the decimals of the values left alone (the old token's if none).
-    let untouched: Vec<usize> = (0..found.delta.len())
-        .filter(|j| !neck.indices.contains(j))
-        .filter_map(|j| decimals(&text[found.delta[j].clone()]))
+    let changes: Vec<(usize, f64)> = (0..3)
+        .map(|k| (neck.indices[k], correction_deg[k]))
         .collect();
-    let new_tokens: [String; 3] = std::array::from_fn(|k| {
-        let row = match untouched.iter().max() {
-            Some(&d) => d,
-            None => decimals(&old_tokens[k]).unwrap_or(0),
-        };
-        format_like(&old_tokens[k], row, new_deg[k])
-    });
-    // Replace from the last token back, so earlier ranges stay valid.
-    let mut order: Vec<usize> = (0..3).collect();
-    order.sort_by_key(|&k| std::cmp::Reverse(neck.indices[k]));
-    let mut patched = text.to_string();
-    for k in order {
-        patched.replace_range(found.delta[neck.indices[k]].clone(), &new_tokens[k]);
-    }
+    let r = rewrite(text, &found.delta, &changes);
+    let three = |v: &[f64]| -> [f64; 3] { std::array::from_fn(|k| v[k]) };
+    let tokens = |v: &[String]| -> [String; 3] { std::array::from_fn(|k| v[k].clone()) };
+    debug_assert!(values.len() == found.delta.len());
     Ok(CalibPatch {
-        text: patched,
         line,
-        old_deg,
-        new_deg: std::array::from_fn(|k| new_tokens[k].parse().unwrap_or(new_deg[k])),
+        old_deg: three(&r.old),
+        new_deg: three(&r.new),
         correction_deg,
-        old_tokens,
-        new_tokens,
+        old_tokens: tokens(&r.old_tokens),
+        new_tokens: tokens(&r.new_tokens),
+        text: r.text,
         warnings,
     })
 }

@@ -3,12 +3,17 @@
 //!
 //! - [`icub_calib`]: the iCub's calibrator file (`calibrators/head-calib.xml`), whose
 //!   `calibrationDelta` moves each joint's zero; patched in place, every other byte kept.
+//! - [`can_zeros`]: a CAN iCub's board `Zeros` (in the mechanicals file its motor control
+//!   includes), the zero on heads whose calibrator does not apply `calibrationDelta`.
 //! - [`unified_diff`]: what changed, as `diff -u` prints it, for a person to check first.
 
+pub mod can_zeros;
 mod diff;
 pub mod icub_calib;
 mod number;
+mod rewrite;
 mod xml_scan;
 
+pub use can_zeros::{CanZerosError, ZerosPatch, patch_zeros};
 pub use diff::{CONTEXT, unified_diff};
 pub use icub_calib::{CalibPatch, CalibWarning, IcubCalibError, NeckJoints};

@@ -85,6 +85,28 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Event<'_>>, ScanError> {
     Ok(events)
 }
 
+/// Whitespace-separated tokens of `text[range]`, as absolute byte ranges.
+pub(crate) fn tokens(text: &str, range: Range<usize>) -> impl Iterator<Item = Range<usize>> + '_ {
+    let base = range.start;
+    let s = &text[range];
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, b) in s.bytes().enumerate() {
+        match (b.is_ascii_whitespace(), start) {
+            (false, None) => start = Some(i),
+            (true, Some(st)) => {
+                out.push(base + st..base + i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(st) = start {
+        out.push(base + st..base + s.len());
+    }
+    out.into_iter()
+}
+
 struct Scanner<'a> {
     text: &'a str,
     pos: usize,

@@ -2,7 +2,7 @@
 //! group of a `parametricCalibratorEth` device, with its values' byte ranges.
 
 use super::{CALIBRATOR, IcubCalibError};
-use crate::export::xml_scan::{self, Item, line_of};
+use crate::export::xml_scan::{self, Item, line_of, tokens};
 use std::ops::Range;
 
 /// The calibrator's values as the file holds them.
@@ -196,26 +196,4 @@ pub(super) fn find(text: &str, require_head: bool) -> Result<Found, IcubCalibErr
 fn innermost_device(stack: &[Open], devices: &[Device]) -> Option<usize> {
     let at = stack.iter().rev().find(|o| o.name == "device")?.at;
     devices.iter().rposition(|d| d.at == at)
-}
-
-/// Whitespace-separated tokens of `text[range]`, as absolute byte ranges.
-fn tokens(text: &str, range: Range<usize>) -> impl Iterator<Item = Range<usize>> + '_ {
-    let base = range.start;
-    let s = &text[range];
-    let mut out = Vec::new();
-    let mut start = None;
-    for (i, b) in s.bytes().enumerate() {
-        match (b.is_ascii_whitespace(), start) {
-            (false, None) => start = Some(i),
-            (true, Some(st)) => {
-                out.push(base + st..base + i);
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(st) = start {
-        out.push(base + st..base + s.len());
-    }
-    out.into_iter()
 }
