@@ -1,11 +1,13 @@
 //! `headcal export icub`: a calibration's result written into the iCub's own calibrator file
 //! (`calibrators/head-calib.xml`, the neck's values of `calibrationDelta`), with a diff to
-//! read first. The patching is the core's (`headcal_core::export::icub_calib`); this file
-//! reads the inputs and writes the output.
+//! read first; on a CAN head (`--icub-config DIR` tells it by the boards' motor-control
+//! device), the board's `Zeros` instead (export_can.rs). The patching is the core's
+//! (`headcal_core::export`); this file reads the inputs and writes the output.
 
 use super::{ArgError, three};
 use crate::replay::Recording;
-use crate::robot::RobotConfig;
+use crate::robot::icub_config::{IcubFacts, MotorKind};
+use crate::robot::{ModelSection, RobotConfig};
 use anyhow::{Context, bail};
 use headcal_core::export::{IcubCalibError, NeckJoints, icub_calib};
 use headcal_core::{CalibrationReport, Joints};
@@ -28,8 +30,13 @@ pub enum Target {
 #[derive(Debug, clap::Args)]
 pub struct IcubArgs {
     /// The robot's head calibrator file (robots-configuration/<robot>/calibrators/head-calib.xml).
-    #[arg(long, value_name = "FILE")]
-    pub calib: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "icub_config")]
+    pub calib: Option<PathBuf>,
+    /// The robot's folder of robots-configuration: the file to patch follows from its head's
+    /// motor control (Ethernet: the calibrator's calibrationDelta; CAN: the board's Zeros,
+    /// in the file its device includes), and the neck's indices from its joints' names.
+    #[arg(long, value_name = "DIR", conflicts_with = "calib")]
+    pub icub_config: Option<PathBuf>,
     /// The calibration's report: the JSON `headcal calibrate --json` or `headcal replay FILE
     /// --method M --json` prints (or the console's download), a bare report, or a session
     /// recording (data/session-*.jsonl: the report stored in it). A zero the robot had
@@ -83,9 +90,64 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
-    let neck = neck_joints(&args)?;
-    let original = std::fs::read_to_string(&args.calib)
-        .with_context(|| format!("reading {}", args.calib.display()))?;
+    let facts = match &args.icub_config {
+        Some(dir) => {
+            Some(IcubFacts::read(dir).with_context(|| format!("reading {}", dir.display()))?)
+        }
+        None => None,
+    };
+    let neck = neck_joints(&args, facts.as_ref())?;
+    let report = load_report(&args)?;
+    let calib = match (&facts, &args.calib) {
+        (Some(f), _) if f.motor.kind == MotorKind::Can => {
+            return super::export_can::can(&args, f, &neck, &report);
+        }
+        (Some(f), _) => f.root.join(&f.calibrator.file),
+        (None, Some(c)) => {
+            refuse_a_can_head(c)?;
+            c.clone()
+        }
+        (None, None) => bail!("give --calib FILE or --icub-config DIR"),
+    };
+    eth(&args, &calib, &neck, &report)
+}
+
+/// A calibrator file inside a robot's folder whose head is CAN: its calibrationDelta is not
+/// applied, so refuse it and say what to give instead.
+fn refuse_a_can_head(calib: &Path) -> anyhow::Result<()> {
+    let Some(root) = calib
+        .parent()
+        .filter(|p| p.ends_with("calibrators"))
+        .and_then(Path::parent)
+    else {
+        return Ok(());
+    };
+    if !root.join("hardware/motorControl").is_dir() {
+        return Ok(());
+    }
+    match IcubFacts::read(root) {
+        Ok(f) if f.motor.kind == MotorKind::Can => bail!(
+            "{}: this robot's head is CAN ({} at {}): its calibrator does not apply \
+             calibrationDelta, the board's Zeros set the zero; run with --icub-config {}",
+            calib.display(),
+            f.motor.boards[0].value,
+            f.motor.boards[0].at,
+            root.display()
+        ),
+        Ok(_) => Ok(()),
+        Err(e) => {
+            eprintln!(
+                "note: could not tell this head's motor control from {} ({e}); patching \
+                 calibrationDelta as on an Ethernet iCub",
+                root.display()
+            );
+            Ok(())
+        }
+    }
+}
+
+/// The report from --report or standard input, with a zero applied during the run added.
+pub(super) fn load_report(args: &IcubArgs) -> anyhow::Result<CalibrationReport> {
     let (report_text, origin) = match &args.report {
         Some(p) => (
             std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
@@ -117,14 +179,25 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
         );
         report.offsets = Some(zero + o);
     }
-    let patch = match icub_calib::patch_from_report(&original, &report, &neck) {
+    Ok(report)
+}
+
+fn eth(
+    args: &IcubArgs,
+    calib: &Path,
+    neck: &NeckJoints,
+    report: &CalibrationReport,
+) -> anyhow::Result<ExitCode> {
+    let original =
+        std::fs::read_to_string(calib).with_context(|| format!("reading {}", calib.display()))?;
+    let patch = match icub_calib::patch_from_report(&original, report, neck) {
         Ok(p) => p,
         Err(e @ IcubCalibError::NotConverged { .. }) => {
             eprintln!("headcal: refused: {e}");
             return Ok(ExitCode::from(3));
         }
         Err(e) => {
-            return Err(e).with_context(|| format!("patching {}", args.calib.display()));
+            return Err(e).with_context(|| format!("patching {}", calib.display()));
         }
     };
     for w in &patch.warnings {
@@ -132,7 +205,7 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
     }
     eprintln!(
         "{}: calibrationDelta (line {}), degrees; {}, {}:",
-        args.calib.display(),
+        calib.display(),
         patch.line,
         report.method,
         report.verdict.reason()
@@ -143,36 +216,48 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
             neck.indices[k], patch.old_tokens[k], patch.new_tokens[k], patch.correction_deg[k]
         );
     }
-    let label = args.calib.display().to_string();
+    let label = calib.display().to_string();
     let diff = patch.diff(&original, &label);
+    emit(args, calib, &patch.text, &diff)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the patched `text` of `file` where the flags say, and the diff beside it.
+pub(super) fn emit(args: &IcubArgs, file: &Path, text: &str, diff: &str) -> anyhow::Result<()> {
     let target = if args.in_place {
-        Some(args.calib.as_path())
+        Some(file)
     } else {
         args.output.as_deref()
     };
     match target {
         Some(path) => {
-            write_atomically(path, &patch.text)?;
+            write_atomically(path, text)?;
             print!("{diff}");
             eprintln!("wrote {}", path.display());
         }
         None => {
             eprint!("{diff}");
             std::io::stdout()
-                .write_all(patch.text.as_bytes())
+                .write_all(text.as_bytes())
                 .context("writing the patched file to standard output")?;
             eprintln!("(the patched file is on standard output; -o FILE or --in-place writes it)");
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
-/// Indices and signs from the flags, else the robot configuration, else the iCub's.
-fn neck_joints(args: &IcubArgs) -> anyhow::Result<NeckJoints> {
+/// Indices and signs from the flags, else the robot configuration, else the robot's own
+/// files (its joints' names), else the iCub's.
+fn neck_joints(args: &IcubArgs, facts: Option<&IcubFacts>) -> anyhow::Result<NeckJoints> {
     let mut neck = NeckJoints {
         require_head: !args.any_device,
         ..NeckJoints::default()
     };
+    if let Some(f) = facts
+        && let Some(ix) = f.neck_indices(&ModelSection::default().joints)?
+    {
+        neck.indices = ix;
+    }
     if let Some(path) = &args.config {
         let config = RobotConfig::load(path)?;
         neck.indices = config.joints.indices;

@@ -10,6 +10,7 @@ mod experiment;
 mod experiment_realistic;
 mod experiment_tables;
 mod export;
+mod export_can;
 mod figures;
 mod format;
 mod model;

@@ -1,8 +1,11 @@
 //! `headcal model`: the chain headcal reads from a URDF, printed for a technician to check
 //! by hand: each joint's axis in the base frame at zero, the IMU's mount, where up is, the
 //! limits the bridge would use, and (with `--at`) the up direction the IMU should report.
+//! With `--icub-config DIR`, first what the robot's own robots-configuration folder
+//! declares (its name, IMU, ports, joints, calibrator), each with its file and line, and the
+//! URDF that follows from it.
 
-use crate::robot::{ICUB_SPEED_DEG_S, ModelSection};
+use crate::robot::{ICUB_SPEED_DEG_S, ModelSection, RobotConfig};
 use anyhow::{Context, bail};
 use headcal_core::Joints;
 use headcal_core::urdf::{ChainSpec, Urdf};
@@ -12,9 +15,19 @@ use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct ModelArgs {
-    /// The robot's URDF (iCub: share/iCub/robots/<robot>/model.urdf of icub-models).
+    /// The robot's URDF (iCub: share/iCub/robots/<robot>/model.urdf of icub-models); with
+    /// --icub-config, instead of the model found for the robot.
+    #[arg(long, required_unless_present = "icub_config")]
+    pub urdf: Option<PathBuf>,
+    /// The robot's folder of robots-configuration (e.g. robots-configuration/iCubGenova11)
+    /// or its main file: print what it declares, each with its file and line, then the
+    /// chain of its URDF (from the icub-models package, by the robot's name or its head's
+    /// generation).
     #[arg(long)]
-    pub urdf: PathBuf,
+    pub icub_config: Option<PathBuf>,
+    /// With --icub-config: the robot configuration (TOML) whose keys take precedence.
+    #[arg(long, requires = "icub_config", conflicts_with = "urdf")]
+    pub config: Option<PathBuf>,
     /// The link the neck sits on.
     #[arg(long, default_value = "chest")]
     pub base: String,
@@ -59,17 +72,54 @@ pub fn run(args: ModelArgs) -> anyhow::Result<ExitCode> {
         bail!("--joints needs three names, comma-separated (tilt, swing, pan)");
     };
     let at = args.at.as_deref().map(parse_radians).transpose()?;
-    let text = std::fs::read_to_string(&args.urdf)
-        .with_context(|| format!("reading {}", args.urdf.display()))?;
-    let spec = ChainSpec {
+    let mut spec = ChainSpec {
         base_link: args.base.clone(),
         joints,
         imu_link: args.imu.clone(),
         base_angles: Vec::new(),
     };
+    let mut facts = Vec::new();
+    let urdf = match &args.icub_config {
+        Some(icub) => {
+            let config = match (&args.config, &args.urdf) {
+                (Some(c), _) => RobotConfig::load_with_icub(c, Some(icub))?,
+                (None, Some(u)) => {
+                    let u = std::path::absolute(u).unwrap_or(u.clone());
+                    let text = format!(
+                        "[model]\nurdf = {}\n",
+                        toml::Value::String(u.display().to_string())
+                    );
+                    RobotConfig::parse_with_icub(
+                        &text,
+                        "--urdf",
+                        std::path::Path::new("."),
+                        Some(icub),
+                    )?
+                }
+                (None, None) => RobotConfig::from_icub(icub)?,
+            };
+            let from = config.resolved.icub.as_ref().context("no robot facts")?;
+            facts = from.facts.describe(&config.model.joints);
+            let path = config.model.urdf.clone().context("no URDF")?;
+            facts.push(format!(
+                "URDF {} ({})",
+                path.display(),
+                from.urdf_why
+                    .as_deref()
+                    .unwrap_or("the configuration's [model] urdf")
+            ));
+            if args.config.is_some() {
+                spec = config.model.chain_spec();
+            }
+            path
+        }
+        None => args.urdf.clone().context("--urdf or --icub-config")?,
+    };
+    let text =
+        std::fs::read_to_string(&urdf).with_context(|| format!("reading {}", urdf.display()))?;
     let head = Urdf::parse(&text)
         .and_then(|u| u.head_chain(&spec))
-        .with_context(|| format!("the URDF {}", args.urdf.display()))?;
+        .with_context(|| format!("the URDF {}", urdf.display()))?;
     let section = ModelSection::default();
     let limits = head.calibration_limits(section.limit_margin, section.max_offset);
     let speed = head.speed_limit(ICUB_SPEED_DEG_S.to_radians());
@@ -99,11 +149,15 @@ pub fn run(args: ModelArgs) -> anyhow::Result<ExitCode> {
             "max_offset": section.max_offset,
             "speed_limit": speed,
             "paper_form": paper_form.as_ref().err().map(|e| e.to_string()),
+            "icub_config": facts,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("robot {:?}: {}", head.robot, args.urdf.display());
+    for line in &facts {
+        println!("{line}");
+    }
+    println!("robot {:?}: {}", head.robot, urdf.display());
     let torso: Vec<&str> = head.base_joints.iter().map(|(n, _)| n.as_str()).collect();
     println!(
         "up: {} +z (REP 103), carried to {} through {} at zero: up in {} = {:+.6?}",

@@ -37,6 +37,11 @@ pub struct ServeArgs {
     /// paper's head, and a real robot's link refuses to start.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The robot's folder of robots-configuration (e.g. robots-configuration/iCubGenova11),
+    /// or its main file: the robot's name, URDF (icub-models), IMU, neck joints and YARP
+    /// ports from its own files, for what --config does not give (over its `icub_config`).
+    #[arg(long)]
+    pub icub_config: Option<PathBuf>,
     /// Print the built-in robot configuration as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -99,8 +104,10 @@ pub struct ServeArgs {
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    let icub = args.icub_config.as_deref();
     let mut config = match &args.config {
-        Some(p) => RobotConfig::load(p)?,
+        Some(p) => RobotConfig::load_with_icub(p, icub)?,
+        None if icub.is_some() => RobotConfig::from_icub(icub.unwrap_or(".".as_ref()))?,
         None if args.robot == RobotKind::Sim => RobotConfig::paper_sim(),
         None => RobotConfig::icub(),
     };
@@ -198,6 +205,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     // These lines are read by people and by the integration tests: keep their shape.
     println!("headcal: robot: {} ({:?})", config.name, args.robot);
     println!("headcal: model: {}", config.provenance());
+    if let Some(line) = config.icub_summary() {
+        println!("headcal: icub-config: {line}");
+    }
     println!("headcal: listening on {addr}");
     println!("headcal: open {scheme}://{addr}/?token={token}");
     println!("headcal: control token {token}");

@@ -80,7 +80,9 @@ pub enum IcubCalibError {
     /// No `<device type="parametricCalibratorEth">` in the file.
     #[error(
         "no <device type=\"{CALIBRATOR}\"> in the file (devices found: {found}); a CAN iCub's \
-         parametricCalibrator has no calibrationDelta"
+         parametricCalibrator does not apply calibrationDelta: its zero is the board's Zeros \
+         (in the mechanicals file its canmotioncontrol device includes; `headcal export icub \
+         --icub-config DIR` patches it)"
     )]
     NoCalibrator {
         /// The device types the file has, for the message.

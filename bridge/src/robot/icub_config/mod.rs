@@ -202,7 +202,11 @@ fn main_file(root: &Path) -> Result<PathBuf, IcubConfigError> {
             if it.next() == Some("config")
                 && let Some(f) = it.next()
             {
-                return Ok(xml::normalise(Path::new(f)));
+                // `config /icub_all.xml` (as some robots write it) means the robot's own.
+                let rel = xml::normalise(Path::new(f.trim_start_matches('/')));
+                if root.join(&rel).is_file() {
+                    return Ok(rel);
+                }
             }
         }
     }
@@ -227,25 +231,28 @@ fn imu(r: &Reader) -> Result<ImuFacts, IcubConfigError> {
     };
     let (preset, sensor, period_ms) = match dev.kind.as_str() {
         "embObjIMU" => {
-            let names = dev
-                .param("SERVICE/PROPERTIES/SENSORS", "sensorName")
-                .ok_or_else(|| IcubConfigError::NoValue {
-                    file: dev.at.file.clone(),
-                    line: dev.at.line,
-                    what: "embObjIMU without SERVICE/PROPERTIES/SENSORS sensorName".into(),
-                })?;
-            let tokens = names.tokens();
-            let first = tokens.first().cloned().unwrap_or_default();
-            if tokens.iter().any(|t| *t != first) {
-                return Err(IcubConfigError::BadValue {
-                    file: names.at.file.clone(),
-                    line: names.at.line,
-                    what: format!(
-                        "sensorName names more than one sensor ({}): which is the head's?",
-                        tokens.join(" ")
-                    ),
-                });
-            }
+            // Older files list no sensorName: the board's IMU is then the stream's only one.
+            let sensor = match dev.param("SERVICE/PROPERTIES/SENSORS", "sensorName") {
+                None => None,
+                Some(names) => {
+                    let tokens = names.tokens();
+                    let first = tokens.first().cloned().unwrap_or_default();
+                    if tokens.iter().any(|t| *t != first) {
+                        return Err(IcubConfigError::BadValue {
+                            file: names.at.file.clone(),
+                            line: names.at.line,
+                            what: format!(
+                                "sensorName names more than one sensor ({}): which is the head's?",
+                                tokens.join(" ")
+                            ),
+                        });
+                    }
+                    Some(Fact {
+                        value: first,
+                        at: names.at.clone(),
+                    })
+                }
+            };
             let rate = dev
                 .param("SERVICE/SETTINGS", "acquisitionRate")
                 .map(|p| -> Result<Fact<f64>, IcubConfigError> {
@@ -266,11 +273,7 @@ fn imu(r: &Reader) -> Result<ImuFacts, IcubConfigError> {
                     }
                 })
                 .transpose()?;
-            let sensor = Fact {
-                value: first,
-                at: names.at.clone(),
-            };
-            (ImuPreset::Bno055, Some(sensor), rate)
+            (ImuPreset::Bno055, sensor, rate)
         }
         "imuBosch_BNO055" => (ImuPreset::Bno055, None, None),
         "xsensmtx" => (ImuPreset::XsensMtx, None, None),

@@ -77,7 +77,13 @@ pub fn read(r: &Reader, included: &[(PathBuf, Origin)]) -> Result<MotorFacts, Ic
             "the wrapper attaches to nothing (no <action phase=\"startup\" type=\"attach\">)",
         )
     })?;
-    let boards = board_devices(r, included)?;
+    let mut boards = board_devices(r, included, true)?;
+    let wanted = |m: &Option<Device>| -> Vec<String> {
+        match m.as_ref().filter(|m| m.name == target) {
+            Some(m) => m.attached.iter().map(|(_, d, _)| d.clone()).collect(),
+            None => vec![target.clone()],
+        }
+    };
     let remapper_path = r.root.join("wrappers/motorControl/head-mc_remapper.xml");
     // The part's joints: through the remapper, or one board attached directly.
     let mut joints = Vec::new();
@@ -87,6 +93,11 @@ pub fn read(r: &Reader, included: &[(PathBuf, Origin)]) -> Result<MotorFacts, Ic
     } else {
         None
     };
+    if wanted(&remapper).iter().any(|n| !boards.contains_key(n)) {
+        // A board whose file is not named head*: every motor-control file, those that
+        // cannot be read (another part's) left out.
+        boards = board_devices(r, included, false)?;
+    }
     match remapper.filter(|m| m.name == target) {
         Some(m) => {
             if m.networks.is_empty() {
@@ -181,20 +192,28 @@ fn four(text: &str, at: &Origin) -> Result<[usize; 4], IcubConfigError> {
 
 /// Every device of the motor-control files: the main file's includes under
 /// `hardware/motorControl/` first, then every file of that folder.
+/// With `head_only`, only the files named `head*` (their errors count); else every file,
+/// skipping those that cannot be read.
 fn board_devices(
     r: &Reader,
     included: &[(PathBuf, Origin)],
+    head_only: bool,
 ) -> Result<BTreeMap<String, Vec<(bool, Device)>>, IcubConfigError> {
     let folder = r.root.join("hardware/motorControl");
+    let is_head = |p: &std::path::Path| {
+        !head_only
+            || p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("head"))
+    };
     let mut files: Vec<(bool, PathBuf)> = included
         .iter()
-        .filter(|(p, _)| p.starts_with("hardware/motorControl"))
+        .filter(|(p, _)| p.starts_with("hardware/motorControl") && is_head(p))
         .map(|(p, _)| (true, r.root.join(p)))
         .collect();
     if let Ok(entries) = std::fs::read_dir(&folder) {
         let mut more: Vec<PathBuf> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "xml"))
+            .filter(|p| p.extension().is_some_and(|x| x == "xml") && is_head(p))
             .filter(|p| !files.iter().any(|(_, f)| f == p))
             .collect();
         more.sort();
@@ -205,7 +224,12 @@ fn board_devices(
         if !f.is_file() {
             continue;
         }
-        for d in r.devices(&f, "a motor-control file")? {
+        let devices = match r.devices(&f, "a motor-control file") {
+            Ok(d) => d,
+            Err(_) if !head_only => continue,
+            Err(e) => return Err(e),
+        };
+        for d in devices {
             out.entry(d.name.clone()).or_default().push((inc, d));
         }
     }

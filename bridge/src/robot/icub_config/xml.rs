@@ -333,13 +333,56 @@ pub fn normalise(path: &Path) -> PathBuf {
 }
 
 fn parse<'a>(text: &'a str, shown: &Path) -> Result<roxmltree::Document<'a>, IcubConfigError> {
-    let options = roxmltree::ParsingOptions {
+    let options = || roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
     };
-    roxmltree::Document::parse_with_options(text, options).map_err(|e| IcubConfigError::Xml {
+    let error = |e: roxmltree::Error| IcubConfigError::Xml {
         file: shown.to_path_buf(),
         line: e.pos().row as usize,
         reason: e.to_string(),
-    })
+    };
+    match roxmltree::Document::parse_with_options(text, options()) {
+        Ok(doc) => Ok(doc),
+        Err(first) => {
+            // yarprobotinterface reads with TinyXML, which is lenient where roxmltree is
+            // not: an `xi:` prefix never declared, an XML declaration after blank lines.
+            // Read such a file again as TinyXML would, with its lines kept.
+            let lenient = tinyxml_like(text);
+            if lenient == text {
+                return Err(error(first));
+            }
+            let leaked: &'a str = Box::leak(lenient.into_boxed_str());
+            roxmltree::Document::parse_with_options(leaked, options()).map_err(|_| error(first))
+        }
+    }
+}
+
+/// `text` with what TinyXML tolerates made strict, on the same lines: an XML declaration
+/// not at the start blanked out, an undeclared `xi` prefix declared on the root element.
+fn tinyxml_like(text: &str) -> String {
+    let mut out = text.to_string();
+    if let Some(at) = out.find("<?xml")
+        && at > 0
+        && let Some(len) = out[at..].find("?>")
+    {
+        let blank = " ".repeat(len + 2);
+        out.replace_range(at..at + len + 2, &blank);
+    }
+    if out.contains("<xi:") && !out.contains("xmlns:xi") {
+        let bytes = out.as_bytes();
+        let mut i = 0;
+        while let Some(off) = out[i..].find('<') {
+            let at = i + off;
+            if bytes.get(at + 1).is_some_and(|b| b.is_ascii_alphabetic()) {
+                let name_end = out[at + 1..]
+                    .find(|c: char| c.is_ascii_whitespace() || c == '>' || c == '/')
+                    .map_or(out.len(), |n| at + 1 + n);
+                out.insert_str(name_end, " xmlns:xi=\"http://www.w3.org/2001/XInclude\"");
+                break;
+            }
+            i = at + 1;
+        }
+    }
+    out
 }

@@ -79,9 +79,14 @@ fn only_the_neck_columns_change_and_every_other_byte_stays() {
     assert!(p.large.is_empty());
 }
 
+/// On a row of one style the round trip is exact; a token written in another style than its
+/// row (`-179.2` among two-decimal values, as in iCubGenova06's row) takes the row's style
+/// when it changes, and from there the round trip is exact too.
 #[test]
 fn a_correction_and_its_opposite_give_the_file_back() {
-    for text in [MEC, INLINE] {
+    let restyled = patch_zeros(MEC, &[(1, 0.0)]).unwrap().text;
+    assert!(restyled.contains(" -179.20 "));
+    for text in [INLINE, restyled.as_str()] {
         let c = [(0, 0.347), (1, -1.234), (2, 4.5)];
         let there = patch_zeros(text, &c).unwrap();
         let back: Vec<(usize, f64)> = c.iter().map(|(i, v)| (*i, -v)).collect();
