@@ -5,6 +5,7 @@
 //! declarations are allowed (internal entities are expanded); comments do not count.
 
 use super::error::IcubConfigError;
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 /// Where a value was written: a file (relative to the robot's folder when inside it) and a
@@ -138,6 +139,7 @@ impl Reader {
     /// The devices a file defines (its root `<device>`, or those under `<devices>`).
     pub fn devices(&self, path: &Path, what: &'static str) -> Result<Vec<Device>, IcubConfigError> {
         let text = self.read(path, what)?;
+        let text = prepared(&text, &self.shown(path))?;
         let doc = parse(&text, &self.shown(path))?;
         let mut out = Vec::new();
         for node in doc.descendants().filter(|n| n.has_tag_name("device")) {
@@ -171,6 +173,7 @@ impl Reader {
     /// A main file's `<robot>` element.
     pub fn robot(&self, path: &Path) -> Result<RobotFile, IcubConfigError> {
         let text = self.read(path, "the robot's main file")?;
+        let text = prepared(&text, &self.shown(path))?;
         let doc = parse(&text, &self.shown(path))?;
         let root = doc.root_element();
         if !root.has_tag_name("robot") {
@@ -288,6 +291,7 @@ impl Reader {
                             what: "a file that a device includes",
                             reason: format!("{e} (included at {at})"),
                         })?;
+                    let text = prepared(&text, &self.shown(&target))?;
                     let inner = parse(&text, &self.shown(&target))?;
                     self.walk(
                         &inner,
@@ -332,30 +336,38 @@ pub fn normalise(path: &Path) -> PathBuf {
     out
 }
 
-fn parse<'a>(text: &'a str, shown: &Path) -> Result<roxmltree::Document<'a>, IcubConfigError> {
-    let options = || roxmltree::ParsingOptions {
+fn options<'a>() -> roxmltree::ParsingOptions<'a> {
+    roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
+    }
+}
+
+/// The text as the reader parses it: as written when it is XML roxmltree reads, else as
+/// TinyXML (yarprobotinterface's reader, which is lenient) would read it, on the same
+/// lines: an `xi:` prefix never declared, an XML declaration after blank lines.
+fn prepared<'a>(text: &'a str, shown: &Path) -> Result<Cow<'a, str>, IcubConfigError> {
+    let first = match roxmltree::Document::parse_with_options(text, options()) {
+        Ok(_) => return Ok(Cow::Borrowed(text)),
+        Err(e) => e,
     };
-    let error = |e: roxmltree::Error| IcubConfigError::Xml {
+    let lenient = tinyxml_like(text);
+    if lenient != text && roxmltree::Document::parse_with_options(&lenient, options()).is_ok() {
+        return Ok(Cow::Owned(lenient));
+    }
+    Err(IcubConfigError::Xml {
+        file: shown.to_path_buf(),
+        line: first.pos().row as usize,
+        reason: first.to_string(),
+    })
+}
+
+fn parse<'a>(text: &'a str, shown: &Path) -> Result<roxmltree::Document<'a>, IcubConfigError> {
+    roxmltree::Document::parse_with_options(text, options()).map_err(|e| IcubConfigError::Xml {
         file: shown.to_path_buf(),
         line: e.pos().row as usize,
         reason: e.to_string(),
-    };
-    match roxmltree::Document::parse_with_options(text, options()) {
-        Ok(doc) => Ok(doc),
-        Err(first) => {
-            // yarprobotinterface reads with TinyXML, which is lenient where roxmltree is
-            // not: an `xi:` prefix never declared, an XML declaration after blank lines.
-            // Read such a file again as TinyXML would, with its lines kept.
-            let lenient = tinyxml_like(text);
-            if lenient == text {
-                return Err(error(first));
-            }
-            let leaked: &'a str = Box::leak(lenient.into_boxed_str());
-            roxmltree::Document::parse_with_options(leaked, options()).map_err(|_| error(first))
-        }
-    }
+    })
 }
 
 /// `text` with what TinyXML tolerates made strict, on the same lines: an XML declaration
