@@ -82,7 +82,7 @@ fn model_prints_an_ethernet_robots_facts_with_their_sources() {
     );
     has(
         &out,
-        "head joint 2: neck_yaw (board head-eb21-j2_5-mc joint 0; hardware/mechanicals/head-eb21-j2_5-mec.xml:7)",
+        "head joint 2: neck_yaw (board head-eb21-j2_5-mc joint 0; hardware/mechanicals/head-eb21-j2_5-mec.xml:7), limits [-20, 20] deg (hardware/motorControl/head-eb21-j2_5-mc.xml:8)",
     );
     has(
         &out,
@@ -101,6 +101,11 @@ fn model_prints_an_ethernet_robots_facts_with_their_sources() {
             && l.contains("robots/iCubTestEth01/model.urdf")
             && l.contains("named after the robot, iCubTestEth01")),
         "{out}"
+    );
+    // The limits the bridge uses: the URDF's shrunk, cut to the boards' less the margin.
+    has(
+        &out,
+        "limits headcal uses (encoder displacement: the URDF's shrunk, within the boards' jntPosMin/jntPosMax less 2 deg): min tilt -18.00, swing -13.00, pan -18.00, max tilt 15.00, swing 13.00, pan 18.00 deg",
     );
     // Then the chain of that URDF: the paper's form (tilt about +y).
     has(

@@ -108,6 +108,13 @@ pub fn run(args: ModelArgs) -> anyhow::Result<ExitCode> {
                     .as_deref()
                     .unwrap_or("the configuration's [model] urdf")
             ));
+            facts.push(format!(
+                "limits headcal uses (encoder displacement: the URDF's shrunk, within the boards' \
+                 jntPosMin/jntPosMax less {:.0} deg): min {:.2}, max {:.2} deg",
+                config.model.limit_margin.to_degrees(),
+                config.limits.min.to_degrees(),
+                config.limits.max.to_degrees()
+            ));
             if args.config.is_some() {
                 spec = config.model.chain_spec();
             }

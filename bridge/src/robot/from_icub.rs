@@ -98,13 +98,67 @@ impl RobotConfig {
         })))
     }
 
+    /// Keeps the limits inside the boards' own (`jntPosMin`, `jntPosMax` of each neck
+    /// joint, shrunk by `model.limit_margin`): limits written in the configuration must lie
+    /// there, the derived ones are cut to them. Both bound the robot's readings (encoders),
+    /// so the start-up offset is not taken off again.
+    pub(super) fn apply_board_limits(&mut self, limits_given: bool) -> Result<(), ConfigError> {
+        let Some(i) = &self.resolved.icub else {
+            return Ok(());
+        };
+        let margin = self.model.limit_margin;
+        let (mut min, mut max) = (self.limits.min.to_array(), self.limits.max.to_array());
+        for k in 0..3 {
+            let Some(l) = i
+                .facts
+                .motor
+                .joints
+                .get(self.joints.indices[k])
+                .and_then(|j| j.limits.as_ref())
+            else {
+                continue;
+            };
+            let (lo, hi) = (
+                l.value[0].to_radians() + margin,
+                l.value[1].to_radians() - margin,
+            );
+            let past = min[k] < lo - 1e-12 || max[k] > hi + 1e-12;
+            if limits_given && past {
+                return Err(ConfigError::Invalid(format!(
+                    "limits of {} [{:.2}, {:.2}] deg go past the board's [{}, {}] deg ({}) \
+                     shrunk by the margin",
+                    headcal_core::Joints::NAMES[k],
+                    min[k].to_degrees(),
+                    max[k].to_degrees(),
+                    l.value[0],
+                    l.value[1],
+                    l.at
+                )));
+            }
+            min[k] = min[k].max(lo);
+            max[k] = max[k].min(hi);
+            if min[k] >= max[k] {
+                return Err(ConfigError::Invalid(format!(
+                    "{}: the board's limits [{}, {}] deg ({}) leave no room inside the model's",
+                    headcal_core::Joints::NAMES[k],
+                    l.value[0],
+                    l.value[1],
+                    l.at
+                )));
+            }
+        }
+        self.limits.min = headcal_core::Joints::from_array(min);
+        self.limits.max = headcal_core::Joints::from_array(max);
+        Ok(())
+    }
+
     /// One line saying what the robot's own files gave, for `headcal serve`.
     pub fn icub_summary(&self) -> Option<String> {
         let i = self.resolved.icub.as_ref()?;
         let f = &i.facts;
         Some(format!(
             "robot {} from {} ({}): IMU {} -> {} at {:.0} Hz, ports {} and {}, {} head, \
-             calibrator {}; filled {}",
+             calibrator {}; limits within the boards' jntPosMin/jntPosMax; filled {}",
             f.robot.value,
             f.root.display(),
             f.main.display(),

@@ -303,6 +303,7 @@ impl RobotConfig {
                 error: Box::new(error),
             })?;
         config.resolved.icub = icub;
+        config.apply_board_limits(has("limits"))?;
         config.validate()?;
         Ok(config)
     }

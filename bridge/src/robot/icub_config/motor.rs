@@ -23,6 +23,9 @@ pub struct PartJoint {
     pub local: usize,
     /// Where its name (or, without one, its board's mapping) is written.
     pub at: Origin,
+    /// The board's software limits (`LIMITS` `jntPosMin`, `jntPosMax`, degrees of the
+    /// robot's readings), with where `jntPosMin` is.
+    pub limits: Option<Fact<[f64; 2]>>,
 }
 
 /// A CAN board's `Zeros`: the param, its file and line, its values (degrees).
@@ -270,12 +273,27 @@ fn lookup<'a>(
 
 fn board_joints(dev: &Device, range: std::ops::RangeInclusive<usize>) -> Vec<PartJoint> {
     let names = dev.param("GENERAL", "AxisName");
+    let (lo, hi) = (
+        dev.param("LIMITS", "jntPosMin"),
+        dev.param("LIMITS", "jntPosMax"),
+    );
+    let num = |p: Option<&Param>, l: usize| {
+        p.and_then(|p| p.tokens().get(l).and_then(|t| t.parse::<f64>().ok()))
+            .filter(|v| v.is_finite())
+    };
     range
         .map(|l| PartJoint {
             name: names.and_then(|p| p.tokens().get(l).cloned()),
             device: dev.name.clone(),
             local: l,
             at: names.map_or(dev.at.clone(), |p| p.at.clone()),
+            limits: match (num(lo, l), num(hi, l), lo) {
+                (Some(a), Some(b), Some(p)) if a < b => Some(Fact {
+                    value: [a, b],
+                    at: p.at.clone(),
+                }),
+                _ => None,
+            },
         })
         .collect()
 }

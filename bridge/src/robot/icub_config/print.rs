@@ -69,8 +69,11 @@ pub(super) fn lines(f: &IcubFacts, names: &[String; 3]) -> Vec<String> {
         }
     ));
     for (i, j) in m.joints.iter().enumerate() {
+        let limits = j.limits.as_ref().map_or(String::new(), |l| {
+            format!(", limits [{}, {}] deg ({})", l.value[0], l.value[1], l.at)
+        });
         out.push(format!(
-            "head joint {i}: {} (board {} joint {}; {})",
+            "head joint {i}: {} (board {} joint {}; {}){limits}",
             j.name.as_deref().unwrap_or("unnamed"),
             j.device,
             j.local,

@@ -172,6 +172,23 @@ fn keys_written_in_robot_toml_win_over_the_robots_files() {
     assert_eq!(c.imu.preset, Some(ImuPreset::Bno055));
     assert_eq!(c.imu.rate_hz, 50.0);
     assert_eq!(c.link["robot"].as_str(), Some("/icub"));
+    // The limits stay inside the boards' (jntPosMin/Max -20..20 deg, less the 2 deg margin):
+    // the URDF's tilt range -40..22 shrunk by 7 is -33..15, cut to -18..15.
+    let deg = |v: f64| (v.to_degrees() * 100.0).round() / 100.0;
+    assert_eq!(deg(c.limits.min.tilt), -18.0);
+    assert_eq!(deg(c.limits.max.tilt), 15.0);
+    assert_eq!(deg(c.limits.max.pan), 18.0);
+    // Limits written past the boards' are refused, naming the board's file.
+    let past = format!(
+        "{text}[limits]\nmin = {{ tilt = -0.5, swing = -0.1, pan = -0.1 }}\nmax = {{ tilt = 0.1, swing = 0.1, pan = 0.1 }}\n"
+    );
+    let e = crate::robot::RobotConfig::parse_in(&past, "t", Path::new("/")).unwrap_err();
+    assert!(
+        e.to_string().contains(
+            "go past the board's [-20, 20] deg (hardware/motorControl/head-eb20-j0_1-mc.xml:"
+        ),
+        "{e}"
+    );
     // A missing folder names itself.
     let e =
         crate::robot::RobotConfig::parse_in("icub_config = \"nowhere\"\n", "t", Path::new("/tmp"))
