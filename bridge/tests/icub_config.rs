@@ -245,6 +245,18 @@ fn export_patches_the_zeros_of_a_can_head_and_the_delta_of_an_ethernet_one() {
         after.contains("\"calibrationDelta\">     -0.5         1          -2.5 "),
         "{after}"
     );
+    // The same file through --calib, inside its Ethernet robot's folder: the same patch.
+    let o = headcal(&[
+        "export",
+        "icub",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let (stdout, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(stdout, after);
 }
 
 /// Copies a fixture robot into a temp folder, to break it.
