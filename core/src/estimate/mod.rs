@@ -11,7 +11,7 @@ pub use crb::{cramer_rao_bound, fisher_information};
 pub use design::{PoseDesigner, design_candidates};
 pub use lm::{LmOptions, estimate_offsets};
 pub use model::{MeasurementModel, PoseData};
-pub use pan::{pan_least_squares, paper_pan};
+pub use pan::{pan_least_squares, pan_sigma, paper_pan};
 
 use crate::Joints;
 use crate::rng::Rng;

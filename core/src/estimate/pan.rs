@@ -52,6 +52,30 @@ pub fn pan_least_squares(
     (sol.norm() > 1e-12 && sol.iter().all(|v| v.is_finite())).then(|| sol.y.atan2(sol.x))
 }
 
+/// The pan offset's 1-sigma (radians) from poses `(encoders, weight)` with tilt and swing
+/// known, `weight` being samples / per-sample entry variance: one over the square root of
+/// the information `sum weight * |d up / d pan|^2`. Only the part of the up direction off the
+/// pan axis turns with pan, so a head that is upright at every pose (up along the pan axis)
+/// gives no information: the result is then infinite. A lower bound on a real estimate's
+/// sigma (tilt and swing are not exactly known).
+pub fn pan_sigma(head: &HeadModel, tilt0: f64, swing0: f64, poses: &[(Joints, f64)]) -> f64 {
+    let axis = head.axes[2].unit();
+    let info: f64 = poses
+        .iter()
+        .map(|(e, w)| {
+            let q12 = Joints::new(e.tilt + tilt0, e.swing + swing0, 0.0);
+            let u = head.head_rotation(q12).transpose() * Vector3::z();
+            let perp = u - axis * axis.dot(&u);
+            w * perp.norm_squared()
+        })
+        .sum();
+    if info > 0.0 && info.is_finite() {
+        1.0 / info.sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,5 +102,23 @@ mod tests {
             &[(e, up2, 2.0), (Joints::ZERO, up, 1.0)],
         );
         assert!((ls2.unwrap() - truth.pan).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pan_sigma_grows_without_bound_as_the_head_comes_upright() {
+        let head = HeadModel::icub();
+        let at = |tilt: f64| pan_sigma(&head, tilt, 0.0, &[(Joints::ZERO, 100.0)]);
+        // Off the pan axis by sin(tilt): sigma = 1 / (sqrt(100) * sin(tilt)).
+        assert!((at(0.5) - 1.0 / (10.0 * 0.5f64.sin())).abs() < 1e-9);
+        assert!(at(0.5) < at(0.05) && at(0.05) < at(0.005));
+        assert!(at(0.0).is_infinite());
+        // More poses, more information.
+        let two = pan_sigma(
+            &head,
+            0.5,
+            0.0,
+            &[(Joints::ZERO, 100.0), (Joints::ZERO, 100.0)],
+        );
+        assert!((two - at(0.5) / 2f64.sqrt()).abs() < 1e-9);
     }
 }

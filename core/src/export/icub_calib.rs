@@ -160,6 +160,12 @@ pub enum IcubCalibError {
     /// A converged report without offsets, or with non-finite ones.
     #[error("the report holds no usable offsets")]
     NoOffsets,
+    /// The data determine none of the three joints.
+    #[error("nothing to write: {reason}")]
+    Undetermined {
+        /// The undetermined joints, in words.
+        reason: String,
+    },
 }
 
 /// Something a person should read before using the patched file.
@@ -171,6 +177,13 @@ pub enum CalibWarning {
         joint: usize,
         /// Its `calibrationType` as written.
         calibration_type: String,
+    },
+    /// A joint whose offset the data cannot determine: its delta is left as it was.
+    Undetermined {
+        /// The joint's index in the part (as in `calibrationDelta`).
+        joint: usize,
+        /// Which joint and why, in words.
+        reason: String,
     },
     /// A correction over [`LARGE_CORRECTION_DEG`].
     LargeCorrection {
@@ -191,6 +204,10 @@ impl std::fmt::Display for CalibWarning {
                 f,
                 "joint {joint} uses calibrationType {calibration_type}: headcal checked how the \
                  firmware applies calibrationDelta for types 3 and 12 only"
+            ),
+            CalibWarning::Undetermined { joint, reason } => write!(
+                f,
+                "joint {joint} is left as it was: {reason}; only the other joints are corrected"
             ),
             CalibWarning::LargeCorrection { joint, degrees } => write!(
                 f,
@@ -239,6 +256,8 @@ pub fn delta_correction(offsets: Joints, signs: [f64; 3]) -> [f64; 3] {
 }
 
 /// The correction for a report: refused unless the calibration converged with finite offsets.
+/// A joint the data cannot determine ([`CalibrationReport::undetermined`]) gets no
+/// correction (its delta is kept); every joint undetermined is refused.
 pub fn report_correction(
     report: &CalibrationReport,
     signs: [f64; 3],
@@ -249,7 +268,12 @@ pub fn report_correction(
         });
     }
     match report.offsets {
-        Some(o) if o.is_finite() => Ok(delta_correction(o, signs)),
+        Some(o) if o.is_finite() => report
+            .applicable_offsets()
+            .map(|a| delta_correction(a, signs))
+            .ok_or_else(|| IcubCalibError::Undetermined {
+                reason: report.undetermined_words().unwrap_or_default(),
+            }),
         _ => Err(IcubCalibError::NoOffsets),
     }
 }
@@ -262,7 +286,17 @@ pub fn patch_from_report(
 ) -> Result<CalibPatch, IcubCalibError> {
     check_mapping(neck)?;
     let correction = report_correction(report, neck.signs)?;
-    patch_calibration_delta(text, correction, neck)
+    let mut patch = patch_calibration_delta(text, correction, neck)?;
+    for u in &report.undetermined {
+        patch.warnings.insert(
+            0,
+            CalibWarning::Undetermined {
+                joint: neck.indices[u.joint.index()],
+                reason: u.to_string(),
+            },
+        );
+    }
+    Ok(patch)
 }
 
 fn check_mapping(neck: &NeckJoints) -> Result<(), IcubCalibError> {

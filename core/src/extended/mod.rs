@@ -38,7 +38,7 @@ mod bound;
 mod design;
 mod fit;
 mod identify;
-mod json_float;
+pub(crate) mod json_float;
 mod model;
 mod params;
 mod report;

@@ -4,7 +4,8 @@
 //! pan comes from the start pose by eqs 29-31. No safeguards: this is the baseline.
 
 use super::{MethodConfig, Plan, PlanEstimate, Planner, Step, verify_verdict};
-use crate::estimate::pan_least_squares;
+use crate::estimate::{pan_least_squares, pan_sigma};
+use crate::procedure::{Joint, UndeterminedJoint};
 use crate::{Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{Matrix2, Vector2};
 
@@ -39,6 +40,27 @@ pub(crate) fn pan_from_start(
         swing0,
         &[(start.encoders, start.up_vector(), 1.0)],
     )
+}
+
+/// Pan marked undetermined when `used`, the poses its estimate came from, leave its 1-sigma
+/// over [`UNDETERMINED_SIGMA`](crate::procedure::UNDETERMINED_SIGMA) (the head upright, or
+/// nearly, at every one of them: pan does not turn the up direction there).
+pub(crate) fn pan_undetermined(
+    config: &MethodConfig,
+    used: &[PoseMeasurement],
+    tilt0: f64,
+    swing0: f64,
+    why: &str,
+) -> Vec<UndeterminedJoint> {
+    let var = config.noise.entry_variance(config.imu).max(1e-12);
+    let visited: Vec<(Joints, f64)> = used
+        .iter()
+        .map(|m| (m.encoders, m.samples.max(1) as f64 / var))
+        .collect();
+    let sigma = pan_sigma(&config.head, tilt0, swing0, &visited);
+    UndeterminedJoint::check(Joint::Pan, sigma, why)
+        .into_iter()
+        .collect()
 }
 
 /// Planner of the paper's Broyden method.
@@ -94,6 +116,13 @@ impl Planner for PaperBroyden {
                 sigma: None,
                 psi: None,
                 extended: None,
+                undetermined: pan_undetermined(
+                    &self.config,
+                    &poses[..1],
+                    tilt0,
+                    swing0,
+                    "the method reads it from the start pose alone (eqs 29-31), and pan shows only where the head is tilted",
+                ),
             });
         if moves >= self.config.max_moves {
             return Plan {

@@ -19,7 +19,7 @@ pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_rin
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::extended::{ErrorModel, ExtendedEstimate};
-use crate::procedure::ChainCheckConfig;
+use crate::procedure::{ChainCheckConfig, UndeterminedJoint};
 use crate::protocol::RobotDescription;
 use crate::timing::MotionTiming;
 use crate::{
@@ -310,6 +310,10 @@ pub struct PlanEstimate {
     /// The extended model's estimate (error sources and their sigmas), when the method
     /// fits one; `offsets` and `sigma` are then its offsets.
     pub extended: Option<Box<ExtendedEstimate>>,
+    /// Joints the poses the method used cannot determine (beyond those whose `sigma` is over
+    /// [`UNDETERMINED_SIGMA`](crate::procedure::UNDETERMINED_SIGMA), which the procedure
+    /// finds itself): the paper's methods' pan from one pose.
+    pub undetermined: Vec<UndeterminedJoint>,
 }
 
 impl From<&Estimate> for PlanEstimate {
@@ -319,6 +323,7 @@ impl From<&Estimate> for PlanEstimate {
             sigma: Some(e.sigma),
             psi: e.psi,
             extended: None,
+            undetermined: Vec::new(),
         }
     }
 }
@@ -333,6 +338,7 @@ impl From<&ExtendedEstimate> for PlanEstimate {
                 .contains(&crate::extended::Parameter::Azimuth)
                 .then(|| e.values[14]),
             extended: Some(Box::new(e.clone())),
+            undetermined: Vec::new(),
         }
     }
 }

@@ -3,6 +3,7 @@
 //! squares (SVD pseudo-inverse), solve the fitted model for its zero by Newton's method, and
 //! get pan from the start pose by eqs 29-31. Then move to the estimated zero and verify.
 
+use super::broyden::pan_undetermined;
 use super::{MethodConfig, Plan, PlanEstimate, Planner, Step, verify_verdict};
 use crate::estimate::pan_least_squares;
 use crate::{JointLimits, Joints, Method, PoseMeasurement, Verdict};
@@ -145,7 +146,7 @@ impl Systematic {
         }
     }
 
-    fn solve(&self, poses: &[PoseMeasurement]) -> Result<Joints, SolveError> {
+    fn solve(&self, poses: &[PoseMeasurement]) -> Result<PlanEstimate, SolveError> {
         let start = poses[0].encoders;
         let points: Vec<([f64; 2], [f64; 2])> = poses
             .iter()
@@ -173,7 +174,24 @@ impl Systematic {
         .collect();
         let pan0 = pan_least_squares(&self.config.head, tilt0, swing0, &pan_poses)
             .ok_or(SolveError::PanUnobservable)?;
-        Ok(Joints::new(tilt0, swing0, pan0))
+        let (used, why) = if self.config.pan_over_all_poses {
+            (
+                poses,
+                "pan shows only where the head is tilted, and the probe poses hardly tilt it",
+            )
+        } else {
+            (
+                &poses[..1],
+                "the method reads it from the start pose alone (eqs 29-31), and pan shows only where the head is tilted",
+            )
+        };
+        Ok(PlanEstimate {
+            offsets: Joints::new(tilt0, swing0, pan0),
+            sigma: None,
+            psi: None,
+            extended: None,
+            undetermined: pan_undetermined(&self.config, used, tilt0, swing0, why),
+        })
     }
 }
 
@@ -222,13 +240,9 @@ impl Planner for Systematic {
         }
         if n == self.probes.len() {
             return match self.solve(poses) {
-                Ok(offsets) => {
-                    self.estimate = Some(PlanEstimate {
-                        offsets,
-                        sigma: None,
-                        psi: None,
-                        extended: None,
-                    });
+                Ok(estimate) => {
+                    let offsets = estimate.offsets;
+                    self.estimate = Some(estimate);
                     Plan {
                         step: Step::MoveTo(self.config.limits.clamp(-offsets)),
                         estimate: self.estimate.clone(),

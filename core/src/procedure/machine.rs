@@ -1,5 +1,6 @@
 //! The state machine itself: samples in, commands and events out.
 
+use super::UndeterminedJoint;
 use super::check::{ChainCheck, ChainCheckReport, CheckStep};
 use super::report::{CalibrationReport, IterationEvent, SensorEntries};
 use super::{Command, Event, Observation, ObservationError, Verdict};
@@ -35,6 +36,8 @@ pub struct Calibration {
     stall_reported: bool,
     estimate: Option<PlanEstimate>,
     bound: Option<Joints>,
+    /// Why the sigma and the bound are not meaningful yet, while they are not.
+    withheld: Option<String>,
     residual_history: Vec<f64>,
     report: Option<CalibrationReport>,
     /// The chain check while it runs.
@@ -109,6 +112,7 @@ impl Calibration {
             stall_reported: false,
             estimate: None,
             bound: None,
+            withheld: None,
             residual_history: Vec::new(),
             report: None,
             check,
@@ -331,14 +335,14 @@ impl Calibration {
         }
         self.commands.clear();
         self.commands.push_back(Command::Stop);
-        self.finish(Verdict::Aborted);
+        self.finish(Verdict::Aborted, true);
     }
 
     fn fail(&mut self, now: f64, reason: String) {
         self.touch(now);
         self.commands.clear();
         self.commands.push_back(Command::Stop);
-        self.finish(Verdict::Failed { reason });
+        self.finish(Verdict::Failed { reason }, true);
     }
 
     fn complete_pose(&mut self, now: f64) {
@@ -364,6 +368,11 @@ impl Calibration {
             self.bound = self.bound_of(&e);
             self.estimate = Some(e);
         }
+        self.withheld = self
+            .estimate
+            .as_ref()
+            .and_then(|e| super::uncertainty_withheld(&self.config, &self.poses, e.offsets));
+        let finished_by_method = plan.step == Step::Finish;
         let mut verdict = plan.verdict;
         let mut next = None;
         let (target, samples) = match plan.step {
@@ -394,14 +403,16 @@ impl Calibration {
             residual,
             residual_norm,
             estimate: self.estimate.as_ref().map(|e| e.offsets),
-            sigma: self.estimate.as_ref().and_then(|e| e.sigma),
-            bound: self.bound,
+            sigma: self.sigma(),
+            bound: self.shown_bound(),
             next,
             verdict: verdict.clone(),
             moves: self.moves,
             time: now,
             samples: last.samples,
             robot_seconds: self.start_time.map_or(0.0, |t| now - t),
+            uncertainty_withheld: self.withheld.clone(),
+            undetermined: self.undetermined(),
         }));
         match next {
             Some(target) => {
@@ -416,7 +427,7 @@ impl Calibration {
                         reason: "the method stopped without a verdict".into(),
                     };
                 }
-                self.finish(verdict);
+                self.finish(verdict, !finished_by_method);
             }
         }
     }
@@ -461,7 +472,7 @@ impl Calibration {
                 self.check_report = Some(report);
                 if !passed {
                     self.commands.clear();
-                    self.finish(Verdict::Failed { reason });
+                    self.finish(Verdict::Failed { reason }, true);
                     return;
                 }
                 let wanted = self.config.samples_per_pose.max(1);
@@ -522,15 +533,47 @@ impl Calibration {
         ))
     }
 
-    fn finish(&mut self, verdict: Verdict) {
+    /// The estimate's sigma, unless withheld as not meaningful yet.
+    fn sigma(&self) -> Option<Joints> {
+        self.estimate
+            .as_ref()
+            .and_then(|e| e.sigma)
+            .filter(|_| self.withheld.is_none())
+    }
+
+    /// The bound, unless withheld as not meaningful yet.
+    fn shown_bound(&self) -> Option<Joints> {
+        self.bound.filter(|_| self.withheld.is_none())
+    }
+
+    /// The joints the estimate cannot determine: the planner's own findings, and every
+    /// joint whose (meaningful) sigma is over [`UNDETERMINED_SIGMA`](super::UNDETERMINED_SIGMA).
+    fn undetermined(&self) -> Vec<UndeterminedJoint> {
+        let Some(e) = self.estimate.as_ref() else {
+            return Vec::new();
+        };
+        let mut out = e.undetermined.clone();
+        if let Some(s) = self.sigma() {
+            for u in UndeterminedJoint::from_sigma(s, "the estimate's own uncertainty is too large")
+            {
+                if !out.iter().any(|o| o.joint == u.joint) {
+                    out.push(u);
+                }
+            }
+        }
+        out.sort_by_key(|u| u.joint.index());
+        out
+    }
+
+    fn finish(&mut self, verdict: Verdict, partial: bool) {
         self.state = State::Done;
         let offsets = self.estimate.as_ref().map(|e| e.offsets);
         let report = CalibrationReport {
             method: self.planner.method(),
             verdict,
             offsets,
-            sigma: self.estimate.as_ref().and_then(|e| e.sigma),
-            bound: self.bound,
+            sigma: self.sigma(),
+            bound: self.shown_bound(),
             zero_pose: offsets.map(|o| -o),
             psi: self.estimate.as_ref().and_then(|e| e.psi),
             iterations: self.poses.len(),
@@ -542,6 +585,9 @@ impl Calibration {
             poses: self.poses.clone(),
             chain_check: self.check_report.clone(),
             model: self.model_report(),
+            undetermined: self.undetermined(),
+            partial,
+            uncertainty_withheld: self.withheld.clone(),
         };
         self.events
             .push_back(Event::Finished(Box::new(report.clone())));

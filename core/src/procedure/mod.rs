@@ -25,11 +25,15 @@
 //! next [`Event::Iteration`].
 
 mod check;
+mod determinacy;
 mod drive;
 mod machine;
 mod report;
 
 pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
+pub use determinacy::{
+    Joint, UNDETERMINED_SIGMA, UndeterminedJoint, determined_part, uncertainty_withheld,
+};
 pub use drive::{DriveStop, Driven, VirtualRobot, drive};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};

@@ -1,6 +1,7 @@
 //! What a calibration tells its driver: one event per pose, and the final report.
 
 use super::Verdict;
+use super::determinacy::{Joint, UndeterminedJoint, determined_part};
 use crate::extended::ModelReport;
 use crate::{Joints, Method, PoseMeasurement};
 use serde::{Deserialize, Serialize};
@@ -70,6 +71,14 @@ pub struct IterationEvent {
     /// Robot-seconds spent so far: from the first input to this pose's last sample.
     #[serde(default)]
     pub robot_seconds: f64,
+    /// Why `sigma` and `bound` are withheld (`None`) at this pose, when they are: too few
+    /// poses for the parameters, or poses that do not separate them yet
+    /// ([`uncertainty_withheld`](super::uncertainty_withheld)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty_withheld: Option<String>,
+    /// Joints the poses so far cannot determine: their estimate means nothing yet.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub undetermined: Vec<UndeterminedJoint>,
 }
 
 /// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
@@ -112,4 +121,41 @@ pub struct CalibrationReport {
     /// and could not separate, what was not estimated, and the chest assumption's effect.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelReport>,
+    /// Joints whose offset the data cannot determine: they must not be applied; the others
+    /// can be, alone ([`CalibrationReport::applicable_offsets`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub undetermined: Vec<UndeterminedJoint>,
+    /// The run ended before its method finished (aborted, stopped by a fault, or out of
+    /// budget): `offsets` and `sigma`, if any, are a partial result.
+    #[serde(default)]
+    pub partial: bool,
+    /// Why `sigma` and `bound` are withheld (`None`), when they are (see
+    /// [`IterationEvent::uncertainty_withheld`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty_withheld: Option<String>,
+}
+
+impl CalibrationReport {
+    /// Whether the data determine `joint`'s offset.
+    pub fn is_determined(&self, joint: Joint) -> bool {
+        !self.undetermined.iter().any(|u| u.joint == joint)
+    }
+
+    /// The offsets that may be applied: every undetermined joint's left at zero (its zero
+    /// is not touched). `None` without offsets, or when no joint is determined.
+    pub fn applicable_offsets(&self) -> Option<Joints> {
+        determined_part(self.offsets?, &self.undetermined)
+    }
+
+    /// The undetermined joints in words, one sentence ("pan cannot be determined from these
+    /// poses (…)"), or `None` when every joint is determined.
+    pub fn undetermined_words(&self) -> Option<String> {
+        (!self.undetermined.is_empty()).then(|| {
+            self.undetermined
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        })
+    }
 }

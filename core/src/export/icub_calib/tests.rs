@@ -52,6 +52,9 @@ fn report(verdict: Verdict, offsets_deg: Option<[f64; 3]>) -> CalibrationReport 
         poses: vec![],
         chain_check: None,
         model: None,
+        undetermined: vec![],
+        partial: false,
+        uncertainty_withheld: None,
     }
 }
 
