@@ -354,3 +354,66 @@ fn a_recorded_session_exports_the_report_it_stored_with_its_zero() {
         );
     }
 }
+
+#[test]
+fn a_pan_the_data_cannot_determine_is_said_and_left_out_of_the_file() {
+    // The head starts nearly upright: the paper's systematic method reads pan from that
+    // pose alone, where pan does not show (issue 20: pans from -117 to +101 degrees, each
+    // "converged").
+    let dir = temp_dir("export-undetermined-pan");
+    let calib = dir.join("head-calib.xml");
+    std::fs::write(&calib, CALIB).unwrap();
+    for seed in ["1", "2", "3"] {
+        let args = [
+            "calibrate",
+            "--method",
+            "systematic",
+            "--offsets",
+            "0.2,-0.2,-0.3",
+            "--seed",
+            seed,
+        ];
+        let out = headcal(&args, None);
+        let said = text(&out.stdout);
+        assert!(
+            said.contains("pan cannot be determined from these poses"),
+            "seed {seed}: {said}"
+        );
+        assert!(said.contains("do not apply it"), "{said}");
+        let mut json_args = args.to_vec();
+        json_args.push("--json");
+        let out = headcal(&json_args, None);
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["report"]["undetermined"][0]["joint"], "pan", "{v}");
+        let report = dir.join(format!("report-{seed}.json"));
+        std::fs::write(&report, &out.stdout).unwrap();
+        let out_xml = dir.join(format!("out-{seed}.xml"));
+        let out = headcal(
+            &[
+                "export",
+                "icub",
+                "--calib",
+                calib.to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+                "-o",
+                out_xml.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let err = text(&out.stderr);
+        assert!(err.contains("is left as it was"), "{err}");
+        let d = deltas(&std::fs::read_to_string(&out_xml).unwrap());
+        let o = offsets_deg(&v);
+        // Tilt and swing corrected, pan's delta kept as it was.
+        for k in 0..2 {
+            assert!((d[k] - (OLD[k] - o[k])).abs() <= 0.0005 + 1e-9, "joint {k}");
+        }
+        assert_eq!(
+            d[2], OLD[2],
+            "pan untouched although the estimate said {}",
+            o[2]
+        );
+    }
+}

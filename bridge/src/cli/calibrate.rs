@@ -258,14 +258,27 @@ fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
         })
         .context("storing the report in the bridge's recording")?;
     if args.apply_zero {
-        match report.offsets {
+        match report.applicable_offsets() {
             Some(offsets) if report.verdict.is_success() => {
                 bridge
                     .request_ack(|id| ClientMessage::ApplyZero { id, offsets })
                     .context("applying the zero")?;
-                eprintln!("zero applied: the encoders now read true angles");
+                match report.undetermined_words() {
+                    Some(why) => eprintln!(
+                        "zero applied to the determined joints only ({why}: its zero is untouched)"
+                    ),
+                    None => eprintln!("zero applied: the encoders now read true angles"),
+                }
             }
-            _ => eprintln!("not applying the zero: the calibration did not converge"),
+            _ if !report.verdict.is_success() => {
+                eprintln!("not applying the zero: the calibration did not converge")
+            }
+            _ => eprintln!(
+                "not applying the zero: {}",
+                report
+                    .undetermined_words()
+                    .unwrap_or_else(|| "the report holds no offsets".into())
+            ),
         }
     }
     bridge.close();

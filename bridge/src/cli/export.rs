@@ -119,7 +119,7 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
     }
     let patch = match icub_calib::patch_from_report(&original, &report, &neck) {
         Ok(p) => p,
-        Err(e @ IcubCalibError::NotConverged { .. }) => {
+        Err(e @ (IcubCalibError::NotConverged { .. } | IcubCalibError::Undetermined { .. })) => {
             eprintln!("headcal: refused: {e}");
             return Ok(ExitCode::from(3));
         }

@@ -10,15 +10,21 @@ pub fn progress_line(event: &Event) -> Option<String> {
                 .estimate
                 .map(|e| format!("estimate [{:.3}] deg", e.to_degrees()))
                 .unwrap_or_else(|| "no estimate yet".into());
-            let bound = it
-                .bound
-                .map(|b| {
+            let bound = match (&it.uncertainty_withheld, it.bound) {
+                (Some(_), _) => "  uncertainty not yet meaningful".to_string(),
+                (None, Some(b)) => {
                     let d = b.to_degrees();
                     format!("  bound [{:.4}, {:.4}, {:.4}] deg", d.tilt, d.swing, d.pan)
-                })
-                .unwrap_or_default();
+                }
+                (None, None) => String::new(),
+            };
+            let undetermined: String = it
+                .undetermined
+                .iter()
+                .map(|u| format!("  {} undetermined", u.joint))
+                .collect();
             Some(format!(
-                "pose {:>2}  K {:>3}  {:>6.1} s  residual {:.4}  {est}{bound}  ({})",
+                "pose {:>2}  K {:>3}  {:>6.1} s  residual {:.4}  {est}{bound}{undetermined}  ({})",
                 it.iteration,
                 it.samples,
                 it.robot_seconds,
@@ -48,6 +54,18 @@ pub fn print_report(report: &CalibrationReport, truth: Option<Joints>) {
     match report.offsets {
         Some(o) => println!("{}", joints_line("offsets", o)),
         None => println!("offsets        none"),
+    }
+    for u in &report.undetermined {
+        println!("{:<14} {u}: do not apply it", format!("{} offset", u.joint));
+    }
+    if let (false, Some(a)) = (report.undetermined.is_empty(), report.applicable_offsets()) {
+        println!("{}", joints_line("applicable", a));
+    }
+    if report.partial {
+        println!("partial        the run ended before its method finished: a partial result");
+    }
+    if let Some(why) = &report.uncertainty_withheld {
+        println!("uncertainty    not yet meaningful ({why})");
     }
     if let Some(s) = report.sigma {
         println!("{}", joints_line("1-sigma", s));
