@@ -26,8 +26,12 @@ pub enum CalibView {
     NoReport,
     /// The report cannot go to a robot (did not converge, or no offsets).
     Refused(IcubCalibError),
-    /// A usable report, no file chosen yet: the correction, and what to do.
-    NeedFile { correction_deg: [f64; 3] },
+    /// A usable report, no file chosen yet: the correction, and what to do; `undetermined`
+    /// names the joints left out of it (their values are kept as they are).
+    NeedFile {
+        correction_deg: [f64; 3],
+        undetermined: Option<String>,
+    },
     /// The file, patched.
     Patched {
         name: String,
@@ -57,9 +61,12 @@ impl CalibView {
             Err(e) => return CalibView::Refused(e),
         };
         let Some(file) = file else {
-            return CalibView::NeedFile { correction_deg };
+            return CalibView::NeedFile {
+                correction_deg,
+                undetermined: report.undetermined_words(),
+            };
         };
-        match icub_calib::patch_calibration_delta(&file.text, correction_deg, &neck) {
+        match icub_calib::patch_from_report(&file.text, &report, &neck) {
             Ok(patch) => {
                 let diff = patch.diff(&file.text, &file.name);
                 CalibView::Patched {
@@ -82,12 +89,20 @@ impl CalibView {
                 "The iCub's calibrationDelta correction appears here after a run.".into()
             }
             CalibView::Refused(e) => format!("Nothing to write into the robot: {e}."),
-            CalibView::NeedFile { correction_deg: c } => format!(
+            CalibView::NeedFile {
+                correction_deg: c,
+                undetermined,
+            } => format!(
                 "iCub calibrationDelta: add to the neck's values (degrees; head joints 0 1 2 = tilt swing pan, signs +1)\n\
-                 {:+.3} {:+.3} {:+.3}\n\
+                 {:+.3} {:+.3} {:+.3}\n{}\
                  Choose the robot's calibrators/head-calib.xml: the console patches those three values \
                  (every other byte kept), shows the diff here and downloads the patched file.\n",
-                c[0], c[1], c[2]
+                c[0],
+                c[1],
+                c[2],
+                undetermined.as_ref().map_or(String::new(), |u| format!(
+                    "Left at 0 (its value in the file is kept): {u}.\n"
+                ))
             ),
             CalibView::Patched { patch, diff, .. } => {
                 let mut s = String::new();
@@ -199,6 +214,9 @@ mod tests {
             poses: vec![],
             chain_check: None,
             model: None,
+            undetermined: vec![],
+            partial: false,
+            uncertainty_withheld: None,
         }
     }
 
@@ -216,7 +234,8 @@ mod tests {
         assert_eq!(
             v,
             CalibView::NeedFile {
-                correction_deg: [-1.5, 2.0, -0.25]
+                correction_deg: [-1.5, 2.0, -0.25],
+                undetermined: None,
             }
         );
         assert!(v.text().contains("-1.500 +2.000 -0.250"), "{}", v.text());
@@ -246,6 +265,51 @@ mod tests {
                 .contains("--- head-calib.xml\n+++ head-calib.xml (headcal)\n"),
             "{}",
             v.text()
+        );
+    }
+
+    /// Issue 20, point 1: a pan the data cannot determine is left out of the export: its
+    /// value in the robot's file is kept, and the export says why.
+    #[test]
+    fn a_pan_the_data_cannot_determine_is_left_as_it_was() {
+        let mut r = report(true, [1.5, -2.0, 64.7]);
+        r.undetermined = headcal_core::procedure::UndeterminedJoint::from_sigma(
+            Joints::new(0.001, 0.001, 1.9),
+            "the method reads it from the start pose alone",
+        );
+        let v = CalibView::of(Some(&r), Joints::ZERO, None);
+        let CalibView::NeedFile { correction_deg, .. } = &v else {
+            panic!("{v:?}")
+        };
+        assert_eq!(correction_deg, &[-1.5, 2.0, 0.0]);
+        assert!(
+            v.text()
+                .contains("pan cannot be determined from these poses"),
+            "{}",
+            v.text()
+        );
+        let v = CalibView::of(Some(&r), Joints::ZERO, Some(&file(CALIB)));
+        let (_, text) = v.download().expect("tilt and swing are still written");
+        let changed: Vec<_> = CALIB
+            .lines()
+            .zip(text.lines())
+            .filter(|(a, b)| a != b)
+            .collect();
+        assert!(
+            changed[0].1.contains(">      3.7       0.7         7.4 "),
+            "pan's 7.4 kept: {}",
+            changed[0].1
+        );
+        assert!(v.text().contains("is left as it was"), "{}", v.text());
+        // Nothing determined: nothing written.
+        r.undetermined = headcal_core::procedure::UndeterminedJoint::from_sigma(
+            Joints::splat(f64::INFINITY),
+            "x",
+        );
+        let v = CalibView::of(Some(&r), Joints::ZERO, Some(&file(CALIB)));
+        assert!(
+            matches!(v, CalibView::Refused(IcubCalibError::Undetermined { .. })),
+            "{v:?}"
         );
     }
 

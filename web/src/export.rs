@@ -114,8 +114,8 @@ pub fn applied_note(ctx: &ExportContext) -> Option<String> {
         };
         format!(
             "APPLIED{via} on {} (session {}) at {}: its encoders read true angles now. \
-             Do not apply these offsets again; writing them into head-calib.xml as well, restart headcal serve \
-             with the robot (its zero would count them twice).\n\n",
+             Do not apply these offsets again. If you also write them into head-calib.xml, restart headcal serve \
+             when the robot restarts: otherwise its applied zero and the file would count them twice.\n\n",
             a.applied.robot, a.applied.session, a.at
         )
     })

@@ -43,6 +43,13 @@ impl Protocol {
         }
     }
 
+    /// The link dropped: the next connection only watches (its hello carries no token), so
+    /// a bridge that comes back is never controlled again without the technician's click
+    /// on Request control. The token is kept for that click.
+    pub fn link_lost(&mut self) {
+        self.role = Role::Observe;
+    }
+
     /// Asks the bridge for control after the hello (an observer taking over).
     pub fn request_control(&mut self, token: &str) -> ClientMessage {
         ClientMessage::RequestControl {
@@ -285,6 +292,25 @@ mod tests {
         assert!(
             matches!(p.decode(m), Some(RobotInput::Status { state, .. }) if state == headcal_core::protocol::StatusState::Watchdog)
         );
+    }
+
+    /// Issue 20, point 4: a bridge that comes back is never controlled again without a
+    /// click: the reconnect's hello only watches and carries no token.
+    #[test]
+    fn a_reconnect_after_a_lost_link_only_watches() {
+        let mut p = Protocol::new(Some("abc".into()));
+        let hello = |p: &mut Protocol| match p.opening().remove(0) {
+            ClientMessage::Hello { role, token, .. } => (role, token),
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(hello(&mut p), (Role::Control, Some("abc".into())));
+        p.link_lost();
+        assert_eq!(hello(&mut p), (Role::Observe, None));
+        // The click on Request control still has the token.
+        assert!(matches!(
+            p.request_control(p.token.clone().unwrap().as_str()),
+            ClientMessage::RequestControl { token, .. } if token == "abc"
+        ));
     }
 
     #[test]

@@ -244,12 +244,7 @@ impl LiveLink {
         if self.socket.as_ref().is_some_and(|s| s.is_open()) {
             self.send_message(now, &msg, app);
         } else {
-            app.handle(
-                now,
-                RobotInput::Error {
-                    message: format!("not connected: {request:?} was not sent"),
-                },
-            );
+            app.not_sent(now, request, &crate::app::stop::bridge_unreachable());
         }
     }
 
@@ -316,6 +311,8 @@ impl LiveLink {
 
     fn closed(&mut self, now: f64, code: u16, reason: String, app: &mut App) {
         self.socket = None;
+        // Taking control is the technician's act, every time: the reconnect only watches.
+        self.protocol.link_lost();
         let why = if reason.is_empty() {
             format!("closed (code {code})")
         } else {
@@ -402,7 +399,7 @@ impl LiveLink {
             ..
         } = &msg
         {
-            // Granted: a reconnect asks for control again, with the token that got it.
+            // Granted. A reconnect still only watches ([`Protocol::link_lost`]).
             self.protocol.role = Role::Control;
         }
         let hello = hello_info(&msg);

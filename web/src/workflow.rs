@@ -57,7 +57,12 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     // Checked before the run started: the head moves during a run and a verify, and the
     // workflow must not go back to step 2 while it does.
     let under_way = app.is_busy() || app.run == RunState::Paused;
-    let imu_detail = if under_way {
+    // A zero applied ends the calibration: its steps stay done (applying it withdraws the
+    // confirmations, which the next motion asks for again).
+    let applied = app.applied.is_some();
+    let imu_detail = if applied {
+        "checked before the run".to_string()
+    } else if under_way {
         format!(
             "checked at the start{}",
             if s.live {
@@ -87,7 +92,7 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     };
     push(
         "IMU live, head still",
-        (s.still || under_way).then_some(true),
+        (s.still || under_way || applied).then_some(true),
         imu_detail,
     );
 
@@ -97,16 +102,17 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     let ws = app.workspace_clear && app.limits_confirmed;
     let ws_detail = match (app.workspace_clear, app.limits_confirmed) {
         (true, true) => format!("confirmed · {limits}"),
+        _ if applied => "confirmed for this calibration · tick again before the head moves".into(),
         (false, _) => "tick: nothing within reach of the head".to_string(),
         (true, false) => format!("tick to confirm the limits: {limits}"),
     };
     push(
         "Workspace clear, limits confirmed",
-        ws.then_some(true),
+        (ws || applied).then_some(true),
         ws_detail,
     );
 
-    let started = app.run != RunState::Idle;
+    let started = app.run != RunState::Idle || applied;
     push(
         "Choose a method",
         started.then_some(true),
@@ -160,10 +166,9 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     push(
         "Apply the zero",
         zero,
-        if zero.is_some() {
-            "offsets written to the robot".into()
-        } else {
-            "press Apply zero".into()
+        match &app.applied {
+            Some(a) => format!("{} on {}", applied_words(a.offsets), a.robot),
+            None => "press Apply zero".into(),
         },
     );
     push(
@@ -176,6 +181,40 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
         },
     );
     out
+}
+
+/// The offsets applied, in degrees ("tilt +1.20°, swing -0.40°; pan left as it was").
+fn applied_words(o: headcal_core::Joints) -> String {
+    let d = o.to_degrees();
+    let mut parts = Vec::new();
+    let mut kept = Vec::new();
+    for (name, v) in [("tilt", d.tilt), ("swing", d.swing), ("pan", d.pan)] {
+        if v == 0.0 {
+            kept.push(name);
+        } else {
+            parts.push(format!("{name} {v:+.2}°"));
+        }
+    }
+    let mut s = format!("zero applied: {}", parts.join(", "));
+    if !kept.is_empty() {
+        s.push_str(&format!("; {} left as it was", kept.join(", ")));
+    }
+    s
+}
+
+/// The calibration is complete (the zero applied and the report exported): what was
+/// written where, for the panel's last line; `None` until then.
+pub fn completion(app: &App) -> Option<String> {
+    let a = app.applied.as_ref()?;
+    app.exported.then(|| {
+        format!(
+            "Calibration complete: {} on {} (session {}) at {}; report exported.",
+            applied_words(a.offsets),
+            a.robot,
+            a.session,
+            crate::app::summary::iso_utc(a.unix_s)
+        )
+    })
 }
 
 /// Whether a report's verdict lets the technician go on.
@@ -243,6 +282,55 @@ mod tests {
             seen_moving,
             "the head moved, so the IMU check alone would have failed"
         );
+    }
+
+    /// Issue 20, point 9: after Apply zero and the export, every step stays done and the
+    /// workflow says the calibration is complete, with what was written where.
+    #[test]
+    fn an_applied_and_exported_calibration_is_complete() {
+        use crate::app::Verify;
+        use crate::robot::OfflineRobot;
+        use headcal_core::sim::SimConfig;
+        let sim = SimConfig::random(3, 0.3);
+        let mut app = App::new(Mode::Offline);
+        let mut robot = OfflineRobot::new(sim.clone());
+        app.connect_offline(0.0, &sim);
+        let mut t = 0.0;
+        let mut until = |app: &mut App, t: &mut f64, done: &dyn Fn(&App, f64) -> bool| {
+            while !done(app, *t) {
+                *t += 1.0 / 30.0;
+                while let Some(r) = app.poll_request() {
+                    robot.handle(*t, r);
+                }
+                for i in robot.tick(*t) {
+                    app.handle(*t, i);
+                }
+                app.tick(*t);
+                assert!(*t < 600.0);
+            }
+        };
+        until(&mut app, &mut t, &|a, t| a.imu_status(t).still);
+        app.set_workspace_clear(t, true);
+        app.set_limits_confirmed(t, true);
+        app.run_all(t).unwrap();
+        until(&mut app, &mut t, &|a, _| a.run == RunState::Finished);
+        until(&mut app, &mut t, &|a, t| a.verify_blocked(t).is_none());
+        app.start_verify(t).unwrap();
+        until(&mut app, &mut t, &|a, _| {
+            matches!(a.verify, Some(Verify::Done(_)))
+        });
+        app.apply_zero(t).unwrap();
+        until(&mut app, &mut t, &|a, _| a.applied.is_some());
+        assert!(completion(&app).is_none(), "not exported yet");
+        app.exported = true;
+        let s = steps(&app, t);
+        assert!(s.iter().all(|x| x.state == StepState::Done), "{s:#?}");
+        let done = completion(&app).expect("complete");
+        assert!(
+            done.starts_with("Calibration complete: zero applied: tilt "),
+            "{done}"
+        );
+        assert!(done.contains("report exported"), "{done}");
     }
 
     #[test]

@@ -21,7 +21,10 @@ impl App {
                 if self.is_busy() {
                     self.fail_run(
                         now,
-                        format!("the link to the bridge was lost mid-run ({reason}); the bridge stops the head"),
+                        format!(
+                            "the link to the bridge was lost mid-run ({reason}): {}",
+                            super::stop::bridge_unreachable()
+                        ),
                     );
                 }
                 self.imu.clear();
@@ -180,6 +183,9 @@ impl App {
                      stop it from the controlling console, or Request control"
                 ),
             ),
+            StopAnswer::NotSent(why) => {
+                self.say(now, Level::Error, format!("STOP NOT SENT: {why}"))
+            }
         }
         self.stop_answer = Some(answer);
     }
@@ -231,10 +237,11 @@ impl App {
         if self.mode == super::Mode::Live {
             self.own_applies += 1;
         }
+        // What was applied: the determined joints' offsets (an undetermined one kept its zero).
         let offsets = self
             .report
             .as_ref()
-            .and_then(|r| r.offsets)
+            .and_then(|r| r.applicable_offsets())
             .unwrap_or(Joints::ZERO);
         self.applied = Some(AppliedZero {
             offsets,

@@ -26,6 +26,7 @@ mod input;
 pub mod model;
 mod run;
 mod state;
+pub mod stop;
 pub mod summary;
 mod verify;
 

@@ -170,6 +170,11 @@ impl App {
             self.verify = None;
         }
         self.stop_answer = None;
+        if let Some(why) = self.stop_unreachable() {
+            // Nothing carries it: say so where the technician looks, not only in the log.
+            self.not_sent(now, &RobotRequest::Stop, &why);
+            return;
+        }
         if !self.outbox.contains(&RobotRequest::Stop) {
             self.outbox.push_back(RobotRequest::Stop);
         }

@@ -157,6 +157,8 @@ pub enum StopAnswer {
     Stopped,
     /// The bridge refused it, with its words.
     Refused(String),
+    /// It never left this page (no robot, no link to the bridge): why, with what to do.
+    NotSent(String),
 }
 
 /// What a bridge's hello says beyond the robot (passed by the live link).

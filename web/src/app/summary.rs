@@ -8,7 +8,7 @@
 //! the zero says nothing about pan.
 
 use super::{App, RunState};
-use crate::export::JOINTS;
+use crate::export::{JOINTS, deg, rad};
 use headcal_core::protocol::InterruptedRun;
 use headcal_core::{CalibrationReport, IterationEvent, Joints, Verdict};
 
@@ -77,6 +77,60 @@ pub fn uncertainty(
     }
 }
 
+/// Why the shown estimate carries no ± yet, when it does not: the poses so far cannot give
+/// a meaningful uncertainty (the core withholds it: too few poses for the parameters, or
+/// poses that do not separate them), in the words the page shows.
+pub fn uncertainty_note(
+    report: Option<&CalibrationReport>,
+    last: Option<&IterationEvent>,
+) -> Option<String> {
+    let why = match (report, last) {
+        (Some(r), _) => r.uncertainty_withheld.as_ref(),
+        (None, Some(i)) => i.uncertainty_withheld.as_ref(),
+        (None, None) => None,
+    }?;
+    Some(format!("uncertainty not yet meaningful: {why}"))
+}
+
+/// One joint's estimate as the results table shows it: degrees (with the ±, or why there is
+/// none) and radians beneath; a joint the data cannot determine says so instead of a number
+/// that would look like one.
+pub fn joint_estimate(
+    report: Option<&CalibrationReport>,
+    last: Option<&IterationEvent>,
+    joint: usize,
+) -> (String, String) {
+    let estimate = report
+        .and_then(|r| r.offsets)
+        .or_else(|| last.and_then(|i| i.estimate));
+    let Some(v) = estimate.map(|e| e.get(joint)) else {
+        return ("—".into(), String::new());
+    };
+    let undetermined = match (report, last) {
+        (Some(r), _) => &r.undetermined,
+        (None, Some(i)) => &i.undetermined,
+        (None, None) => return ("—".into(), String::new()),
+    };
+    if let Some(u) = undetermined.iter().find(|u| u.joint.index() == joint) {
+        return (
+            "cannot be determined".into(),
+            format!(
+                "the estimate {:+.1}° means nothing: {}",
+                v.to_degrees(),
+                u.reason
+            ),
+        );
+    }
+    if uncertainty_note(report, last).is_some() {
+        return (
+            format!("{} (uncertainty not yet meaningful)", deg(v, None)),
+            rad(v, None),
+        );
+    }
+    let s = uncertainty(report, last).map(|u| u.values.get(joint));
+    (deg(v, s), rad(v, s))
+}
+
 /// How the result should look.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tone {
@@ -100,7 +154,49 @@ impl Tone {
 
 /// A finished run in words, with its tone.
 pub fn summarize(report: &CalibrationReport, end_reason: Option<&str>) -> (Tone, String) {
-    let u = uncertainty(Some(report), None);
+    let (tone, text) = summarize_verdict(report, end_reason);
+    let (tone, text) = match report.undetermined_words() {
+        Some(why) if report.applicable_offsets().is_some() => (
+            if tone == Tone::Bad {
+                Tone::Bad
+            } else {
+                Tone::Caution
+            },
+            format!(
+                "{text} · {why}: Apply zero and the exports leave it as it is (the other joints alone)"
+            ),
+        ),
+        Some(why) => (Tone::Bad, format!("{text} · {why}: nothing to apply")),
+        None => (tone, text),
+    };
+    let text = match uncertainty_note(Some(report), None) {
+        Some(note) => format!("{text} · {note}"),
+        None => text,
+    };
+    if report.partial && report.offsets.is_some() {
+        (
+            if tone == Tone::Good {
+                Tone::Caution
+            } else {
+                tone
+            },
+            format!("PARTIAL RESULT (the run did not finish): {text}"),
+        )
+    } else {
+        (tone, text)
+    }
+}
+
+fn summarize_verdict(report: &CalibrationReport, end_reason: Option<&str>) -> (Tone, String) {
+    // A joint the data cannot determine is said apart: its ± is not the worst one's.
+    let u = uncertainty(Some(report), None).map(|mut u| {
+        for x in &report.undetermined {
+            let mut a = u.values.to_array();
+            a[x.joint.index()] = 0.0;
+            u.values = Joints::from_array(a);
+        }
+        u
+    });
     let target = TARGET_SIGMA_DEG;
     match &report.verdict {
         Verdict::Converged { .. } => match u {

@@ -60,6 +60,15 @@ impl App {
         if let Some(why) = self.result_blocked() {
             return Some(why);
         }
+        if let Some(r) = self.report.as_ref()
+            && r.offsets.is_some()
+            && r.applicable_offsets().is_none()
+        {
+            return Some(format!(
+                "nothing to apply: {}",
+                r.undetermined_words().unwrap_or_default()
+            ));
+        }
         if !matches!(
             self.verify,
             Some(Verify::Done(VerifyResult { pass: true, .. }))
@@ -73,21 +82,28 @@ impl App {
     }
 
     /// Applies the verified result's zero on the robot. The robot takes an absolute zero:
-    /// the result's offsets on top of the zero it was computed in.
+    /// the result's offsets on top of the zero it was computed in. A joint the data cannot
+    /// determine keeps the zero it had (tilt and swing alone, when pan is undetermined).
     pub fn apply_zero(&mut self, now: f64) -> Result<(), AppError> {
         if let Some(why) = self.apply_blocked() {
             return Err(AppError::Blocked(why));
         }
-        let offsets = self
-            .report
-            .as_ref()
-            .and_then(|r| r.offsets)
-            .ok_or(AppError::NoEstimate)?;
+        let report = self.report.as_ref().ok_or(AppError::NoEstimate)?;
+        let offsets = report.applicable_offsets().ok_or(AppError::NoEstimate)?;
+        let (level, said) = match report.undetermined_words() {
+            Some(why) => (
+                Level::Warn,
+                format!(
+                    "applying the zero of the determined joints only ({why}: its zero stays as it is)"
+                ),
+            ),
+            None => (Level::Info, "applying the zero on the robot".into()),
+        };
         let base = self.origin.as_ref().map_or(self.robot_zero, |o| o.zero);
         self.outbox.push_back(RobotRequest::ApplyZero {
             offsets: base + offsets,
         });
-        self.say(now, Level::Info, "applying the zero on the robot");
+        self.say(now, level, said);
         Ok(())
     }
 

@@ -6,8 +6,9 @@ use crate::app::model;
 use crate::app::summary::{self, UncertaintyKind};
 use crate::app::{App, Verify};
 use crate::calib_export::CalibView;
-use crate::export::{JOINTS, deg, rad};
+use crate::export::JOINTS;
 use headcal_core::Verdict;
+use headcal_core::export::icub_calib::IcubCalibError;
 use std::fmt::Write;
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -77,6 +78,7 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
     for (k, name) in JOINTS.iter().enumerate() {
         let v = est.map(|e| e.get(k));
         let s = u.map(|u| u.values.get(k));
+        let (shown_deg, shown_rad) = summary::joint_estimate(report, app.last_iteration(), k);
         // Degrees for people, radians (what the robot's configuration takes) beneath.
         let _ = write!(
             h,
@@ -84,8 +86,8 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
             v.map_or(String::new(), |x| format!("{x}")),
             s.map_or(String::new(), |x| format!("{x}")),
             u.map_or("", |u| u.kind.name()),
-            v.map_or("—".into(), |x| deg(x, s)),
-            v.map_or(String::new(), |x| rad(x, s))
+            esc(&shown_deg),
+            esc(&shown_rad)
         );
         if let Some(t) = truth {
             let err = v.map(|x| summary::wrap_angle(x - t.get(k)));
@@ -106,14 +108,12 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
     }
     h.push_str("</tbody>");
     dom.set_html("estimate", &h);
-    dom.set_text(
-        "estimate-note",
-        if bound {
-            "* This method computes no uncertainty: ± is the Cramér-Rao bound at the poses it visited, the least error any estimator could have there. The paper's methods are often several times worse."
-        } else {
-            ""
-        },
-    );
+    let note = match summary::uncertainty_note(report, app.last_iteration()) {
+        Some(note) => format!("{note}; a ± appears once the poses can give one."),
+        None if bound => "* This method computes no uncertainty: ± is the Cramér-Rao bound at the poses it visited, the least error any estimator could have there. The paper's methods are often several times worse.".into(),
+        None => String::new(),
+    };
+    dom.set_text("estimate-note", &note);
 
     let mut m = String::new();
     let status = match report {
@@ -246,6 +246,9 @@ pub fn icub_export(dom: &Dom, app: &App, now: f64, calib: &CalibView) {
     let no_file = match calib {
         CalibView::Patched { .. } => None,
         CalibView::NoReport => Some("no report yet"),
+        CalibView::Refused(IcubCalibError::Undetermined { .. }) => {
+            Some("the data determine none of the joints")
+        }
         CalibView::Refused(_) => Some("the calibration did not converge"),
         CalibView::NeedFile { .. } => Some("choose the robot's head-calib.xml first"),
         CalibView::BadFile { .. } => Some("this file cannot be patched"),

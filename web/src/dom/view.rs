@@ -2,7 +2,7 @@
 //! The results panel, the snippet and Table III are in [`super::results`].
 
 use super::{Dom, esc, results};
-use crate::app::{App, Connection, Level, Mode, RunState, StopAnswer, summary};
+use crate::app::{App, Connection, Level, Mode, RunState, summary};
 use crate::basin::BasinJob;
 use crate::calib_export::CalibView;
 use crate::workflow::{StepState, steps};
@@ -104,6 +104,13 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
             },
             esc(s.title),
             esc(&s.detail)
+        );
+    }
+    if let Some(done) = workflow::completion(app) {
+        let _ = write!(
+            html,
+            "<li class=\"done complete\" data-step=\"complete\" role=\"status\"><span class=\"n\" aria-hidden=\"true\">✓</span><div><div class=\"t\">Calibration complete</div><div class=\"d\">{}</div></div></li>",
+            esc(&done)
         );
     }
     dom.set_html("steps", &html);
@@ -240,22 +247,16 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         (!observer).then_some("in control already"),
     );
 
-    // The STOP says what it can do from here, and what the bridge answered.
-    let note = match (&app.stop_answer, observer) {
-        (Some(StopAnswer::Refused(_)), _) => {
-            "STOP REFUSED: this page only observes; Request control, or stop from the controlling console"
-        }
-        (Some(StopAnswer::Stopped), _) => "STOP: head stopped",
-        (None, true) if info.watching => "watching only: STOP asks the bridge to stop the head",
-        (None, true) => "observing: STOP asks the bridge to stop the head",
-        (None, false) => "",
-    };
-    dom.set_text("stop-note", note);
+    // The STOP says what it can do from here, and what the bridge answered; loudly when
+    // it did not or cannot reach the robot.
+    let note = app.stop_note(info.watching);
+    dom.set_text("stop-note", &note.text);
     dom.set_class(
         "stop-note",
-        match &app.stop_answer {
-            Some(StopAnswer::Refused(_)) => "hc-stop-note bad",
-            _ => "hc-stop-note",
+        if note.loud {
+            "hc-stop-note bad"
+        } else {
+            "hc-stop-note"
         },
     );
     dom.set_attr(

@@ -109,12 +109,8 @@ impl Inner {
             }
             _ => {
                 while let Some(r) = self.app.poll_request() {
-                    self.app.handle(
-                        now,
-                        RobotInput::Error {
-                            message: format!("no robot connected: {r:?} not sent"),
-                        },
-                    );
+                    self.app
+                        .not_sent(now, &r, "no robot is connected to this page");
                 }
             }
         }

@@ -4,6 +4,7 @@ use headcal_core::protocol::StatusState;
 
 mod extended;
 mod safety;
+mod technician;
 
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
 pub fn drive(

@@ -9,7 +9,7 @@ use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Method};
 
 /// The connection a live bridge gives, as the live link reports it.
-fn live_hello(app: &mut App, t: f64, session: &str, robot: &str) {
+pub(super) fn live_hello(app: &mut App, t: f64, session: &str, robot: &str) {
     let mut description = headcal_core::protocol::RobotDescription {
         name: robot.into(),
         link: "sim".into(),
@@ -44,7 +44,7 @@ fn live_hello(app: &mut App, t: f64, session: &str, robot: &str) {
 }
 
 /// Runs verify on a calibrated app and waits for its result.
-fn verified(app: &mut App, robot: &mut OfflineRobot, t: &mut f64) -> VerifyResult {
+pub(super) fn verified(app: &mut App, robot: &mut OfflineRobot, t: &mut f64) -> VerifyResult {
     drive(app, robot, t, |a, now| a.verify_blocked(now).is_none());
     app.start_verify(*t).unwrap();
     drive(app, robot, t, |a, _| {
