@@ -187,7 +187,12 @@ pub enum LimitError {
     #[error("target is not finite: {0}")]
     NotFinite(Joints),
     /// The target lies outside the joint's range.
-    #[error("{joint} target {value:.4} rad is outside [{min:.4}, {max:.4}] rad")]
+    #[error(
+        "{joint} target {:+.2}° is outside [{:+.2}°, {:+.2}°]",
+        .value.to_degrees(),
+        .min.to_degrees(),
+        .max.to_degrees()
+    )]
     OutOfRange {
         /// The joint's name ([`Joints::NAMES`]).
         joint: &'static str,

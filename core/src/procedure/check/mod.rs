@@ -445,7 +445,7 @@ impl ChainCheck {
                 .iter()
                 .map(|f| {
                     format!(
-                        "{} {} ({:.0}° from the model's response)",
+                        "{} {} turned the IMU the model's way (its direction {:.0}° from the predicted one; under 60° agrees)",
                         f.name,
                         signed_degrees(f.step),
                         f.angle_deg
