@@ -54,9 +54,7 @@ impl CalibView {
             return CalibView::NoReport;
         };
         let neck = NeckJoints::default();
-        let mut report = report.clone();
-        report.offsets = report.offsets.map(|o| o + zero);
-        let correction_deg = match icub_calib::report_correction(&report, neck.signs) {
+        let correction_deg = match icub_calib::report_correction_over(report, zero, neck.signs) {
             Ok(c) => c,
             Err(e) => return CalibView::Refused(e),
         };
@@ -66,7 +64,7 @@ impl CalibView {
                 undetermined: report.undetermined_words(),
             };
         };
-        match icub_calib::patch_from_report(&file.text, &report, &neck) {
+        match icub_calib::patch_from_report_over(&file.text, report, zero, &neck) {
             Ok(patch) => {
                 let diff = patch.diff(&file.text, &file.name);
                 CalibView::Patched {

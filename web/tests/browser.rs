@@ -384,10 +384,17 @@ fn refusals_are_logged_not_silent() {
         .unwrap()
         .text_content()
         .unwrap();
+    // Nothing carries it: said in red beside the button, not only in the log.
+    assert!(log.contains("STOP NOT SENT"), "{log}");
+    let note = doc().get_element_by_id("stop-note").unwrap();
     assert!(
-        log.contains("STOP sent") && log.contains("no robot connected"),
-        "{log}"
+        note.text_content()
+            .unwrap()
+            .contains("use the robot's e-stop"),
+        "{:?}",
+        note.text_content()
     );
+    assert!(note.class_name().contains("bad"), "{}", note.class_name());
     assert!(!Console::has_panicked());
     c.destroy();
 }
@@ -604,7 +611,10 @@ fn a_preset_head_shows_each_poses_cost_and_the_extended_result() {
             .get_element_by_id("pose-progress")
             .and_then(|e| e.text_content())
             .is_some_and(|p| {
-                p.starts_with("pose 1 ") && p.contains("robot-s") && p.contains("bound ")
+                // The first poses cannot separate the extended model's 11 parameters.
+                p.starts_with("pose 1 ")
+                    && p.contains("robot-s")
+                    && p.contains("uncertainty not yet meaningful")
             })
     });
     let s = run_frames(&c, &mut t, 60.0, |s| s["run"] == "finished");

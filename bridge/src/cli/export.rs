@@ -104,20 +104,21 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
             (s, "standard input".to_string())
         }
     };
-    let mut report =
+    let report =
         read_report(&report_text).with_context(|| format!("reading the report from {origin}"))?;
     // A session that ran with a zero applied measured its offsets from that zero: the
     // robot's own readings are off by both (protocol encoders = raw + zero).
-    if let (Some(zero), Some(o)) = (recorded_zero(&report_text), report.offsets)
-        && zero != Joints::ZERO
+    let mut zero = Joints::ZERO;
+    if let (Some(z), Some(_)) = (recorded_zero(&report_text), report.offsets)
+        && z != Joints::ZERO
     {
         eprintln!(
             "note: the run was measured from an applied zero ({:.4} deg): exporting zero + offsets",
-            zero.to_degrees()
+            z.to_degrees()
         );
-        report.offsets = Some(zero + o);
+        zero = z;
     }
-    let patch = match icub_calib::patch_from_report(&original, &report, &neck) {
+    let patch = match icub_calib::patch_from_report_over(&original, &report, zero, &neck) {
         Ok(p) => p,
         Err(e @ (IcubCalibError::NotConverged { .. } | IcubCalibError::Undetermined { .. })) => {
             eprintln!("headcal: refused: {e}");

@@ -262,6 +262,17 @@ pub fn report_correction(
     report: &CalibrationReport,
     signs: [f64; 3],
 ) -> Result<[f64; 3], IcubCalibError> {
+    report_correction_over(report, Joints::ZERO, signs)
+}
+
+/// [`report_correction`] for a run measured from a zero the bridge had applied (protocol
+/// encoders = raw + `zero`): the correction is for `zero` plus the applicable offsets, so a
+/// joint the data cannot determine keeps `zero`'s part.
+pub fn report_correction_over(
+    report: &CalibrationReport,
+    zero: Joints,
+    signs: [f64; 3],
+) -> Result<[f64; 3], IcubCalibError> {
     if !report.verdict.is_success() {
         return Err(IcubCalibError::NotConverged {
             reason: report.verdict.reason().to_string(),
@@ -270,7 +281,7 @@ pub fn report_correction(
     match report.offsets {
         Some(o) if o.is_finite() => report
             .applicable_offsets()
-            .map(|a| delta_correction(a, signs))
+            .map(|a| delta_correction(zero + a, signs))
             .ok_or_else(|| IcubCalibError::Undetermined {
                 reason: report.undetermined_words().unwrap_or_default(),
             }),
@@ -284,8 +295,19 @@ pub fn patch_from_report(
     report: &CalibrationReport,
     neck: &NeckJoints,
 ) -> Result<CalibPatch, IcubCalibError> {
+    patch_from_report_over(text, report, Joints::ZERO, neck)
+}
+
+/// [`patch_from_report`] for a run measured from an applied `zero`
+/// ([`report_correction_over`]).
+pub fn patch_from_report_over(
+    text: &str,
+    report: &CalibrationReport,
+    zero: Joints,
+    neck: &NeckJoints,
+) -> Result<CalibPatch, IcubCalibError> {
     check_mapping(neck)?;
-    let correction = report_correction(report, neck.signs)?;
+    let correction = report_correction_over(report, zero, neck.signs)?;
     let mut patch = patch_calibration_delta(text, correction, neck)?;
     for u in &report.undetermined {
         patch.warnings.insert(

@@ -10,8 +10,9 @@
 //!    bridge: run, verify and apply the zero on the robot (an independent observer on the
 //!    bridge sees the head at its true zero reading zero), Abort mid-run (the observer sees
 //!    the head at rest), and the red STOP mid-run (at rest again);
-//! 3. the bridge killed and restarted on the same address: the page reconnects by itself and
-//!    is in control, with the IMU checks passing again.
+//! 3. the bridge killed and restarted on the same address: the page says the head may still
+//!    be moving, reconnects by itself as an observer only, and is in control again once
+//!    Request control is clicked, with the IMU checks passing again.
 //!
 //! Displayed offsets are checked against the simulator's truth within the displayed
 //! uncertainty; screenshots and timings go to tests/artifacts/.
@@ -535,7 +536,9 @@ async fn interrupt_mid_run(c: &Client, observer: &Mutex<Seen>, button: &str) -> 
 }
 
 /// The bridge dies; a new one comes up on the same address with the same token: the page
-/// shows the lost link, reconnects with its backoff, and is in control again.
+/// shows the lost link (beside STOP too: a dead bridge stops nothing), reconnects with its
+/// backoff as an observer only, and is in control again once Request control is clicked
+/// (taking control is the technician's act, every time: issue 20, point 4).
 async fn reconnect_after_restart(c: &Client, bridge: Bridge, report: &mut Value) {
     let (addr, token) = (bridge.addr.clone(), bridge.token.clone());
     bridge.kill();
@@ -548,6 +551,11 @@ async fn reconnect_after_restart(c: &Client, bridge: Bridge, report: &mut Value)
                 .contains("reconnecting")
     })
     .await;
+    let note = text_of(c, "stop-note").await;
+    assert!(
+        note.contains("bridge unreachable: the head may still be moving; use the robot's e-stop"),
+        "{note}"
+    );
     shot(c, "console-link-lost").await;
     tokio::time::sleep(Duration::from_secs(1)).await;
     let _bridge = Bridge::start(&addr, Some(&token));
@@ -555,7 +563,19 @@ async fn reconnect_after_restart(c: &Client, bridge: Bridge, report: &mut Value)
     wait_state(c, "the page to reconnect", 20, |s| s["connected"] == true).await;
     let back = restarted.elapsed();
     let pill = js(c, "return document.getElementById('conn').textContent").await;
-    assert!(pill.as_str().unwrap().contains("in control"), "{pill}");
+    assert!(
+        pill.as_str().unwrap().contains("observing only"),
+        "the page took control again without a click: {pill}"
+    );
+    set_value(c, "token-in", &token).await;
+    click(c, "request-control").await;
+    wait_state(c, "control, on the technician's click", 10, |s| {
+        s["connection"]
+            .as_str()
+            .unwrap_or("")
+            .contains("in control")
+    })
+    .await;
     // A new connection: the confirmations are asked for again, and the checks gate motion
     // again: Run comes back once they are ticked and the IMU is live.
     assert!(!checked(c, "ws-clear").await && !checked(c, "limits-ok").await);

@@ -84,14 +84,15 @@ impl ModelChoice {
 
 /// Robot-seconds spent and the bound reached per joint after a pose, in words.
 pub fn pose_progress(it: &IterationEvent) -> String {
-    let bound = match it.bound {
-        Some(b) => format!(
+    let bound = match (&it.uncertainty_withheld, it.bound) {
+        (Some(_), _) => "uncertainty not yet meaningful".into(),
+        (None, Some(b)) => format!(
             "bound {:.3}° {:.3}° {:.3}° (tilt swing pan, 1σ)",
             b.tilt.to_degrees(),
             b.swing.to_degrees(),
             b.pan.to_degrees()
         ),
-        None => "no bound yet".into(),
+        (None, None) => "no bound yet".into(),
     };
     format!(
         "pose {} · {:.1} robot-s · {} samples · {bound}",

@@ -4,7 +4,6 @@ use super::{Inner, perf_now};
 use crate::app::{Level, Mode};
 use crate::dom::view::{self, ViewInfo};
 use crate::quality::{RenderScale, ScaleChange};
-use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
 impl Inner {

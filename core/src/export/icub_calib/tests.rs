@@ -461,3 +461,38 @@ fn warns_of_unchecked_calibration_types_and_large_corrections() {
         ]
     );
 }
+
+/// Issue 20, point 1: a joint the data cannot determine keeps its delta (or, for a run
+/// measured from an applied zero, that zero's part of it); the others are corrected.
+#[test]
+fn an_undetermined_joint_keeps_its_delta_and_an_applied_zeros_part() {
+    use crate::procedure::UndeterminedJoint;
+    let mut r = report(converged(), Some([1.0, -2.0, 40.0]));
+    r.undetermined =
+        UndeterminedJoint::from_sigma(Joints::new(0.0, 0.0, 2.0), "from the start pose alone");
+    assert_eq!(report_correction(&r, [1.0; 3]).unwrap(), [-1.0, 2.0, 0.0]);
+    let zero = Joints::new(0.5, 0.0, 3.0).to_radians();
+    let c = report_correction_over(&r, zero, [1.0; 3]).unwrap();
+    assert!(
+        (c[0] + 1.5).abs() < 1e-9 && (c[1] - 2.0).abs() < 1e-9,
+        "{c:?}"
+    );
+    assert!(
+        (c[2] + 3.0).abs() < 1e-9,
+        "the applied zero's pan stays: {c:?}"
+    );
+    let p = patch_from_report(GENOVA02, &r, &neck()).unwrap();
+    assert!(
+        p.warnings
+            .iter()
+            .any(|w| matches!(w, CalibWarning::Undetermined { joint: 2, .. })),
+        "{:?}",
+        p.warnings
+    );
+    assert_eq!(p.new_deg[2], p.old_deg[2]);
+    r.undetermined = UndeterminedJoint::from_sigma(Joints::splat(1.0), "x");
+    assert!(matches!(
+        report_correction(&r, [1.0; 3]),
+        Err(IcubCalibError::Undetermined { .. })
+    ));
+}

@@ -160,12 +160,16 @@ fn a_target_makes_the_design_time_optimal_and_each_pose_shows_its_cost_and_bound
     assert!(shown[0].starts_with("pose 0 · "), "{}", shown[0]);
     let last = &app.iterations[app.iterations.len() - 1];
     assert!(last.bound.is_some());
+    // The second pose cannot separate 11 parameters: no bound yet, and the page says why;
+    // a later pose shows it.
     assert!(
         shown
             .iter()
-            .any(|l| l.contains(&format!("{:.1} robot-s", seconds[1])) && l.contains("bound ")),
+            .any(|l| l.contains(&format!("{:.1} robot-s", seconds[1]))
+                && l.contains("uncertainty not yet meaningful")),
         "{shown:?}"
     );
+    assert!(shown.iter().any(|l| l.contains("bound ")), "{shown:?}");
     // It stopped where the bound says the target is reached.
     let b = report.bound.unwrap();
     for k in 0..3 {
