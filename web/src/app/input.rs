@@ -18,6 +18,7 @@ impl App {
                 controller,
             } => self.on_connected(now, session, robot, controller),
             RobotInput::Disconnected { reason } => {
+                self.link_lost = true;
                 if self.is_busy() {
                     self.fail_run(
                         now,
@@ -145,6 +146,13 @@ impl App {
             Level::Info,
             format!("connected to {name} (session {session})"),
         );
+        if std::mem::take(&mut self.link_lost) && !controller {
+            self.say(
+                now,
+                Level::Warn,
+                "reconnected after a lost link: this page only observes; taking control is yours to do (Request control)",
+            );
+        }
         self.connection = Connection::Connected {
             session,
             controller,

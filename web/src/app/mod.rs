@@ -105,6 +105,9 @@ pub struct App {
     pub stops_pressed: u32,
     /// A halted move's own `move_done` may still come after its `stopped`: not news.
     expect_stray_move_done: bool,
+    /// The link to the robot was lost since the last connection: the next one says it
+    /// observes until the technician takes control.
+    link_lost: bool,
     /// When this page last sent the bridge anything (page time), as the live link reports.
     pub last_sent: Option<f64>,
     /// Unix time (seconds) at page time 0: the wall clock for exports. Set by the shell.
@@ -195,6 +198,7 @@ impl App {
             stop_answer: None,
             stops_pressed: 0,
             expect_stray_move_done: false,
+            link_lost: false,
             last_sent: None,
             unix_at_zero: 0.0,
             log: Vec::new(),

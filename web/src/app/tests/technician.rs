@@ -130,6 +130,27 @@ fn a_bridge_lost_mid_run_is_said_to_stop_nothing() {
     assert!(line.contains("the head may still be moving"), "{line}");
     let note = app.stop_note(false);
     assert!(note.loud && note.text.contains("e-stop"), "{note:?}");
+    // The bridge comes back; the link's hello only watches: the page says control is the
+    // technician's to take, and STOP asks the bridge again.
+    app.handle(
+        t + 2.0,
+        RobotInput::Connected {
+            session: "s2".into(),
+            robot: None,
+            controller: false,
+        },
+    );
+    assert!(
+        app.log
+            .iter()
+            .any(|l| l.text.contains("taking control is yours to do")),
+        "{:?}",
+        app.log
+    );
+    assert_eq!(
+        app.stop_note(true).text,
+        "watching only: STOP asks the bridge to stop the head"
+    );
 }
 
 /// Point 6: on a BNO055-class head the first poses cannot separate the extended model's
