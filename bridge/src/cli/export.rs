@@ -97,10 +97,10 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let neck = neck_joints(&args, facts.as_ref())?;
-    let report = load_report(&args)?;
+    let (report, zero) = load_report(&args)?;
     let calib = match (&facts, &args.calib) {
         (Some(f), _) if f.motor.kind == MotorKind::Can => {
-            return super::export_can::can(&args, f, &neck, &report);
+            return super::export_can::can(&args, f, &neck, &report, zero);
         }
         (Some(f), _) => f.root.join(&f.calibrator.file),
         (None, Some(c)) => {
@@ -109,7 +109,7 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
         }
         (None, None) => bail!("give --calib FILE or --icub-config DIR"),
     };
-    eth(&args, &calib, &neck, &report)
+    eth(&args, &calib, &neck, &report, zero)
 }
 
 /// A calibrator file inside a robot's folder whose head is CAN: its calibrationDelta is not
@@ -146,8 +146,10 @@ fn refuse_a_can_head(calib: &Path) -> anyhow::Result<()> {
     }
 }
 
-/// The report from --report or standard input, with a zero applied during the run added.
-pub(super) fn load_report(args: &IcubArgs) -> anyhow::Result<CalibrationReport> {
+/// The report from --report or standard input, and the zero the robot had applied while it
+/// ran (its offsets are measured from that zero; a joint the data cannot determine keeps
+/// that zero's part).
+pub(super) fn load_report(args: &IcubArgs) -> anyhow::Result<(CalibrationReport, Joints)> {
     let (report_text, origin) = match &args.report {
         Some(p) => (
             std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
@@ -166,20 +168,21 @@ pub(super) fn load_report(args: &IcubArgs) -> anyhow::Result<CalibrationReport> 
             (s, "standard input".to_string())
         }
     };
-    let mut report =
+    let report =
         read_report(&report_text).with_context(|| format!("reading the report from {origin}"))?;
     // A session that ran with a zero applied measured its offsets from that zero: the
     // robot's own readings are off by both (protocol encoders = raw + zero).
-    if let (Some(zero), Some(o)) = (recorded_zero(&report_text), report.offsets)
-        && zero != Joints::ZERO
+    let mut zero = Joints::ZERO;
+    if let (Some(z), Some(_)) = (recorded_zero(&report_text), report.offsets)
+        && z != Joints::ZERO
     {
         eprintln!(
             "note: the run was measured from an applied zero ({:.4} deg): exporting zero + offsets",
-            zero.to_degrees()
+            z.to_degrees()
         );
-        report.offsets = Some(zero + o);
+        zero = z;
     }
-    Ok(report)
+    Ok((report, zero))
 }
 
 fn eth(
@@ -187,12 +190,13 @@ fn eth(
     calib: &Path,
     neck: &NeckJoints,
     report: &CalibrationReport,
+    zero: Joints,
 ) -> anyhow::Result<ExitCode> {
     let original =
         std::fs::read_to_string(calib).with_context(|| format!("reading {}", calib.display()))?;
-    let patch = match icub_calib::patch_from_report(&original, report, neck) {
+    let patch = match icub_calib::patch_from_report_over(&original, report, zero, neck) {
         Ok(p) => p,
-        Err(e @ IcubCalibError::NotConverged { .. }) => {
+        Err(e @ (IcubCalibError::NotConverged { .. } | IcubCalibError::Undetermined { .. })) => {
             eprintln!("headcal: refused: {e}");
             return Ok(ExitCode::from(3));
         }

@@ -7,8 +7,8 @@
 use super::export::{IcubArgs, emit};
 use crate::robot::icub_config::IcubFacts;
 use anyhow::{Context, bail};
-use headcal_core::CalibrationReport;
 use headcal_core::export::{IcubCalibError, NeckJoints, icub_calib, patch_zeros};
+use headcal_core::{CalibrationReport, Joints};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,15 +19,19 @@ pub(super) fn can(
     facts: &IcubFacts,
     neck: &NeckJoints,
     report: &CalibrationReport,
+    zero: Joints,
 ) -> anyhow::Result<ExitCode> {
-    let correction = match icub_calib::report_correction(report, neck.signs) {
+    let correction = match icub_calib::report_correction_over(report, zero, neck.signs) {
         Ok(c) => c,
-        Err(e @ IcubCalibError::NotConverged { .. }) => {
+        Err(e @ (IcubCalibError::NotConverged { .. } | IcubCalibError::Undetermined { .. })) => {
             eprintln!("headcal: refused: {e}");
             return Ok(ExitCode::from(3));
         }
         Err(e) => return Err(e.into()),
     };
+    for u in &report.undetermined {
+        eprintln!("warning: {u}: that joint's Zeros are left as they were");
+    }
     // The neck's joints, grouped by the file that holds their board's Zeros.
     let mut by_file: BTreeMap<PathBuf, Vec<(usize, usize, f64)>> = BTreeMap::new();
     for (k, &part) in neck.indices.iter().enumerate() {

@@ -18,10 +18,14 @@ impl App {
                 controller,
             } => self.on_connected(now, session, robot, controller),
             RobotInput::Disconnected { reason } => {
+                self.link_lost = true;
                 if self.is_busy() {
                     self.fail_run(
                         now,
-                        format!("the link to the bridge was lost mid-run ({reason}); the bridge stops the head"),
+                        format!(
+                            "the link to the bridge was lost mid-run ({reason}): {}",
+                            super::stop::bridge_unreachable()
+                        ),
                     );
                 }
                 self.imu.clear();
@@ -142,6 +146,13 @@ impl App {
             Level::Info,
             format!("connected to {name} (session {session})"),
         );
+        if std::mem::take(&mut self.link_lost) && !controller {
+            self.say(
+                now,
+                Level::Warn,
+                "reconnected after a lost link: this page only observes; taking control is yours to do (Request control)",
+            );
+        }
         self.connection = Connection::Connected {
             session,
             controller,
@@ -180,6 +191,9 @@ impl App {
                      stop it from the controlling console, or Request control"
                 ),
             ),
+            StopAnswer::NotSent(why) => {
+                self.say(now, Level::Error, format!("STOP NOT SENT: {why}"))
+            }
         }
         self.stop_answer = Some(answer);
     }
@@ -231,10 +245,11 @@ impl App {
         if self.mode == super::Mode::Live {
             self.own_applies += 1;
         }
+        // What was applied: the determined joints' offsets (an undetermined one kept its zero).
         let offsets = self
             .report
             .as_ref()
-            .and_then(|r| r.offsets)
+            .and_then(|r| r.applicable_offsets())
             .unwrap_or(Joints::ZERO);
         self.applied = Some(AppliedZero {
             offsets,

@@ -4,7 +4,6 @@ use super::{Inner, perf_now};
 use crate::app::{Level, Mode};
 use crate::dom::view::{self, ViewInfo};
 use crate::quality::{RenderScale, ScaleChange};
-use crate::robot::RobotInput;
 use crate::scene::HeadScene;
 
 impl Inner {
@@ -109,12 +108,8 @@ impl Inner {
             }
             _ => {
                 while let Some(r) = self.app.poll_request() {
-                    self.app.handle(
-                        now,
-                        RobotInput::Error {
-                            message: format!("no robot connected: {r:?} not sent"),
-                        },
-                    );
+                    self.app
+                        .not_sent(now, &r, "no robot is connected to this page");
                 }
             }
         }
