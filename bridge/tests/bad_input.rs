@@ -4,7 +4,7 @@
 
 use headcal_testkit::serve::{Bridge, SECS, Ws};
 use serde_json::{Value, json};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tungstenite::Message;
 
 const BIN: &str = env!("CARGO_BIN_EXE_headcal");
@@ -217,4 +217,45 @@ fn a_flood_is_rate_limited_and_the_connection_kept() {
     );
     std::thread::sleep(Duration::from_millis(500));
     assert!(ws.alive());
+}
+
+/// A `stop` is exempt from the rate limit: a client (controller or observer) that has just
+/// sent three times the rate in pings still gets its `stop` carried out, and answered
+/// within 100 ms. (The rate used to be checked before the message was parsed, so such a
+/// stop was answered `rate_limited` and never reached the robot.)
+#[test]
+fn a_stop_over_the_rate_is_carried_out_for_a_controller_and_an_observer() {
+    let bridge = Bridge::start(BIN, &[]);
+    let mut ctl = bridge.controller();
+    let mut observer = bridge.observer();
+    for (who, sender) in ["controller", "observer"].into_iter().enumerate() {
+        // A long move (0.8 rad at 0.5 rad/s): it is in progress when the stop comes.
+        let target = if who == 0 { 0.8 } else { -0.8 };
+        let id = ctl.id();
+        ctl.send(json!({"type":"move","id":id,"target":{"tilt":target,"swing":0.0,"pan":0.0}}));
+        let ack = ctl.reply(id);
+        assert_eq!(ack["type"], "ack", "{ack}");
+        let ws = if who == 0 { &mut ctl } else { &mut observer };
+        // Three times the sustained rate (200/s) at once: over the burst of 400.
+        for i in 0..600u64 {
+            ws.send(json!({"type":"ping","id":i}));
+        }
+        let stop_id = 9000 + who as u64;
+        let sent = Instant::now();
+        ws.send(json!({"type":"stop","id":stop_id}));
+        let answer = ws.expect(SECS(5), "the stop's answer", |m| m["id"] == stop_id);
+        let took = sent.elapsed();
+        assert_eq!(answer["type"], "stopped", "{sender}: {answer}");
+        assert!(
+            took < Duration::from_millis(100),
+            "{sender}: answered after {took:?}"
+        );
+        // The move ends short of its target: the head was stopped.
+        let done = ctl.expect(SECS(5), "move_done", |m| m["type"] == "move_done");
+        assert_eq!(done["reached"], false, "{sender}: {done}");
+        // Let both buckets refill before the next round.
+        std::thread::sleep(SECS(3));
+        while ctl.recv(Duration::from_millis(50)).is_some() {}
+        while observer.recv(Duration::from_millis(50)).is_some() {}
+    }
 }

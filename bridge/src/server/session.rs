@@ -172,7 +172,8 @@ impl<'a> Session<'a> {
             }
         };
         let limits = &self.shared.options.limits;
-        // Size first (a huge frame is not even looked into), then the rate, then the JSON.
+        // Size first (a huge frame is not even looked into), then the JSON, then the rate
+        // (which a `stop` is exempt from).
         if text.len() > limits.max_message_bytes {
             let r = parse_frame(&text, limits.max_message_bytes).err();
             if let Some(r) = r {
@@ -180,7 +181,11 @@ impl<'a> Session<'a> {
             }
             return Closing::Open;
         }
-        if !self.limiter.allow(now) {
+        // Parsed before the rate is checked: a `stop` is exempt from it (a STOP is never
+        // lost), whatever else the client sent.
+        let parsed = parse_frame(&text, limits.max_message_bytes);
+        let is_stop = matches!(parsed, Ok(ClientMessage::Stop { .. }));
+        if !is_stop && !self.limiter.allow(now) {
             Self::error(
                 ws,
                 request_id(&text),
@@ -192,7 +197,7 @@ impl<'a> Session<'a> {
             );
             return Closing::Open;
         }
-        let parsed = match parse_frame(&text, limits.max_message_bytes) {
+        let parsed = match parsed {
             Ok(m) => m,
             Err(r) => {
                 Self::error(ws, r.id, r.code, r.message);
