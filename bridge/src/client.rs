@@ -20,6 +20,59 @@ use std::time::{Duration, Instant};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
 
+/// The bridge's answer to a `stop` ([`BridgeClient::stop`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StopAnswer {
+    /// Whether the robot took the stop; `false`: the head's state is unknown (the robot
+    /// link is lost, or the robot did not confirm the stop in time).
+    pub confirmed: bool,
+    /// The bridge's words.
+    pub reason: String,
+}
+
+impl StopAnswer {
+    /// The line to show an operator for an unconfirmed stop, in red when `color` (a
+    /// terminal); `None` for a confirmed one.
+    pub fn warning(&self, color: bool) -> Option<String> {
+        if self.confirmed {
+            return None;
+        }
+        let text = format!(
+            "STOP NOT CONFIRMED: {}. The head may still move: check it, and stop it at the robot",
+            self.reason
+        );
+        Some(if color {
+            format!("\x1b[1;31m{text}\x1b[0m")
+        } else {
+            text
+        })
+    }
+}
+
+/// Sends the `stop` a calibration owes the robot and, when the robot did not take it, says
+/// so on stderr (in red on a terminal). A stop that fails altogether (the bridge is gone)
+/// is said too; the run's own error is the one returned.
+fn stop_and_tell(client: &mut BridgeClient) {
+    use std::io::IsTerminal;
+    let color = std::io::stderr().is_terminal();
+    match client.stop() {
+        Ok(answer) => {
+            if let Some(line) = answer.warning(color) {
+                eprintln!("headcal: {line}");
+            }
+        }
+        Err(e) => {
+            let answer = StopAnswer {
+                confirmed: false,
+                reason: format!("the stop got no answer: {e}"),
+            };
+            if let Some(line) = answer.warning(color) {
+                eprintln!("headcal: {line}");
+            }
+        }
+    }
+}
+
 /// Why talking to a bridge failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
@@ -329,6 +382,24 @@ impl BridgeClient {
         result
     }
 
+    /// Sends a `stop` and waits for its `stopped`: whether the robot took it, and why.
+    pub fn stop(&mut self) -> Result<StopAnswer, ClientError> {
+        let id = self.id();
+        self.send(&ClientMessage::Stop { id })?;
+        self.wait_for(id, Duration::from_secs(10), None, |m| match m {
+            ServerMessage::Stopped {
+                id: Some(d),
+                reason,
+                stop_confirmed,
+                ..
+            } if *d == id => Some(StopAnswer {
+                confirmed: *stop_confirmed,
+                reason: reason.clone(),
+            }),
+            _ => None,
+        })
+    }
+
     /// Moves and waits until the head is at rest: the encoders reached and whether the
     /// target was.
     pub fn move_to(&mut self, target: Joints) -> Result<(Joints, bool), ClientError> {
@@ -454,7 +525,7 @@ fn abort_with_stop(client: &mut BridgeClient, calibration: &mut Calibration) {
     calibration.abort();
     while let Some(command) = calibration.poll_command() {
         if command == Command::Stop {
-            let _ = client.request_ack(|id| ClientMessage::Stop { id });
+            stop_and_tell(client);
         }
     }
 }
@@ -545,9 +616,7 @@ pub fn calibrate_with(
                     }
                 }
             }
-            Command::Stop => {
-                let _ = client.request_ack(|id| ClientMessage::Stop { id });
-            }
+            Command::Stop => stop_and_tell(client),
         }
     }
     while let Some(e) = calibration.poll_event() {
@@ -606,6 +675,30 @@ mod tests {
             // takes: 1 s, and two watchdog periods.
             prop_assert!(keepalive_interval(&limits).as_secs_f64() < (2.0 * watchdog).max(1.0));
         }
+    }
+
+    #[test]
+    fn an_unconfirmed_stop_is_said_in_red_on_a_terminal_and_a_confirmed_one_not_at_all() {
+        let lost = StopAnswer {
+            confirmed: false,
+            reason: "stop requested; NOT delivered: the robot link is lost".into(),
+        };
+        let red = lost.warning(true).expect("a warning");
+        assert!(
+            red.starts_with("\x1b[1;31mSTOP NOT CONFIRMED: stop requested"),
+            "{red}"
+        );
+        assert!(red.ends_with("\x1b[0m"), "{red}");
+        let plain = lost.warning(false).expect("a warning");
+        assert!(
+            !plain.contains('\x1b') && plain.contains("may still move"),
+            "{plain}"
+        );
+        let ok = StopAnswer {
+            confirmed: true,
+            ..lost
+        };
+        assert_eq!(ok.warning(true), None);
     }
 
     #[test]

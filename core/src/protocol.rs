@@ -102,6 +102,12 @@ pub struct RobotDescription {
     pub max_offset: f64,
 }
 
+/// A `stopped` without `stop_confirmed` comes from a bridge that did not say: as before
+/// the field, it claims the stop.
+fn stop_confirmed_default() -> bool {
+    true
+}
+
 fn default_joint_names() -> [String; 3] {
     Joints::NAMES.map(String::from)
 }
@@ -467,6 +473,12 @@ pub enum ServerMessage {
         encoders: Joints,
         /// Why, in words (`"stop requested"`, `"stopped by observer headcal-web (s4)"`).
         reason: String,
+        /// Whether the robot took the stop: `false` when it could not be delivered (the
+        /// robot link is lost) or the robot did not confirm it in time. Then the head's
+        /// state is unknown: `encoders` are the last known, and the head may still move.
+        /// Absent (a bridge older than this field): `true`.
+        #[serde(default = "stop_confirmed_default")]
+        stop_confirmed: bool,
     },
     /// The answer to `apply_zero`: the encoder frame changed.
     ZeroApplied {

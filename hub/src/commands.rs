@@ -131,6 +131,14 @@ impl Hub {
     /// Why the robot cannot take a move or a sample now (link lost, moving, sampling), with
     /// the words for each busy case; `None` when it can.
     fn not_ready(&self, moving: &str, sampling: &str) -> Option<(ErrorCode, String)> {
+        if self.link.recovery.is_some() {
+            return Some((
+                ErrorCode::RobotError,
+                "the robot link is back; the head was stopped and is being checked for rest \
+                 before it moves"
+                    .into(),
+            ));
+        }
         if let Some(why) = &self.link.lost {
             return Some((ErrorCode::RobotError, format!("robot link lost: {why}")));
         }
@@ -351,61 +359,6 @@ impl Hub {
     pub(crate) fn leave_rest(&mut self) {
         self.rest.at_rest = false;
         self.rest.samples.clear();
-    }
-
-    /// Stops the head and tells everyone; `by` is the `stop` request's sender and id.
-    pub(crate) fn stop_head(&mut self, by: Option<(SessionId, u64)>, reason: String) {
-        self.stop_head_by(by, reason, None);
-    }
-
-    /// [`Hub::stop_head`], recording who stopped it when it was not the controller.
-    fn stop_head_by(&mut self, by: Option<(SessionId, u64)>, reason: String, who: Option<String>) {
-        if let Some(m) = self.motion.as_mut() {
-            m.stopped = true;
-        }
-        if self.link.lost.is_none() {
-            self.link_commands.push_back(LinkCommand::Stop);
-        }
-        let encoders = self.encoders();
-        self.record(RecordEvent::Stopped {
-            id: by.map(|(_, id)| id),
-            encoders,
-            reason: reason.clone(),
-            by: who,
-        });
-        // The request's id goes only to the client that sent it: another client's ids are
-        // its own.
-        let (sender, id) = match by {
-            Some((s, id)) => (Some(s), Some(id)),
-            None => (None, None),
-        };
-        if let Some(s) = sender {
-            self.send(
-                s,
-                ServerMessage::Stopped {
-                    id,
-                    encoders,
-                    reason: reason.clone(),
-                },
-            );
-        }
-        let others: Vec<SessionId> = self
-            .clients
-            .keys()
-            .copied()
-            .filter(|c| Some(*c) != sender)
-            .collect();
-        if !others.is_empty() {
-            self.transmits.push_back(crate::Transmit {
-                to: others,
-                message: ServerMessage::Stopped {
-                    id: None,
-                    encoders,
-                    reason,
-                },
-                delivery: crate::Delivery::Reply,
-            });
-        }
     }
 }
 

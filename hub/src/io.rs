@@ -47,7 +47,8 @@ pub enum LinkCommand {
         /// The largest speed of each joint (rad/s): the robot's `speed_limit`.
         speed: Joints,
     },
-    /// Stop all motion now. A failure is a [`LinkEvent::Lost`].
+    /// Stop all motion now: answered by [`LinkEvent::Stopped`] once the robot took it, or
+    /// by [`LinkEvent::Lost`] when it could not be sent.
     Stop,
     /// Make the simulated robot show a fault: answered by [`LinkEvent::FaultInjected`].
     Inject {
@@ -84,6 +85,8 @@ pub enum LinkEvent {
         /// Why, in words (for the operator and the `link_lost` status).
         reason: String,
     },
+    /// The robot took the stop asked for ([`LinkCommand::Stop`]).
+    Stopped,
     /// The move asked for has started.
     MoveStarted,
     /// The robot refused the move (its own limits, a fault, a wrong control mode).

@@ -22,6 +22,7 @@ mod lease;
 pub mod record;
 mod robot;
 pub mod sim;
+mod stop;
 mod streams;
 
 pub use io::{Delivery, InjectError, LinkCommand, LinkEvent, RecordAction, SessionId, Transmit};
@@ -51,6 +52,17 @@ pub const RUN_RECENT_S: f64 = 60.0;
 /// How long (robot seconds) IMU samples taken at rest are kept for the next `sample`
 /// request, which takes them oldest first.
 pub const REST_KEPT_S: f64 = 10.0;
+
+/// How long (wall seconds) the robot has to confirm a stop before the `stopped` answer
+/// goes out saying it is not confirmed (a STOP is answered within 100 ms, whatever the
+/// robot does).
+pub const STOP_CONFIRM_S: f64 = 0.05;
+/// How long (robot seconds) the encoders of a link that came back must stay still, after
+/// its stop was confirmed, before the head is called at rest.
+pub const REST_CHECK_S: f64 = 0.5;
+/// How far (radians, plus the encoder tick) the encoders may wander and still count as
+/// still, for [`REST_CHECK_S`].
+pub const REST_STILL_RAD: f64 = 0.001;
 
 /// The hub's settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,14 +139,53 @@ struct Rest {
     samples: VecDeque<(f64, Observation)>,
 }
 
+/// Who is told of a stop, once the link has answered it.
+struct StopNotice {
+    /// The `stop` request's sender and id, when a request caused it.
+    by: Option<(SessionId, u64)>,
+    reason: String,
+    /// The observer that sent it (for the recording).
+    who: Option<String>,
+    /// When it was sent to the link.
+    sent: f64,
+}
+
+/// A stop sent to the link, waiting for its answer ([`LinkEvent::Stopped`]), oldest first:
+/// the link answers its commands in order.
+enum StopWaiter {
+    /// Clients are told when the link answers, or unconfirmed at the deadline.
+    Answer(StopNotice),
+    /// Already told, unconfirmed, at its deadline (sent at this time): a late confirmation
+    /// is told too.
+    Late(f64),
+    /// The stop sent to a link that came back ([`Recovery`]).
+    Recovery,
+    /// The shutdown's: nobody waits for it.
+    Quiet,
+}
+
+/// A link that answers again after it was lost: it was sent a stop, and the head is called
+/// at rest only once that stop is confirmed and the encoders have been still for
+/// [`REST_CHECK_S`]. (A link that reconnected knows nothing of what the board was doing:
+/// YARP's starts a fresh motion tracker, which says "not moving" whatever the board does.)
+struct Recovery {
+    /// The stop was confirmed.
+    stopped: bool,
+    /// The encoders the stillness is measured from, and since when.
+    anchor: Joints,
+    since: f64,
+}
+
 /// What the hub knows of the robot link.
 struct LinkState {
     /// The latest raw encoders.
     encoders: Joints,
     /// Whether the link said a move is in progress at its last poll.
     moving: bool,
-    /// Why the link was lost, while it is.
+    /// Why the link was lost, while it is (until a link that came back is known at rest).
     lost: Option<String>,
+    /// A lost link that answers again, while it is checked.
+    recovery: Option<Recovery>,
     /// When to poll a lost link next.
     retry_at: f64,
 }
@@ -176,6 +227,8 @@ pub struct Hub {
     recording: Option<(SessionId, Option<String>)>,
     run: Option<RunActivity>,
     interrupted: Option<InterruptedRun>,
+    /// Stops sent to the link, waiting for their answers.
+    stops: VecDeque<StopWaiter>,
     /// `inject` requests waiting for their [`LinkEvent::FaultInjected`].
     injects: VecDeque<(SessionId, u64)>,
     transmits: VecDeque<Transmit>,
@@ -206,6 +259,7 @@ impl Hub {
                 encoders: Joints::ZERO,
                 moving: false,
                 lost: None,
+                recovery: None,
                 retry_at: now,
             },
             imu: ImuHealth {
@@ -216,6 +270,7 @@ impl Hub {
             recording: None,
             run: None,
             interrupted: None,
+            stops: VecDeque::new(),
             injects: VecDeque::new(),
             transmits: VecDeque::new(),
             link_commands: VecDeque::new(),
@@ -249,7 +304,8 @@ impl Hub {
     }
 
     /// When [`Hub::tick`] must be called next at the latest (robot clock): the watchdog's
-    /// deadline, the IMU's stall deadline, a lost link's next poll. A shell that also polls
+    /// deadline, the IMU's stall deadline, a lost link's next poll, a stop's confirmation
+    /// deadline. A shell that also polls
     /// the link ticks more often than this.
     pub fn poll_timeout(&self) -> Option<f64> {
         let mut t = f64::INFINITY;
@@ -263,6 +319,12 @@ impl Hub {
         }
         if let Some(deadline) = self.watchdog_deadline() {
             t = t.min(deadline);
+        }
+        if let Some(deadline) = self.stop_deadline() {
+            t = t.min(deadline);
+        }
+        if let Some(r) = &self.link.recovery {
+            t = t.min(r.since + REST_CHECK_S);
         }
         t.is_finite().then_some(t)
     }

@@ -86,6 +86,9 @@ pub enum RecordEvent {
         /// The session and client that sent the `stop`, when it was not the controller.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         by: Option<String>,
+        /// Whether the robot took the stop (written only when it did not; absent: it did).
+        #[serde(default = "confirmed", skip_serializing_if = "is_confirmed")]
+        confirmed: bool,
     },
     /// An error the hub sent the controller.
     Error {
@@ -154,6 +157,18 @@ impl RecordLine {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
     }
+}
+
+fn confirmed() -> bool {
+    true
+}
+
+#[expect(
+    clippy::trivially_copy_pass_by_ref,
+    reason = "serde's skip_serializing_if passes a reference"
+)]
+fn is_confirmed(c: &bool) -> bool {
+    *c
 }
 
 #[cfg(test)]

@@ -16,6 +16,10 @@ impl Hub {
         self.advance_clock(now);
         match self.link.lost {
             None => self.link_commands.push_back(LinkCommand::Poll),
+            // A link that came back is watched at every tick until it is known at rest.
+            Some(_) if self.link.recovery.is_some() => {
+                self.link_commands.push_back(LinkCommand::Poll)
+            }
             Some(_) if self.now >= self.link.retry_at => {
                 self.link.retry_at = self.now + LINK_RETRY_S;
                 self.link_commands.push_back(LinkCommand::Poll);
@@ -24,6 +28,7 @@ impl Hub {
         }
         // The IMU's health is judged when the poll's answer is in (`LinkEvent::Polled`).
         self.watchdog();
+        self.expire_stops();
     }
 
     /// What the robot link reports (see [`LinkEvent`]).
@@ -34,6 +39,7 @@ impl Hub {
             LinkEvent::Imu { time, observation } => self.on_imu(time, observation),
             LinkEvent::Polled => self.check_imu(),
             LinkEvent::Lost { reason } => self.on_link_lost(reason),
+            LinkEvent::Stopped => self.on_stopped(),
             LinkEvent::MoveStarted => {
                 if let Some(m) = self.motion.as_mut().filter(|m| !m.started) {
                     m.started = true;
@@ -68,20 +74,20 @@ impl Hub {
     /// The link's state after a poll: a lost link is back, a move has ended, the head has
     /// come to rest; the encoder and motion streams.
     fn on_state(&mut self, encoders: Joints, moving: bool) {
-        if self.link.lost.take().is_some() {
-            self.imu.last = self.now;
-            self.status(
-                StatusState::LinkOk,
-                "the robot link is back; the head is at rest".into(),
-            );
-            self.say("robot link is back".into());
+        if self.link.lost.is_some() {
+            // Answering again is not "at rest": stop the head first, then watch it.
+            if self.link.recovery.is_none() {
+                self.begin_recovery(encoders);
+            } else {
+                self.check_recovery(encoders, moving);
+            }
         }
         self.link.encoders = encoders;
         self.link.moving = moving;
         if !moving && self.motion.as_ref().is_some_and(|m| m.started) {
             self.finish_move();
         }
-        let resting = !moving && self.motion.is_none();
+        let resting = !moving && self.motion.is_none() && self.link.lost.is_none();
         if resting && !self.rest.at_rest {
             self.rest.at_rest = true;
             self.rest.since = self.now;
@@ -219,7 +225,13 @@ impl Hub {
     }
 
     fn on_link_lost(&mut self, why: String) {
+        self.stops_failed(&why);
         if self.link.lost.is_some() {
+            // Lost again while it was being checked: polled once a second again.
+            if self.link.recovery.take().is_some() {
+                self.link.retry_at = self.now + LINK_RETRY_S;
+                self.say(format!("robot link lost again: {why}"));
+            }
             return;
         }
         self.say(format!("robot link lost: {why}"));
@@ -250,9 +262,7 @@ impl Hub {
     /// shell then lets the head come to rest and closes the connections.
     pub fn shutdown(&mut self, now: f64) {
         self.advance_clock(now);
-        if self.link.lost.is_none() {
-            self.link_commands.push_back(LinkCommand::Stop);
-        }
+        self.stop_quietly();
         if let Some(c) = self.controller {
             self.release(c, "the bridge shut down", crate::lease::Release::Asked);
         }

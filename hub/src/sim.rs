@@ -166,11 +166,10 @@ impl SimRobot {
                         },
                     ),
                 },
-                LinkCommand::Stop => {
-                    if let Err(e) = self.head.stop() {
-                        self.lost(e);
-                    }
-                }
+                LinkCommand::Stop => match self.head.stop() {
+                    Ok(()) => self.hub.handle_link(t, LinkEvent::Stopped),
+                    Err(e) => self.lost(e),
+                },
                 LinkCommand::Inject { fault } => {
                     let result = self.head.inject(fault, t).map_err(InjectError::from);
                     self.hub.handle_link(t, LinkEvent::FaultInjected { result });

@@ -120,8 +120,15 @@ impl Protocol {
             } => RobotInput::MoveDone { encoders, reached },
             ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
             ServerMessage::Stopped {
-                encoders, reason, ..
-            } => RobotInput::Stopped { encoders, reason },
+                encoders,
+                reason,
+                stop_confirmed,
+                ..
+            } => RobotInput::Stopped {
+                encoders,
+                reason,
+                confirmed: stop_confirmed,
+            },
             ServerMessage::ZeroApplied { offsets, .. } => RobotInput::ZeroApplied { offsets },
             ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
             ServerMessage::Encoders { encoders, .. } => RobotInput::Encoders(encoders),

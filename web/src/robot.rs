@@ -67,6 +67,8 @@ pub enum RobotInput {
     Stopped {
         encoders: Joints,
         reason: String,
+        /// Whether the robot took the stop (`false`: the head's state is unknown).
+        confirmed: bool,
     },
     ZeroApplied {
         offsets: Joints,
@@ -214,8 +216,15 @@ fn offline_input(message: ServerMessage) -> Option<RobotInput> {
         } => RobotInput::MoveDone { encoders, reached },
         ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
         ServerMessage::Stopped {
-            encoders, reason, ..
-        } => RobotInput::Stopped { encoders, reason },
+            encoders,
+            reason,
+            stop_confirmed,
+            ..
+        } => RobotInput::Stopped {
+            encoders,
+            reason,
+            confirmed: stop_confirmed,
+        },
         ServerMessage::ZeroApplied { offsets, .. } => RobotInput::ZeroApplied { offsets },
         ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
         ServerMessage::Encoders { encoders, .. } | ServerMessage::Motion { encoders, .. } => {

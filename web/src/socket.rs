@@ -392,9 +392,20 @@ impl LiveLink {
                 return app.say(now, Level::Error, format!("control refused: {message}"));
             }
         }
-        if let ServerMessage::Stopped { id: Some(i), .. } = &msg {
+        if let ServerMessage::Stopped {
+            id: Some(i),
+            reason,
+            stop_confirmed,
+            ..
+        } = &msg
+        {
             if self.stop_ids.contains(i) {
-                app.on_stop_answer(now, StopAnswer::Stopped);
+                let answer = if *stop_confirmed {
+                    StopAnswer::Stopped
+                } else {
+                    StopAnswer::Unconfirmed(reason.clone())
+                };
+                app.on_stop_answer(now, answer);
             }
         }
         if let ServerMessage::Role {

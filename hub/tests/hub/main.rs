@@ -8,5 +8,6 @@ mod live_accuracy;
 mod pair;
 mod rules;
 mod sessions;
+mod stop;
 mod tick_bias;
 mod urdf_accuracy;

@@ -77,7 +77,21 @@ impl App {
                     );
                 }
             }
-            RobotInput::Stopped { encoders, reason } => {
+            RobotInput::Stopped {
+                encoders,
+                reason,
+                confirmed,
+            } => {
+                if !confirmed {
+                    self.say(
+                        now,
+                        Level::Error,
+                        format!(
+                            "STOP NOT CONFIRMED by the robot: {reason}. The head may still move: \
+                             check it, and stop it at the robot"
+                        ),
+                    );
+                }
                 self.encoders = encoders;
                 if self.halting {
                     // The answer to this page's own halt: the move ends where the head
@@ -172,6 +186,8 @@ impl App {
     pub fn on_stop_answer(&mut self, now: f64, answer: StopAnswer) {
         match &answer {
             StopAnswer::Stopped => self.say(now, Level::Info, "STOP: the bridge stopped the head"),
+            // Said, in red, with the `stopped` message itself (every console gets it).
+            StopAnswer::Unconfirmed(_) => {}
             StopAnswer::Refused(why) => self.say(
                 now,
                 Level::Error,

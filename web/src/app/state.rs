@@ -155,6 +155,9 @@ pub const VERIFY_SAMPLES: usize = 40;
 pub enum StopAnswer {
     /// The head was stopped (the bridge's `stopped` answering it).
     Stopped,
+    /// The bridge answered, but the robot did not take the stop (its link is lost, or it
+    /// did not confirm in time): the head's state is unknown. The bridge's words.
+    Unconfirmed(String),
     /// The bridge refused it, with its words.
     Refused(String),
 }

@@ -246,6 +246,9 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
             "STOP REFUSED: this page only observes; Request control, or stop from the controlling console"
         }
         (Some(StopAnswer::Stopped), _) => "STOP: head stopped",
+        (Some(StopAnswer::Unconfirmed(_)), _) => {
+            "STOP NOT CONFIRMED: the robot did not take it; the head may still move"
+        }
         (None, true) if info.watching => "watching only: STOP asks the bridge to stop the head",
         (None, true) => "observing: STOP asks the bridge to stop the head",
         (None, false) => "",
@@ -254,7 +257,7 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.set_class(
         "stop-note",
         match &app.stop_answer {
-            Some(StopAnswer::Refused(_)) => "hc-stop-note bad",
+            Some(StopAnswer::Refused(_) | StopAnswer::Unconfirmed(_)) => "hc-stop-note bad",
             _ => "hc-stop-note",
         },
     );

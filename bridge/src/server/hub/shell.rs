@@ -245,7 +245,7 @@ impl Shell {
                 },
             },
             LinkCommand::Stop => match self.link.stop() {
-                Ok(()) => return,
+                Ok(()) => LinkEvent::Stopped,
                 Err(e) => LinkEvent::Lost {
                     reason: e.to_string(),
                 },

@@ -410,3 +410,40 @@ fn exports_say_when_where_and_whether_applied() {
         "{text}"
     );
 }
+
+/// Issue 17: a `stopped` the robot did not confirm (its link is lost) is said as an error,
+/// in red, not as "head stopped"; a confirmed one is news, not an error.
+#[test]
+fn an_unconfirmed_stop_is_said_as_an_error() {
+    let p = crate::live::Protocol::new(None);
+    for (confirmed, json) in [
+        (
+            false,
+            r#"{"type":"stopped","id":null,"encoders":{"tilt":0,"swing":0,"pan":0},"reason":"stop requested; NOT delivered: the robot link is lost (x)","stop_confirmed":false}"#,
+        ),
+        (
+            true,
+            r#"{"type":"stopped","id":null,"encoders":{"tilt":0,"swing":0,"pan":0},"reason":"stop requested","stop_confirmed":true}"#,
+        ),
+    ] {
+        let (mut app, _, t) = ready();
+        let input = p
+            .decode(crate::live::parse(json).expect("a stopped"))
+            .expect("an input");
+        app.handle(t, input);
+        let errors: Vec<&str> = app
+            .log
+            .iter()
+            .filter(|l| l.level == Level::Error)
+            .map(|l| l.text.as_str())
+            .collect();
+        if confirmed {
+            assert!(errors.is_empty(), "{errors:?}");
+        } else {
+            assert!(
+                errors.iter().any(|e| e.contains("STOP NOT CONFIRMED")),
+                "{errors:?}"
+            );
+        }
+    }
+}
