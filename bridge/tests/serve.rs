@@ -358,10 +358,20 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
     assert_eq!(r["type"], "ack", "{r}");
     std::thread::sleep(Duration::from_millis(200));
     drop(ctl);
-    let stopped = observer.expect(SECS(5), "stopped", |v| v["type"] == "stopped");
-    let s = observer.expect(SECS(5), "watchdog status", |v| {
-        v["type"] == "status" && v["state"] == "watchdog"
-    });
+    // Both, in either order: the `stopped` goes out once the robot has confirmed the stop.
+    let (mut stopped, mut s) = (None, None);
+    while stopped.is_none() || s.is_none() {
+        let v = observer.expect(SECS(5), "stopped and the watchdog status", |v| {
+            v["type"] == "stopped" || (v["type"] == "status" && v["state"] == "watchdog")
+        });
+        if v["type"] == "stopped" {
+            stopped = Some(v);
+        } else {
+            s = Some(v);
+        }
+    }
+    let (stopped, s) = (stopped.unwrap(), s.unwrap());
+    assert_eq!(stopped["stop_confirmed"], true, "{stopped}");
     assert!(
         s["message"].as_str().unwrap().contains("disconnected"),
         "{s}"
