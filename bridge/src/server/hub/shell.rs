@@ -29,13 +29,20 @@ struct Clock {
 
 impl Clock {
     fn now(&self) -> f64 {
-        self.start.elapsed().as_secs_f64() * self.scale
+        self.now_at(Instant::now())
     }
 
-    /// The wall instant of robot time `t` (a day ahead at most).
-    fn instant_of(&self, t: f64) -> Instant {
-        let s = (t / self.scale).clamp(0.0, 86_400.0);
-        self.start + Duration::from_secs_f64(s)
+    /// Robot time at the wall instant `wall`.
+    fn now_at(&self, wall: Instant) -> f64 {
+        wall.saturating_duration_since(self.start).as_secs_f64() * self.scale
+    }
+
+    /// The wall instant of robot time `t`, however long after the start; `None` when it
+    /// lies beyond what an `Instant` can hold (never, in effect). A time before the start
+    /// is the start.
+    fn instant_of(&self, t: f64) -> Option<Instant> {
+        let wall = Duration::try_from_secs_f64((t / self.scale).max(0.0)).ok()?;
+        self.start.checked_add(wall)
     }
 }
 
@@ -94,7 +101,10 @@ pub fn run(
     let mut next_tick = Instant::now();
     loop {
         let wake = match shell.hub.poll_timeout() {
-            Some(t) => next_tick.min(shell.clock.instant_of(t)),
+            Some(t) => shell
+                .clock
+                .instant_of(t)
+                .map_or(next_tick, |w| next_tick.min(w)),
             None => next_tick,
         };
         match rx.recv_timeout(wake.saturating_duration_since(Instant::now())) {
@@ -344,6 +354,39 @@ impl Shell {
                 "headcal: {} stream messages dropped for slow clients",
                 self.dropped
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Robot times no `Instant` can hold are no wake-up (the tick's own then), not a panic.
+    #[test]
+    fn times_past_any_instant_are_no_wake_up() {
+        let clock = Clock {
+            start: Instant::now(),
+            scale: 1.0,
+        };
+        assert_eq!(clock.instant_of(f64::INFINITY), None);
+        assert_eq!(clock.instant_of(f64::MAX), None);
+        assert_eq!(clock.instant_of(-5.0), Some(clock.start));
+    }
+
+    /// A robot's PC runs for weeks: thirty days after the clock started, a deadline half a
+    /// second ahead is half a second ahead (the conversion used to stop at a day after the
+    /// start, so every wake-up after 24 h was in the past and the robot thread spun).
+    #[test]
+    fn a_clock_started_30_days_ago_wakes_at_its_deadlines() {
+        for scale in [1.0, 50.0] {
+            let start = Instant::now();
+            let clock = Clock { start, scale };
+            let wall = start + Duration::from_secs(30 * 86_400);
+            let deadline = clock.now_at(wall) + 0.5 * scale;
+            let wake = clock.instant_of(deadline).expect("a wake-up");
+            let ahead = wake.saturating_duration_since(wall).as_secs_f64();
+            assert!((ahead - 0.5).abs() < 1e-6, "scale {scale}: {ahead} s ahead");
         }
     }
 }
