@@ -211,6 +211,37 @@ impl Hub {
         );
     }
 
+    /// When the controller's lease ends unless it is heard from.
+    pub(crate) fn lease_deadline(&self) -> Option<f64> {
+        let c = self.clients.get(&self.controller?)?;
+        Some(c.last_heard + crate::LEASE_WATCHDOGS * self.watchdog_s())
+    }
+
+    /// Takes control from a controller silent past its lease: the head is stopped if it
+    /// moves, everyone is told why, and the controller is told it observes now.
+    pub(crate) fn expire_lease(&mut self) {
+        let (Some(deadline), Some(session)) = (self.lease_deadline(), self.controller) else {
+            return;
+        };
+        if self.now < deadline {
+            return;
+        }
+        let reason = format!(
+            "the controller sent nothing for {:.1} s: its lease ({} watchdog periods) expired",
+            crate::LEASE_WATCHDOGS * self.config.limits.watchdog_s.max(0.05),
+            crate::LEASE_WATCHDOGS
+        );
+        self.say(format!("{}: {reason}", self.who(session)));
+        self.release(session, &reason, Release::Lost);
+        self.send(
+            session,
+            ServerMessage::Role {
+                id: None,
+                role: Role::Observe,
+            },
+        );
+    }
+
     /// Notes that the controller's run (if it has one going) ended with `reason`.
     pub(crate) fn remember_interrupted(&mut self, session: SessionId, reason: String) {
         let Some(run) = self.run.as_ref().filter(|r| r.session == session) else {

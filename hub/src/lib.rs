@@ -53,6 +53,10 @@ pub const RUN_RECENT_S: f64 = 60.0;
 /// request, which takes them oldest first.
 pub const REST_KEPT_S: f64 = 10.0;
 
+/// The control lease, in watchdog periods (`limits.watchdog_s`): a controller that sends
+/// nothing for this long loses control (its head stopped if it moves), so a half-open
+/// connection does not keep control until a write to it fails.
+pub const LEASE_WATCHDOGS: f64 = 10.0;
 /// How long (wall seconds) the robot has to confirm a stop before the `stopped` answer
 /// goes out saying it is not confirmed (a STOP is answered within 100 ms, whatever the
 /// robot does).
@@ -304,8 +308,8 @@ impl Hub {
     }
 
     /// When [`Hub::tick`] must be called next at the latest (robot clock): the watchdog's
-    /// deadline, the IMU's stall deadline, a lost link's next poll, a stop's confirmation
-    /// deadline. A shell that also polls
+    /// deadline, the control lease's end, the IMU's stall deadline, a lost link's next poll,
+    /// a stop's confirmation deadline. A shell that also polls
     /// the link ticks more often than this.
     pub fn poll_timeout(&self) -> Option<f64> {
         let mut t = f64::INFINITY;
@@ -318,6 +322,9 @@ impl Hub {
             t = t.min(self.imu.last + SAMPLE_GIVE_UP_S);
         }
         if let Some(deadline) = self.watchdog_deadline() {
+            t = t.min(deadline);
+        }
+        if let Some(deadline) = self.lease_deadline() {
             t = t.min(deadline);
         }
         if let Some(deadline) = self.stop_deadline() {

@@ -28,6 +28,7 @@ impl Hub {
         }
         // The IMU's health is judged when the poll's answer is in (`LinkEvent::Polled`).
         self.watchdog();
+        self.expire_lease();
         self.expire_stops();
     }
 
@@ -186,7 +187,7 @@ impl Hub {
     }
 
     /// The watchdog's silence limit in robot seconds.
-    fn watchdog_s(&self) -> f64 {
+    pub(crate) fn watchdog_s(&self) -> f64 {
         self.config.limits.watchdog_s.max(0.05) * self.config.scale()
     }
 

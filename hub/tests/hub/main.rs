@@ -4,6 +4,7 @@
 //! [`tick_bias`] the encoder tick's share), all through the [`pair`] harness (the hub and the
 //! timed simulated head on a virtual clock).
 
+mod lease;
 mod live_accuracy;
 mod pair;
 mod rules;

@@ -295,7 +295,8 @@ fn an_imu_stall_pauses_sampling_and_a_long_one_abandons_it() {
     });
     let t0 = p.now();
     let id = p.send(1, |id| ClientMessage::Sample { id, count: 5 });
-    let e = p.wait(1, 20.0, "imu_stalled", move |m| reply_id(m) == Some(id));
+    // (The controller keeps its lease meanwhile, as a real client's keep-alive does.)
+    let e = p.wait_talking(1, 20.0, "imu_stalled", move |m| reply_id(m) == Some(id));
     assert_eq!(code(&e.message), Some(ErrorCode::ImuStalled));
     assert!((e.t - (t0 + 10.0)).abs() < 0.011, "gave up at {}", e.t - t0);
     let m = p.request(1, |id| ClientMessage::Inject {

@@ -218,7 +218,8 @@ fn a_finished_or_long_idle_run_is_not_interrupted_but_a_watchdog_stop_is() {
     let mut p = Pair::icub();
     p.controller(1);
     p.move_to(1, Joints::new(0.2, 0.0, 0.0));
-    p.run_to(p.now() + 61.0);
+    // (Keeping its lease meanwhile, as a real client's keep-alive does.)
+    p.run_talking(1, p.now() + 61.0);
     p.leave(1);
     assert!(matches!(
         p.join(2, false),

@@ -2,11 +2,11 @@
 //! robot link lost says so (`stop_confirmed: false`), and a link that comes back is stopped
 //! first and watched before the hub says the head is at rest.
 
-use crate::pair::{Pair, TOKEN, reply_id};
+use crate::pair::bench::Bench;
+use crate::pair::{Pair, reply_id};
 use headcal_core::Joints;
 use headcal_core::protocol::{ClientMessage, Fault, ServerMessage, StatusState};
-use headcal_hub::sim::sim_description;
-use headcal_hub::{Hub, HubConfig, LinkCommand, LinkEvent, Transmit};
+use headcal_hub::{LinkCommand, LinkEvent};
 
 /// The `stop_confirmed` field of a message as its JSON has it (absent: `None`).
 fn stop_confirmed(m: &ServerMessage) -> Option<bool> {
@@ -67,71 +67,6 @@ fn a_stop_on_a_working_link_is_confirmed() {
         "{:?}",
         stop.message
     );
-}
-
-/// A hub driven by hand: the test plays the robot link, answering each command itself.
-struct Bench {
-    hub: Hub,
-    now: f64,
-    /// Every link command the hub asked for, in order.
-    commands: Vec<LinkCommand>,
-    out: Vec<Transmit>,
-}
-
-impl Bench {
-    fn new() -> Bench {
-        let (sim, _, _) = crate::pair::icub_sim(1);
-        let description = sim_description("hand-driven head", &sim, Joints::splat(0.5), 100.0);
-        let mut b = Bench {
-            hub: Hub::new(HubConfig::new(TOKEN), description, 0.0),
-            now: 0.0,
-            commands: Vec::new(),
-            out: Vec::new(),
-        };
-        b.hub.join(0.0, 1, "console".into(), true);
-        b.drain();
-        b
-    }
-
-    fn drain(&mut self) {
-        while let Some(c) = self.hub.poll_link_command() {
-            self.commands.push(c);
-        }
-        while let Some(t) = self.hub.poll_outgoing() {
-            self.out.push(t);
-        }
-    }
-
-    /// A poll answered with the link's state (no IMU samples).
-    fn state(&mut self, encoders: Joints, moving: bool) {
-        self.hub
-            .handle_link(self.now, LinkEvent::State { encoders, moving });
-        self.hub.handle_link(self.now, LinkEvent::Polled);
-        self.drain();
-    }
-
-    fn at(&mut self, t: f64) {
-        self.now = t;
-        self.hub.tick(t);
-        self.drain();
-    }
-
-    fn link(&mut self, event: LinkEvent) {
-        self.hub.handle_link(self.now, event);
-        self.drain();
-    }
-
-    fn said_link_ok(&self) -> bool {
-        self.out.iter().any(|t| {
-            matches!(
-                t.message,
-                ServerMessage::Status {
-                    state: StatusState::LinkOk,
-                    ..
-                }
-            )
-        })
-    }
 }
 
 /// The link's own motion flag is not trusted after a reconnect (YARP's link starts a fresh

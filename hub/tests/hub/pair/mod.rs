@@ -3,6 +3,7 @@
 //! sleeps and nothing opens a socket: each test runs the robot from one event to the next
 //! until what it waits for has happened, and knows the robot time of every message.
 
+pub mod bench;
 pub mod calibrate;
 
 use headcal_core::protocol::{
@@ -193,6 +194,56 @@ impl Pair {
             );
             self.robot.advance(next);
             self.collect();
+        }
+    }
+
+    /// [`Pair::wait`] with `session` pinging every half second meanwhile, as a real client
+    /// keeps its lease (the lease is ten watchdog periods).
+    pub fn wait_talking(
+        &mut self,
+        session: SessionId,
+        within: f64,
+        what: &str,
+        pick: impl Fn(&ServerMessage) -> bool,
+    ) -> Got {
+        let deadline = self.now() + within;
+        loop {
+            if let Some(g) = self.take(session, &pick) {
+                return g;
+            }
+            assert!(
+                self.now() < deadline,
+                "no {what} for s{session} within {within} s"
+            );
+            let t = (self.now() + 0.5).min(deadline);
+            while self.robot.next_time() <= t {
+                let next = self.robot.next_time();
+                self.robot.advance(next);
+                self.collect();
+                if self.take_peek(session, &pick) {
+                    break;
+                }
+            }
+            if !self.take_peek(session, &pick) {
+                self.robot.advance(t);
+                self.collect();
+            }
+            self.send(session, |id| ClientMessage::Ping { id });
+        }
+    }
+
+    fn take_peek(&self, session: SessionId, pick: &impl Fn(&ServerMessage) -> bool) -> bool {
+        self.inbox
+            .get(&session)
+            .is_some_and(|v| v.iter().any(|g| pick(&g.message)))
+    }
+
+    /// Runs the robot to `t` with `session` pinging every half second (it keeps its lease).
+    pub fn run_talking(&mut self, session: SessionId, t: f64) {
+        while self.now() < t {
+            let next = (self.now() + 0.5).min(t);
+            self.run_to(next);
+            self.send(session, |id| ClientMessage::Ping { id });
         }
     }
 
