@@ -78,9 +78,8 @@ impl Hub {
                 }
                 self.send(session, ServerMessage::Ack { id });
             }
-            ClientMessage::RequestControl { id, token } => {
-                self.request_control(session, id, &token)
-            }
+            // The token was checked by the connection's session machine.
+            ClientMessage::RequestControl { id, .. } => self.request_control(session, id),
             ClientMessage::ReleaseControl { id } => {
                 self.release(session, "the controller released control", Release::Asked);
                 self.send(

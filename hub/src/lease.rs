@@ -9,16 +9,6 @@ use headcal_core::protocol::{
     ErrorCode, InterruptedRun, PROTOCOL_VERSION, Role, ServerMessage, StatusState,
 };
 
-/// Compares a presented token with the real one in time independent of where they differ.
-pub fn token_matches(presented: Option<&str>, token: &str) -> bool {
-    let Some(p) = presented else { return false };
-    let (a, b) = (p.as_bytes(), token.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
 /// Why a controller let go of control.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Release {
@@ -30,7 +20,8 @@ pub(crate) enum Release {
 
 impl Hub {
     /// A client whose hello was accepted joins, as the controller if it asked for control
-    /// (the shell has checked its token) and control is free, else as an observer.
+    /// (its session machine, [`crate::Session`], checked its token: the one place the
+    /// token is checked) and control is free, else as an observer.
     /// Answered by the hello.
     pub fn join(&mut self, now: f64, session: SessionId, client: String, want_control: bool) {
         self.advance_clock(now);
@@ -144,15 +135,8 @@ impl Hub {
         self.status(StatusState::ControlTaken, format!("{who} has control"));
     }
 
-    pub(crate) fn request_control(&mut self, session: SessionId, id: u64, token: &str) {
-        if !token_matches(Some(token), &self.config.token) {
-            return self.error(
-                session,
-                Some(id),
-                ErrorCode::Unauthorized,
-                "wrong token".into(),
-            );
-        }
+    /// A `request_control` whose token the session machine ([`crate::Session`]) checked.
+    pub(crate) fn request_control(&mut self, session: SessionId, id: u64) {
         match self.controller {
             Some(c) if c == session => {}
             Some(_) => {

@@ -21,12 +21,13 @@ mod io;
 mod lease;
 pub mod record;
 mod robot;
+pub mod session;
 pub mod sim;
 mod stop;
 mod streams;
 
 pub use io::{Delivery, InjectError, LinkCommand, LinkEvent, RecordAction, SessionId, Transmit};
-pub use lease::token_matches;
+pub use session::{Session, SessionConfig, token_matches};
 pub use streams::STATE_STREAM_MAX_HZ;
 
 use headcal_core::protocol::{
@@ -71,8 +72,6 @@ pub const REST_STILL_RAD: f64 = 0.001;
 /// The hub's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HubConfig {
-    /// The control token.
-    pub token: String,
     /// The limits every connection is held to (announced in the hello).
     pub limits: SessionLimits,
     /// Whether controlling sessions are recorded (the "record" capability).
@@ -85,11 +84,17 @@ pub struct HubConfig {
     pub imu_preset: Option<headcal_core::presets::ImuPreset>,
 }
 
+impl Default for HubConfig {
+    fn default() -> Self {
+        HubConfig::new()
+    }
+}
+
 impl HubConfig {
-    /// A configuration with the default limits, no recording and no faults.
-    pub fn new(token: impl Into<String>) -> Self {
+    /// A configuration with the default limits, no recording and no faults. (The control
+    /// token is not the hub's: each connection's [`Session`] checks it.)
+    pub fn new() -> Self {
         HubConfig {
-            token: token.into(),
             limits: SessionLimits::default(),
             record: false,
             allow_faults: false,

@@ -115,7 +115,7 @@ impl OfflineRobot {
             imu_rate_hz: OFFLINE_IMU_HZ,
         };
         let head = TimedHead::new(config, timing);
-        let mut robot = SimRobot::new(HubConfig::new("offline"), description, head);
+        let mut robot = SimRobot::new(HubConfig::new(), description, head);
         robot.join(0.0, SESSION, "headcal-web (offline)", true);
         robot.handle(
             0.0,

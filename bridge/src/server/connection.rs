@@ -18,60 +18,23 @@ use super::http::{self, HeadError};
 use super::hub::{Outgoing, ToHub};
 use super::session::{Closing, Session};
 use super::tls;
-use super::transport::{HttpStream, TimedSocket, Wire};
-use super::writer;
+use super::transport::{HttpStream, TimedSocket};
+use super::writer::{self, Conn, SharedWs};
 use headcal_core::protocol::HARD_MAX_MESSAGE_BYTES;
 use std::borrow::Cow;
-use std::io::{ErrorKind, Read, Write};
-use std::net::{Shutdown, TcpStream};
+use std::io::{ErrorKind, Read};
+use std::net::TcpStream;
+use std::sync::Arc;
 use std::sync::mpsc::{self, Sender, SyncSender};
-use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+use tungstenite::WebSocket;
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::{CloseFrame, Role as WsRole, WebSocketConfig};
-use tungstenite::{Message, WebSocket};
 
 /// Messages queued for one client before it counts as too slow.
 pub const OUTBOX_CAPACITY: usize = 4096;
 /// After our close frame, how long the peer has to answer it before the socket is cut.
 const CLOSE_LINGER: Duration = Duration::from_millis(500);
-
-/// What both threads of a WebSocket connection share.
-pub struct Conn {
-    ws: Mutex<WebSocket<Wire>>,
-    /// The socket's writing side, held while writing.
-    out: Mutex<TcpStream>,
-}
-
-/// The connection both threads use.
-pub type SharedWs = Arc<Conn>;
-
-impl Conn {
-    /// Locks the WebSocket; a thread that panicked holding it leaves it usable (the worst
-    /// is a half-written frame, and the connection then fails on the peer's side).
-    pub fn lock(&self) -> MutexGuard<'_, WebSocket<Wire>> {
-        self.ws.lock().unwrap_or_else(|e| e.into_inner())
-    }
-
-    /// Writes everything the WebSocket has queued for the socket, in order, holding the
-    /// WebSocket's lock only to take the bytes (a write blocks at most
-    /// [`super::transport::WRITE_TIMEOUT`] on a peer that does not read).
-    pub fn write_out(&self) -> std::io::Result<()> {
-        let mut sock = self.out.lock().unwrap_or_else(|e| e.into_inner());
-        loop {
-            let bytes = self.lock().get_mut().take_output();
-            if bytes.is_empty() {
-                return Ok(());
-            }
-            sock.write_all(&bytes)?;
-        }
-    }
-
-    /// Cuts the connection (both directions): the reading thread wakes and ends.
-    pub fn cut(&self) {
-        let _ = self.lock().get_ref().socket().shutdown(Shutdown::Both);
-    }
-}
 
 /// Serves connection `id`, accepted at `accepted`, to its end.
 pub fn serve(id: u64, sock: TcpStream, accepted: Instant, shared: &Shared, hub: Sender<ToHub>) {
@@ -156,14 +119,10 @@ pub fn serve(id: u64, sock: TcpStream, accepted: Instant, shared: &Shared, hub: 
     let config = WebSocketConfig::default()
         .max_message_size(Some(HARD_MAX_MESSAGE_BYTES))
         .max_frame_size(Some(HARD_MAX_MESSAGE_BYTES));
-    let conn: SharedWs = Arc::new(Conn {
-        ws: Mutex::new(WebSocket::from_raw_socket(
-            wire,
-            WsRole::Server,
-            Some(config),
-        )),
-        out: Mutex::new(out),
-    });
+    let conn: SharedWs = Arc::new(Conn::new(
+        WebSocket::from_raw_socket(wire, WsRole::Server, Some(config)),
+        out,
+    ));
     let (out_tx, out_rx) = mpsc::sync_channel(OUTBOX_CAPACITY);
     let writer_conn = conn.clone();
     let spawned = std::thread::Builder::new()
@@ -279,9 +238,4 @@ fn read_loop(
             outcome = Closing::Open;
         }
     }
-}
-
-/// Sends one text frame (for the session's replies); a failure shows at the next read.
-pub fn send_text(ws: &mut WebSocket<Wire>, text: String) {
-    let _ = ws.write(Message::text(text));
 }

@@ -1,48 +1,5 @@
-//! Small safety pieces of a connection: the message-rate limiter, the token, and its
-//! comparison.
-
-use std::time::Instant;
-
-/// A token bucket: `rate` messages per second sustained, bursts up to `2 * rate`.
-#[derive(Debug)]
-pub struct RateLimiter {
-    rate: f64,
-    capacity: f64,
-    tokens: f64,
-    last: Instant,
-}
-
-impl RateLimiter {
-    pub fn new(rate: f64) -> Self {
-        let rate = if rate.is_finite() && rate > 0.0 {
-            rate
-        } else {
-            1.0
-        };
-        RateLimiter {
-            rate,
-            capacity: 2.0 * rate,
-            tokens: 2.0 * rate,
-            last: Instant::now(),
-        }
-    }
-
-    /// Whether one more message is allowed now.
-    pub fn allow(&mut self, now: Instant) -> bool {
-        let dt = now.saturating_duration_since(self.last).as_secs_f64();
-        self.last = now;
-        self.tokens = (self.tokens + dt * self.rate).min(self.capacity);
-        if self.tokens >= 1.0 {
-            self.tokens -= 1.0;
-            true
-        } else {
-            false
-        }
-    }
-}
-
-/// Compares a presented token with the real one (the hub's comparison).
-pub use headcal_hub::token_matches;
+//! The control token: a fresh one for `headcal serve` (its comparison and the message
+//! rate are the session machine's, [`headcal_hub::Session`]).
 
 /// A fresh 128-bit control token in hex, from the OS's random source. Falls back to the
 /// std hasher's per-process random keys mixed with the clock where `/dev/urandom` is
@@ -72,16 +29,7 @@ pub fn new_token() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Duration;
-
-    #[test]
-    fn bucket_allows_bursts_then_the_rate() {
-        let t0 = Instant::now();
-        let mut r = RateLimiter::new(10.0);
-        let burst = (0..100).filter(|_| r.allow(t0)).count();
-        assert_eq!(burst, 20);
-        assert!(r.allow(t0 + Duration::from_millis(150)));
-    }
+    use headcal_hub::token_matches;
 
     #[test]
     fn tokens_compare_exactly() {

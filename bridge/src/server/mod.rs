@@ -192,7 +192,6 @@ impl Server {
         let allowed_origins = own_origins(local, tls.is_some(), &options.allow_origins);
         let (hub_tx, hub_rx) = mpsc::channel();
         let hub_options = HubOptions {
-            token: options.token.clone(),
             data_dir: options.data_dir.clone(),
             time_scale: options.time_scale,
             allow_faults: options.allow_faults && faults.is_some(),

@@ -8,6 +8,7 @@ mod lease;
 mod live_accuracy;
 mod pair;
 mod rules;
+mod session_machine;
 mod sessions;
 mod stop;
 mod tick_bias;

@@ -2,7 +2,7 @@
 //! the millisecond, busy, samples taken only at rest, the limits and the zero, the IMU
 //! stall, faults. The rules about sessions are in [`crate::sessions`].
 
-use crate::pair::{Pair, TICK, TOKEN, code, is_stopped, reply_id};
+use crate::pair::{Pair, TICK, code, is_stopped, reply_id};
 use headcal_core::Joints;
 use headcal_core::protocol::{ClientMessage, ErrorCode, Fault, ServerMessage, StatusState};
 use headcal_hub::HubConfig;
@@ -315,7 +315,7 @@ fn an_imu_stall_pauses_sampling_and_a_long_one_abandons_it() {
 
 #[test]
 fn faults_need_permission_and_a_dropped_link_refuses_moves() {
-    let mut p = Pair::new(HubConfig::new(TOKEN), 3);
+    let mut p = Pair::new(HubConfig::new(), 3);
     p.controller(1);
     let m = p.request(1, |id| ClientMessage::Inject {
         id,

@@ -49,11 +49,8 @@ fn the_lease_passes_only_by_request() {
         target: Joints::ZERO,
     });
     assert_eq!(code(&m.message), Some(ErrorCode::NotController));
-    let m = p.request(2, |id| ClientMessage::RequestControl {
-        id,
-        token: "wrong-token-000".into(),
-    });
-    assert_eq!(code(&m.message), Some(ErrorCode::Unauthorized));
+    // (A wrong token never reaches the hub: the session machine answers it, see
+    // session_machine.rs.)
     let m = p.request(2, |id| ClientMessage::RequestControl {
         id,
         token: TOKEN.into(),

@@ -55,7 +55,6 @@ pub enum Outgoing {
 /// The robot thread's settings.
 #[derive(Clone, Debug)]
 pub struct HubOptions {
-    pub token: String,
     pub data_dir: Option<PathBuf>,
     pub time_scale: f64,
     pub allow_faults: bool,

@@ -77,7 +77,6 @@ pub fn run(
         1.0
     };
     let config = HubConfig {
-        token: opts.token,
         limits: opts.limits,
         record: opts.data_dir.is_some(),
         allow_faults: opts.allow_faults && faults.is_some(),

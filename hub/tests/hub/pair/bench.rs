@@ -1,7 +1,6 @@
 //! A hub driven by hand, for the rules about the link's answers: the test plays the robot
 //! link, answering (or not) each command itself.
 
-use super::TOKEN;
 use headcal_core::Joints;
 use headcal_core::protocol::{ServerMessage, StatusState};
 use headcal_hub::sim::sim_description;
@@ -21,7 +20,7 @@ impl Bench {
         let (sim, _, _) = crate::pair::icub_sim(1);
         let description = sim_description("hand-driven head", &sim, Joints::splat(0.5), 100.0);
         let mut b = Bench {
-            hub: Hub::new(HubConfig::new(TOKEN), description, 0.0),
+            hub: Hub::new(HubConfig::new(), description, 0.0),
             now: 0.0,
             commands: Vec::new(),
             out: Vec::new(),

@@ -58,7 +58,7 @@ impl Pair {
         HubConfig {
             record: true,
             allow_faults: true,
-            ..HubConfig::new(TOKEN)
+            ..HubConfig::new()
         }
     }
 
