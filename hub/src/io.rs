@@ -31,8 +31,11 @@ pub struct Transmit {
     pub delivery: Delivery,
 }
 
-/// What the hub asks of the robot link. The shell executes each at once, in order, and
-/// answers those that say so with one [`LinkEvent`] before it executes the next.
+/// What the hub asks of the robot link. The shell executes them in order and answers those
+/// that say so with their [`LinkEvent`]s, in the same order, at once or later: the bridge
+/// runs the link on its own thread, so that a blocked call delays nothing but itself (the
+/// hub takes a move that has not started yet, answers a stop unconfirmed at its deadline,
+/// and a shell may skip a poll while the last one is unanswered).
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinkCommand {
     /// Advance the link to now: answered by [`LinkEvent::State`], then one

@@ -200,7 +200,10 @@ impl Server {
         };
         let hub = std::thread::Builder::new()
             .name("robot".into())
-            .spawn(move || hub::run(link, faults, hub_options, hub_rx))
+            .spawn({
+                let answers = hub_tx.clone();
+                move || hub::run(link, faults, hub_options, hub_rx, answers)
+            })
             .map_err(ServeError::Thread)?;
         let shared = Arc::new(Shared {
             deadlines: options.deadlines,

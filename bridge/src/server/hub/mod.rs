@@ -1,7 +1,9 @@
 //! The robot thread: the thin shell around the sans-IO [`Hub`] (crate `headcal-hub`), which
 //! holds every robot rule (the lease, limits, busy, the watchdog, the IMU's health, the
 //! zero, what is recorded). This shell owns what the hub does not: the wall clock, the
-//! connections' outboxes and sockets, the recording's file, and the robot link's I/O.
+//! connections' outboxes and sockets, the recording's file, and the robot link's I/O, on
+//! a thread of its own (the link's calls may block for seconds on a frozen board: STOP's
+//! answer, pings and the watchdog do not wait for them).
 //! Connections send it [`ToHub`] messages; it answers through each client's bounded outbox.
 //! It ticks every few milliseconds to poll the link, and at the hub's deadlines.
 
@@ -34,6 +36,13 @@ pub enum ToHub {
     },
     /// Some frame arrived (feeds the watchdog, valid or not).
     Heard { session: u64 },
+    /// The link's thread answered a command: its events, at robot time `at`.
+    Link {
+        at: f64,
+        /// The command was a poll.
+        poll: bool,
+        events: Vec<headcal_hub::LinkEvent>,
+    },
     /// The connection ended.
     Leave { session: u64 },
     /// Stop the head and end (Ctrl-C).

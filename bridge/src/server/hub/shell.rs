@@ -13,15 +13,20 @@ use headcal_hub::{
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, SyncSender};
 use std::time::{Duration, Instant};
 
 /// How often the link is polled (wall time).
 const TICK: Duration = Duration::from_millis(5);
+/// A poll unanswered for this long (wall time) is a lost link: the board is frozen or the
+/// network gone. (When it answers again, the hub stops the head and watches it before it
+/// calls it at rest.)
+const LINK_STUCK: Duration = Duration::from_secs(2);
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
 /// The bridge clock: robot seconds since start.
+#[derive(Clone, Copy)]
 struct Clock {
     start: Instant,
     scale: f64,
@@ -52,9 +57,139 @@ struct Conn {
     socket: TcpStream,
 }
 
+/// What the robot thread asks of the link's thread.
+enum Job {
+    /// A hub command, answered with [`ToHub::Link`].
+    Command(LinkCommand),
+    /// Stop, answering nobody (the guard of a bug).
+    StopUnasked,
+    /// The bridge stops: stop the head, poll until it is at rest (at most
+    /// [`SHUTDOWN_REST`]), say so on `done`, and end.
+    Halt(SyncSender<()>),
+}
+
+/// The robot thread's end of the link's thread: the link's calls (which may block for
+/// seconds on a frozen board) run there, and their answers come back as [`ToHub::Link`]
+/// with the time they came, so that nothing else waits for the board.
+struct LinkHandle {
+    jobs: std::sync::mpsc::Sender<Job>,
+    /// A poll is on its way, since then: the next ones are skipped until it is answered
+    /// (a blocked link does not pile them up).
+    polling: Option<Instant>,
+    /// The hub was told the link is lost because a poll went unanswered.
+    told_stuck: bool,
+}
+
+impl LinkHandle {
+    fn start(
+        link: Box<dyn HeadLink>,
+        clock: Clock,
+        answers: Sender<ToHub>,
+    ) -> std::io::Result<LinkHandle> {
+        let (jobs, rx) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("robot-link".into())
+            .spawn(move || link_thread(link, clock, rx, answers))?;
+        Ok(LinkHandle {
+            jobs,
+            polling: None,
+            told_stuck: false,
+        })
+    }
+
+    fn send(&self, job: Job) {
+        // A link thread that is gone (it panicked) leaves the commands unanswered: the
+        // hub's deadlines (a stop's answer, the IMU's stall) say so.
+        let _ = self.jobs.send(job);
+    }
+}
+
+/// The link's thread: carries out each job in order, answering the hub's commands with
+/// their events at the time the link returned.
+fn link_thread(
+    mut link: Box<dyn HeadLink>,
+    clock: Clock,
+    jobs: Receiver<Job>,
+    answers: Sender<ToHub>,
+) {
+    while let Ok(job) = jobs.recv() {
+        match job {
+            Job::Command(command) => {
+                let poll = command == LinkCommand::Poll;
+                let events = carry_out(&mut *link, &clock, command);
+                let answer = ToHub::Link {
+                    at: clock.now(),
+                    poll,
+                    events,
+                };
+                if answers.send(answer).is_err() {
+                    return;
+                }
+            }
+            Job::StopUnasked => {
+                let _ = link.stop();
+            }
+            Job::Halt(done) => {
+                if link.stop().is_ok() {
+                    // Let the head come to rest before the clients are told and the
+                    // process ends.
+                    let deadline = Instant::now() + SHUTDOWN_REST;
+                    while link.is_moving() && Instant::now() < deadline {
+                        std::thread::sleep(TICK);
+                        if link.poll(clock.now()).is_err() {
+                            break;
+                        }
+                    }
+                }
+                let _ = done.send(());
+                return;
+            }
+        }
+    }
+}
+
+/// One command on the link, and what it answers.
+fn carry_out(link: &mut dyn HeadLink, clock: &Clock, command: LinkCommand) -> Vec<LinkEvent> {
+    let now = clock.now();
+    match command {
+        LinkCommand::Poll => match link.poll(now) {
+            Ok(()) => {
+                let mut events = vec![LinkEvent::State {
+                    encoders: link.encoders(),
+                    moving: link.is_moving(),
+                }];
+                events.extend(
+                    link.take_imu()
+                        .into_iter()
+                        .map(|(time, observation)| LinkEvent::Imu { time, observation }),
+                );
+                events.push(LinkEvent::Polled);
+                events
+            }
+            Err(e) => vec![LinkEvent::Lost {
+                reason: e.to_string(),
+            }],
+        },
+        LinkCommand::Move { target, speed } => vec![match link.start_move(target, speed) {
+            Ok(()) => LinkEvent::MoveStarted,
+            Err(e) => LinkEvent::MoveRefused {
+                reason: e.to_string(),
+            },
+        }],
+        LinkCommand::Stop => vec![match link.stop() {
+            Ok(()) => LinkEvent::Stopped,
+            Err(e) => LinkEvent::Lost {
+                reason: e.to_string(),
+            },
+        }],
+        // Injected on the robot thread (the fault handle is no link I/O).
+        LinkCommand::Inject { .. } => Vec::new(),
+    }
+}
+
 struct Shell {
     hub: Hub,
-    link: Box<dyn HeadLink>,
+    link: LinkHandle,
     faults: Option<FaultHandle>,
     clock: Clock,
     conns: BTreeMap<SessionId, Conn>,
@@ -70,6 +205,7 @@ pub fn run(
     faults: Option<FaultHandle>,
     opts: HubOptions,
     rx: Receiver<ToHub>,
+    tx: Sender<ToHub>,
 ) {
     let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
         opts.time_scale
@@ -87,8 +223,16 @@ pub fn run(
         start: Instant::now(),
         scale,
     };
+    let hub = Hub::new(config, link.description(), clock.now());
+    let link = match LinkHandle::start(link, clock, tx) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("headcal: cannot start the robot link's thread: {e}");
+            return;
+        }
+    };
     let mut shell = Shell {
-        hub: Hub::new(config, link.description(), clock.now()),
+        hub,
         link,
         faults,
         clock,
@@ -135,7 +279,7 @@ impl Shell {
         };
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.input(msg)));
         if outcome.is_err() {
-            let _ = self.link.stop();
+            self.link.send(Job::StopUnasked);
             if let Some((session, id)) = asked {
                 let reply = ServerMessage::Error {
                     id,
@@ -157,11 +301,22 @@ impl Shell {
     fn tick_guarded(&mut self) {
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let now = self.now();
+            if let Some(since) = self.link.polling
+                && !self.link.told_stuck
+                && since.elapsed() >= LINK_STUCK
+            {
+                self.link.told_stuck = true;
+                let reason = format!(
+                    "the robot link has not answered for {} s (a frozen board?)",
+                    LINK_STUCK.as_secs_f64()
+                );
+                self.hub.handle_link(now, LinkEvent::Lost { reason });
+            }
             self.hub.tick(now);
             self.flush();
         }));
         if outcome.is_err() {
-            let _ = self.link.stop();
+            self.link.send(Job::StopUnasked);
             let now = self.now();
             self.hub.handle_link(
                 now,
@@ -192,6 +347,15 @@ impl Shell {
                 }
             }
             ToHub::Heard { session } => self.hub.heard(now, session),
+            ToHub::Link { at, poll, events } => {
+                if poll {
+                    self.link.polling = None;
+                    self.link.told_stuck = false;
+                }
+                for event in events {
+                    self.hub.handle_link(at, event);
+                }
+            }
             ToHub::Leave { session } => {
                 self.conns.remove(&session);
                 self.hub.leave(now, session);
@@ -226,47 +390,27 @@ impl Shell {
         }
     }
 
+    /// Hands a command to the link's thread (its answer comes back as [`ToHub::Link`]);
+    /// an injected fault is armed here, at once.
     fn link_command(&mut self, command: LinkCommand) {
-        let now = self.now();
-        let event = match command {
-            LinkCommand::Poll => match self.link.poll(now) {
-                Ok(()) => {
-                    let state = LinkEvent::State {
-                        encoders: self.link.encoders(),
-                        moving: self.link.is_moving(),
-                    };
-                    self.hub.handle_link(now, state);
-                    for (time, observation) in self.link.take_imu() {
-                        self.hub
-                            .handle_link(now, LinkEvent::Imu { time, observation });
-                    }
-                    self.hub.handle_link(now, LinkEvent::Polled);
-                    return;
-                }
-                Err(e) => LinkEvent::Lost {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Move { target, speed } => match self.link.start_move(target, speed) {
-                Ok(()) => LinkEvent::MoveStarted,
-                Err(e) => LinkEvent::MoveRefused {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Stop => match self.link.stop() {
-                Ok(()) => LinkEvent::Stopped,
-                Err(e) => LinkEvent::Lost {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Inject { fault } => LinkEvent::FaultInjected {
-                result: match &self.faults {
+        match command {
+            LinkCommand::Poll if self.link.polling.is_some() => {}
+            LinkCommand::Inject { fault } => {
+                let now = self.now();
+                let result = match &self.faults {
                     Some(f) => f.inject(fault, now).map_err(InjectError::from),
                     None => Err(InjectError::Unsupported),
-                },
-            },
-        };
-        self.hub.handle_link(now, event);
+                };
+                self.hub
+                    .handle_link(now, LinkEvent::FaultInjected { result });
+            }
+            command => {
+                if command == LinkCommand::Poll {
+                    self.link.polling = Some(Instant::now());
+                }
+                self.link.send(Job::Command(command));
+            }
+        }
     }
 
     /// Serialises a message once and queues it for each of its clients. A client whose
@@ -326,16 +470,12 @@ impl Shell {
     }
 
     fn shutdown(&mut self) {
-        if self.hub.link_lost().is_none() && self.link.stop().is_ok() {
-            // Let the head come to rest before the clients are told and the process ends.
-            let deadline = Instant::now() + SHUTDOWN_REST;
-            while self.link.is_moving() && Instant::now() < deadline {
-                std::thread::sleep(TICK);
-                let now = self.now();
-                if self.link.poll(now).is_err() {
-                    break;
-                }
-            }
+        if self.hub.link_lost().is_none() {
+            // The link's thread stops the head and lets it come to rest; a frozen board
+            // is given up on after a while.
+            let (done, wait) = std::sync::mpsc::sync_channel(1);
+            self.link.send(Job::Halt(done));
+            let _ = wait.recv_timeout(SHUTDOWN_REST + Duration::from_secs(1));
         }
         let now = self.now();
         self.hub.shutdown(now);
@@ -360,6 +500,183 @@ impl Shell {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::LinkError;
+    use headcal_core::protocol::{ClientMessage, SessionLimits};
+    use headcal_core::{Joints, Observation, SimConfig};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::mpsc;
+
+    /// A robot link whose calls block while `frozen` is set, as a board whose process was
+    /// stopped (SIGSTOP): a YARP reply that never comes.
+    struct FrozenLink {
+        frozen: Arc<AtomicBool>,
+        moving: bool,
+    }
+
+    impl FrozenLink {
+        fn wait(&self) {
+            let until = Instant::now() + Duration::from_secs(5);
+            while self.frozen.load(Ordering::SeqCst) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+
+    impl HeadLink for FrozenLink {
+        fn description(&self) -> headcal_core::protocol::RobotDescription {
+            headcal_hub::sim::sim_description(
+                "frozen",
+                &SimConfig::default(),
+                Joints::splat(0.5),
+                100.0,
+            )
+        }
+        fn poll(&mut self, _now: f64) -> Result<(), LinkError> {
+            self.wait();
+            Ok(())
+        }
+        fn take_imu(&mut self) -> Vec<(f64, Observation)> {
+            Vec::new()
+        }
+        fn encoders(&self) -> Joints {
+            Joints::ZERO
+        }
+        fn start_move(&mut self, _target: Joints, _speed: Joints) -> Result<(), LinkError> {
+            self.wait();
+            self.moving = true;
+            Ok(())
+        }
+        fn is_moving(&self) -> bool {
+            self.moving
+        }
+        fn stop(&mut self) -> Result<(), LinkError> {
+            self.wait();
+            self.moving = false;
+            Ok(())
+        }
+    }
+
+    /// A client of the robot thread: its outbox and its end of a socket pair.
+    fn client(
+        tx: &mpsc::Sender<ToHub>,
+        session: u64,
+        want_control: bool,
+    ) -> (mpsc::Receiver<Outgoing>, TcpStream) {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let ours = TcpStream::connect(listener.local_addr().unwrap()).unwrap();
+        let (theirs, _) = listener.accept().unwrap();
+        let (out, rx) = mpsc::sync_channel(4096);
+        tx.send(ToHub::Join {
+            session,
+            client: format!("c{session}"),
+            want_control,
+            out,
+            socket: theirs,
+        })
+        .unwrap();
+        (rx, ours)
+    }
+
+    /// The first message in `rx` whose JSON `pick` accepts, and how long it took.
+    fn first(
+        rx: &mpsc::Receiver<Outgoing>,
+        pick: impl Fn(&serde_json::Value) -> bool,
+    ) -> (serde_json::Value, Duration) {
+        let t0 = Instant::now();
+        loop {
+            let left = Duration::from_secs(5).saturating_sub(t0.elapsed());
+            match rx.recv_timeout(left) {
+                Ok(Outgoing::Text(t)) => {
+                    let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                    if pick(&v) {
+                        return (v, t0.elapsed());
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => panic!("nothing matching within 5 s"),
+            }
+        }
+    }
+
+    /// Issue 17: with the board frozen (every link call blocks), a STOP is still answered
+    /// within 100 ms (not confirmed), other clients' pings keep their timing, and the
+    /// watchdog stops a silent controller's move at its deadline. (The link's calls used to
+    /// run on the robot thread, which then waited for the board like everything else.)
+    #[test]
+    fn a_frozen_board_delays_nothing_but_itself() {
+        let frozen = Arc::new(AtomicBool::new(false));
+        let link = FrozenLink {
+            frozen: frozen.clone(),
+            moving: false,
+        };
+        let opts = HubOptions {
+            data_dir: None,
+            time_scale: 1.0,
+            allow_faults: false,
+            limits: SessionLimits::default(),
+            imu_preset: None,
+        };
+        let (tx, rx) = mpsc::channel();
+        let robot = {
+            let tx = tx.clone();
+            std::thread::spawn(move || run(Box::new(link), None, opts, rx, tx))
+        };
+        let (ctl, _c1) = client(&tx, 1, true);
+        let (obs, _c2) = client(&tx, 2, false);
+        first(&ctl, |v| v["type"] == "hello");
+        first(&obs, |v| v["type"] == "hello");
+        let message = |session, message| ToHub::Message { session, message };
+        // A move on a working board, then the board freezes.
+        tx.send(message(
+            1,
+            ClientMessage::Move {
+                id: 1,
+                target: Joints::new(0.5, 0.0, 0.0),
+            },
+        ))
+        .unwrap();
+        first(&ctl, |v| v["type"] == "ack" && v["id"] == 1);
+        frozen.store(true, Ordering::SeqCst);
+        let silent_from = Instant::now();
+        std::thread::sleep(Duration::from_millis(50));
+        // Another client's pings keep their timing.
+        let mut pings: Vec<Duration> = (0..20u64)
+            .map(|i| {
+                tx.send(message(2, ClientMessage::Ping { id: 100 + i }))
+                    .unwrap();
+                let (_, took) = first(&obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
+                std::thread::sleep(Duration::from_millis(10));
+                took
+            })
+            .collect();
+        pings.sort();
+        assert!(pings[18] < Duration::from_millis(50), "pings {pings:?}");
+        // The watchdog stops the silent controller's move at its deadline (1 s).
+        let (status, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "watchdog");
+        let at = silent_from.elapsed();
+        assert!(
+            at < Duration::from_millis(1200),
+            "watchdog after {at:?}: {status}"
+        );
+        // The observer's STOP: answered within 100 ms, and honestly.
+        tx.send(message(2, ClientMessage::Stop { id: 7 })).unwrap();
+        let (answer, took) = first(&obs, |v| v["type"] == "stopped" && v["id"] == 7);
+        assert!(took < Duration::from_millis(100), "answered after {took:?}");
+        assert_eq!(answer["stop_confirmed"], false, "{answer}");
+        // A board that answers nothing for 2 s is a lost link.
+        let (lost, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_lost");
+        let at = silent_from.elapsed();
+        assert!(
+            (Duration::from_secs(2)..Duration::from_millis(2500)).contains(&at),
+            "link_lost after {at:?}: {lost}"
+        );
+        // Thawed: it is stopped and watched, then back.
+        frozen.store(false, Ordering::SeqCst);
+        let (ok, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_ok");
+        assert!(ok["message"].as_str().unwrap().contains("stopped"), "{ok}");
+        tx.send(ToHub::Shutdown).unwrap();
+        robot.join().unwrap();
+    }
 
     /// Robot times no `Instant` can hold are no wake-up (the tick's own then), not a panic.
     #[test]
