@@ -377,7 +377,10 @@ impl YarpLink {
         self.now = Some(now);
         if let Some(fault) = self.fault.clone() {
             if self.try_reconnect(now) {
-                // Back, idle: nothing is resumed; the driver decides what comes next.
+                // Back, idle: nothing is resumed; the driver decides what comes next. The
+                // fresh motion tracker knows nothing of what the board was doing, so its
+                // "not moving" is no proof of rest: the hub stops the head and watches its
+                // encoders before it calls it at rest.
                 self.fault = None;
                 return Ok(());
             }
