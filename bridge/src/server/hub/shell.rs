@@ -20,8 +20,9 @@ use std::time::{Duration, Instant};
 const TICK: Duration = Duration::from_millis(5);
 /// A poll unanswered for this long (wall time) is a lost link: the board is frozen or the
 /// network gone. (When it answers again, the hub stops the head and watches it before it
-/// calls it at rest.)
-const LINK_STUCK: Duration = Duration::from_secs(2);
+/// calls it at rest.) Longer than the YARP link's own worst case for a failure (a reply's
+/// 1 s timeout, then a halt on a fresh connection, up to 3 s), whose error says more.
+const LINK_STUCK: Duration = Duration::from_secs(5);
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
@@ -515,7 +516,7 @@ mod tests {
 
     impl FrozenLink {
         fn wait(&self) {
-            let until = Instant::now() + Duration::from_secs(5);
+            let until = Instant::now() + Duration::from_secs(10);
             while self.frozen.load(Ordering::SeqCst) && Instant::now() < until {
                 std::thread::sleep(Duration::from_millis(1));
             }
@@ -584,7 +585,7 @@ mod tests {
     ) -> (serde_json::Value, Duration) {
         let t0 = Instant::now();
         loop {
-            let left = Duration::from_secs(5).saturating_sub(t0.elapsed());
+            let left = Duration::from_secs(8).saturating_sub(t0.elapsed());
             match rx.recv_timeout(left) {
                 Ok(Outgoing::Text(t)) => {
                     let v: serde_json::Value = serde_json::from_str(&t).unwrap();
@@ -593,7 +594,7 @@ mod tests {
                     }
                 }
                 Ok(_) => {}
-                Err(_) => panic!("nothing matching within 5 s"),
+                Err(_) => panic!("nothing matching within 8 s"),
             }
         }
     }
@@ -663,11 +664,11 @@ mod tests {
         let (answer, took) = first(&obs, |v| v["type"] == "stopped" && v["id"] == 7);
         assert!(took < Duration::from_millis(100), "answered after {took:?}");
         assert_eq!(answer["stop_confirmed"], false, "{answer}");
-        // A board that answers nothing for 2 s is a lost link.
+        // A board that answers nothing for 5 s is a lost link.
         let (lost, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_lost");
         let at = silent_from.elapsed();
         assert!(
-            (Duration::from_secs(2)..Duration::from_millis(2500)).contains(&at),
+            (LINK_STUCK..LINK_STUCK + Duration::from_millis(500)).contains(&at),
             "link_lost after {at:?}: {lost}"
         );
         // Thawed: it is stopped and watched, then back.
