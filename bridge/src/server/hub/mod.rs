@@ -7,6 +7,8 @@
 //! Connections send it [`ToHub`] messages; it answers through each client's bounded outbox.
 //! It ticks every few milliseconds to poll the link, and at the hub's deadlines.
 
+mod clock;
+mod link_thread;
 mod shell;
 
 use headcal_core::protocol::SessionLimits;

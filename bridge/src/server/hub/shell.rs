@@ -1,6 +1,8 @@
 //! The robot thread's loop: inputs from the connections and the clock into the hub, the
 //! hub's outputs to the outboxes, the robot link and the recording's file.
 
+use super::clock::Clock;
+use super::link_thread::{Job, LinkHandle};
 use super::{HubOptions, Outgoing, ToHub};
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
@@ -26,166 +28,10 @@ const LINK_STUCK: Duration = Duration::from_secs(5);
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
-/// The bridge clock: robot seconds since start.
-#[derive(Clone, Copy)]
-struct Clock {
-    start: Instant,
-    scale: f64,
-}
-
-impl Clock {
-    fn now(&self) -> f64 {
-        self.now_at(Instant::now())
-    }
-
-    /// Robot time at the wall instant `wall`.
-    fn now_at(&self, wall: Instant) -> f64 {
-        wall.saturating_duration_since(self.start).as_secs_f64() * self.scale
-    }
-
-    /// The wall instant of robot time `t`, however long after the start; `None` when it
-    /// lies beyond what an `Instant` can hold (never, in effect). A time before the start
-    /// is the start.
-    fn instant_of(&self, t: f64) -> Option<Instant> {
-        let wall = Duration::try_from_secs_f64((t / self.scale).max(0.0)).ok()?;
-        self.start.checked_add(wall)
-    }
-}
-
 /// A client's end of its connection.
 struct Conn {
     out: SyncSender<Outgoing>,
     socket: TcpStream,
-}
-
-/// What the robot thread asks of the link's thread.
-enum Job {
-    /// A hub command, answered with [`ToHub::Link`].
-    Command(LinkCommand),
-    /// Stop, answering nobody (the guard of a bug).
-    StopUnasked,
-    /// The bridge stops: stop the head, poll until it is at rest (at most
-    /// [`SHUTDOWN_REST`]), say so on `done`, and end.
-    Halt(SyncSender<()>),
-}
-
-/// The robot thread's end of the link's thread: the link's calls (which may block for
-/// seconds on a frozen board) run there, and their answers come back as [`ToHub::Link`]
-/// with the time they came, so that nothing else waits for the board.
-struct LinkHandle {
-    jobs: std::sync::mpsc::Sender<Job>,
-    /// A poll is on its way, since then: the next ones are skipped until it is answered
-    /// (a blocked link does not pile them up).
-    polling: Option<Instant>,
-    /// The hub was told the link is lost because a poll went unanswered.
-    told_stuck: bool,
-}
-
-impl LinkHandle {
-    fn start(
-        link: Box<dyn HeadLink>,
-        clock: Clock,
-        answers: Sender<ToHub>,
-    ) -> std::io::Result<LinkHandle> {
-        let (jobs, rx) = std::sync::mpsc::channel();
-        std::thread::Builder::new()
-            .name("robot-link".into())
-            .spawn(move || link_thread(link, clock, rx, answers))?;
-        Ok(LinkHandle {
-            jobs,
-            polling: None,
-            told_stuck: false,
-        })
-    }
-
-    fn send(&self, job: Job) {
-        // A link thread that is gone (it panicked) leaves the commands unanswered: the
-        // hub's deadlines (a stop's answer, the IMU's stall) say so.
-        let _ = self.jobs.send(job);
-    }
-}
-
-/// The link's thread: carries out each job in order, answering the hub's commands with
-/// their events at the time the link returned.
-fn link_thread(
-    mut link: Box<dyn HeadLink>,
-    clock: Clock,
-    jobs: Receiver<Job>,
-    answers: Sender<ToHub>,
-) {
-    while let Ok(job) = jobs.recv() {
-        match job {
-            Job::Command(command) => {
-                let poll = command == LinkCommand::Poll;
-                let events = carry_out(&mut *link, &clock, command);
-                let answer = ToHub::Link {
-                    at: clock.now(),
-                    poll,
-                    events,
-                };
-                if answers.send(answer).is_err() {
-                    return;
-                }
-            }
-            Job::StopUnasked => {
-                let _ = link.stop();
-            }
-            Job::Halt(done) => {
-                if link.stop().is_ok() {
-                    // Let the head come to rest before the clients are told and the
-                    // process ends.
-                    let deadline = Instant::now() + SHUTDOWN_REST;
-                    while link.is_moving() && Instant::now() < deadline {
-                        std::thread::sleep(TICK);
-                        if link.poll(clock.now()).is_err() {
-                            break;
-                        }
-                    }
-                }
-                let _ = done.send(());
-                return;
-            }
-        }
-    }
-}
-
-/// One command on the link, and what it answers.
-fn carry_out(link: &mut dyn HeadLink, clock: &Clock, command: LinkCommand) -> Vec<LinkEvent> {
-    let now = clock.now();
-    match command {
-        LinkCommand::Poll => match link.poll(now) {
-            Ok(()) => {
-                let mut events = vec![LinkEvent::State {
-                    encoders: link.encoders(),
-                    moving: link.is_moving(),
-                }];
-                events.extend(
-                    link.take_imu()
-                        .into_iter()
-                        .map(|(time, observation)| LinkEvent::Imu { time, observation }),
-                );
-                events.push(LinkEvent::Polled);
-                events
-            }
-            Err(e) => vec![LinkEvent::Lost {
-                reason: e.to_string(),
-            }],
-        },
-        LinkCommand::Move { target, speed } => vec![match link.start_move(target, speed) {
-            Ok(()) => LinkEvent::MoveStarted,
-            Err(e) => LinkEvent::MoveRefused {
-                reason: e.to_string(),
-            },
-        }],
-        LinkCommand::Stop => vec![match link.stop() {
-            Ok(()) => LinkEvent::Stopped,
-            Err(e) => LinkEvent::Lost {
-                reason: e.to_string(),
-            },
-        }],
-        // Injected on the robot thread (the fault handle is no link I/O).
-        LinkCommand::Inject { .. } => Vec::new(),
-    }
 }
 
 struct Shell {
@@ -220,10 +66,7 @@ pub fn run(
         time_scale: scale,
         imu_preset: opts.imu_preset,
     };
-    let clock = Clock {
-        start: Instant::now(),
-        scale,
-    };
+    let clock = Clock::new(Instant::now(), scale);
     let hub = Hub::new(config, link.description(), clock.now());
     let link = match LinkHandle::start(link, clock, tx) {
         Ok(l) => l,
@@ -475,7 +318,10 @@ impl Shell {
             // The link's thread stops the head and lets it come to rest; a frozen board
             // is given up on after a while.
             let (done, wait) = std::sync::mpsc::sync_channel(1);
-            self.link.send(Job::Halt(done));
+            self.link.send(Job::Halt {
+                rest: SHUTDOWN_REST,
+                done,
+            });
             let _ = wait.recv_timeout(SHUTDOWN_REST + Duration::from_secs(1));
         }
         let now = self.now();
@@ -677,33 +523,5 @@ mod tests {
         assert!(ok["message"].as_str().unwrap().contains("stopped"), "{ok}");
         tx.send(ToHub::Shutdown).unwrap();
         robot.join().unwrap();
-    }
-
-    /// Robot times no `Instant` can hold are no wake-up (the tick's own then), not a panic.
-    #[test]
-    fn times_past_any_instant_are_no_wake_up() {
-        let clock = Clock {
-            start: Instant::now(),
-            scale: 1.0,
-        };
-        assert_eq!(clock.instant_of(f64::INFINITY), None);
-        assert_eq!(clock.instant_of(f64::MAX), None);
-        assert_eq!(clock.instant_of(-5.0), Some(clock.start));
-    }
-
-    /// A robot's PC runs for weeks: thirty days after the clock started, a deadline half a
-    /// second ahead is half a second ahead (the conversion used to stop at a day after the
-    /// start, so every wake-up after 24 h was in the past and the robot thread spun).
-    #[test]
-    fn a_clock_started_30_days_ago_wakes_at_its_deadlines() {
-        for scale in [1.0, 50.0] {
-            let start = Instant::now();
-            let clock = Clock { start, scale };
-            let wall = start + Duration::from_secs(30 * 86_400);
-            let deadline = clock.now_at(wall) + 0.5 * scale;
-            let wake = clock.instant_of(deadline).expect("a wake-up");
-            let ahead = wake.saturating_duration_since(wall).as_secs_f64();
-            assert!((ahead - 0.5).abs() < 1e-6, "scale {scale}: {ahead} s ahead");
-        }
     }
 }

@@ -1,0 +1,146 @@
+//! The robot link's own thread: the link's calls (which may block for seconds on a frozen
+//! board) run there, one after the other, and their answers go back to the robot thread as
+//! [`ToHub::Link`] with the time they came.
+
+use super::ToHub;
+use super::clock::Clock;
+use crate::link::HeadLink;
+use headcal_hub::{LinkCommand, LinkEvent};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::time::{Duration, Instant};
+
+/// How often the shutdown's halt polls the head while it comes to rest.
+const HALT_POLL: Duration = Duration::from_millis(5);
+
+/// What the robot thread asks of the link's thread.
+pub(super) enum Job {
+    /// A hub command, answered with [`ToHub::Link`].
+    Command(LinkCommand),
+    /// Stop, answering nobody (the guard of a bug).
+    StopUnasked,
+    /// The bridge stops: stop the head, poll until it is at rest (for `rest` at most),
+    /// say so on `done`, and end.
+    Halt {
+        rest: Duration,
+        done: SyncSender<()>,
+    },
+}
+
+/// The robot thread's end of the link's thread: the link's calls (which may block for
+/// seconds on a frozen board) run there, and their answers come back as [`ToHub::Link`]
+/// with the time they came, so that nothing else waits for the board.
+pub(super) struct LinkHandle {
+    jobs: Sender<Job>,
+    /// A poll is on its way, since then: the next ones are skipped until it is answered
+    /// (a blocked link does not pile them up).
+    pub polling: Option<Instant>,
+    /// The hub was told the link is lost because a poll went unanswered.
+    pub told_stuck: bool,
+}
+
+impl LinkHandle {
+    pub fn start(
+        link: Box<dyn HeadLink>,
+        clock: Clock,
+        answers: Sender<ToHub>,
+    ) -> std::io::Result<LinkHandle> {
+        let (jobs, rx) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("robot-link".into())
+            .spawn(move || link_thread(link, clock, rx, answers))?;
+        Ok(LinkHandle {
+            jobs,
+            polling: None,
+            told_stuck: false,
+        })
+    }
+
+    pub fn send(&self, job: Job) {
+        // A link thread that is gone (it panicked) leaves the commands unanswered: the
+        // hub's deadlines (a stop's answer, the IMU's stall) say so.
+        let _ = self.jobs.send(job);
+    }
+}
+
+/// The link's thread: carries out each job in order, answering the hub's commands with
+/// their events at the time the link returned.
+fn link_thread(
+    mut link: Box<dyn HeadLink>,
+    clock: Clock,
+    jobs: Receiver<Job>,
+    answers: Sender<ToHub>,
+) {
+    while let Ok(job) = jobs.recv() {
+        match job {
+            Job::Command(command) => {
+                let poll = command == LinkCommand::Poll;
+                let events = carry_out(&mut *link, &clock, command);
+                let answer = ToHub::Link {
+                    at: clock.now(),
+                    poll,
+                    events,
+                };
+                if answers.send(answer).is_err() {
+                    return;
+                }
+            }
+            Job::StopUnasked => {
+                let _ = link.stop();
+            }
+            Job::Halt { rest, done } => {
+                if link.stop().is_ok() {
+                    // Let the head come to rest before the clients are told and the
+                    // process ends.
+                    let deadline = Instant::now() + rest;
+                    while link.is_moving() && Instant::now() < deadline {
+                        std::thread::sleep(HALT_POLL);
+                        if link.poll(clock.now()).is_err() {
+                            break;
+                        }
+                    }
+                }
+                let _ = done.send(());
+                return;
+            }
+        }
+    }
+}
+
+/// One command on the link, and what it answers.
+fn carry_out(link: &mut dyn HeadLink, clock: &Clock, command: LinkCommand) -> Vec<LinkEvent> {
+    let now = clock.now();
+    match command {
+        LinkCommand::Poll => match link.poll(now) {
+            Ok(()) => {
+                let mut events = vec![LinkEvent::State {
+                    encoders: link.encoders(),
+                    moving: link.is_moving(),
+                }];
+                events.extend(
+                    link.take_imu()
+                        .into_iter()
+                        .map(|(time, observation)| LinkEvent::Imu { time, observation }),
+                );
+                events.push(LinkEvent::Polled);
+                events
+            }
+            Err(e) => vec![LinkEvent::Lost {
+                reason: e.to_string(),
+            }],
+        },
+        LinkCommand::Move { target, speed } => vec![match link.start_move(target, speed) {
+            Ok(()) => LinkEvent::MoveStarted,
+            Err(e) => LinkEvent::MoveRefused {
+                reason: e.to_string(),
+            },
+        }],
+        LinkCommand::Stop => vec![match link.stop() {
+            Ok(()) => LinkEvent::Stopped,
+            Err(e) => LinkEvent::Lost {
+                reason: e.to_string(),
+            },
+        }],
+        // Injected on the robot thread (the fault handle is no link I/O).
+        LinkCommand::Inject { .. } => Vec::new(),
+    }
+}
