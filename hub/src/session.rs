@@ -63,6 +63,8 @@ pub enum CloseCode {
     Policy,
     /// Try again later (1013).
     Again,
+    /// The server is going away (1001).
+    Away,
 }
 
 /// What the session asks of its shell.
@@ -105,6 +107,8 @@ pub enum Admission {
     Full(String),
     /// This connection's place was given to a newer one while it waited.
     Evicted,
+    /// The server is shutting down.
+    ShuttingDown,
 }
 
 /// A token bucket: `rate` messages per second sustained, bursts up to `2 * rate`.
@@ -340,6 +344,9 @@ impl Session {
                     format!("{why}: try again later"),
                 );
                 self.close(CloseCode::Again, "too many clients".into());
+            }
+            Admission::ShuttingDown => {
+                self.close(CloseCode::Away, "the bridge is shutting down".into())
             }
             Admission::Evicted => self.close(
                 CloseCode::Again,

@@ -156,6 +156,7 @@ impl<'a> Session<'a> {
                     let code = match code {
                         SessionClose::Policy => CloseCode::Policy,
                         SessionClose::Again => CloseCode::Again,
+                        SessionClose::Away => CloseCode::Away,
                     };
                     if closing == Closing::Open {
                         closing = Closing::Close(code, reason.into());
@@ -193,7 +194,7 @@ impl<'a> Session<'a> {
         });
         if sent.is_err() {
             // The robot thread is gone: the bridge is shutting down.
-            return Admission::Evicted;
+            return Admission::ShuttingDown;
         }
         Admission::Admitted
     }

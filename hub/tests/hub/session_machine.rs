@@ -191,6 +191,17 @@ fn a_full_bridge_refuses_the_hello_and_closes() {
         }
     ));
     assert!(!s.joined());
+    let mut s = Session::new(config(), 0.0);
+    s.handle_frame(0.1, Frame::Text(&hello("observe", None)));
+    let _ = outputs(&mut s);
+    s.admitted(0.1, Admission::ShuttingDown);
+    assert!(matches!(
+        outputs(&mut s).as_slice(),
+        [SessionOutput::Close {
+            code: CloseCode::Away,
+            ..
+        }]
+    ));
 }
 
 #[test]
