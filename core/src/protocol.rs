@@ -543,6 +543,31 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    /// `stop_confirmed` is always sent, and a `stopped` from a bridge older than the field
+    /// reads as confirmed (what such a bridge claimed).
+    #[test]
+    fn stop_confirmed_is_sent_and_defaults_to_true() {
+        let old = r#"{"type":"stopped","id":4,"encoders":{"tilt":0,"swing":0,"pan":0},"reason":"stop requested"}"#;
+        let m: ServerMessage = serde_json::from_str(old).unwrap();
+        assert!(matches!(
+            m,
+            ServerMessage::Stopped {
+                stop_confirmed: true,
+                ..
+            }
+        ));
+        let lost = ServerMessage::Stopped {
+            id: None,
+            encoders: Joints::ZERO,
+            reason: "x".into(),
+            stop_confirmed: false,
+        };
+        let v = serde_json::to_value(&lost).unwrap();
+        assert_eq!(v["stop_confirmed"], false);
+        let back: ServerMessage = serde_json::from_value(v).unwrap();
+        assert_eq!(back, lost);
+    }
+
     #[test]
     fn messages_have_their_documented_shape() {
         let m: ClientMessage = serde_json::from_str(
