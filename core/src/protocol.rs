@@ -102,6 +102,12 @@ pub struct RobotDescription {
     pub max_offset: f64,
 }
 
+/// A `stopped` without `stop_confirmed` comes from a bridge that did not say: as before
+/// the field, it claims the stop.
+fn stop_confirmed_default() -> bool {
+    true
+}
+
 fn default_joint_names() -> [String; 3] {
     Joints::NAMES.map(String::from)
 }
@@ -467,6 +473,12 @@ pub enum ServerMessage {
         encoders: Joints,
         /// Why, in words (`"stop requested"`, `"stopped by observer headcal-web (s4)"`).
         reason: String,
+        /// Whether the robot took the stop: `false` when it could not be delivered (the
+        /// robot link is lost) or the robot did not confirm it in time. Then the head's
+        /// state is unknown: `encoders` are the last known, and the head may still move.
+        /// Absent (a bridge older than this field): `true`.
+        #[serde(default = "stop_confirmed_default")]
+        stop_confirmed: bool,
     },
     /// The answer to `apply_zero`: the encoder frame changed.
     ZeroApplied {
@@ -530,6 +542,31 @@ mod tests {
     use super::*;
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    /// `stop_confirmed` is always sent, and a `stopped` from a bridge older than the field
+    /// reads as confirmed (what such a bridge claimed).
+    #[test]
+    fn stop_confirmed_is_sent_and_defaults_to_true() {
+        let old = r#"{"type":"stopped","id":4,"encoders":{"tilt":0,"swing":0,"pan":0},"reason":"stop requested"}"#;
+        let m: ServerMessage = serde_json::from_str(old).unwrap();
+        assert!(matches!(
+            m,
+            ServerMessage::Stopped {
+                stop_confirmed: true,
+                ..
+            }
+        ));
+        let lost = ServerMessage::Stopped {
+            id: None,
+            encoders: Joints::ZERO,
+            reason: "x".into(),
+            stop_confirmed: false,
+        };
+        let v = serde_json::to_value(&lost).unwrap();
+        assert_eq!(v["stop_confirmed"], false);
+        let back: ServerMessage = serde_json::from_value(v).unwrap();
+        assert_eq!(back, lost);
+    }
 
     #[test]
     fn messages_have_their_documented_shape() {

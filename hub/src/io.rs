@@ -31,8 +31,11 @@ pub struct Transmit {
     pub delivery: Delivery,
 }
 
-/// What the hub asks of the robot link. The shell executes each at once, in order, and
-/// answers those that say so with one [`LinkEvent`] before it executes the next.
+/// What the hub asks of the robot link. The shell executes them in order and answers those
+/// that say so with their [`LinkEvent`]s, in the same order, at once or later: the bridge
+/// runs the link on its own thread, so that a blocked call delays nothing but itself (the
+/// hub takes a move that has not started yet, answers a stop unconfirmed at its deadline,
+/// and a shell may skip a poll while the last one is unanswered).
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinkCommand {
     /// Advance the link to now: answered by [`LinkEvent::State`], then one
@@ -47,7 +50,8 @@ pub enum LinkCommand {
         /// The largest speed of each joint (rad/s): the robot's `speed_limit`.
         speed: Joints,
     },
-    /// Stop all motion now. A failure is a [`LinkEvent::Lost`].
+    /// Stop all motion now: answered by [`LinkEvent::Stopped`] once the robot took it, or
+    /// by [`LinkEvent::Lost`] when it could not be sent.
     Stop,
     /// Make the simulated robot show a fault: answered by [`LinkEvent::FaultInjected`].
     Inject {
@@ -84,6 +88,8 @@ pub enum LinkEvent {
         /// Why, in words (for the operator and the `link_lost` status).
         reason: String,
     },
+    /// The robot took the stop asked for ([`LinkCommand::Stop`]).
+    Stopped,
     /// The move asked for has started.
     MoveStarted,
     /// The robot refused the move (its own limits, a fault, a wrong control mode).

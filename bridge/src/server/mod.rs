@@ -192,7 +192,6 @@ impl Server {
         let allowed_origins = own_origins(local, tls.is_some(), &options.allow_origins);
         let (hub_tx, hub_rx) = mpsc::channel();
         let hub_options = HubOptions {
-            token: options.token.clone(),
             data_dir: options.data_dir.clone(),
             time_scale: options.time_scale,
             allow_faults: options.allow_faults && faults.is_some(),
@@ -201,7 +200,10 @@ impl Server {
         };
         let hub = std::thread::Builder::new()
             .name("robot".into())
-            .spawn(move || hub::run(link, faults, hub_options, hub_rx))
+            .spawn({
+                let answers = hub_tx.clone();
+                move || hub::run(link, faults, hub_options, hub_rx, answers)
+            })
             .map_err(ServeError::Thread)?;
         let shared = Arc::new(Shared {
             deadlines: options.deadlines,

@@ -4,9 +4,12 @@
 //! [`tick_bias`] the encoder tick's share), all through the [`pair`] harness (the hub and the
 //! timed simulated head on a virtual clock).
 
+mod lease;
 mod live_accuracy;
 mod pair;
 mod rules;
+mod session_machine;
 mod sessions;
+mod stop;
 mod tick_bias;
 mod urdf_accuracy;

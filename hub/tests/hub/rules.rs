@@ -2,7 +2,7 @@
 //! the millisecond, busy, samples taken only at rest, the limits and the zero, the IMU
 //! stall, faults. The rules about sessions are in [`crate::sessions`].
 
-use crate::pair::{Pair, TICK, TOKEN, code, is_stopped, reply_id};
+use crate::pair::{Pair, TICK, code, is_stopped, reply_id};
 use headcal_core::Joints;
 use headcal_core::protocol::{ClientMessage, ErrorCode, Fault, ServerMessage, StatusState};
 use headcal_hub::HubConfig;
@@ -295,7 +295,8 @@ fn an_imu_stall_pauses_sampling_and_a_long_one_abandons_it() {
     });
     let t0 = p.now();
     let id = p.send(1, |id| ClientMessage::Sample { id, count: 5 });
-    let e = p.wait(1, 20.0, "imu_stalled", move |m| reply_id(m) == Some(id));
+    // (The controller keeps its lease meanwhile, as a real client's keep-alive does.)
+    let e = p.wait_talking(1, 20.0, "imu_stalled", move |m| reply_id(m) == Some(id));
     assert_eq!(code(&e.message), Some(ErrorCode::ImuStalled));
     assert!((e.t - (t0 + 10.0)).abs() < 0.011, "gave up at {}", e.t - t0);
     let m = p.request(1, |id| ClientMessage::Inject {
@@ -314,7 +315,7 @@ fn an_imu_stall_pauses_sampling_and_a_long_one_abandons_it() {
 
 #[test]
 fn faults_need_permission_and_a_dropped_link_refuses_moves() {
-    let mut p = Pair::new(HubConfig::new(TOKEN), 3);
+    let mut p = Pair::new(HubConfig::new(), 3);
     p.controller(1);
     let m = p.request(1, |id| ClientMessage::Inject {
         id,

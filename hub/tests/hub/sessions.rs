@@ -49,11 +49,8 @@ fn the_lease_passes_only_by_request() {
         target: Joints::ZERO,
     });
     assert_eq!(code(&m.message), Some(ErrorCode::NotController));
-    let m = p.request(2, |id| ClientMessage::RequestControl {
-        id,
-        token: "wrong-token-000".into(),
-    });
-    assert_eq!(code(&m.message), Some(ErrorCode::Unauthorized));
+    // (A wrong token never reaches the hub: the session machine answers it, see
+    // session_machine.rs.)
     let m = p.request(2, |id| ClientMessage::RequestControl {
         id,
         token: TOKEN.into(),
@@ -218,7 +215,8 @@ fn a_finished_or_long_idle_run_is_not_interrupted_but_a_watchdog_stop_is() {
     let mut p = Pair::icub();
     p.controller(1);
     p.move_to(1, Joints::new(0.2, 0.0, 0.0));
-    p.run_to(p.now() + 61.0);
+    // (Keeping its lease meanwhile, as a real client's keep-alive does.)
+    p.run_talking(1, p.now() + 61.0);
     p.leave(1);
     assert!(matches!(
         p.join(2, false),

@@ -85,6 +85,11 @@ impl App {
                     "STOP REFUSED: this page only observes; Request control, or stop from the controlling console".into(),
                 );
             }
+            Some(StopAnswer::Unconfirmed(_)) => {
+                return StopNote::loud(
+                    "STOP NOT CONFIRMED: the robot did not take it; the head may still move; use the robot's e-stop".into(),
+                );
+            }
             Some(StopAnswer::Stopped) => return StopNote::quiet("STOP: head stopped"),
             None => {}
         }

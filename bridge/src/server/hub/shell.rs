@@ -1,6 +1,8 @@
 //! The robot thread's loop: inputs from the connections and the clock into the hub, the
 //! hub's outputs to the outboxes, the robot link and the recording's file.
 
+use super::clock::Clock;
+use super::link_thread::{Job, LinkHandle};
 use super::{HubOptions, Outgoing, ToHub};
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
@@ -13,31 +15,18 @@ use headcal_hub::{
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, SyncSender};
 use std::time::{Duration, Instant};
 
 /// How often the link is polled (wall time).
 const TICK: Duration = Duration::from_millis(5);
+/// A poll unanswered for this long (wall time) is a lost link: the board is frozen or the
+/// network gone. (When it answers again, the hub stops the head and watches it before it
+/// calls it at rest.) Longer than the YARP link's own worst case for a failure (a reply's
+/// 1 s timeout, then a halt on a fresh connection, up to 3 s), whose error says more.
+const LINK_STUCK: Duration = Duration::from_secs(5);
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
-
-/// The bridge clock: robot seconds since start.
-struct Clock {
-    start: Instant,
-    scale: f64,
-}
-
-impl Clock {
-    fn now(&self) -> f64 {
-        self.start.elapsed().as_secs_f64() * self.scale
-    }
-
-    /// The wall instant of robot time `t` (a day ahead at most).
-    fn instant_of(&self, t: f64) -> Instant {
-        let s = (t / self.scale).clamp(0.0, 86_400.0);
-        self.start + Duration::from_secs_f64(s)
-    }
-}
 
 /// A client's end of its connection.
 struct Conn {
@@ -47,7 +36,7 @@ struct Conn {
 
 struct Shell {
     hub: Hub,
-    link: Box<dyn HeadLink>,
+    link: LinkHandle,
     faults: Option<FaultHandle>,
     clock: Clock,
     conns: BTreeMap<SessionId, Conn>,
@@ -73,6 +62,7 @@ pub fn run(
     faults: Option<FaultHandle>,
     opts: HubOptions,
     rx: Receiver<ToHub>,
+    tx: Sender<ToHub>,
 ) -> Parting {
     let scale = if opts.time_scale.is_finite() && opts.time_scale > 0.0 {
         opts.time_scale
@@ -80,19 +70,25 @@ pub fn run(
         1.0
     };
     let config = HubConfig {
-        token: opts.token,
         limits: opts.limits,
         record: opts.data_dir.is_some(),
         allow_faults: opts.allow_faults && faults.is_some(),
         time_scale: scale,
         imu_preset: opts.imu_preset,
     };
-    let clock = Clock {
-        start: Instant::now(),
-        scale,
+    let clock = Clock::new(Instant::now(), scale);
+    let hub = Hub::new(config, link.description(), clock.now());
+    let link = match LinkHandle::start(link, clock, tx) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("headcal: cannot start the robot link's thread: {e}");
+            return Parting::Unconfirmed(format!(
+                "the robot link's thread could not start ({e}): nothing was sent to the robot"
+            ));
+        }
     };
     let mut shell = Shell {
-        hub: Hub::new(config, link.description(), clock.now()),
+        hub,
         link,
         faults,
         clock,
@@ -104,7 +100,10 @@ pub fn run(
     let mut next_tick = Instant::now();
     loop {
         let wake = match shell.hub.poll_timeout() {
-            Some(t) => next_tick.min(shell.clock.instant_of(t)),
+            Some(t) => shell
+                .clock
+                .instant_of(t)
+                .map_or(next_tick, |w| next_tick.min(w)),
             None => next_tick,
         };
         match rx.recv_timeout(wake.saturating_duration_since(Instant::now())) {
@@ -136,7 +135,7 @@ impl Shell {
         };
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.input(msg)));
         if outcome.is_err() {
-            let _ = self.link.stop();
+            self.link.send(Job::StopUnasked);
             if let Some((session, id)) = asked {
                 let reply = ServerMessage::Error {
                     id,
@@ -158,11 +157,22 @@ impl Shell {
     fn tick_guarded(&mut self) {
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             let now = self.now();
+            if let Some(since) = self.link.polling
+                && !self.link.told_stuck
+                && since.elapsed() >= LINK_STUCK
+            {
+                self.link.told_stuck = true;
+                let reason = format!(
+                    "the robot link has not answered for {} s (a frozen board?)",
+                    LINK_STUCK.as_secs_f64()
+                );
+                self.hub.handle_link(now, LinkEvent::Lost { reason });
+            }
             self.hub.tick(now);
             self.flush();
         }));
         if outcome.is_err() {
-            let _ = self.link.stop();
+            self.link.send(Job::StopUnasked);
             let now = self.now();
             self.hub.handle_link(
                 now,
@@ -193,6 +203,15 @@ impl Shell {
                 }
             }
             ToHub::Heard { session } => self.hub.heard(now, session),
+            ToHub::Link { at, poll, events } => {
+                if poll {
+                    self.link.polling = None;
+                    self.link.told_stuck = false;
+                }
+                for event in events {
+                    self.hub.handle_link(at, event);
+                }
+            }
             ToHub::Leave { session } => {
                 self.conns.remove(&session);
                 self.hub.leave(now, session);
@@ -227,47 +246,27 @@ impl Shell {
         }
     }
 
+    /// Hands a command to the link's thread (its answer comes back as [`ToHub::Link`]);
+    /// an injected fault is armed here, at once.
     fn link_command(&mut self, command: LinkCommand) {
-        let now = self.now();
-        let event = match command {
-            LinkCommand::Poll => match self.link.poll(now) {
-                Ok(()) => {
-                    let state = LinkEvent::State {
-                        encoders: self.link.encoders(),
-                        moving: self.link.is_moving(),
-                    };
-                    self.hub.handle_link(now, state);
-                    for (time, observation) in self.link.take_imu() {
-                        self.hub
-                            .handle_link(now, LinkEvent::Imu { time, observation });
-                    }
-                    self.hub.handle_link(now, LinkEvent::Polled);
-                    return;
-                }
-                Err(e) => LinkEvent::Lost {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Move { target, speed } => match self.link.start_move(target, speed) {
-                Ok(()) => LinkEvent::MoveStarted,
-                Err(e) => LinkEvent::MoveRefused {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Stop => match self.link.stop() {
-                Ok(()) => return,
-                Err(e) => LinkEvent::Lost {
-                    reason: e.to_string(),
-                },
-            },
-            LinkCommand::Inject { fault } => LinkEvent::FaultInjected {
-                result: match &self.faults {
+        match command {
+            LinkCommand::Poll if self.link.polling.is_some() => {}
+            LinkCommand::Inject { fault } => {
+                let now = self.now();
+                let result = match &self.faults {
                     Some(f) => f.inject(fault, now).map_err(InjectError::from),
                     None => Err(InjectError::Unsupported),
-                },
-            },
-        };
-        self.hub.handle_link(now, event);
+                };
+                self.hub
+                    .handle_link(now, LinkEvent::FaultInjected { result });
+            }
+            command => {
+                if command == LinkCommand::Poll {
+                    self.link.polling = Some(Instant::now());
+                }
+                self.link.send(Job::Command(command));
+            }
+        }
     }
 
     /// Serialises a message once and queues it for each of its clients. A client whose
@@ -328,33 +327,23 @@ impl Shell {
 
     fn shutdown(&mut self) -> Parting {
         // A lost link is asked too: its stop may reach the robot on a fresh connection
-        // (the YARP link's does). Only a stop the link confirms counts.
+        // (the YARP link's does). Only a stop the link confirms counts. The link's thread
+        // stops the head and lets it come to rest; a frozen board is given up on.
         let lost = self.hub.link_lost().map(str::to_string);
-        let parting = match self.link.stop() {
-            Ok(()) => {
-                // Let the head come to rest before the clients are told and the process ends.
-                let deadline = Instant::now() + SHUTDOWN_REST;
-                while self.link.is_moving() && Instant::now() < deadline {
-                    std::thread::sleep(TICK);
-                    let now = self.now();
-                    if self.link.poll(now).is_err() {
-                        break;
-                    }
-                }
-                if self.link.is_moving() {
-                    Parting::Unconfirmed(format!(
-                        "the head still moved {} s after the stop",
-                        SHUTDOWN_REST.as_secs_f64()
-                    ))
-                } else {
-                    Parting::AtRest
-                }
-            }
-            Err(e) => Parting::Unconfirmed(match lost {
-                Some(lost) => format!("the robot link was lost ({lost}), and the stop: {e}"),
-                None => format!("the stop failed: {e}"),
-            }),
-        };
+        let (done, wait) = std::sync::mpsc::sync_channel(1);
+        self.link.send(Job::Halt {
+            rest: SHUTDOWN_REST,
+            lost,
+            done,
+        });
+        let parting = wait
+            .recv_timeout(SHUTDOWN_REST + Duration::from_secs(1))
+            .unwrap_or_else(|_| {
+                Parting::Unconfirmed(format!(
+                    "the robot link did not answer the stop within {} s (a frozen board?)",
+                    (SHUTDOWN_REST + Duration::from_secs(1)).as_secs_f64()
+                ))
+            });
         let now = self.now();
         self.hub.shutdown(now);
         self.flush();
@@ -373,5 +362,187 @@ impl Shell {
             );
         }
         parting
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::LinkError;
+    use headcal_core::protocol::{ClientMessage, SessionLimits};
+    use headcal_core::{Joints, Observation, SimConfig};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::mpsc;
+
+    /// A robot link whose calls block while `frozen` is set, as a board whose process was
+    /// stopped (SIGSTOP): a YARP reply that never comes.
+    struct FrozenLink {
+        frozen: Arc<AtomicBool>,
+        moving: bool,
+    }
+
+    impl FrozenLink {
+        fn wait(&self) {
+            let until = Instant::now() + Duration::from_secs(10);
+            while self.frozen.load(Ordering::SeqCst) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+
+    impl HeadLink for FrozenLink {
+        fn description(&self) -> headcal_core::protocol::RobotDescription {
+            headcal_hub::sim::sim_description(
+                "frozen",
+                &SimConfig::default(),
+                Joints::splat(0.5),
+                100.0,
+            )
+        }
+        fn poll(&mut self, _now: f64) -> Result<(), LinkError> {
+            self.wait();
+            Ok(())
+        }
+        fn take_imu(&mut self) -> Vec<(f64, Observation)> {
+            Vec::new()
+        }
+        fn encoders(&self) -> Joints {
+            Joints::ZERO
+        }
+        fn start_move(&mut self, _target: Joints, _speed: Joints) -> Result<(), LinkError> {
+            self.wait();
+            self.moving = true;
+            Ok(())
+        }
+        fn is_moving(&self) -> bool {
+            self.moving
+        }
+        fn stop(&mut self) -> Result<(), LinkError> {
+            self.wait();
+            self.moving = false;
+            Ok(())
+        }
+    }
+
+    /// A client of the robot thread: its outbox and its end of a socket pair.
+    fn client(
+        tx: &mpsc::Sender<ToHub>,
+        session: u64,
+        want_control: bool,
+    ) -> (mpsc::Receiver<Outgoing>, TcpStream) {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let ours = TcpStream::connect(listener.local_addr().unwrap()).unwrap();
+        let (theirs, _) = listener.accept().unwrap();
+        let (out, rx) = mpsc::sync_channel(4096);
+        tx.send(ToHub::Join {
+            session,
+            client: format!("c{session}"),
+            want_control,
+            out,
+            socket: theirs,
+        })
+        .unwrap();
+        (rx, ours)
+    }
+
+    /// The first message in `rx` whose JSON `pick` accepts, and how long it took.
+    fn first(
+        rx: &mpsc::Receiver<Outgoing>,
+        pick: impl Fn(&serde_json::Value) -> bool,
+    ) -> (serde_json::Value, Duration) {
+        let t0 = Instant::now();
+        loop {
+            let left = Duration::from_secs(8).saturating_sub(t0.elapsed());
+            match rx.recv_timeout(left) {
+                Ok(Outgoing::Text(t)) => {
+                    let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                    if pick(&v) {
+                        return (v, t0.elapsed());
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => panic!("nothing matching within 8 s"),
+            }
+        }
+    }
+
+    /// Issue 17: with the board frozen (every link call blocks), a STOP is still answered
+    /// within 100 ms (not confirmed), other clients' pings keep their timing, and the
+    /// watchdog stops a silent controller's move at its deadline. (The link's calls used to
+    /// run on the robot thread, which then waited for the board like everything else.)
+    #[test]
+    fn a_frozen_board_delays_nothing_but_itself() {
+        let frozen = Arc::new(AtomicBool::new(false));
+        let link = FrozenLink {
+            frozen: frozen.clone(),
+            moving: false,
+        };
+        let opts = HubOptions {
+            data_dir: None,
+            time_scale: 1.0,
+            allow_faults: false,
+            limits: SessionLimits::default(),
+            imu_preset: None,
+        };
+        let (tx, rx) = mpsc::channel();
+        let robot = {
+            let tx = tx.clone();
+            std::thread::spawn(move || run(Box::new(link), None, opts, rx, tx))
+        };
+        let (ctl, _c1) = client(&tx, 1, true);
+        let (obs, _c2) = client(&tx, 2, false);
+        first(&ctl, |v| v["type"] == "hello");
+        first(&obs, |v| v["type"] == "hello");
+        let message = |session, message| ToHub::Message { session, message };
+        // A move on a working board, then the board freezes.
+        tx.send(message(
+            1,
+            ClientMessage::Move {
+                id: 1,
+                target: Joints::new(0.5, 0.0, 0.0),
+            },
+        ))
+        .unwrap();
+        first(&ctl, |v| v["type"] == "ack" && v["id"] == 1);
+        frozen.store(true, Ordering::SeqCst);
+        let silent_from = Instant::now();
+        std::thread::sleep(Duration::from_millis(50));
+        // Another client's pings keep their timing.
+        let mut pings: Vec<Duration> = (0..20u64)
+            .map(|i| {
+                tx.send(message(2, ClientMessage::Ping { id: 100 + i }))
+                    .unwrap();
+                let (_, took) = first(&obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
+                std::thread::sleep(Duration::from_millis(10));
+                took
+            })
+            .collect();
+        pings.sort();
+        assert!(pings[18] < Duration::from_millis(50), "pings {pings:?}");
+        // The watchdog stops the silent controller's move at its deadline (1 s).
+        let (status, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "watchdog");
+        let at = silent_from.elapsed();
+        assert!(
+            at < Duration::from_millis(1200),
+            "watchdog after {at:?}: {status}"
+        );
+        // The observer's STOP: answered within 100 ms, and honestly.
+        tx.send(message(2, ClientMessage::Stop { id: 7 })).unwrap();
+        let (answer, took) = first(&obs, |v| v["type"] == "stopped" && v["id"] == 7);
+        assert!(took < Duration::from_millis(100), "answered after {took:?}");
+        assert_eq!(answer["stop_confirmed"], false, "{answer}");
+        // A board that answers nothing for 5 s is a lost link.
+        let (lost, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_lost");
+        let at = silent_from.elapsed();
+        assert!(
+            (LINK_STUCK..LINK_STUCK + Duration::from_millis(500)).contains(&at),
+            "link_lost after {at:?}: {lost}"
+        );
+        // Thawed: it is stopped and watched, then back.
+        frozen.store(false, Ordering::SeqCst);
+        let (ok, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_ok");
+        assert!(ok["message"].as_str().unwrap().contains("stopped"), "{ok}");
+        tx.send(ToHub::Shutdown).unwrap();
+        robot.join().unwrap();
     }
 }
