@@ -51,6 +51,8 @@
 //! - [`methods`]: the four calibration methods as planners.
 //! - [`procedure`]: the sans-IO state machine that every method runs in ([`Calibration`]).
 //! - [`sim`]: the simulated head, also the test harness.
+//! - [`servo`]: the simulated head at the level of its servos (sag, creep, ringing, "done"
+//!   at the reference's end, an accelerometer that sees the motion, a gyroscope).
 //! - [`timed_head`]: the simulated head on a clock (motion, settling, the IMU at its rate):
 //!   the bridge's `sim` link and the console's offline robot.
 //! - [`experiment`]: the paper's Monte Carlo experiment, basin maps, and the realistic
@@ -71,6 +73,7 @@ pub mod presets;
 pub mod procedure;
 pub mod protocol;
 pub mod rng;
+pub mod servo;
 pub mod sim;
 pub mod timed_head;
 pub mod timing;

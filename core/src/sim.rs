@@ -120,6 +120,17 @@ impl SimConfig {
     }
 }
 
+/// The IMU's misalignment after the nominal mount, `M = ROTz(z) · ROTx(x) · ROTy(y)`.
+pub(crate) fn misalignment_matrix(sources: &ErrorSources) -> nalgebra::Matrix3<f64> {
+    let [mx, my, mz] = sources.mount;
+    rot(Axis::Z, mz) * rot(Axis::X, mx) * rot(Axis::Y, my)
+}
+
+/// The chest's tilt from level, `C = ROTx(roll) · ROTy(pitch)`.
+pub(crate) fn chest_matrix(chest: &ChestTilt) -> nalgebra::Matrix3<f64> {
+    rot(Axis::X, chest.roll) * rot(Axis::Y, chest.pitch)
+}
+
 /// A simulated head at rest at some encoder displacement. Moves are instantaneous here;
 /// the bridge's real-time link adds trajectories and settling.
 #[derive(Clone, Debug)]
@@ -211,13 +222,10 @@ impl SimulatedHead {
     /// `M = ROTz(z) · ROTx(x) · ROTy(y)`.
     fn true_sensor_rotation(&self) -> nalgebra::Matrix3<f64> {
         let c = &self.config;
-        let [mx, my, mz] = c.sources.mount;
-        let misalignment = rot(Axis::Z, mz) * rot(Axis::X, mx) * rot(Axis::Y, my);
-        let chest = rot(Axis::X, c.chest.roll) * rot(Axis::Y, c.chest.pitch);
         rot(Axis::Z, c.psi)
-            * chest
+            * chest_matrix(&c.chest)
             * c.head.body_sensor_rotation(self.current_angles())
-            * misalignment
+            * misalignment_matrix(&c.sources)
     }
 
     /// The noiseless reading at the current pose (for an accelerometer: bias and scale

@@ -14,6 +14,11 @@ pub trait VirtualRobot {
     fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), Self::Error>;
     /// One IMU sample at rest and the time it took (seconds), or why the run must stop.
     fn sample(&mut self) -> Result<(Observation, f64), Self::Error>;
+    /// The gyroscope's sample (rad/s, sensor frame) taken with the last IMU sample, where the
+    /// robot streams one (none by default).
+    fn gyro(&mut self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 /// Why [`drive`] aborted a run before its method finished.
