@@ -7,6 +7,7 @@
 //! the Cramér-Rao bound of the poses the method visited, at the truth, RMS over all trials.
 
 pub mod realistic;
+pub mod servo;
 mod sigma_check;
 
 pub use sigma_check::SigmaCheck;

@@ -207,6 +207,10 @@ pub struct PoseMeasurement {
     pub spread: f64,
     /// Time of the last sample (seconds, the driver's clock).
     pub time: f64,
+    /// Seconds the pose waited, after its move ended, for the head to be still (the
+    /// stillness gate; 0 without it).
+    #[serde(default)]
+    pub wait_s: f64,
 }
 
 impl PoseMeasurement {
@@ -333,6 +337,7 @@ impl PoseAccumulator {
             samples: self.n,
             spread,
             time: self.time,
+            wait_s: 0.0,
         })
     }
 }

@@ -19,7 +19,7 @@ pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_rin
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::extended::{ErrorModel, ExtendedEstimate};
-use crate::procedure::ChainCheckConfig;
+use crate::procedure::{ChainCheckConfig, StillnessConfig};
 use crate::protocol::RobotDescription;
 use crate::timing::MotionTiming;
 use crate::{
@@ -180,6 +180,9 @@ pub struct MethodConfig {
     /// Robot-seconds the time-optimal design may spend, the return to the zero included
     /// (`None`: bounded by `max_moves` only).
     pub time_budget_s: Option<f64>,
+    /// The stillness gate: sample a pose only once the head is still (off by default, the
+    /// paper's protocol; on for a robot, [`MethodConfig::for_robot`]).
+    pub stillness: StillnessConfig,
 }
 
 impl Default for MethodConfig {
@@ -206,6 +209,7 @@ impl Default for MethodConfig {
             timing: MotionTiming::default(),
             time_optimal: false,
             time_budget_s: None,
+            stillness: StillnessConfig::default(),
         }
     }
 }
@@ -242,6 +246,7 @@ impl MethodConfig {
                 max_offset: robot.max_offset,
                 ..ChainCheckConfig::default()
             },
+            stillness: StillnessConfig::on(),
             ..MethodConfig::default()
         }
     }

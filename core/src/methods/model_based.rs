@@ -181,9 +181,16 @@ impl ProbeDesign {
         let left = config
             .time_budget_s
             .map_or(f64::INFINITY, |b| b - elapsed(config, poses));
+        // The stillness gate's waits so far stand for the settling of the poses to come.
+        let waits: Vec<f64> = poses.iter().skip(1).map(|p| p.wait_s).collect();
+        let mut timing = config.timing;
+        if !waits.is_empty() {
+            let mean = waits.iter().sum::<f64>() / waits.len() as f64;
+            timing.settle_s = timing.settle_s.max(mean);
+        }
         let goal = PlanGoal {
             from,
-            timing: config.timing,
+            timing,
             target: config.target_sigma,
             budget_s: left,
             fixed_samples: config.samples_per_pose.max(1),

@@ -87,6 +87,9 @@ pub fn drive<R: VirtualRobot>(
                     match robot.sample() {
                         Ok((obs, seconds)) => {
                             now += seconds;
+                            if let Some(rate) = robot.gyro() {
+                                calibration.handle_gyro(now, rate);
+                            }
                             match calibration.handle_observation(now, obs) {
                                 Ok(()) => taken += 1,
                                 Err(_) => refused += 1,

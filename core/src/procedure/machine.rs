@@ -2,6 +2,7 @@
 
 use super::check::{ChainCheck, ChainCheckReport, CheckStep};
 use super::report::{CalibrationReport, IterationEvent, SensorEntries};
+use super::stillness::Gate;
 use super::{Command, Event, Observation, ObservationError, Verdict};
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
 use crate::extended::ModelReport;
@@ -12,8 +13,16 @@ use std::collections::VecDeque;
 
 #[derive(Clone, Debug, PartialEq)]
 enum State {
-    Sampling { wanted: usize },
-    Moving { target: Joints },
+    /// Waiting for the head to be still before sampling `wanted` (the stillness gate).
+    Settling {
+        wanted: usize,
+    },
+    Sampling {
+        wanted: usize,
+    },
+    Moving {
+        target: Joints,
+    },
     Done,
 }
 
@@ -48,6 +57,12 @@ pub struct Calibration {
     /// Samples asked for at this pose so far (in commands of at most
     /// [`MAX_SAMPLES_PER_COMMAND`]).
     requested: usize,
+    /// The stillness gate while it waits, and the samples asked and received meanwhile.
+    gate: Option<Gate>,
+    gate_asked: usize,
+    gate_got: usize,
+    /// Seconds the pose being sampled waited for the head to be still.
+    pose_wait: f64,
 }
 
 /// The most samples one [`Command::Sample`] asks for: the bridge protocol's default
@@ -92,7 +107,7 @@ impl Calibration {
         commands.push_back(Command::Sample {
             count: wanted.min(MAX_SAMPLES_PER_COMMAND),
         });
-        Calibration {
+        let mut calibration = Calibration {
             acc: PoseAccumulator::new(config.imu),
             config,
             planner,
@@ -116,7 +131,97 @@ impl Calibration {
             check_start: None,
             pending_samples: None,
             requested: wanted.min(MAX_SAMPLES_PER_COMMAND),
+            gate: None,
+            gate_asked: 0,
+            gate_got: 0,
+            pose_wait: 0.0,
+        };
+        if calibration.config.stillness.enabled {
+            // The head may be moving at the start too: the first pose waits as well.
+            calibration.commands.clear();
+            calibration.settle_then_sample(None, wanted);
         }
+        calibration
+    }
+
+    /// Waits for the head to be still (asking for samples in small chunks), then samples
+    /// `wanted`; `since`: when the move ended (`None`: from the first sample).
+    fn settle_then_sample(&mut self, since: Option<f64>, wanted: usize) {
+        let gate = Gate::new(
+            self.config.stillness,
+            self.config.timing.sample_rate_hz,
+            since,
+        );
+        self.gate_asked = gate.chunk();
+        self.gate_got = 0;
+        self.commands.push_back(Command::Sample {
+            count: self.gate_asked,
+        });
+        self.gate = Some(gate);
+        self.state = State::Settling { wanted };
+    }
+
+    /// One gyroscope sample (rad/s, sensor frame), where the IMU streams one: the stillness
+    /// gate uses it while it waits; otherwise it is ignored.
+    pub fn handle_gyro(&mut self, _now: f64, rate: [f64; 3]) {
+        if let (State::Settling { .. }, Some(gate)) = (&self.state, self.gate.as_mut())
+            && rate.iter().all(|v| v.is_finite())
+        {
+            gate.push_gyro(rate);
+        }
+    }
+
+    /// A validated sample while the gate waits: opens it once the head is still, fails the
+    /// run when it has waited too long.
+    fn settling_sample(&mut self, now: f64, obs: Observation, wanted: usize) {
+        let Some(gate) = self.gate.as_mut() else {
+            return;
+        };
+        gate.push(now, obs);
+        self.gate_got += 1;
+        if self.gate_got < self.gate_asked {
+            return;
+        }
+        let findings = gate.findings(&self.config.noise, self.config.imu);
+        if findings.as_ref().is_some_and(|f| f.still()) {
+            let since = gate.since.unwrap_or(now);
+            let window = gate.drain();
+            self.gate = None;
+            let used = &window[window.len().saturating_sub(wanted)..];
+            self.pose_wait = (used[0].0 - since).max(0.0);
+            self.state = State::Sampling { wanted };
+            for (t, o) in used {
+                self.acc.push(o.encoders, &o.imu, *t);
+            }
+            self.requested = self.acc.len();
+            if self.acc.len() >= wanted {
+                self.complete_pose(now);
+            } else {
+                let more = (wanted - self.acc.len()).min(MAX_SAMPLES_PER_COMMAND);
+                self.requested += more;
+                self.commands.push_back(Command::Sample { count: more });
+            }
+            return;
+        }
+        if gate.timed_out(now) {
+            let waited = now - gate.since.unwrap_or(now);
+            let what = findings.map_or_else(
+                || "too few samples to tell".to_string(),
+                |f| f.describe(self.config.imu),
+            );
+            self.gate = None;
+            self.fail(
+                now,
+                format!(
+                    "the head did not come to rest within {waited:.1} s of the move's end ({what}); check the servos' gains, the joints' load, or the IMU's noise setting"
+                ),
+            );
+            return;
+        }
+        let chunk = gate.chunk();
+        self.gate_asked = chunk;
+        self.gate_got = 0;
+        self.commands.push_back(Command::Sample { count: chunk });
     }
 
     /// Samples `wanted` at the pose the head is at now, asked for in commands of at most
@@ -190,9 +295,14 @@ impl Calibration {
         }
     }
 
-    /// Whether samples are wanted now.
+    /// Whether samples are wanted now (to sample a pose, or to see that the head is still).
     pub fn is_sampling(&self) -> bool {
-        matches!(self.state, State::Sampling { .. })
+        matches!(self.state, State::Sampling { .. } | State::Settling { .. })
+    }
+
+    /// Whether the procedure waits for the head to be still before it samples.
+    pub fn is_settling(&self) -> bool {
+        matches!(self.state, State::Settling { .. })
     }
 
     fn touch(&mut self, now: f64) {
@@ -210,10 +320,11 @@ impl Calibration {
         now: f64,
         obs: Observation,
     ) -> Result<(), ObservationError> {
-        let wanted = match self.state {
+        let (wanted, settling) = match self.state {
             State::Done => return Err(ObservationError::Finished),
             State::Moving { .. } => return Err(ObservationError::NotSampling),
-            State::Sampling { wanted } => wanted,
+            State::Sampling { wanted } => (wanted, false),
+            State::Settling { wanted } => (wanted, true),
         };
         if let Err(e) = self.validate(&obs) {
             self.rejected += 1;
@@ -227,8 +338,12 @@ impl Calibration {
             return Err(e.into());
         }
         self.touch(now);
-        self.acc.push(obs.encoders, &obs.imu, now);
         self.samples += 1;
+        if settling {
+            self.settling_sample(now, obs, wanted);
+            return Ok(());
+        }
+        self.acc.push(obs.encoders, &obs.imu, now);
         if self.acc.len() >= wanted {
             self.complete_pose(now);
         } else if self.acc.len() >= self.requested {
@@ -261,7 +376,9 @@ impl Calibration {
     ) -> Result<(), ObservationError> {
         let target = match self.state {
             State::Done => return Err(ObservationError::Finished),
-            State::Sampling { .. } => return Err(ObservationError::NotMoving),
+            State::Sampling { .. } | State::Settling { .. } => {
+                return Err(ObservationError::NotMoving);
+            }
             State::Moving { target } => target,
         };
         if let Err(e) = self
@@ -285,7 +402,11 @@ impl Calibration {
             .pending_samples
             .take()
             .unwrap_or(self.config.samples_per_pose.max(1));
-        self.sample_here(wanted);
+        if self.config.stillness.enabled {
+            self.settle_then_sample(Some(now), wanted);
+        } else {
+            self.sample_here(wanted);
+        }
         Ok(())
     }
 
@@ -295,7 +416,9 @@ impl Calibration {
             return None;
         }
         match self.state {
-            State::Sampling { .. } => Some(self.last_activity + self.config.sample_timeout_s),
+            State::Sampling { .. } | State::Settling { .. } => {
+                Some(self.last_activity + self.config.sample_timeout_s)
+            }
             State::Moving { .. } => Some(self.last_activity + self.config.move_timeout_s),
             State::Done => None,
         }
@@ -314,6 +437,7 @@ impl Calibration {
                 "IMU samples ({} of {wanted} received at this pose)",
                 self.acc.len()
             ),
+            State::Settling { .. } => "IMU samples to see the head come to rest".to_string(),
             State::Moving { target } => format!("the move to {target:.3} to finish"),
             State::Done => return,
         };
@@ -342,7 +466,8 @@ impl Calibration {
     }
 
     fn complete_pose(&mut self, now: f64) {
-        let m = self.acc.finish().expect("samples were pushed");
+        let mut m = self.acc.finish().expect("samples were pushed");
+        m.wait_s = std::mem::take(&mut self.pose_wait);
         self.acc = PoseAccumulator::new(self.config.imu);
         if let Some(check) = self.check.as_mut() {
             let step = check.next(&m);
@@ -402,6 +527,7 @@ impl Calibration {
             time: now,
             samples: last.samples,
             robot_seconds: self.start_time.map_or(0.0, |t| now - t),
+            wait_s: last.wait_s,
         }));
         match next {
             Some(target) => {

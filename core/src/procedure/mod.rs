@@ -10,6 +10,10 @@
 //!      (a refused sample is not counted; feed another); a pose that needs more than
 //!      [`MAX_SAMPLES_PER_COMMAND`] gets another command once those are fed;
 //!    - [`Command::Stop`]: stop all motion at once.
+//!
+//!    With [`StillnessConfig::enabled`], the samples after a move first show that the head
+//!    is still (the stillness gate: gyroscope samples from `handle_gyro(now, rate)` help);
+//!    the pose's samples follow.
 //! 2. `poll_event()` until `None`, showing each [`Event`] (one [`IterationEvent`] per pose).
 //! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
 //!    stalled IMU stream or a move that never finishes.
@@ -28,11 +32,13 @@ mod check;
 mod drive;
 mod machine;
 mod report;
+mod stillness;
 
 pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
 pub use drive::{DriveStop, Driven, VirtualRobot, drive};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
+pub use stillness::StillnessConfig;
 
 use crate::{ImuError, ImuReading, Joints};
 use serde::{Deserialize, Serialize};

@@ -70,6 +70,10 @@ pub struct IterationEvent {
     /// Robot-seconds spent so far: from the first input to this pose's last sample.
     #[serde(default)]
     pub robot_seconds: f64,
+    /// Robot-seconds this pose waited for the head to be still after its move (the
+    /// stillness gate; 0 without it).
+    #[serde(default)]
+    pub wait_s: f64,
 }
 
 /// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
@@ -112,4 +116,12 @@ pub struct CalibrationReport {
     /// and could not separate, what was not estimated, and the chest assumption's effect.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelReport>,
+}
+
+impl CalibrationReport {
+    /// Robot-seconds the poses waited for the head to be still (the stillness gate), part
+    /// of [`CalibrationReport::robot_seconds`].
+    pub fn wait_seconds(&self) -> f64 {
+        self.poses.iter().map(|p| p.wait_s).sum()
+    }
 }
