@@ -98,3 +98,16 @@ fn on_the_stiff_servo_the_gate_costs_next_to_nothing() {
         o.report.wait_seconds()
     );
 }
+
+#[test]
+fn on_the_soft_servo_a_correct_estimate_converges_though_the_head_sags_at_its_zero() {
+    // Issue 18, point 3: the soft head sags 0.4-1° at the estimated zero; the final check
+    // compares with the model at the encoders reached, not with upright.
+    for seed in 0..3 {
+        let config = case_config(Method::Designed, false, Driving::Gate);
+        let o = run_servo(Method::Designed, &config, case_head(SOFT, seed), SOFT.servo);
+        let ratio = o.sigma_ratio.expect("an estimate");
+        assert!(ratio < 3.0, "seed {seed}: {ratio:.2}");
+        assert!(o.converged(), "seed {seed}: {:?}", o.report.verdict);
+    }
+}

@@ -96,10 +96,17 @@ impl Planner for PaperBroyden {
                 extended: None,
             });
         if moves >= self.config.max_moves {
+            let verdict = verify_verdict(
+                &self.config,
+                last,
+                estimate.as_ref().map(|e| e.offsets),
+                None,
+                "broyden",
+            );
             return Plan {
                 step: Step::Finish,
                 estimate,
-                verdict: verify_verdict(&self.config, last, None, "broyden"),
+                verdict,
             };
         }
         let Some(step) = self

@@ -264,6 +264,7 @@ impl Planner for SafeBroyden {
                 let mut verdict = verify_verdict(
                     &self.config,
                     &poses[poses.len() - 1],
+                    self.tracker.estimate().map(|e| e.offsets),
                     self.tracker.estimate().and_then(|e| e.sigma),
                     "broyden-safe",
                 );

@@ -45,6 +45,7 @@ impl Designed {
             _ => verify_verdict(
                 &self.config,
                 last,
+                estimate.map(|e| e.offsets),
                 estimate.and_then(|e| e.sigma),
                 "designed",
             ),

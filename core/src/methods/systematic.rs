@@ -247,7 +247,13 @@ impl Planner for Systematic {
         Plan {
             step: Step::Finish,
             estimate: self.estimate.clone(),
-            verdict: verify_verdict(&self.config, &poses[n - 1], None, "systematic"),
+            verdict: verify_verdict(
+                &self.config,
+                &poses[n - 1],
+                self.estimate.as_ref().map(|e| e.offsets),
+                None,
+                "systematic",
+            ),
         }
     }
 }
