@@ -94,6 +94,7 @@ impl Planner for PaperBroyden {
                 sigma: None,
                 psi: None,
                 extended: None,
+                fit: None,
             });
         if moves >= self.config.max_moves {
             let verdict = verify_verdict(

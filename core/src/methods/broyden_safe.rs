@@ -11,6 +11,7 @@
 //! measurement. When the loop cannot converge it says why.
 
 use super::broyden::{analytic_jacobian, broyden_update, residual_of};
+use super::honest::honest_verdict;
 use super::model_based::{ModelTracker, ProbeDesign};
 use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
 use crate::{Joints, Method, PoseMeasurement, Verdict};
@@ -261,16 +262,25 @@ impl Planner for SafeBroyden {
         match self.phase {
             Phase::Verify => {
                 self.tracker.update(&self.config, poses, true);
-                let mut verdict = verify_verdict(
+                let verdict = verify_verdict(
                     &self.config,
                     &poses[poses.len() - 1],
                     self.tracker.estimate().map(|e| e.offsets),
                     self.tracker.estimate().and_then(|e| e.sigma),
                     "broyden-safe",
                 );
+                let mut verdict = honest_verdict(
+                    &self.config,
+                    self.tracker.estimate(),
+                    poses,
+                    verdict,
+                    "broyden-safe",
+                );
                 if let (
                     Some(outcome),
-                    Verdict::Converged { reason } | Verdict::NotConverged { reason },
+                    Verdict::Converged { reason }
+                    | Verdict::NotConverged { reason }
+                    | Verdict::Misfit { reason, .. },
                 ) = (&self.loop_outcome, &mut verdict)
                 {
                     reason.push_str(&format!("; closed loop: {outcome}"));

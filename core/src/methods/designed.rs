@@ -9,6 +9,7 @@
 //! budget if it comes first, saying how far it got.
 
 use super::extended::verify_extended;
+use super::honest::honest_verdict;
 use super::model_based::{ModelTracker, Probe, ProbeDesign};
 use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
 use crate::{Method, PoseMeasurement, Verdict};
@@ -36,7 +37,8 @@ impl Designed {
         }
     }
 
-    fn final_verdict(&self, last: &PoseMeasurement) -> Verdict {
+    fn final_verdict(&self, poses: &[PoseMeasurement]) -> Verdict {
+        let last = &poses[poses.len() - 1];
         let estimate = self.tracker.estimate();
         let verdict = match estimate.and_then(|e| e.extended.as_deref()) {
             Some(ext) if !self.config.model.is_paper() => {
@@ -50,6 +52,7 @@ impl Designed {
                 "designed",
             ),
         };
+        let verdict = honest_verdict(&self.config, estimate, poses, verdict, "designed");
         match (&self.stop_note, verdict) {
             (Some(note), Verdict::Converged { reason }) => Verdict::Converged {
                 reason: format!("{reason}; {note}"),
@@ -68,14 +71,13 @@ impl Planner for Designed {
     }
 
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan {
-        let last = &poses[poses.len() - 1];
         let first_estimate = self.tracker.estimate().is_none();
         if self.verifying {
             self.tracker.update(&self.config, poses, true);
             return Plan {
                 step: Step::Finish,
                 estimate: self.tracker.estimate().cloned(),
-                verdict: self.final_verdict(last),
+                verdict: self.final_verdict(poses),
             };
         }
         self.tracker.update(&self.config, poses, first_estimate);

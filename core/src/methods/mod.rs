@@ -6,6 +6,7 @@ mod broyden;
 mod broyden_safe;
 mod designed;
 mod extended;
+mod honest;
 mod model_based;
 mod refuse;
 mod systematic;
@@ -14,6 +15,7 @@ pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
 pub use extended::ExtendedError;
+pub use honest::misfit_threshold;
 pub use refuse::Refuse;
 pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
 
@@ -183,6 +185,9 @@ pub struct MethodConfig {
     /// The stillness gate: sample a pose only once the head is still (off by default, the
     /// paper's protocol; on for a robot, [`MethodConfig::for_robot`]).
     pub stillness: StillnessConfig,
+    /// The robot's IMU preset, when it names one: its error sources need the extended model,
+    /// and a verdict says so when the method fitted less.
+    pub preset: Option<crate::presets::ImuPreset>,
 }
 
 impl Default for MethodConfig {
@@ -210,6 +215,7 @@ impl Default for MethodConfig {
             time_optimal: false,
             time_budget_s: None,
             stillness: StillnessConfig::default(),
+            preset: None,
         }
     }
 }
@@ -222,6 +228,7 @@ impl MethodConfig {
         if preset.is_some() {
             self.model = ErrorModel::recommended(self.imu);
         }
+        self.preset = preset;
         self
     }
 
@@ -315,6 +322,9 @@ pub struct PlanEstimate {
     /// The extended model's estimate (error sources and their sigmas), when the method
     /// fits one; `offsets` and `sigma` are then its offsets.
     pub extended: Option<Box<ExtendedEstimate>>,
+    /// The fit's chi-square and degrees of freedom over every pose, where the method fits
+    /// its model to them (the honest verdict's misfit test).
+    pub fit: Option<(f64, usize)>,
 }
 
 impl From<&Estimate> for PlanEstimate {
@@ -324,6 +334,7 @@ impl From<&Estimate> for PlanEstimate {
             sigma: Some(e.sigma),
             psi: e.psi,
             extended: None,
+            fit: Some((e.chi_square, e.dof)),
         }
     }
 }
@@ -338,6 +349,7 @@ impl From<&ExtendedEstimate> for PlanEstimate {
                 .contains(&crate::extended::Parameter::Azimuth)
                 .then(|| e.values[14]),
             extended: Some(Box::new(e.clone())),
+            fit: Some((e.chi_square, e.dof)),
         }
     }
 }

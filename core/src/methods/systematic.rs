@@ -228,6 +228,7 @@ impl Planner for Systematic {
                         sigma: None,
                         psi: None,
                         extended: None,
+                        fit: None,
                     });
                     Plan {
                         step: Step::MoveTo(self.config.limits.clamp(-offsets)),

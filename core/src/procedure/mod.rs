@@ -101,6 +101,20 @@ pub enum Verdict {
         /// Why the result is trusted, in words.
         reason: String,
     },
+    /// Finished, but the model fitted cannot explain the head: the fit's residuals are far
+    /// above the noise (an IMU error source it lacks, a servo that moved), or the robot's IMU
+    /// preset needs the extended model and the method fitted the paper's three offsets only.
+    /// The result cannot be trusted; the reason says why, and what model the IMU needs.
+    Misfit {
+        /// Why the result cannot be trusted, in words.
+        reason: String,
+        /// The fit's chi-square per degree of freedom (about 1 for a fit the model explains;
+        /// NaN where the method has no fit).
+        fit_ratio: f64,
+        /// Whether the robot's IMU preset needs the extended model and the method fitted the
+        /// paper's three offsets only.
+        needs_extended: bool,
+    },
     /// Finished, but the result cannot be trusted; the reason says why.
     NotConverged {
         /// Why the result cannot be trusted, in words.
@@ -139,6 +153,7 @@ impl Verdict {
             Verdict::Running { reason }
             | Verdict::Converged { reason }
             | Verdict::NotConverged { reason }
+            | Verdict::Misfit { reason, .. }
             | Verdict::Failed { reason } => reason,
             Verdict::Aborted => "aborted",
         }

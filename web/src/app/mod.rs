@@ -418,6 +418,7 @@ pub fn verdict_text(v: &Verdict) -> String {
         Verdict::Running { reason } => format!("running: {reason}"),
         Verdict::Converged { reason } => format!("converged: {reason}"),
         Verdict::NotConverged { reason } => format!("not converged: {reason}"),
+        Verdict::Misfit { reason, .. } => format!("misfit, not converged: {reason}"),
         Verdict::Aborted => "aborted".into(),
         Verdict::Failed { reason } => format!("failed: {reason}"),
     }

@@ -147,6 +147,7 @@ pub fn summarize(report: &CalibrationReport, end_reason: Option<&str>) -> (Tone,
             ),
         ),
         Verdict::NotConverged { reason } => (Tone::Bad, format!("not converged: {reason}")),
+        Verdict::Misfit { reason, .. } => (Tone::Bad, format!("misfit, not converged: {reason}")),
         Verdict::Failed { reason } => (Tone::Bad, format!("failed: {reason}")),
         Verdict::Running { reason } => (Tone::Caution, format!("running: {reason}")),
     }
