@@ -9,10 +9,16 @@
 //! every pose. Moves left after the loop go to designed probe poses until the uncertainty
 //! reaches its target, and the run ends with a move to the estimated zero and a verifying
 //! measurement. When the loop cannot converge it says why.
+//!
+//! With an extended model ([`MethodConfig::model`], the automatic one for a real IMU) the
+//! secant steps still drive the head toward upright as the IMU sees it, and the offsets, the
+//! IMU's error sources and their sigmas are the extended fit over the same samples; the
+//! designed probes are then the extended model's poses for the head's zero.
 
 use super::broyden::{analytic_jacobian, broyden_update, residual_of};
+use super::extended::verify_extended;
 use super::honest::honest_verdict;
-use super::model_based::{ModelTracker, ProbeDesign};
+use super::model_based::{ModelTracker, Probe, ProbeDesign};
 use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
 use crate::{Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{Matrix2, Vector2};
@@ -84,14 +90,40 @@ impl SafeBroyden {
         self.phase = Phase::Refine;
         let outcome = self.loop_outcome.clone().unwrap_or_default();
         if moves + 1 < self.config.max_moves && !self.tracker.precise_enough(&self.config) {
-            let guess = self.tracker.estimate().map(|e| e.offsets);
-            let target = self.design.paper_next(&self.config, poses, guess);
-            return self.plan_move(
-                target,
-                format!("{outcome}; designed probe to pin the offsets down"),
-            );
+            // The paper model's A-optimal pose, or the extended model's pose for the head's
+            // zero (time-optimal with its K, when so configured).
+            let why = format!("{outcome}; designed probe to pin the offsets down");
+            match self.design.next(&self.config, poses, &self.tracker) {
+                Probe::At(target, None) => return self.plan_move(target, why),
+                Probe::At(target, Some(samples)) => {
+                    return Plan {
+                        step: Step::Probe { target, samples },
+                        estimate: self.tracker.estimate().cloned(),
+                        verdict: Verdict::running(why),
+                    };
+                }
+                Probe::OutOfTime(note) => {
+                    self.loop_outcome = Some(format!("{outcome}; {note}"));
+                }
+            }
         }
+        let outcome = self.loop_outcome.clone().unwrap_or_default();
         self.tracker.update(&self.config, poses, true);
+        if !self.config.model.is_paper()
+            && self.tracker.estimate().is_none_or(|e| e.extended.is_none())
+        {
+            let why = self.tracker.extended_failure().unwrap_or("no estimate");
+            return Plan {
+                step: Step::Finish,
+                estimate: None,
+                verdict: Verdict::Failed {
+                    reason: format!(
+                        "{outcome}, but the poses do not determine the {} model: {why}",
+                        self.config.model.set
+                    ),
+                },
+            };
+        }
         match self.tracker.estimate() {
             Some(e) => {
                 self.phase = Phase::Verify;
@@ -262,13 +294,20 @@ impl Planner for SafeBroyden {
         match self.phase {
             Phase::Verify => {
                 self.tracker.update(&self.config, poses, true);
-                let verdict = verify_verdict(
-                    &self.config,
-                    &poses[poses.len() - 1],
-                    self.tracker.estimate().map(|e| e.offsets),
-                    self.tracker.estimate().and_then(|e| e.sigma),
-                    "broyden-safe",
-                );
+                let last = &poses[poses.len() - 1];
+                let estimate = self.tracker.estimate();
+                let verdict = match estimate.and_then(|e| e.extended.as_deref()) {
+                    Some(ext) if !self.config.model.is_paper() => {
+                        verify_extended(&self.config, last, ext, "broyden-safe")
+                    }
+                    _ => verify_verdict(
+                        &self.config,
+                        last,
+                        estimate.map(|e| e.offsets),
+                        estimate.and_then(|e| e.sigma),
+                        "broyden-safe",
+                    ),
+                };
                 let mut verdict = honest_verdict(
                     &self.config,
                     self.tracker.estimate(),

@@ -86,11 +86,11 @@ impl Method {
         if let Err(e) = config.model.check(config.imu) {
             return Box::new(Refuse::new(self, e.to_string()));
         }
-        if !config.model.is_paper() && self != Method::Designed {
+        if !config.model.is_paper() && !matches!(self, Method::Designed | Method::BroydenSafe) {
             return Box::new(Refuse::new(
                 self,
                 format!(
-                    "{self} fits the paper's three offsets only; the model {} (chest {:?}) needs the designed method",
+                    "{self} fits the paper's three offsets only; the model {} (chest {:?}) needs the designed or the broyden-safe method",
                     config.model.set, config.model.chest
                 ),
             ));
@@ -388,6 +388,11 @@ pub trait Planner {
     /// Called after each pose with every pose measured so far (the last is new) and the
     /// moves made; returns the next step.
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan;
+    /// Why the planner refuses to run at all, if it does: the procedure then fails before
+    /// anything moves (the chain check included).
+    fn refusal(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// The residual norm a correct result stays under at its estimated zero: 3.5 sigma of the

@@ -1,5 +1,6 @@
-//! A planner that refuses to run: the configuration asks for what its method cannot do. It
-//! finishes at the first pose (the start, where the head already is) with the reason.
+//! A planner that refuses to run: the configuration asks for what its method cannot do. The
+//! procedure fails with the reason before anything moves ([`Planner::refusal`]); driven
+//! directly, it finishes at the first pose (the start, where the head already is).
 
 use super::{Plan, Planner, Step};
 use crate::{Method, PoseMeasurement, Verdict};
@@ -21,6 +22,10 @@ impl Refuse {
 impl Planner for Refuse {
     fn method(&self) -> Method {
         self.method
+    }
+
+    fn refusal(&self) -> Option<&str> {
+        Some(&self.reason)
     }
 
     fn plan(&mut self, _poses: &[PoseMeasurement], _moves: usize) -> Plan {

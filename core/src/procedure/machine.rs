@@ -136,6 +136,14 @@ impl Calibration {
             gate_got: 0,
             pose_wait: 0.0,
         };
+        if let Some(why) = calibration.planner.refusal() {
+            // Refused before anything moves: not even the chain check runs.
+            let reason = format!("refused: {why}");
+            calibration.commands.clear();
+            calibration.check = None;
+            calibration.finish(Verdict::Failed { reason });
+            return calibration;
+        }
         if calibration.config.stillness.enabled {
             // The head may be moving at the start too: the first pose waits as well.
             calibration.commands.clear();
