@@ -34,8 +34,11 @@ fn on_the_soft_servo_the_gate_keeps_the_designed_estimate_within_3_sigma() {
 #[test]
 fn sampling_03_s_after_done_biases_broyden_safe_on_the_soft_servo_and_the_gate_does_not() {
     // broyden-safe's small secant steps ring the soft head the most (issue 18: 1.2° wrong).
+    // Sigma from the IMU's noise alone (the encoders' tick left out of it), so the bias the
+    // ringing leaves stands out against it.
     let ratio = |driving: Driving, seed: u64| {
-        let config = case_config(Method::BroydenSafe, false, driving);
+        let mut config = case_config(Method::BroydenSafe, false, driving);
+        config.encoder_tick = 0.0;
         run_servo(
             Method::BroydenSafe,
             &config,

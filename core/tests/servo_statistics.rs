@@ -54,7 +54,11 @@ fn servo_head_statistics() {
                 beyond4 += over4;
                 println!(
                     "| {method} | {servo} | {} | {runs} | {conv} | {:.1}% | {over4} | {worst:.2} | {stopped} | {secs:.1} ({secs_max:.1}) | {wait:.1} |",
-                    if sources { "drawn within the bno055 spreads" } else { "none" },
+                    if sources {
+                        "drawn within the bno055 spreads"
+                    } else {
+                        "none"
+                    },
                     100.0 * within as f64 / runs as f64,
                 );
             }

@@ -46,6 +46,7 @@ pub fn case_config(method: Method, model_auto: bool, driving: Driving) -> Method
     config.samples_per_pose = 50;
     config.target_sigma = 0.03f64.to_radians();
     config.max_moves = 12;
+    config.encoder_tick = ENCODER_TICK;
     if method == Method::BroydenSafe {
         config.max_moves = 16;
     }

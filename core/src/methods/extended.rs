@@ -73,7 +73,12 @@ impl MethodConfig {
         let model = self.extended_model();
         let data: Vec<ExtendedPose> = poses
             .iter()
-            .map(|m| model.pose(m))
+            .map(|m| {
+                model.pose(m).map(|p| ExtendedPose {
+                    samples: self.effective_samples(m.samples),
+                    ..p
+                })
+            })
             .collect::<Result<_, _>>()
             .map_err(FitError::from)?;
         let options = FitOptions {

@@ -5,10 +5,12 @@
 //!
 //! Under the noise model a fit's chi-square per degree of freedom is about 1; encoders read
 //! to a tick add `tick² / 12` of variance per joint to every pose (averaging K samples does
-//! not remove it), so a correct fit's ratio is about `E = 1 + K · 2 · tick² / 12 / var`
-//! (two joints' worth per residual component; `var` the per-sample variance). A fit counts
-//! as a misfit above `E · (1 + 4 √(2 / dof)) + 1`: 4 standard deviations of a chi-square
-//! ratio with `dof` degrees of freedom, and one more for the approximations.
+//! not remove it). The fits weight a pose by its effective samples `K'`
+//! ([`MethodConfig::effective_samples`]), so a correct fit's ratio is at most about
+//! `E = K'/K + K' · 2 · tick² / 12 / var` (two joints' worth per residual component; `var`
+//! the per-sample variance). A fit counts as a misfit above `E · (1 + 4 √(2 / dof)) + 1`:
+//! 4 standard deviations of a chi-square ratio with `dof` degrees of freedom, and one more
+//! for the approximations.
 
 use super::{MethodConfig, PlanEstimate};
 use crate::extended::ErrorModel;
@@ -23,8 +25,11 @@ pub fn misfit_threshold(config: &MethodConfig, poses: &[PoseMeasurement], dof: u
     } else {
         poses.iter().map(|p| p.samples.max(1) as f64).sum::<f64>() / poses.len() as f64
     };
-    let tick = config.stillness.encoder_tick;
-    let expected = 1.0 + k * 2.0 * tick * tick / 12.0 / var;
+    // The fits weight each pose by its effective samples, the tick included; what remains
+    // is the approximation's (the tick's rounding is not isotropic): allow for it fully.
+    let tick = config.encoder_tick;
+    let k_eff = config.effective_samples(k.round() as usize);
+    let expected = k_eff / k + k_eff * 2.0 * tick * tick / 12.0 / var;
     expected * (1.0 + 4.0 * (2.0 / dof.max(1) as f64).sqrt()) + 1.0
 }
 

@@ -188,6 +188,11 @@ pub struct MethodConfig {
     /// The robot's IMU preset, when it names one: its error sources need the extended model,
     /// and a verdict says so when the method fitted less.
     pub preset: Option<crate::presets::ImuPreset>,
+    /// The encoders' resolution (radians; 0: ideal encoders, the paper's). At one pose every
+    /// sample reads the same tick, so its rounding does not average out: the estimators
+    /// weight each pose by its effective samples ([`MethodConfig::effective_samples`]) and
+    /// the stated sigma includes it.
+    pub encoder_tick: f64,
 }
 
 impl Default for MethodConfig {
@@ -216,6 +221,7 @@ impl Default for MethodConfig {
             time_budget_s: None,
             stillness: StillnessConfig::default(),
             preset: None,
+            encoder_tick: 0.0,
         }
     }
 }
@@ -254,8 +260,23 @@ impl MethodConfig {
                 ..ChainCheckConfig::default()
             },
             stillness: StillnessConfig::on(),
+            encoder_tick: crate::servo::ENCODER_TICK,
             ..MethodConfig::default()
         }
+    }
+
+    /// What `samples` samples at one pose are worth once the encoders' tick is counted: the
+    /// rounding of each joint (variance `tick² / 12`) moves the up direction by about the
+    /// joint's error on two of its three components, so each component gets `2/3 · tick² /
+    /// 12` of variance that K does not divide: `1 / (1 / K + (2/3) · tick² / 12 / var)`.
+    pub fn effective_samples(&self, samples: usize) -> f64 {
+        let k = samples.max(1) as f64;
+        let var = self.noise.entry_variance(self.imu);
+        if self.encoder_tick <= 0.0 || var <= 0.0 {
+            return k;
+        }
+        let q = 2.0 / 3.0 * self.encoder_tick.powi(2) / 12.0;
+        1.0 / (1.0 / k + q / var)
     }
 
     /// The measurement model the model-based estimator uses for this IMU.
@@ -285,7 +306,11 @@ impl MethodConfig {
     ) -> Result<Estimate, EstimateError> {
         let data: Vec<PoseData> = poses
             .iter()
-            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .map(|m| PoseData {
+                weight: self.effective_samples(m.samples)
+                    / self.noise.entry_variance(self.imu).max(1e-12),
+                ..PoseData::from_measurement(m, &self.noise, self.imu)
+            })
             .collect();
         let options = LmOptions {
             prior_half_width: self.prior_half_width,
@@ -303,7 +328,11 @@ impl MethodConfig {
     ) -> Result<Estimate, EstimateError> {
         let data: Vec<PoseData> = poses
             .iter()
-            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .map(|m| PoseData {
+                weight: self.effective_samples(m.samples)
+                    / self.noise.entry_variance(self.imu).max(1e-12),
+                ..PoseData::from_measurement(m, &self.noise, self.imu)
+            })
             .collect();
         estimate_offsets(&self.measurement_model(), &data, &LmOptions::warm(warm))
     }
