@@ -123,12 +123,20 @@ impl Planner for PaperBroyden {
                     swing0,
                     "the method reads it from the start pose alone (eqs 29-31), and pan shows only where the head is tilted",
                 ),
+                fit: None,
             });
         if moves >= self.config.max_moves {
+            let verdict = verify_verdict(
+                &self.config,
+                last,
+                estimate.as_ref().map(|e| e.offsets),
+                None,
+                "broyden",
+            );
             return Plan {
                 step: Step::Finish,
                 estimate,
-                verdict: verify_verdict(&self.config, last, None, "broyden"),
+                verdict,
             };
         }
         let Some(step) = self

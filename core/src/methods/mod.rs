@@ -6,6 +6,7 @@ mod broyden;
 mod broyden_safe;
 mod designed;
 mod extended;
+mod honest;
 mod model_based;
 mod refuse;
 mod systematic;
@@ -14,12 +15,13 @@ pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
 pub use extended::ExtendedError;
+pub use honest::misfit_threshold;
 pub use refuse::Refuse;
 pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
 
 use crate::estimate::{LmOptions, MeasurementModel, PoseData, estimate_offsets};
 use crate::extended::{ErrorModel, ExtendedEstimate};
-use crate::procedure::{ChainCheckConfig, UndeterminedJoint};
+use crate::procedure::{ChainCheckConfig, StillnessConfig, UndeterminedJoint};
 use crate::protocol::RobotDescription;
 use crate::timing::MotionTiming;
 use crate::{
@@ -84,11 +86,11 @@ impl Method {
         if let Err(e) = config.model.check(config.imu) {
             return Box::new(Refuse::new(self, e.to_string()));
         }
-        if !config.model.is_paper() && self != Method::Designed {
+        if !config.model.is_paper() && !matches!(self, Method::Designed | Method::BroydenSafe) {
             return Box::new(Refuse::new(
                 self,
                 format!(
-                    "{self} fits the paper's three offsets only; the model {} (chest {:?}) needs the designed method",
+                    "{self} fits the paper's three offsets only; the model {} (chest {:?}) needs the designed or the broyden-safe method",
                     config.model.set, config.model.chest
                 ),
             ));
@@ -180,6 +182,17 @@ pub struct MethodConfig {
     /// Robot-seconds the time-optimal design may spend, the return to the zero included
     /// (`None`: bounded by `max_moves` only).
     pub time_budget_s: Option<f64>,
+    /// The stillness gate: sample a pose only once the head is still (off by default, the
+    /// paper's protocol; on for a robot, [`MethodConfig::for_robot`]).
+    pub stillness: StillnessConfig,
+    /// The robot's IMU preset, when it names one: its error sources need the extended model,
+    /// and a verdict says so when the method fitted less.
+    pub preset: Option<crate::presets::ImuPreset>,
+    /// The encoders' resolution (radians; 0: ideal encoders, the paper's). At one pose every
+    /// sample reads the same tick, so its rounding does not average out: the estimators
+    /// weight each pose by its effective samples ([`MethodConfig::effective_samples`]) and
+    /// the stated sigma includes it.
+    pub encoder_tick: f64,
 }
 
 impl Default for MethodConfig {
@@ -206,6 +219,9 @@ impl Default for MethodConfig {
             timing: MotionTiming::default(),
             time_optimal: false,
             time_budget_s: None,
+            stillness: StillnessConfig::default(),
+            preset: None,
+            encoder_tick: 0.0,
         }
     }
 }
@@ -218,6 +234,7 @@ impl MethodConfig {
         if preset.is_some() {
             self.model = ErrorModel::recommended(self.imu);
         }
+        self.preset = preset;
         self
     }
 
@@ -242,8 +259,24 @@ impl MethodConfig {
                 max_offset: robot.max_offset,
                 ..ChainCheckConfig::default()
             },
+            stillness: StillnessConfig::on(),
+            encoder_tick: crate::servo::ENCODER_TICK,
             ..MethodConfig::default()
         }
+    }
+
+    /// What `samples` samples at one pose are worth once the encoders' tick is counted: the
+    /// rounding of each joint (variance `tick² / 12`) moves the up direction by about the
+    /// joint's error on two of its three components, so each component gets `2/3 · tick² /
+    /// 12` of variance that K does not divide: `1 / (1 / K + (2/3) · tick² / 12 / var)`.
+    pub fn effective_samples(&self, samples: usize) -> f64 {
+        let k = samples.max(1) as f64;
+        let var = self.noise.entry_variance(self.imu);
+        if self.encoder_tick <= 0.0 || var <= 0.0 {
+            return k;
+        }
+        let q = 2.0 / 3.0 * self.encoder_tick.powi(2) / 12.0;
+        1.0 / (1.0 / k + q / var)
     }
 
     /// The measurement model the model-based estimator uses for this IMU.
@@ -273,7 +306,11 @@ impl MethodConfig {
     ) -> Result<Estimate, EstimateError> {
         let data: Vec<PoseData> = poses
             .iter()
-            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .map(|m| PoseData {
+                weight: self.effective_samples(m.samples)
+                    / self.noise.entry_variance(self.imu).max(1e-12),
+                ..PoseData::from_measurement(m, &self.noise, self.imu)
+            })
             .collect();
         let options = LmOptions {
             prior_half_width: self.prior_half_width,
@@ -291,7 +328,11 @@ impl MethodConfig {
     ) -> Result<Estimate, EstimateError> {
         let data: Vec<PoseData> = poses
             .iter()
-            .map(|m| PoseData::from_measurement(m, &self.noise, self.imu))
+            .map(|m| PoseData {
+                weight: self.effective_samples(m.samples)
+                    / self.noise.entry_variance(self.imu).max(1e-12),
+                ..PoseData::from_measurement(m, &self.noise, self.imu)
+            })
             .collect();
         estimate_offsets(&self.measurement_model(), &data, &LmOptions::warm(warm))
     }
@@ -314,6 +355,9 @@ pub struct PlanEstimate {
     /// [`UNDETERMINED_SIGMA`](crate::procedure::UNDETERMINED_SIGMA), which the procedure
     /// finds itself): the paper's methods' pan from one pose.
     pub undetermined: Vec<UndeterminedJoint>,
+    /// The fit's chi-square and degrees of freedom over every pose, where the method fits
+    /// its model to them (the honest verdict's misfit test).
+    pub fit: Option<(f64, usize)>,
 }
 
 impl From<&Estimate> for PlanEstimate {
@@ -324,6 +368,7 @@ impl From<&Estimate> for PlanEstimate {
             psi: e.psi,
             extended: None,
             undetermined: Vec::new(),
+            fit: Some((e.chi_square, e.dof)),
         }
     }
 }
@@ -339,6 +384,7 @@ impl From<&ExtendedEstimate> for PlanEstimate {
                 .then(|| e.values[14]),
             extended: Some(Box::new(e.clone())),
             undetermined: Vec::new(),
+            fit: Some((e.chi_square, e.dof)),
         }
     }
 }
@@ -377,6 +423,11 @@ pub trait Planner {
     /// Called after each pose with every pose measured so far (the last is new) and the
     /// moves made; returns the next step.
     fn plan(&mut self, poses: &[PoseMeasurement], moves: usize) -> Plan;
+    /// Why the planner refuses to run at all, if it does: the procedure then fails before
+    /// anything moves (the chain check included).
+    fn refusal(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// The residual norm a correct result stays under at its estimated zero: 3.5 sigma of the
@@ -388,30 +439,49 @@ pub fn upright_threshold(residual_sigma: f64, sigma: Option<Joints>) -> f64 {
     3.5 * (residual_sigma.powi(2) + estimate_var).sqrt()
 }
 
-/// The verdict of a final check at the estimated zero: upright within the noise? The
-/// threshold is 3.5 sigma of the residual there (the sample noise and, where the method has
-/// one, the estimate's own uncertainty), which a correct result exceeds by chance in about
-/// 0.2% of runs.
+/// The verdict of a final check at the estimated zero: does the IMU read there what the
+/// model predicts at the encoders the head actually reached (a servo sags and stops short:
+/// the reached pose is not the commanded zero) with the estimated `offsets`? Without
+/// offsets, upright is the prediction. The threshold is 3.5 sigma of the residual there
+/// (the sample noise and, where the method has one, the estimate's own uncertainty), which a
+/// correct result exceeds by chance in about 0.2% of runs.
 pub(crate) fn verify_verdict(
     config: &MethodConfig,
     last: &PoseMeasurement,
+    offsets: Option<Joints>,
     sigma: Option<Joints>,
     what: &str,
 ) -> Verdict {
     let r = config.head.upright_residual(&last.up_vector());
-    let norm = r[0].hypot(r[1]);
-    let threshold = upright_threshold(config.residual_sigma(), sigma);
+    let p = offsets.map_or([0.0, 0.0], |o| {
+        config
+            .head
+            .upright_residual(&config.head.up_in_sensor(last.encoders + o))
+    });
+    let norm = (r[0] - p[0]).hypot(r[1] - p[1]);
+    let off_zero = offsets.map_or(0.0, |o| (last.encoders + o).max_abs().to_degrees());
+    let at = if off_zero > 0.01 {
+        format!(" (the head reached {off_zero:.2}° from it; compared with the model there)")
+    } else {
+        String::new()
+    };
+    let samples = last.samples.max(1) as f64;
+    let residual_sigma = (config.noise.entry_variance(config.imu) / samples).sqrt();
+    let threshold = upright_threshold(residual_sigma, sigma);
     if norm <= threshold {
         Verdict::Converged {
             reason: format!(
-                "{what}: upright at the estimated zero (residual {norm:.4} within the noise, threshold {threshold:.4})"
+                "{what}: the IMU reads at the estimated zero what the model predicts{at}: residual {norm:.4} within the noise, threshold {threshold:.4}"
             ),
         }
     } else {
         Verdict::NotConverged {
             reason: format!(
-                "{what}: not upright at the estimated zero (residual {norm:.4} above the noise, threshold {threshold:.4})"
+                "{what}: at the estimated zero the IMU disagrees with the model{at}: residual {norm:.4} above the noise, threshold {threshold:.4}"
             ),
         }
     }
 }
+
+#[cfg(test)]
+mod verify_tests;

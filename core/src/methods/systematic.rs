@@ -191,6 +191,7 @@ impl Systematic {
             psi: None,
             extended: None,
             undetermined: pan_undetermined(&self.config, used, tilt0, swing0, why),
+            fit: None,
         })
     }
 }
@@ -261,7 +262,13 @@ impl Planner for Systematic {
         Plan {
             step: Step::Finish,
             estimate: self.estimate.clone(),
-            verdict: verify_verdict(&self.config, &poses[n - 1], None, "systematic"),
+            verdict: verify_verdict(
+                &self.config,
+                &poses[n - 1],
+                self.estimate.as_ref().map(|e| e.offsets),
+                None,
+                "systematic",
+            ),
         }
     }
 }

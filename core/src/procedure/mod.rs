@@ -10,6 +10,10 @@
 //!      (a refused sample is not counted; feed another); a pose that needs more than
 //!      [`MAX_SAMPLES_PER_COMMAND`] gets another command once those are fed;
 //!    - [`Command::Stop`]: stop all motion at once.
+//!
+//!    With [`StillnessConfig::enabled`], the samples after a move first show that the head
+//!    is still (the stillness gate: gyroscope samples from `handle_gyro(now, rate)` help);
+//!    the pose's samples follow.
 //! 2. `poll_event()` until `None`, showing each [`Event`] (one [`IterationEvent`] per pose).
 //! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
 //!    stalled IMU stream or a move that never finishes.
@@ -29,6 +33,7 @@ mod determinacy;
 mod drive;
 mod machine;
 mod report;
+mod stillness;
 
 pub use check::{ChainCheckConfig, ChainCheckReport, Finding, JointFinding};
 pub use determinacy::{
@@ -37,6 +42,7 @@ pub use determinacy::{
 pub use drive::{DriveStop, Driven, VirtualRobot, drive};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
+pub use stillness::StillnessConfig;
 
 use crate::{ImuError, ImuReading, Joints};
 use serde::{Deserialize, Serialize};
@@ -99,6 +105,20 @@ pub enum Verdict {
         /// Why the result is trusted, in words.
         reason: String,
     },
+    /// Finished, but the model fitted cannot explain the head: the fit's residuals are far
+    /// above the noise (an IMU error source it lacks, a servo that moved), or the robot's IMU
+    /// preset needs the extended model and the method fitted the paper's three offsets only.
+    /// The result cannot be trusted; the reason says why, and what model the IMU needs.
+    Misfit {
+        /// Why the result cannot be trusted, in words.
+        reason: String,
+        /// The fit's chi-square per degree of freedom (about 1 for a fit the model explains;
+        /// NaN where the method has no fit).
+        fit_ratio: f64,
+        /// Whether the robot's IMU preset needs the extended model and the method fitted the
+        /// paper's three offsets only.
+        needs_extended: bool,
+    },
     /// Finished, but the result cannot be trusted; the reason says why.
     NotConverged {
         /// Why the result cannot be trusted, in words.
@@ -137,6 +157,7 @@ impl Verdict {
             Verdict::Running { reason }
             | Verdict::Converged { reason }
             | Verdict::NotConverged { reason }
+            | Verdict::Misfit { reason, .. }
             | Verdict::Failed { reason } => reason,
             Verdict::Aborted => "aborted",
         }

@@ -79,6 +79,10 @@ pub struct IterationEvent {
     /// Joints the poses so far cannot determine: their estimate means nothing yet.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub undetermined: Vec<UndeterminedJoint>,
+    /// Robot-seconds this pose waited for the head to be still after its move (the
+    /// stillness gate; 0 without it).
+    #[serde(default)]
+    pub wait_s: f64,
 }
 
 /// The outcome of one calibration (serde: the console's download and the CLI's `--json`).
@@ -157,5 +161,13 @@ impl CalibrationReport {
                 .collect::<Vec<_>>()
                 .join("; ")
         })
+    }
+}
+
+impl CalibrationReport {
+    /// Robot-seconds the poses waited for the head to be still (the stillness gate), part
+    /// of [`CalibrationReport::robot_seconds`].
+    pub fn wait_seconds(&self) -> f64 {
+        self.poses.iter().map(|p| p.wait_s).sum()
     }
 }

@@ -243,6 +243,7 @@ fn summarize_verdict(report: &CalibrationReport, end_reason: Option<&str>) -> (T
             ),
         ),
         Verdict::NotConverged { reason } => (Tone::Bad, format!("not converged: {reason}")),
+        Verdict::Misfit { reason, .. } => (Tone::Bad, format!("misfit, not converged: {reason}")),
         Verdict::Failed { reason } => (Tone::Bad, format!("failed: {reason}")),
         Verdict::Running { reason } => (Tone::Caution, format!("running: {reason}")),
     }
