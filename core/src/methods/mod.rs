@@ -259,7 +259,11 @@ impl MethodConfig {
                 max_offset: robot.max_offset,
                 ..ChainCheckConfig::default()
             },
-            stillness: StillnessConfig::on(),
+            // The stillness gate stays off on a bridge's robot for now: a recording keeps the
+            // gate's windows, and replay does not yet tell them from the pose's samples
+            // (`headcal replay` re-estimated 0.35 sigma away). Tests and the servo head
+            // turn it on (`StillnessConfig::on`).
+            stillness: StillnessConfig::default(),
             encoder_tick: crate::servo::ENCODER_TICK,
             ..MethodConfig::default()
         }
