@@ -6,7 +6,7 @@ use crate::link::HeadLink;
 use crate::link::sim::{FaultHandle, SimLink};
 use crate::link::yarp::{HeadSpec, YarpConfig, YarpLink};
 use crate::robot::RobotConfig;
-use crate::server::{Caps, Deadlines, ServeOptions, Server, TlsFiles};
+use crate::server::{Caps, Console, Deadlines, ServeOptions, Server, TlsFiles};
 use anyhow::{Context, bail};
 use headcal_core::Joints;
 use headcal_core::protocol::SessionLimits;
@@ -46,9 +46,11 @@ pub struct ServeArgs {
     /// Do not record sessions.
     #[arg(long)]
     pub no_record: bool,
-    /// The console's files: index.html, web/pkg/, assets/ under this folder.
-    #[arg(long, default_value = ".")]
-    pub web: PathBuf,
+    /// Serve the console's files from this folder (index.html, web/pkg/, assets/) instead
+    /// of the ones built into the binary: for development, as scripts/build-web.sh rebuilds
+    /// them.
+    #[arg(long, value_name = "DIR")]
+    pub web: Option<PathBuf>,
     /// The control token (default: a fresh random one).
     #[arg(long)]
     pub token: Option<String>,
@@ -166,7 +168,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     };
     let options = ServeOptions {
         listen: args.listen,
-        web_dir: args.web,
+        web_dir: Console::choose(args.web),
         data_dir: (!args.no_record).then_some(args.data),
         token: token.clone(),
         allow_origins: args.allow_origin,
@@ -193,11 +195,13 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     } else {
         "http"
     };
+    let console = options.web_dir.describe();
     let server = Server::start(link, faults, options).context("starting the bridge")?;
     let addr = server.local_addr();
     // These lines are read by people and by the integration tests: keep their shape.
     println!("headcal: robot: {} ({:?})", config.name, args.robot);
     println!("headcal: model: {}", config.provenance());
+    println!("headcal: console: {console}");
     println!("headcal: listening on {addr}");
     println!("headcal: open {scheme}://{addr}/?token={token}");
     println!("headcal: control token {token}");

@@ -2,7 +2,9 @@
 //! WebSocket upgrade's checks (path, Origin) and answer. Only what a browser loading the
 //! console needs: `GET`/`HEAD`, no keep-alive, no ranges.
 
+use super::console::{Console, embedded};
 use super::transport::HttpStream;
+use std::borrow::Cow;
 use std::io::{ErrorKind, Read, Write};
 use std::path::{Component, Path, PathBuf};
 
@@ -194,11 +196,12 @@ pub fn mime_type(path: &Path) -> &'static str {
     }
 }
 
-/// Maps a URL path to a file under the console's root, or `None`. Only the console's own
-/// files are reachable: `/` and `/index.html`, and what lies under `web/pkg/` (also as
-/// `/pkg/`) and `assets/`. The root usually is the repository, so nothing else of it (the
-/// sources, `.git`, the recordings under `data/`) is ever served.
-pub fn static_path(root: &Path, url_path: &str) -> Option<PathBuf> {
+/// The path under the console's root (`index.html`, `web/pkg/…`, `assets/…`, with `/`)
+/// that a URL path names, or `None`. Only the console's own files are reachable: `/` and
+/// `/index.html`, and what lies under `web/pkg/` (also as `/pkg/`) and `assets/`. With
+/// `--web DIR` the root usually is the repository, so nothing else of it (the sources,
+/// `.git`, the recordings under `data/`) is ever served.
+pub fn static_rel(url_path: &str) -> Option<String> {
     let decoded = percent_decode(url_path)?;
     let rel = decoded.trim_start_matches('/');
     let rel = if rel.is_empty() { "index.html" } else { rel };
@@ -210,14 +213,13 @@ pub fn static_path(root: &Path, url_path: &str) -> Option<PathBuf> {
     if !allowed {
         return None;
     }
-    let rel_path = Path::new(&rel);
-    if rel_path
+    if Path::new(&rel)
         .components()
         .any(|c| !matches!(c, Component::Normal(_)))
     {
         return None;
     }
-    Some(root.join(rel_path))
+    Some(rel)
 }
 
 /// Decodes `%XX` escapes; `None` for invalid ones or a NUL.
@@ -241,8 +243,18 @@ fn percent_decode(s: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
-/// Serves one static-file request.
-pub fn serve_static(stream: &mut HttpStream, root: &Path, req: &Request) {
+/// One file found for a request: the bytes to send and how.
+struct Found {
+    /// The plain file's name (its type comes from it).
+    name: String,
+    body: Cow<'static, [u8]>,
+    tag: Cow<'static, str>,
+    /// `Some(decoded length)` when `body` is the gzip form.
+    gzip: Option<u64>,
+}
+
+/// Serves one static-file request from the console's files (embedded or `--web DIR`).
+pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
     let head_only = req.method == "HEAD";
     if req.method != "GET" && !head_only {
         return respond_error(stream, 405, "only GET and HEAD are served");
@@ -250,49 +262,76 @@ pub fn serve_static(stream: &mut HttpStream, root: &Path, req: &Request) {
     if req.path == "/ws" {
         return respond_error(stream, 426, "/ws is the WebSocket endpoint");
     }
-    let not_found = |stream: &mut HttpStream| {
-        respond_error(
+    let found = static_rel(&req.path).and_then(|rel| match console {
+        Console::Embedded => find_embedded(&rel, req),
+        Console::Dir(root) => find_in_dir(root, &rel, req),
+        Console::Missing => None,
+    });
+    let Some(found) = found else {
+        let from = match console {
+            Console::Embedded => "embedded in this binary".to_string(),
+            Console::Dir(root) => format!(
+                "from {}; build the console with scripts/build-web.sh",
+                root.display()
+            ),
+            Console::Missing => super::console::HOW_TO_GET.to_string(),
+        };
+        return respond_error(
             stream,
             404,
             &format!(
-                "{} not found (the console serves /, /index.html, /web/pkg/…, /pkg/… and /assets/… from {}; build the console with scripts/build-web.sh or pass --web DIR)",
-                req.path,
-                root.display()
+                "{} not found (the console serves /, /index.html, /web/pkg/…, /pkg/… and /assets/…; {from})",
+                req.path
             ),
-        )
+        );
     };
-    let Some(path) = static_path(root, &req.path) else {
-        return not_found(stream);
-    };
-    let Ok(meta) = std::fs::metadata(&path) else {
-        return not_found(stream);
-    };
-    // A precompressed sibling (`x.wasm.gz`, scripts/build-web.sh) when the browser takes
-    // gzip and the sibling is not older than the file.
-    let gz = PathBuf::from(format!("{}.gz", path.display()));
-    let fresh_gz = accepts_gzip(req)
-        && std::fs::metadata(&gz)
-            .and_then(|g| Ok(g.modified()? >= meta.modified()?))
-            .unwrap_or(false);
-    let body = match std::fs::read(if fresh_gz { &gz } else { &path }) {
-        Ok(b) => b,
-        Err(_) => return not_found(stream),
-    };
+    let mime = mime_type(Path::new(&found.name));
     // The browser revalidates (no-cache) and an unchanged file costs a 304 and no body.
-    let tag = etag(&body);
+    let tag = found.tag;
     let mut extra = vec![format!("ETag: {tag}"), "Vary: Accept-Encoding".to_string()];
-    if fresh_gz {
+    if let Some(decoded) = found.gzip {
         extra.push("Content-Encoding: gzip".into());
         // The decoded size, for the page's progress bar (Content-Length is the gzip's).
-        extra.push(format!("X-Decoded-Length: {}", meta.len()));
+        extra.push(format!("X-Decoded-Length: {decoded}"));
     }
     if req
         .header("if-none-match")
         .is_some_and(|v| v.split(',').any(|t| t.trim() == tag))
     {
-        return respond_with(stream, 304, mime_type(&path), &extra, &[], true);
+        return respond_with(stream, 304, mime, &extra, &[], true);
     }
-    respond_with(stream, 200, mime_type(&path), &extra, &body, head_only);
+    respond_with(stream, 200, mime, &extra, &found.body, head_only);
+}
+
+/// The embedded file at `rel`, compressed when it has a gzip form the browser takes.
+fn find_embedded(rel: &str, req: &Request) -> Option<Found> {
+    let file = embedded(rel)?;
+    let gz = file.gz.filter(|_| accepts_gzip(req));
+    Some(Found {
+        name: rel.to_string(),
+        body: Cow::Borrowed(gz.unwrap_or(file.bytes)),
+        tag: Cow::Borrowed(file.etag(gz.is_some())),
+        gzip: gz.map(|_| file.bytes.len() as u64),
+    })
+}
+
+/// The file at `rel` under `root`, or its precompressed sibling (`x.wasm.gz`,
+/// scripts/build-web.sh) when the browser takes gzip and the sibling is not older.
+fn find_in_dir(root: &Path, rel: &str, req: &Request) -> Option<Found> {
+    let path = root.join(rel);
+    let meta = std::fs::metadata(&path).ok()?;
+    let gz = PathBuf::from(format!("{}.gz", path.display()));
+    let fresh_gz = accepts_gzip(req)
+        && std::fs::metadata(&gz)
+            .and_then(|g| Ok(g.modified()? >= meta.modified()?))
+            .unwrap_or(false);
+    let body = std::fs::read(if fresh_gz { &gz } else { &path }).ok()?;
+    Some(Found {
+        name: rel.to_string(),
+        tag: Cow::Owned(etag(&body)),
+        body: Cow::Owned(body),
+        gzip: fresh_gz.then_some(meta.len()),
+    })
 }
 
 /// Whether the request's Accept-Encoding takes gzip (and does not refuse it with `q=0`).
@@ -308,7 +347,7 @@ fn accepts_gzip(req: &Request) -> bool {
 }
 
 /// A strong ETag from the bytes served (64-bit FNV-1a, quoted).
-fn etag(body: &[u8]) -> String {
+pub fn etag(body: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in body {
         h ^= u64::from(*b);
@@ -351,20 +390,21 @@ mod tests {
 
     #[test]
     fn only_console_files_are_reachable() {
-        let root = Path::new("/srv");
+        assert_eq!(static_rel("/").as_deref(), Some("index.html"));
         assert_eq!(
-            static_path(root, "/"),
-            Some(PathBuf::from("/srv/index.html"))
+            static_rel("/pkg/headcal_web_bg.wasm").as_deref(),
+            Some("web/pkg/headcal_web_bg.wasm")
         );
         assert_eq!(
-            static_path(root, "/pkg/headcal_web_bg.wasm"),
-            Some(PathBuf::from("/srv/web/pkg/headcal_web_bg.wasm"))
+            static_rel("/web/pkg/snippets/a%20b.js").as_deref(),
+            Some("web/pkg/snippets/a b.js")
         );
-        assert_eq!(static_path(root, "/web/pkg/../../Cargo.toml"), None);
-        assert_eq!(static_path(root, "/web/pkg/%2e%2e/x"), None);
-        assert_eq!(static_path(root, "/Cargo.toml"), None);
-        assert_eq!(static_path(root, "/.git/config"), None);
-        assert_eq!(static_path(root, "/data/session.jsonl"), None);
+        assert_eq!(static_rel("/web/pkg/../../Cargo.toml"), None);
+        assert_eq!(static_rel("/web/pkg/%2e%2e/x"), None);
+        assert_eq!(static_rel("/Cargo.toml"), None);
+        assert_eq!(static_rel("/.git/config"), None);
+        assert_eq!(static_rel("/data/session.jsonl"), None);
+        assert_eq!(static_rel("/web/pkg/%00"), None);
         assert_eq!(mime_type(Path::new("a.wasm")), "application/wasm");
     }
 

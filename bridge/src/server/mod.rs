@@ -7,6 +7,7 @@
 
 mod admission;
 mod connection;
+mod console;
 mod http;
 mod hub;
 mod limits;
@@ -17,6 +18,7 @@ mod transport;
 mod writer;
 
 pub use admission::{Caps, Deadlines};
+pub use console::Console;
 pub use hub::HubOptions;
 pub use limits::new_token;
 pub use tls::{TlsError, provider as tls_provider};
@@ -73,8 +75,8 @@ pub struct TlsFiles {
 #[derive(Clone, Debug)]
 pub struct ServeOptions {
     pub listen: String,
-    /// The console's root: `index.html`, `web/pkg/`, `assets/`.
-    pub web_dir: PathBuf,
+    /// Where the console's files come from: embedded in the binary, or `--web DIR`.
+    pub web_dir: Console,
     /// Where session recordings go; `None` disables recording.
     pub data_dir: Option<PathBuf>,
     /// The control token.
