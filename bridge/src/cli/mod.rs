@@ -6,6 +6,7 @@ mod bench;
 mod bench_accuracy;
 mod bench_slow;
 mod calibrate;
+mod docs;
 mod experiment;
 mod experiment_realistic;
 mod experiment_tables;
@@ -48,6 +49,10 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Write a calibration's result into the robot's own configuration (iCub: head-calib.xml).
     Export(export::ExportArgs),
+    /// Print a shell's completion script for headcal (bash, zsh, fish, elvish, powershell).
+    Completions(docs::CompletionsArgs),
+    /// Write headcal's man pages (headcal.1 and one per subcommand), or print headcal.1.
+    Man(docs::ManArgs),
 }
 
 /// Why a command-line value was refused. clap prints it after the option's name and exits
@@ -97,6 +102,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::Completions(a) => docs::completions(a),
+        Command::Man(a) => docs::man(a),
     }
 }
 
