@@ -22,8 +22,10 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "clippy, wasm32"
 cargo clippy -p headcal-core -p headcal-hub -p headcal-plots -p headcal-web --target wasm32-unknown-unknown --locked -- -D warnings
 
-# The end-to-end test (tests/tests/console_e2e/) serves the built console, so it is built
-# first; the test then runs inside the one workspace test build (running it with `-p` would
+# The end-to-end test (tests/tests/console_e2e/) serves the console built into headcal
+# (bridge/build.rs embeds web/pkg), so it is built first: clippy above built headcal's
+# library without it or with an older one, and cargo reruns the build script when web/pkg
+# changes. The test then runs inside the one workspace test build (running it with `-p` would
 # resolve other features and rebuild half the dependencies).
 step "build the console (wasm)"
 ./scripts/build-web.sh
@@ -35,8 +37,14 @@ if [ "$gz" -ge 1500000 ]; then
 fi
 echo "test: the console's .wasm is $gz bytes gzipped (budget 1,500,000)"
 
-step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium)"
-HEADCAL_E2E_REQUIRED=1 cargo test --workspace --locked
+# The release tarball's test (tests/tests/dist_tarball.rs) unpacks one and serves the
+# console from it; the debug build packs the same files around the binary the tests build
+# anyway (`scripts/dist.sh` alone makes the release one).
+step "the tarball (scripts/dist.sh --debug)"
+tarball=$(./scripts/dist.sh --debug | tee /dev/stderr | tail -1)
+
+step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium, the tarball)"
+HEADCAL_E2E_REQUIRED=1 HEADCAL_DIST_TARBALL="$tarball" cargo test --workspace --locked
 
 # The runner's per-test timeout (20 s by default) is for a hung test, not a slow machine:
 # the wasm suites hold no long statistics (those run natively), but a loaded 2-core machine

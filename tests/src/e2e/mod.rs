@@ -89,9 +89,10 @@ impl Bridge {
             Some(d) => cmd.arg("--data").arg(d),
             None => cmd.arg("--no-record"),
         };
+        // No `--web`: the console built into the binary is what is served (bridge/build.rs
+        // embeds web/pkg; cargo rebuilds headcal when web/pkg changes).
         cmd.args(["--time-scale", "3"])
-            .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5", "--web"])
-            .arg(root())
+            .args(["--sim-offsets", "14,-9,12", "--sim-seed", "5"])
             .args(extra);
         if let Some(t) = token {
             cmd.args(["--token", t]);
