@@ -11,9 +11,8 @@
   <connection>: it only waits for the robot's head to be up (the <dependencies>).
 
   Edit: the node's name (a machine running yarprun), the robot's folder in
-  robots-configuration (the icub-config flag is being added by issue 19 section 1; until
-  it is in your headcal, give the config flag a robot.toml instead, examples/icub-eth.toml),
-  and the robot's prefix in the port names (/icub).
+  robots-configuration (or give the config flag a robot.toml instead,
+  examples/icub-eth.toml), and the robot's prefix in the port names (/icub).
 
   Written after icub-main's app/*/scripts/*.xml.template (module, node, parameters,
   stdio, tag, and dependencies' port timeouts as yarpmanager reads them).
