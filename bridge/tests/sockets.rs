@@ -223,7 +223,8 @@ fn hello_frame() -> Vec<u8> {
 fn get_status(addr: &str) -> Option<u16> {
     let mut s = TcpStream::connect(addr).ok()?;
     s.set_read_timeout(Some(SECS(5))).ok()?;
-    write!(s, "GET / HTTP/1.1\r\nHost: {addr}\r\n\r\n").ok()?;
+    // A path the console never has (with the console built in, `/` is a 200).
+    write!(s, "GET /no-such-file HTTP/1.1\r\nHost: {addr}\r\n\r\n").ok()?;
     let mut line = [0u8; 12];
     s.read_exact(&mut line).ok()?;
     std::str::from_utf8(&line[9..12]).ok()?.parse().ok()
