@@ -44,7 +44,7 @@ step "the tarball (scripts/dist.sh --debug)"
 tarball=$(./scripts/dist.sh --debug | tee /dev/stderr | tail -1)
 
 step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium, the tarball)"
-HEADCAL_E2E_REQUIRED=1 HEADCAL_DIST_TARBALL="$tarball" cargo test --workspace --locked
+HEADCAL_E2E_REQUIRED=1 HEADCAL_DIST_TARBALL="$tarball" cargo test --workspace --locked --no-fail-fast
 
 # The runner's per-test timeout (20 s by default) is for a hung test, not a slow machine:
 # the wasm suites hold no long statistics (those run natively), but a loaded 2-core machine

@@ -80,6 +80,15 @@ impl App {
             Some(StopAnswer::NotSent(why)) => {
                 return StopNote::loud(format!("STOP NOT SENT: {why}"));
             }
+            _ if self.mode == Mode::Live
+                && matches!(
+                    self.connection,
+                    Connection::Reconnecting { .. } | Connection::Failed { .. }
+                ) =>
+            {
+                // An answer from before the link was lost says nothing of the head now.
+                return StopNote::loud(bridge_unreachable());
+            }
             Some(StopAnswer::Refused(_)) => {
                 return StopNote::loud(
                     "STOP REFUSED: this page only observes; Request control, or stop from the controlling console".into(),
@@ -92,14 +101,6 @@ impl App {
             }
             Some(StopAnswer::Stopped) => return StopNote::quiet("STOP: head stopped"),
             None => {}
-        }
-        if self.mode == Mode::Live
-            && matches!(
-                self.connection,
-                Connection::Reconnecting { .. } | Connection::Failed { .. }
-            )
-        {
-            return StopNote::loud(bridge_unreachable());
         }
         match (observer, watching) {
             (true, true) => StopNote::quiet("watching only: STOP asks the bridge to stop the head"),
