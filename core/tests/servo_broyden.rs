@@ -2,6 +2,10 @@
 //! model its secant steps drive the head toward upright and the extended fit over the same
 //! samples gives the zero and its sigma; a refusal comes before anything moves.
 
+// The servo head is a physics simulation at 1 ms steps: its suites run natively (in wasm its
+// noise draws differ through libm, and the runs are long for a browser page).
+#![cfg(not(target_arch = "wasm32"))]
+
 use headcal_core::experiment::servo::{Driving, ServoCase, case_config, case_head, run_servo};
 use headcal_core::extended::ErrorSources;
 use headcal_core::presets::ImuPreset;

@@ -2,6 +2,10 @@
 //! after "done"; sampling at a fixed 0.3 s biases the poses and the estimate, the gate does
 //! not, and the robot-seconds it waits are reported.
 
+// The servo head is a physics simulation at 1 ms steps: its suites run natively (in wasm its
+// noise draws differ through libm, and the runs are long for a browser page).
+#![cfg(not(target_arch = "wasm32"))]
+
 use headcal_core::experiment::servo::{Driving, ServoCase, case_config, case_head, run_servo};
 use headcal_core::procedure::StillnessConfig;
 use headcal_core::servo::{ServoHead, ServoPreset, run_with};
