@@ -4,6 +4,7 @@
 
 use super::super::bottle::Generation;
 use super::super::peer::{Peer, PeerConfig, Quirks};
+use super::super::{YarpConfig, YarpLink};
 use super::{Clock, config_for, connect, poll_until, wait_for_encoders};
 use headcal_core::Joints;
 
@@ -17,13 +18,27 @@ fn start(generation: Generation, quirks: Quirks) -> Peer {
     .unwrap()
 }
 
+/// A link to `peer` with `config`, its first encoders read.
+fn ready(peer: &Peer, config: YarpConfig) -> (YarpLink, Clock) {
+    let mut link = connect(peer, config).unwrap();
+    let clock = Clock::new();
+    wait_for_encoders(&mut link, &clock);
+    (link, clock)
+}
+
+/// [`ready`], then a 0.05 rad tilt move started at 1 rad/s.
+fn moving(peer: &Peer, config: YarpConfig) -> (YarpLink, Clock) {
+    let (mut link, clock) = ready(peer, config);
+    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
+        .unwrap();
+    (link, clock)
+}
+
 #[test]
 fn a_stop_reaches_the_neck_and_not_the_eyes() {
     for generation in [Generation::V3, Generation::V4] {
         let peer = start(generation, Quirks::default());
-        let mut link = connect(&peer, config_for(&peer)).unwrap();
-        let clock = Clock::new();
-        wait_for_encoders(&mut link, &clock);
+        let (mut link, clock) = ready(&peer, config_for(&peer));
         link.start_move(Joints::new(0.2, 0.0, 0.0), Joints::splat(0.5))
             .unwrap();
         let sent = peer.commands().len();
@@ -56,11 +71,7 @@ fn a_4x_board_without_group_calls_is_stopped_whole_and_moves_end_by_the_encoders
             ..Quirks::default()
         },
     );
-    let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let clock = Clock::new();
-    wait_for_encoders(&mut link, &clock);
-    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
-        .unwrap();
+    let (mut link, clock) = moving(&peer, config_for(&peer));
     // checkMotionDoneGroupRPC answers `[fail]` (unknown method): the encoders end it.
     poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
     let notices = link.take_notices();
@@ -182,9 +193,7 @@ fn the_link_speaks_the_joint_lists_yarp_4_reads() {
     // What the link sends is what YARP 4.0.0 reads: the group calls are answered
     // (`([ok])` and `(([ok]) [ok])`), none goes unread, every request canonical.
     let peer = start(Generation::V4, Quirks::default());
-    let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let clock = Clock::new();
-    wait_for_encoders(&mut link, &clock);
+    let (mut link, clock) = ready(&peer, config_for(&peer));
     link.start_move(Joints::new(0.02, 0.0, 0.0), Joints::splat(1.0))
         .unwrap();
     poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
@@ -221,11 +230,7 @@ fn a_4x_board_that_cannot_read_the_group_calls_is_stopped_whole_and_said_so() {
             ..Quirks::default()
         },
     );
-    let mut link = connect(&peer, config_for(&peer)).unwrap();
-    let clock = Clock::new();
-    wait_for_encoders(&mut link, &clock);
-    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
-        .unwrap();
+    let (mut link, clock) = moving(&peer, config_for(&peer));
     poll_until(&mut link, &clock, "the move's end", |l| !l.is_moving());
     let notices = link.take_notices();
     assert!(
@@ -269,11 +274,7 @@ fn with_move_done_board_an_unread_motion_check_is_a_refusal_not_a_lost_link() {
         move_done: MoveDoneRule::Board,
         ..config_for(&peer)
     };
-    let mut link = connect(&peer, config).unwrap();
-    let clock = Clock::new();
-    wait_for_encoders(&mut link, &clock);
-    link.start_move(Joints::new(0.05, 0.0, 0.0), Joints::splat(1.0))
-        .unwrap();
+    let (mut link, clock) = moving(&peer, config);
     let start = std::time::Instant::now();
     let err = loop {
         if let Err(e) = link.poll(clock.now()) {
@@ -317,9 +318,7 @@ fn moves_end_by_one_rule_said_once() {
                 ..PeerConfig::default()
             })
             .unwrap();
-            let mut link = connect(&peer, config_for(&peer)).unwrap();
-            let clock = Clock::new();
-            wait_for_encoders(&mut link, &clock);
+            let (mut link, clock) = ready(&peer, config_for(&peer));
             for i in 0..4 {
                 let tilt = if i % 2 == 0 { 0.06 } else { -0.04 };
                 link.start_move(Joints::new(tilt, 0.02 * i as f64, 0.0), Joints::splat(1.0))
