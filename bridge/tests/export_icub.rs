@@ -22,6 +22,20 @@ fn headcal(args: &[&str], stdin: Option<&Path>) -> Output {
     c.output().expect("run headcal")
 }
 
+/// `headcal export icub --calib CALIB --report REPORT` and the further arguments.
+fn export(calib: &Path, report: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "export",
+        "icub",
+        "--calib",
+        calib.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    headcal(&args, None)
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -86,19 +100,7 @@ fn only_the_delta_line_differs(a: &str, b: &str) {
 fn writes_the_patched_file_and_prints_the_diff() {
     let (dir, calib, report, v) = setup("export-o");
     let out_xml = dir.join("out.xml");
-    let out = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-            "-o",
-            out_xml.to_str().unwrap(),
-        ],
-        None,
-    );
+    let out = export(&calib, &report, &["-o", out_xml.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let patched = std::fs::read_to_string(&out_xml).unwrap();
     only_the_delta_line_differs(CALIB, &patched);
@@ -152,18 +154,7 @@ fn without_o_the_file_goes_to_stdout_and_nothing_is_overwritten() {
         "no other file written"
     );
     // --in-place writes the same bytes over the original.
-    let again = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-            "--in-place",
-        ],
-        None,
-    );
+    let again = export(&calib, &report, &["--in-place"]);
     assert!(again.status.success(), "{}", text(&again.stderr));
     assert_eq!(std::fs::read_to_string(&calib).unwrap(), text(&out.stdout));
     assert_eq!(
@@ -176,19 +167,7 @@ fn without_o_the_file_goes_to_stdout_and_nothing_is_overwritten() {
 #[test]
 fn a_reversed_joint_sign_reverses_its_correction() {
     let (_dir, calib, report, v) = setup("export-signs");
-    let out = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-            "--signs",
-            "-1,1,1",
-        ],
-        None,
-    );
+    let out = export(&calib, &report, &["--signs", "-1,1,1"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let d = deltas(&text(&out.stdout));
     let o = offsets_deg(&v);
@@ -209,19 +188,7 @@ fn refuses_a_report_that_did_not_converge() {
     let bad = dir.join("bad.json");
     std::fs::write(&bad, v.to_string()).unwrap();
     let out_xml = dir.join("out.xml");
-    let out = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            bad.to_str().unwrap(),
-            "-o",
-            out_xml.to_str().unwrap(),
-        ],
-        None,
-    );
+    let out = export(&calib, &bad, &["-o", out_xml.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
     assert!(
         text(&out.stderr).contains("did not converge"),
@@ -240,18 +207,7 @@ fn refuses_a_file_without_calibration_delta() {
         .find(|l| l.contains("\"calibrationDelta\""))
         .unwrap();
     std::fs::write(&calib, CALIB.replace(line, "")).unwrap();
-    let out = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-            "--in-place",
-        ],
-        None,
-    );
+    let out = export(&calib, &report, &["--in-place"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(
         text(&out.stderr).contains("calibrationDelta"),
@@ -270,17 +226,7 @@ fn export_recording(rec: &Path, tag: &str) -> (Option<i32>, String, String) {
     let dir = temp_dir(tag);
     let calib = dir.join("head-calib.xml");
     std::fs::write(&calib, CALIB).unwrap();
-    let out = headcal(
-        &[
-            "export",
-            "icub",
-            "--calib",
-            calib.to_str().unwrap(),
-            "--report",
-            rec.to_str().unwrap(),
-        ],
-        None,
-    );
+    let out = export(&calib, rec, &[]);
     (out.status.code(), text(&out.stdout), text(&out.stderr))
 }
 
@@ -388,19 +334,7 @@ fn a_pan_the_data_cannot_determine_is_said_and_left_out_of_the_file() {
         let report = dir.join(format!("report-{seed}.json"));
         std::fs::write(&report, &out.stdout).unwrap();
         let out_xml = dir.join(format!("out-{seed}.xml"));
-        let out = headcal(
-            &[
-                "export",
-                "icub",
-                "--calib",
-                calib.to_str().unwrap(),
-                "--report",
-                report.to_str().unwrap(),
-                "-o",
-                out_xml.to_str().unwrap(),
-            ],
-            None,
-        );
+        let out = export(&calib, &report, &["-o", out_xml.to_str().unwrap()]);
         assert!(out.status.success(), "{}", text(&out.stderr));
         let err = text(&out.stderr);
         assert!(err.contains("is left as it was"), "{err}");

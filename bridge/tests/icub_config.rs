@@ -11,7 +11,7 @@
 //!   `headcal calibrate --connect` calibrates it;
 //! - a missing or contradictory file is an error naming it.
 
-use headcal_testkit::serve::{Bridge, joints, temp_dir};
+use headcal_testkit::serve::{Bridge, assert_offsets_within, temp_dir};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -32,6 +32,21 @@ fn headcal(args: &[&str]) -> Output {
         .env("HEADCAL_ICUB_MODELS", fixtures().join("icub-models"))
         .output()
         .expect("run headcal")
+}
+
+/// `headcal export icub FLAG SOURCE --report REPORT` and the further arguments; FLAG is
+/// `--calib` (a calibrator file) or `--icub-config` (the robot's folder).
+fn export(flag: &str, source: &Path, report: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "export",
+        "icub",
+        flag,
+        source.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    headcal(&args)
 }
 
 fn text(o: &Output) -> (String, String) {
@@ -184,16 +199,12 @@ fn export_patches_the_zeros_of_a_can_head_and_the_delta_of_an_ethernet_one() {
     let dir = robot("iCubTestCan01");
     let mec = dir.join("hardware/mechanicals/head-cfw2_can0-mec.xml");
     let out_file = tmp.join("mec.xml");
-    let o = headcal(&[
-        "export",
-        "icub",
+    let o = export(
         "--icub-config",
-        dir.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "-o",
-        out_file.to_str().unwrap(),
-    ]);
+        &dir,
+        &report,
+        &["-o", out_file.to_str().unwrap()],
+    );
     let (diff, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("a CAN head (canmotioncontrol"), "{err}");
@@ -209,14 +220,12 @@ fn export_patches_the_zeros_of_a_can_head_and_the_delta_of_an_ethernet_one() {
     );
     assert!(diff.contains("+        <param name=\"Zeros\">"), "{diff}");
     // The same robot's calibrator through --calib: refused, saying why.
-    let o = headcal(&[
-        "export",
-        "icub",
+    let o = export(
         "--calib",
-        dir.join("calibrators/head-calib.xml").to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+        &dir.join("calibrators/head-calib.xml"),
+        &report,
+        &[],
+    );
     let (_, err) = text(&o);
     assert!(!o.status.success());
     assert!(err.contains("this robot's head is CAN"), "{err}");
@@ -226,16 +235,12 @@ fn export_patches_the_zeros_of_a_can_head_and_the_delta_of_an_ethernet_one() {
     let dir = robot("iCubTestEth01");
     let calib = dir.join("calibrators/head-calib.xml");
     let out_file = tmp.join("calib.xml");
-    let o = headcal(&[
-        "export",
-        "icub",
+    let o = export(
         "--icub-config",
-        dir.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-        "-o",
-        out_file.to_str().unwrap(),
-    ]);
+        &dir,
+        &report,
+        &["-o", out_file.to_str().unwrap()],
+    );
     let (_, err) = text(&o);
     assert!(o.status.success(), "{err}");
     let before = std::fs::read_to_string(&calib).unwrap();
@@ -246,14 +251,7 @@ fn export_patches_the_zeros_of_a_can_head_and_the_delta_of_an_ethernet_one() {
         "{after}"
     );
     // The same file through --calib, inside its Ethernet robot's folder: the same patch.
-    let o = headcal(&[
-        "export",
-        "icub",
-        "--calib",
-        calib.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let o = export("--calib", &calib, &report, &[]);
     let (stdout, err) = text(&o);
     assert!(o.status.success(), "{err}");
     assert_eq!(stdout, after);
@@ -381,16 +379,5 @@ fn serve_simulates_and_calibrates_the_robot_its_files_describe() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["report"];
     assert_eq!(r["verdict"]["status"], "converged", "{r}");
-    let found = joints(&r["offsets"]);
-    let sigma = joints(&r["sigma"]);
-    let tick = 0.087f64.to_radians();
-    for k in 0..3 {
-        let e = (found[k] - truth[k]).abs();
-        assert!(
-            e <= 4.0 * sigma[k] + tick,
-            "joint {k}: error {:.4}° sigma {:.4}°",
-            e.to_degrees(),
-            sigma[k].to_degrees()
-        );
-    }
+    assert_offsets_within(r, truth, 4.0, 0.087f64.to_radians());
 }

@@ -5,7 +5,7 @@
 //! --connect` calibrates the head the peer simulates from that URDF.
 
 use headcal_core::urdf::ChainSpec;
-use headcal_testkit::serve::joints;
+use headcal_testkit::serve::assert_offsets_within;
 use headcal_yarp::bottle::Generation;
 use headcal_yarp::peer::{Peer, PeerConfig, urdf_head};
 use serde_json::Value;
@@ -128,15 +128,5 @@ fn serve_over_yarp_takes_the_robots_own_ports_imu_and_chain() {
     let v: Value = serde_json::from_slice(&out.stdout).expect("JSON report");
     let r = &v["report"];
     assert_eq!(r["chain_check"]["passed"], true, "{r}");
-    let (found, sigma) = (joints(&r["offsets"]), joints(&r["sigma"]));
-    let tick = 0.087f64.to_radians();
-    for k in 0..3 {
-        let e = (found[k] - truth[k]).abs();
-        assert!(
-            e <= 4.0 * sigma[k] + tick,
-            "joint {k}: error {:.4}° sigma {:.4}°",
-            e.to_degrees(),
-            sigma[k].to_degrees()
-        );
-    }
+    assert_offsets_within(r, truth, 4.0, 0.087f64.to_radians());
 }

@@ -344,5 +344,21 @@ pub fn joints(v: &Value) -> [f64; 3] {
     ["tilt", "swing", "pan"].map(|k| v[k].as_f64().unwrap_or(f64::NAN))
 }
 
+/// Asserts that a report's offsets lie within `k_sigma` of its own σ (plus `slack_rad`, e.g.
+/// an encoder tick) of `truth` (radians), joint by joint, naming the joint that does not.
+pub fn assert_offsets_within(report: &Value, truth: [f64; 3], k_sigma: f64, slack_rad: f64) {
+    let (found, sigma) = (joints(&report["offsets"]), joints(&report["sigma"]));
+    for k in 0..3 {
+        let e = (found[k] - truth[k]).abs();
+        assert!(
+            e <= k_sigma * sigma[k] + slack_rad,
+            "joint {k}: error {:.4}° sigma {:.4}° (allowed {k_sigma}σ + {:.4}°)",
+            e.to_degrees(),
+            sigma[k].to_degrees(),
+            slack_rad.to_degrees()
+        );
+    }
+}
+
 /// `Duration::from_secs`, short for the tests' timeouts.
 pub const SECS: fn(u64) -> Duration = Duration::from_secs;
