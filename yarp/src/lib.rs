@@ -13,6 +13,7 @@
 //! - [`rpc`], [`board`] ([`board_v3`] vocab RPC, [`board_v4`] thrift RPC): the control
 //!   board;
 //! - [`stream`], [`imu`]: streaming ports and the IMU's message layouts;
+//! - [`image`]: camera images (`ImageOf<PixelRgb>`) as YARP lays them out;
 //! - [`motion`]: when a move is over (the board's flag or the encoders settling), sans-IO;
 //! - [`link`]: [`YarpLink`], the robot link, with its safety rules (the bridge drives it
 //!   as one of its robot links);
@@ -28,6 +29,7 @@ pub mod bottle;
 pub mod carrier;
 pub mod config;
 pub mod error;
+pub mod image;
 pub mod imu;
 pub mod link;
 pub mod motion;

@@ -38,7 +38,7 @@ fn moving(peer: &Peer, config: YarpConfig) -> (YarpLink, Clock) {
 fn a_stop_reaches_the_neck_and_not_the_eyes() {
     for generation in [Generation::V3, Generation::V4] {
         let peer = start(generation, Quirks::default());
-        let (mut link, clock) = ready(&peer, config_for(&peer));
+        let (mut link, _clock) = ready(&peer, config_for(&peer));
         link.start_move(Joints::new(0.2, 0.0, 0.0), Joints::splat(0.5))
             .unwrap();
         let sent = peer.commands().len();
