@@ -1,4 +1,4 @@
-//! Reading a streaming output port (`state:o`, `measures:o`, `/inertial`) over the binary
+//! Reading a streaming output port (`state:o`, `measures:o`, `/inertial`, the cameras) over the binary
 //! carrier: connect with acks, send the `~r` port command (the port turns the connection
 //! around and writes its output to us, `PortCoreInputUnit.cpp`, case `'r'`), then read
 //! each message and acknowledge it. A reader thread does the blocking reads; the link
@@ -10,6 +10,7 @@
 use super::bottle::{self, Generation, Value};
 use super::carrier::{CMD_REVERSE, Connection, split_command};
 use super::error::YarpError;
+use super::image::{self, Image};
 use super::name::Contact;
 use std::collections::VecDeque;
 use std::net::TcpStream;
@@ -24,40 +25,48 @@ use std::time::{Duration, Instant};
 /// samples of 10 s before).
 pub const QUEUE: usize = 1000;
 
-/// What the reader thread hands over: the newest [`QUEUE`] messages, then how it ended.
-#[derive(Default)]
-struct Inbox {
-    events: VecDeque<StreamEvent>,
+/// Camera images kept while the link is not draining: a frame is 230 kB at 320 x 240, and
+/// only the newest matters.
+pub const IMAGE_QUEUE: usize = 4;
+
+/// Decodes one data message's body (after the port command), or says why it cannot.
+pub type Decoder<T> = fn(&[u8], Generation) -> Result<T, String>;
+
+/// What the reader thread hands over: the newest messages (at most `keep`), then how it
+/// ended.
+struct Inbox<T> {
+    events: VecDeque<StreamEvent<T>>,
+    keep: usize,
     /// Messages dropped (the oldest) because the link did not drain.
     dropped: u64,
     /// The thread has ended (it said why, unless asked to stop).
     ended: bool,
 }
 
-type Shared = Arc<Mutex<Inbox>>;
+type Shared<T> = Arc<Mutex<Inbox<T>>>;
 
-fn lock(inbox: &Mutex<Inbox>) -> std::sync::MutexGuard<'_, Inbox> {
+fn lock<T>(inbox: &Mutex<Inbox<T>>) -> std::sync::MutexGuard<'_, Inbox<T>> {
     inbox.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Ends the reader thread's inbox, whatever way the thread leaves (a panic included).
-struct EndGuard(Shared);
+struct EndGuard<T>(Shared<T>);
 
-impl Drop for EndGuard {
+impl<T> Drop for EndGuard<T> {
     fn drop(&mut self) {
         lock(&self.0).ended = true;
     }
 }
 
-/// What the reader thread saw.
+/// What the reader thread saw: messages decoded as `T` (a Bottle's items by default).
 #[derive(Debug)]
-pub enum StreamEvent {
+pub enum StreamEvent<T = Vec<Value>> {
     /// One message, decoded, with when it arrived.
     Data {
         /// When it arrived (this process's clock).
         at: Instant,
-        /// The Bottle's items.
-        items: Vec<Value>,
+        /// The message: the Bottle's items, or an [`Image`].
+        items: T,
     },
     /// The stream ended: the port vanished, fell silent, or sent garbage. Nothing follows.
     Failed(YarpError),
@@ -65,8 +74,8 @@ pub enum StreamEvent {
 
 /// A streaming port read on its own thread: what it received, drained by the link's poll
 /// (each message with when it arrived).
-pub struct StreamReader {
-    inbox: Shared,
+pub struct StreamReader<T = Vec<Value>> {
+    inbox: Shared<T>,
     stop: Arc<AtomicBool>,
     socket: Option<TcpStream>,
     thread: Option<JoinHandle<()>>,
@@ -74,8 +83,9 @@ pub struct StreamReader {
 }
 
 impl StreamReader {
-    /// Connects to the port at `contact` and starts reading. Fails at once if the port is
-    /// not there; a port that stays silent longer than `silence` ends the stream.
+    /// Connects to the Bottle port at `contact` and starts reading, keeping the newest
+    /// [`QUEUE`] messages. Fails at once if the port is not there; a port that stays silent
+    /// longer than `silence` ends the stream.
     pub fn open(
         contact: &Contact,
         own_name: &str,
@@ -83,19 +93,72 @@ impl StreamReader {
         connect_timeout: Duration,
         silence: Duration,
     ) -> Result<StreamReader, YarpError> {
+        let decode: Decoder<Vec<Value>> = |b, g| bottle::decode(b, g).map_err(|e| e.to_string());
+        Self::open_with(
+            contact,
+            own_name,
+            generation,
+            connect_timeout,
+            silence,
+            decode,
+            QUEUE,
+        )
+    }
+}
+
+impl StreamReader<Image> {
+    /// Connects to a camera's port (`/icub/cam/left`) and starts reading its images,
+    /// keeping the newest [`IMAGE_QUEUE`].
+    pub fn open_camera(
+        contact: &Contact,
+        own_name: &str,
+        generation: Generation,
+        connect_timeout: Duration,
+        silence: Duration,
+    ) -> Result<StreamReader<Image>, YarpError> {
+        let decode: Decoder<Image> = |b, g| image::decode(b, g).map_err(|e| e.to_string());
+        Self::open_with(
+            contact,
+            own_name,
+            generation,
+            connect_timeout,
+            silence,
+            decode,
+            IMAGE_QUEUE,
+        )
+    }
+}
+
+impl<T: Send + 'static> StreamReader<T> {
+    /// Connects to the port at `contact` and starts reading messages decoded by `decode`,
+    /// keeping the newest `keep`.
+    pub fn open_with(
+        contact: &Contact,
+        own_name: &str,
+        generation: Generation,
+        connect_timeout: Duration,
+        silence: Duration,
+        decode: Decoder<T>,
+        keep: usize,
+    ) -> Result<StreamReader<T>, YarpError> {
         let addr = contact.socket_addr()?;
         let mut conn = Connection::connect(addr, &contact.name, own_name, connect_timeout)?;
         conn.send_message(&[&CMD_REVERSE], connect_timeout)?;
         conn.read_ack(Instant::now() + connect_timeout)?;
         let socket = conn.try_clone_stream();
-        let inbox = Shared::default();
+        let inbox: Shared<T> = Arc::new(Mutex::new(Inbox {
+            events: VecDeque::new(),
+            keep: keep.max(1),
+            dropped: 0,
+            ended: false,
+        }));
         let stop = Arc::new(AtomicBool::new(false));
         let (stop2, inbox2) = (Arc::clone(&stop), Arc::clone(&inbox));
         let thread = std::thread::Builder::new()
             .name(format!("yarp-read {}", contact.name))
             .spawn(move || {
                 let guard = EndGuard(inbox2);
-                read_loop(conn, generation, silence, &guard.0, &stop2);
+                read_loop(conn, generation, decode, silence, &guard.0, &stop2);
             })
             .map_err(|e| YarpError::Unreachable {
                 what: contact.name.clone(),
@@ -115,11 +178,11 @@ impl StreamReader {
         &self.what
     }
 
-    /// What was received since the last call (at most the newest [`QUEUE`] messages),
+    /// What was received since the last call (at most the newest messages it keeps),
     /// oldest first.
-    pub fn drain(&self) -> Vec<StreamEvent> {
+    pub fn drain(&self) -> Vec<StreamEvent<T>> {
         let mut inbox = lock(&self.inbox);
-        let mut out: Vec<StreamEvent> = inbox.events.drain(..).collect();
+        let mut out: Vec<StreamEvent<T>> = inbox.events.drain(..).collect();
         let failed = out.iter().any(|e| matches!(e, StreamEvent::Failed(_)));
         if inbox.ended && !failed {
             // The thread ended without saying why (it always says; belt and braces).
@@ -136,16 +199,16 @@ impl StreamReader {
 
 /// Queues `event`, dropping the oldest message if the inbox is full (a failure is never
 /// dropped: nothing follows it).
-fn push(inbox: &Mutex<Inbox>, event: StreamEvent) {
+fn push<T>(inbox: &Mutex<Inbox<T>>, event: StreamEvent<T>) {
     let mut inbox = lock(inbox);
-    if inbox.events.len() >= QUEUE {
+    if inbox.events.len() >= inbox.keep {
         inbox.events.pop_front();
         inbox.dropped += 1;
     }
     inbox.events.push_back(event);
 }
 
-impl Drop for StreamReader {
+impl<T> Drop for StreamReader<T> {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
         if let Some(s) = &self.socket {
@@ -157,11 +220,12 @@ impl Drop for StreamReader {
     }
 }
 
-fn read_loop(
+fn read_loop<T>(
     mut conn: Connection,
     generation: Generation,
+    decode: Decoder<T>,
     silence: Duration,
-    inbox: &Mutex<Inbox>,
+    inbox: &Mutex<Inbox<T>>,
     stop: &AtomicBool,
 ) {
     let what = conn.what().to_string();
@@ -188,7 +252,7 @@ fn read_loop(
         if cmd.key != b'd' && cmd.key != b'D' {
             continue; // not data (an administrative command): nothing for us
         }
-        match bottle::decode(body, generation) {
+        match decode(body, generation) {
             Ok(items) => push(inbox, StreamEvent::Data { at, items }),
             Err(e) => return fail(YarpError::protocol(&what, e)),
         }

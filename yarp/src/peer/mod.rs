@@ -22,6 +22,7 @@ mod wire;
 pub use robot::{Quirks, Robot};
 
 use super::bottle::{self, Generation, ListStyle, Value};
+use super::image::{self, Image, PixelCode};
 use super::imu::ImuFormat;
 use super::name::Contact;
 use headcal_core::urdf::{ChainSpec, Urdf, UrdfError, UrdfHead};
@@ -30,7 +31,7 @@ use port::{PortServer, Service};
 use std::collections::{HashMap, HashSet};
 use std::net::SocketAddr;
 use std::path::Path;
-use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicI32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -64,6 +65,68 @@ pub struct PeerConfig {
     pub quirks: Quirks,
     /// The eyes (axes 3-5) keep moving on their own.
     pub eyes_moving: bool,
+    /// Cameras at `{robot}/cam/left` and `{robot}/cam/right`, if any.
+    pub cameras: Option<Cameras>,
+}
+
+/// The peer's two cameras: `ImageOf<PixelRgb>` streams as `frameGrabber_nws_yarp` writes
+/// them. What they show is a test pattern, not yet the scene (issue 21): each frame's
+/// first pixel's red and green bytes count the frames (little-endian), so a reader can
+/// tell a fresh frame from an old one; the rest is a gradient that tells left from right.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cameras {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// The frames' period.
+    pub period: Duration,
+    /// The rows' alignment in bytes (YARP's default is 8).
+    pub quantum: usize,
+}
+
+impl Default for Cameras {
+    /// The iCub's 320 x 240 at 30 Hz.
+    fn default() -> Self {
+        Cameras {
+            width: 320,
+            height: 240,
+            period: Duration::from_millis(33),
+            quantum: 8,
+        }
+    }
+}
+
+/// Which camera.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// `{robot}/cam/left`.
+    Left,
+    /// `{robot}/cam/right`.
+    Right,
+}
+
+/// Frame `n` of the `side` camera's test pattern (see [`Cameras`]).
+pub fn test_pattern(cameras: &Cameras, side: Side, n: u64) -> Image {
+    let (w, h) = (cameras.width, cameras.height);
+    let mut data = Vec::with_capacity(w * h * 3);
+    for y in 0..h {
+        for x in 0..w {
+            let (a, b) = ((x * 255 / w.max(1)) as u8, (y * 255 / h.max(1)) as u8);
+            match side {
+                Side::Left => data.extend([a, b, 0]),
+                Side::Right => data.extend([b, a, 255]),
+            }
+        }
+    }
+    data[0] = (n & 0xff) as u8;
+    data[1] = ((n >> 8) & 0xff) as u8;
+    Image {
+        pixel: PixelCode::Rgb,
+        width: w,
+        height: h,
+        data,
+    }
 }
 
 impl Default for PeerConfig {
@@ -82,6 +145,7 @@ impl Default for PeerConfig {
             name_server_port: 0,
             quirks: Quirks::default(),
             eyes_moving: false,
+            cameras: None,
         }
     }
 }
@@ -95,6 +159,8 @@ pub enum PeerPort {
     State,
     /// The IMU's stream.
     Imu,
+    /// A camera's stream (when [`PeerConfig::cameras`] is set).
+    Camera(Side),
 }
 
 /// Why a URDF gives the peer no head.
@@ -230,7 +296,11 @@ impl Peer {
         let name_server =
             name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
         let mut ports = Vec::new();
-        for which in [PeerPort::Rpc, PeerPort::State, PeerPort::Imu] {
+        let mut which_ports = vec![PeerPort::Rpc, PeerPort::State, PeerPort::Imu];
+        if config.cameras.is_some() {
+            which_ports.extend([PeerPort::Camera(Side::Left), PeerPort::Camera(Side::Right)]);
+        }
+        for which in which_ports {
             let (name, service) = service(&config, which);
             ports.push((
                 which,
@@ -400,6 +470,25 @@ fn service(config: &PeerConfig, which: PeerPort) -> (String, Service) {
                 Service::Stream {
                     period: config.imu_period,
                     make: Box::new(move |r: &mut Robot| (None, imu_message(r, format, g))),
+                },
+            )
+        }
+        PeerPort::Camera(side) => {
+            let cameras = config.cameras.unwrap_or_default();
+            let name = match side {
+                Side::Left => format!("{robot}/cam/left"),
+                Side::Right => format!("{robot}/cam/right"),
+            };
+            let frames = AtomicU64::new(0);
+            (
+                name,
+                Service::Stream {
+                    period: cameras.period,
+                    make: Box::new(move |_: &mut Robot| {
+                        let n = frames.fetch_add(1, Ordering::SeqCst);
+                        let frame = test_pattern(&cameras, side, n);
+                        (None, image::encode(&frame, cameras.quantum, g))
+                    }),
                 },
             )
         }

@@ -3,6 +3,7 @@
 //! robot link must survive. `cargo test -p headcal-yarp`.
 
 mod calibrate;
+mod camera;
 mod driver;
 mod faults;
 mod fresh;
