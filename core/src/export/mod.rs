@@ -5,10 +5,13 @@
 //!   `calibrationDelta` moves each joint's zero; patched in place, every other byte kept.
 //! - [`can_zeros`]: a CAN iCub's board `Zeros` (in the mechanicals file its motor control
 //!   includes), the zero on heads whose calibrator does not apply `calibrationDelta`.
+//! - [`eye_deltas`]: the eyes' offsets as joints 3-5's `calibrationDelta`, through the
+//!   eye motors' coupling (`matrixM2J`) where the delta acts at the motors.
 //! - [`unified_diff`]: what changed, as `diff -u` prints it, for a person to check first.
 
 pub mod can_zeros;
 mod diff;
+pub mod eye_deltas;
 pub mod icub_calib;
 mod number;
 mod rewrite;
