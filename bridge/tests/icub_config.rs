@@ -111,6 +111,16 @@ fn model_prints_an_ethernet_robots_facts_with_their_sources() {
         &out,
         "calibrationDelta 1.5 0 -2 -6 -6 -10 (calibrators/head-calib.xml:18)",
     );
+    // The eyes (issue 21): tilt at the joint, the eye motors one by one, coupled as the
+    // board's mechanicals say.
+    has(
+        &out,
+        "eyes tilt, version, vergence at head indices [3, 4, 5]: calibrationType 12 5 5 (the delta acts at the joint; the delta acts at the motor; the delta acts at the motor)",
+    );
+    has(
+        &out,
+        "eyes version = 0.5 m4 + 0.5 m5, vergence = -1 m4 + 1 m5 (matrixM2J, hardware/mechanicals/head-eb21-j2_5-mec.xml:11)",
+    );
     assert!(
         out.lines().any(|l| l.starts_with("URDF ")
             && l.contains("robots/iCubTestEth01/model.urdf")
@@ -380,4 +390,50 @@ fn serve_simulates_and_calibrates_the_robot_its_files_describe() {
     let r = &v["report"];
     assert_eq!(r["verdict"]["status"], "converged", "{r}");
     assert_offsets_within(r, truth, 4.0, 0.087f64.to_radians());
+}
+
+/// The eyes' coupling (issue 21): what the export needs is read from the robot's files,
+/// never assumed; where it is missing or malformed, the line says which file.
+#[test]
+fn the_eyes_coupling_is_read_never_assumed() {
+    let eyes_line = |d: &Path| {
+        let o = headcal(&["model", "--icub-config", d.to_str().unwrap()]);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{err}");
+        out.lines()
+            .filter(|l| l.starts_with("eyes"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let mec = "hardware/mechanicals/head-eb21-j2_5-mec.xml";
+    // Another robot's coupling: vergence = (m5 - m4) / 2 (iCubMoscow01's).
+    let dir = copy("iCubTestEth01", "eyes-half");
+    let t = std::fs::read_to_string(dir.join(mec)).unwrap();
+    std::fs::write(
+        dir.join(mec),
+        t.replace("-1.000   +1.000", "-0.500   0.500"),
+    )
+    .unwrap();
+    let l = eyes_line(&dir);
+    assert!(l.contains("vergence = -0.5 m4 + 0.5 m5"), "{l}");
+    // No coupling given, and the eye motors calibrated one by one: said, naming the board.
+    let dir = copy("iCubTestEth01", "eyes-none");
+    let t = std::fs::read_to_string(dir.join(mec)).unwrap();
+    std::fs::write(dir.join(mec), t.replace("matrixM2J", "matrixJ2M")).unwrap();
+    let l = eyes_line(&dir);
+    assert!(
+        l.contains(mec) && l.contains("no COUPLINGS matrixM2J") && l.contains("head-eb21-j2_5-mc"),
+        "{l}"
+    );
+    // A matrix that is not square: the file and line.
+    let dir = copy("iCubTestEth01", "eyes-bad");
+    let t = std::fs::read_to_string(dir.join(mec)).unwrap();
+    std::fs::write(dir.join(mec), t.replace("-1.000   +1.000", "-1.000")).unwrap();
+    let o = headcal(&["model", "--icub-config", dir.to_str().unwrap()]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        err.contains(&format!("{mec}, line 11")) && err.contains("square"),
+        "{err}"
+    );
 }

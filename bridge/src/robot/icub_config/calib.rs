@@ -23,6 +23,8 @@ pub struct CalibFacts {
     pub delta: Option<Fact<Vec<f64>>>,
     /// `CALIBRATION` `calibrationZero` (degrees), where given.
     pub zero: Option<Fact<Vec<f64>>>,
+    /// `CALIBRATION` `calibrationType`, per joint, where given.
+    pub types: Option<Fact<Vec<f64>>>,
 }
 
 const NAMES: [&str; 2] = ["calibrators/head-calib.xml", "calibrators/head_calib.xml"];
@@ -82,6 +84,7 @@ pub fn read(
     };
     let delta = list("calibrationDelta")?;
     let zero = list("calibrationZero")?;
+    let types = list("calibrationType")?;
     let joints = match dev.param("GENERAL", "joints") {
         Some(p) => Some(Fact {
             value: p
@@ -113,7 +116,7 @@ pub fn read(
             ),
         });
     }
-    for row in [&delta, &zero].into_iter().flatten() {
+    for row in [&delta, &zero, &types].into_iter().flatten() {
         if row.value.len() != motor.joints.len() {
             return Err(IcubConfigError::BadValue {
                 file: row.at.file.clone(),
@@ -149,5 +152,6 @@ pub fn read(
         joints,
         delta,
         zero,
+        types,
     })
 }

@@ -18,6 +18,7 @@
 
 pub mod calib;
 mod error;
+pub mod eyes;
 pub mod models;
 pub mod motor;
 mod print;

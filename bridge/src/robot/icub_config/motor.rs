@@ -39,6 +39,18 @@ pub struct BoardZeros {
     pub values: Vec<f64>,
 }
 
+/// A board's coupling of motors into joints (`COUPLINGS` `matrixM2J`, in the mechanicals
+/// its device includes): joints = M2J · motors, in the board's joint order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coupling {
+    /// The board device's name.
+    pub device: String,
+    /// The square matrix, row by row.
+    pub m2j: Vec<Vec<f64>>,
+    /// Where it is written.
+    pub at: Origin,
+}
+
 /// What the motor-control files say.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotorFacts {
@@ -54,6 +66,8 @@ pub struct MotorFacts {
     pub joints: Vec<PartJoint>,
     /// CAN: each board's `Zeros`.
     pub zeros: Vec<BoardZeros>,
+    /// Each board's `matrixM2J`, where its files give one.
+    pub couplings: Vec<Coupling>,
 }
 
 const ETH: &[&str] = &["embObjMotionControl"];
@@ -150,6 +164,10 @@ pub fn read(r: &Reader, included: &[(PathBuf, Origin)]) -> Result<MotorFacts, Ic
         })
         .collect();
     let kind = motor_kind(&kinds)?;
+    let couplings = used
+        .iter()
+        .filter_map(|d| coupling(d).transpose())
+        .collect::<Result<_, _>>()?;
     let zeros = if kind == MotorKind::Can {
         used.iter().map(|d| zeros(d)).collect::<Result<_, _>>()?
     } else {
@@ -165,7 +183,38 @@ pub fn read(r: &Reader, included: &[(PathBuf, Origin)]) -> Result<MotorFacts, Ic
         kind,
         joints,
         zeros,
+        couplings,
     })
+}
+
+/// A board's `matrixM2J`, checked square and the size of its `Joints`.
+fn coupling(dev: &Device) -> Result<Option<Coupling>, IcubConfigError> {
+    let Some(p) = dev.param("COUPLINGS", "matrixM2J") else {
+        return Ok(None);
+    };
+    let bad = |what: String| IcubConfigError::BadValue {
+        file: p.at.file.clone(),
+        line: p.at.line,
+        what,
+    };
+    let m2j = headcal_core::export::eye_deltas::parse_matrix(&p.text)
+        .map_err(|e| bad(format!("matrixM2J: {e}")))?;
+    let joints = dev
+        .param("GENERAL", "Joints")
+        .and_then(|j| j.text.trim().parse::<usize>().ok());
+    if let Some(n) = joints
+        && n != m2j.len()
+    {
+        return Err(bad(format!(
+            "matrixM2J is {0} x {0} for the board's {n} joints",
+            m2j.len()
+        )));
+    }
+    Ok(Some(Coupling {
+        device: dev.name.clone(),
+        m2j,
+        at: p.at.clone(),
+    }))
 }
 
 fn no_value(at: &Origin, what: &str) -> IcubConfigError {

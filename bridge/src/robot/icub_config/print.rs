@@ -104,6 +104,49 @@ pub(super) fn lines(f: &IcubFacts, names: &[String; 3]) -> Vec<String> {
             out.push(format!("{name} {} ({}){unused}", nums(&r.value), r.at));
         }
     }
+    match f.eyes() {
+        Ok(e) => {
+            let t = e.calibration.types;
+            let level = |k: u8| {
+                use headcal_core::export::eye_deltas::{JOINT_LEVEL_TYPES, MOTOR_LEVEL_TYPES};
+                if m.kind == MotorKind::Can {
+                    "CAN: the zero is the board's Zeros"
+                } else if MOTOR_LEVEL_TYPES.contains(&k) {
+                    "the delta acts at the motor"
+                } else if JOINT_LEVEL_TYPES.contains(&k) {
+                    "the delta acts at the joint"
+                } else {
+                    "a type headcal has not checked"
+                }
+            };
+            out.push(format!(
+                "eyes tilt, version, vergence at head indices {:?}: calibrationType {} {} {} \
+                 ({}; {}; {})",
+                e.indices,
+                t[0],
+                t[1],
+                t[2],
+                level(t[0]),
+                level(t[1]),
+                level(t[2])
+            ));
+            if let Some(at) = &e.coupling_at {
+                let m = e.calibration.m2j;
+                out.push(format!(
+                    "eyes version = {} m{} + {} m{}, vergence = {} m{} + {} m{} (matrixM2J, {at})",
+                    m[0][0],
+                    e.indices[1],
+                    m[0][1],
+                    e.indices[2],
+                    m[1][0],
+                    e.indices[1],
+                    m[1][1],
+                    e.indices[2]
+                ));
+            }
+        }
+        Err(e) => out.push(format!("eyes: {e}")),
+    }
     for z in &m.zeros {
         out.push(format!(
             "Zeros of board {}: {} ({})",
