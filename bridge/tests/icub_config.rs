@@ -437,3 +437,69 @@ fn the_eyes_coupling_is_read_never_assumed() {
         "{err}"
     );
 }
+
+/// `export icub --eye-offsets` (issue 21): the eyes' offsets into joints 3-5's
+/// calibrationDelta through the coupling the robot declares; only that line changes; a
+/// CAN head is refused.
+#[test]
+fn the_eyes_offsets_are_exported_through_the_robots_own_coupling() {
+    let tmp = temp_dir("eyes-export");
+    let dir = robot("iCubTestEth01");
+    let out_file = tmp.join("calib.xml");
+    let o = headcal(&[
+        "export",
+        "icub",
+        "--icub-config",
+        dir.to_str().unwrap(),
+        "--eye-offsets",
+        "1,2,1",
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    let (_, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let before = std::fs::read_to_string(dir.join("calibrators/head-calib.xml")).unwrap();
+    let after = std::fs::read_to_string(&out_file).unwrap();
+    assert_eq!(changed_lines(&before, &after), [18]);
+    // Tilt at the joint: -6 - 1. The motors: version 2 and vergence 1 with version =
+    // (m4 + m5)/2, vergence = m5 - m4 are m4 1.5, m5 2.5 short: -6 - 1.5, -10 - 2.5.
+    let deltas: Vec<f64> = after
+        .lines()
+        .nth(17)
+        .unwrap()
+        .split('>')
+        .nth(1)
+        .unwrap()
+        .split('<')
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    assert_eq!(deltas, [1.5, 0.0, -2.0, -7.0, -7.5, -12.5]);
+    assert!(err.contains("eye motor 4"), "{err}");
+    // A CAN head: refused, saying where its zero is.
+    let o = headcal(&[
+        "export",
+        "icub",
+        "--icub-config",
+        robot("iCubTestCan01").to_str().unwrap(),
+        "--eye-offsets",
+        "1,2,1",
+    ]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(err.contains("a CAN head") && err.contains("Zeros"), "{err}");
+    // Without the robot's files the coupling is unknown: refused, saying what to give.
+    let o = headcal(&[
+        "export",
+        "icub",
+        "--calib",
+        "x.xml",
+        "--eye-offsets",
+        "1,2,1",
+    ]);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(err.contains("--eye-offsets needs --icub-config"), "{err}");
+}

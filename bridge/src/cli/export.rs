@@ -66,6 +66,20 @@ pub struct IcubArgs {
     /// Patch the calibrator even if it does not name itself a head's.
     #[arg(long)]
     pub any_device: bool,
+    /// Export the eyes instead of the neck: their offsets in degrees, tilt, version,
+    /// vergence, each the true angle minus what the robot reads (headcal's sense, as the
+    /// neck's), e.g. measured by hand at one pose. Needs --icub-config: the eye motors'
+    /// coupling (matrixM2J) and calibration types come from the robot's own files. No
+    /// --report is read.
+    #[arg(long, value_name = "T,V,G", value_parser = parse_degrees, allow_hyphen_values = true)]
+    pub eye_offsets: Option<[f64; 3]>,
+}
+
+fn parse_degrees(s: &str) -> Result<[f64; 3], ArgError> {
+    three(s, |x| match x.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(ArgError::NotNumber(x.to_string())),
+    })
 }
 
 fn parse_indices(s: &str) -> Result<[usize; 3], ArgError> {
@@ -96,6 +110,16 @@ fn icub(args: IcubArgs) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
+    if let Some(offsets) = args.eye_offsets {
+        let Some(f) = &facts else {
+            bail!(
+                "--eye-offsets needs --icub-config DIR: how the eye motors form version and \
+                 vergence (matrixM2J) and how each joint is calibrated come from the robot's \
+                 own files"
+            );
+        };
+        return super::export_eyes::eyes(&args, f, offsets);
+    }
     let neck = neck_joints(&args, facts.as_ref())?;
     let (report, zero) = load_report(&args)?;
     let calib = match (&facts, &args.calib) {
@@ -185,7 +209,7 @@ pub(super) fn load_report(args: &IcubArgs) -> anyhow::Result<(CalibrationReport,
     Ok((report, zero))
 }
 
-fn eth(
+pub(super) fn eth(
     args: &IcubArgs,
     calib: &Path,
     neck: &NeckJoints,

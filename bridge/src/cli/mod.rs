@@ -12,6 +12,7 @@ mod experiment_realistic;
 mod experiment_tables;
 mod export;
 mod export_can;
+mod export_eyes;
 mod figures;
 mod format;
 mod model;
@@ -72,6 +73,9 @@ pub enum ArgError {
     /// A list that is not three values, one per neck joint (tilt, swing, pan).
     #[error("three values separated by commas (tilt,swing,pan), not {0}")]
     NotThree(usize),
+    /// Not a finite number.
+    #[error("{0:?} is not a number")]
+    NotNumber(String),
 }
 
 /// A count that must be at least 1 (clap reports a bad value with exit code 2).
