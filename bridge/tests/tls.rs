@@ -240,3 +240,53 @@ fn a_bad_certificate_file_stops_serve_with_a_clear_error() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2), "--tls-cert needs --tls-key");
 }
+
+/// Waits up to 5 s for a stderr line of `bridge` containing `what`.
+fn stderr_says(bridge: &Bridge, what: &str) -> bool {
+    let deadline = Instant::now() + SECS(5);
+    while Instant::now() < deadline {
+        if bridge
+            .errors
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.contains(what))
+        {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    false
+}
+
+#[test]
+fn listening_beyond_loopback_without_tls_warns_that_the_token_travels_in_clear() {
+    const WARNING: &str = "the control token travels in clear";
+    let open = Bridge::start_on(BIN, "0.0.0.0:0", &[]);
+    assert!(
+        stderr_says(&open, WARNING),
+        "no warning on 0.0.0.0 without TLS; stderr: {:?}",
+        open.errors.lock().unwrap()
+    );
+    let cert = make_cert();
+    let with_tls = Bridge::start_on(
+        BIN,
+        "0.0.0.0:0",
+        &[
+            "--tls-cert",
+            cert.cert.to_str().unwrap(),
+            "--tls-key",
+            cert.key.to_str().unwrap(),
+        ],
+    );
+    let loopback = Bridge::start(BIN, &[]);
+    // Both have printed their banner (Bridge::start waited for it): give stderr a moment.
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    for (what, b) in [("with TLS", &with_tls), ("on loopback", &loopback)] {
+        let errors = b.errors.lock().unwrap();
+        assert!(
+            !errors.iter().any(|l| l.contains(WARNING)),
+            "a warning {what}: {errors:?}"
+        );
+    }
+}

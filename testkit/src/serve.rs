@@ -51,17 +51,15 @@ impl Bridge {
     /// Starts the bridge (the binary `bin`) with `extra` arguments and waits for its
     /// address.
     pub fn start(bin: impl AsRef<Path>, extra: &[&str]) -> Bridge {
+        Bridge::start_on(bin, "127.0.0.1:0", extra)
+    }
+
+    /// [`Bridge::start`] listening on `listen` (e.g. `0.0.0.0:0`) instead of loopback.
+    pub fn start_on(bin: impl AsRef<Path>, listen: &str, extra: &[&str]) -> Bridge {
         let bin = bin.as_ref().to_path_buf();
         let data = temp_dir("data");
         let mut child = Command::new(&bin)
-            .args([
-                "serve",
-                "--robot",
-                "sim",
-                "--listen",
-                "127.0.0.1:0",
-                "--data",
-            ])
+            .args(["serve", "--robot", "sim", "--listen", listen, "--data"])
             .arg(&data)
             .args(extra)
             .stdout(Stdio::piped())

@@ -171,7 +171,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             t
         }
         Some(_) => bail!("--token must be at least 8 characters of [A-Za-z0-9_-]"),
-        None => crate::server::new_token(),
+        None => crate::server::new_token()?,
     };
     let options = ServeOptions {
         listen: args.listen,
@@ -197,11 +197,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         },
         imu_preset: config.imu.preset,
     };
-    let scheme = if options.tls.is_some() {
-        "https"
-    } else {
-        "http"
-    };
+    let tls = options.tls.is_some();
+    let scheme = if tls { "https" } else { "http" };
     let console = options.web_dir.describe();
     let server = Server::start(link, faults, options).context("starting the bridge")?;
     let addr = server.local_addr();
@@ -213,6 +210,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     }
     println!("headcal: console: {console}");
     println!("headcal: listening on {addr}");
+    if let Some(warning) = crate::server::clear_text_warning(addr, tls) {
+        eprintln!("headcal: {warning}");
+    }
     println!("headcal: open {scheme}://{addr}/?token={token}");
     println!("headcal: control token {token}");
     let stop = server.shutdown_handle();

@@ -20,7 +20,7 @@ mod writer;
 pub use admission::{Caps, Deadlines};
 pub use console::Console;
 pub use hub::{HubOptions, Parting};
-pub use limits::new_token;
+pub use limits::{clear_text_warning, new_token};
 pub use tls::{TlsError, provider as tls_provider};
 
 use admission::{Admission, Arrival, JoinRefused, Joining};
