@@ -196,3 +196,53 @@ fn basin_json_is_a_grid_of_rates() {
         );
     }
 }
+
+/// `bench-edge` starts the binary it is given, measures it and prints one column of figures:
+/// small numbers here (the real run is in docs/benchmarks.md), against this very binary.
+#[test]
+fn bench_edge_measures_a_server_it_starts_and_prints_its_figures() {
+    let bin = env!("CARGO_BIN_EXE_headcal");
+    let src = concat!(env!("CARGO_MANIFEST_DIR"), "/src/server");
+    let out = headcal(&[
+        "bench-edge",
+        "--server",
+        bin,
+        "--src",
+        src,
+        "--requests",
+        "20",
+        "--seconds",
+        "1",
+        "--slow",
+        "4",
+        "--idle",
+        "10",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cell = |row: &str| -> String {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {row}")))
+            .unwrap_or_else(|| panic!("no row {row:?} in\n{text}"));
+        line.split('|').nth(2).unwrap().trim().to_string()
+    };
+    assert_eq!(cell("IMU samples missing"), "0", "{text}");
+    assert!(cell("IMU stream").contains("at 100 Hz"), "{text}");
+    assert!(
+        cell("new WebSocket hello").ends_with("0 unserved"),
+        "{text}"
+    );
+    let kib: f64 = cell("RSS per idle observer").parse().expect("a number");
+    assert!(kib.is_finite(), "{text}");
+    let (all, code) = cell("edge lines")
+        .split_once(" / ")
+        .map_or((0, 0), |(a, c)| {
+            (a.parse().unwrap_or(0), c.parse().unwrap_or(0))
+        });
+    assert!(all > code && code > 100, "{text}");
+}

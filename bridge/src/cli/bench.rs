@@ -181,13 +181,21 @@ pub(super) fn print_latency(what: &str, ms: &[f64]) {
     );
 }
 
-struct StreamResult {
-    rate: f64,
-    received: u64,
-    missing: u64,
+/// What one observer of the IMU stream got.
+pub(super) struct StreamResult {
+    /// The stream's rate (the robot's IMU rate in the hello), Hz.
+    pub rate: f64,
+    /// Samples received.
+    pub received: u64,
+    /// Samples that never arrived (gaps in the sample times).
+    pub missing: u64,
 }
 
-fn stream_to_observers(args: &BenchArgs, trust: &Trust) -> anyhow::Result<Vec<StreamResult>> {
+/// `args.clients` observers subscribed to the IMU stream for `args.seconds`, at once.
+pub(super) fn stream_to_observers(
+    args: &BenchArgs,
+    trust: &Trust,
+) -> anyhow::Result<Vec<StreamResult>> {
     let handles: Vec<_> = (0..args.clients)
         .map(|_| {
             let url = args.connect.clone();

@@ -4,6 +4,7 @@
 
 mod bench;
 mod bench_accuracy;
+mod bench_edge;
 mod bench_slow;
 mod calibrate;
 mod docs;
@@ -48,6 +49,10 @@ pub enum Command {
     /// Measure a running bridge: command latency and IMU streaming to many clients, or the
     /// accuracy of live calibrations against their stated sigma (`--calibrations`).
     Bench(bench::BenchArgs),
+    /// Measure the bridge's edge: start each given `headcal` binary as `serve --robot sim`
+    /// and print one column of figures per binary (latency, IMU to many clients, new
+    /// clients among slow ones, memory per idle connection, the edge's lines).
+    BenchEdge(bench_edge::BenchEdgeArgs),
     /// Write a calibration's result into the robot's own configuration (iCub: head-calib.xml).
     Export(export::ExportArgs),
     /// Print a shell's completion script for headcal (bash, zsh, fish, elvish, powershell).
@@ -102,6 +107,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Model(a) => model::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::BenchEdge(a) => bench_edge::run(a),
         Command::Export(a) => export::run(a),
         Command::Completions(a) => docs::completions(a),
         Command::Man(a) => docs::man(a),
