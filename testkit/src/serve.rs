@@ -27,6 +27,15 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// `--edge NAME` when `HEADCAL_TEST_EDGE` names the edge every bridge of the tests runs
+/// (`threads`, `tokio`); nothing otherwise (the binary's default).
+pub fn edge_args() -> Vec<String> {
+    match std::env::var("HEADCAL_TEST_EDGE") {
+        Ok(e) if !e.is_empty() => vec!["--edge".into(), e],
+        _ => Vec::new(),
+    }
+}
+
 /// A running `headcal serve --robot sim`, killed (and its data folder removed) when
 /// dropped.
 pub struct Bridge {
@@ -61,6 +70,7 @@ impl Bridge {
         let mut child = Command::new(&bin)
             .args(["serve", "--robot", "sim", "--listen", listen, "--data"])
             .arg(&data)
+            .args(edge_args())
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -73,6 +83,10 @@ impl Bridge {
         std::thread::spawn(move || {
             for line in BufReader::new(stderr).lines() {
                 let Ok(line) = line else { break };
+                // HEADCAL_TEST_STDERR=1: the bridge's stderr live, for debugging a test.
+                if std::env::var_os("HEADCAL_TEST_STDERR").is_some() {
+                    eprintln!("bridge: {line}");
+                }
                 err_sink.lock().unwrap().push(line);
             }
         });

@@ -24,9 +24,11 @@ use std::time::Duration;
 
 #[derive(Debug, clap::Args)]
 pub struct BenchEdgeArgs {
-    /// A `headcal` binary to measure (repeatable: one column each).
+    /// A `headcal` binary to measure, optionally followed by more arguments for its `serve`
+    /// separated by spaces (e.g. "target/debug/headcal --edge tokio"); repeatable: one
+    /// column each.
     #[arg(long, required = true)]
-    pub server: Vec<PathBuf>,
+    pub server: Vec<String>,
     /// The edge's source folder of each server (its `bridge/src/server`), in the order of
     /// `--server`, for the line counts (optional).
     #[arg(long)]
@@ -76,11 +78,14 @@ pub fn run(args: BenchEdgeArgs) -> anyhow::Result<ExitCode> {
     }
     let mut all = Vec::new();
     for (i, bin) in args.server.iter().enumerate() {
-        eprintln!("bench-edge: measuring {}", bin.display());
-        let mut server = Started::spawn(bin)?;
+        eprintln!("bench-edge: measuring {bin}");
+        let mut words = bin.split_whitespace();
+        let path = PathBuf::from(words.next().context("an empty --server")?);
+        let extra: Vec<&str> = words.collect();
+        let mut server = Started::spawn(&path, &extra)?;
         let figures = measure(&args, &server);
         server.end();
-        let mut figures = figures.with_context(|| format!("measuring {}", bin.display()))?;
+        let mut figures = figures.with_context(|| format!("measuring {bin}"))?;
         figures.lines = args.src.get(i).map(|d| count_lines(d)).transpose()?;
         all.push(figures);
     }
@@ -95,7 +100,7 @@ struct Started {
 }
 
 impl Started {
-    fn spawn(bin: &Path) -> anyhow::Result<Started> {
+    fn spawn(bin: &Path, extra: &[&str]) -> anyhow::Result<Started> {
         let mut child = Command::new(bin)
             .args([
                 "serve",
@@ -111,6 +116,7 @@ impl Started {
                 "--observer-idle",
                 "600",
             ])
+            .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -289,11 +295,7 @@ fn p50_p99(ms: &[f64]) -> (f64, f64) {
 }
 
 fn print_table(args: &BenchEdgeArgs, all: &[Figures]) {
-    let head: Vec<String> = args
-        .server
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect();
+    let head = &args.server;
     println!("| figure | {} |", head.join(" | "));
     println!("| --- |{}", " --- |".repeat(all.len()));
     let row = |name: &str, cell: &dyn Fn(&Figures) -> String| {

@@ -253,14 +253,50 @@ struct Found {
     gzip: Option<u64>,
 }
 
+/// The answer to one static-file request, before it is written.
+pub struct Answer {
+    pub status: u16,
+    pub content_type: &'static str,
+    /// Extra header lines (`Name: value`).
+    pub extra: Vec<String>,
+    pub body: Cow<'static, [u8]>,
+    /// A `HEAD` or a 304: the head only.
+    pub head_only: bool,
+}
+
+impl Answer {
+    fn error(status: u16, text: &str) -> Answer {
+        Answer {
+            status,
+            content_type: "text/plain; charset=utf-8",
+            extra: Vec::new(),
+            body: Cow::Owned(format!("{status}: {text}\n").into_bytes()),
+            head_only: false,
+        }
+    }
+}
+
 /// Serves one static-file request from the console's files (embedded or `--web DIR`).
 pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
+    let a = static_answer(console, req);
+    respond_with(
+        stream,
+        a.status,
+        a.content_type,
+        &a.extra,
+        &a.body,
+        a.head_only,
+    );
+}
+
+/// What a static-file request is answered (either edge writes it).
+pub fn static_answer(console: &Console, req: &Request) -> Answer {
     let head_only = req.method == "HEAD";
     if req.method != "GET" && !head_only {
-        return respond_error(stream, 405, "only GET and HEAD are served");
+        return Answer::error(405, "only GET and HEAD are served");
     }
     if req.path == "/ws" {
-        return respond_error(stream, 426, "/ws is the WebSocket endpoint");
+        return Answer::error(426, "/ws is the WebSocket endpoint");
     }
     let found = static_rel(&req.path).and_then(|rel| match console {
         Console::Embedded => find_embedded(&rel, req),
@@ -276,8 +312,7 @@ pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
             ),
             Console::Missing => super::console::HOW_TO_GET.to_string(),
         };
-        return respond_error(
-            stream,
+        return Answer::error(
             404,
             &format!(
                 "{} not found (the console serves /, /index.html, /web/pkg/…, /pkg/… and /assets/…; {from})",
@@ -285,7 +320,7 @@ pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
             ),
         );
     };
-    let mime = mime_type(Path::new(&found.name));
+    let content_type = mime_type(Path::new(&found.name));
     // The browser revalidates (no-cache) and an unchanged file costs a 304 and no body.
     let tag = found.tag;
     let mut extra = vec![format!("ETag: {tag}"), "Vary: Accept-Encoding".to_string()];
@@ -298,9 +333,21 @@ pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
         .header("if-none-match")
         .is_some_and(|v| v.split(',').any(|t| t.trim() == tag))
     {
-        return respond_with(stream, 304, mime, &extra, &[], true);
+        return Answer {
+            status: 304,
+            content_type,
+            extra,
+            body: Cow::Borrowed(&[]),
+            head_only: true,
+        };
     }
-    respond_with(stream, 200, mime, &extra, &found.body, head_only);
+    Answer {
+        status: 200,
+        content_type,
+        extra,
+        body: found.body,
+        head_only,
+    }
 }
 
 /// The embedded file at `rel`, compressed when it has a gzip form the browser takes.

@@ -8,6 +8,7 @@
 mod admission;
 mod connection;
 mod console;
+mod edge;
 mod http;
 mod hub;
 mod limits;
@@ -97,6 +98,18 @@ pub struct ServeOptions {
     /// The IMU preset the robot's configuration names (`[imu] preset`), announced in every
     /// hello so that clients fit the model that IMU needs.
     pub imu_preset: Option<headcal_core::presets::ImuPreset>,
+    /// Which edge serves the connections.
+    pub edge: Edge,
+}
+
+/// The code that serves the connections (`headcal serve --edge`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Edge {
+    /// A thread per connection (two once it is a WebSocket), hand-written HTTP and TLS.
+    #[default]
+    Threads,
+    /// One thread of tokio tasks: hyper, tokio-rustls, tokio-tungstenite ([`edge`]).
+    Tokio,
 }
 
 /// What the connection threads share.
@@ -221,10 +234,15 @@ impl Server {
         });
         let accept_tx = hub_tx.clone();
         let accept_shared = shared.clone();
-        std::thread::Builder::new()
-            .name("accept".into())
-            .spawn(move || accept_loop(listener, accept_shared, accept_tx))
-            .map_err(ServeError::Thread)?;
+        match accept_shared.options.edge {
+            Edge::Threads => {
+                std::thread::Builder::new()
+                    .name("accept".into())
+                    .spawn(move || accept_loop(listener, accept_shared, accept_tx))
+                    .map_err(ServeError::Thread)?;
+            }
+            Edge::Tokio => edge::start(listener, accept_shared, accept_tx)?,
+        }
         Ok(Server {
             local,
             shared,

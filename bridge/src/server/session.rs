@@ -189,7 +189,7 @@ impl<'a> Session<'a> {
             session: self.id,
             client,
             want_control,
-            out,
+            out: super::hub::Outbox::Threads(out),
             socket,
         });
         if sent.is_err() {

@@ -27,7 +27,7 @@ pub enum ToHub {
         session: u64,
         client: String,
         want_control: bool,
-        out: SyncSender<Outgoing>,
+        out: Outbox,
         /// The connection's socket, to cut it when the client must be dropped.
         socket: TcpStream,
     },
@@ -61,6 +61,25 @@ pub enum Outgoing {
     /// Write out what the connection's own reading thread queued on its WebSocket (replies,
     /// pongs, close frames). Only the connection sends this to itself.
     Flush,
+}
+
+/// A connection's bounded outbox, as the robot thread sees it: it only ever `try_send`s
+/// (a full outbox is a slow client, never a wait), whichever edge reads the other end.
+pub enum Outbox {
+    /// The thread-per-connection edge's writer thread reads it.
+    Threads(SyncSender<Outgoing>),
+    /// The tokio edge's connection task reads it.
+    Tokio(tokio::sync::mpsc::Sender<Outgoing>),
+}
+
+impl Outbox {
+    /// Queues `m` if there is room; `false` when the outbox is full or its reader is gone.
+    pub fn try_send(&self, m: Outgoing) -> bool {
+        match self {
+            Outbox::Threads(tx) => tx.try_send(m).is_ok(),
+            Outbox::Tokio(tx) => tx.try_send(m).is_ok(),
+        }
+    }
 }
 
 /// The robot thread's settings.

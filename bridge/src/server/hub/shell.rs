@@ -3,7 +3,7 @@
 
 use super::clock::Clock;
 use super::link_thread::{Job, LinkHandle};
-use super::{HubOptions, Outgoing, ToHub};
+use super::{HubOptions, Outbox, Outgoing, ToHub};
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
 use crate::server::recorder::Recorder;
@@ -15,7 +15,7 @@ use headcal_hub::{
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, SyncSender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
 /// How often the link is polled (wall time).
@@ -30,7 +30,7 @@ const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
 /// A client's end of its connection.
 struct Conn {
-    out: SyncSender<Outgoing>,
+    out: Outbox,
     socket: TcpStream,
 }
 
@@ -280,7 +280,7 @@ impl Shell {
             let Some(c) = self.conns.get(&session) else {
                 continue;
             };
-            if c.out.try_send(Outgoing::Text(text.clone())).is_ok() {
+            if c.out.try_send(Outgoing::Text(text.clone())) {
                 continue;
             }
             match t.delivery {
@@ -348,10 +348,7 @@ impl Shell {
         self.hub.shutdown(now);
         self.flush();
         for c in self.conns.values() {
-            if c.out
-                .try_send(Outgoing::Close("the bridge is stopping"))
-                .is_err()
-            {
+            if !c.out.try_send(Outgoing::Close("the bridge is stopping")) {
                 let _ = c.socket.shutdown(Shutdown::Both);
             }
         }
@@ -438,7 +435,7 @@ mod tests {
             session,
             client: format!("c{session}"),
             want_control,
-            out,
+            out: Outbox::Threads(out),
             socket: theirs,
         })
         .unwrap();
