@@ -26,7 +26,12 @@ fn get(addr: &str, path: &str, headers: &str) -> (u16, String, Vec<u8>) {
 
 fn etag(head: &str) -> String {
     head.lines()
-        .find_map(|l| l.strip_prefix("ETag: "))
+        // Header names are case-insensitive (the tokio edge writes `Etag`).
+        .find_map(|l| {
+            l.get(..6)
+                .filter(|n| n.eq_ignore_ascii_case("etag: "))
+                .map(|_| &l[6..])
+        })
         .expect("an ETag")
         .to_string()
 }

@@ -52,7 +52,12 @@ fn the_wasm_is_served_precompressed_with_an_etag() {
     assert!(head.contains("Vary: Accept-Encoding"), "{head}");
     let tag = head
         .lines()
-        .find_map(|l| l.strip_prefix("ETag: "))
+        // Header names are case-insensitive (the tokio edge writes `Etag`).
+        .find_map(|l| {
+            l.get(..6)
+                .filter(|n| n.eq_ignore_ascii_case("etag: "))
+                .map(|_| &l[6..])
+        })
         .expect("an ETag")
         .to_string();
     let (status, head, body) = http_get_with(

@@ -86,6 +86,9 @@ async fn exchange<S>(
     };
     let conn = hyper::server::conn::http1::Builder::new()
         .keep_alive(false)
+        // `Content-Type`, as the thread edge writes them (names are case-insensitive, but
+        // people and simple clients read them).
+        .title_case_headers(true)
         .max_buf_size(MAX_HEAD)
         .timer(TokioTimer::new())
         .header_read_timeout(None)
