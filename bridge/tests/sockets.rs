@@ -414,3 +414,28 @@ fn a_controller_with_a_stuck_downlink_still_gets_its_stop_through() {
         "the controller's outbox did fill: {errors}"
     );
 }
+
+/// Issue 17.4: connections are tasks, not threads. Fifty observers that said hello leave
+/// the bridge's thread count where it was (the thread edge had two threads each).
+#[test]
+fn idle_observers_cost_no_thread() {
+    let bridge = Bridge::start(BIN, &["--max-observers", "100"]);
+    let threads = || -> usize {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", bridge.pid())).unwrap();
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("Threads:"))
+            .and_then(|v| v.trim().parse().ok())
+            .expect("a thread count")
+    };
+    let mut first = bridge.observer();
+    assert!(first.alive());
+    let before = threads();
+    let observers: Vec<_> = (0..50).map(|_| bridge.observer()).collect();
+    let during = threads();
+    assert!(
+        during <= before,
+        "{before} threads before, {during} with 50 more observers"
+    );
+    drop(observers);
+}

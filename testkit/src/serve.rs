@@ -27,15 +27,6 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
-/// `--edge NAME` when `HEADCAL_TEST_EDGE` names the edge every bridge of the tests runs
-/// (`threads`, `tokio`); nothing otherwise (the binary's default).
-pub fn edge_args() -> Vec<String> {
-    match std::env::var("HEADCAL_TEST_EDGE") {
-        Ok(e) if !e.is_empty() => vec!["--edge".into(), e],
-        _ => Vec::new(),
-    }
-}
-
 /// A running `headcal serve --robot sim`, killed (and its data folder removed) when
 /// dropped.
 pub struct Bridge {
@@ -70,7 +61,6 @@ impl Bridge {
         let mut child = Command::new(&bin)
             .args(["serve", "--robot", "sim", "--listen", listen, "--data"])
             .arg(&data)
-            .args(edge_args())
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

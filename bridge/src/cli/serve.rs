@@ -6,7 +6,7 @@ use crate::link::HeadLink;
 use crate::link::sim::{FaultHandle, SimLink};
 use crate::link::yarp::{HeadSpec, YarpConfig, YarpLink};
 use crate::robot::RobotConfig;
-use crate::server::{Caps, Console, Deadlines, Edge, Parting, ServeOptions, Server, TlsFiles};
+use crate::server::{Caps, Console, Deadlines, Parting, ServeOptions, Server, TlsFiles};
 use anyhow::{Context, bail};
 use headcal_core::Joints;
 use headcal_core::protocol::SessionLimits;
@@ -103,11 +103,6 @@ pub struct ServeArgs {
     /// for its WebSocket hello.
     #[arg(long, default_value_t = 5.0)]
     pub handshake_timeout: f64,
-    /// Which code serves the connections: `threads` (a thread per connection, hand-written
-    /// HTTP and TLS) or `tokio` (hyper, tokio-rustls, tokio-tungstenite on one thread; being
-    /// brought up to every behaviour of `threads`, issue 17.4).
-    #[arg(long, value_enum, default_value = "threads")]
-    pub edge: Edge,
 }
 
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
@@ -201,7 +196,6 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
             observer_idle: Duration::from_secs_f64(args.observer_idle),
         },
         imu_preset: config.imu.preset,
-        edge: args.edge,
     };
     let tls = options.tls.is_some();
     let scheme = if tls { "https" } else { "http" };

@@ -1,15 +1,10 @@
-//! The HTTP side: reading one request head, serving the console's static files, and the
-//! WebSocket upgrade's checks (path, Origin) and answer. Only what a browser loading the
-//! console needs: `GET`/`HEAD`, no keep-alive, no ranges.
+//! The HTTP rules, with no I/O (hyper reads and writes, [`super::edge`]): the console's
+//! static files, and the WebSocket upgrade's checks (Origin, version, key). Only what a
+//! browser loading the console needs: `GET`/`HEAD`, no keep-alive, no ranges.
 
 use super::console::{Console, embedded};
-use super::transport::HttpStream;
 use std::borrow::Cow;
-use std::io::{ErrorKind, Read, Write};
 use std::path::{Component, Path, PathBuf};
-
-/// Largest request head read (bytes); a longer one is refused with 431.
-const MAX_HEAD: usize = 16 * 1024;
 
 /// One parsed request head.
 #[derive(Debug)]
@@ -19,9 +14,6 @@ pub struct Request {
     pub path: String,
     /// Header names lower-cased.
     pub headers: Vec<(String, String)>,
-    /// Bytes that came after the head (a WebSocket client's first frames, if it did not
-    /// wait for the answer).
-    pub rest: Vec<u8>,
 }
 
 impl Request {
@@ -37,144 +29,6 @@ impl Request {
         self.header("upgrade")
             .is_some_and(|v| v.eq_ignore_ascii_case("websocket"))
     }
-}
-
-/// A request that could not be read; the answer is an HTTP status.
-#[derive(Debug)]
-pub enum HeadError {
-    /// The peer closed (or the connection failed) before a full head: nothing to answer.
-    Gone,
-    /// The head did not come before the connection's deadline: answer 408.
-    TimedOut,
-    /// Malformed or too large: answer with this status.
-    Bad(u16, &'static str),
-}
-
-/// Reads a request head (up to the blank line), within the stream's deadline however the
-/// peer trickles it in. Bytes after it are kept in [`Request::rest`].
-pub fn read_head(stream: &mut HttpStream) -> Result<Request, HeadError> {
-    let mut buf = Vec::with_capacity(1024);
-    let mut chunk = [0u8; 1024];
-    loop {
-        if buf.len() >= MAX_HEAD {
-            return Err(HeadError::Bad(431, "request head too large"));
-        }
-        let n = match stream.read(&mut chunk) {
-            Ok(0) => return Err(HeadError::Gone),
-            Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {
-                return Err(HeadError::TimedOut);
-            }
-            Err(_) => return Err(HeadError::Gone),
-            Ok(n) => n,
-        };
-        buf.extend_from_slice(&chunk[..n]);
-        let mut headers = [httparse::EMPTY_HEADER; 64];
-        let mut req = httparse::Request::new(&mut headers);
-        match req.parse(&buf) {
-            Ok(httparse::Status::Complete(head_len)) => {
-                let path = req.path.unwrap_or("/");
-                let path = path.split(['?', '#']).next().unwrap_or("/").to_string();
-                return Ok(Request {
-                    method: req.method.unwrap_or("").to_string(),
-                    path,
-                    headers: req
-                        .headers
-                        .iter()
-                        .map(|h| {
-                            (
-                                h.name.to_ascii_lowercase(),
-                                String::from_utf8_lossy(h.value).trim().to_string(),
-                            )
-                        })
-                        .collect(),
-                    rest: buf[head_len..].to_vec(),
-                });
-            }
-            Ok(httparse::Status::Partial) => continue,
-            Err(_) => return Err(HeadError::Bad(400, "malformed request")),
-        }
-    }
-}
-
-/// Writes a complete response and closes the exchange.
-pub fn respond(
-    stream: &mut HttpStream,
-    status: u16,
-    content_type: &str,
-    body: &[u8],
-    head_only: bool,
-) {
-    respond_with(stream, status, content_type, &[], body, head_only);
-}
-
-/// [`respond`] with extra header lines (`Name: value`, no line ends).
-fn respond_with(
-    stream: &mut HttpStream,
-    status: u16,
-    content_type: &str,
-    extra: &[String],
-    body: &[u8],
-    head_only: bool,
-) {
-    let reason = match status {
-        200 => "OK",
-        304 => "Not Modified",
-        400 => "Bad Request",
-        403 => "Forbidden",
-        404 => "Not Found",
-        405 => "Method Not Allowed",
-        408 => "Request Timeout",
-        426 => "Upgrade Required",
-        431 => "Request Header Fields Too Large",
-        503 => "Service Unavailable",
-        _ => "Error",
-    };
-    let mut extra_lines = String::new();
-    for line in extra {
-        extra_lines.push_str(line);
-        extra_lines.push_str("\r\n");
-    }
-    // A 304 has no body, and its length would have to be the 200's: none is sent.
-    let length = if status == 304 {
-        String::new()
-    } else {
-        format!("Content-Length: {}\r\n", body.len())
-    };
-    let head = format!(
-        "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\n{length}Cache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\n{extra_lines}Connection: close\r\n\r\n"
-    );
-    let _ = stream.write_all(head.as_bytes());
-    if !head_only {
-        let _ = stream.write_all(body);
-    }
-    let _ = stream.flush();
-}
-
-/// Closes after an error answer without losing it: closing a socket with unread input sends
-/// a reset, which can make the peer drop the answer unread. So: end our side, then read and
-/// discard what the peer still sends (at most 1 MiB or half a second).
-pub fn drain_and_close(stream: &mut HttpStream) {
-    stream.shutdown_write();
-    stream.set_deadline(std::time::Instant::now() + std::time::Duration::from_millis(500));
-    let mut sink = [0u8; 8192];
-    let mut total = 0;
-    while total < (1 << 20) {
-        match stream.read(&mut sink) {
-            Ok(0) | Err(_) => break,
-            Ok(n) => total += n,
-        }
-    }
-}
-
-/// Answers with a short plain-text error.
-pub fn respond_error(stream: &mut HttpStream, status: u16, text: &str) {
-    respond(
-        stream,
-        status,
-        "text/plain; charset=utf-8",
-        format!("{status}: {text}\n").as_bytes(),
-        false,
-    );
 }
 
 /// The MIME type for a file name. `application/wasm` matters: browsers refuse to stream-
@@ -259,9 +113,8 @@ pub struct Answer {
     pub content_type: &'static str,
     /// Extra header lines (`Name: value`).
     pub extra: Vec<String>,
+    /// The body (hyper sends none for a `HEAD`).
     pub body: Cow<'static, [u8]>,
-    /// A `HEAD` or a 304: the head only.
-    pub head_only: bool,
 }
 
 impl Answer {
@@ -271,28 +124,13 @@ impl Answer {
             content_type: "text/plain; charset=utf-8",
             extra: Vec::new(),
             body: Cow::Owned(format!("{status}: {text}\n").into_bytes()),
-            head_only: false,
         }
     }
 }
 
-/// Serves one static-file request from the console's files (embedded or `--web DIR`).
-pub fn serve_static(stream: &mut HttpStream, console: &Console, req: &Request) {
-    let a = static_answer(console, req);
-    respond_with(
-        stream,
-        a.status,
-        a.content_type,
-        &a.extra,
-        &a.body,
-        a.head_only,
-    );
-}
-
-/// What a static-file request is answered (either edge writes it).
+/// What a static-file request is answered.
 pub fn static_answer(console: &Console, req: &Request) -> Answer {
-    let head_only = req.method == "HEAD";
-    if req.method != "GET" && !head_only {
+    if req.method != "GET" && req.method != "HEAD" {
         return Answer::error(405, "only GET and HEAD are served");
     }
     if req.path == "/ws" {
@@ -338,7 +176,6 @@ pub fn static_answer(console: &Console, req: &Request) -> Answer {
             content_type,
             extra,
             body: Cow::Borrowed(&[]),
-            head_only: true,
         };
     }
     Answer {
@@ -346,7 +183,6 @@ pub fn static_answer(console: &Console, req: &Request) -> Answer {
         content_type,
         extra,
         body: found.body,
-        head_only,
     }
 }
 
@@ -414,21 +250,19 @@ pub fn origin_allowed(req: &Request, allowed: &[String]) -> bool {
     }
 }
 
-/// The 101 answer to a valid upgrade request, or the status to refuse it with.
-pub fn upgrade_response(req: &Request) -> Result<String, (u16, &'static str)> {
+/// Whether an upgrade request is a valid WebSocket handshake, or the status to refuse it
+/// with.
+pub fn upgrade_check(req: &Request) -> Result<(), (u16, &'static str)> {
     if req.method != "GET" {
         return Err((405, "the WebSocket handshake is a GET"));
     }
     if req.header("sec-websocket-version") != Some("13") {
         return Err((400, "Sec-WebSocket-Version 13 is required"));
     }
-    let Some(key) = req.header("sec-websocket-key") else {
+    if req.header("sec-websocket-key").is_none() {
         return Err((400, "Sec-WebSocket-Key is missing"));
-    };
-    let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
-    Ok(format!(
-        "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n"
-    ))
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -463,7 +297,6 @@ mod tests {
                 .iter()
                 .map(|(n, v)| (n.to_string(), v.to_string()))
                 .collect(),
-            rest: Vec::new(),
         }
     }
 

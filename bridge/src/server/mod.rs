@@ -1,22 +1,18 @@
 //! The bridge server: one TCP port for the console's static files (HTTP) and the protocol
-//! (WebSocket on `/ws`), plain or TLS ([`tls`]), one thread per connection (two once it is
-//! a WebSocket), and one robot thread (the [`hub`]) that owns the robot link and every
-//! safety rule. Connections never touch the robot: they parse and forward, so a misbehaving
+//! (WebSocket on `/ws`), plain or TLS ([`tls`]), served by the [`edge`] (tokio tasks on one
+//! thread: hyper, tokio-rustls, tokio-tungstenite), and one robot thread (the [`hub`]) that
+//! owns the robot link and every safety rule. Connections never touch the robot: they parse and forward, so a misbehaving
 //! client can at worst lose its own connection; [`admission`] keeps slow or idle ones from
 //! taking everyone's place.
 
 mod admission;
-mod connection;
 mod console;
 mod edge;
 mod http;
 mod hub;
 mod limits;
 mod recorder;
-mod session;
 mod tls;
-mod transport;
-mod writer;
 
 pub use admission::{Caps, Deadlines};
 pub use console::Console;
@@ -29,7 +25,6 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::net::{Shutdown, TcpStream};
 use std::sync::{Mutex, MutexGuard};
-use std::time::Instant;
 
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
@@ -98,18 +93,6 @@ pub struct ServeOptions {
     /// The IMU preset the robot's configuration names (`[imu] preset`), announced in every
     /// hello so that clients fit the model that IMU needs.
     pub imu_preset: Option<headcal_core::presets::ImuPreset>,
-    /// Which edge serves the connections.
-    pub edge: Edge,
-}
-
-/// The code that serves the connections (`headcal serve --edge`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum Edge {
-    /// A thread per connection (two once it is a WebSocket), hand-written HTTP and TLS.
-    #[default]
-    Threads,
-    /// One thread of tokio tasks: hyper, tokio-rustls, tokio-tungstenite ([`edge`]).
-    Tokio,
 }
 
 /// What the connection threads share.
@@ -234,15 +217,7 @@ impl Server {
         });
         let accept_tx = hub_tx.clone();
         let accept_shared = shared.clone();
-        match accept_shared.options.edge {
-            Edge::Threads => {
-                std::thread::Builder::new()
-                    .name("accept".into())
-                    .spawn(move || accept_loop(listener, accept_shared, accept_tx))
-                    .map_err(ServeError::Thread)?;
-            }
-            Edge::Tokio => edge::start(listener, accept_shared, accept_tx)?,
-        }
+        edge::start(listener, accept_shared, accept_tx)?;
         Ok(Server {
             local,
             shared,
@@ -303,34 +278,7 @@ fn own_origins(local: SocketAddr, tls: bool, extra: &[String]) -> Vec<String> {
     v
 }
 
-fn accept_loop(listener: TcpListener, shared: Arc<Shared>, hub: mpsc::Sender<hub::ToHub>) {
-    for stream in listener.incoming() {
-        let Ok(stream) = stream else { continue };
-        let accepted = Instant::now();
-        let id = shared.next_connection.fetch_add(1, Ordering::Relaxed);
-        if shared.door().arrive(id, &stream) == Arrival::Full {
-            refuse_full(stream, shared.tls.is_some());
-            continue;
-        }
-        shared.connections.fetch_add(1, Ordering::SeqCst);
-        let thread_shared = shared.clone();
-        let hub = hub.clone();
-        let spawned = std::thread::Builder::new()
-            .name("conn".into())
-            .spawn(move || {
-                connection::serve(id, stream, accepted, &thread_shared, hub);
-                thread_shared.door().leave(id);
-                thread_shared.connections.fetch_sub(1, Ordering::SeqCst);
-            });
-        if spawned.is_err() {
-            // Out of threads: the stream was dropped (closed); the server goes on.
-            shared.door().leave(id);
-            shared.connections.fetch_sub(1, Ordering::SeqCst);
-        }
-    }
-}
-
-/// Answers a connection beyond every budget without a thread: a 503 in one non-blocking
+/// Answers a connection beyond every budget at once: a 503 in one non-blocking
 /// write when there is no TLS (with TLS there is no handshake to answer through: closed).
 fn refuse_full(stream: TcpStream, tls: bool) {
     if !tls && stream.set_nonblocking(true).is_ok() {

@@ -1,12 +1,11 @@
 //! TLS for `headcal serve --tls-cert FILE --tls-key FILE`: the PEM files into a rustls
-//! server configuration (the `ring` provider), and the accept step that tells a TLS client
-//! from plain HTTP sent to the TLS port (which gets a clear plain-text refusal).
+//! server configuration (the `ring` provider), which the edge's tokio-rustls acceptor uses
+//! (the edge tells a TLS client from plain HTTP sent to the TLS port by its first byte, and
+//! refuses the latter with a clear plain-text 400).
 
-use super::transport::{HttpStream, TimedSocket};
 use rustls::ServerConfig;
 use rustls::pki_types::pem::{Error as PemError, PemObject};
 use rustls::pki_types::{CertificateDer, PrivateKeyDer};
-use std::io::ErrorKind;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -54,37 +53,4 @@ pub fn server_config(cert: &Path, key: &Path) -> Result<Arc<ServerConfig>, TlsEr
         .with_no_client_auth()
         .with_single_cert(chain, key)?;
     Ok(Arc::new(config))
-}
-
-/// Why a connection did not become a TLS stream.
-pub enum AcceptError {
-    /// Its first byte is no TLS handshake: plain HTTP (or anything else) on the TLS port.
-    NotTls(TimedSocket),
-    /// It closed, failed or timed out before saying anything.
-    Gone,
-}
-
-/// The first byte of every TLS connection: a handshake record (RFC 8446 §5.1,
-/// `ContentType.handshake`).
-const TLS_HANDSHAKE: u8 = 22;
-
-/// Starts TLS on an accepted connection. The handshake itself runs in the first reads of
-/// the request head, within the same deadline.
-pub fn accept(sock: TimedSocket, config: &Arc<ServerConfig>) -> Result<HttpStream, AcceptError> {
-    let mut first = [0u8; 1];
-    let peeked = loop {
-        match sock.arm().and_then(|()| sock.sock.peek(&mut first)) {
-            Err(e) if e.kind() == ErrorKind::Interrupted => continue,
-            other => break other,
-        }
-    };
-    match peeked {
-        Ok(1) if first[0] == TLS_HANDSHAKE => {}
-        Ok(1) => return Err(AcceptError::NotTls(sock)),
-        _ => return Err(AcceptError::Gone),
-    }
-    let conn = rustls::ServerConnection::new(config.clone()).map_err(|_| AcceptError::Gone)?;
-    Ok(HttpStream::Tls(Box::new(rustls::StreamOwned::new(
-        conn, sock,
-    ))))
 }

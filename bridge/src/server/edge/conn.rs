@@ -156,7 +156,6 @@ fn answer(
                 )
             })
             .collect(),
-        rest: Vec::new(),
     };
     if !ours.is_upgrade() {
         let a = http::static_answer(&shared.options.web_dir, &ours);
@@ -190,7 +189,7 @@ fn answer(
             "this Origin may not open the bridge's WebSocket (see --allow-origin)",
         );
     }
-    if let Err((status, text)) = http::upgrade_response(&ours) {
+    if let Err((status, text)) = http::upgrade_check(&ours) {
         return error(status, text);
     }
     let key = ours.header("sec-websocket-key").unwrap_or_default();
@@ -207,7 +206,7 @@ fn answer(
     r
 }
 
-/// A short plain-text error, as the thread edge words it.
+/// A short plain-text error.
 fn error(status: u16, text: &str) -> Response<Full<Bytes>> {
     let mut r = Response::new(Full::new(Bytes::from(format!("{status}: {text}\n"))));
     *r.status_mut() = StatusCode::from_u16(status).unwrap_or(StatusCode::BAD_REQUEST);

@@ -1,11 +1,10 @@
-//! The edge on the ecosystem's async stack (`headcal serve --edge tokio`, issue 17.4): one
-//! thread runs a tokio runtime with every connection as tasks: hyper for HTTP, tokio-rustls
-//! for TLS, tokio-tungstenite for the WebSocket. The robot thread stays a plain thread
-//! driving the hub; connections talk to it over the same channels as the thread edge's
-//! ([`super::hub::ToHub`], the bounded [`super::hub::Outbox`]). The rules are shared with
-//! the thread edge: the admission ([`super::admission`]), the session machine
-//! ([`headcal_hub::Session`]), the Origin check and the console's files
-//! ([`super::http`]).
+//! The edge, on the ecosystem's async stack (issue 17.4): one thread runs a tokio runtime
+//! with every connection as tasks: hyper for HTTP, tokio-rustls for TLS, tokio-tungstenite
+//! for the WebSocket. The robot thread stays a plain thread driving the hub; connections
+//! talk to it over channels ([`super::hub::ToHub`], each client's bounded
+//! [`super::hub::Outbox`]). The rules are sans-IO and tested apart: the admission
+//! ([`super::admission`]), the session machine ([`headcal_hub::Session`]), the Origin check
+//! and the console's files ([`super::http`]).
 
 mod conn;
 mod ws;

@@ -6,13 +6,13 @@
 //!   what it asks: a place from the admission, messages to the robot thread (a `stop` goes
 //!   out the moment its frame is decoded), replies, a close.
 //! - The writing task sends the session's replies and the robot thread's messages (its
-//!   bounded outbox, [`Outbox::Tokio`]). A peer that does not read holds up only this task:
+//!   bounded outbox, [`super::super::hub::Outbox`]). A peer that does not read holds up only this task:
 //!   the reading task still gets to the next frame. A write that cannot finish within
 //!   [`WRITE_TIMEOUT`] cuts the connection.
 
 use super::super::Shared;
 use super::super::admission::{JoinRefused, Joining, Slot};
-use super::super::hub::{Outbox, Outgoing, ToHub};
+use super::super::hub::{Outgoing, ToHub};
 use futures_util::{SinkExt, StreamExt};
 use headcal_core::protocol::HARD_MAX_MESSAGE_BYTES;
 use headcal_hub::session::{Admission, CloseCode as SessionClose, Frame, SessionOutput};
@@ -263,7 +263,7 @@ impl Session {
             session: self.id,
             client,
             want_control,
-            out: Outbox::Tokio(out),
+            out,
             socket,
         });
         if sent.is_err() {
@@ -317,8 +317,6 @@ async fn write_loop(
                     closed = Some(HUB_CLOSE_LINGER);
                     Some(close_frame(CloseCode::Away, why))
                 }
-                // The thread edge's own wake-up; nothing to write here.
-                Ok(Outgoing::Flush) => None,
             };
             if let Some(message) = message {
                 match tokio::time::timeout(WRITE_TIMEOUT, sink.feed(message)).await {

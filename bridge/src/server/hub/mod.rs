@@ -15,7 +15,6 @@ use headcal_core::protocol::SessionLimits;
 use std::net::TcpStream;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc::SyncSender;
 
 pub use shell::{Parting, run};
 
@@ -58,29 +57,11 @@ pub enum Outgoing {
     Text(Arc<str>),
     /// Close the connection with this reason.
     Close(&'static str),
-    /// Write out what the connection's own reading thread queued on its WebSocket (replies,
-    /// pongs, close frames). Only the connection sends this to itself.
-    Flush,
 }
 
 /// A connection's bounded outbox, as the robot thread sees it: it only ever `try_send`s
-/// (a full outbox is a slow client, never a wait), whichever edge reads the other end.
-pub enum Outbox {
-    /// The thread-per-connection edge's writer thread reads it.
-    Threads(SyncSender<Outgoing>),
-    /// The tokio edge's connection task reads it.
-    Tokio(tokio::sync::mpsc::Sender<Outgoing>),
-}
-
-impl Outbox {
-    /// Queues `m` if there is room; `false` when the outbox is full or its reader is gone.
-    pub fn try_send(&self, m: Outgoing) -> bool {
-        match self {
-            Outbox::Threads(tx) => tx.try_send(m).is_ok(),
-            Outbox::Tokio(tx) => tx.try_send(m).is_ok(),
-        }
-    }
-}
+/// (a full outbox is a slow client, never a wait); the connection's writing task reads it.
+pub type Outbox = tokio::sync::mpsc::Sender<Outgoing>;
 
 /// The robot thread's settings.
 #[derive(Clone, Debug)]

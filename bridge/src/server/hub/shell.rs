@@ -280,7 +280,7 @@ impl Shell {
             let Some(c) = self.conns.get(&session) else {
                 continue;
             };
-            if c.out.try_send(Outgoing::Text(text.clone())) {
+            if c.out.try_send(Outgoing::Text(text.clone())).is_ok() {
                 continue;
             }
             match t.delivery {
@@ -348,7 +348,10 @@ impl Shell {
         self.hub.shutdown(now);
         self.flush();
         for c in self.conns.values() {
-            if !c.out.try_send(Outgoing::Close("the bridge is stopping")) {
+            if c.out
+                .try_send(Outgoing::Close("the bridge is stopping"))
+                .is_err()
+            {
                 let _ = c.socket.shutdown(Shutdown::Both);
             }
         }
@@ -426,16 +429,16 @@ mod tests {
         tx: &mpsc::Sender<ToHub>,
         session: u64,
         want_control: bool,
-    ) -> (mpsc::Receiver<Outgoing>, TcpStream) {
+    ) -> (tokio::sync::mpsc::Receiver<Outgoing>, TcpStream) {
         let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         let ours = TcpStream::connect(listener.local_addr().unwrap()).unwrap();
         let (theirs, _) = listener.accept().unwrap();
-        let (out, rx) = mpsc::sync_channel(4096);
+        let (out, rx) = tokio::sync::mpsc::channel(4096);
         tx.send(ToHub::Join {
             session,
             client: format!("c{session}"),
             want_control,
-            out: Outbox::Threads(out),
+            out,
             socket: theirs,
         })
         .unwrap();
@@ -444,13 +447,15 @@ mod tests {
 
     /// The first message in `rx` whose JSON `pick` accepts, and how long it took.
     fn first(
-        rx: &mpsc::Receiver<Outgoing>,
+        rx: &mut tokio::sync::mpsc::Receiver<Outgoing>,
         pick: impl Fn(&serde_json::Value) -> bool,
     ) -> (serde_json::Value, Duration) {
         let t0 = Instant::now();
         loop {
-            let left = Duration::from_secs(8).saturating_sub(t0.elapsed());
-            match rx.recv_timeout(left) {
+            if t0.elapsed() > Duration::from_secs(8) {
+                panic!("nothing matching within 8 s");
+            }
+            match rx.try_recv() {
                 Ok(Outgoing::Text(t)) => {
                     let v: serde_json::Value = serde_json::from_str(&t).unwrap();
                     if pick(&v) {
@@ -458,7 +463,7 @@ mod tests {
                     }
                 }
                 Ok(_) => {}
-                Err(_) => panic!("nothing matching within 8 s"),
+                Err(_) => std::thread::sleep(Duration::from_millis(1)),
             }
         }
     }
@@ -486,10 +491,10 @@ mod tests {
             let tx = tx.clone();
             std::thread::spawn(move || run(Box::new(link), None, opts, rx, tx))
         };
-        let (ctl, _c1) = client(&tx, 1, true);
-        let (obs, _c2) = client(&tx, 2, false);
-        first(&ctl, |v| v["type"] == "hello");
-        first(&obs, |v| v["type"] == "hello");
+        let (mut ctl, _c1) = client(&tx, 1, true);
+        let (mut obs, _c2) = client(&tx, 2, false);
+        first(&mut ctl, |v| v["type"] == "hello");
+        first(&mut obs, |v| v["type"] == "hello");
         let message = |session, message| ToHub::Message { session, message };
         // A move on a working board, then the board freezes.
         tx.send(message(
@@ -500,7 +505,7 @@ mod tests {
             },
         ))
         .unwrap();
-        first(&ctl, |v| v["type"] == "ack" && v["id"] == 1);
+        first(&mut ctl, |v| v["type"] == "ack" && v["id"] == 1);
         frozen.store(true, Ordering::SeqCst);
         let silent_from = Instant::now();
         std::thread::sleep(Duration::from_millis(50));
@@ -509,7 +514,7 @@ mod tests {
             .map(|i| {
                 tx.send(message(2, ClientMessage::Ping { id: 100 + i }))
                     .unwrap();
-                let (_, took) = first(&obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
+                let (_, took) = first(&mut obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
                 std::thread::sleep(Duration::from_millis(10));
                 took
             })
@@ -517,7 +522,9 @@ mod tests {
         pings.sort();
         assert!(pings[18] < Duration::from_millis(50), "pings {pings:?}");
         // The watchdog stops the silent controller's move at its deadline (1 s).
-        let (status, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "watchdog");
+        let (status, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "watchdog"
+        });
         let at = silent_from.elapsed();
         assert!(
             at < Duration::from_millis(1200),
@@ -525,11 +532,13 @@ mod tests {
         );
         // The observer's STOP: answered within 100 ms, and honestly.
         tx.send(message(2, ClientMessage::Stop { id: 7 })).unwrap();
-        let (answer, took) = first(&obs, |v| v["type"] == "stopped" && v["id"] == 7);
+        let (answer, took) = first(&mut obs, |v| v["type"] == "stopped" && v["id"] == 7);
         assert!(took < Duration::from_millis(100), "answered after {took:?}");
         assert_eq!(answer["stop_confirmed"], false, "{answer}");
         // A board that answers nothing for 5 s is a lost link.
-        let (lost, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_lost");
+        let (lost, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "link_lost"
+        });
         let at = silent_from.elapsed();
         assert!(
             (LINK_STUCK..LINK_STUCK + Duration::from_millis(500)).contains(&at),
@@ -537,7 +546,9 @@ mod tests {
         );
         // Thawed: it is stopped and watched, then back.
         frozen.store(false, Ordering::SeqCst);
-        let (ok, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_ok");
+        let (ok, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "link_ok"
+        });
         assert!(ok["message"].as_str().unwrap().contains("stopped"), "{ok}");
         tx.send(ToHub::Shutdown).unwrap();
         robot.join().unwrap();
