@@ -17,13 +17,18 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc::Sender;
 use std::time::Instant;
 
+/// The runtime's worker threads, whatever the number of connections.
+const EDGE_THREADS: usize = 2;
+
 /// Starts the edge's thread, accepting on `listener` until the process ends.
 pub(super) fn start(
     listener: TcpListener,
     shared: Arc<Shared>,
     hub: Sender<ToHub>,
 ) -> Result<(), ServeError> {
-    let runtime = tokio::runtime::Builder::new_current_thread()
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(EDGE_THREADS)
+        .thread_name("edge")
         .enable_all()
         .build()
         .map_err(ServeError::Thread)?;

@@ -25,6 +25,8 @@ const TICK: Duration = Duration::from_millis(5);
 /// calls it at rest.) Longer than the YARP link's own worst case for a failure (a reply's
 /// 1 s timeout, then a halt on a fresh connection, up to 3 s), whose error says more.
 const LINK_STUCK: Duration = Duration::from_secs(5);
+/// Places of each client's outbox that stream data leaves free, for replies and statuses.
+const REPLY_RESERVE: usize = 256;
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
@@ -269,8 +271,11 @@ impl Shell {
         }
     }
 
-    /// Serialises a message once and queues it for each of its clients. A client whose
-    /// outbox cannot take a reply is not reading: its connection is cut and the hub told.
+    /// Serialises a message once and queues it for each of its clients. Stream data never
+    /// takes the last [`REPLY_RESERVE`] places of an outbox: a client that reads too slowly
+    /// loses stream data first, and still gets its replies and the statuses (a `stop`'s
+    /// answer). A client whose outbox cannot take a reply is not reading: its connection is
+    /// cut and the hub told.
     fn deliver(&mut self, t: Transmit) {
         let Ok(text) = serde_json::to_string(&t.message) else {
             return;
@@ -280,6 +285,10 @@ impl Shell {
             let Some(c) = self.conns.get(&session) else {
                 continue;
             };
+            if t.delivery == Delivery::Stream && c.out.capacity() <= REPLY_RESERVE {
+                self.dropped += 1;
+                continue;
+            }
             if c.out.try_send(Outgoing::Text(text.clone())).is_ok() {
                 continue;
             }
