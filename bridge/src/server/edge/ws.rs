@@ -342,11 +342,16 @@ async fn write_loop(
                 },
             };
         }
-        if tokio::time::timeout(WRITE_TIMEOUT, sink.flush())
-            .await
-            .map_or(true, |r| r.is_err())
-        {
-            return cut(&kill);
+        match tokio::time::timeout(WRITE_TIMEOUT, sink.flush()).await {
+            Ok(Ok(())) => {}
+            Err(_) => return cut(&kill),
+            // The split sink reports the error of the message it held (data after the
+            // peer's close frame, which tungstenite refuses) before it flushes: flush again,
+            // so that what tungstenite holds (the answer to that close) goes out.
+            Ok(Err(_)) => {
+                let _ = tokio::time::timeout(WRITE_TIMEOUT, sink.flush()).await;
+                return cut(&kill);
+            }
         }
         if let Some(linger) = closed {
             // Nothing follows a close frame; the peer has `linger` to answer it (the
