@@ -15,7 +15,6 @@ use headcal_core::protocol::SessionLimits;
 use std::net::TcpStream;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc::SyncSender;
 
 pub use shell::{Parting, run};
 
@@ -27,7 +26,7 @@ pub enum ToHub {
         session: u64,
         client: String,
         want_control: bool,
-        out: SyncSender<Outgoing>,
+        out: Outbox,
         /// The connection's socket, to cut it when the client must be dropped.
         socket: TcpStream,
     },
@@ -58,10 +57,11 @@ pub enum Outgoing {
     Text(Arc<str>),
     /// Close the connection with this reason.
     Close(&'static str),
-    /// Write out what the connection's own reading thread queued on its WebSocket (replies,
-    /// pongs, close frames). Only the connection sends this to itself.
-    Flush,
 }
+
+/// A connection's bounded outbox, as the robot thread sees it: it only ever `try_send`s
+/// (a full outbox is a slow client, never a wait); the connection's writing task reads it.
+pub type Outbox = tokio::sync::mpsc::Sender<Outgoing>;
 
 /// The robot thread's settings.
 #[derive(Clone, Debug)]

@@ -3,7 +3,7 @@
 
 use super::clock::Clock;
 use super::link_thread::{Job, LinkHandle};
-use super::{HubOptions, Outgoing, ToHub};
+use super::{HubOptions, Outbox, Outgoing, ToHub};
 use crate::link::HeadLink;
 use crate::link::sim::FaultHandle;
 use crate::server::recorder::Recorder;
@@ -15,7 +15,7 @@ use headcal_hub::{
 use std::collections::BTreeMap;
 use std::net::{Shutdown, TcpStream};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, SyncSender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
 /// How often the link is polled (wall time).
@@ -25,12 +25,14 @@ const TICK: Duration = Duration::from_millis(5);
 /// calls it at rest.) Longer than the YARP link's own worst case for a failure (a reply's
 /// 1 s timeout, then a halt on a fresh connection, up to 3 s), whose error says more.
 const LINK_STUCK: Duration = Duration::from_secs(5);
+/// Places of each client's outbox that stream data leaves free, for replies and statuses.
+const REPLY_RESERVE: usize = 256;
 /// How long the shutdown waits at most for the head to come to rest.
 const SHUTDOWN_REST: Duration = Duration::from_secs(2);
 
 /// A client's end of its connection.
 struct Conn {
-    out: SyncSender<Outgoing>,
+    out: Outbox,
     socket: TcpStream,
 }
 
@@ -269,8 +271,11 @@ impl Shell {
         }
     }
 
-    /// Serialises a message once and queues it for each of its clients. A client whose
-    /// outbox cannot take a reply is not reading: its connection is cut and the hub told.
+    /// Serialises a message once and queues it for each of its clients. Stream data never
+    /// takes the last [`REPLY_RESERVE`] places of an outbox: a client that reads too slowly
+    /// loses stream data first, and still gets its replies and the statuses (a `stop`'s
+    /// answer). A client whose outbox cannot take a reply is not reading: its connection is
+    /// cut and the hub told.
     fn deliver(&mut self, t: Transmit) {
         let Ok(text) = serde_json::to_string(&t.message) else {
             return;
@@ -280,6 +285,10 @@ impl Shell {
             let Some(c) = self.conns.get(&session) else {
                 continue;
             };
+            if t.delivery == Delivery::Stream && c.out.capacity() <= REPLY_RESERVE {
+                self.dropped += 1;
+                continue;
+            }
             if c.out.try_send(Outgoing::Text(text.clone())).is_ok() {
                 continue;
             }
@@ -429,11 +438,11 @@ mod tests {
         tx: &mpsc::Sender<ToHub>,
         session: u64,
         want_control: bool,
-    ) -> (mpsc::Receiver<Outgoing>, TcpStream) {
+    ) -> (tokio::sync::mpsc::Receiver<Outgoing>, TcpStream) {
         let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
         let ours = TcpStream::connect(listener.local_addr().unwrap()).unwrap();
         let (theirs, _) = listener.accept().unwrap();
-        let (out, rx) = mpsc::sync_channel(4096);
+        let (out, rx) = tokio::sync::mpsc::channel(4096);
         tx.send(ToHub::Join {
             session,
             client: format!("c{session}"),
@@ -447,13 +456,15 @@ mod tests {
 
     /// The first message in `rx` whose JSON `pick` accepts, and how long it took.
     fn first(
-        rx: &mpsc::Receiver<Outgoing>,
+        rx: &mut tokio::sync::mpsc::Receiver<Outgoing>,
         pick: impl Fn(&serde_json::Value) -> bool,
     ) -> (serde_json::Value, Duration) {
         let t0 = Instant::now();
         loop {
-            let left = Duration::from_secs(8).saturating_sub(t0.elapsed());
-            match rx.recv_timeout(left) {
+            if t0.elapsed() > Duration::from_secs(8) {
+                panic!("nothing matching within 8 s");
+            }
+            match rx.try_recv() {
                 Ok(Outgoing::Text(t)) => {
                     let v: serde_json::Value = serde_json::from_str(&t).unwrap();
                     if pick(&v) {
@@ -461,7 +472,7 @@ mod tests {
                     }
                 }
                 Ok(_) => {}
-                Err(_) => panic!("nothing matching within 8 s"),
+                Err(_) => std::thread::sleep(Duration::from_millis(1)),
             }
         }
     }
@@ -489,10 +500,10 @@ mod tests {
             let tx = tx.clone();
             std::thread::spawn(move || run(Box::new(link), None, opts, rx, tx))
         };
-        let (ctl, _c1) = client(&tx, 1, true);
-        let (obs, _c2) = client(&tx, 2, false);
-        first(&ctl, |v| v["type"] == "hello");
-        first(&obs, |v| v["type"] == "hello");
+        let (mut ctl, _c1) = client(&tx, 1, true);
+        let (mut obs, _c2) = client(&tx, 2, false);
+        first(&mut ctl, |v| v["type"] == "hello");
+        first(&mut obs, |v| v["type"] == "hello");
         let message = |session, message| ToHub::Message { session, message };
         // A move on a working board, then the board freezes.
         tx.send(message(
@@ -503,7 +514,7 @@ mod tests {
             },
         ))
         .unwrap();
-        first(&ctl, |v| v["type"] == "ack" && v["id"] == 1);
+        first(&mut ctl, |v| v["type"] == "ack" && v["id"] == 1);
         frozen.store(true, Ordering::SeqCst);
         let silent_from = Instant::now();
         std::thread::sleep(Duration::from_millis(50));
@@ -512,7 +523,7 @@ mod tests {
             .map(|i| {
                 tx.send(message(2, ClientMessage::Ping { id: 100 + i }))
                     .unwrap();
-                let (_, took) = first(&obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
+                let (_, took) = first(&mut obs, |v| v["type"] == "pong" && v["id"] == 100 + i);
                 std::thread::sleep(Duration::from_millis(10));
                 took
             })
@@ -520,7 +531,9 @@ mod tests {
         pings.sort();
         assert!(pings[18] < Duration::from_millis(50), "pings {pings:?}");
         // The watchdog stops the silent controller's move at its deadline (1 s).
-        let (status, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "watchdog");
+        let (status, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "watchdog"
+        });
         let at = silent_from.elapsed();
         assert!(
             at < Duration::from_millis(1200),
@@ -528,11 +541,13 @@ mod tests {
         );
         // The observer's STOP: answered within 100 ms, and honestly.
         tx.send(message(2, ClientMessage::Stop { id: 7 })).unwrap();
-        let (answer, took) = first(&obs, |v| v["type"] == "stopped" && v["id"] == 7);
+        let (answer, took) = first(&mut obs, |v| v["type"] == "stopped" && v["id"] == 7);
         assert!(took < Duration::from_millis(100), "answered after {took:?}");
         assert_eq!(answer["stop_confirmed"], false, "{answer}");
         // A board that answers nothing for 5 s is a lost link.
-        let (lost, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_lost");
+        let (lost, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "link_lost"
+        });
         let at = silent_from.elapsed();
         assert!(
             (LINK_STUCK..LINK_STUCK + Duration::from_millis(500)).contains(&at),
@@ -540,7 +555,9 @@ mod tests {
         );
         // Thawed: it is stopped and watched, then back.
         frozen.store(false, Ordering::SeqCst);
-        let (ok, _) = first(&obs, |v| v["type"] == "status" && v["state"] == "link_ok");
+        let (ok, _) = first(&mut obs, |v| {
+            v["type"] == "status" && v["state"] == "link_ok"
+        });
         assert!(ok["message"].as_str().unwrap().contains("stopped"), "{ok}");
         tx.send(ToHub::Shutdown).unwrap();
         robot.join().unwrap();
