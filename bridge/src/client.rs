@@ -503,6 +503,7 @@ fn placeholder_robot() -> RobotDescription {
         noise: Default::default(),
         joint_names: Joints::NAMES.map(String::from),
         max_offset: 30f64.to_radians(),
+        target_sigma: None,
     }
 }
 

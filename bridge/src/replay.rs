@@ -3,7 +3,11 @@
 //!
 //! - [`estimate`]: the model-based estimator (Levenberg-Marquardt, with the Cramér-Rao bound)
 //!   on every pose the session measured, whatever method chose those poses (but the chain
-//!   check's: the replay starts where the method did).
+//!   check's: the replay starts where the method did). A recording keeps every sample the
+//!   bridge sent, the stillness gate's wait included: each pose is the samples the
+//!   calibration averaged there, its last K (the stored report's count), or without a
+//!   report, the samples from where the gate, run again, found the head still
+//!   ([`RecordedPose::used`]).
 //! - [`rerun`]: a method's own procedure (the core's [`Calibration`]) fed with the recorded
 //!   observations. Where it asks for a pose, the recording must hold one within
 //!   [`POSE_MATCH`] of it, each used at most once; where it does not, the replay stops there
@@ -48,7 +52,40 @@ pub enum ReplayError {
 pub struct RecordedPose {
     /// The encoders at rest after the move here (`None` for the start pose).
     pub reached: Option<Joints>,
+    /// The move's target, where the recording holds the `move` command (a servo that sags
+    /// ends away from it: the method asked for the target).
+    pub target: Option<Joints>,
+    /// Every sample received at the pose, oldest first: the stillness gate's wait first,
+    /// where it waited, then the samples averaged.
     pub observations: Vec<Observation>,
+    /// How many of the last samples the calibration averaged here, when the stored report
+    /// says (`None`: no report, or one whose poses do not match the recording's).
+    pub averaged: Option<usize>,
+}
+
+impl RecordedPose {
+    /// The samples the calibration averaged at this pose, of those it took (valid for
+    /// `config`, [`MethodConfig::check_observation`]): the last [`RecordedPose::averaged`]
+    /// when the report says; else, with the stillness gate on in `config`, those from where
+    /// the gate run again over the pose found the head still (all of them when it never
+    /// did); else all of them.
+    pub fn used(&self, config: &MethodConfig) -> Vec<Observation> {
+        let all = &self.observations[..];
+        let from = match self.averaged {
+            Some(_) => 0,
+            None if config.stillness.enabled => {
+                headcal_core::procedure::still_from(config, all).unwrap_or(0)
+            }
+            None => 0,
+        };
+        let taken: Vec<Observation> = all[from..]
+            .iter()
+            .filter(|o| config.check_observation(o).is_ok())
+            .copied()
+            .collect();
+        let keep = self.averaged.unwrap_or(taken.len()).min(taken.len());
+        taken[taken.len() - keep..].to_vec()
+    }
 }
 
 /// A parsed recording.
@@ -74,8 +111,11 @@ impl Recording {
         let mut session = String::new();
         let mut poses = vec![RecordedPose {
             reached: None,
+            target: None,
             observations: Vec::new(),
+            averaged: None,
         }];
+        let mut targets = std::collections::HashMap::new();
         let mut report = None;
         let mut truncated_at_zero = false;
         for (i, raw) in text.lines().enumerate() {
@@ -103,10 +143,17 @@ impl Recording {
                         last.observations.extend(samples);
                     }
                 }
-                RecordEvent::MoveDone { encoders, .. } => poses.push(RecordedPose {
+                RecordEvent::MoveDone { id, encoders, .. } => poses.push(RecordedPose {
                     reached: Some(encoders),
+                    target: targets.remove(&id),
                     observations: Vec::new(),
+                    averaged: None,
                 }),
+                RecordEvent::Command {
+                    message: ClientMessage::Move { id, target },
+                } => {
+                    targets.insert(id, target);
+                }
                 RecordEvent::ZeroApplied { .. } => {
                     truncated_at_zero = true;
                     break;
@@ -131,6 +178,19 @@ impl Recording {
         if poses.is_empty() {
             return Err(ReplayError::NoSamples);
         }
+        // The report's poses are the method's, in order: each says how many samples it
+        // averaged (the last ones: the gate's wait comes first).
+        if let Some(r) = report.as_ref().filter(|r| {
+            r.poses.len() == poses.len()
+                && r.poses
+                    .iter()
+                    .zip(&poses)
+                    .all(|(m, p)| m.samples <= p.observations.len())
+        }) {
+            for (p, m) in poses.iter_mut().zip(&r.poses) {
+                p.averaged = Some(m.samples);
+            }
+        }
         Ok(Recording {
             robot,
             session,
@@ -149,14 +209,17 @@ impl Recording {
         c
     }
 
-    /// Every pose's samples averaged, as the estimators consume them.
+    /// Every pose's samples averaged, as the estimators consume them (the samples the
+    /// calibration averaged, [`RecordedPose::used`]).
     pub fn measurements(&self) -> Vec<PoseMeasurement> {
+        let config = self.config(1);
         self.poses
             .iter()
             .filter_map(|p| {
-                let first = p.observations.first()?;
+                let used = p.used(&config);
+                let first = used.first()?;
                 let mut acc = PoseAccumulator::new(first.imu.kind());
-                for (k, o) in p.observations.iter().enumerate() {
+                for (k, o) in used.iter().enumerate() {
                     acc.push(o.encoders, &o.imu, k as f64);
                 }
                 acc.finish()
@@ -233,7 +296,8 @@ impl VirtualRobot for Replayed<'_> {
         let found = (0..poses.len()).find(|&k| {
             !self.used[k]
                 && poses[k]
-                    .reached
+                    .target
+                    .or(poses[k].reached)
                     .or_else(|| poses[k].observations.first().map(|o| o.encoders))
                     .is_some_and(|e| (e - target).max_abs() <= POSE_MATCH)
         });
@@ -256,7 +320,7 @@ impl VirtualRobot for Replayed<'_> {
             have: obs.len(),
         })?;
         self.cursor += 1;
-        Ok((*o, 0.01))
+        Ok((*o, 1.0 / self.rec.robot.imu_rate_hz.max(1.0)))
     }
 }
 
@@ -307,5 +371,223 @@ mod tests {
             Recording::parse("{\"t\":0,\"kind\":\"end\",\"reason\":\"x\"}"),
             Err(ReplayError::NoStart)
         ));
+    }
+
+    use headcal_core::experiment::servo::{Driving, ServoCase, case_config, case_head};
+    use headcal_core::protocol::ClientMessage;
+    use headcal_core::servo::{ServoDriver, ServoHead, ServoPreset};
+    use headcal_hub::record::RecordLine;
+
+    /// The servo head behind a recorder: every move and sample written as the bridge's
+    /// recorder writes them.
+    struct Recorded<'a> {
+        inner: ServoDriver<'a>,
+        lines: Vec<RecordLine>,
+        t: f64,
+    }
+
+    impl Recorded<'_> {
+        fn line(&mut self, event: RecordEvent) {
+            self.lines.push(RecordLine {
+                version: RECORDING_VERSION,
+                t: self.t,
+                event,
+            });
+        }
+    }
+
+    impl VirtualRobot for Recorded<'_> {
+        type Error = headcal_core::timed_head::TimedHeadError;
+        fn move_to(&mut self, target: Joints) -> Result<(Joints, f64), Self::Error> {
+            let id = self.lines.len() as u64;
+            self.line(RecordEvent::Command {
+                message: ClientMessage::Move { id, target },
+            });
+            let (encoders, dt) = self.inner.move_to(target)?;
+            self.t += dt;
+            self.line(RecordEvent::MoveDone {
+                id,
+                encoders,
+                reached: true,
+            });
+            Ok((encoders, dt))
+        }
+        fn sample(&mut self) -> Result<(Observation, f64), Self::Error> {
+            let (obs, dt) = self.inner.sample()?;
+            self.t += dt;
+            self.line(RecordEvent::Samples {
+                id: self.lines.len() as u64,
+                samples: vec![obs],
+                mean: obs.imu,
+                spread: 0.0,
+            });
+            Ok((obs, dt))
+        }
+    }
+
+    /// The soft servo's robot as a bridge describes it (the realistic iCub, a BNO055).
+    fn soft_robot() -> RobotDescription {
+        let c = case_config(Method::Designed, true, Driving::Gate);
+        RobotDescription {
+            name: "soft servo".into(),
+            link: "test".into(),
+            head: c.head,
+            limits: c.limits,
+            speed_limit: c.timing.speed,
+            imu: c.imu,
+            imu_rate_hz: c.timing.sample_rate_hz,
+            encoder_resolution: headcal_core::servo::ENCODER_TICK,
+            noise: c.noise,
+            joint_names: Joints::NAMES.map(String::from),
+            max_offset: 10f64.to_radians(),
+            target_sigma: None,
+        }
+    }
+
+    /// A run on the soft servo with the stillness gate on, recorded; returns the recording's
+    /// text and the live report.
+    fn recorded_soft_run(with_report: bool) -> (String, CalibrationReport) {
+        let robot = soft_robot();
+        let config = MethodConfig::for_robot(&robot, 10);
+        assert!(
+            config.stillness.enabled,
+            "a robot's runs wait for stillness"
+        );
+        let case = ServoCase {
+            servo: ServoPreset::Soft,
+            sources: false,
+        };
+        let mut head = ServoHead::new(
+            case_head(case, 3),
+            ServoPreset::Soft.params(),
+            robot.imu_rate_hz,
+        );
+        let mut robot_io = Recorded {
+            inner: ServoDriver::new(&mut head, robot.speed_limit, 0.0),
+            lines: Vec::new(),
+            t: 0.0,
+        };
+        robot_io.line(RecordEvent::Start {
+            session: "s1".into(),
+            client: "test".into(),
+            protocol: 1,
+            robot: robot.clone(),
+            zero: Joints::ZERO,
+        });
+        let mut calibration = Calibration::new(Method::Designed, config);
+        let driven = drive(&mut calibration, &mut robot_io, |_| {});
+        assert!(driven.stopped.is_none(), "{:?}", driven.stopped);
+        let report = driven.report;
+        if with_report {
+            robot_io.line(RecordEvent::Command {
+                message: ClientMessage::Report {
+                    id: 99,
+                    report: Box::new(report.clone()),
+                },
+            });
+        }
+        let text: String = robot_io
+            .lines
+            .iter()
+            .map(|l| serde_json::to_string(l).unwrap() + "\n")
+            .collect();
+        (text, report)
+    }
+
+    #[test]
+    fn a_recording_with_the_stillness_gates_wait_replays_to_the_same_estimate() {
+        let (text, live) = recorded_soft_run(true);
+        assert!(
+            live.wait_seconds() > 0.5,
+            "the soft servo makes the gate wait: {} s",
+            live.wait_seconds()
+        );
+        let rec = Recording::parse(&text).unwrap();
+        assert_eq!(rec.poses.len(), live.poses.len());
+        // The recording holds more samples than were averaged: the gate's wait.
+        let recorded: usize = rec.poses.iter().map(|p| p.observations.len()).sum();
+        let averaged: usize = live.poses.iter().map(|p| p.samples).sum();
+        assert!(recorded > averaged, "{recorded} vs {averaged}");
+        // Each pose is what the run averaged there, to rounding.
+        let replayed = rec.measurements();
+        for (r, l) in replayed.iter().zip(&live.poses) {
+            assert_eq!(r.samples, l.samples);
+            for i in 0..3 {
+                assert!((r.up[i] - l.up[i]).abs() < 1e-12, "{r:?} vs {l:?}");
+            }
+        }
+        // The same estimator on the run's own poses and on the replayed ones.
+        let config = rec.config(1);
+        let want = config.model_estimate(&live.poses, None).unwrap();
+        let got = estimate(&rec).unwrap().estimate;
+        let sigma = want.sigma.max_abs();
+        assert!(
+            (got.offsets - want.offsets).max_abs() <= 1e-6 * sigma,
+            "{:?} vs {:?}",
+            got.offsets,
+            want.offsets
+        );
+        // Grouping every recorded sample into its pose (the gate's wait included) would
+        // not: the test can tell.
+        let mut all = rec.clone();
+        for p in &mut all.poses {
+            p.averaged = Some(p.observations.len());
+        }
+        let wrong = estimate(&all).unwrap().estimate;
+        assert!(
+            (wrong.offsets - want.offsets).max_abs() > 1e-3 * sigma,
+            "the wait's samples change the estimate: {:?} vs {:?}",
+            wrong.offsets,
+            want.offsets
+        );
+        // The method's own procedure fed with the recording: the gate runs again on the
+        // same samples and the run ends where the recorded one did.
+        let again = rerun(&rec, Method::Designed, 10, |_| {});
+        assert!(again.stopped_early.is_none(), "{:?}", again.stopped_early);
+        assert_eq!(again.report.offsets, live.offsets);
+    }
+
+    #[test]
+    fn without_a_report_the_gate_run_again_leaves_its_wait_out() {
+        let (text, live) = recorded_soft_run(false);
+        let rec = Recording::parse(&text).unwrap();
+        assert!(rec.poses.iter().all(|p| p.averaged.is_none()));
+        let config = rec.config(1);
+        let window = (config.stillness.window_s * config.timing.sample_rate_hz).round() as usize;
+        let mut waited = 0;
+        // Without the report the chain check's poses are not told apart: the method's are
+        // the last ones.
+        let skip = rec.poses.len() - live.poses.len();
+        for (k, (p, l)) in rec.poses[skip..].iter().zip(&live.poses).enumerate() {
+            let used = p.used(&config);
+            // The samples averaged are the last of those found still.
+            assert!(
+                used.len() >= l.samples,
+                "pose {k}: {} < {}",
+                used.len(),
+                l.samples
+            );
+            let taken: Vec<Observation> = p
+                .observations
+                .iter()
+                .filter(|o| config.check_observation(o).is_ok())
+                .copied()
+                .collect();
+            assert_eq!(
+                used[used.len() - l.samples..],
+                taken[taken.len() - l.samples..],
+                "pose {k}"
+            );
+            // Where the gate waited longer than one window, that wait is left out.
+            if taken.len() > l.samples + window {
+                waited += 1;
+                assert!(
+                    used.len() < taken.len(),
+                    "pose {k}: the wait's {} samples kept",
+                    taken.len() - l.samples
+                );
+            }
+        }
+        assert!(waited > 0, "the soft servo made the gate wait at some pose");
     }
 }

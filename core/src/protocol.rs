@@ -100,6 +100,11 @@ pub struct RobotDescription {
     /// (radians). Absent: 30 degrees, the paper's range.
     #[serde(default = "default_max_offset")]
     pub max_offset: f64,
+    /// The 1-sigma the robot's owner wants on each offset (radians; robot.toml's
+    /// `target_sigma_deg`): the default run's time-optimal design stops there. Absent: a
+    /// third of the encoder tick ([`MethodConfig::for_robot`](crate::MethodConfig::for_robot)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_sigma: Option<f64>,
 }
 
 /// A `stopped` without `stop_confirmed` comes from a bridge that did not say: as before

@@ -48,6 +48,14 @@ fn broyden_safe_with_the_automatic_model_finds_the_zero_of_a_misaligned_biased_b
             // 99% of runs is the statistics' job, docs/benchmarks.md).
             assert!(ratio < 4.0, "{servo} seed {seed}: {ratio:.2} sigma");
             assert!(o.report.model.is_some(), "the extended model's report");
+            // The loop's words say what it did on the extended model: it steers toward the
+            // IMU's upright and the extended fit gives the offsets; it blames nothing.
+            let said = format!("{:?}", o.report.verdict);
+            assert!(
+                !said.contains("Jacobian does not match"),
+                "{servo} seed {seed}: {said}"
+            );
+            assert!(said.contains("extended fit"), "{servo} seed {seed}: {said}");
             assert!(
                 !matches!(
                     o.report.verdict,

@@ -1,13 +1,14 @@
-//! Issue 18's statistics on the servo-level head: designed and broyden-safe with the
-//! automatic model (the robot's bno055 preset, the stillness gate on) over many runs per case
-//! (stiff/soft servo × with/without the IMU's error sources), on virtual time. Ignored by
+//! Issue 18's statistics on the servo-level head: designed and broyden-safe as an owner runs
+//! them (`MethodConfig::for_robot` with the robot's bno055 preset: the automatic model, the
+//! chain check, the stillness gate, the time-optimal design toward a third of the tick) over
+//! many runs per case (stiff/soft servo × with/without the IMU's error sources), on virtual
+//! time; and what the soft servo costs over the stiff one. Ignored by
 //! default (minutes in release); run with
 //! `SERVO_RUNS=200 cargo test -p headcal-core --release --test servo_statistics -- --ignored --nocapture`.
 //! The numbers are in docs/benchmarks.md.
 #![cfg(not(target_arch = "wasm32"))]
 
-use headcal_core::experiment::servo::{Driving, ServoCase, case_config, case_head, run_servo};
-use headcal_core::presets::ImuPreset;
+use headcal_core::experiment::servo::{ServoCase, case_head, robot_config, run_servo};
 use headcal_core::servo::ServoPreset;
 use headcal_core::{Method, Verdict};
 
@@ -23,12 +24,12 @@ fn servo_head_statistics() {
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut beyond4 = 0;
+    let mut cost = Vec::new();
     for method in [Method::Designed, Method::BroydenSafe] {
         for servo in ServoPreset::ALL {
             for sources in [false, true] {
                 let case = ServoCase { servo, sources };
-                let mut config = case_config(method, true, Driving::Gate);
-                config.preset = Some(ImuPreset::Bno055);
+                let config = robot_config(1);
                 let (mut conv, mut within, mut worst, mut stopped) = (0, 0, 0.0f64, 0);
                 let (mut secs, mut secs_max, mut wait, mut over4) = (0.0, 0.0f64, 0.0, 0);
                 for seed in 0..runs {
@@ -52,6 +53,7 @@ fn servo_head_statistics() {
                     wait += o.report.wait_seconds() / runs as f64;
                 }
                 beyond4 += over4;
+                cost.push((method, servo, sources, secs));
                 println!(
                     "| {method} | {servo} | {} | {runs} | {conv} | {:.1}% | {over4} | {worst:.2} | {stopped} | {secs:.1} ({secs_max:.1}) | {wait:.1} |",
                     if sources {
@@ -65,4 +67,17 @@ fn servo_head_statistics() {
         }
     }
     println!("converged beyond 4 sigma, all cases: {beyond4}");
+    for method in [Method::Designed, Method::BroydenSafe] {
+        for sources in [false, true] {
+            let of = |servo| {
+                cost.iter()
+                    .find(|c| c.0 == method && c.1 == servo && c.2 == sources)
+                    .map_or(f64::NAN, |c| c.3)
+            };
+            println!(
+                "{method}, sources {sources}: soft / stiff robot-seconds {:.3}",
+                of(ServoPreset::Soft) / of(ServoPreset::Stiff)
+            );
+        }
+    }
 }

@@ -30,6 +30,7 @@ pub fn sim_description(
         joint_names: Joints::NAMES.map(String::from),
         // The simulator draws its offsets within ±30 degrees (`SimConfig::random`).
         max_offset: 30f64.to_radians(),
+        target_sigma: None,
     }
 }
 

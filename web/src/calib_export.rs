@@ -215,6 +215,7 @@ mod tests {
             undetermined: vec![],
             partial: false,
             uncertainty_withheld: None,
+            target_sigma: None,
         }
     }
 

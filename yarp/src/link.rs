@@ -405,6 +405,7 @@ impl YarpLink {
             noise: self.spec.noise,
             joint_names: self.spec.joint_names.clone(),
             max_offset: self.spec.max_offset,
+            target_sigma: None,
         }
     }
 

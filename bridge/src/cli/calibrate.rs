@@ -63,7 +63,8 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub model: Option<ParameterSet>,
     /// Time-optimal design: poses and K per pose to bring every offset's 1-sigma to this
-    /// (degrees) in the fewest robot-seconds.
+    /// (degrees) in the fewest robot-seconds. With --connect the time-optimal design is the
+    /// default, toward the robot's `target_sigma_deg`, else a third of its encoder tick.
     #[arg(long)]
     pub target_deg: Option<f64>,
     /// With --target-deg: the robot-seconds the design may spend.
@@ -236,6 +237,19 @@ fn run_connected(url: &str, args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let mut config = client::session_config(&bridge.session, args.samples);
     check_target_args(args)?;
     apply_model_args(&mut config, args);
+    if config.time_optimal {
+        eprintln!(
+            "design: time-optimal toward a 1-sigma of {:.4} deg on each offset ({})",
+            config.target_sigma.to_degrees(),
+            if args.target_deg.is_some() {
+                "--target-deg"
+            } else if bridge.session.robot.target_sigma.is_some() {
+                "the robot's target_sigma_deg"
+            } else {
+                "a third of the encoder tick"
+            }
+        );
+    }
     eprintln!(
         "model {}{}",
         config.model.set,

@@ -70,6 +70,18 @@ pub fn print_report(report: &CalibrationReport, truth: Option<Joints>) {
     if let Some(s) = report.sigma {
         println!("{}", joints_line("1-sigma", s));
     }
+    if let Some(t) = report.target_sigma {
+        let reached = report.sigma.map(|s| s.max_abs() <= t * (1.0 + 1e-9));
+        println!(
+            "target         1-sigma {:.4} deg on each offset (time-optimal design){}",
+            t.to_degrees(),
+            match reached {
+                Some(true) => ": reached",
+                Some(false) => ": not reached",
+                None => "",
+            }
+        );
+    }
     if let Some(b) = report.bound {
         println!("{}", joints_line("bound (CRB)", b));
     }

@@ -177,6 +177,10 @@ pub struct RobotConfig {
     pub settle_s: f64,
     /// Encoder tick (radians), 0 when ideal or unknown (iCub neck: about 0.087 degrees).
     pub encoder_resolution: f64,
+    /// The 1-sigma wanted on each offset (degrees): the default run's time-optimal design
+    /// stops there. Absent: a third of the encoder tick (0.03° on the iCub).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_sigma_deg: Option<f64>,
     pub imu: ImuConfig,
     pub sim: SimSection,
     /// Settings of a real robot's link backend (e.g. YARP port names), left for that
@@ -209,6 +213,7 @@ impl RobotConfig {
             speed_limit: Joints::splat(ICUB_SPEED_DEG_S.to_radians()),
             settle_s: 0.3,
             encoder_resolution: 0.087f64.to_radians(),
+            target_sigma_deg: None,
             imu: ImuConfig::default(),
             sim: SimSection::default(),
             link: toml::Table::new(),
@@ -491,6 +496,11 @@ impl RobotConfig {
         if !(self.encoder_resolution.is_finite() && (0.0..0.1).contains(&self.encoder_resolution)) {
             return bad("encoder_resolution must be within [0, 0.1) radians");
         }
+        if let Some(t) = self.target_sigma_deg
+            && !(t.is_finite() && t > 0.0 && t <= 5.0)
+        {
+            return bad("target_sigma_deg must be within (0, 5] degrees");
+        }
         if !(self.imu.rate_hz.is_finite() && self.imu.rate_hz > 0.0 && self.imu.rate_hz <= 1000.0) {
             return bad("imu.rate_hz must be within (0, 1000]");
         }
@@ -540,6 +550,7 @@ impl RobotConfig {
             noise: self.imu.noise,
             joint_names: self.joint_names(),
             max_offset: self.model.max_offset,
+            target_sigma: self.target_sigma_deg.map(f64::to_radians),
         }
     }
 

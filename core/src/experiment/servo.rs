@@ -8,6 +8,7 @@ use super::wrap_angle;
 use crate::extended::ErrorSources;
 use crate::presets::ImuPreset;
 use crate::procedure::StillnessConfig;
+use crate::protocol::RobotDescription;
 use crate::rng::Rng;
 use crate::servo::{self, ENCODER_TICK, ServoHead, ServoPreset};
 use crate::{Calibration, CalibrationReport, Joints, Method, MethodConfig, SimConfig, Verdict};
@@ -74,6 +75,35 @@ pub fn case_head(case: ServoCase, seed: u64) -> SimConfig {
         head.sources = ErrorSources::NONE;
     }
     head
+}
+
+/// The servo head's robot as a bridge describes it: the realistic iCub head (its limits
+/// and 10°/s), a BNO055 at its rate, the iCub's 12-bit encoders.
+pub fn servo_robot() -> RobotDescription {
+    let rh = super::realistic::realistic_head();
+    let spec = ImuPreset::Bno055.spec();
+    RobotDescription {
+        name: "servo-level iCub head".into(),
+        link: "sim".into(),
+        head: rh.head,
+        limits: rh.limits(),
+        speed_limit: rh.timing.speed,
+        imu: spec.kind,
+        imu_rate_hz: spec.rate_hz,
+        encoder_resolution: ENCODER_TICK,
+        noise: spec.noise,
+        joint_names: Joints::NAMES.map(String::from),
+        max_offset: rh.max_offset,
+        target_sigma: None,
+    }
+}
+
+/// The default run's configuration on the servo head, as an owner gets it:
+/// [`MethodConfig::for_robot`] of [`servo_robot`] with its IMU preset (the automatic model),
+/// the stillness gate on and the time-optimal design toward a third of the tick; the
+/// driver waits the configuration's `timing.settle_s` after "done" (the bridge's 0.3 s).
+pub fn robot_config(samples_per_pose: usize) -> MethodConfig {
+    MethodConfig::for_robot(&servo_robot(), samples_per_pose).with_preset(Some(ImuPreset::Bno055))
 }
 
 /// A run's outcome against the truth.

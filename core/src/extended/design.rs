@@ -32,6 +32,9 @@ use nalgebra::Matrix3;
 /// The sample counts the time-optimal design chooses from.
 pub const SAMPLE_OPTIONS: [usize; 6] = [10, 25, 50, 100, 200, 400];
 
+/// Within this of a visited pose (radians, every joint) a candidate is that pose again.
+const REVISIT: f64 = 0.01;
+
 /// Longest plan played forward (poses).
 const MAX_PLAN_POSES: usize = 40;
 /// First steps tried by rollout: the cheapest that reach the target at once, and the best
@@ -124,6 +127,10 @@ pub struct ExtendedDesigner {
     /// The estimate's own priors, and the identity on the fixed slots.
     known: M15,
     parameters: Vec<Parameter>,
+    /// What one pose's samples are worth beyond which K does not help: a pose of K samples
+    /// counts as `1 / (1/K + floor)` samples (the encoders' tick,
+    /// [`MethodConfig::effective_samples`](crate::MethodConfig::effective_samples)); 0: K.
+    floor: f64,
 }
 
 fn worst(v: &[f64; 3]) -> f64 {
@@ -131,6 +138,25 @@ fn worst(v: &[f64; 3]) -> f64 {
 }
 
 impl ExtendedDesigner {
+    /// The same designer with each pose's worth capped: K samples count as
+    /// `1 / (1/K + floor)` (see [`MethodConfig::effective_samples`]).
+    ///
+    /// [`MethodConfig::effective_samples`]: crate::MethodConfig::effective_samples
+    pub fn with_sample_floor(mut self, floor: f64) -> Self {
+        self.floor = if floor.is_finite() {
+            floor.max(0.0)
+        } else {
+            0.0
+        };
+        self
+    }
+
+    /// What K samples at one pose are worth (see [`ExtendedDesigner::with_sample_floor`]).
+    fn worth(&self, k: usize) -> f64 {
+        let k = k.max(1) as f64;
+        1.0 / (1.0 / k + self.floor)
+    }
+
     /// A designer for the slots in `free` over a grid of `levels` per joint within `limits`.
     pub fn new(
         model: ExtendedModel,
@@ -163,6 +189,7 @@ impl ExtendedDesigner {
                 .filter(|&i| free[i])
                 .map(Parameter::at)
                 .collect(),
+            floor: 0.0,
         }
     }
 
@@ -218,6 +245,22 @@ impl ExtendedDesigner {
         u
     }
 
+    /// Every candidate's factor at `x`, zero for a candidate already visited: a pose
+    /// sampled again reads the same encoder ticks, so its rounding is not a new draw and the
+    /// design does not count on it (the estimators weight each pose as one draw).
+    fn candidate_factors(&self, x: &V15, visited: &[(Joints, f64)]) -> Vec<Factor> {
+        self.candidates
+            .iter()
+            .map(|&c| {
+                if visited.iter().any(|(e, _)| (*e - c).max_abs() <= REVISIT) {
+                    Factor::zeros()
+                } else {
+                    self.factor(x, c)
+                }
+            })
+            .collect()
+    }
+
     /// The bound's 1-sigma on the offsets for `visited` at `x` (design prior included).
     pub fn offsets_sigma(&self, x: &V15, visited: &[(Joints, f64)]) -> Option<Joints> {
         let b = self.bound(x, visited)?;
@@ -231,8 +274,8 @@ impl ExtendedDesigner {
         let Some(bound) = self.bound(x, visited) else {
             return self.candidates[0];
         };
-        let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
-        self.best_fixed(&bound, &factors, samples as f64).0
+        let factors = self.candidate_factors(x, visited);
+        self.best_fixed(&bound, &factors, self.worth(samples)).0
     }
 
     fn best_fixed(&self, bound: &Bound, factors: &[Factor], k: f64) -> (Joints, usize) {
@@ -263,7 +306,7 @@ impl ExtendedDesigner {
             let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
             for &k in ks {
                 let cost = move_s + timing.sample_seconds(k);
-                let rate = bound.after(u, k as f64).log_det_gain / cost;
+                let rate = bound.after(u, self.worth(k)).log_det_gain / cost;
                 if rate > best.0 {
                     best = (rate, i, k, cost);
                 }
@@ -293,11 +336,11 @@ impl ExtendedDesigner {
                 policy: "time-optimal",
             };
         };
-        let factors: Vec<Factor> = self.candidates.iter().map(|&c| self.factor(x, c)).collect();
+        let factors = self.candidate_factors(x, visited);
         let fixed_k = fixed_samples.max(1);
         let var = worst(&start.offsets_variance());
         let mut firsts = self.shortlist(&start, &factors, from, timing, var, target_var);
-        let (_, fixed_first) = self.best_fixed(&start, &factors, fixed_k as f64);
+        let (_, fixed_first) = self.best_fixed(&start, &factors, self.worth(fixed_k));
         firsts.push((fixed_first, fixed_k));
         if !start.identified {
             for ks in [&[fixed_k][..], &SAMPLE_OPTIONS[..]] {
@@ -314,7 +357,10 @@ impl ExtendedDesigner {
                 continue;
             }
             let mut b = start.clone();
-            b.add(&factors[i], k as f64, &self.parameters);
+            b.add(&factors[i], self.worth(k), &self.parameters);
+            let mut factors = factors.clone();
+            factors[i] = Factor::zeros();
+            let factors = &factors[..];
             let after = worst(&b.offsets_variance());
             let plan = if after <= target_var && b.identified {
                 TimePlan {
@@ -327,17 +373,8 @@ impl ExtendedDesigner {
             } else {
                 let left = budget_s - cost;
                 let end = (zero, fixed_k);
-                let fast = self.play(&b, &factors, c, timing, target_var, left, end, None);
-                let fixed = self.play(
-                    &b,
-                    &factors,
-                    c,
-                    timing,
-                    target_var,
-                    left,
-                    end,
-                    Some(fixed_k),
-                );
+                let fast = self.play(&b, factors, c, timing, target_var, left, end, None);
+                let fixed = self.play(&b, factors, c, timing, target_var, left, end, Some(fixed_k));
                 let rest = if better(&fixed, &fast) { fixed } else { fast };
                 TimePlan {
                     next: Some((c, k)),
@@ -376,7 +413,7 @@ impl ExtendedDesigner {
         for (i, u) in factors.iter().enumerate() {
             let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
             for &k in &SAMPLE_OPTIONS {
-                let w = worst(&bound.after(u, k as f64).variance).max(1e-300);
+                let w = worst(&bound.after(u, self.worth(k)).variance).max(1e-300);
                 let cost = move_s + timing.sample_seconds(k);
                 if w <= target_var {
                     finishing.push((cost, i, k));
@@ -389,7 +426,9 @@ impl ExtendedDesigner {
         rated.sort_by(|a, b| b.0.total_cmp(&a.0));
         finishing
             .iter()
-            .filter(|&&(_, i, k)| bound.identified_after(&factors[i], k as f64, &self.parameters))
+            .filter(|&&(_, i, k)| {
+                bound.identified_after(&factors[i], self.worth(k), &self.parameters)
+            })
             .take(SHORTLIST_FINISHING)
             .chain(rated.iter().take(SHORTLIST_RATED))
             .map(|&(_, i, k)| (i, k))
@@ -410,6 +449,8 @@ impl ExtendedDesigner {
         (zero, verify_k): (Joints, usize),
         fixed: Option<usize>,
     ) -> TimePlan {
+        let mut factors = factors.to_vec();
+        let factors = &mut factors[..];
         let mut bound = start.clone();
         let mut at = from;
         let mut spent = 0.0;
@@ -425,7 +466,7 @@ impl ExtendedDesigner {
                     self.best_identifying(&bound, factors, at, timing, &SAMPLE_OPTIONS)
                 }
                 Some(k) => {
-                    let (c, i) = self.best_fixed(&bound, factors, k as f64);
+                    let (c, i) = self.best_fixed(&bound, factors, self.worth(k));
                     (i, k, timing.pose_seconds(at, c, k))
                 }
                 None => self.best_timed(&bound, factors, at, timing, var, target_var),
@@ -434,7 +475,8 @@ impl ExtendedDesigner {
             if spent + cost + home(self.candidates[i]) > budget_s {
                 break;
             }
-            bound.add(&factors[i], k as f64, &self.parameters);
+            bound.add(&factors[i], self.worth(k), &self.parameters);
+            factors[i] = Factor::zeros();
             spent += cost;
             at = self.candidates[i];
             first.get_or_insert((at, k));
@@ -473,7 +515,7 @@ impl ExtendedDesigner {
         for (i, u) in factors.iter().enumerate() {
             let move_s = timing.move_seconds(at, self.candidates[i]) + timing.settle_s;
             for &k in &SAMPLE_OPTIONS {
-                let w = worst(&bound.after(u, k as f64).variance).max(1e-300);
+                let w = worst(&bound.after(u, self.worth(k)).variance).max(1e-300);
                 let cost = move_s + timing.sample_seconds(k);
                 if w <= target_var {
                     if finishing.is_none_or(|f| cost < f.0) {

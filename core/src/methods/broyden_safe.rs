@@ -196,29 +196,42 @@ impl SafeBroyden {
             self.trust = (self.trust * 1.5).min(self.config.trust_radius);
         }
         if rn <= floor {
-            return self.end_loop(
-                poses,
-                moves,
-                format!("upright within the noise floor ({rn:.4} <= {floor:.4})"),
-            );
+            let said = if self.config.model.is_paper() {
+                format!("upright within the noise floor ({rn:.4} <= {floor:.4})")
+            } else {
+                format!(
+                    "the IMU reads upright within the noise floor ({rn:.4} <= {floor:.4}); the offsets come from the extended fit over every pose"
+                )
+            };
+            return self.end_loop(poses, moves, said);
         }
         // Keep one move for the verification at the estimated zero.
         if moves + 1 >= self.config.max_moves {
             return self.end_loop(
                 poses,
                 moves,
-                format!("move budget spent with the residual at {:.4}, above the noise floor {floor:.4}", best_r.min(rn)),
+                if self.config.model.is_paper() {
+                    format!("move budget spent with the residual at {:.4}, above the noise floor {floor:.4}", best_r.min(rn))
+                } else {
+                    format!("the loop's moves are spent with the IMU's reading {:.4} from upright (noise floor {floor:.4}); the offsets come from the extended fit over every pose", best_r.min(rn))
+                },
             );
         }
         if n > 1 && self.best != n - 1 && rn > best_r + 2.0 * sigma_r {
             self.rejections += 1;
             self.trust *= 0.5;
             if self.rejections >= MAX_REJECTIONS {
-                return self.end_loop(
-                    poses,
-                    moves,
-                    format!("the residual rose after {MAX_REJECTIONS} backtracked steps: the Jacobian does not match the head (check the joint axes, the mount, or an obstruction)"),
-                );
+                let why = if self.config.model.is_paper() {
+                    format!(
+                        "the residual rose after {MAX_REJECTIONS} backtracked steps: the Jacobian does not match the head (check the joint axes, the mount, or an obstruction)"
+                    )
+                } else {
+                    format!(
+                        "the secant steps stopped bringing the IMU's reading closer to upright after {MAX_REJECTIONS} backtracked steps (residual {:.4}, noise floor {floor:.4}): with a real IMU its mount and bias keep it from reading exactly upright, and the loop only steers; the offsets come from the extended fit over every pose",
+                        best_r.min(rn)
+                    )
+                };
+                return self.end_loop(poses, moves, why);
             }
             let best_pose = poses[self.best].encoders;
             let target = self
@@ -274,13 +287,15 @@ impl SafeBroyden {
                 format!("blocked by a joint limit at {target:.3}: the zero lies beyond the limits, or the offset is larger than assumed"),
             );
         }
-        self.plan_move(
-            target,
+        let step = (target - base).norm();
+        let said = if self.config.model.is_paper() {
+            format!("residual {rn:.4} (noise floor {floor:.4}); step {step:.3} rad")
+        } else {
             format!(
-                "residual {rn:.4} (noise floor {floor:.4}); step {:.3} rad",
-                (target - base).norm()
-            ),
-        )
+                "secant step of {step:.3} rad toward upright as the IMU reads it (residual {rn:.4}, noise floor {floor:.4}); the extended fit over every pose gives the offsets"
+            )
+        };
+        self.plan_move(target, said)
     }
 }
 

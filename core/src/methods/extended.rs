@@ -62,6 +62,15 @@ impl MethodConfig {
             .collect()
     }
 
+    /// `(encoders, effective samples)` of every pose: what each is worth to the estimators
+    /// once the encoders' tick is counted ([`MethodConfig::effective_samples`]).
+    pub fn visited_effective(&self, poses: &[PoseMeasurement]) -> Vec<(Joints, f64)> {
+        poses
+            .iter()
+            .map(|p| (p.encoders, self.effective_samples(p.samples)))
+            .collect()
+    }
+
     /// The extended estimate from every pose: from `warm` if its fit is as good as the noise
     /// allows, else (also) from the paper model's global estimate with no error sources.
     pub fn extended_estimate(
@@ -123,7 +132,7 @@ impl MethodConfig {
             &self.extended_model(),
             &self.free_slots(),
             x,
-            &Self::visited(poses),
+            &self.visited_effective(poses),
             &self.model.priors,
         )?;
         Some(Joints::new(

@@ -226,6 +226,19 @@ impl Default for MethodConfig {
     }
 }
 
+/// Moves the time-optimal design may make (it stops at its target long before, or at its
+/// time budget).
+pub const TIME_OPTIMAL_MAX_MOVES: usize = 40;
+
+/// The robot's encoder tick: what its bridge describes, else the iCub's 12-bit encoders'.
+fn robot_tick(robot: &RobotDescription) -> f64 {
+    if robot.encoder_resolution.is_finite() && robot.encoder_resolution > 0.0 {
+        robot.encoder_resolution
+    } else {
+        crate::servo::ENCODER_TICK
+    }
+}
+
 impl MethodConfig {
     /// The model a robot whose IMU is `preset` needs: the set the core recommends for its
     /// kind ([`ErrorModel::recommended`]); without a preset, the configuration as it is (the
@@ -239,8 +252,11 @@ impl MethodConfig {
     }
 
     /// The configuration for the robot a bridge describes: its chain, limits, IMU, noise,
-    /// speeds and IMU rate (the robot time the time-optimal design plans with), and the
-    /// chain check on, with the robot's joint names and expected offsets.
+    /// speeds and IMU rate (the robot time the time-optimal design plans with), the chain
+    /// check on, with the robot's joint names and expected offsets, the stillness gate on,
+    /// the encoders' tick in the sigma, and the time-optimal design toward the robot's
+    /// target (`target_sigma`), else a third of the tick ([`MethodConfig::time_optimal`],
+    /// [`MethodConfig::target_sigma`]).
     pub fn for_robot(robot: &RobotDescription, samples_per_pose: usize) -> Self {
         MethodConfig {
             head: robot.head,
@@ -259,12 +275,18 @@ impl MethodConfig {
                 max_offset: robot.max_offset,
                 ..ChainCheckConfig::default()
             },
-            // The stillness gate stays off on a bridge's robot for now: a recording keeps the
-            // gate's windows, and replay does not yet tell them from the pose's samples
-            // (`headcal replay` re-estimated 0.35 sigma away). Tests and the servo head
-            // turn it on (`StillnessConfig::on`).
-            stillness: StillnessConfig::default(),
-            encoder_tick: crate::servo::ENCODER_TICK,
+            // A real servo says "done" while the head still rings: sample only once it is
+            // still (a recording keeps the gate's wait; `headcal replay` leaves it out).
+            stillness: StillnessConfig::on(),
+            encoder_tick: robot_tick(robot),
+            // The default run is the time-optimal design toward a stated target: a third of
+            // the encoders' tick (0.03° on the iCub's 12-bit encoders).
+            time_optimal: true,
+            target_sigma: robot
+                .target_sigma
+                .filter(|t| t.is_finite() && *t > 0.0)
+                .unwrap_or(robot_tick(robot) / 3.0),
+            max_moves: TIME_OPTIMAL_MAX_MOVES,
             ..MethodConfig::default()
         }
     }
@@ -275,12 +297,32 @@ impl MethodConfig {
     /// 12` of variance that K does not divide: `1 / (1 / K + (2/3) · tick² / 12 / var)`.
     pub fn effective_samples(&self, samples: usize) -> f64 {
         let k = samples.max(1) as f64;
+        1.0 / (1.0 / k + self.sample_floor())
+    }
+
+    /// The encoders' tick's share of one pose's variance, in samples' worth:
+    /// `(2/3) · tick² / 12 / var` (0 with ideal encoders); a pose is worth at most its
+    /// inverse in samples, whatever K ([`MethodConfig::effective_samples`]).
+    pub fn sample_floor(&self) -> f64 {
         let var = self.noise.entry_variance(self.imu);
         if self.encoder_tick <= 0.0 || var <= 0.0 {
-            return k;
+            return 0.0;
         }
-        let q = 2.0 / 3.0 * self.encoder_tick.powi(2) / 12.0;
-        1.0 / (1.0 / k + q / var)
+        2.0 / 3.0 * self.encoder_tick.powi(2) / 12.0 / var
+    }
+
+    /// Whether the procedure takes `obs`: the configured IMU's kind, a valid reading
+    /// ([`MethodConfig::validation`]), encoders inside the limits (with its slack).
+    pub fn check_observation(&self, obs: &crate::Observation) -> Result<(), crate::ImuError> {
+        let got = obs.imu.kind();
+        if got != self.imu {
+            return Err(crate::ImuError::WrongKind {
+                expected: self.imu,
+                got,
+            });
+        }
+        self.validation.check(&obs.imu)?;
+        self.validation.check_encoders(obs.encoders, &self.limits)
     }
 
     /// The measurement model the model-based estimator uses for this IMU.

@@ -124,7 +124,8 @@ impl ProbeDesign {
                 DESIGN_LEVELS,
                 &DesignPrior::default(),
                 &config.model.priors,
-            ),
+            )
+            .with_sample_floor(config.sample_floor()),
         }
     }
 
@@ -143,7 +144,7 @@ impl ProbeDesign {
             return Probe::At(self.paper_next(config, poses, guess), None);
         }
         let x = tracker.design_point(config);
-        let visited = MethodConfig::visited(poses);
+        let visited = config.visited_effective(poses);
         Probe::At(
             self.extended
                 .next_fixed(&x, &visited, config.samples_per_pose.max(1)),
@@ -176,17 +177,17 @@ impl ProbeDesign {
         tracker: &ModelTracker,
     ) -> TimePlan {
         let x = tracker.design_point(config);
-        let visited = MethodConfig::visited(poses);
+        let visited = config.visited_effective(poses);
         let from = poses.last().map_or(Joints::ZERO, |p| p.encoders);
         let left = config
             .time_budget_s
             .map_or(f64::INFINITY, |b| b - elapsed(config, poses));
-        // The stillness gate's waits so far stand for the settling of the poses to come.
+        // The stillness gate's waits so far, spent after the driver's settling, stand for
+        // the wait of the poses to come.
         let waits: Vec<f64> = poses.iter().skip(1).map(|p| p.wait_s).collect();
         let mut timing = config.timing;
         if !waits.is_empty() {
-            let mean = waits.iter().sum::<f64>() / waits.len() as f64;
-            timing.settle_s = timing.settle_s.max(mean);
+            timing.settle_s += waits.iter().sum::<f64>() / waits.len() as f64;
         }
         let goal = PlanGoal {
             from,

@@ -196,11 +196,14 @@ impl Calibration {
         }
         let findings = gate.findings(&self.config.noise, self.config.imu);
         if findings.as_ref().is_some_and(|f| f.still()) {
-            let since = gate.since.unwrap_or(now);
+            let pushed = gate.pushed();
             let window = gate.drain();
             self.gate = None;
             let used = &window[window.len().saturating_sub(wanted)..];
-            self.pose_wait = (used[0].0 - since).max(0.0);
+            // The wait is the samples before the pose's, at the IMU's rate: what the gate
+            // spent, counted (a replay of the same samples counts the same).
+            self.pose_wait =
+                (pushed - used.len()) as f64 / self.config.timing.sample_rate_hz.max(1e-9);
             self.state = State::Sampling { wanted };
             for (t, o) in used {
                 self.acc.push(o.encoders, &o.imu, *t);
@@ -367,17 +370,7 @@ impl Calibration {
     }
 
     fn validate(&self, obs: &Observation) -> Result<(), ImuError> {
-        let got = obs.imu.kind();
-        if got != self.config.imu {
-            return Err(ImuError::WrongKind {
-                expected: self.config.imu,
-                got,
-            });
-        }
-        self.config.validation.check(&obs.imu)?;
-        self.config
-            .validation
-            .check_encoders(obs.encoders, &self.config.limits)
+        self.config.check_observation(obs)
     }
 
     /// The move commanded last has finished at `encoders` (what the encoders read).
@@ -725,6 +718,7 @@ impl Calibration {
             undetermined: self.undetermined(),
             partial,
             uncertainty_withheld: self.withheld.clone(),
+            target_sigma: self.config.time_optimal.then_some(self.config.target_sigma),
         };
         self.events
             .push_back(Event::Finished(Box::new(report.clone())));

@@ -42,7 +42,7 @@ pub use determinacy::{
 pub use drive::{DriveStop, Driven, VirtualRobot, drive};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
-pub use stillness::StillnessConfig;
+pub use stillness::{StillnessConfig, still_from};
 
 use crate::{ImuError, ImuReading, Joints};
 use serde::{Deserialize, Serialize};

@@ -137,6 +137,10 @@ pub struct CalibrationReport {
     /// [`IterationEvent::uncertainty_withheld`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty_withheld: Option<String>,
+    /// The 1-sigma on each offset the time-optimal design aimed for (radians), when it chose
+    /// the poses ([`MethodConfig::time_optimal`](crate::MethodConfig::time_optimal)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_sigma: Option<f64>,
 }
 
 impl CalibrationReport {

@@ -156,6 +156,8 @@ pub(crate) struct Gate {
     pub since: Option<f64>,
     samples: VecDeque<(f64, Observation)>,
     gyro: VecDeque<[f64; 3]>,
+    /// Samples pushed since the wait began.
+    pushed: usize,
 }
 
 impl Gate {
@@ -168,7 +170,13 @@ impl Gate {
             since,
             samples: VecDeque::new(),
             gyro: VecDeque::new(),
+            pushed: 0,
         }
+    }
+
+    /// Samples pushed since the wait began.
+    pub fn pushed(&self) -> usize {
+        self.pushed
     }
 
     /// How many samples to ask for at a time while waiting.
@@ -178,6 +186,7 @@ impl Gate {
 
     pub fn push(&mut self, now: f64, obs: Observation) {
         self.since.get_or_insert(now);
+        self.pushed += 1;
         self.samples.push_back((now, obs));
         while self.samples.len() > self.n {
             self.samples.pop_front();
@@ -244,4 +253,38 @@ impl Gate {
     pub fn timed_out(&self, now: f64) -> bool {
         self.since.is_some_and(|s| now - s > self.config.timeout_s)
     }
+}
+
+/// Where the stillness gate opened over one pose's samples as the robot sent them (oldest
+/// first, at the IMU's rate, no gyroscope): the index of the first sample of the window it
+/// found still, the gate run again as the procedure runs it (the same validation, window,
+/// chunks and sample times). `None` when it never opened over these samples. A replay uses
+/// it to tell the gate's wait from the samples that count as still.
+pub fn still_from(config: &crate::MethodConfig, samples: &[Observation]) -> Option<usize> {
+    let rate = config.timing.sample_rate_hz.max(1e-9);
+    let mut gate = Gate::new(config.stillness, rate, None);
+    let mut window: VecDeque<usize> = VecDeque::new();
+    let mut got = 0;
+    for (k, obs) in samples.iter().enumerate() {
+        if config.check_observation(obs).is_err() {
+            continue;
+        }
+        gate.push(k as f64 / rate, *obs);
+        window.push_back(k);
+        while window.len() > gate.n {
+            window.pop_front();
+        }
+        got += 1;
+        if got < gate.chunk() {
+            continue;
+        }
+        got = 0;
+        if gate
+            .findings(&config.noise, config.imu)
+            .is_some_and(|f| f.still())
+        {
+            return window.front().copied();
+        }
+    }
+    None
 }

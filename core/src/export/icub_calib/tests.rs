@@ -55,6 +55,7 @@ fn report(verdict: Verdict, offsets_deg: Option<[f64; 3]>) -> CalibrationReport 
         undetermined: vec![],
         partial: false,
         uncertainty_withheld: None,
+        target_sigma: None,
     }
 }
 

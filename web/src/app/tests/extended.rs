@@ -220,6 +220,7 @@ fn a_live_robot_that_names_its_imu_preset_gets_the_model_it_needs() {
         noise: headcal_core::NoiseModel::default(),
         joint_names: Joints::NAMES.map(String::from),
         max_offset: 0.2,
+        target_sigma: None,
     };
     let hello = |preset| crate::app::HelloInfo {
         zero: Joints::ZERO,

@@ -22,6 +22,7 @@ pub(super) fn live_hello(app: &mut App, t: f64, session: &str, robot: &str) {
         noise: app.config.noise,
         joint_names: Joints::NAMES.map(String::from),
         max_offset: 30f64.to_radians(),
+        target_sigma: None,
     };
     description.head = headcal_core::HeadModel::icub();
     app.handle(
