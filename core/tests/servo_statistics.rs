@@ -32,6 +32,7 @@ fn servo_head_statistics() {
                 let config = robot_config(1);
                 let (mut conv, mut within, mut worst, mut stopped) = (0, 0, 0.0f64, 0);
                 let (mut secs, mut secs_max, mut wait, mut over4) = (0.0, 0.0f64, 0.0, 0);
+                let started = std::time::Instant::now();
                 for seed in 0..runs {
                     let o = run_servo(method, &config, case_head(case, 1000 + seed), servo);
                     let r = o.sigma_ratio.unwrap_or(f64::INFINITY);
@@ -52,6 +53,10 @@ fn servo_head_statistics() {
                     secs_max = secs_max.max(o.report.robot_seconds);
                     wait += o.report.wait_seconds() / runs as f64;
                 }
+                eprintln!(
+                    "{method} {servo} sources {sources}: {runs} runs in {:.0} s",
+                    started.elapsed().as_secs_f64()
+                );
                 beyond4 += over4;
                 cost.push((method, servo, sources, secs));
                 println!(

@@ -226,6 +226,10 @@ impl Default for MethodConfig {
     }
 }
 
+/// Robot-seconds the default run's design may spend (the return to the zero included): a
+/// noisy IMU that cannot reach the target in it stops there and says how far it got.
+pub const ROBOT_TIME_BUDGET_S: f64 = 60.0;
+
 /// Moves the time-optimal design may make (it stops at its target long before, or at its
 /// time budget).
 pub const TIME_OPTIMAL_MAX_MOVES: usize = 40;
@@ -282,6 +286,7 @@ impl MethodConfig {
             // The default run is the time-optimal design toward a stated target: a third of
             // the encoders' tick (0.03° on the iCub's 12-bit encoders).
             time_optimal: true,
+            time_budget_s: Some(ROBOT_TIME_BUDGET_S),
             target_sigma: robot
                 .target_sigma
                 .filter(|t| t.is_finite() && *t > 0.0)

@@ -7,11 +7,11 @@
 //! stated sigma, so the sigma needs no quantisation term at 10 samples per pose (an RMS
 //! bias/sigma of b inflates RMS(error/sigma) to about sqrt(1 + b²)).
 
-use crate::pair::calibrate::calibrate;
+use crate::pair::calibrate::calibrate_with;
 use crate::pair::{Pair, icub_sim};
 use crate::urdf_accuracy::UrdfHeadSim;
 use headcal_core::protocol::ServerMessage;
-use headcal_core::{Method, NoiseModel, SimConfig};
+use headcal_core::{Method, MethodConfig, NoiseModel, SimConfig};
 
 /// Largest RMS(bias/sigma) per joint accepted: it inflates RMS(error/sigma) by at most 3%.
 const MAX_BIAS: f64 = 0.25;
@@ -36,7 +36,17 @@ fn bias_over_sigma(runs: usize, mut make: impl FnMut(u64) -> Pair) -> [f64; 3] {
         let ServerMessage::Hello { robot, .. } = p.join(1, true) else {
             panic!("hello")
         };
-        let report = calibrate(&mut p, 1, &robot, Method::Designed, 10);
+        // The fixed-K design this bound is about (10 samples per pose, 10 moves), not the
+        // default run's time-optimal one, whose long runs shrink the noise's share of the
+        // sigma and leave the tick's (which its sigma counts).
+        let config = MethodConfig {
+            time_optimal: false,
+            time_budget_s: None,
+            max_moves: 10,
+            target_sigma: MethodConfig::default().target_sigma,
+            ..MethodConfig::for_robot(&robot, 10)
+        };
+        let report = calibrate_with(&mut p, 1, Method::Designed, config);
         let truth = p.robot.head().true_offsets();
         let (Some(found), Some(sigma)) = (report.offsets, report.sigma) else {
             panic!("run {k}: no estimate: {:?}", report.verdict)

@@ -4,27 +4,10 @@
 //! session's `max_samples`.
 
 use super::Pair;
-use headcal_core::protocol::{ClientMessage, RobotDescription, ServerMessage};
+use headcal_core::protocol::{ClientMessage, ServerMessage};
 use headcal_core::{
     Calibration, CalibrationReport, Command, Method, MethodConfig, ObservationError,
 };
-
-/// Runs one calibration by `method` from session `session` (the controller), configured as
-/// the bridge's client configures it (`MethodConfig::for_robot`); returns its report.
-pub fn calibrate(
-    p: &mut Pair,
-    session: u64,
-    robot: &RobotDescription,
-    method: Method,
-    samples_per_pose: usize,
-) -> CalibrationReport {
-    calibrate_with(
-        p,
-        session,
-        method,
-        MethodConfig::for_robot(robot, samples_per_pose),
-    )
-}
 
 /// Runs one calibration by `method` with `config` from session `session` (the controller);
 /// returns its report.
