@@ -65,6 +65,7 @@ pub mod estimate;
 pub mod experiment;
 pub mod export;
 pub mod extended;
+pub mod eyes;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
