@@ -3,12 +3,18 @@
 //!
 //! - [`chain`]: the iCub's eye chain from icub-main's iKin `iCubEye`, with the joints' axes
 //!   for analytic derivatives.
+//! - [`camera`]: pinhole intrinsics with the iCub's distortion, projection and its Jacobian.
+//! - [`ini`]: the robot's `icubEyes.ini` (intrinsics and the calibration board).
 //!
 //! Conventions: the root frame and the camera frame are iKin's (the camera's z is its
 //! optical axis); the head's angles are the robot's `head` part's joints 0-5 (neck pitch,
 //! roll, yaw, eyes tilt, version, vergence), in radians. Offsets follow the crate's rule:
 //! true angle = encoder + offset.
 
+pub mod camera;
 pub mod chain;
+pub mod ini;
 
+pub use camera::Intrinsics;
 pub use chain::{Eye, EyeChain, HeadAngles, HeadVersion, Pose};
+pub use ini::{BoardSpec, EyesConfig, IniError, parse_eyes_ini};
