@@ -5,6 +5,9 @@
 //!   for analytic derivatives.
 //! - [`camera`]: pinhole intrinsics with the iCub's distortion, projection and its Jacobian.
 //! - [`ini`]: the robot's `icubEyes.ini` (intrinsics and the calibration board).
+//! - [`image`]: grey images and their filters.
+//! - [`render`]: a CPU rasteriser of the board seen by a camera (the simulation's images).
+//! - [`detect`]: the board's corners found in a grey image, refined to sub-pixel.
 //!
 //! Conventions: the root frame and the camera frame are iKin's (the camera's z is its
 //! optical axis); the head's angles are the robot's `head` part's joints 0-5 (neck pitch,
@@ -13,7 +16,10 @@
 
 pub mod camera;
 pub mod chain;
+pub mod detect;
+pub mod image;
 pub mod ini;
+pub mod render;
 
 pub use camera::Intrinsics;
 pub use chain::{Eye, EyeChain, HeadAngles, HeadVersion, Pose};
