@@ -5,9 +5,10 @@
 //! Cramér-Rao bound once the noise is small against the model's curvature.
 
 use super::model::{MeasurementModel, PoseData};
+use super::solver::{self, LeastSquares};
 use super::{Estimate, EstimateError, matrix_to_rows};
 use crate::Joints;
-use nalgebra::{Matrix3, Matrix4, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Vector4};
 
 /// Tuning of the estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -149,43 +150,43 @@ fn refine(
     (cost.is_finite() && x.iter().all(|v| v.is_finite())).then_some((x, cost, it))
 }
 
+/// The neck's model over its poses as a [`LeastSquares`] problem.
+struct NeckProblem<'a> {
+    model: &'a MeasurementModel,
+    poses: &'a [PoseData],
+}
+
+impl LeastSquares for NeckProblem<'_> {
+    fn normal(&self, x: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>, f64) {
+        let n = self
+            .model
+            .normal(&Vector4::from_column_slice(x.as_slice()), self.poses, false);
+        (
+            DMatrix::from_column_slice(4, 4, n.h.as_slice()),
+            DVector::from_column_slice(n.g.as_slice()),
+            n.cost,
+        )
+    }
+
+    fn cost(&self, x: &DVector<f64>) -> f64 {
+        let x = Vector4::from_column_slice(x.as_slice());
+        self.model.normal(&x, self.poses, true).cost
+    }
+}
+
 fn levenberg_marquardt(
     model: &MeasurementModel,
     poses: &[PoseData],
-    mut x: Vector4<f64>,
+    x: Vector4<f64>,
     max_iterations: usize,
 ) -> (Vector4<f64>, f64, usize) {
-    let mut n = model.normal(&x, poses, false);
-    let mut lambda = 1e-3;
-    let mut it = 0;
-    while it < max_iterations {
-        it += 1;
-        let mut a = n.h;
-        for i in 0..4 {
-            a[(i, i)] += lambda * n.h[(i, i)].max(1e-9);
-        }
-        let Some(delta) = a.cholesky().map(|c| c.solve(&(-n.g))) else {
-            lambda *= 10.0;
-            continue;
-        };
-        let candidate = x + delta;
-        let cost = model.normal(&candidate, poses, true).cost;
-        if cost.is_finite() && cost <= n.cost {
-            let decrease = n.cost - cost;
-            x = candidate;
-            n = model.normal(&x, poses, false);
-            lambda = (lambda / 3.0).max(1e-12);
-            if delta.norm() < 1e-12 || decrease <= 1e-14 * (1.0 + n.cost) {
-                break;
-            }
-        } else {
-            lambda *= 4.0;
-            if lambda > 1e12 {
-                break;
-            }
-        }
-    }
-    (x, n.cost, it)
+    let problem = NeckProblem { model, poses };
+    let (x, cost, it) = solver::levenberg_marquardt(
+        &problem,
+        DVector::from_column_slice(x.as_slice()),
+        max_iterations,
+    );
+    (Vector4::from_column_slice(x.as_slice()), cost, it)
 }
 
 /// The best few points of a grid over the offsets' prior box (psi profiled out).

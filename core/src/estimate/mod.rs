@@ -6,12 +6,14 @@ mod design;
 mod lm;
 mod model;
 mod pan;
+mod solver;
 
 pub use crb::{cramer_rao_bound, fisher_information};
 pub use design::{PoseDesigner, design_candidates};
 pub use lm::{LmOptions, estimate_offsets};
 pub use model::{MeasurementModel, PoseData};
 pub use pan::{pan_least_squares, pan_sigma, paper_pan};
+pub use solver::{LeastSquares, levenberg_marquardt};
 
 use crate::Joints;
 use crate::rng::Rng;
