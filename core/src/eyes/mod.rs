@@ -8,6 +8,10 @@
 //! - [`image`]: grey images and their filters.
 //! - [`render`]: a CPU rasteriser of the board seen by a camera (the simulation's images).
 //! - [`detect`]: the board's corners found in a grey image, refined to sub-pixel.
+//! - [`model`]: where each corner falls as a function of the unknowns, with derivatives.
+//! - [`estimate`]: the maximum-likelihood fit, its bound and what the data cannot separate.
+//! - [`sim`]: simulated views of a static board.
+//! - [`design`]: the poses that shrink the offsets' bound most, and their robot time.
 //!
 //! Conventions: the root frame and the camera frame are iKin's (the camera's z is its
 //! optical axis); the head's angles are the robot's `head` part's joints 0-5 (neck pitch,
@@ -16,10 +20,15 @@
 
 pub mod camera;
 pub mod chain;
+pub mod design;
 pub mod detect;
+pub mod estimate;
 pub mod image;
 pub mod ini;
+pub mod model;
 pub mod render;
+pub mod sim;
+mod start;
 
 pub use camera::Intrinsics;
 pub use chain::{Eye, EyeChain, HeadAngles, HeadVersion, Pose};
