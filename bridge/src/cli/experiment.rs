@@ -28,6 +28,9 @@ pub enum Which {
     /// The realistic iCub head with an IMU preset's error sources: the paper's model, the
     /// extended one and the time-optimal design.
     Realistic(super::experiment_realistic::RealisticArgs),
+    /// The eyes' offsets (tilt, version, vergence) from simulated views of the board, the
+    /// neck known to its sigma, against the Cramér-Rao bound.
+    Eyes(super::experiment_eyes::EyesArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -96,6 +99,7 @@ pub fn run(args: ExperimentArgs) -> anyhow::Result<ExitCode> {
         Which::Paper(a) => run_paper(a),
         Which::Basin(a) => run_basin(a),
         Which::Realistic(a) => super::experiment_realistic::run(a),
+        Which::Eyes(a) => super::experiment_eyes::run(a),
     }
 }
 

@@ -8,6 +8,7 @@ mod bench_slow;
 mod calibrate;
 mod docs;
 mod experiment;
+mod experiment_eyes;
 mod experiment_realistic;
 mod experiment_tables;
 mod export;

@@ -12,6 +12,7 @@
 //! - [`estimate`]: the maximum-likelihood fit, its bound and what the data cannot separate.
 //! - [`sim`]: simulated views of a static board.
 //! - [`design`]: the poses that shrink the offsets' bound most, and their robot time.
+//! - [`experiment`]: the accuracy experiment (`headcal experiment eyes`).
 //!
 //! Conventions: the root frame and the camera frame are iKin's (the camera's z is its
 //! optical axis); the head's angles are the robot's `head` part's joints 0-5 (neck pitch,
@@ -23,6 +24,7 @@ pub mod chain;
 pub mod design;
 pub mod detect;
 pub mod estimate;
+pub mod experiment;
 pub mod image;
 pub mod ini;
 pub mod model;
