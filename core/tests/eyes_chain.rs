@@ -6,6 +6,9 @@ use headcal_core::eyes::chain::{EyeChain, point_derivative};
 use headcal_core::eyes::{Eye, HeadAngles, HeadVersion};
 use nalgebra::{Matrix4, Vector3};
 
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+
 const H: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Rows `A, D, alpha, offset` of the right eye, version 2.x (lines 2595-2602).

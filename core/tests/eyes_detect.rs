@@ -2,6 +2,9 @@
 //! anti-aliasing, blur and noise): found in at least 99% of frames with the whole board in
 //! view at 0.4-0.8 m, never reported when it is not, and sub-pixel accurate against the
 //! projection model.
+//!
+//! Native only: long statistics (as the neck's statistical suites).
+#![cfg(not(target_arch = "wasm32"))]
 
 use headcal_core::eyes::Pose;
 use headcal_core::eyes::detect::{DetectOptions, detect_board};

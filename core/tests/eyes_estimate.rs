@@ -2,6 +2,9 @@
 //! fixed-seed statistics against the Cramér-Rao bound (0.3 px corner noise, the neck known
 //! to 0.05 degrees), the combinations it cannot separate named, and the designed poses'
 //! robot time.
+//!
+//! Native only: long statistics (as the neck's statistical suites).
+#![cfg(not(target_arch = "wasm32"))]
 
 use headcal_core::eyes::design::{EyesDesignOptions, design_eyes_poses, eyes_robot_seconds};
 use headcal_core::eyes::estimate::{

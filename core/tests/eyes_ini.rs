@@ -5,6 +5,9 @@
 use headcal_core::eyes::{BoardSpec, IniError, Intrinsics, parse_eyes_ini};
 use nalgebra::Vector3;
 
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+
 const FIXTURE: &str = include_str!("fixtures/eyes/icubEyes.ini");
 
 #[test]
