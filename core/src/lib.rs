@@ -65,6 +65,8 @@ pub mod estimate;
 pub mod experiment;
 pub mod export;
 pub mod extended;
+mod head_events;
+pub mod icub;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
@@ -75,6 +77,7 @@ pub mod protocol;
 pub mod rng;
 pub mod servo;
 pub mod sim;
+pub mod sim_head;
 pub mod timed_head;
 pub mod timing;
 pub mod urdf;
@@ -89,4 +92,5 @@ pub use procedure::{
     IterationEvent, Observation, ObservationError, Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};
+pub use sim_head::{SimHead, SimHeadPreset};
 pub use timed_head::{HeadTiming, TimedHead};

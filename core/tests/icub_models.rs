@@ -101,6 +101,47 @@ fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
     );
 }
 
+/// The default simulated head's chain and range ([`headcal_core::icub`], transcribed from
+/// iCubGazeboV2_7) against that official model: the plain kinematics of its URDF, and its
+/// neck joints' `<limit>`s.
+#[test]
+fn the_default_head_is_the_icub_gazebo_v2_7_model() {
+    let Some(dir) = models_dir() else { return };
+    let (_, text) = models(&dir)
+        .into_iter()
+        .find(|(n, _)| n == headcal_core::icub::MODEL)
+        .expect("icub-models 3.2.0 has iCubGazeboV2_7");
+    let fk = PlainFk::new(&text);
+    let chain = headcal_core::icub::chain();
+    let mut rng = Rng::new(27);
+    let mut worst: f64 = 0.0;
+    for _ in 0..50 {
+        let q = Joints::new(
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+        );
+        let angles: BTreeMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
+        let r = fk.rotation("head_imu_0", &angles);
+        worst = worst.max((chain.body_sensor_rotation(q) - r).norm());
+        worst = worst.max((chain.up_in_sensor(q) - r.transpose() * Vector3::z()).norm());
+    }
+    assert!(worst < 1e-9, "the transcribed chain is off by {worst:e}");
+    let head = Urdf::parse(&text)
+        .unwrap()
+        .head_chain(&ChainSpec::default())
+        .unwrap();
+    for (j, range) in head.joints.iter().zip(headcal_core::icub::NECK_RANGE_DEG) {
+        let l = j.limit.as_ref().expect("a revolute neck joint");
+        let urdf = [l.lower.to_degrees(), l.upper.to_degrees()];
+        assert!(
+            (urdf[0] - range[0]).abs() < 1e-9 && (urdf[1] - range[1]).abs() < 1e-9,
+            "{}: URDF {urdf:?}, transcribed {range:?}",
+            j.name
+        );
+    }
+}
+
 #[test]
 fn no_official_model_is_the_papers_chain() {
     let Some(dir) = models_dir() else { return };
