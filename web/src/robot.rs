@@ -109,6 +109,7 @@ impl OfflineRobot {
             &config,
             Joints::splat(OFFLINE_SPEED),
             OFFLINE_IMU_HZ,
+            30f64.to_radians(),
         );
         let timing = HeadTiming {
             settle: OFFLINE_SETTLE_S,

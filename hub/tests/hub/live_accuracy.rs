@@ -88,3 +88,57 @@ fn live_designed_estimates_are_within_their_stated_sigma() {
     println!("live-accuracy: {ratios}");
     ratios.assert_honest(runs);
 }
+
+/// Today's iCub (the bridge's default simulated robot) on its servos: calibrations run
+/// through the hub as the bridge's client runs them converge, every estimate within 3 of
+/// its stated sigma, and every pose the method asks for is inside the head's own limits
+/// (a move past them would be refused and fail the run). With the robot's IMU preset, as
+/// the bridge's client runs it: the automatic model fits the BNO055's misalignment.
+#[test]
+fn designed_runs_on_todays_icub_on_its_servos_converge_within_3_sigma() {
+    let runs = 10;
+    for k in 0..runs {
+        let seed = 7000 + k;
+        let hub = headcal_hub::HubConfig {
+            imu_preset: Some(headcal_core::icub::IMU),
+            ..Pair::default_config()
+        };
+        let mut p = Pair::today(hub, seed);
+        let ServerMessage::Hello {
+            robot, imu_preset, ..
+        } = p.join(1, true)
+        else {
+            panic!("hello")
+        };
+        assert_eq!(robot.name, headcal_core::icub::SIM_NAME);
+        assert_eq!(imu_preset, Some(headcal_core::icub::IMU));
+        // As `headcal calibrate --connect` configures it (bridge/src/client.rs).
+        let config = MethodConfig::for_robot(&robot, 10).with_preset(imu_preset);
+        let report = calibrate_with(&mut p, 1, Method::Designed, config);
+        let truth = p.robot.head().true_offsets();
+        let (Some(found), Some(sigma)) = (report.offsets, report.sigma) else {
+            panic!("run {k}: no estimate: {:?}", report.verdict)
+        };
+        assert!(
+            matches!(report.verdict, headcal_core::Verdict::Converged { .. }),
+            "run {k}: {:?}",
+            report.verdict
+        );
+        let z = (found - truth).to_array().map(f64::abs);
+        let s = sigma.to_array();
+        println!(
+            "today's iCub, seed {seed}: error {:?} deg, sigma {:?} deg, {:.1} robot-s",
+            z.map(|e| (e.to_degrees() * 1e4).round() / 1e4),
+            s.map(|e| (e.to_degrees() * 1e4).round() / 1e4),
+            p.now()
+        );
+        for i in 0..3 {
+            assert!(
+                z[i] <= 3.0 * s[i],
+                "run {k} joint {i}: error {} > 3 sigma {}",
+                z[i],
+                s[i]
+            );
+        }
+    }
+}
