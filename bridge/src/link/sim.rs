@@ -1,5 +1,8 @@
-//! The `sim` link: the core's [`TimedHead`] (the one timed simulated head: moves at the
-//! speed limit, settling, the IMU at its rate, encoder quantisation) on the bridge's clock.
+//! The `sim` link: one of the core's timed simulated heads ([`SimHead`]) on the bridge's
+//! clock: with `[sim] head = "icub"` (the default without `--config`) the servo-level head
+//! of today's iCub (sag, creep, ringing, "done" at the reference's end while the head may
+//! still move, an accelerometer that sees the motion); otherwise the paper's kinematic head
+//! (moves at the speed limit, settling). Both: the IMU at its rate, encoder quantisation.
 //! Faults can be injected through a [`FaultHandle`] so tests can see what the bridge does
 //! when a robot misbehaves.
 //!
@@ -13,9 +16,8 @@ use super::{HeadLink, LinkError};
 use crate::robot::RobotConfig;
 use headcal_core::extended::ErrorSources;
 use headcal_core::protocol::{Fault, RobotDescription};
-use headcal_core::rng::Rng;
 use headcal_core::timed_head::{FaultError, TimedHeadError, check_fault};
-use headcal_core::{HeadTiming, Joints, Observation, SimConfig, TimedHead};
+use headcal_core::{Joints, Observation, SimConfig, SimHead, SimHeadPreset};
 use std::sync::{Arc, Mutex};
 
 /// Injects faults into a running [`SimLink`] from the robot thread's shell: each is checked
@@ -42,7 +44,7 @@ impl FaultHandle {
 
 /// The simulated robot on the bridge's clock.
 pub struct SimLink {
-    head: TimedHead,
+    head: SimHead,
     description: RobotDescription,
     faults: FaultHandle,
 }
@@ -54,13 +56,7 @@ pub fn sim_sources(config: &RobotConfig) -> ErrorSources {
         return s;
     }
     match config.imu.preset {
-        Some(p) if config.sim.draw_sources => {
-            // Its own stream of the seed: the truth's offsets stay those of the same seed
-            // without a preset.
-            p.spec()
-                .spreads
-                .draw(&mut Rng::derive(config.sim.seed, 0x50_75_72_63))
-        }
+        Some(p) if config.sim.draw_sources => headcal_core::icub::sources(p, config.sim.seed),
         _ => ErrorSources::NONE,
     }
 }
@@ -83,14 +79,23 @@ impl SimLink {
         sim.limits = config.limits;
         sim.sources = sim_sources(config);
         sim.chest = config.sim.chest.unwrap_or_default();
-        let timing = HeadTiming {
-            settle: config.settle_s,
-            imu_rate_hz: config.imu.rate_hz,
-        };
+        let preset = config.sim.head.unwrap_or(SimHeadPreset::Paper);
+        let head = SimHead::new(
+            preset,
+            sim.clone(),
+            config.sim.servo,
+            config.settle_s,
+            config.imu.rate_hz,
+        );
+        let mut description = config.description("sim");
+        if config.sim.head.is_none() && description.name == RobotConfig::icub().name {
+            // Not a name for a simulation: say what it is.
+            description.name = format!("simulated head ({})", head.dynamics());
+        }
         let faults = FaultHandle::default();
         let link = SimLink {
-            head: TimedHead::new(sim.clone(), timing),
-            description: config.description("sim"),
+            head,
+            description,
             faults: faults.clone(),
         };
         (link, faults, sim)

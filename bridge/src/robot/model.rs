@@ -117,6 +117,9 @@ pub struct Resolved {
     pub speed: Source,
     /// What the robot's own files gave (`icub_config`, `--icub-config`).
     pub icub: Option<Box<super::FromIcub>>,
+    /// The built-in chain of a named head (`[sim] head = "icub"`: iCubGazeboV2_7's), where
+    /// the configuration gives none.
+    pub builtin_chain: Option<headcal_core::HeadModel>,
 }
 
 /// Why `[model]` could not be resolved.
