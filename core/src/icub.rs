@@ -67,8 +67,8 @@ pub fn chain() -> HeadModel {
 /// The commanded range (encoder displacement): [`NECK_RANGE_DEG`] shrunk by
 /// [`MARGIN_DEG`] and [`MAX_OFFSET_DEG`] on each side.
 pub fn limits() -> JointLimits {
-    let shrink = MARGIN_DEG + MAX_OFFSET_DEG;
-    let r = NECK_RANGE_DEG.map(|[lo, hi]| [(lo + shrink).to_radians(), (hi - shrink).to_radians()]);
+    let shrink = MARGIN_DEG.to_radians() + MAX_OFFSET_DEG.to_radians();
+    let r = NECK_RANGE_DEG.map(|[lo, hi]| [lo.to_radians() + shrink, hi.to_radians() - shrink]);
     JointLimits {
         min: Joints::new(r[0][0], r[1][0], r[2][0]),
         max: Joints::new(r[0][1], r[1][1], r[2][1]),

@@ -213,4 +213,75 @@ mod tests {
         f.inject(Fault::LinkDrop, 5.0).unwrap();
         assert!(matches!(l.poll(5.1), Err(LinkError::Disconnected(_))));
     }
+
+    #[test]
+    fn the_default_simulated_robot_is_todays_icub_on_its_servos() {
+        let c = RobotConfig::icub_sim().unwrap();
+        assert_eq!(c.name, headcal_core::icub::SIM_NAME);
+        assert_eq!(c.head(), headcal_core::icub::chain());
+        assert_eq!(c.imu.preset, Some(headcal_core::icub::IMU));
+        assert_eq!(c.limits, headcal_core::icub::limits());
+        assert_eq!(c.speed_limit, headcal_core::icub::speed());
+        assert!(c.check_for_real_robot().is_err(), "a built-in chain");
+        assert!(
+            c.provenance().contains("iCubGazeboV2_7"),
+            "{}",
+            c.provenance()
+        );
+        // --print-config reads back as the same head.
+        let back = RobotConfig::parse(&c.to_toml(), "printed").unwrap();
+        assert_eq!(back.head(), c.head());
+        assert_eq!((back.limits, back.speed_limit), (c.limits, c.speed_limit));
+        assert_eq!(back.imu, c.imu);
+        let (mut l, _, truth) = SimLink::new(&c);
+        assert_eq!(l.description().name, headcal_core::icub::SIM_NAME);
+        assert!(truth.sources.mount[0] != 0.0 && truth.sources.bias[0] != 0.0);
+        assert!(truth.offsets.max_abs() <= c.model.max_offset);
+        // Servo-level: done at the reference's end (2 deg at 10 deg/s: 0.2 s), the head
+        // still moving after it.
+        l.poll(0.0).unwrap();
+        l.start_move(Joints::new(2f64.to_radians(), 0.0, 0.0), c.speed_limit)
+            .unwrap();
+        l.poll(0.199).unwrap();
+        assert!(l.is_moving());
+        l.poll(0.201).unwrap();
+        assert!(!l.is_moving(), "done at the reference's end");
+        let SimHead::Servo(h) = &l.head else {
+            panic!("the servo head")
+        };
+        assert!(h.rates().max_abs() > 0.0, "still moving after done");
+        // Its own limits are the robot's: a move past them is refused.
+        assert!(matches!(
+            l.start_move(Joints::new(0.0, 0.3, 0.0), c.speed_limit),
+            Err(LinkError::Refused(_))
+        ));
+    }
+
+    #[test]
+    fn sim_head_paper_is_the_papers_kinematic_head() {
+        let c = RobotConfig::parse("[sim]\nhead = \"paper\"\n", "t").unwrap();
+        assert_eq!(c, RobotConfig::paper_sim());
+        assert_eq!(
+            c.head(),
+            headcal_core::HeadModel::icub(),
+            "the paper's chain"
+        );
+        assert_eq!(c.limits, headcal_core::JointLimits::paper());
+        assert_eq!(c.speed_limit, Joints::splat(0.5));
+        assert_eq!(c.model.max_offset, 30f64.to_radians());
+        let (l, _, _) = SimLink::new(&c);
+        assert!(matches!(l.head, SimHead::Kinematic(_)));
+        assert_eq!(l.description().name, crate::robot::PAPER_SIM_NAME);
+        // What a file gives stays.
+        let own = RobotConfig::parse(
+            "name = \"mine\"\nspeed_limit = { tilt = 0.1, swing = 0.1, pan = 0.1 }\n[sim]\nhead = \"paper\"\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(
+            (own.name.as_str(), own.speed_limit),
+            ("mine", Joints::splat(0.1))
+        );
+        assert!(RobotConfig::parse("[sim]\nhead = \"gazebo\"\n", "t").is_err());
+    }
 }
