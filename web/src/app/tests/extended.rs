@@ -49,11 +49,11 @@ fn the_default_demo_is_todays_icub_and_converges_within_4_sigma() {
     assert!(report.verdict.is_success(), "{:?}", report.verdict);
     let (found, sigma) = (report.offsets.unwrap(), report.sigma.unwrap());
     let error = (found - robot.true_offsets()).to_array();
-    for i in 0..3 {
+    for (i, e) in error.iter().enumerate() {
         assert!(
-            error[i].abs() <= 4.0 * sigma.get(i),
+            e.abs() <= 4.0 * sigma.get(i),
             "joint {i}: error {:.4} deg, sigma {:.4} deg",
-            error[i].to_degrees(),
+            e.to_degrees(),
             sigma.get(i).to_degrees()
         );
     }
