@@ -377,33 +377,8 @@ mod tests {
         assert!((h.encoders().tilt - 0.2).abs() < 0.002, "{}", h.encoders());
     }
 
-    #[test]
-    fn faults_stall_the_imu_stop_short_and_drop_the_link() {
-        let mut h = head();
-        h.advance(0.0).unwrap();
-        h.take_imu();
-        h.inject(Fault::ImuStall { seconds: 0.5 }, 0.405).unwrap();
-        h.advance(0.405).unwrap();
-        let before = h.take_imu().len();
-        assert_eq!(before, 40, "samples before the stall are kept");
-        h.advance(0.8).unwrap();
-        assert!(h.take_imu().is_empty());
-        h.advance(1.0).unwrap();
-        assert_eq!(h.take_imu().len(), 10, "0.91 to 1.00 s");
-        h.inject(Fault::StopShort { fraction: 0.5 }, 1.0).unwrap();
-        h.start_move(Joints::new(0.4, 0.0, 0.0), Joints::splat(1.0))
-            .unwrap();
-        h.advance(5.0).unwrap();
-        assert!((h.encoders().tilt - 0.2).abs() < 0.002);
-        assert!(
-            h.inject(Fault::ImuStall { seconds: f64::NAN }, 1.0)
-                .is_err()
-        );
-        assert!(h.inject(Fault::StopShort { fraction: 2.0 }, 1.0).is_err());
-        h.inject(Fault::LinkDrop, 5.0).unwrap();
-        assert_eq!(h.advance(5.1), Err(TimedHeadError::Dropped));
-        assert!(h.stop().is_err());
-    }
+    // The faults (stall, stop short, link drop) are shared with the servo head
+    // (`head_events`) and tested on both: `sim_head::tests`.
 
     #[test]
     fn a_long_pause_skips_old_samples() {
