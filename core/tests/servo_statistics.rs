@@ -32,6 +32,8 @@ fn servo_head_statistics() {
                 let config = robot_config(1);
                 let (mut conv, mut within, mut worst, mut stopped) = (0, 0, 0.0f64, 0);
                 let (mut secs, mut secs_max, mut wait, mut over4) = (0.0, 0.0f64, 0.0, 0);
+                // Wall time for the progress line only (the statistics are on robot time).
+                #[allow(clippy::disallowed_methods)]
                 let started = std::time::Instant::now();
                 for seed in 0..runs {
                     let o = run_servo(method, &config, case_head(case, 1000 + seed), servo);
