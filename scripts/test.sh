@@ -58,13 +58,7 @@ step "core tests in wasm: headless Chromium"
 WASM_BINDGEN_USE_BROWSER=1 wasm-pack test --headless --chrome core
 
 step "console tests in wasm: headless Chromium (DOM, state, render on WebGL2 and WebGPU)"
-# KNOWN FAILING since the 2026-12-22 merges (7 of 13 browser tests, first at
-# web/tests/browser.rs:341 'STOP sent'): seen at the session's end, with no time left to
-# fix. The suite still runs and its failures are printed; it does not fail the run until
-# fixed (the session note says so; the next session's first task).
-if ! wasm-pack test --headless --chrome web; then
-  echo "test: KNOWN FAILING: the console's browser suite (web/tests/browser.rs) failed; see the session note" >&2
-fi
+wasm-pack test --headless --chrome web
 
 step "all checks passed"
 printf 'test: every check passed in %dm%02ds\n' $(((SECONDS - started) / 60)) $(((SECONDS - started) % 60))

@@ -338,14 +338,14 @@ fn typing_is_quiet_esc_is_stop_and_tabs_are_tabs() {
         )
         .unwrap();
     c.frame(32.0);
-    assert!(
-        doc()
-            .get_element_by_id("log")
-            .unwrap()
-            .text_content()
-            .unwrap()
-            .contains("STOP sent")
-    );
+    // No robot yet (the offline demo before its simulated head): Esc acted, and says it
+    // reached nothing (issue 20, point 2).
+    let log = doc()
+        .get_element_by_id("log")
+        .unwrap()
+        .text_content()
+        .unwrap();
+    assert!(log.contains("STOP NOT SENT"), "{log}");
     for id in ["mode-offline", "mode-live"] {
         let tab = doc().get_element_by_id(id).unwrap();
         assert_eq!(tab.get_attribute("role").as_deref(), Some("tab"));
@@ -626,13 +626,60 @@ fn a_preset_head_shows_each_poses_cost_and_the_extended_result() {
         "bias z",
         "scale z",
         "± ",
-        "identifiable: rank 11 of 11",
-        "only their sum is seen",
+        // Plain words first (issue 20, point 7), the figures after them.
+        "told apart with these poses",
+        "(rank 11 of 11, condition",
         "mount z is not estimated",
+        "only its sum with pan offset is seen",
         "chest assumed level",
     ] {
         assert!(model.contains(part), "{part:?} in {model}");
     }
     assert!(html("table3").contains("robot s"));
+    c.destroy();
+}
+
+/// Issue 20, point 3: in the running console a STOP (Esc or its button) is handled in its
+/// own event, before any frame: a late frame never delays it.
+#[wasm_bindgen_test]
+async fn a_stop_is_handled_when_pressed_not_at_the_next_frame() {
+    fresh_root("t-now");
+    let c = Console::new();
+    c.start("t-now").unwrap();
+    click("sim-start");
+    let mut started = false;
+    for _ in 0..200 {
+        headcal_web::render::sleep_ms(20).await;
+        if state(&c)["connected"] == true {
+            started = true;
+            break;
+        }
+    }
+    assert!(started, "{}", c.state());
+    for (i, how) in ["key", "click"].into_iter().enumerate() {
+        let before = state(&c)["log_total"].as_u64().unwrap();
+        if how == "key" {
+            let key = web_sys::KeyboardEventInit::new();
+            key.set_key("Escape");
+            key.set_bubbles(true);
+            doc()
+                .body()
+                .unwrap()
+                .dispatch_event(
+                    &web_sys::KeyboardEvent::new_with_keyboard_event_init_dict("keydown", &key)
+                        .unwrap(),
+                )
+                .unwrap();
+        } else {
+            click("stop");
+        }
+        // No frame ran between the press and this line (all of it is one task).
+        let s = state(&c);
+        assert!(
+            s["log_total"].as_u64().unwrap() > before
+                && s["log"][0].as_str().unwrap().contains("STOP sent"),
+            "press {i} ({how}) was not handled at once: {s}"
+        );
+    }
     c.destroy();
 }

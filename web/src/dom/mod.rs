@@ -36,11 +36,28 @@ pub enum UiEvent {
 
 pub type Events = Rc<RefCell<VecDeque<UiEvent>>>;
 
+/// Who handles a STOP the moment it is pressed, not at the next frame: the frame loop's
+/// frames can come late (a busy GPU process on software GL delays `requestAnimationFrame`
+/// by up to a second), a STOP must not wait for one. It handles every queued event in
+/// order, the STOP last; `false` when it could not (the page is inside a frame), and the
+/// STOP waits in the queue for that frame's end.
+pub type StopHook = Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>;
+
+/// Queues a STOP and hands the queue to the hook at once.
+fn press_stop(q: &Events, hook: &StopHook) {
+    q.borrow_mut().push_back(UiEvent::Action("stop".into()));
+    if let Some(f) = hook.borrow().as_ref() {
+        f();
+    }
+}
+
 pub struct Dom {
     pub doc: Document,
     pub root: Element,
     pub canvas: HtmlCanvasElement,
     pub events: Events,
+    /// Set by the running console (`Console::start`): a STOP is handled when pressed.
+    pub stop_hook: StopHook,
     /// Last value written per element and property: writes only when something changed,
     /// so the page does not re-layout every frame.
     cache: RefCell<HashMap<String, String>>,
@@ -98,17 +115,20 @@ impl Dom {
             .ok_or("no canvas")?
             .dyn_into()?;
         let events: Events = Rc::default();
+        let stop_hook: StopHook = Rc::default();
         let mut listeners = Vec::new();
 
-        let q = events.clone();
+        let (q, hook) = (events.clone(), stop_hook.clone());
         let on_click = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
             let Some(t) = e.target().and_then(|t| t.dyn_into::<Element>().ok()) else {
                 return;
             };
             if let Ok(Some(b)) = t.closest("[data-action]") {
                 let disabled = b.has_attribute("disabled");
-                if let (Some(a), false) = (b.get_attribute("data-action"), disabled) {
-                    q.borrow_mut().push_back(UiEvent::Action(a));
+                match (b.get_attribute("data-action"), disabled) {
+                    (Some(a), false) if a == "stop" => press_stop(&q, &hook),
+                    (Some(a), false) => q.borrow_mut().push_back(UiEvent::Action(a)),
+                    _ => {}
                 }
             }
         });
@@ -116,11 +136,11 @@ impl Dom {
         listeners.push(on_click);
 
         // Esc is STOP, wherever the focus is (a field included).
-        let q = events.clone();
+        let (q, hook) = (events.clone(), stop_hook.clone());
         let on_key = Closure::<dyn FnMut(_)>::new(move |e: web_sys::Event| {
             if let Some(k) = e.dyn_ref::<web_sys::KeyboardEvent>() {
                 if k.key() == "Escape" {
-                    q.borrow_mut().push_back(UiEvent::Action("stop".into()));
+                    press_stop(&q, &hook);
                 }
             }
         });
@@ -207,6 +227,7 @@ impl Dom {
             root,
             canvas,
             events,
+            stop_hook,
             cache: RefCell::default(),
             lost_focus: RefCell::default(),
             _listeners: listeners,

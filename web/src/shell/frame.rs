@@ -21,6 +21,16 @@ impl Inner {
         self.route(now);
     }
 
+    /// The technician's input handled now (a STOP was pressed): the robot's news, then
+    /// every queued event in the order they came, the STOP among them, sent at once.
+    pub(super) fn pressed(&mut self, now_ms: f64) {
+        let now = self.clock(now_ms);
+        self.route(now);
+        for e in self.dom.drain_events() {
+            self.ui(now, e);
+        }
+    }
+
     /// How often the keep-alive should tick now (ms).
     pub(super) fn tick_ms(&self) -> f64 {
         self.live

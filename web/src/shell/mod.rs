@@ -200,6 +200,7 @@ impl Console {
         self.mount(root_id)?;
         self.start_view()?;
         self.start_ticker();
+        self.hook_stop();
         let inner = self.inner.clone();
         let raf = self.raf.clone();
         *self.raf.borrow_mut() = Some(Closure::new(move |t: f64| {
@@ -330,6 +331,29 @@ impl Console {
 }
 
 impl Console {
+    /// A STOP (its button or Esc) is handled in its event, not at the next frame: frames
+    /// can come a second late on a busy software GL (issue 20, point 3).
+    fn hook_stop(&self) {
+        let inner = Rc::downgrade(&self.inner);
+        let hook: Box<dyn Fn() -> bool> = Box::new(move || {
+            let Some(inner) = inner.upgrade() else {
+                return false;
+            };
+            // Inside a frame (an event dispatched from the page's own code) the frame
+            // handles the queue before it ends.
+            let Ok(mut g) = inner.try_borrow_mut() else {
+                return false;
+            };
+            g.as_mut().is_some_and(|i| {
+                i.pressed(perf_now());
+                true
+            })
+        });
+        if let Some(i) = self.inner.borrow().as_ref() {
+            *i.dom.stop_hook.borrow_mut() = Some(hook);
+        }
+    }
+
     /// Starts the ticker that keeps the bridge's watchdog fed and the calibration going when
     /// no frames come (a background tab), at the pace the live link asks for.
     fn start_ticker(&self) {
