@@ -52,7 +52,12 @@ pub struct ExportContext<'a> {
 /// The units of every number in the export.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Units {
+    /// Offsets, their sigmas, encoders, the mount misalignment.
     pub angles: &'static str,
+    /// The accelerometer's bias (`report.model.parameters`' bias x/y/z).
+    pub bias: &'static str,
+    /// The accelerometer's scale error: a ratio (0.01 is 1%).
+    pub scale: &'static str,
     pub time: &'static str,
     pub unix_time: &'static str,
 }
@@ -76,6 +81,8 @@ impl<'a> ExportContext<'a> {
             exported_at_unix_s: unix,
             units: Units {
                 angles: "rad",
+                bias: "m/s²",
+                scale: "ratio (0.01 = 1%)",
                 time: "s",
                 unix_time: "s since 1970-01-01 UTC",
             },

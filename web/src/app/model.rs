@@ -10,7 +10,8 @@
 //! fewest robot-seconds.
 
 use headcal_core::extended::{
-    ModelError, ModelReport, ParameterSet, ParameterValue, Severity, Unit,
+    Finding, Identifiability, ModelError, ModelReport, Parameter, ParameterSet, ParameterValue,
+    Severity, Unit,
 };
 use headcal_core::presets::ImuPreset;
 use headcal_core::{ImuKind, IterationEvent};
@@ -126,6 +127,41 @@ impl ParameterRow {
     }
 }
 
+/// How a line of the model's result looks: fine, worth a look, or a problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Concern {
+    /// Nothing to worry about: every parameter told apart (green).
+    None,
+    /// Said for the record: some error sources are mixed, the offsets are not (plain).
+    Note,
+    /// It touches the offsets the technician applies (amber).
+    Offsets,
+    /// Something cannot be estimated at all with these poses (red).
+    Unresolved,
+}
+
+impl Concern {
+    /// The CSS class it is shown with.
+    pub fn class(self) -> &'static str {
+        match self {
+            Concern::None => "ok",
+            Concern::Note => "",
+            Concern::Offsets => "warn",
+            Concern::Unresolved => "bad",
+        }
+    }
+}
+
+/// One error source the model held at an assumed value, in words.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NotEstimated {
+    /// "chest pitch is not estimated (taken as 0.000°): only its sum with tilt offset is
+    /// seen; an error in it goes into the tilt offset".
+    pub text: String,
+    /// How much it matters to the technician.
+    pub concern: Concern,
+}
+
 /// The extended model's part of a result, in words.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelView {
@@ -133,34 +169,169 @@ pub struct ModelView {
     pub set: String,
     /// Every error source estimated beside the offsets, with its 1σ.
     pub parameters: Vec<ParameterRow>,
-    /// The identifiability verdict: rank and condition, then each finding.
+    /// The identifiability verdict in plain words.
     pub verdict: String,
+    /// How the verdict looks.
+    pub concern: Concern,
+    /// The verdict's figures for those who want them: rank and condition.
+    pub detail: String,
     /// Whether the poses separated every estimated parameter (no finding worse than
     /// "poorly separated").
     pub identified: bool,
-    /// What the data did not decide: combinations with parameters not estimated.
-    pub not_estimated: Vec<String>,
+    /// What the model held at an assumed value, and what that does to the result.
+    pub not_estimated: Vec<NotEstimated>,
     /// The chest assumption and its effect on the zeros.
     pub chest: String,
+}
+
+/// `a`, `a and b`, `a, b and c`.
+fn names(ps: &[Parameter]) -> String {
+    match ps {
+        [] => String::new(),
+        [a] => a.to_string(),
+        [rest @ .., last] => {
+            let head: Vec<&str> = rest.iter().map(|p| p.name()).collect();
+            format!("{} and {last}", head.join(", "))
+        }
+    }
+}
+
+/// The offsets among `ps`, as the technician names them: `the tilt offset`.
+fn offsets_hit(ps: &[Parameter]) -> Option<String> {
+    let hit: Vec<Parameter> = ps.iter().copied().filter(|p| p.is_offset()).collect();
+    (!hit.is_empty()).then(|| format!("the {}", names(&hit)))
+}
+
+/// The identifiability findings among the estimated parameters, in plain words.
+fn verdict_words(id: &Identifiability) -> (String, Concern) {
+    if id.findings.is_empty() {
+        return (
+            "every error source can be told apart with these poses".into(),
+            Concern::None,
+        );
+    }
+    let mut concern = Concern::Note;
+    let mut parts = Vec::new();
+    for f in &id.findings {
+        let who = names(&f.parameters);
+        let (words, c) = match (f.severity, offsets_hit(&f.parameters)) {
+            (Severity::PoorlySeparated, None) => (
+                format!(
+                    "{who} can hardly be told apart with these poses; the offsets are unaffected (their ± includes it)"
+                ),
+                Concern::Note,
+            ),
+            (Severity::PoorlySeparated, Some(o)) => (
+                format!(
+                    "{who} can hardly be told apart with these poses: {o} is less certain for it (its ± includes it)"
+                ),
+                Concern::Offsets,
+            ),
+            (Severity::NotSeen, _) => (
+                format!("{who}: these poses do not see it, so it cannot be estimated"),
+                Concern::Unresolved,
+            ),
+            (Severity::NotSeparable, _) => (
+                format!("{who} cannot be told apart with these poses, so they cannot be estimated"),
+                Concern::Unresolved,
+            ),
+        };
+        concern = concern.max(c);
+        parts.push(words);
+    }
+    (parts.join("; "), concern)
+}
+
+/// A finding that involves parameters the model did not estimate (`in_table`: the ones it
+/// did), led by what was not estimated.
+fn not_estimated_line(f: &Finding, in_table: impl Fn(Parameter) -> bool) -> NotEstimated {
+    let (fixed, others): (Vec<Parameter>, Vec<Parameter>) =
+        f.parameters.iter().copied().partition(|p| !in_table(*p));
+    // The core says what each was taken as: "mount z is not estimated (taken as 0.000°)".
+    let said: Vec<String> = fixed
+        .iter()
+        .map(|p| {
+            let lead = format!("{p} is not estimated (taken as ");
+            match f.text.find(&lead) {
+                Some(at) => {
+                    let rest = &f.text[at + lead.len()..];
+                    let value = rest.split(')').next().unwrap_or_default();
+                    format!("{p} is not estimated (taken as {value})")
+                }
+                None => format!("{p} is not estimated"),
+            }
+        })
+        .collect();
+    let other = names(&others);
+    let relation = if f.severity == Severity::NotSeen || others.is_empty() {
+        "these poses do not see it".to_string()
+    } else if f.text.contains("only their sum is seen") {
+        format!("only its sum with {other} is seen")
+    } else if f.text.contains("only their difference is seen") {
+        format!("only its difference with {other} is seen")
+    } else if f.severity == Severity::PoorlySeparated {
+        format!("these poses hardly tell it from {other}")
+    } else {
+        format!("these poses cannot tell it from {other}")
+    };
+    let (consequence, concern) = match offsets_hit(&others) {
+        Some(o) => (format!("; an error in it goes into {o}"), Concern::Offsets),
+        None => (String::new(), Concern::Note),
+    };
+    NotEstimated {
+        text: format!("{}: {relation}{consequence}", said.join(", ")),
+        concern,
+    }
+}
+
+/// The findings with the same parameters not estimated and the same severity as one: a
+/// parameter is named once ("chest roll ... hardly told from bias z, scale z and swing
+/// offset"), not once per combination it is in.
+fn merged(findings: &[Finding], in_table: impl Fn(Parameter) -> bool) -> Vec<Finding> {
+    let fixed = |f: &Finding| -> Vec<Parameter> {
+        f.parameters
+            .iter()
+            .copied()
+            .filter(|p| !in_table(*p))
+            .collect()
+    };
+    let mut out: Vec<Finding> = Vec::new();
+    for f in findings {
+        match out
+            .iter_mut()
+            .find(|o| o.severity == f.severity && fixed(o) == fixed(f))
+        {
+            Some(o) => {
+                for p in &f.parameters {
+                    if !o.parameters.contains(p) {
+                        o.parameters.push(*p);
+                    }
+                }
+                // Sums and differences hold for a pair, not for a merged list.
+                o.text = o
+                    .text
+                    .replace("only their sum is seen", "")
+                    .replace("only their difference is seen", "");
+            }
+            None => out.push(f.clone()),
+        }
+    }
+    out
 }
 
 impl ModelView {
     /// The view of a report's model part.
     pub fn of(m: &ModelReport) -> Self {
         let id = &m.identifiability;
-        let mut verdict = format!(
+        let detail = format!(
             "rank {} of {}, condition {:.1e}",
             id.rank,
             id.parameters.len(),
             id.condition
         );
-        if id.findings.is_empty() {
-            verdict.push_str(": every parameter is separated");
-        }
-        for f in &id.findings {
-            verdict.push_str(": ");
-            verdict.push_str(&f.text);
-        }
+        let (verdict, concern) = verdict_words(id);
+        let in_table =
+            |p: Parameter| p.is_offset() || m.parameters.iter().any(|v| v.parameter == p);
         ModelView {
             set: m.set.to_string(),
             parameters: m.parameters.iter().map(ParameterRow::of).collect(),
@@ -169,7 +340,12 @@ impl ModelView {
                 .iter()
                 .all(|f| f.severity == Severity::PoorlySeparated),
             verdict,
-            not_estimated: m.not_estimated.iter().map(|f| f.text.clone()).collect(),
+            concern,
+            detail,
+            not_estimated: merged(&m.not_estimated, in_table)
+                .iter()
+                .map(|f| not_estimated_line(f, in_table))
+                .collect(),
             chest: m.chest.text.clone(),
         }
     }

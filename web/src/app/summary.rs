@@ -152,6 +152,22 @@ impl Tone {
     }
 }
 
+/// How an offline demo's error (estimate minus the simulated truth, radians) looks beside
+/// its 1σ (`sigma`, radians): green only when it is within 3σ *and* within the console's
+/// ±[`TARGET_SIGMA_DEG`] target; amber when within 3σ but beyond the target (the ± was
+/// honest, the result is not good enough); red beyond 3σ (the ± was wrong).
+pub fn error_tone(error: f64, sigma: f64) -> Tone {
+    let e = error.abs();
+    // (A NaN error or sigma is red too.)
+    if e.is_nan() || sigma.is_nan() || e > 3.0 * sigma {
+        Tone::Bad
+    } else if e <= TARGET_SIGMA_DEG.to_radians() {
+        Tone::Good
+    } else {
+        Tone::Caution
+    }
+}
+
 /// A finished run in words, with its tone.
 pub fn summarize(report: &CalibrationReport, end_reason: Option<&str>) -> (Tone, String) {
     let (tone, text) = summarize_verdict(report, end_reason);

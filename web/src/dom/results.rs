@@ -92,15 +92,15 @@ pub fn render(dom: &Dom, app: &App, now: f64) {
         if let Some(t) = truth {
             let err = v.map(|x| summary::wrap_angle(x - t.get(k)));
             let within = match (err, s) {
-                (Some(e), Some(s)) if e.abs() <= 3.0 * s => "ok",
-                (Some(_), Some(_)) => "bad",
+                (Some(e), Some(s)) => summary::error_tone(e, s).class(),
                 _ => "",
             };
             let _ = write!(
                 h,
-                "<td id=\"truth-{name}\" data-rad=\"{}\">{:+.3}°</td><td class=\"{within}\" title=\"estimate minus truth; green within 3 times the ±\">{}</td>",
+                "<td id=\"truth-{name}\" data-rad=\"{}\">{:+.3}°</td><td id=\"err-{name}\" class=\"{within}\" title=\"estimate minus truth; green within 3 times the ± and the ±{:.1}° target, amber beyond the target, red beyond 3 times the ±\">{}</td>",
                 t.get(k),
                 t.get(k).to_degrees(),
+                summary::TARGET_SIGMA_DEG,
                 err.map_or("—".into(), |e| format!("{:+.3}°", e.to_degrees()))
             );
         }
@@ -229,12 +229,18 @@ fn model_html(v: &model::ModelView) -> String {
     h.push_str("</tbody></table>");
     let _ = write!(
         h,
-        "<div id=\"model-verdict\" class=\"{}\">identifiable: {}</div>",
-        if v.identified { "ok" } else { "bad" },
-        esc(&v.verdict)
+        "<div id=\"model-verdict\" class=\"{}\">{} <span class=\"hint\">({})</span></div>",
+        v.concern.class(),
+        esc(&v.verdict),
+        esc(&v.detail)
     );
     for line in &v.not_estimated {
-        let _ = write!(h, "<div class=\"hint\">not estimated: {}</div>", esc(line));
+        let _ = write!(
+            h,
+            "<div class=\"not-estimated {}\">{}</div>",
+            line.concern.class(),
+            esc(&line.text)
+        );
     }
     let _ = write!(h, "<div class=\"hint\">{}</div>", esc(&v.chest));
     h

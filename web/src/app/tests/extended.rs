@@ -2,13 +2,13 @@
 //! results panel's words, the progress per pose, and the export that carries them.
 
 use super::*;
-use crate::app::model::{ModelView, pose_progress};
+use crate::app::model::{Concern, ModelView, pose_progress};
 use crate::export::{ExportContext, report_json};
 use headcal_core::presets::ImuPreset;
 
 /// The offline demo on a realistic head with `preset`, ready to move, with the page's
 /// fields `fields` typed first.
-fn ready_with(preset: &str, fields: &[(&str, &str)]) -> (App, OfflineRobot, f64) {
+pub(super) fn ready_with(preset: &str, fields: &[(&str, &str)]) -> (App, OfflineRobot, f64) {
     let mut app = App::new(Mode::Offline);
     assert!(app.set_field("sim-preset", preset));
     assert!(app.set_field("seed", "3"));
@@ -63,18 +63,21 @@ fn a_preset_head_gets_the_extended_model_and_the_panel_shows_it() {
     );
     assert!(view.parameters[2].sigma.ends_with("m/s²"));
     assert!(view.parameters[5].sigma.ends_with('%'));
+    assert!(view.detail.starts_with("rank 11 of 11"), "{}", view.detail);
+    // Issue 20, point 7: led by what was not estimated, and what it does to the offsets.
     assert!(
-        view.verdict.starts_with("rank 11 of 11"),
-        "{}",
-        view.verdict
-    );
-    assert!(
-        view.not_estimated
-            .iter()
-            .any(|l| l.starts_with("mount z and pan offset: only their sum is seen")),
+        view.not_estimated.iter().any(|l| l.text.starts_with(
+            "mount z is not estimated (taken as 0.0000°): only its sum with pan offset is seen; an error in it goes into the pan offset"
+        ) && l.concern == Concern::Offsets),
         "{:?}",
         view.not_estimated
     );
+    let chest_roll = view
+        .not_estimated
+        .iter()
+        .filter(|l| l.text.starts_with("chest roll"))
+        .count();
+    assert!(chest_roll <= 1, "named once: {:?}", view.not_estimated);
     assert!(
         view.chest.starts_with("chest assumed level"),
         "{}",
@@ -203,6 +206,15 @@ fn the_export_carries_the_error_sources_their_sigmas_and_the_identifiability() {
         "{not_estimated:?}"
     );
     assert!(model["chest"]["text"].as_str().unwrap().contains("level"));
+    // Issue 20, point 7: the units block names the bias's and the scale's units too.
+    assert_eq!(json["units"]["bias"], "m/s²");
+    assert_eq!(json["units"]["angles"], "rad");
+    assert!(
+        json["units"]["scale"]
+            .as_str()
+            .unwrap()
+            .starts_with("ratio")
+    );
 }
 
 #[test]

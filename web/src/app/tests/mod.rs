@@ -5,6 +5,7 @@ use headcal_core::protocol::StatusState;
 mod extended;
 mod safety;
 mod technician;
+mod words;
 
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
 pub fn drive(
