@@ -205,6 +205,13 @@ pub enum LimitError {
     },
 }
 
+/// How far past a joint limit a head may rest and still count as at the limit (radians,
+/// 0.5°): a servo driven to its limit settles a few hundredths of a degree past it (0.04°
+/// seen on the simulated iCub head), and a 12-bit encoder reads a tick (0.09°) either way.
+/// A run that starts there plans from the limit itself ([`JointLimits::clamp_within`]);
+/// further out, nothing moves.
+pub const SETTLED_PAST_LIMIT: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
 /// Bounds on the commanded encoder displacement of each joint (radians).
 ///
 /// They bound encoders, not true angles: before calibration the true angle is unknown, so a
@@ -259,6 +266,24 @@ impl JointLimits {
             target.swing.clamp(self.min.swing, self.max.swing),
             target.pan.clamp(self.min.pan, self.max.pan),
         )
+    }
+
+    /// `target` clamped into the limits when it is at most `tolerance` (radians) outside
+    /// them ([`SETTLED_PAST_LIMIT`] for a pose a head rests at); refused otherwise, with
+    /// the limits themselves in the error.
+    pub fn clamp_within(&self, target: Joints, tolerance: f64) -> Result<Joints, LimitError> {
+        let slack = Joints::splat(tolerance.max(0.0));
+        let loose = JointLimits {
+            min: self.min - slack,
+            max: self.max + slack,
+        };
+        match loose.check(target) {
+            Ok(()) => Ok(self.clamp(target)),
+            Err(LimitError::NotFinite(t)) => Err(LimitError::NotFinite(t)),
+            Err(_) => Err(self
+                .check(target)
+                .expect_err("outside the widened limits is outside the limits")),
+        }
     }
 
     /// Whether the limits themselves make sense (finite, min <= max).

@@ -500,3 +500,119 @@ fn each_check_move_is_said_with_the_joint_it_probes() {
         assert!(m.contains(&step), "{m} vs {f:?}");
     }
 }
+
+/// Issue 20, point 5: a head that settled 0.04° past a joint limit (a run that ended at a
+/// corner pose) is calibrated from there: the chain check plans from the start clamped into
+/// the limits, comes back to it, and every target is inside the limits. Before, the check's
+/// return to the measured start was refused and each retry began 15° further off.
+#[test]
+fn a_head_resting_just_past_a_limit_is_checked_and_calibrated_from_there() {
+    let limits = icub_limits();
+    let past = 0.04f64.to_radians();
+    for (i, start) in [
+        Joints::new(limits.max.tilt, limits.min.swing - past, limits.max.pan),
+        Joints::new(limits.min.tilt - past, limits.max.swing + past, 0.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let config = MethodConfig {
+            head: HeadModel::icub(),
+            limits,
+            imu: ImuKind::Accelerometer,
+            noise: accelerometer(),
+            samples_per_pose: 10,
+            chain_check: ChainCheckConfig {
+                enabled: true,
+                names: NAMES.map(String::from),
+                max_offset: 5f64.to_radians(),
+                ..ChainCheckConfig::default()
+            },
+            ..MethodConfig::default()
+        };
+        let mut head = SimulatedHead::new(SimConfig {
+            head: HeadModel::icub(),
+            offsets: Joints::new(0.03, -0.02, 0.04),
+            imu: ImuKind::Accelerometer,
+            noise: accelerometer(),
+            limits,
+            seed: 7 + i as u64,
+            ..SimConfig::default()
+        });
+        head.set_encoders(start);
+        let mut cal = Calibration::new(Method::Designed, config);
+        let mut checking = true;
+        let mut first_method_pose = None;
+        let report = sim::run_with(&mut cal, &mut head, &Default::default(), |e| match e {
+            Event::ChainCheck {
+                passed: Some(_), ..
+            } => checking = false,
+            Event::Iteration(it) if !checking && first_method_pose.is_none() => {
+                first_method_pose = Some(it.encoders)
+            }
+            _ => {}
+        });
+        let check = report.chain_check.as_ref().expect("the check ran");
+        assert!(check.passed, "start {i}: {}", check.verdict);
+        assert!(
+            report.verdict.is_success(),
+            "start {i}: {:?}",
+            report.verdict
+        );
+        // The check came back to where the head was, clamped into the limits.
+        let back = first_method_pose.expect("a method pose");
+        let expected = limits.clamp(start);
+        assert!(
+            (back - expected).max_abs() < 1e-9,
+            "start {i}: the method began at {back:?}, not at the start {expected:?}"
+        );
+        let truth = head.true_offsets();
+        let (est, sigma) = (report.offsets.unwrap(), report.sigma.unwrap());
+        for k in 0..3 {
+            assert!(
+                (est.get(k) - truth.get(k)).abs() < 4.0 * sigma.get(k) + 2e-3,
+                "start {i}, joint {k}: {est:?} vs {truth:?}"
+            );
+        }
+    }
+}
+
+/// A head resting further past a limit than settling explains is not moved: the run says
+/// where it is, before any move.
+#[test]
+fn a_head_resting_far_past_a_limit_is_refused_before_anything_moves() {
+    let limits = icub_limits();
+    let config = MethodConfig {
+        head: HeadModel::icub(),
+        limits,
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        samples_per_pose: 10,
+        chain_check: ChainCheckConfig {
+            enabled: true,
+            names: NAMES.map(String::from),
+            max_offset: 5f64.to_radians(),
+            ..ChainCheckConfig::default()
+        },
+        ..MethodConfig::default()
+    };
+    let mut head = SimulatedHead::new(SimConfig {
+        head: HeadModel::icub(),
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        limits,
+        seed: 9,
+        ..SimConfig::default()
+    });
+    let start = Joints::new(0.0, limits.min.swing - 2f64.to_radians(), 0.0);
+    head.set_encoders(start);
+    let mut cal = Calibration::new(Method::Designed, config);
+    let report = sim::run(&mut cal, &mut head);
+    assert!(
+        matches!(&report.verdict, Verdict::Failed { reason } if reason.contains("outside")),
+        "{:?}",
+        report.verdict
+    );
+    assert_eq!(report.moves, 0, "nothing moved");
+    assert!((head.encoders() - start).max_abs() < 1e-12);
+}

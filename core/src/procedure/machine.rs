@@ -8,6 +8,7 @@ use super::{Command, Event, Observation, ObservationError, Verdict};
 use crate::estimate::{MeasurementModel, cramer_rao_bound};
 use crate::extended::ModelReport;
 use crate::imu::PoseAccumulator;
+use crate::joints::SETTLED_PAST_LIMIT;
 use crate::methods::{Plan, PlanEstimate, Planner, Step};
 use crate::{ImuError, ImuKind, Joints, Method, MethodConfig, PoseMeasurement};
 use std::collections::VecDeque;
@@ -312,6 +313,16 @@ impl Calibration {
         matches!(self.state, State::Sampling { .. } | State::Settling { .. })
     }
 
+    /// The pose being sampled: samples taken so far and samples wanted (`None` while
+    /// moving, settling or done). The chain check's poses take many samples (~20 s on a
+    /// noisy IMU): a page shows this so a long wait is seen to progress.
+    pub fn sampling_progress(&self) -> Option<(usize, usize)> {
+        match self.state {
+            State::Sampling { wanted } => Some((self.acc.len().min(wanted), wanted)),
+            _ => None,
+        }
+    }
+
     /// Whether the procedure waits for the head to be still before it samples.
     pub fn is_settling(&self) -> bool {
         matches!(self.state, State::Settling { .. })
@@ -481,9 +492,30 @@ impl Calibration {
         let mut m = self.acc.finish().expect("samples were pushed");
         m.wait_s = std::mem::take(&mut self.pose_wait);
         self.acc = PoseAccumulator::new(self.config.imu);
+        if self.check.is_some() && self.check_start.is_none() {
+            // Where the check comes back to: the start, clamped into the limits for a head
+            // that settled a hair past one; a head further out is not moved at all.
+            match self
+                .config
+                .limits
+                .clamp_within(m.encoders, SETTLED_PAST_LIMIT)
+            {
+                Ok(start) => self.check_start = Some(start),
+                Err(e) => {
+                    self.check = None;
+                    self.fail(
+                        now,
+                        format!(
+                            "the head rests outside its joint limits ({e}); move it inside them first, nothing moved"
+                        ),
+                    );
+                    return;
+                }
+            }
+        }
         if let Some(check) = self.check.as_mut() {
             let step = check.next(&m);
-            let start = *self.check_start.get_or_insert(m.encoders);
+            let start = self.check_start.expect("set above");
             self.apply_check(now, step, m.encoders, start);
             return;
         }
@@ -521,12 +553,16 @@ impl Calibration {
                         self.config.max_moves
                     ),
                 };
-            } else if let Err(e) = self.config.limits.check(target) {
-                verdict = Verdict::Failed {
-                    reason: format!("refused a move outside the joint limits: {e}"),
-                };
             } else {
-                next = Some(target);
+                // A method's target from a start a hair past a limit is taken at the limit.
+                match self.config.limits.clamp_within(target, SETTLED_PAST_LIMIT) {
+                    Ok(clamped) => next = Some(clamped),
+                    Err(e) => {
+                        verdict = Verdict::Failed {
+                            reason: format!("refused a move outside the joint limits: {e}"),
+                        };
+                    }
+                }
             }
         }
         self.events.push_back(Event::Iteration(IterationEvent {
@@ -576,14 +612,17 @@ impl Calibration {
                 joint,
                 step,
             } => {
-                if let Err(e) = self.config.limits.check(target) {
-                    self.check = None;
-                    self.fail(
-                        now,
-                        format!("chain check: refused a move outside the joint limits: {e}"),
-                    );
-                    return;
-                }
+                let target = match self.config.limits.clamp_within(target, SETTLED_PAST_LIMIT) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        self.check = None;
+                        self.fail(
+                            now,
+                            format!("chain check: refused a move outside the joint limits: {e}"),
+                        );
+                        return;
+                    }
+                };
                 // The joint the move probes, not the one that changes most from here (the
                 // swing probe also takes tilt back to the start).
                 self.events.push_back(Event::ChainCheck {

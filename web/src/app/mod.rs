@@ -64,6 +64,8 @@ pub struct App {
     pub form: fields::Form,
     pub run: RunState,
     calibration: Option<Calibration>,
+    /// The chain check's move in progress, as the core said it (`None` outside the check).
+    check_step: Option<String>,
     waiting: Waiting,
     /// A stop this page sent to halt a run (a withdrawn confirmation): its answer ends the
     /// move in flight without ending the run.
@@ -175,6 +177,7 @@ impl App {
             form: fields::Form::default(),
             run: RunState::Idle,
             calibration: None,
+            check_step: None,
             waiting: Waiting::Nothing,
             halting: false,
             pause_reason: None,
@@ -426,6 +429,26 @@ pub fn verdict_text(v: &Verdict) -> String {
         Verdict::Misfit { reason, .. } => format!("misfit, not converged: {reason}"),
         Verdict::Aborted => "aborted".into(),
         Verdict::Failed { reason } => format!("failed: {reason}"),
+    }
+}
+
+impl App {
+    /// The chain check's progress while it runs: its move, and the samples taken of the
+    /// pose's wanted (`chain check: moving neck_pitch by +3.0° · 412/1200 samples`).
+    pub fn check_progress(&self) -> Option<String> {
+        let cal = self.calibration.as_ref()?;
+        if !cal.is_checking_chain() || cal.has_ended() {
+            return None;
+        }
+        let step = self
+            .check_step
+            .as_deref()
+            .unwrap_or("chain check: first pose");
+        Some(match cal.sampling_progress() {
+            Some((k, n)) => format!("{step} · {k}/{n} samples"),
+            None if cal.is_settling() => format!("{step} · waiting for the head to be still"),
+            None => format!("{step} · moving"),
+        })
     }
 }
 

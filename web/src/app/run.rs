@@ -24,6 +24,7 @@ impl App {
             self.method.to_string()
         };
         self.calibration = Some(Calibration::new(self.method, config));
+        self.check_step = None;
         self.iterations.clear();
         self.report = None;
         self.origin = Some(self.origin_here());
@@ -256,6 +257,12 @@ impl App {
                     } else {
                         Level::Info
                     };
+                    // Without its "N samples" tail: the progress says how many are in.
+                    self.check_step = passed.is_none().then(|| {
+                        message
+                            .rsplit_once(", ")
+                            .map_or(message.clone(), |(m, _)| m.to_string())
+                    });
                     self.say(now, level, message)
                 }
                 Event::Stalled { waiting_for, .. } => self.say(

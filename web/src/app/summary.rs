@@ -307,6 +307,9 @@ pub fn status_line(app: &App, now: f64) -> (&'static str, String) {
             ),
         );
     }
+    if let Some(check) = app.check_progress() {
+        return ("run", format!("running · {check}"));
+    }
     if app.is_calibrating() {
         return ("run", "running · first pose…".into());
     }

@@ -72,6 +72,9 @@ pub(crate) struct ChainCheck {
     min_samples: usize,
     stage: Stage,
     start: Option<PoseMeasurement>,
+    /// Where the moves are planned from: the start's encoders clamped into the limits (a
+    /// head may rest a hair past one); the responses are judged at the encoders measured.
+    base: Joints,
     tilted: Option<PoseMeasurement>,
     /// The tilt and swing steps (0: no room), then the pan stage's tilt and pan.
     small: [f64; 2],
@@ -137,6 +140,7 @@ impl ChainCheck {
             min_samples: samples_per_pose.max(1),
             stage: Stage::Start,
             start: None,
+            base: Joints::ZERO,
             tilted: None,
             small: [0.0; 2],
             pan_tilts: Vec::new(),
@@ -258,9 +262,10 @@ impl ChainCheck {
                     .fit_start(pose.encoders, &pose.up_vector())
                     .filter(|g| g.max_abs() <= 2.0 * m)
                     .unwrap_or(Joints::ZERO);
+                self.base = self.limits.clamp(pose.encoders);
                 for j in 0..2 {
-                    self.small[j] = step_within(&self.limits, pose.encoders, j, self.config.step)
-                        .unwrap_or(0.0);
+                    self.small[j] =
+                        step_within(&self.limits, self.base, j, self.config.step).unwrap_or(0.0);
                     if self.small[j] == 0.0 {
                         let n = format!("{} (no room inside its limits)", self.name(j));
                         self.not_checked.push(n);
@@ -284,10 +289,14 @@ impl ChainCheck {
                     && let Some(tilt) = self.pan_tilts.pop()
                 {
                     // Tilted the wrong way for this head's offsets: try the other.
-                    let start = self.start.as_ref().expect("the start pose").encoders;
-                    return self.tilt_for_pan(start, tilt);
+                    return self.tilt_for_pan(self.base, tilt);
                 }
-                let Some(pan) = step_within(&self.limits, from, 2, self.config.pan_step) else {
+                let Some(pan) = step_within(
+                    &self.limits,
+                    self.limits.clamp(from),
+                    2,
+                    self.config.pan_step,
+                ) else {
                     let n = format!("{} (no room inside its limits)", self.name(2));
                     self.not_checked.push(n);
                     return self.finish(true, String::new());
@@ -315,11 +324,7 @@ impl ChainCheck {
 
     /// The small move of the next joint from `j` on that has room, or the pan stage.
     fn next_probe(&mut self, j: usize) -> CheckStep {
-        let start = self
-            .start
-            .as_ref()
-            .expect("the start pose was measured")
-            .encoders;
+        let start = self.base;
         for j in j..2 {
             if self.small[j] != 0.0 {
                 self.stage = Stage::Probe(j);

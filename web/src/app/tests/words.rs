@@ -94,3 +94,57 @@ fn the_model_verdict_is_plain_words_and_names_only_what_was_not_estimated() {
     );
     assert_eq!(v.not_estimated[0].concern, Concern::Note);
 }
+
+/// Point 5: the chain check's long sampling shows progress in the status line: which
+/// move, then how many of the pose's samples are in (it said only "first pose…").
+#[test]
+fn the_chain_check_shows_its_progress() {
+    use crate::app::summary::status_line;
+    use crate::app::{App, Mode, RunState};
+    use crate::robot::OfflineRobot;
+    use headcal_core::sim::SimConfig;
+    let sim = SimConfig::random(3, 0.05);
+    let mut app = App::new(Mode::Offline);
+    let mut robot = OfflineRobot::new(sim.clone());
+    app.connect_offline(0.0, &sim);
+    app.config.chain_check.enabled = true;
+    let mut t = 0.0;
+    super::drive(&mut app, &mut robot, &mut t, |a, t| {
+        a.imu.len() >= 20 && a.imu_status(t).still
+    });
+    app.workspace_clear = true;
+    app.limits_confirmed = true;
+    app.run_all(t).unwrap();
+    let mut lines: Vec<String> = Vec::new();
+    super::drive(&mut app, &mut robot, &mut t, |a, now| {
+        let line = status_line(a, now).1;
+        if lines.last() != Some(&line) {
+            lines.push(line);
+        }
+        a.run == RunState::Finished || !a.iterations.is_empty()
+    });
+    let sampling: Vec<(usize, usize)> = lines
+        .iter()
+        .filter(|l| l.starts_with("running · chain check: moving "))
+        .filter_map(|l| {
+            let (k, n) = l
+                .rsplit_once(" · ")?
+                .1
+                .strip_suffix(" samples")?
+                .split_once('/')?;
+            Some((k.parse().ok()?, n.parse().ok()?))
+        })
+        .collect();
+    assert!(sampling.len() >= 4, "{lines:#?}");
+    assert!(
+        sampling
+            .windows(2)
+            .any(|w| w[1].0 > w[0].0 && w[1].1 == w[0].1),
+        "the count rises within a pose: {lines:#?}"
+    );
+    let first = lines.iter().find(|l| l.starts_with("running")).unwrap();
+    assert!(
+        first.starts_with("running · chain check: first pose · "),
+        "{lines:#?}"
+    );
+}
