@@ -17,6 +17,7 @@
 //! page), `render` (wgpu: WebGPU where available, WebGL2 otherwise) and `socket` (the
 //! WebSocket client with reconnect).
 
+pub mod action;
 pub mod app;
 pub mod basin;
 pub mod bench;

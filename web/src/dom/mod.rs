@@ -6,6 +6,8 @@
 pub mod results;
 pub mod view;
 
+pub use crate::action::Action;
+
 use std::cell::RefCell;
 use std::collections::{HashMap, VecDeque};
 use std::rc::Rc;
@@ -19,7 +21,10 @@ const TEMPLATE: &str = include_str!("template.html");
 /// What the technician did.
 #[derive(Clone, Debug, PartialEq)]
 pub enum UiEvent {
-    Action(String),
+    /// A button (its `data-action`).
+    Action(Action),
+    /// A `data-action` no [`Action`] has: the template's bug, said in the log.
+    Unknown(String),
     Field {
         name: String,
         value: String,
@@ -45,7 +50,7 @@ pub type StopHook = Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>;
 
 /// Queues a STOP and hands the queue to the hook at once.
 fn press_stop(q: &Events, hook: &StopHook) {
-    q.borrow_mut().push_back(UiEvent::Action("stop".into()));
+    q.borrow_mut().push_back(UiEvent::Action(Action::Stop));
     if let Some(f) = hook.borrow().as_ref() {
         f();
     }
@@ -125,9 +130,10 @@ impl Dom {
             };
             if let Ok(Some(b)) = t.closest("[data-action]") {
                 let disabled = b.has_attribute("disabled");
-                match (b.get_attribute("data-action"), disabled) {
-                    (Some(a), false) if a == "stop" => press_stop(&q, &hook),
-                    (Some(a), false) => q.borrow_mut().push_back(UiEvent::Action(a)),
+                match (b.get_attribute("data-action").map(|a| a.parse()), disabled) {
+                    (Some(Ok(Action::Stop)), false) => press_stop(&q, &hook),
+                    (Some(Ok(a)), false) => q.borrow_mut().push_back(UiEvent::Action(a)),
+                    (Some(Err(e)), false) => q.borrow_mut().push_back(UiEvent::Unknown(e.0)),
                     _ => {}
                 }
             }

@@ -93,9 +93,16 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         } else {
             s.number.to_string()
         };
+        // What the mark shows, for a screen reader (the mark itself is hidden from it).
+        let said = match s.state {
+            StepState::Done => "done",
+            StepState::Current => "current step",
+            StepState::Pending => "to do",
+            StepState::Failed => "failed",
+        };
         let _ = write!(
             html,
-            "<li class=\"{class}\" data-step=\"{}\"{}><span class=\"n\" aria-hidden=\"true\">{mark}</span><div><div class=\"t\">{}</div><div class=\"d\">{}</div></div></li>",
+            "<li class=\"{class}\" data-step=\"{}\"{}><span class=\"n\" aria-hidden=\"true\">{mark}</span><div><div class=\"t\"><span class=\"sr\">{said}: </span>{}</div><div class=\"d\">{}</div></div></li>",
             s.number,
             if s.state == StepState::Current {
                 " aria-current=\"step\""

@@ -3,7 +3,7 @@
 use super::{Inner, ShellError};
 use crate::app::{AppError, Connection, Level, Mode};
 use crate::basin::BasinJob;
-use crate::dom::UiEvent;
+use crate::dom::{Action, UiEvent};
 use crate::robot::OfflineRobot;
 use crate::socket::{LiveLink, SocketError};
 use headcal_core::Method;
@@ -13,7 +13,11 @@ use wasm_bindgen::prelude::*;
 impl Inner {
     pub(super) fn ui(&mut self, now: f64, e: UiEvent) {
         match e {
-            UiEvent::Action(a) => self.action(now, &a),
+            UiEvent::Action(a) => self.action(now, a),
+            UiEvent::Unknown(name) => {
+                let e = ShellError::UnknownAction(name);
+                self.app.say(now, Level::Warn, e.to_string());
+            }
             UiEvent::Field {
                 name,
                 value,
@@ -24,15 +28,15 @@ impl Inner {
         }
     }
 
-    fn action(&mut self, now: f64, a: &str) {
+    fn action(&mut self, now: f64, a: Action) {
         let app = &mut self.app;
         let result: Result<(), ShellError> = match a {
-            "stop" => {
+            Action::Stop => {
                 app.stop_now(now);
                 Ok(())
             }
-            "mode-offline" | "mode-live" => {
-                let mode = if a == "mode-live" {
+            Action::ModeOffline | Action::ModeLive => {
+                let mode = if a == Action::ModeLive {
                     Mode::Live
                 } else {
                     Mode::Offline
@@ -50,7 +54,7 @@ impl Inner {
                     switched
                 }
             }
-            "sim-start" => {
+            Action::SimStart => {
                 if app.is_busy() {
                     Err(AppError::Busy("finish or abort the run first").into())
                 } else {
@@ -64,8 +68,8 @@ impl Inner {
                         .map_err(ShellError::from)
                 }
             }
-            "connect" | "watch" => self.connect(now, a == "watch"),
-            "request-control" => {
+            Action::Connect | Action::Watch => self.connect(now, a == Action::Watch),
+            Action::RequestControl => {
                 let token = self.dom.input_value("token-in");
                 match self.live.as_mut() {
                     Some(l) => l
@@ -74,7 +78,7 @@ impl Inner {
                     None => Err(SocketError::NotConnected.into()),
                 }
             }
-            "disconnect" => {
+            Action::Disconnect => {
                 if let Some(mut l) = self.live.take() {
                     l.disconnect(now, app);
                 }
@@ -83,24 +87,24 @@ impl Inner {
                 }
                 Ok(())
             }
-            "dismiss-interrupted" => {
+            Action::DismissInterrupted => {
                 app.interrupted = None;
                 Ok(())
             }
-            "step" => app.step(now).map_err(ShellError::from),
-            "run" => app.run_all(now).map_err(ShellError::from),
-            "pause" => {
+            Action::Step => app.step(now).map_err(ShellError::from),
+            Action::Run => app.run_all(now).map_err(ShellError::from),
+            Action::Pause => {
                 app.pause(now);
                 Ok(())
             }
-            "abort" => {
+            Action::Abort => {
                 app.abort(now);
                 Ok(())
             }
-            "verify" => app.start_verify(now).map_err(ShellError::from),
-            "apply" => app.apply_zero(now).map_err(ShellError::from),
-            "dl-json" | "dl-config" | "copy" => self.export(now, a),
-            "basin-start" => {
+            Action::Verify => app.start_verify(now).map_err(ShellError::from),
+            Action::Apply => app.apply_zero(now).map_err(ShellError::from),
+            Action::DownloadJson | Action::DownloadConfig | Action::Copy => self.export(now, a),
+            Action::BasinStart => {
                 let half = self.basin_range_deg.to_radians();
                 self.basin = Some(BasinJob::new(
                     app.method,
@@ -112,11 +116,10 @@ impl Inner {
                 self.basin_running = true;
                 Ok(())
             }
-            "basin-stop" => {
+            Action::BasinStop => {
                 self.basin_running = false;
                 Ok(())
             }
-            other => Err(ShellError::UnknownAction(other.into())),
         };
         if let Err(e) = result {
             self.app.say(now, Level::Warn, format!("{a}: {e}"));
@@ -196,7 +199,7 @@ impl Inner {
         }
     }
 
-    fn export(&mut self, now: f64, what: &str) -> Result<(), ShellError> {
+    fn export(&mut self, now: f64, what: Action) -> Result<(), ShellError> {
         let bridge = self.live.as_ref().map(|l| l.url.clone());
         let zero = super::frame::run_zero(&self.app);
         let ctx = crate::export::ExportContext::of(&self.app, now, bridge.as_deref())
@@ -205,11 +208,11 @@ impl Inner {
         // What the export panel shows: whether it was applied, then the robot's file.
         let snippet = crate::export::with_applied_note(&ctx, calib.text());
         match what {
-            "dl-json" => {
+            Action::DownloadJson => {
                 let json = crate::export::report_json(&ctx);
                 download("headcal-report.json", "application/json", &json)?
             }
-            "dl-config" => {
+            Action::DownloadConfig => {
                 let (name, text) = calib.download().ok_or(ShellError::NoCalibFile)?;
                 download(name, "application/xml", text)?
             }

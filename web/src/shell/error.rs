@@ -39,6 +39,6 @@ pub enum ShellError {
     #[error("{0}")]
     FileRead(String),
     /// A `data-action` the shell does not know (the template's bug).
-    #[error("unknown action {0}")]
+    #[error("unknown action {0:?} (a button of the page names no action)")]
     UnknownAction(String),
 }
