@@ -25,6 +25,8 @@
 mod checks;
 mod during_run;
 mod habits;
+mod layout;
+mod stop_latency;
 
 use fantoccini::Client;
 use headcal_tests::e2e::{self, *};
