@@ -59,7 +59,12 @@ impl App {
     /// is this page's loudest news: it is shown beside the button.
     pub fn not_sent(&mut self, now: f64, request: &RobotRequest, why: &str) {
         if *request == RobotRequest::Stop {
-            let text = format!("{why}; {USE_THE_E_STOP}");
+            // The advice once: the reasons from stop_unreachable already end with it.
+            let text = if why.contains(USE_THE_E_STOP) {
+                why.to_string()
+            } else {
+                format!("{why}; {USE_THE_E_STOP}")
+            };
             self.say(now, Level::Error, format!("STOP NOT SENT: {text}"));
             self.stop_answer = Some(StopAnswer::NotSent(text));
         } else {

@@ -148,3 +148,23 @@ fn the_chain_check_shows_its_progress() {
         "{lines:#?}"
     );
 }
+
+/// The STOP note says its advice once ("...; use the robot's e-stop (or the console that
+/// controls the robot); use the robot's e-stop" was seen in the layout e2e).
+#[test]
+fn a_stop_not_sent_says_its_advice_once() {
+    use crate::app::stop::USE_THE_E_STOP;
+    use crate::app::{App, Mode};
+    for mode in [Mode::Offline, Mode::Live] {
+        let mut app = App::new(mode);
+        app.stop_now(1.0);
+        let note = app.stop_note(false);
+        assert!(note.loud, "{note:?}");
+        assert_eq!(
+            note.text.matches(USE_THE_E_STOP).count(),
+            1,
+            "{}",
+            note.text
+        );
+    }
+}
