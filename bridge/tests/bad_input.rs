@@ -225,7 +225,7 @@ fn a_flood_is_rate_limited_and_the_connection_kept() {
 /// stop was answered `rate_limited` and never reached the robot.)
 #[test]
 fn a_stop_over_the_rate_is_carried_out_for_a_controller_and_an_observer() {
-    let bridge = Bridge::start_paper(BIN, &[]);
+    let bridge = Bridge::start(BIN, &[]);
     let mut ctl = bridge.controller();
     let mut observer = bridge.observer();
     for (who, sender) in ["controller", "observer"].into_iter().enumerate() {

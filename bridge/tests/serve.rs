@@ -160,49 +160,9 @@ fn hello_version_check_and_static_files() {
     assert!(ws.alive());
 }
 
-/// Without a configuration the simulated robot is today's iCub (iCubGazeboV2_7's chain, a
-/// BNO055, the servo head), its hello says so, and `headcal calibrate --connect` with its
-/// defaults converges on it within 3 sigma of the truth, every move inside its limits.
-#[test]
-fn the_default_simulated_robot_is_todays_icub_and_calibrates() {
-    let bridge = Bridge::start(BIN, &["--time-scale", "20", "--sim-seed", "11"]);
-    let banner = bridge.lines.lock().unwrap().join("\n");
-    assert!(
-        banner.contains(
-            "headcal: robot: simulated iCub head (iCubGazeboV2_7 chain, BNO055, stiff servo dynamics) (Sim)"
-        ),
-        "{banner}"
-    );
-    let mut ws = bridge.connect();
-    ws.send(json!({"type":"hello","version":1,"client":"t","role":"observe"}));
-    let hello = ws.expect(SECS(5), "hello", |v| v["type"] == "hello");
-    assert_eq!(hello["imu_preset"], "bno055");
-    assert_eq!(hello["robot"]["imu"], "accelerometer");
-    drop(ws);
-    let out = bridge.calibrate(&["--json"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(0), "calibrate: {stderr}");
-    assert!(!stderr.contains("refused"), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report on stdout");
-    let report = &v["report"];
-    assert_eq!(report["verdict"]["status"], "converged", "{report}");
-    let found = joints(&report["offsets"]);
-    let sigma = joints(&report["sigma"]);
-    let truth = bridge.truth_offsets();
-    for i in 0..3 {
-        assert!(
-            (found[i] - truth[i]).abs() <= 3.0 * sigma[i],
-            "joint {i}: found {} truth {} sigma {}",
-            found[i],
-            truth[i],
-            sigma[i]
-        );
-    }
-}
-
 #[test]
 fn full_calibration_over_the_protocol_matches_the_truth() {
-    let bridge = Bridge::start_paper(BIN, &["--time-scale", "20", "--sim-seed", "7"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "20", "--sim-seed", "7"]);
     // An observer watches the whole run: it must see the motion but may not command.
     let mut observer = bridge.observer();
     let r =
@@ -311,7 +271,7 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
 
 #[test]
 fn a_second_client_is_an_observer_until_control_is_free() {
-    let bridge = Bridge::start_paper(BIN, &["--time-scale", "10"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10"]);
     let mut first = bridge.controller();
     let mut second = bridge.connect();
     let hello = second.hello("control", Some(&bridge.token));
@@ -394,7 +354,7 @@ fn a_wrong_token_and_a_foreign_origin_are_refused() {
 
 #[test]
 fn a_controller_that_disconnects_mid_move_stops_the_head() {
-    let bridge = Bridge::start_paper(BIN, &[]);
+    let bridge = Bridge::start(BIN, &[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
     // 1 rad at 0.5 rad/s: 2 s. The head must stop well short of it (with room for a loaded
@@ -438,7 +398,7 @@ fn a_controller_that_disconnects_mid_move_stops_the_head() {
 
 #[test]
 fn injected_faults_are_reported() {
-    let bridge = Bridge::start_paper(BIN, &["--time-scale", "10", "--allow-faults"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10", "--allow-faults"]);
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"inject","fault":{"kind":"imu_stall","seconds":5.0}}));
     assert_eq!(r["type"], "ack", "{r}");
@@ -493,7 +453,7 @@ fn injected_faults_are_reported() {
 
 #[test]
 fn moves_past_a_limit_are_refused() {
-    let bridge = Bridge::start_paper(BIN, &["--time-scale", "10"]);
+    let bridge = Bridge::start(BIN, &["--time-scale", "10"]);
     let mut ctl = bridge.controller();
     for target in [
         json!({"tilt":1.5,"swing":0.0,"pan":0.0}),
@@ -528,7 +488,7 @@ fn moves_past_a_limit_are_refused() {
 
 #[test]
 fn ctrl_c_stops_the_head_and_exits_cleanly() {
-    let mut bridge = Bridge::start_paper(BIN, &[]);
+    let mut bridge = Bridge::start(BIN, &[]);
     let mut observer = bridge.observer();
     let mut ctl = bridge.controller();
     let r = ctl.request(json!({"type":"move","target":{"tilt":0.8,"swing":0.0,"pan":0.0}}));

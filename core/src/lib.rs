@@ -53,12 +53,8 @@
 //! - [`sim`]: the simulated head, also the test harness.
 //! - [`servo`]: the simulated head at the level of its servos (sag, creep, ringing, "done"
 //!   at the reference's end, an accelerometer that sees the motion, a gyroscope).
-//! - [`timed_head`]: the paper's kinematic head on a clock (motion, settling, the IMU at its
-//!   rate).
-//! - [`sim_head`]: either timed head behind one interface ([`SimHead`]): the bridge's `sim`
-//!   link, the hub's simulated robot and the console's offline robot.
-//! - [`icub`]: today's iCub, the default simulated robot (iCubGazeboV2_7's chain and range,
-//!   a BNO055, the servo-level head).
+//! - [`timed_head`]: the simulated head on a clock (motion, settling, the IMU at its rate):
+//!   the bridge's `sim` link and the console's offline robot.
 //! - [`experiment`]: the paper's Monte Carlo experiment, basin maps, and the realistic
 //!   experiment (an iCub head with a real IMU's error sources).
 //! - [`protocol`]: the bridge's wire messages (plain serde types, no I/O).
@@ -70,8 +66,6 @@ pub mod experiment;
 pub mod export;
 pub mod extended;
 pub mod eyes;
-mod head_events;
-pub mod icub;
 pub mod imu;
 pub mod joints;
 pub mod kinematics;
@@ -82,7 +76,6 @@ pub mod protocol;
 pub mod rng;
 pub mod servo;
 pub mod sim;
-pub mod sim_head;
 pub mod timed_head;
 pub mod timing;
 pub mod urdf;
@@ -97,5 +90,4 @@ pub use procedure::{
     IterationEvent, Observation, ObservationError, Verdict,
 };
 pub use sim::{SimConfig, SimTiming, SimulatedHead};
-pub use sim_head::{SimHead, SimHeadPreset};
 pub use timed_head::{HeadTiming, TimedHead};

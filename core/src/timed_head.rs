@@ -18,8 +18,6 @@
 //! move started, so a driver whose requests arrive at different times (a page at another
 //! frame rate) measures the same values at the same poses.
 
-use crate::head_events::Faults;
-pub use crate::head_events::{FaultError, check_fault};
 use crate::protocol::Fault;
 use crate::rng::Rng;
 use crate::{Joints, LimitError, Observation, SimConfig, SimulatedHead};
@@ -64,6 +62,28 @@ pub enum TimedHeadError {
     Dropped,
 }
 
+/// A fault whose parameters make no sense.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid fault: {0}")]
+pub struct FaultError(pub String);
+
+/// Checks a fault's parameters (the same checks [`TimedHead::inject`] makes).
+pub fn check_fault(fault: &Fault) -> Result<(), FaultError> {
+    match *fault {
+        Fault::ImuStall { seconds }
+            if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) =>
+        {
+            Err(FaultError("seconds must be within (0, 3600]".into()))
+        }
+        Fault::StopShort { fraction }
+            if !(fraction.is_finite() && (0.0..=1.0).contains(&fraction)) =>
+        {
+            Err(FaultError("fraction must be within [0, 1]".into()))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// A move in progress: where it started, where it will really end, and when.
 #[derive(Clone, Copy, Debug)]
 struct Trajectory {
@@ -99,6 +119,18 @@ impl Trajectory {
     fn end(&self) -> f64 {
         self.start + self.duration + self.settle
     }
+}
+
+/// Injected faults in force.
+#[derive(Clone, Copy, Debug, Default)]
+struct Faults {
+    /// No IMU samples in `[stall_from, stall_until)`.
+    stall_from: f64,
+    stall_until: f64,
+    /// The next move stops after this fraction of its way.
+    stop_short: Option<f64>,
+    /// Every advance and command fails from now on.
+    dropped: bool,
 }
 
 /// The simulated head on a clock (see the module docs).
@@ -172,7 +204,7 @@ impl TimedHead {
 
     /// Whether an injected fault has dropped the link.
     pub fn is_dropped(&self) -> bool {
-        self.faults.dropped()
+        self.faults.dropped
     }
 
     /// Whether a move is in progress, settling included.
@@ -183,7 +215,7 @@ impl TimedHead {
     /// When something next happens by itself: the next IMU sample, or the end of a move
     /// (never, once the link is dropped). A driver that advances to each such time in turn sees every change when it happens.
     pub fn next_event(&self) -> f64 {
-        if self.faults.dropped() {
+        if self.faults.dropped {
             return f64::INFINITY;
         }
         let sample = self.sample_time(self.next_sample);
@@ -202,7 +234,9 @@ impl TimedHead {
     /// due on the way (at most [`MAX_BACKLOG`] of them; older ones are skipped). A time
     /// earlier than the last is ignored: the clock never runs back.
     pub fn advance(&mut self, now: f64) -> Result<(), TimedHeadError> {
-        self.faults.check_link()?;
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
         if now.is_nan() || now < self.now {
             return Ok(());
         }
@@ -217,7 +251,7 @@ impl TimedHead {
             }
             self.next_sample += 1;
             self.settle_by(t);
-            if self.faults.stalls(t) {
+            if (self.faults.stall_from..self.faults.stall_until).contains(&t) {
                 continue;
             }
             self.place_at(t);
@@ -256,9 +290,22 @@ impl TimedHead {
     /// Starts a move from where the head is now to `target` at no more than `speed` (rad/s
     /// per joint). The simulated controller enforces its own limits, like a real one.
     pub fn start_move(&mut self, target: Joints, speed: Joints) -> Result<(), TimedHeadError> {
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
+        self.config().limits.check(target)?;
+        if !speed.is_finite() || speed.to_array().iter().any(|&s| s <= 0.0) {
+            return Err(TimedHeadError::Speed(speed));
+        }
         let from = self.head.true_angles() - self.head.true_offsets();
-        let limits = self.config().limits;
-        let (to, duration) = self.faults.plan_move(&limits, from, target, speed)?;
+        let to = match self.faults.stop_short.take() {
+            Some(f) => from + (target - from) * f,
+            None => target,
+        };
+        let delta = to - from;
+        let duration = (0..3)
+            .map(|i| delta.get(i).abs() / speed.get(i))
+            .fold(0.0, f64::max);
         self.trajectory = Some(Trajectory {
             from,
             to,
@@ -271,7 +318,9 @@ impl TimedHead {
 
     /// Stops where the head is now, with a short settling of its own. At rest: nothing.
     pub fn stop(&mut self) -> Result<(), TimedHeadError> {
-        self.faults.check_link()?;
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
         if let Some(tr) = self.trajectory {
             let here = tr.position(self.now);
             self.trajectory = Some(Trajectory {
@@ -288,7 +337,20 @@ impl TimedHead {
     /// Arms `fault` at time `now`: an IMU stall covers the samples from `now` on, even those
     /// the next [`advance`](Self::advance) generates.
     pub fn inject(&mut self, fault: Fault, now: f64) -> Result<(), FaultError> {
-        self.faults.arm(fault, now)
+        check_fault(&fault)?;
+        match fault {
+            Fault::ImuStall { seconds } => {
+                self.faults.stall_from = now;
+                self.faults.stall_until = now + seconds;
+            }
+            Fault::StopShort { fraction } => self.faults.stop_short = Some(fraction),
+            Fault::LinkDrop => self.faults.dropped = true,
+            Fault::Clear => {
+                self.faults.stall_until = 0.0;
+                self.faults.stop_short = None;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -377,8 +439,33 @@ mod tests {
         assert!((h.encoders().tilt - 0.2).abs() < 0.002, "{}", h.encoders());
     }
 
-    // The faults (stall, stop short, link drop) are shared with the servo head
-    // (`head_events`) and tested on both: `sim_head::tests`.
+    #[test]
+    fn faults_stall_the_imu_stop_short_and_drop_the_link() {
+        let mut h = head();
+        h.advance(0.0).unwrap();
+        h.take_imu();
+        h.inject(Fault::ImuStall { seconds: 0.5 }, 0.405).unwrap();
+        h.advance(0.405).unwrap();
+        let before = h.take_imu().len();
+        assert_eq!(before, 40, "samples before the stall are kept");
+        h.advance(0.8).unwrap();
+        assert!(h.take_imu().is_empty());
+        h.advance(1.0).unwrap();
+        assert_eq!(h.take_imu().len(), 10, "0.91 to 1.00 s");
+        h.inject(Fault::StopShort { fraction: 0.5 }, 1.0).unwrap();
+        h.start_move(Joints::new(0.4, 0.0, 0.0), Joints::splat(1.0))
+            .unwrap();
+        h.advance(5.0).unwrap();
+        assert!((h.encoders().tilt - 0.2).abs() < 0.002);
+        assert!(
+            h.inject(Fault::ImuStall { seconds: f64::NAN }, 1.0)
+                .is_err()
+        );
+        assert!(h.inject(Fault::StopShort { fraction: 2.0 }, 1.0).is_err());
+        h.inject(Fault::LinkDrop, 5.0).unwrap();
+        assert_eq!(h.advance(5.1), Err(TimedHeadError::Dropped));
+        assert!(h.stop().is_err());
+    }
 
     #[test]
     fn a_long_pause_skips_old_samples() {

@@ -26,26 +26,6 @@ use headcal_testkit::icub::{PlainFk, ROBOTS, models, models_dir};
 const NECK: [&str; 3] = ["neck_pitch", "neck_roll", "neck_yaw"];
 const TORSO: [&str; 3] = ["torso_pitch", "torso_roll", "torso_yaw"];
 
-/// The largest difference, over 50 random neck angles (the torso at zero), between what
-/// `model` predicts (the IMU's rotation and up direction) and the plain kinematics `fk` of
-/// the URDF's link `imu`.
-fn fk_mismatch(fk: &PlainFk, model: &HeadModel, imu: &str, rng: &mut Rng) -> f64 {
-    let mut worst: f64 = 0.0;
-    for _ in 0..50 {
-        let q = Joints::new(
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-3.0, 3.0),
-        );
-        let angles: BTreeMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
-        let r = fk.rotation(imu, &angles);
-        let up = r.transpose() * Vector3::z();
-        worst = worst.max((model.up_in_sensor(q) - up).norm());
-        worst = worst.max((model.body_sensor_rotation(q) - r).norm());
-    }
-    worst
-}
-
 #[test]
 fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
     let Some(dir) = models_dir() else { return };
@@ -77,7 +57,19 @@ fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
         };
         assert_eq!(head.imu_link, imu, "{name}");
         assert_eq!(head.model.paper_form(), Ok(()), "{name}");
-        let worst = fk_mismatch(&fk, &head.model, imu, &mut rng);
+        let mut worst: f64 = 0.0;
+        for _ in 0..50 {
+            let q = Joints::new(
+                rng.uniform(-3.0, 3.0),
+                rng.uniform(-3.0, 3.0),
+                rng.uniform(-3.0, 3.0),
+            );
+            let angles: BTreeMap<&str, f64> = NECK.into_iter().zip(q.to_array()).collect();
+            let r = fk.rotation(imu, &angles);
+            let up = r.transpose() * Vector3::z();
+            worst = worst.max((head.model.up_in_sensor(q) - up).norm());
+            worst = worst.max((head.model.body_sensor_rotation(q) - r).norm());
+        }
         assert!(worst < 1e-9, "{name}: {worst:e}");
         overall = overall.max(worst);
         // At torso angles given in the configuration.
@@ -107,35 +99,6 @@ fn every_official_model_predicts_the_imu_as_its_own_kinematics_do() {
         "checked {} official models, largest difference from their kinematics {overall:.1e}: {checked:?}",
         checked.len()
     );
-}
-
-/// The default simulated head's chain and range ([`headcal_core::icub`], transcribed from
-/// iCubGazeboV2_7) against that official model: the plain kinematics of its URDF, and its
-/// neck joints' `<limit>`s.
-#[test]
-fn the_default_head_is_the_icub_gazebo_v2_7_model() {
-    let Some(dir) = models_dir() else { return };
-    let (_, text) = models(&dir)
-        .into_iter()
-        .find(|(n, _)| n == headcal_core::icub::MODEL)
-        .expect("icub-models 3.2.0 has iCubGazeboV2_7");
-    let fk = PlainFk::new(&text);
-    let chain = headcal_core::icub::chain();
-    let worst = fk_mismatch(&fk, &chain, "head_imu_0", &mut Rng::new(27));
-    assert!(worst < 1e-9, "the transcribed chain is off by {worst:e}");
-    let head = Urdf::parse(&text)
-        .unwrap()
-        .head_chain(&ChainSpec::default())
-        .unwrap();
-    for (j, range) in head.joints.iter().zip(headcal_core::icub::NECK_RANGE_DEG) {
-        let l = j.limit.as_ref().expect("a revolute neck joint");
-        let urdf = [l.lower.to_degrees(), l.upper.to_degrees()];
-        assert!(
-            (urdf[0] - range[0]).abs() < 1e-9 && (urdf[1] - range[1]).abs() < 1e-9,
-            "{}: URDF {urdf:?}, transcribed {range:?}",
-            j.name
-        );
-    }
 }
 
 #[test]

@@ -1,5 +1,5 @@
-//! A shell for a simulated robot on virtual time: the [`Hub`] and the core's [`SimHead`]
-//! (the servo-level head of today's iCub, or the paper's kinematic one), stepped together from one event to the next (every IMU sample, every end of a move, every
+//! A shell for a simulated robot on virtual time: the [`Hub`] and the core's [`TimedHead`],
+//! stepped together from one event to the next (every IMU sample, every end of a move, every
 //! deadline of the hub), so that each rule acts at the very time it should. The console's
 //! offline robot runs on it (on the page's clock), and so do the hub's tests (on a clock
 //! of their own, with no sleeps).
@@ -7,17 +7,15 @@
 use crate::{Hub, HubConfig, InjectError, LinkCommand, LinkEvent, SessionId, Transmit};
 use headcal_core::protocol::{ClientMessage, RobotDescription};
 use headcal_core::timed_head::TimedHeadError;
-use headcal_core::{Joints, SimConfig, SimHead};
+use headcal_core::{Joints, SimConfig, TimedHead};
 
 /// The description a simulated head gives of itself: `config`'s chain, limits, IMU and
-/// encoders, the given speed limit and IMU rate, and `max_offset`, the largest start-up
-/// offset its truth was drawn within (radians).
+/// encoders, the given speed limit and IMU rate.
 pub fn sim_description(
     name: &str,
     config: &SimConfig,
     speed_limit: Joints,
     imu_rate_hz: f64,
-    max_offset: f64,
 ) -> RobotDescription {
     RobotDescription {
         name: name.to_string(),
@@ -30,7 +28,8 @@ pub fn sim_description(
         encoder_resolution: config.encoder_resolution,
         noise: config.noise,
         joint_names: Joints::NAMES.map(String::from),
-        max_offset,
+        // The simulator draws its offsets within ±30 degrees (`SimConfig::random`).
+        max_offset: 30f64.to_radians(),
         target_sigma: None,
     }
 }
@@ -38,15 +37,14 @@ pub fn sim_description(
 /// The hub driving a timed simulated head (see the module docs).
 pub struct SimRobot {
     hub: Hub,
-    head: SimHead,
+    head: TimedHead,
     now: f64,
 }
 
 impl SimRobot {
     /// The hub with `config` over `head`, which `description` describes (raw values), at the
     /// head's time.
-    pub fn new(config: HubConfig, description: RobotDescription, head: impl Into<SimHead>) -> Self {
-        let head = head.into();
+    pub fn new(config: HubConfig, description: RobotDescription, head: TimedHead) -> Self {
         let now = head.now();
         let mut robot = SimRobot {
             hub: Hub::new(config, description, now),
@@ -69,7 +67,7 @@ impl SimRobot {
     }
 
     /// The simulated head (its truth included), to read its state.
-    pub fn head(&self) -> &SimHead {
+    pub fn head(&self) -> &TimedHead {
         &self.head
     }
 

@@ -47,25 +47,7 @@ pub struct Bridge {
     pub errors: Arc<Mutex<Vec<String>>>,
 }
 
-/// A robot configuration that simulates the paper's head (`[sim] head = "paper"`: its
-/// chain, ±1 rad at 0.5 rad/s, the kinematic head), in a fresh temp folder.
-pub fn paper_head_config() -> PathBuf {
-    let path = temp_dir("paper-head").join("robot.toml");
-    std::fs::write(&path, "[sim]\nhead = \"paper\"\n").expect("write robot.toml");
-    path
-}
-
 impl Bridge {
-    /// Starts the bridge over the paper's simulated head ([`paper_head_config`]), for the
-    /// tests whose moves need its room (the default, today's iCub, has far less), with
-    /// `extra` arguments.
-    pub fn start_paper(bin: impl AsRef<Path>, extra: &[&str]) -> Bridge {
-        let config = paper_head_config();
-        let mut args = vec!["--config", config.to_str().expect("a UTF-8 temp path")];
-        args.extend_from_slice(extra);
-        Bridge::start(bin, &args)
-    }
-
     /// Starts the bridge (the binary `bin`) with `extra` arguments and waits for its
     /// address.
     pub fn start(bin: impl AsRef<Path>, extra: &[&str]) -> Bridge {

@@ -1,8 +1,7 @@
 //! The console's two robots behind one vocabulary: what the console asks of a robot
 //! ([`RobotRequest`]) and what comes back ([`RobotInput`]). The live client maps these to the
 //! bridge's protocol; [`OfflineRobot`] is the very same robot rules as the bridge's (the
-//! sans-IO hub, `headcal-hub`) driving the core's simulated head ([`SimHead`]: today's iCub
-//! on its servos by default, as `headcal serve --robot sim`) on the page's clock,
+//! sans-IO hub, `headcal-hub`) driving the core's timed simulated head on the page's clock,
 //! so the demo refuses what a real robot would refuse (a move while moving, a move past a
 //! limit) and moves as one would.
 
@@ -10,7 +9,7 @@ use headcal_core::protocol::{
     ClientMessage, RobotDescription, ServerMessage, StatusState, StreamKind, Subscription,
 };
 use headcal_core::sim::SimConfig;
-use headcal_core::{Joints, Observation, SimHead, SimHeadPreset};
+use headcal_core::{HeadTiming, Joints, Observation, TimedHead};
 use headcal_hub::sim::{SimRobot, sim_description};
 use headcal_hub::{HubConfig, SessionId};
 use std::collections::VecDeque;
@@ -103,67 +102,19 @@ pub struct OfflineRobot {
     out: VecDeque<RobotInput>,
 }
 
-/// How the offline demo's robot moves: its speed, its settling and the IMU's rate.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DemoTiming {
-    /// Every joint's speed (rad/s).
-    pub speed: f64,
-    /// Seconds waited after each move.
-    pub settle_s: f64,
-    /// The IMU's rate (Hz).
-    pub imu_hz: f64,
-}
-
-impl DemoTiming {
-    /// The timing of `head`: today's iCub at its own 10 deg/s with 0.3 s of settling; the
-    /// paper's kinematic head faster than a real neck, so the demo does not drag.
-    pub fn of(head: SimHeadPreset) -> Self {
-        match head {
-            SimHeadPreset::Icub => DemoTiming {
-                speed: headcal_core::icub::SPEED_DEG_S.to_radians(),
-                settle_s: 0.3,
-                imu_hz: OFFLINE_IMU_HZ,
-            },
-            SimHeadPreset::Paper => DemoTiming {
-                speed: OFFLINE_SPEED,
-                settle_s: OFFLINE_SETTLE_S,
-                imu_hz: OFFLINE_IMU_HZ,
-            },
-        }
-    }
-}
-
 impl OfflineRobot {
-    /// The paper's kinematic head over `config` (the demo's fast timing).
     pub fn new(config: SimConfig) -> Self {
-        Self::with_head(config, SimHeadPreset::Paper)
-    }
-
-    /// The demo's robot over `config`, moving as `head` says ([`DemoTiming::of`]): today's
-    /// iCub on its servos, or the kinematic head.
-    pub fn with_head(config: SimConfig, head: SimHeadPreset) -> Self {
-        let timing = DemoTiming::of(head);
-        let (name, max_offset) = match head {
-            SimHeadPreset::Icub => (
-                headcal_core::icub::SIM_NAME.to_string(),
-                headcal_core::icub::MAX_OFFSET_DEG,
-            ),
-            SimHeadPreset::Paper => ("simulated head (offline demo, kinematic)".to_string(), 30.0),
-        };
         let description = sim_description(
-            &name,
+            "simulated head (offline demo)",
             &config,
-            Joints::splat(timing.speed),
-            timing.imu_hz,
-            f64::to_radians(max_offset),
+            Joints::splat(OFFLINE_SPEED),
+            OFFLINE_IMU_HZ,
         );
-        let head = SimHead::new(
-            head,
-            config,
-            headcal_core::icub::SERVO,
-            timing.settle_s,
-            timing.imu_hz,
-        );
+        let timing = HeadTiming {
+            settle: OFFLINE_SETTLE_S,
+            imu_rate_hz: OFFLINE_IMU_HZ,
+        };
+        let head = TimedHead::new(config, timing);
         let mut robot = SimRobot::new(HubConfig::new(), description, head);
         robot.join(0.0, SESSION, "headcal-web (offline)", true);
         robot.handle(

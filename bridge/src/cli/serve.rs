@@ -17,8 +17,7 @@ use std::time::Duration;
 /// The robot links `serve` can drive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RobotKind {
-    /// A simulated head on real time: today's iCub on its servos without --config, the
-    /// paper's kinematic head with `[sim] head = "paper"` (docs/robot-config.md).
+    /// The core's simulated head on real time (trajectories, settling, 100 Hz IMU).
     Sim,
     /// An iCub (or the iCub simulator) over YARP 3.x or 4.x: the configuration's `[link]`
     /// section says where (docs/yarp.md).
@@ -34,9 +33,8 @@ pub struct ServeArgs {
     #[arg(long, default_value = "127.0.0.1:8030")]
     pub listen: String,
     /// Robot configuration (TOML): `[model] urdf` for the chain (docs/robot-model.md); the
-    /// built-in defaults fill what it leaves out. Without it, `--robot sim` simulates today's
-    /// iCub (iCubGazeboV2_7's chain, a BNO055, servo dynamics; `[sim] head = "paper"` in a
-    /// file for the paper's head), and a real robot's link refuses to start.
+    /// built-in defaults fill what it leaves out. Without it, `--robot sim` simulates the
+    /// paper's head, and a real robot's link refuses to start.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// The robot's folder of robots-configuration (e.g. robots-configuration/iCubGenova11),
@@ -112,7 +110,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let mut config = match &args.config {
         Some(p) => RobotConfig::load_with_icub(p, icub)?,
         None if icub.is_some() => RobotConfig::from_icub(icub.unwrap_or(".".as_ref()))?,
-        None if args.robot == RobotKind::Sim => RobotConfig::icub_sim()?,
+        None if args.robot == RobotKind::Sim => RobotConfig::paper_sim(),
         None => RobotConfig::icub(),
     };
     if args.print_config {
@@ -164,7 +162,6 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         }
     }
     let (link, faults) = open_link(args.robot, &config)?;
-    let robot_name = link.description().name;
     let token = match args.token {
         Some(t)
             if t.len() >= 8
@@ -206,7 +203,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let server = Server::start(link, faults, options).context("starting the bridge")?;
     let addr = server.local_addr();
     // These lines are read by people and by the integration tests: keep their shape.
-    println!("headcal: robot: {} ({:?})", robot_name, args.robot);
+    println!("headcal: robot: {} ({:?})", config.name, args.robot);
     println!("headcal: model: {}", config.provenance());
     if let Some(line) = config.icub_summary() {
         println!("headcal: icub-config: {line}");

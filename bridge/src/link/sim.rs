@@ -1,8 +1,5 @@
-//! The `sim` link: one of the core's timed simulated heads ([`SimHead`]) on the bridge's
-//! clock: with `[sim] head = "icub"` (the default without `--config`) the servo-level head
-//! of today's iCub (sag, creep, ringing, "done" at the reference's end while the head may
-//! still move, an accelerometer that sees the motion); otherwise the paper's kinematic head
-//! (moves at the speed limit, settling). Both: the IMU at its rate, encoder quantisation.
+//! The `sim` link: the core's [`TimedHead`] (the one timed simulated head: moves at the
+//! speed limit, settling, the IMU at its rate, encoder quantisation) on the bridge's clock.
 //! Faults can be injected through a [`FaultHandle`] so tests can see what the bridge does
 //! when a robot misbehaves.
 //!
@@ -16,8 +13,9 @@ use super::{HeadLink, LinkError};
 use crate::robot::RobotConfig;
 use headcal_core::extended::ErrorSources;
 use headcal_core::protocol::{Fault, RobotDescription};
+use headcal_core::rng::Rng;
 use headcal_core::timed_head::{FaultError, TimedHeadError, check_fault};
-use headcal_core::{Joints, Observation, SimConfig, SimHead, SimHeadPreset};
+use headcal_core::{HeadTiming, Joints, Observation, SimConfig, TimedHead};
 use std::sync::{Arc, Mutex};
 
 /// Injects faults into a running [`SimLink`] from the robot thread's shell: each is checked
@@ -44,7 +42,7 @@ impl FaultHandle {
 
 /// The simulated robot on the bridge's clock.
 pub struct SimLink {
-    head: SimHead,
+    head: TimedHead,
     description: RobotDescription,
     faults: FaultHandle,
 }
@@ -56,7 +54,13 @@ pub fn sim_sources(config: &RobotConfig) -> ErrorSources {
         return s;
     }
     match config.imu.preset {
-        Some(p) if config.sim.draw_sources => headcal_core::icub::sources(p, config.sim.seed),
+        Some(p) if config.sim.draw_sources => {
+            // Its own stream of the seed: the truth's offsets stay those of the same seed
+            // without a preset.
+            p.spec()
+                .spreads
+                .draw(&mut Rng::derive(config.sim.seed, 0x50_75_72_63))
+        }
         _ => ErrorSources::NONE,
     }
 }
@@ -79,23 +83,14 @@ impl SimLink {
         sim.limits = config.limits;
         sim.sources = sim_sources(config);
         sim.chest = config.sim.chest.unwrap_or_default();
-        let preset = config.sim.head.unwrap_or(SimHeadPreset::Paper);
-        let head = SimHead::new(
-            preset,
-            sim.clone(),
-            config.sim.servo,
-            config.settle_s,
-            config.imu.rate_hz,
-        );
-        let mut description = config.description("sim");
-        if config.sim.head.is_none() && description.name == RobotConfig::icub().name {
-            // Not a name for a simulation: say what it is.
-            description.name = format!("simulated head ({})", head.dynamics());
-        }
+        let timing = HeadTiming {
+            settle: config.settle_s,
+            imu_rate_hz: config.imu.rate_hz,
+        };
         let faults = FaultHandle::default();
         let link = SimLink {
-            head,
-            description,
+            head: TimedHead::new(sim.clone(), timing),
+            description: config.description("sim"),
             faults: faults.clone(),
         };
         (link, faults, sim)
@@ -212,76 +207,5 @@ mod tests {
         );
         f.inject(Fault::LinkDrop, 5.0).unwrap();
         assert!(matches!(l.poll(5.1), Err(LinkError::Disconnected(_))));
-    }
-
-    #[test]
-    fn the_default_simulated_robot_is_todays_icub_on_its_servos() {
-        let c = RobotConfig::icub_sim().unwrap();
-        assert_eq!(c.name, headcal_core::icub::SIM_NAME);
-        assert_eq!(c.head(), headcal_core::icub::chain());
-        assert_eq!(c.imu.preset, Some(headcal_core::icub::IMU));
-        assert_eq!(c.limits, headcal_core::icub::limits());
-        assert_eq!(c.speed_limit, headcal_core::icub::speed());
-        assert!(c.check_for_real_robot().is_err(), "a built-in chain");
-        assert!(
-            c.provenance().contains("iCubGazeboV2_7"),
-            "{}",
-            c.provenance()
-        );
-        // --print-config reads back as the same head.
-        let back = RobotConfig::parse(&c.to_toml(), "printed").unwrap();
-        assert_eq!(back.head(), c.head());
-        assert_eq!((back.limits, back.speed_limit), (c.limits, c.speed_limit));
-        assert_eq!(back.imu, c.imu);
-        let (mut l, _, truth) = SimLink::new(&c);
-        assert_eq!(l.description().name, headcal_core::icub::SIM_NAME);
-        assert!(truth.sources.mount[0] != 0.0 && truth.sources.bias[0] != 0.0);
-        assert!(truth.offsets.max_abs() <= c.model.max_offset);
-        // Servo-level: done at the reference's end (2 deg at 10 deg/s: 0.2 s), the head
-        // still moving after it.
-        l.poll(0.0).unwrap();
-        l.start_move(Joints::new(2f64.to_radians(), 0.0, 0.0), c.speed_limit)
-            .unwrap();
-        l.poll(0.199).unwrap();
-        assert!(l.is_moving());
-        l.poll(0.201).unwrap();
-        assert!(!l.is_moving(), "done at the reference's end");
-        let SimHead::Servo(h) = &l.head else {
-            panic!("the servo head")
-        };
-        assert!(h.rates().max_abs() > 0.0, "still moving after done");
-        // Its own limits are the robot's: a move past them is refused.
-        assert!(matches!(
-            l.start_move(Joints::new(0.0, 0.3, 0.0), c.speed_limit),
-            Err(LinkError::Refused(_))
-        ));
-    }
-
-    #[test]
-    fn sim_head_paper_is_the_papers_kinematic_head() {
-        let c = RobotConfig::parse("[sim]\nhead = \"paper\"\n", "t").unwrap();
-        assert_eq!(c, RobotConfig::paper_sim());
-        assert_eq!(
-            c.head(),
-            headcal_core::HeadModel::icub(),
-            "the paper's chain"
-        );
-        assert_eq!(c.limits, headcal_core::JointLimits::paper());
-        assert_eq!(c.speed_limit, Joints::splat(0.5));
-        assert_eq!(c.model.max_offset, 30f64.to_radians());
-        let (l, _, _) = SimLink::new(&c);
-        assert!(matches!(l.head, SimHead::Kinematic(_)));
-        assert_eq!(l.description().name, crate::robot::PAPER_SIM_NAME);
-        // What a file gives stays.
-        let own = RobotConfig::parse(
-            "name = \"mine\"\nspeed_limit = { tilt = 0.1, swing = 0.1, pan = 0.1 }\n[sim]\nhead = \"paper\"\n",
-            "t",
-        )
-        .unwrap();
-        assert_eq!(
-            (own.name.as_str(), own.speed_limit),
-            ("mine", Joints::splat(0.1))
-        );
-        assert!(RobotConfig::parse("[sim]\nhead = \"gazebo\"\n", "t").is_err());
     }
 }

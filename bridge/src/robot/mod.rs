@@ -18,14 +18,9 @@ pub use model::{ICUB_SPEED_DEG_S, ModelError, ModelSection, Resolved, Source, re
 use headcal_core::extended::{ChestTilt, ErrorSources};
 use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::RobotDescription;
-use headcal_core::servo::{ENCODER_TICK, ServoPreset};
-use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel, SimHeadPreset};
+use headcal_core::{HeadModel, ImuKind, JointAxis, JointLimits, Joints, NoiseModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// The hello's name of the paper's simulated head (`[sim] head = "paper"`).
-pub const PAPER_SIM_NAME: &str =
-    "simulated paper head (the paper's chain, ±57° at 28.6°/s, kinematic)";
 
 /// Why a robot configuration was refused. All are the config file's fault.
 #[derive(Debug, thiserror::Error)]
@@ -137,18 +132,6 @@ pub struct SimSection {
     /// The chest's tilt from level (`pitch`, `roll`, radians); default level.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chest: Option<ChestTilt>,
-    /// Which simulated head, and the defaults it brings for what the file does not give:
-    /// - `"icub"`: today's iCub (`headcal_core::icub`, what `headcal serve --robot sim` runs
-    ///   without `--config`): iCubGazeboV2_7's chain (unless `[model]`, `mount` or
-    ///   `[joints] axes` give one), its range and 10 deg/s, a BNO055 (unless `[imu]` is
-    ///   written), 12-bit encoders, on the servo-level head (`servo`);
-    /// - `"paper"`: the paper's head: its chain, ±1 rad at 0.5 rad/s, start-up offsets up to
-    ///   30 degrees, on the kinematic head (straight moves, `settle_s` of settling);
-    /// - not given: the chain and values the file resolves to, on the kinematic head.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub head: Option<SimHeadPreset>,
-    /// The servos of the `"icub"` head: `"stiff"` (default) or `"soft"` (issue 18's cases).
-    pub servo: ServoPreset,
 }
 
 impl Default for SimSection {
@@ -161,8 +144,6 @@ impl Default for SimSection {
             draw_sources: true,
             sources: None,
             chest: None,
-            head: None,
-            servo: headcal_core::icub::SERVO,
         }
     }
 }
@@ -240,74 +221,16 @@ impl RobotConfig {
         }
     }
 
-    /// The simulated head of the paper (`[sim] head = "paper"`): the paper's chain, its ±1 rad of displacement at 0.5 rad/s, start-up
+    /// The simulated head of the paper, what `headcal serve --robot sim` runs without
+    /// `--config`: the paper's chain, its ±1 rad of displacement at 0.5 rad/s, start-up
     /// offsets up to 30 degrees. A simulation only: [`RobotConfig::check_for_real_robot`]
-    /// refuses it. The tests' shorthand for a file saying `[sim] head = "paper"`.
-    #[cfg(test)]
+    /// refuses it.
     pub fn paper_sim() -> Self {
         let mut c = RobotConfig::icub();
-        c.name = PAPER_SIM_NAME.into();
-        c.sim.head = Some(SimHeadPreset::Paper);
         c.limits = JointLimits::paper();
         c.speed_limit = Joints::splat(0.5);
         c.model.max_offset = 30f64.to_radians();
         c
-    }
-
-    /// Today's iCub head, simulated: what `headcal serve --robot sim` runs without
-    /// `--config`, as the file `[sim] head = "icub"` reads (see [`SimSection::head`]). A
-    /// simulation only: its chain is built in, which [`RobotConfig::check_for_real_robot`]
-    /// refuses.
-    pub fn icub_sim() -> Result<Self, ConfigError> {
-        Self::parse_in(
-            "[sim]\nhead = \"icub\"\n",
-            "the built-in iCub head",
-            Path::new("."),
-        )
-    }
-
-    /// Fills what `[sim] head` brings and the file (`has`: its top-level keys, `imu`,
-    /// `chain`: whether it gives the chain, `max_offset`: whether `[model] max_offset`)
-    /// does not give.
-    fn apply_sim_head(&mut self, has: &dyn Fn(&str) -> bool, chain: bool, max_offset: bool) {
-        match self.sim.head {
-            Some(SimHeadPreset::Icub) => {
-                if !has("name") {
-                    self.name = headcal_core::icub::SIM_NAME.into();
-                }
-                if !has("imu") {
-                    let preset = headcal_core::icub::IMU;
-                    let spec = preset.spec();
-                    self.imu = ImuConfig {
-                        preset: Some(preset),
-                        kind: spec.kind,
-                        rate_hz: spec.rate_hz,
-                        noise: spec.noise,
-                    };
-                }
-                if !has("encoder_resolution") {
-                    self.encoder_resolution = ENCODER_TICK;
-                }
-                if !chain {
-                    self.resolved.builtin_chain = Some(headcal_core::icub::chain());
-                }
-            }
-            Some(SimHeadPreset::Paper) => {
-                if !has("name") {
-                    self.name = PAPER_SIM_NAME.into();
-                }
-                if !has("limits") {
-                    self.limits = JointLimits::paper();
-                }
-                if !has("speed_limit") {
-                    self.speed_limit = Joints::splat(0.5);
-                }
-                if !max_offset {
-                    self.model.max_offset = 30f64.to_radians();
-                }
-            }
-            None => {}
-        }
     }
 
     /// Reads and checks a TOML file; keys it does not give keep the defaults. A URDF it
@@ -385,12 +308,6 @@ impl RobotConfig {
                 error: Box::new(error),
             })?;
         config.resolved.icub = icub;
-        let max_offset = table
-            .get("model")
-            .and_then(|m| m.as_table())
-            .is_some_and(|t| t.contains_key("max_offset"));
-        let chain = config.resolved.head != Source::Builtin;
-        config.apply_sim_head(&has, chain, max_offset);
         config.apply_board_limits(has("limits"))?;
         config.validate()?;
         Ok(config)
@@ -421,7 +338,6 @@ impl RobotConfig {
             limits: given(limits_given),
             speed: given(speed_given),
             icub: None,
-            builtin_chain: None,
         };
         if !limits_given {
             self.limits = self.model.icub_limits();
@@ -512,10 +428,6 @@ impl RobotConfig {
             None if r.head == Source::Config => {
                 "chain: joints.axes and mount from the configuration".into()
             }
-            None if r.builtin_chain.is_some() => format!(
-                "chain: {}'s (built-in, transcribed from icub-models 3.2.0; simulation only)",
-                headcal_core::icub::MODEL
-            ),
             None => "chain: the paper's (built-in; no real iCub has it)".into(),
         };
         let source = |s: Source| match s {
@@ -546,7 +458,7 @@ impl RobotConfig {
             Ok(t) => t,
             Err(e) => return format!("# cannot serialise: {e}\n"),
         };
-        if self.resolved.urdf.is_some() || self.resolved.builtin_chain.is_some() {
+        if self.resolved.urdf.is_some() {
             table.remove("mount");
             if let Some(j) = table.get_mut("joints").and_then(|j| j.as_table_mut()) {
                 j.remove("axes");
@@ -555,14 +467,9 @@ impl RobotConfig {
         toml::to_string(&table).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
-    /// The chain headcal is told: the URDF's, else the built-in one `[sim] head` brings,
-    /// else `joints.axes` and `mount`.
     pub fn head(&self) -> HeadModel {
         match &self.resolved.urdf {
             Some((_, head)) => head.model,
-            None if self.resolved.builtin_chain.is_some() => {
-                self.resolved.builtin_chain.unwrap_or_default()
-            }
             None => HeadModel {
                 axes: self.joints.axes,
                 mount: self.mount,

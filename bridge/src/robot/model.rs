@@ -16,14 +16,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The iCub calibrators' head speed (deg/s): the default speed limit.
-pub const ICUB_SPEED_DEG_S: f64 = headcal_core::icub::SPEED_DEG_S;
-/// The neck's range in the official iCub models (degrees, true angles), pitch, roll, yaw:
-/// today's iCub's ([`headcal_core::icub::NECK_RANGE_DEG`]).
-pub const ICUB_NECK_RANGE_DEG: [[f64; 2]; 3] = headcal_core::icub::NECK_RANGE_DEG;
+pub const ICUB_SPEED_DEG_S: f64 = 10.0;
+/// The neck's range in the official iCub models (degrees, true angles), pitch, roll, yaw.
+pub const ICUB_NECK_RANGE_DEG: [[f64; 2]; 3] = [[-40.0, 22.0], [-20.0, 20.0], [-50.0, 50.0]];
 /// The default margin kept inside a joint's range (degrees).
-pub const DEFAULT_MARGIN_DEG: f64 = headcal_core::icub::MARGIN_DEG;
+pub const DEFAULT_MARGIN_DEG: f64 = 2.0;
 /// The default largest start-up offset expected (degrees).
-pub const DEFAULT_MAX_OFFSET_DEG: f64 = headcal_core::icub::MAX_OFFSET_DEG;
+pub const DEFAULT_MAX_OFFSET_DEG: f64 = 5.0;
 
 /// Where the chain comes from (`[model]` in the robot configuration).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -118,9 +117,6 @@ pub struct Resolved {
     pub speed: Source,
     /// What the robot's own files gave (`icub_config`, `--icub-config`).
     pub icub: Option<Box<super::FromIcub>>,
-    /// The built-in chain of a named head (`[sim] head = "icub"`: iCubGazeboV2_7's), where
-    /// the configuration gives none.
-    pub builtin_chain: Option<headcal_core::HeadModel>,
 }
 
 /// Why `[model]` could not be resolved.

@@ -1,15 +1,23 @@
 //! The servo-level head on a clock, with the timed head's interface.
 
 use super::ServoParams;
-use super::body::{Body, Feel, Lever};
+use super::body::{Body, Lever};
 use super::dynamics::{self, Gains, MinJerk, State};
-use crate::head_events::{FaultError, Faults};
 use crate::kinematics::{Axis, rot};
 use crate::protocol::Fault;
 use crate::rng::Rng;
-use crate::timed_head::{MAX_BACKLOG, TimedHeadError};
+use crate::timed_head::{FaultError, MAX_BACKLOG, TimedHeadError, check_fault};
 use crate::{ImuKind, ImuReading, Joints, Observation, SimConfig};
 use nalgebra::Vector3;
+
+/// Injected faults in force (as the timed head's).
+#[derive(Clone, Copy, Debug, Default)]
+struct Faults {
+    stall_from: f64,
+    stall_until: f64,
+    stop_short: Option<f64>,
+    dropped: bool,
+}
 
 /// The servo-level simulated head (see the [module docs](super)).
 #[derive(Clone, Debug)]
@@ -126,7 +134,7 @@ impl ServoHead {
 
     /// Whether an injected fault has dropped the link.
     pub fn is_dropped(&self) -> bool {
-        self.faults.dropped()
+        self.faults.dropped
     }
 
     /// Whether the reference still runs: the board's "moving". The head may still sag,
@@ -147,7 +155,7 @@ impl ServoHead {
     /// When something next happens by itself: the next IMU sample, or the end of the
     /// reference (never, once the link is dropped).
     pub fn next_event(&self) -> f64 {
-        if self.faults.dropped() {
+        if self.faults.dropped {
             return f64::INFINITY;
         }
         let sample = self.sample_time(self.next_sample);
@@ -186,7 +194,9 @@ impl ServoHead {
     /// way (at most [`MAX_BACKLOG`] of them; older ones are skipped, but the servos integrate
     /// through). A time earlier than the last is ignored.
     pub fn advance(&mut self, now: f64) -> Result<(), TimedHeadError> {
-        self.faults.check_link()?;
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
         if now.is_nan() || now < self.now {
             return Ok(());
         }
@@ -198,7 +208,7 @@ impl ServoHead {
             }
             self.next_sample += 1;
             self.integrate_to(t);
-            if t < oldest || self.faults.stalls(t) {
+            if t < oldest || (self.faults.stall_from..self.faults.stall_until).contains(&t) {
                 continue;
             }
             let (obs, gyro) = self.sample_now();
@@ -209,8 +219,8 @@ impl ServoHead {
         Ok(())
     }
 
-    /// What the IMU feels in the state now (noiseless, before its error sources).
-    fn feel_now(&self) -> Feel {
+    /// One IMU and gyroscope sample of the state now.
+    fn sample_now(&mut self) -> (Observation, [f64; 3]) {
         let acc = dynamics::acceleration(
             &self.state,
             self.now,
@@ -219,12 +229,7 @@ impl ServoHead {
             &self.gains,
         );
         let g = self.config.noise.gravity;
-        self.body.feel(self.state.x, self.state.v, acc, g)
-    }
-
-    /// One IMU and gyroscope sample of the state now.
-    fn sample_now(&mut self) -> (Observation, [f64; 3]) {
-        let feel = self.feel_now();
+        let feel = self.body.feel(self.state.x, self.state.v, acc, g);
         let imu = match self.config.imu {
             ImuKind::Accelerometer => {
                 let s = &self.config.sources;
@@ -253,7 +258,16 @@ impl ServoHead {
     /// The noiseless specific force (m/s², sensor frame, error sources applied) the head's
     /// state gives now; for an orientation IMU, `g` times the up direction.
     pub fn ideal_force(&self) -> [f64; 3] {
-        let feel = self.feel_now();
+        let acc = dynamics::acceleration(
+            &self.state,
+            self.now,
+            &self.reference,
+            &self.body,
+            &self.gains,
+        );
+        let feel = self
+            .body
+            .feel(self.state.x, self.state.v, acc, self.config.noise.gravity);
         let s = &self.config.sources;
         std::array::from_fn(|k| (1.0 + s.scale[k]) * feel.force[k] + s.bias[k])
     }
@@ -272,11 +286,22 @@ impl ServoHead {
     /// `max |Δ| / speed` (rad/s per joint). The controller's own limits refuse a target
     /// outside them.
     pub fn start_move(&mut self, target: Joints, speed: Joints) -> Result<(), TimedHeadError> {
-        self.faults.check_link()?;
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
+        self.config.limits.check(target)?;
+        if !speed.is_finite() || speed.to_array().iter().any(|&s| s <= 0.0) {
+            return Err(TimedHeadError::Speed(speed));
+        }
         let from = self.reference();
-        let (to, duration) = self
-            .faults
-            .plan_move(&self.config.limits, from, target, speed)?;
+        let to = match self.faults.stop_short.take() {
+            Some(f) => from + (target - from) * f,
+            None => target,
+        };
+        let d = to - from;
+        let duration = (0..3)
+            .map(|i| d.get(i).abs() / speed.get(i))
+            .fold(0.0, f64::max);
         self.reference = MinJerk {
             from,
             to,
@@ -289,7 +314,9 @@ impl ServoHead {
 
     /// Stops the reference where it is now (the head then settles on its own).
     pub fn stop(&mut self) -> Result<(), TimedHeadError> {
-        self.faults.check_link()?;
+        if self.faults.dropped {
+            return Err(TimedHeadError::Dropped);
+        }
         if self.is_moving() {
             self.reference = MinJerk {
                 start: self.now,
@@ -301,6 +328,19 @@ impl ServoHead {
 
     /// Arms `fault` at time `now`, as [`crate::TimedHead::inject`] does.
     pub fn inject(&mut self, fault: Fault, now: f64) -> Result<(), FaultError> {
-        self.faults.arm(fault, now)
+        check_fault(&fault)?;
+        match fault {
+            Fault::ImuStall { seconds } => {
+                self.faults.stall_from = now;
+                self.faults.stall_until = now + seconds;
+            }
+            Fault::StopShort { fraction } => self.faults.stop_short = Some(fraction),
+            Fault::LinkDrop => self.faults.dropped = true,
+            Fault::Clear => {
+                self.faults.stall_until = 0.0;
+                self.faults.stop_short = None;
+            }
+        }
+        Ok(())
     }
 }

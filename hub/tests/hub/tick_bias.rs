@@ -8,7 +8,7 @@
 //! bias/sigma of b inflates RMS(error/sigma) to about sqrt(1 + b²)).
 
 use crate::pair::calibrate::calibrate_with;
-use crate::pair::{Pair, paper_sim};
+use crate::pair::{Pair, icub_sim};
 use crate::urdf_accuracy::UrdfHeadSim;
 use headcal_core::protocol::ServerMessage;
 use headcal_core::{Method, MethodConfig, NoiseModel, SimConfig};
@@ -75,7 +75,7 @@ fn check(what: &str, b: [f64; 3]) {
 #[test]
 fn the_encoder_tick_biases_designed_estimates_by_a_small_fraction_of_their_sigma() {
     let builtin = bias_over_sigma(50, |k| {
-        let (sim, description, timing) = paper_sim(9000 + k);
+        let (sim, description, timing) = icub_sim(9000 + k);
         Pair::with(
             Pair::default_config(),
             description,

@@ -58,13 +58,8 @@ impl UrdfHeadSim {
     /// The hub over `sim`, described as the bridge describes this head.
     pub fn pair(&self, sim: SimConfig) -> Pair {
         let speed = self.head.speed_limit(10f64.to_radians());
-        let mut description = sim_description(
-            &self.head.robot,
-            &sim,
-            speed,
-            100.0,
-            MAX_OFFSET_DEG.to_radians(),
-        );
+        let mut description = sim_description(&self.head.robot, &sim, speed, 100.0);
+        description.max_offset = MAX_OFFSET_DEG.to_radians();
         description.noise = headcal_core::NoiseModel::paper();
         Pair::with(
             Pair::default_config(),

@@ -8,7 +8,7 @@ use headcal_core::experiment::realistic::RealisticConfig;
 use headcal_core::presets::ImuPreset;
 use headcal_core::protocol::MAX_SAMPLES_PER_REQUEST;
 use headcal_core::sim::SimConfig;
-use headcal_core::{Joints, MethodConfig, SimHeadPreset};
+use headcal_core::{Joints, MethodConfig};
 use std::collections::BTreeMap;
 
 /// The offline demo's random truth: each offset uniform in ±this (degrees).
@@ -72,51 +72,14 @@ pub fn target_deg(text: &str) -> Result<Option<f64>, FieldError> {
     }
 }
 
-/// The offline demo's head, as the `sim-preset` field chooses it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DemoChoice {
-    /// Empty (the default) or `icub`: today's iCub (`headcal_core::icub`), the same head as
-    /// `headcal serve --robot sim` without a configuration: iCubGazeboV2_7's chain and range
-    /// at 10 deg/s, a BNO055 with error sources drawn from the seed, the servo-level head.
-    Icub,
-    /// `none`: the paper's head (no error sources), kinematic.
-    PaperHead,
-    /// An IMU preset's name (`bno055`, `xsens-mtx`, `paper`): the realistic iCub head of
-    /// `headcal experiment realistic` with that IMU, kinematic.
-    Realistic(ImuPreset),
-}
-
-impl DemoChoice {
-    /// The IMU preset the demo's head has (which the method's automatic model follows).
-    pub fn imu_preset(self) -> Option<ImuPreset> {
-        match self {
-            DemoChoice::Icub => Some(headcal_core::icub::IMU),
-            DemoChoice::PaperHead => None,
-            DemoChoice::Realistic(p) => Some(p),
-        }
-    }
-
-    /// How the demo's head moves: on its servos (today's iCub) or kinematically.
-    pub fn head(self) -> SimHeadPreset {
-        match self {
-            DemoChoice::Icub => SimHeadPreset::Icub,
-            _ => SimHeadPreset::Paper,
-        }
-    }
-}
-
-/// The offline demo's head from the `sim-preset` field (see [`DemoChoice`]).
-pub fn demo_choice(text: &str) -> Result<DemoChoice, FieldError> {
-    match text.trim() {
-        "" | "icub" => Ok(DemoChoice::Icub),
-        "none" => Ok(DemoChoice::PaperHead),
-        t => Ok(DemoChoice::Realistic(t.parse()?)),
-    }
-}
-
-/// The offline demo's IMU preset (see [`DemoChoice::imu_preset`]).
+/// The offline demo's IMU preset: empty for the paper's head (no error sources), else a
+/// preset's name (`bno055`, `xsens-mtx`, `paper`).
 pub fn sim_preset(text: &str) -> Result<Option<ImuPreset>, FieldError> {
-    demo_choice(text).map(DemoChoice::imu_preset)
+    let t = text.trim();
+    if t.is_empty() || t == "none" {
+        return Ok(None);
+    }
+    Ok(Some(t.parse()?))
 }
 
 /// The offline demo's seed: a whole number from 0 to [`MAX_SEED`].
@@ -222,17 +185,9 @@ impl Form {
         })
     }
 
-    /// The offline demo's IMU preset, when its head has one and the field is valid.
+    /// The offline demo's preset, when one is chosen and valid.
     pub fn preset(&self) -> Option<ImuPreset> {
         sim_preset(&self.preset).ok().flatten()
-    }
-
-    /// How the offline demo's head moves (today's iCub's servos unless the field says
-    /// otherwise or is in error).
-    pub fn demo_head(&self) -> SimHeadPreset {
-        demo_choice(&self.preset)
-            .map(DemoChoice::head)
-            .unwrap_or_default()
     }
 
     /// The designed method's model choice (auto while the field is in error).
@@ -245,25 +200,23 @@ impl Form {
         target_deg(&self.target).ok().flatten()
     }
 
-    /// The simulated head the offline demo's fields describe ([`DemoChoice`]): by default
-    /// today's iCub; with an IMU preset, the realistic iCub head of `headcal experiment
-    /// realistic` (its range, its IMU, error sources drawn from the seed within the preset's
-    /// spreads); with `none`, the paper's head.
+    /// The simulated head the offline demo's fields describe: with a preset, the realistic
+    /// iCub head of `headcal experiment realistic` (its range, its IMU, error sources drawn
+    /// from the seed within the preset's spreads); else the paper's head.
     pub fn sim_config(&self) -> Result<SimConfig, AppError> {
         if let Some(why) = self.sim_blocked() {
             return Err(why);
         }
         let field = |field| move |error| AppError::Field { field, error };
         let seed = seed(&self.seed).map_err(field("seed"))?;
-        let mut sim = match demo_choice(&self.preset).map_err(field("sim-preset"))? {
-            DemoChoice::Icub => headcal_core::icub::sim_config(seed),
-            DemoChoice::Realistic(preset) => RealisticConfig {
+        let mut sim = match sim_preset(&self.preset).map_err(field("sim-preset"))? {
+            Some(preset) => RealisticConfig {
                 seed,
                 preset,
                 ..RealisticConfig::default()
             }
             .trial_head(0),
-            DemoChoice::PaperHead => SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians()),
+            None => SimConfig::random(seed, RANDOM_TRUTH_DEG.to_radians()),
         };
         let mut o = sim.offsets.to_array();
         for (k, text) in self.truth.iter().enumerate() {
@@ -309,29 +262,12 @@ mod tests {
         f.set("seed", "3");
         let sim = f.sim_config().unwrap();
         assert!((sim.offsets.tilt - 5f64.to_radians()).abs() < 1e-12);
-        // By default today's iCub (the bridge's default simulated robot, the same seed).
-        let icub = headcal_core::icub::sim_config(3);
-        assert_eq!(sim.offsets.swing, icub.offsets.swing);
-        assert_eq!((sim.head, sim.sources), (icub.head, icub.sources));
-        assert_eq!(f.demo_head(), SimHeadPreset::Icub);
-        assert_eq!(f.preset(), Some(ImuPreset::Bno055));
-        // `none`: the paper's head, as before.
-        f.set("sim-preset", "none");
-        let paper = f.sim_config().unwrap();
         assert_eq!(
-            paper.offsets.swing,
+            sim.offsets.swing,
             SimConfig::random(3, RANDOM_TRUTH_DEG.to_radians())
                 .offsets
                 .swing
         );
-        assert_eq!((f.demo_head(), f.preset()), (SimHeadPreset::Paper, None));
-        f.set("sim-preset", "bno055");
-        assert_eq!(
-            f.demo_head(),
-            SimHeadPreset::Paper,
-            "the realistic head is kinematic"
-        );
-        assert!(f.set("sim-preset", "gazebo") && f.error("sim-preset").is_some());
         assert!(!f.set("url", "ws://x"));
     }
 }

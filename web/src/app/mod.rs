@@ -236,26 +236,13 @@ impl App {
     /// [`App::connect_offline`] to a head whose IMU is `preset` (its error sources are in
     /// `sim`). The method plans with the demo robot's own speed, settling and rate.
     pub fn connect_offline_preset(&mut self, now: f64, sim: &SimConfig, preset: Option<ImuPreset>) {
-        self.connect_offline_head(now, sim, preset, headcal_core::SimHeadPreset::Paper)
-    }
-
-    /// [`App::connect_offline_preset`] to a head that moves as `head` says (the demo's
-    /// robot is [`crate::robot::OfflineRobot::with_head`] of the same `head`).
-    pub fn connect_offline_head(
-        &mut self,
-        now: f64,
-        sim: &SimConfig,
-        preset: Option<ImuPreset>,
-        head: headcal_core::SimHeadPreset,
-    ) {
         self.mode = Mode::Offline;
         self.preset = preset;
-        let timing = crate::robot::DemoTiming::of(head);
         self.config.timing = headcal_core::timing::MotionTiming {
-            speed: Joints::splat(timing.speed),
+            speed: Joints::splat(crate::robot::OFFLINE_SPEED),
             acceleration: None,
-            settle_s: timing.settle_s,
-            sample_rate_hz: timing.imu_hz,
+            settle_s: crate::robot::OFFLINE_SETTLE_S,
+            sample_rate_hz: crate::robot::OFFLINE_IMU_HZ,
         };
         self.forget_result(now, "a new simulated head was started");
         self.withdraw_confirmations(now, "a new simulated head");

@@ -59,12 +59,11 @@ impl Inner {
                     Err(AppError::Busy("finish or abort the run first").into())
                 } else {
                     let preset = app.form.preset();
-                    let head = app.form.demo_head();
                     app.form
                         .sim_config()
                         .map(|sim| {
-                            self.offline = Some(OfflineRobot::with_head(sim.clone(), head));
-                            app.connect_offline_head(now, &sim, preset, head);
+                            self.offline = Some(OfflineRobot::new(sim.clone()));
+                            app.connect_offline_preset(now, &sim, preset);
                         })
                         .map_err(ShellError::from)
                 }

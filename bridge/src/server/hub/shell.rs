@@ -406,7 +406,6 @@ mod tests {
                 &SimConfig::default(),
                 Joints::splat(0.5),
                 100.0,
-                30f64.to_radians(),
             )
         }
         fn poll(&mut self, _now: f64) -> Result<(), LinkError> {

@@ -17,14 +17,8 @@ pub struct Bench {
 
 impl Bench {
     pub fn new() -> Bench {
-        let (sim, _, _) = crate::pair::paper_sim(1);
-        let description = sim_description(
-            "hand-driven head",
-            &sim,
-            Joints::splat(0.5),
-            100.0,
-            30f64.to_radians(),
-        );
+        let (sim, _, _) = crate::pair::icub_sim(1);
+        let description = sim_description("hand-driven head", &sim, Joints::splat(0.5), 100.0);
         let mut b = Bench {
             hub: Hub::new(HubConfig::new(), description, 0.0),
             now: 0.0,

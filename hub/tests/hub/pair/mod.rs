@@ -1,6 +1,5 @@
-//! The harness of the hub's rule tests, in the style of quinn's `Pair`: the hub and a timed
-//! simulated head ([`SimRobot`]; the paper's kinematic head for the rules, today's iCub on
-//! its servos where a test says so) with clients as mailboxes, all on a virtual clock. Nothing
+//! The harness of the hub's rule tests, in the style of quinn's `Pair`: the hub and the timed
+//! simulated head ([`SimRobot`]) with clients as mailboxes, all on a virtual clock. Nothing
 //! sleeps and nothing opens a socket: each test runs the robot from one event to the next
 //! until what it waits for has happened, and knows the robot time of every message.
 
@@ -10,8 +9,7 @@ pub mod calibrate;
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, RobotDescription, Role, ServerMessage, StatusState,
 };
-use headcal_core::servo::{ServoHead, ServoPreset};
-use headcal_core::{HeadTiming, JointLimits, Joints, SimConfig, SimHead, TimedHead};
+use headcal_core::{HeadTiming, JointLimits, Joints, SimConfig, TimedHead};
 use headcal_hub::sim::{SimRobot, sim_description};
 use headcal_hub::{Delivery, HubConfig, RecordAction, SessionId};
 use std::collections::BTreeMap;
@@ -20,39 +18,16 @@ pub const TOKEN: &str = "test-token-123";
 /// The iCub's encoder tick.
 pub const TICK: f64 = 0.087 * std::f64::consts::PI / 180.0;
 
-/// The paper's head (`[sim] head = "paper"` in the bridge): ±1 rad, 0.5 rad/s, 0.3 s
-/// settling, a 100 Hz IMU with the paper's noise, the 0.087° encoder tick; the room the
-/// rules' tests move in.
-pub fn paper_sim(seed: u64) -> (SimConfig, RobotDescription, HeadTiming) {
+/// The iCub head the bridge simulates by default: ±1 rad, 0.5 rad/s, 0.3 s settling, a
+/// 100 Hz IMU with the paper's noise, the 0.087° encoder tick.
+pub fn icub_sim(seed: u64) -> (SimConfig, RobotDescription, HeadTiming) {
     let sim = SimConfig {
         encoder_resolution: TICK,
         limits: JointLimits::paper(),
         ..SimConfig::random(seed, 30f64.to_radians())
     };
-    let description = sim_description(
-        "simulated paper head",
-        &sim,
-        Joints::splat(0.5),
-        100.0,
-        30f64.to_radians(),
-    );
+    let description = sim_description("simulated iCub head", &sim, Joints::splat(0.5), 100.0);
     (sim, description, HeadTiming::default())
-}
-
-/// Today's iCub head, the bridge's default simulated robot (`headcal_core::icub`): the
-/// iCubGazeboV2_7 chain and range at 10 deg/s, a BNO055 with drawn error sources, the stiff
-/// servos.
-pub fn icub_today(seed: u64) -> (RobotDescription, ServoHead) {
-    let sim = headcal_core::icub::sim_config(seed);
-    let description = sim_description(
-        headcal_core::icub::SIM_NAME,
-        &sim,
-        headcal_core::icub::speed(),
-        100.0,
-        headcal_core::icub::MAX_OFFSET_DEG.to_radians(),
-    );
-    let head = ServoHead::new(sim, ServoPreset::Stiff.params(), 100.0);
-    (description, head)
 }
 
 /// A message as a client got it, with the robot time it was sent.
@@ -74,7 +49,7 @@ pub struct Pair {
 
 impl Pair {
     pub fn new(config: HubConfig, seed: u64) -> Pair {
-        let (sim, description, timing) = paper_sim(seed);
+        let (sim, description, timing) = icub_sim(seed);
         Pair::with(config, description, TimedHead::new(sim, timing))
     }
 
@@ -91,17 +66,7 @@ impl Pair {
         Pair::new(Pair::default_config(), 7)
     }
 
-    /// Today's iCub on its servos ([`icub_today`]).
-    pub fn today(config: HubConfig, seed: u64) -> Pair {
-        let (description, head) = icub_today(seed);
-        Pair::with(config, description, head)
-    }
-
-    pub fn with(
-        config: HubConfig,
-        description: RobotDescription,
-        head: impl Into<SimHead>,
-    ) -> Pair {
+    pub fn with(config: HubConfig, description: RobotDescription, head: TimedHead) -> Pair {
         let mut p = Pair {
             robot: SimRobot::new(config, description, head),
             inbox: BTreeMap::new(),

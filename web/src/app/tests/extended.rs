@@ -16,9 +16,8 @@ pub(super) fn ready_with(preset: &str, fields: &[(&str, &str)]) -> (App, Offline
         assert!(app.set_field(k, v), "{k}");
     }
     let sim = app.form.sim_config().unwrap();
-    let head = app.form.demo_head();
-    let mut robot = OfflineRobot::with_head(sim.clone(), head);
-    app.connect_offline_head(0.0, &sim, app.form.preset(), head);
+    let mut robot = OfflineRobot::new(sim.clone());
+    app.connect_offline_preset(0.0, &sim, app.form.preset());
     let mut t = 0.0;
     drive(&mut app, &mut robot, &mut t, |a, t| {
         a.imu.len() >= 20 && a.imu_status(t).still
@@ -31,38 +30,6 @@ pub(super) fn ready_with(preset: &str, fields: &[(&str, &str)]) -> (App, Offline
 fn run(app: &mut App, robot: &mut OfflineRobot, t: &mut f64) {
     app.run_all(*t).unwrap();
     drive(app, robot, t, |a, _| a.run == RunState::Finished);
-}
-
-/// The demo's default head is today's iCub, the bridge's default simulated robot: on its
-/// servos at 10 deg/s with a BNO055, the page's designed run converges with the extended
-/// model, and no estimate called converged is beyond 4 of its sigma (issue 18's bar). Seen
-/// here: tilt 0.22 deg off at 3.2 sigma (seed 3): on the servo head the tilt's stated
-/// sigma is too small (through the hub, 10 runs: RMS(error/sigma) about 1.5 on tilt).
-#[test]
-fn the_default_demo_is_todays_icub_and_converges_within_4_sigma() {
-    let (mut app, mut robot, mut t) = ready_with("", &[]);
-    assert_eq!(app.preset, Some(ImuPreset::Bno055));
-    assert_eq!(*robot.config(), headcal_core::icub::sim_config(3));
-    let t0 = t;
-    run(&mut app, &mut robot, &mut t);
-    let report = app.report.clone().unwrap();
-    assert!(report.verdict.is_success(), "{:?}", report.verdict);
-    let (found, sigma) = (report.offsets.unwrap(), report.sigma.unwrap());
-    let error = (found - robot.true_offsets()).to_array();
-    for (i, e) in error.iter().enumerate() {
-        assert!(
-            e.abs() <= 4.0 * sigma.get(i),
-            "joint {i}: error {:.4} deg, sigma {:.4} deg",
-            e.to_degrees(),
-            sigma.get(i).to_degrees()
-        );
-    }
-    println!(
-        "demo on today's iCub: error {:?} deg, sigma {:?} deg, {:.1} s of page time",
-        error.map(f64::to_degrees),
-        sigma.to_array().map(f64::to_degrees),
-        t - t0
-    );
 }
 
 #[test]
