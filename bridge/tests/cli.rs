@@ -1,13 +1,10 @@
 //! The command-line jobs run as a user runs them: the real binary, its output and exit codes.
 
+use headcal_testkit::cli::json_of;
 use serde_json::Value;
-use std::process::Command;
 
 fn headcal(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_headcal"))
-        .args(args)
-        .output()
-        .expect("the headcal binary runs")
+    headcal_testkit::cli::run(env!("CARGO_BIN_EXE_headcal"), args)
 }
 
 #[test]
@@ -21,12 +18,7 @@ fn experiment_paper_json_has_the_documented_shape() {
         "3",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v = json_of(&out);
     assert_eq!(v["noise_variance"], 0.0034);
     assert_eq!(v["trials"], 6);
     assert_eq!(v["seed"], 3);
@@ -131,12 +123,7 @@ fn calibrate_sim_finds_the_truth_within_its_uncertainty() {
         "5",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let report = &v["report"];
     assert_eq!(report["method"], "designed");
     assert_eq!(report["verdict"]["status"], "converged");

@@ -1,13 +1,9 @@
 //! `headcal experiment eyes` as a user runs it.
 
 use serde_json::Value;
-use std::process::Command;
 
 fn headcal(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_headcal"))
-        .args(args)
-        .output()
-        .expect("the headcal binary runs")
+    headcal_testkit::cli::run(env!("CARGO_BIN_EXE_headcal"), args)
 }
 
 #[test]

@@ -1,13 +1,11 @@
 //! `headcal experiment realistic` and `headcal calibrate --preset` as a user runs them.
 
+use headcal_testkit::cli::json_of;
 use serde_json::Value;
 use std::process::Command;
 
 fn headcal(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_headcal"))
-        .args(args)
-        .output()
-        .expect("the headcal binary runs")
+    headcal_testkit::cli::run(env!("CARGO_BIN_EXE_headcal"), args)
 }
 
 #[test]
@@ -21,12 +19,7 @@ fn experiment_realistic_json_has_the_documented_shape() {
         "5",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v = json_of(&out);
     assert_eq!(v["preset"], "bno055");
     assert_eq!(v["trials"], 4);
     assert_eq!(v["seed"], 5);
@@ -90,12 +83,7 @@ fn calibrate_with_a_preset_reports_the_error_sources_and_the_time() {
         "0.05",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let v = json_of(&out);
     let report = &v["report"];
     assert_eq!(report["model"]["set"], "offsets+mount+bias+scale");
     assert_eq!(report["model"]["parameters"].as_array().unwrap().len(), 8);
@@ -172,12 +160,7 @@ fn experiment_realistic_runs_on_a_urdf_chain_or_says_it_uses_the_built_in_one() 
         urdf.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert!(
         v["head"].as_str().unwrap().contains("iCubGazeboV2_7"),
         "{}",

@@ -35,6 +35,38 @@ fn icub_limits() -> JointLimits {
     }
 }
 
+/// The designed method on the iCub's chain with its 5 degrees of offsets, the chain check
+/// on, a realistic accelerometer, 10 samples a pose.
+fn icub_checked(limits: JointLimits) -> MethodConfig {
+    MethodConfig {
+        head: HeadModel::icub(),
+        limits,
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        samples_per_pose: 10,
+        chain_check: ChainCheckConfig {
+            enabled: true,
+            names: NAMES.map(String::from),
+            max_offset: 5f64.to_radians(),
+            ..ChainCheckConfig::default()
+        },
+        ..MethodConfig::default()
+    }
+}
+
+/// The iCub's chain simulated with a realistic accelerometer.
+fn icub_sim(limits: JointLimits, offsets: Joints, seed: u64) -> SimConfig {
+    SimConfig {
+        head: HeadModel::icub(),
+        offsets,
+        imu: ImuKind::Accelerometer,
+        noise: accelerometer(),
+        limits,
+        seed,
+        ..SimConfig::default()
+    }
+}
+
 /// The chain with the joints in `mask` reversed.
 fn reversed(model: HeadModel, mask: usize) -> HeadModel {
     let mut m = model;
@@ -439,29 +471,8 @@ fn each_check_move_is_said_with_the_joint_it_probes() {
     // was said as "moving neck_pitch by -3.0°": the joint that changed most, not the one
     // probed. Each move names the joint it probes and its step from where it is measured.
     let limits = icub_limits();
-    let config = MethodConfig {
-        head: HeadModel::icub(),
-        limits,
-        imu: ImuKind::Accelerometer,
-        noise: accelerometer(),
-        samples_per_pose: 10,
-        chain_check: ChainCheckConfig {
-            enabled: true,
-            names: NAMES.map(String::from),
-            max_offset: 5f64.to_radians(),
-            ..ChainCheckConfig::default()
-        },
-        ..MethodConfig::default()
-    };
-    let sim_config = SimConfig {
-        head: HeadModel::icub(),
-        offsets: Joints::new(0.03, -0.02, 0.04),
-        imu: ImuKind::Accelerometer,
-        noise: accelerometer(),
-        limits,
-        seed: 5,
-        ..SimConfig::default()
-    };
+    let config = icub_checked(limits);
+    let sim_config = icub_sim(limits, Joints::new(0.03, -0.02, 0.04), 5);
     let mut head = SimulatedHead::new(sim_config);
     let mut cal = Calibration::new(Method::Designed, config);
     let mut said = Vec::new();
@@ -516,29 +527,12 @@ fn a_head_resting_just_past_a_limit_is_checked_and_calibrated_from_there() {
     .into_iter()
     .enumerate()
     {
-        let config = MethodConfig {
-            head: HeadModel::icub(),
+        let config = icub_checked(limits);
+        let mut head = SimulatedHead::new(icub_sim(
             limits,
-            imu: ImuKind::Accelerometer,
-            noise: accelerometer(),
-            samples_per_pose: 10,
-            chain_check: ChainCheckConfig {
-                enabled: true,
-                names: NAMES.map(String::from),
-                max_offset: 5f64.to_radians(),
-                ..ChainCheckConfig::default()
-            },
-            ..MethodConfig::default()
-        };
-        let mut head = SimulatedHead::new(SimConfig {
-            head: HeadModel::icub(),
-            offsets: Joints::new(0.03, -0.02, 0.04),
-            imu: ImuKind::Accelerometer,
-            noise: accelerometer(),
-            limits,
-            seed: 7 + i as u64,
-            ..SimConfig::default()
-        });
+            Joints::new(0.03, -0.02, 0.04),
+            7 + i as u64,
+        ));
         head.set_encoders(start);
         let mut cal = Calibration::new(Method::Designed, config);
         let mut checking = true;
@@ -582,28 +576,8 @@ fn a_head_resting_just_past_a_limit_is_checked_and_calibrated_from_there() {
 #[test]
 fn a_head_resting_far_past_a_limit_is_refused_before_anything_moves() {
     let limits = icub_limits();
-    let config = MethodConfig {
-        head: HeadModel::icub(),
-        limits,
-        imu: ImuKind::Accelerometer,
-        noise: accelerometer(),
-        samples_per_pose: 10,
-        chain_check: ChainCheckConfig {
-            enabled: true,
-            names: NAMES.map(String::from),
-            max_offset: 5f64.to_radians(),
-            ..ChainCheckConfig::default()
-        },
-        ..MethodConfig::default()
-    };
-    let mut head = SimulatedHead::new(SimConfig {
-        head: HeadModel::icub(),
-        imu: ImuKind::Accelerometer,
-        noise: accelerometer(),
-        limits,
-        seed: 9,
-        ..SimConfig::default()
-    });
+    let config = icub_checked(limits);
+    let mut head = SimulatedHead::new(icub_sim(limits, SimConfig::default().offsets, 9));
     let start = Joints::new(0.0, limits.min.swing - 2f64.to_radians(), 0.0);
     head.set_encoders(start);
     let mut cal = Calibration::new(Method::Designed, config);

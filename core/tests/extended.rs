@@ -76,6 +76,22 @@ fn measure(head: &mut SimulatedHead, e: Joints, k: usize) -> PoseMeasurement {
     acc.finish().expect("samples")
 }
 
+/// The design's poses with the pan held at zero, 100 samples each, on a head with offsets:
+/// data that cannot tell the mount's pan-dependent parameters apart.
+fn measured_without_pan(kind: ImuKind) -> Vec<PoseMeasurement> {
+    let mut head = SimulatedHead::new(SimConfig {
+        offsets: Joints::new(0.05, -0.03, 0.1),
+        imu: kind,
+        noise: noise(),
+        limits: limits(),
+        ..SimConfig::default()
+    });
+    design()
+        .into_iter()
+        .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
+        .collect()
+}
+
 fn every_set(kind: ImuKind) -> Vec<ParameterSet> {
     let mut v = Vec::new();
     for mount in [false, true] {
@@ -237,17 +253,7 @@ fn designed_recovers_exactly(kind: ImuKind, time_optimal: bool) {
 yielding_test! {
     fn a_design_without_pan_motion_is_refused_with_what_it_cannot_separate() {
         let kind = ImuKind::Accelerometer;
-        let mut head = SimulatedHead::new(SimConfig {
-            offsets: Joints::new(0.05, -0.03, 0.1),
-            imu: kind,
-            noise: noise(),
-            limits: limits(),
-            ..SimConfig::default()
-        });
-        let poses: Vec<PoseMeasurement> = design()
-            .into_iter()
-            .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
-            .collect();
+        let poses = measured_without_pan(kind);
         let config = realistic_config(kind);
         let err = config.extended_estimate(&poses, None).unwrap_err();
         let text = err.to_string();
@@ -491,17 +497,7 @@ yielding_test! {
 yielding_test! {
     fn priors_make_a_design_without_pan_estimable_and_the_report_says_what_is_assumed() {
         let kind = ImuKind::Accelerometer;
-        let mut head = SimulatedHead::new(SimConfig {
-            offsets: Joints::new(0.05, -0.03, 0.1),
-            imu: kind,
-            noise: noise(),
-            limits: limits(),
-            ..SimConfig::default()
-        });
-        let poses: Vec<PoseMeasurement> = design()
-            .into_iter()
-            .map(|e| measure(&mut head, Joints::new(e.tilt, e.swing, 0.0), 100))
-            .collect();
+        let poses = measured_without_pan(kind);
         let prior = |parameter, sigma| headcal_core::extended::Prior {
             parameter,
             mean: 0.0,
