@@ -41,7 +41,11 @@ echo "test: the console's .wasm is $gz bytes gzipped (budget 1,500,000)"
 # console from it; the debug build packs the same files around the binary the tests build
 # anyway (`scripts/dist.sh` alone makes the release one).
 step "the tarball (scripts/dist.sh --debug)"
-tarball=$(./scripts/dist.sh --debug | tee /dev/stderr | tail -1)
+# (Not `tee /dev/stderr`: when stderr is a file, tee reopens it with O_TRUNC and erases the
+# log written so far.)
+dist_out=$(./scripts/dist.sh --debug)
+printf '%s\n' "$dist_out" >&2
+tarball=$(printf '%s\n' "$dist_out" | tail -1)
 
 step "cargo test (native: core, bridge, integration, end-to-end in headless Chromium, the tarball)"
 HEADCAL_E2E_REQUIRED=1 HEADCAL_DIST_TARBALL="$tarball" cargo test --workspace --locked --no-fail-fast
