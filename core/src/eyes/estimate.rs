@@ -303,3 +303,31 @@ pub fn estimate_eyes(
         iterations,
     })
 }
+
+/// The corners' noise the residuals of `estimate` say, pixels per coordinate: the fit's
+/// weighted chi-square per degree of freedom scales the noise it was weighted with.
+pub fn residual_pixel_sigma(estimate: &EyesEstimate, weighted_with: f64) -> f64 {
+    weighted_with * (estimate.chi_square / estimate.dof.max(1) as f64).sqrt()
+}
+
+/// The eyes' offsets when the corners' noise is not known beforehand (a detector's): one fit
+/// weighted with `prior.pixel_sigma`, then one weighted with the noise its residuals say, so
+/// that the neck's prior and the images are balanced as the data show and the sigmas are
+/// the detector's, not a guess. Returns the second fit and the noise it used.
+pub fn estimate_eyes_self_weighted(
+    rig: &Rig,
+    views: &[View],
+    prior: &EyesPrior,
+    options: &EyesOptions,
+) -> Result<(EyesEstimate, f64), EyesError> {
+    let first = estimate_eyes(rig, views, prior, options)?;
+    let sigma = residual_pixel_sigma(&first, prior.pixel_sigma);
+    if !sigma.is_finite() || sigma <= 0.0 {
+        return Err(EyesError::Diverged);
+    }
+    let again = EyesPrior {
+        pixel_sigma: sigma,
+        ..*prior
+    };
+    Ok((estimate_eyes(rig, views, &again, options)?, sigma))
+}

@@ -108,9 +108,21 @@ pub struct EyesRun {
     pub bound: [f64; 3],
 }
 
-/// Run `index` of the experiment.
-pub fn eyes_run(setup: &EyesSetup, config: &EyesExperimentConfig, index: u64) -> EyesRun {
-    let mut rng = Rng::derive(config.seed, index);
+/// One run's drawn truth, the neck's calibration as the eyes' fit receives it, and the
+/// (pose, eye) of every image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EyesDraw {
+    /// The simulated head and board.
+    pub truth: EyesTruth,
+    /// The neck's calibration (its error drawn with its sigma).
+    pub prior: EyesPrior,
+    /// Every image's encoders and eye, both eyes at each designed pose.
+    pub at: Vec<(HeadAngles, Eye)>,
+}
+
+/// Draws run `index`'s truth and prior from `rng` (random eye and neck offsets, the board
+/// jittered, the mountings when `config.mount`).
+pub fn eyes_draw(setup: &EyesSetup, config: &EyesExperimentConfig, rng: &mut Rng) -> EyesDraw {
     let rig = &setup.rig;
     let mut truth = nominal(rig, config);
     let s = config.offset_spread;
@@ -132,25 +144,53 @@ pub fn eyes_run(setup: &EyesSetup, config: &EyesExperimentConfig, index: u64) ->
         neck_sigma: [config.neck_sigma; 3],
         pixel_sigma: config.pixel_sigma,
     };
-    let at: Vec<(HeadAngles, Eye)> = setup
+    let at = setup
         .poses
         .iter()
         .flat_map(|q| [(*q, Eye::Left), (*q, Eye::Right)])
         .collect();
+    EyesDraw { truth, prior, at }
+}
+
+/// The Cramér-Rao bound's variance of each offset for images at `at` under `draw`'s truth,
+/// with `pixel_sigma` as the corners' noise; NaN when the images do not determine them.
+pub fn eyes_bound(
+    rig: &Rig,
+    layout: Layout,
+    draw: &EyesDraw,
+    at: &[(HeadAngles, Eye)],
+    pixel_sigma: f64,
+) -> [f64; 3] {
+    let prior = EyesPrior {
+        pixel_sigma,
+        ..draw.prior
+    };
+    eyes_fisher(rig, layout, &draw.truth.parameters(layout), at, &prior)
+        .and_then(|h| offsets_covariance(&h, layout).ok())
+        .map_or([f64::NAN; 3], |c| [c[(0, 0)], c[(1, 1)], c[(2, 2)]])
+}
+
+/// Run `index` of the experiment.
+pub fn eyes_run(setup: &EyesSetup, config: &EyesExperimentConfig, index: u64) -> EyesRun {
+    let mut rng = Rng::derive(config.seed, index);
+    let rig = &setup.rig;
+    let draw = eyes_draw(setup, config, &mut rng);
     let layout = Layout {
         mount: config.mount,
     };
-    let bound = eyes_fisher(rig, layout, &truth.parameters(layout), &at, &prior)
-        .and_then(|h| offsets_covariance(&h, layout).ok())
-        .map_or([f64::NAN; 3], |c| [c[(0, 0)], c[(1, 1)], c[(2, 2)]]);
-    let error = simulate_views(rig, &truth, &at, config.pixel_sigma, &mut rng).and_then(|views| {
-        let options = EyesOptions {
-            mount: config.mount,
-            ..EyesOptions::default()
-        };
-        let e = estimate_eyes(rig, &views, &prior, &options).ok()?;
-        Some(std::array::from_fn(|k| e.offsets[k] - truth.offsets[k]))
-    });
+    let bound = eyes_bound(rig, layout, &draw, &draw.at, config.pixel_sigma);
+    let error = simulate_views(rig, &draw.truth, &draw.at, config.pixel_sigma, &mut rng).and_then(
+        |views| {
+            let options = EyesOptions {
+                mount: config.mount,
+                ..EyesOptions::default()
+            };
+            let e = estimate_eyes(rig, &views, &draw.prior, &options).ok()?;
+            Some(std::array::from_fn(|k| {
+                e.offsets[k] - draw.truth.offsets[k]
+            }))
+        },
+    );
     EyesRun { error, bound }
 }
 

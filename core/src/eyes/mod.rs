@@ -13,6 +13,8 @@
 //! - [`sim`]: simulated views of a static board.
 //! - [`design`]: the poses that shrink the offsets' bound most, and their robot time.
 //! - [`experiment`]: the accuracy experiment (`headcal experiment eyes`).
+//! - [`end_to_end`]: the same from rendered images through the detector
+//!   (`headcal experiment eyes --end-to-end`).
 //!
 //! Conventions: the root frame and the camera frame are iKin's (the camera's z is its
 //! optical axis); the head's angles are the robot's `head` part's joints 0-5 (neck pitch,
@@ -23,6 +25,7 @@ pub mod camera;
 pub mod chain;
 pub mod design;
 pub mod detect;
+pub mod end_to_end;
 pub mod estimate;
 pub mod experiment;
 pub mod image;

@@ -109,3 +109,25 @@ pub fn simulate_views(
         })
         .collect()
 }
+
+/// The board's pose in the frame of `eye`'s camera (its mounting included) at `encoders`
+/// under `truth`: what the camera sees, for rendering its image.
+pub fn board_in_eye(rig: &Rig, truth: &EyesTruth, encoders: &HeadAngles, eye: Eye) -> Pose {
+    let layout = Layout { mount: true };
+    let x = truth.parameters(layout);
+    let camera = rig
+        .chain(eye)
+        .camera(&super::model::true_angles(encoders, &x));
+    let (a, b) = match eye {
+        Eye::Left => truth.mounts[0],
+        Eye::Right => truth.mounts[1],
+    };
+    // The model's camera-from-chain rotation, `Rz(-b) Rx(-a)` (model.rs `predict`).
+    let m = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -b).into_inner()
+        * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), -a).into_inner();
+    let ct = camera.rotation.transpose();
+    Pose {
+        rotation: m * ct * truth.board.rotation,
+        translation: m * ct * (truth.board.translation - camera.translation),
+    }
+}
