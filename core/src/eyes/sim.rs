@@ -45,9 +45,14 @@ impl EyesTruth {
 /// The board facing the head at `distance` m in front of the eyes at the zero pose, centred
 /// between them, upright as the cameras see it.
 pub fn board_in_front(rig: &Rig, distance: f64) -> Pose {
-    let zero = HeadAngles::default();
-    let l = rig.left_chain.camera(&zero);
-    let r = rig.right_chain.camera(&zero);
+    board_in_front_at(rig, &HeadAngles::default(), distance)
+}
+
+/// The board `distance` m in front of the eyes at true head angles `at`, centred between
+/// them, upright as the left camera sees it.
+pub fn board_in_front_at(rig: &Rig, at: &HeadAngles, distance: f64) -> Pose {
+    let l = rig.left_chain.camera(at);
+    let r = rig.right_chain.camera(at);
     let mid = (l.translation + r.translation) / 2.0;
     let spec = rig.board;
     let centre = Vector3::new(

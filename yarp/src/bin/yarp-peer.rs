@@ -12,7 +12,7 @@ use headcal_core::HeadModel;
 use headcal_core::urdf::ChainSpec;
 use headcal_yarp::bottle::Generation;
 use headcal_yarp::imu::ImuFormat;
-use headcal_yarp::peer::{Peer, PeerConfig, PeerPort, Quirks, urdf_head};
+use headcal_yarp::peer::{Cameras, EyesScene, Peer, PeerConfig, PeerPort, Quirks, Show, urdf_head};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Gen {
@@ -54,6 +54,13 @@ struct Args {
     /// The eyes (head axes 3-5) keep moving on their own.
     #[arg(long)]
     eyes_moving: bool,
+    /// Open the cameras (`{robot}/cam/left|right`, 320x240 RGB at 30 Hz) showing the iCub's
+    /// 8x6 calibration board 0.6 m in front of the head, rendered from the head's pose.
+    #[arg(long)]
+    cameras: bool,
+    /// With --cameras: the eyes' true offsets in degrees, "tilt,version,vergence".
+    #[arg(long, default_value = "1.0,-0.8,0.6", requires = "cameras")]
+    eye_offsets: String,
     /// 4.x: the board cannot read stopGroupRPC and checkMotionDoneGroupRPC and answers them
     /// with the carrier's ack alone (as YARP 4.0.0 answered a mixed joint list, issue 18).
     #[arg(long)]
@@ -165,6 +172,20 @@ fn main() -> std::process::ExitCode {
             ..Quirks::default()
         },
         eyes_moving: args.eyes_moving,
+        cameras: match args.cameras.then(|| eye_offsets(&args.eye_offsets)) {
+            None => None,
+            Some(Ok(eye_offsets)) => Some(Cameras {
+                show: Show::Board(Box::new(EyesScene {
+                    eye_offsets,
+                    ..EyesScene::default()
+                })),
+                ..Cameras::default()
+            }),
+            Some(Err(e)) => {
+                eprintln!("yarp-peer: --eye-offsets: {e}");
+                return std::process::ExitCode::from(2);
+            }
+        },
         ..PeerConfig::default()
     };
     let peer = match Peer::start(config) {
@@ -176,15 +197,33 @@ fn main() -> std::process::ExitCode {
     };
     // These lines are read by people and by the integration tests: keep their shape.
     println!("yarp-peer: name server {}", peer.name_server());
-    println!(
-        "yarp-peer: truth {}",
-        serde_json::json!({ "offsets": peer.true_offsets() })
-    );
+    let mut truth = serde_json::json!({ "offsets": peer.true_offsets() });
+    if let Some(t) = peer.scene_truth() {
+        truth["eye_offsets_deg"] = serde_json::json!(t.offsets.map(f64::to_degrees));
+    }
+    println!("yarp-peer: truth {truth}");
     println!(
         "yarp-peer: commands on stdin: vanish rpc|state|imu, restore rpc|state|imu, delay MS, \
          silent imu|state on|off"
     );
     control(peer)
+}
+
+/// Three comma-separated angles in degrees, returned in radians.
+fn eye_offsets(text: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{text:?}: {e}"))?;
+    match v[..] {
+        [a, b, c] if v.iter().all(|x| x.is_finite()) => {
+            Ok([a.to_radians(), b.to_radians(), c.to_radians()])
+        }
+        _ => Err(format!(
+            "{text:?}: three finite numbers, tilt,version,vergence"
+        )),
+    }
 }
 
 /// Fault injection from stdin, one command a line; at end of input the peer runs on.

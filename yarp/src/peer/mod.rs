@@ -17,9 +17,11 @@ mod name_server;
 mod port;
 mod robot;
 mod rpc;
+mod scene;
 mod wire;
 
 pub use robot::{Quirks, Robot};
+pub use scene::{EyesScene, SceneRenderer};
 
 use super::bottle::{self, Generation, ListStyle, Value};
 use super::image::{self, Image, PixelCode};
@@ -70,10 +72,9 @@ pub struct PeerConfig {
 }
 
 /// The peer's two cameras: `ImageOf<PixelRgb>` streams as `frameGrabber_nws_yarp` writes
-/// them. What they show is a test pattern, not yet the scene (issue 21): each frame's
-/// first pixel's red and green bytes count the frames (little-endian), so a reader can
-/// tell a fresh frame from an old one; the rest is a gradient that tells left from right.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// them, showing [`Show`]. Each frame's first pixel's red and green bytes count the frames
+/// (little-endian), so a reader can tell a fresh frame from an old one.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Cameras {
     /// Columns.
     pub width: usize,
@@ -83,18 +84,59 @@ pub struct Cameras {
     pub period: Duration,
     /// The rows' alignment in bytes (YARP's default is 8).
     pub quantum: usize,
+    /// What the frames show.
+    pub show: Show,
+}
+
+/// What the peer's cameras show.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Show {
+    /// A gradient that tells left from right ([`test_pattern`]).
+    TestPattern,
+    /// The calibration board from the head's pose (grey in all three channels); the frame's
+    /// size is the scene's cameras', which must match [`Cameras`]' width and height.
+    Board(Box<EyesScene>),
 }
 
 impl Default for Cameras {
-    /// The iCub's 320 x 240 at 30 Hz.
+    /// The iCub's 320 x 240 at 30 Hz, showing the board ([`EyesScene::default`]).
     fn default() -> Self {
         Cameras {
             width: 320,
             height: 240,
             period: Duration::from_millis(33),
             quantum: 8,
+            show: Show::Board(Box::default()),
         }
     }
+}
+
+/// Frame `n` of the board as `eye` sees it from the head's `encoders` (degrees), RGB, with
+/// the frame count in the first pixel as [`Cameras`] says.
+pub fn board_frame(renderer: &SceneRenderer, side: Side, encoders: [f64; 6], n: u64) -> Image {
+    let eye = match side {
+        Side::Left => headcal_core::eyes::Eye::Left,
+        Side::Right => headcal_core::eyes::Eye::Right,
+    };
+    let (width, height) = renderer.size(eye);
+    let grey = renderer.frame(eye, encoders);
+    let mut data = Vec::with_capacity(grey.len() * 3);
+    for v in grey {
+        let b = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+        data.extend([b, b, b]);
+    }
+    stamp(&mut data, n);
+    Image {
+        pixel: PixelCode::Rgb,
+        width,
+        height,
+        data,
+    }
+}
+
+fn stamp(data: &mut [u8], n: u64) {
+    data[0] = (n & 0xff) as u8;
+    data[1] = ((n >> 8) & 0xff) as u8;
 }
 
 /// Which camera.
@@ -119,8 +161,7 @@ pub fn test_pattern(cameras: &Cameras, side: Side, n: u64) -> Image {
             }
         }
     }
-    data[0] = (n & 0xff) as u8;
-    data[1] = ((n >> 8) & 0xff) as u8;
+    stamp(&mut data, n);
     Image {
         pixel: PixelCode::Rgb,
         width: w,
@@ -210,6 +251,8 @@ pub struct Shared {
     violations: AtomicUsize,
     unread: AtomicUsize,
     counter: AtomicI32,
+    /// What the cameras render, when they show the board.
+    scene: Option<SceneRenderer>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -278,6 +321,34 @@ impl Peer {
     /// Starts the name server and the robot's ports on 127.0.0.1 (each on a free TCP
     /// port; the name server on `config.name_server_port`), each served by its own thread.
     pub fn start(config: PeerConfig) -> std::io::Result<Peer> {
+        let scene = match &config.cameras {
+            Some(
+                c @ Cameras {
+                    show: Show::Board(scene),
+                    ..
+                },
+            ) => {
+                if (c.width, c.height) != (scene.left.width as usize, scene.left.height as usize)
+                    || (scene.left.width, scene.left.height)
+                        != (scene.right.width, scene.right.height)
+                {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidInput,
+                        format!(
+                            "the cameras are {}x{} but the scene's are {}x{} and {}x{}",
+                            c.width,
+                            c.height,
+                            scene.left.width,
+                            scene.left.height,
+                            scene.right.width,
+                            scene.right.height
+                        ),
+                    ));
+                }
+                Some(SceneRenderer::new(scene, config.offsets))
+            }
+            _ => None,
+        };
         let mut robot = Robot::new(config.offsets, config.accel_std, config.seed);
         robot.head = config.head;
         robot.quirks = config.quirks;
@@ -292,6 +363,7 @@ impl Peer {
             violations: AtomicUsize::new(0),
             unread: AtomicUsize::new(0),
             counter: AtomicI32::new(0),
+            scene,
         });
         let name_server =
             name_server::NameServer::start(config.name_server_port, Arc::clone(&shared))?;
@@ -388,6 +460,12 @@ impl Peer {
         self.shared.unread.load(Ordering::SeqCst)
     }
 
+    /// The truth the cameras render (the eyes' offsets, the neck's, the board in iKin's
+    /// root frame), when they show the board.
+    pub fn scene_truth(&self) -> Option<headcal_core::eyes::sim::EyesTruth> {
+        self.shared.scene.as_ref().map(|s| *s.truth())
+    }
+
     /// The true neck offsets (radians, chain order): true angle = encoder + offset.
     pub fn true_offsets(&self) -> Joints {
         self.config.offsets
@@ -452,9 +530,12 @@ fn service(config: &PeerConfig, which: PeerPort) -> (String, Service) {
             format!("{robot}/head/state:o"),
             Service::Stream {
                 period: config.state_period,
-                make: Box::new(move |r: &mut Robot| {
-                    let encs: Vec<Value> =
-                        r.encoders().iter().map(|&d| Value::Float64(d)).collect();
+                make: Box::new(move |s: &Shared| {
+                    let encs: Vec<Value> = s
+                        .with_robot(|r| r.encoders())
+                        .iter()
+                        .map(|&d| Value::Float64(d))
+                        .collect();
                     // A Vector<double>, stamped with an envelope as the real port does.
                     (
                         Some("0 0.0".into()),
@@ -469,12 +550,14 @@ fn service(config: &PeerConfig, which: PeerPort) -> (String, Service) {
                 config.imu_port.replace("{robot}", robot),
                 Service::Stream {
                     period: config.imu_period,
-                    make: Box::new(move |r: &mut Robot| (None, imu_message(r, format, g))),
+                    make: Box::new(move |s: &Shared| {
+                        (None, s.with_robot(|r| imu_message(r, format, g)))
+                    }),
                 },
             )
         }
         PeerPort::Camera(side) => {
-            let cameras = config.cameras.unwrap_or_default();
+            let cameras = config.cameras.clone().unwrap_or_default();
             let name = match side {
                 Side::Left => format!("{robot}/cam/left"),
                 Side::Right => format!("{robot}/cam/right"),
@@ -484,9 +567,16 @@ fn service(config: &PeerConfig, which: PeerPort) -> (String, Service) {
                 name,
                 Service::Stream {
                     period: cameras.period,
-                    make: Box::new(move |_: &mut Robot| {
+                    make: Box::new(move |s: &Shared| {
                         let n = frames.fetch_add(1, Ordering::SeqCst);
-                        let frame = test_pattern(&cameras, side, n);
+                        let frame = match &s.scene {
+                            Some(scene) => {
+                                // The encoders under the lock, the drawing outside it.
+                                let encoders = s.with_robot(|r| r.encoders());
+                                board_frame(scene, side, encoders, n)
+                            }
+                            None => test_pattern(&cameras, side, n),
+                        };
                         (None, image::encode(&frame, cameras.quantum, g))
                     }),
                 },

@@ -11,7 +11,6 @@ use super::super::carrier::{CMD_DATA_NO_REPLY, Connection, split_command};
 use super::super::error::YarpError;
 use super::super::name::Contact;
 use super::Shared;
-use super::robot::Robot;
 use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -29,8 +28,10 @@ pub enum Service {
     Stream { period: Duration, make: Make },
 }
 
-/// Makes one stream message: an optional envelope and the Bottle's bytes.
-pub type Make = Box<dyn Fn(&mut Robot) -> (Option<String>, Vec<u8>) + Send + Sync>;
+/// Makes one stream message: an optional envelope and the Bottle's bytes. It takes the
+/// robot's lock itself ([`Shared::with_robot`]) for as short as it can: a camera renders
+/// outside it.
+pub type Make = Box<dyn Fn(&Shared) -> (Option<String>, Vec<u8>) + Send + Sync>;
 
 const POLL: Duration = Duration::from_millis(5);
 const IO_TIMEOUT: Duration = Duration::from_secs(2);
@@ -193,7 +194,7 @@ fn write_stream(
     let mut next = Instant::now();
     while alive.load(Ordering::SeqCst) {
         if !shared.is_silent(name) {
-            let (envelope, body) = shared.with_robot(|r| make(r));
+            let (envelope, body) = make(shared);
             let sent = match envelope {
                 // PortCore::sendHelper: `PortCommand('\0', "D <envelope>")`.
                 Some(env) => {
