@@ -29,6 +29,7 @@ pub mod bottle;
 pub mod carrier;
 pub mod config;
 pub mod error;
+pub mod eyes;
 pub mod image;
 pub mod imu;
 pub mod link;

@@ -27,6 +27,7 @@ use super::board_v3::numbers;
 use super::bottle::{Generation, Value};
 use super::config::{HeadSpec, YarpConfig};
 use super::error::{LinkError, YarpError};
+use super::eyes::{EyeMotion, EyeMoveState, EyesSpec};
 use super::imu;
 use super::motion::{IDLE_WINDOW_S, IdleWatch, MotionTracker, MoveDoneRule, MoveEnd};
 use super::notice::{NoticeSink, Notices};
@@ -63,6 +64,13 @@ pub struct YarpLink {
     /// Counts connections, so each gets its own sender name.
     connections: u64,
     notices: Notices,
+    /// The eyes' axes, limits and speeds; `None`: the eyes are never moved.
+    eyes: Option<EyesSpec>,
+    /// The eyes' encoders (degrees, tilt, version, vergence) and when they were read.
+    eye_encoders: Option<(f64, [f64; 3])>,
+    eye_motion: EyeMotion,
+    /// This link has moved the eyes in this session: its stops name them too.
+    eyes_commanded: bool,
 }
 
 impl YarpLink {
@@ -90,6 +98,10 @@ impl YarpLink {
             reconnect_wait: 0.0,
             connections: 0,
             notices: Notices::default(),
+            eyes: None,
+            eye_encoders: None,
+            eye_motion: EyeMotion::default(),
+            eyes_commanded: false,
         };
         link.open_session()?;
         Ok(link)
@@ -142,6 +154,8 @@ impl YarpLink {
             .ok_or_else(|| YarpError::protocol("the control board", "encoder reply too short"))?;
         self.generation = session.generation;
         self.encoders_at = None;
+        self.eye_encoders = None;
+        self.eye_motion.stop();
         self.session = Some(session);
         self.motion = MotionTracker::new(self.config.completion(self.spec.settle_s));
         self.idle = IdleWatch::new(&self.config.completion(self.spec.settle_s));
@@ -160,7 +174,11 @@ impl YarpLink {
 
     /// Stops the neck: on the current connection if it is sound, else on a fresh one.
     fn halt(&mut self) -> Result<(), YarpError> {
-        let axes = self.spec.axes;
+        let mut axes = self.spec.axes.to_vec();
+        if let Some(e) = self.eyes.as_ref().filter(|_| self.eyes_commanded) {
+            axes.extend(e.axes);
+        }
+        self.eye_motion.stop();
         let stopped = match self.session.as_mut() {
             Some(s) if s.board.is_open() => s.board.stop(&axes),
             _ => Err(YarpError::Closed("the control board".into())),
@@ -273,6 +291,12 @@ impl YarpLink {
                 })?;
                 self.encoders_at = Some(t);
                 self.motion.on_encoders(t, self.encoders);
+                if let Some(e) = &self.eyes
+                    && let [Some(a), Some(b), Some(c)] = e.axes.map(|a| deg.get(a).copied())
+                {
+                    self.eye_encoders = Some((t, [a, b, c]));
+                    self.eye_motion.on_encoders(t, [a, b, c], e);
+                }
                 if !self.motion.is_moving()
                     && let Some(moved) = self.idle.on_encoders(t, self.encoders)
                 {
@@ -304,6 +328,17 @@ impl YarpLink {
     }
 
     fn poll_motion(&mut self, now: f64) -> Result<(), YarpError> {
+        if let Some(e) = &self.eyes
+            && let EyeMoveState::TimedOut { off_deg } = self.eye_motion.poll(now, e)
+        {
+            return Err(YarpError::protocol(
+                "the eyes' move",
+                format!(
+                    "did not arrive within {} s ({off_deg:.2} deg from the target)",
+                    e.timeout_s
+                ),
+            ));
+        }
         if self.motion.wants_board_check(now) {
             let axes = self.spec.axes;
             let Some(s) = self.session.as_mut() else {
@@ -512,10 +547,91 @@ impl YarpLink {
     }
 }
 
+/// The eyes (head axes 3-5 on the same board): moved only with an [`EyesSpec`] that knows
+/// their limits and speeds, under the same rules as the neck (fresh encoders, refusals
+/// before anything is sent, a failure stops the head, the eyes included).
+impl YarpLink {
+    /// Lets the link move the eyes within `spec`. The spec's gaps are not an error here: a
+    /// move is refused, in words, while a limit or a speed is unknown.
+    pub fn set_eyes(&mut self, spec: EyesSpec) {
+        self.eyes = Some(spec);
+        self.eye_encoders = None;
+    }
+
+    /// The eyes' latest encoders (degrees: tilt, version, vergence) and when they were
+    /// read (caller's clock); `None` before a reading or without [`YarpLink::set_eyes`].
+    pub fn eye_encoders(&self) -> Option<(f64, [f64; 3])> {
+        self.eye_encoders
+    }
+
+    /// Starts a move of the eyes to `target` (degrees: tilt, version, vergence) at each
+    /// eye joint's declared speed. Refused, before anything is sent, when the link is
+    /// faulted, the eyes' spec is missing or incomplete, the target is outside the limits,
+    /// the neck is moving, or the eyes' encoders are stale.
+    pub fn start_eye_move(&mut self, target: [f64; 3]) -> Result<(), LinkError> {
+        if let Some(fault) = &self.fault {
+            return Err(fault.clone());
+        }
+        let refused =
+            |why: String| LinkError::Refused(format!("eye move refused by the bridge: {why}"));
+        let Some(spec) = self.eyes.clone() else {
+            return Err(refused(
+                "the eyes' joints are not configured (their limits and speeds are unknown)".into(),
+            ));
+        };
+        if let Some(why) = spec.refusal(target) {
+            return Err(refused(why));
+        }
+        if self.motion.is_moving() {
+            return Err(refused("the neck is moving".into()));
+        }
+        let (Some(now), Some((at, _))) = (self.now, self.eye_encoders) else {
+            return Err(refused(format!(
+                "no eye encoder reading from {} yet",
+                self.state_name()
+            )));
+        };
+        if now - at > self.config.stream_timeout_s {
+            let what = self.state_name();
+            return Err(self.fail(YarpError::Timeout {
+                what,
+                after: Duration::from_secs_f64(now - at),
+            }));
+        }
+        let sent = (|| {
+            let s = self
+                .session
+                .as_mut()
+                .ok_or_else(|| YarpError::Closed("the robot link (no session)".into()))?;
+            for k in 0..3 {
+                let speed = spec.speed_deg_s[k].expect("checked by refusal");
+                s.board.set_speed(spec.axes[k], speed)?;
+            }
+            for (axis, deg) in spec.axes.iter().zip(target) {
+                s.board.move_to(*axis, deg)?;
+            }
+            Ok(())
+        })();
+        self.eyes_commanded = true;
+        match sent {
+            Ok(()) => {
+                self.eye_motion.start(now, target);
+                Ok(())
+            }
+            Err(e) => Err(self.fail(e)),
+        }
+    }
+
+    /// Whether an eye move is in progress (settling included).
+    pub fn eyes_moving(&self) -> bool {
+        self.eye_motion.is_moving()
+    }
+}
+
 impl Drop for YarpLink {
     /// A link dropped mid-move stops the head on its way out.
     fn drop(&mut self) {
-        if self.is_moving() {
+        if self.is_moving() || self.eyes_moving() {
             let _ = self.halt();
         }
     }

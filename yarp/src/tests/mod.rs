@@ -5,6 +5,7 @@
 mod calibrate;
 mod camera;
 mod driver;
+mod eyes;
 mod faults;
 mod fresh;
 mod garbage;
