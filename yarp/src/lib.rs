@@ -30,6 +30,7 @@ pub mod carrier;
 pub mod config;
 pub mod error;
 pub mod eyes;
+pub mod eyes_drive;
 pub mod image;
 pub mod imu;
 pub mod link;

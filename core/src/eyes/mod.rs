@@ -10,6 +10,7 @@
 //! - [`detect`]: the board's corners found in a grey image, refined to sub-pixel.
 //! - [`model`]: where each corner falls as a function of the unknowns, with derivatives.
 //! - [`estimate`]: the maximum-likelihood fit, its bound and what the data cannot separate.
+//! - [`procedure`]: the calibration's steps on a robot (sans-IO: move, settle, grab).
 //! - [`sim`]: simulated views of a static board.
 //! - [`design`]: the poses that shrink the offsets' bound most, and their robot time.
 //! - [`experiment`]: the accuracy experiment (`headcal experiment eyes`).
@@ -31,6 +32,7 @@ pub mod experiment;
 pub mod image;
 pub mod ini;
 pub mod model;
+pub mod procedure;
 pub mod render;
 pub mod sim;
 mod start;

@@ -6,6 +6,7 @@ mod calibrate;
 mod camera;
 mod driver;
 mod eyes;
+mod eyes_calibrate;
 mod faults;
 mod fresh;
 mod garbage;
@@ -74,6 +75,11 @@ impl Clock {
 
     pub fn now(&self) -> f64 {
         self.0.elapsed().as_secs_f64()
+    }
+
+    /// When the clock's zero was.
+    pub fn origin(&self) -> Instant {
+        self.0
     }
 }
 
