@@ -80,6 +80,12 @@ pub struct CalibrateArgs {
     /// bridge's own certificate, or the lab's CA) instead of the system's store.
     #[arg(long)]
     pub tls_ca: Option<PathBuf>,
+    /// Calibrate the eyes' zero, after the neck's: over YARP (--yarp), with the neck's
+    /// result given (--neck-offsets-deg, --neck-sigma-deg).
+    #[arg(long)]
+    pub eyes: bool,
+    #[command(flatten)]
+    pub eyes_args: super::calibrate_eyes::EyesCalibArgs,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -103,6 +109,9 @@ pub fn parse_degrees(s: &str) -> Result<Joints, headcal_core::ParseJointsError> 
 }
 
 pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    if args.eyes {
+        return super::calibrate_eyes::run(&args.eyes_args, args.json);
+    }
     if let Some(url) = &args.connect {
         return run_connected(url, &args);
     }

@@ -7,6 +7,7 @@ mod bench_accuracy;
 mod bench_edge;
 mod bench_slow;
 mod calibrate;
+mod calibrate_eyes;
 mod docs;
 mod experiment;
 mod experiment_eyes;

@@ -124,6 +124,11 @@ impl EyesRun {
         }
     }
 
+    /// The poses to visit.
+    pub fn poses(&self) -> &[HeadAngles] {
+        &self.poses
+    }
+
     /// The views kept so far.
     pub fn views(&self) -> &[View] {
         &self.views
