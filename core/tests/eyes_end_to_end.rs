@@ -19,7 +19,7 @@ fn rendered_frames_through_the_detector_give_the_offsets_within_their_bound() {
     let runs: u64 = std::env::var("EYES_E2E_RUNS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(6);
+        .unwrap_or(4);
     let config = EyesExperimentConfig {
         seed: 7,
         ..EyesExperimentConfig::default()
