@@ -21,14 +21,24 @@ use headcal_core::eyes::{BoardSpec, HeadVersion, Intrinsics};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-#[test]
-fn the_eyes_offsets_come_back_from_the_peers_cameras_within_their_sigma() {
+/// The peer with its cameras, the driver's link and camera streams, the rig, the prior (the
+/// neck's truth known to 0.05 degrees), the designed run and the link's clock.
+struct Setup {
+    peer: Peer,
+    link: super::super::YarpLink,
+    cameras: EyesCameraStreams,
+    rig: Rig,
+    prior: EyesPrior,
+    run: EyesRun,
+    clock: Clock,
+}
+
+fn setup() -> Setup {
     let peer = Peer::start(PeerConfig {
         cameras: Some(Cameras::default()),
         ..PeerConfig::default()
     })
     .unwrap();
-    let truth = peer.scene_truth().unwrap();
     let config = config_for(&peer);
     let generation = peer.config().generation;
     let camera = |side: &str| {
@@ -97,19 +107,45 @@ fn the_eyes_offsets_come_back_from_the_peers_cameras_within_their_sigma() {
             ..EyesDesignOptions::default()
         },
     );
-    let mut run = EyesRun::new(poses);
+    Setup {
+        run: EyesRun::new(poses),
+        peer,
+        link,
+        cameras,
+        rig,
+        prior,
+        clock,
+    }
+}
+
+fn drive(clock: &Clock) -> EyesDrive {
+    EyesDrive {
+        board: BoardSpec::icub(),
+        detect: DetectOptions::default(),
+        neck_speed: Joints::splat(3.0),
+        step_timeout: Duration::from_secs(20),
+        origin: clock.origin(),
+    }
+}
+
+#[test]
+fn the_eyes_offsets_come_back_from_the_peers_cameras_within_their_sigma() {
+    let Setup {
+        peer,
+        mut link,
+        cameras,
+        rig,
+        prior,
+        mut run,
+        clock,
+    } = setup();
+    let truth = peer.scene_truth().unwrap();
     let started = Instant::now();
     drive_eyes(
         &mut link,
         &cameras,
         &mut run,
-        &EyesDrive {
-            board: BoardSpec::icub(),
-            detect: DetectOptions::default(),
-            neck_speed: Joints::splat(3.0),
-            step_timeout: Duration::from_secs(20),
-            origin: clock.origin(),
-        },
+        &drive(&clock),
         &AtomicBool::new(false),
     )
     .unwrap();
@@ -137,4 +173,47 @@ fn the_eyes_offsets_come_back_from_the_peers_cameras_within_their_sigma() {
             e.sigma[k]
         );
     }
+}
+
+#[test]
+fn a_stop_during_the_eyes_run_halts_the_neck_and_the_eyes_and_ends_it() {
+    let Setup {
+        peer,
+        mut link,
+        cameras,
+        mut run,
+        clock,
+        ..
+    } = setup();
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let pressed = std::sync::Arc::clone(&stop);
+    let presser = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(1500));
+        pressed.store(true, std::sync::atomic::Ordering::SeqCst);
+        Instant::now()
+    });
+    let result = drive_eyes(&mut link, &cameras, &mut run, &drive(&clock), &stop);
+    let returned = Instant::now();
+    let pressed_at = presser.join().unwrap();
+    assert!(
+        matches!(
+            result,
+            Err(super::super::eyes_drive::EyesDriveError::Stopped)
+        ),
+        "{result:?}"
+    );
+    let latency = returned.saturating_duration_since(pressed_at);
+    assert!(
+        latency < Duration::from_millis(500),
+        "stopped after {latency:?}"
+    );
+    let stops = peer.stops();
+    assert!(
+        stops[..3].iter().all(|&n| n >= 1),
+        "the neck was not stopped: {stops:?}"
+    );
+    assert!(run.views().len() < 16, "the run went on");
+    let at = peer.encoders();
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(peer.encoders(), at, "the head kept moving after the stop");
 }
