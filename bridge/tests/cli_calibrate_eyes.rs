@@ -96,3 +96,46 @@ fn calibrate_eyes_refuses_eyes_whose_limits_nobody_gave() {
     assert!(stderr.contains("limits are unknown"), "{stderr}");
     assert_eq!(peer.encoders(), [0.0; 6], "nothing moved");
 }
+
+/// With the robot's own files (the iCubTestEth01 fixture of robots-configuration's layout):
+/// the eye limits come from its boards' jntPosMin/jntPosMax, and --export patches its head
+/// calibrator's calibrationDelta through `export icub --eye-offsets`' path.
+#[test]
+fn calibrate_eyes_takes_the_limits_from_the_robots_files_and_exports_through_them() {
+    let peer = peer();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/robots-configuration/iCubTestEth01");
+    let out = Command::new(env!("CARGO_BIN_EXE_headcal"))
+        .args([
+            "calibrate",
+            "--eyes",
+            "--yarp",
+            &peer.name_server().to_string(),
+            "--neck-offsets-deg",
+            &neck_deg(&peer),
+            "--neck-sigma-deg",
+            "0.05",
+            "--icub-config",
+            dir.to_str().unwrap(),
+            "--eye-speed-deg-s",
+            "30",
+            "--export",
+        ])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    for name in ["tilt", "version", "vergence"] {
+        let from = format!("{name} limits from hardware/motorControl/head-eb21-j2_5-mc.xml:8");
+        assert!(stderr.contains(&from), "{stderr}");
+    }
+    assert!(stdout.contains("what this run cannot know"), "{stdout}");
+    assert!(stderr.contains("calibrationDelta"), "{stderr}");
+    assert!(
+        stdout.contains("calibrationDelta"),
+        "the patched file: {stdout}"
+    );
+}
