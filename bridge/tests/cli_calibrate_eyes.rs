@@ -63,6 +63,8 @@ fn calibrate_eyes_finds_the_peers_eye_offsets_within_their_sigma() {
             "offset {k}: {got} vs {want}, sigma {sigma}"
         );
     }
+    // Home again at the end: neck and eyes at zero, still.
+    assert_eq!(peer.encoders(), [0.0; 6]);
     let words = v["cannot_know"].to_string();
     assert!(words.contains("relative to the head frame the neck's calibration defines"));
     assert!(

@@ -242,8 +242,8 @@ pub fn run(a: &EyesCalibArgs, json: bool) -> anyhow::Result<ExitCode> {
         },
         &stop,
     )?;
-    // Home again before the fit.
-    link.start_move(Joints::ZERO, neck_speed)?;
+    // Home again before the fit (the link stops a head still moving when it is dropped).
+    go_home(&mut link, neck_speed, &stop, origin)?;
     let fit = run.finish(&rig, &prior, &EyesOptions::default());
     let (e, pixel) = match fit {
         Ok(f) => f,
@@ -275,6 +275,37 @@ pub fn run(a: &EyesCalibArgs, json: bool) -> anyhow::Result<ExitCode> {
         return super::export_eyes::eyes(&args, &facts, offsets);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Moves the neck, then the eyes, back to zero and waits for both; a STOP ends it.
+fn go_home(
+    link: &mut YarpLink,
+    neck_speed: Joints,
+    stop: &AtomicBool,
+    origin: Instant,
+) -> anyhow::Result<()> {
+    let now = || origin.elapsed().as_secs_f64();
+    let wait = |link: &mut YarpLink, moving: fn(&YarpLink) -> bool| -> anyhow::Result<()> {
+        let begun = Instant::now();
+        while moving(link) {
+            if stop.load(Ordering::SeqCst) {
+                let _ = link.stop();
+                bail!("stopped by the operator on the way home (the head was stopped)");
+            }
+            if begun.elapsed() > Duration::from_secs(30) {
+                let _ = link.stop();
+                bail!("the way home took more than 30 s (the head was stopped)");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+            link.poll(now())?;
+        }
+        Ok(())
+    };
+    link.poll(now())?;
+    link.start_move(Joints::ZERO, neck_speed)?;
+    wait(link, YarpLink::is_moving)?;
+    link.start_eye_move([0.0; 3])?;
+    wait(link, YarpLink::eyes_moving)
 }
 
 fn report(e: &EyesEstimate, pixel: f64, run: &EyesRun, json: bool) {
