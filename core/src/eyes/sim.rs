@@ -45,9 +45,14 @@ impl EyesTruth {
 /// The board facing the head at `distance` m in front of the eyes at the zero pose, centred
 /// between them, upright as the cameras see it.
 pub fn board_in_front(rig: &Rig, distance: f64) -> Pose {
-    let zero = HeadAngles::default();
-    let l = rig.left_chain.camera(&zero);
-    let r = rig.right_chain.camera(&zero);
+    board_in_front_at(rig, &HeadAngles::default(), distance)
+}
+
+/// The board `distance` m in front of the eyes at true head angles `at`, centred between
+/// them, upright as the left camera sees it.
+pub fn board_in_front_at(rig: &Rig, at: &HeadAngles, distance: f64) -> Pose {
+    let l = rig.left_chain.camera(at);
+    let r = rig.right_chain.camera(at);
     let mid = (l.translation + r.translation) / 2.0;
     let spec = rig.board;
     let centre = Vector3::new(
@@ -108,4 +113,26 @@ pub fn simulate_views(
             Some(view)
         })
         .collect()
+}
+
+/// The board's pose in the frame of `eye`'s camera (its mounting included) at `encoders`
+/// under `truth`: what the camera sees, for rendering its image.
+pub fn board_in_eye(rig: &Rig, truth: &EyesTruth, encoders: &HeadAngles, eye: Eye) -> Pose {
+    let layout = Layout { mount: true };
+    let x = truth.parameters(layout);
+    let camera = rig
+        .chain(eye)
+        .camera(&super::model::true_angles(encoders, &x));
+    let (a, b) = match eye {
+        Eye::Left => truth.mounts[0],
+        Eye::Right => truth.mounts[1],
+    };
+    // The model's camera-from-chain rotation, `Rz(-b) Rx(-a)` (model.rs `predict`).
+    let m = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), -b).into_inner()
+        * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), -a).into_inner();
+    let ct = camera.rotation.transpose();
+    Pose {
+        rotation: m * ct * truth.board.rotation,
+        translation: m * ct * (truth.board.translation - camera.translation),
+    }
 }
