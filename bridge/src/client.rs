@@ -6,13 +6,12 @@
 
 use crate::client_stream::{ClientStream, Trust, TrustError};
 use headcal_core::presets::ImuPreset;
+use headcal_core::procedure::{LinkDriver, LinkReply, LinkRequest, LinkStop};
 use headcal_core::protocol::{
     ClientMessage, ErrorCode, PROTOCOL_VERSION, RobotDescription, Role, ServerMessage,
     SessionLimits, StatusState,
 };
-use headcal_core::{
-    Calibration, CalibrationReport, Command, Event, Joints, Method, MethodConfig, ObservationError,
-};
+use headcal_core::{Calibration, CalibrationReport, Event, Joints, Method, MethodConfig};
 use std::collections::VecDeque;
 use std::io::ErrorKind;
 use std::net::{TcpStream, ToSocketAddrs};
@@ -400,9 +399,9 @@ impl BridgeClient {
         })
     }
 
-    /// Moves and waits until the head is at rest: the encoders reached and whether the
-    /// target was.
-    pub fn move_to(&mut self, target: Joints) -> Result<(Joints, bool), ClientError> {
+    /// Moves and waits until the head is at rest: the encoders reached, whether the target
+    /// was, and the robot's clock at the move's end (where the bridge stamps it).
+    pub fn move_to(&mut self, target: Joints) -> Result<(Joints, bool, Option<f64>), ClientError> {
         let id = self.id();
         self.send(&ClientMessage::Move { id, target })?;
         let ping = ping_interval(&self.session.limits);
@@ -411,17 +410,27 @@ impl BridgeClient {
                 id: d,
                 encoders,
                 reached,
-            } if *d == id => Some((*encoders, *reached)),
+                time,
+            } if *d == id => Some((*encoders, *reached, *time)),
             _ => None,
         })
     }
 
-    /// Takes `count` samples (at most the session's `max_samples`).
-    pub fn sample(&mut self, count: usize) -> Result<Vec<headcal_core::Observation>, ClientError> {
+    /// Takes `count` samples (at most the session's `max_samples`), with the robot's clock
+    /// when each was taken (empty from a bridge that does not stamp them).
+    pub fn sample(
+        &mut self,
+        count: usize,
+    ) -> Result<(Vec<headcal_core::Observation>, Vec<f64>), ClientError> {
         let id = self.id();
         self.send(&ClientMessage::Sample { id, count })?;
         self.wait_for(id, Duration::from_secs(60), None, |m| match m {
-            ServerMessage::Samples { id: d, samples, .. } if *d == id => Some(samples.clone()),
+            ServerMessage::Samples {
+                id: d,
+                samples,
+                times,
+                ..
+            } if *d == id => Some((samples.clone(), times.clone())),
             _ => None,
         })
     }
@@ -522,17 +531,22 @@ pub fn session_config(session: &Session, samples_per_pose: usize) -> MethodConfi
 /// queues it; a driver that left without polling it would drop it). The bridge may be
 /// unreachable by now: a stop that fails is given up, the error that ended the run is the
 /// one reported.
-fn abort_with_stop(client: &mut BridgeClient, calibration: &mut Calibration) {
-    calibration.abort();
-    while let Some(command) = calibration.poll_command() {
-        if command == Command::Stop {
+fn abort_with_stop(
+    client: &mut BridgeClient,
+    link: &mut LinkDriver,
+    calibration: &mut Calibration,
+) {
+    link.abort(calibration);
+    while let Some(request) = link.poll_request(calibration) {
+        if request == LinkRequest::Stop {
             stop_and_tell(client);
         }
     }
 }
 
 /// Runs one calibration by `method` against the robot behind `client`, calling `on_event`
-/// for each event. The calibration's clock is the client's wall clock.
+/// for each event. The calibration's clock is the robot's: the bridge's time stamps on its
+/// replies (see [`LinkDriver`]).
 pub fn calibrate(
     client: &mut BridgeClient,
     method: Method,
@@ -544,7 +558,8 @@ pub fn calibrate(
 }
 
 /// [`calibrate`] with a configuration of the caller's (e.g. [`session_config`] with another
-/// model or a target).
+/// model or a target). The core's [`LinkDriver`] decides every request; this only carries
+/// them to the bridge and its replies back.
 pub fn calibrate_with(
     client: &mut BridgeClient,
     method: Method,
@@ -552,76 +567,73 @@ pub fn calibrate_with(
     mut on_event: impl FnMut(&Event),
 ) -> Result<CalibrationReport, ClientError> {
     let mut calibration = Calibration::new(method, config);
+    let mut link = LinkDriver::new(client.session.limits.max_samples);
+    // The client's clock, for timeouts only (the link shifts it onto the robot's).
     let start = Instant::now();
     let now = || start.elapsed().as_secs_f64();
-    let max = client.session.limits.max_samples.max(1);
     loop {
-        while let Some(e) = calibration.poll_event() {
+        while let Some(e) = link.poll_event(&mut calibration) {
             on_event(&e);
         }
         if calibration.is_finished() {
             break;
         }
-        calibration.handle_timeout(now());
-        let Some(command) = calibration.poll_command() else {
-            calibration.abort();
+        link.handle_timeout(&mut calibration, now());
+        let Some(request) = link.poll_request(&mut calibration) else {
             continue;
         };
-        match command {
-            Command::MoveTo { target } => match client.move_to(target) {
-                Ok((encoders, _)) => {
-                    // A refusal here is the core saying the encoders are implausible: it
-                    // has raised its own event.
-                    let _ = calibration.handle_motion_done(now(), encoders);
-                }
-                Err(ClientError::Refused { code, message }) => {
-                    on_event(&Event::Warning {
-                        message: format!("move refused ({code:?}): {message}; aborting"),
-                    });
-                    calibration.abort();
-                }
-                Err(e) => {
-                    abort_with_stop(client, &mut calibration);
-                    return Err(e);
-                }
-            },
-            Command::Sample { count } => {
-                let (mut taken, mut refused, mut stalls) = (0usize, 0usize, 0usize);
-                while taken < count && !calibration.has_ended() {
-                    let batch = match client.sample((count - taken).min(max)) {
-                        Ok(b) => b,
-                        Err(ClientError::Refused {
-                            code: ErrorCode::ImuStalled,
-                            message,
-                        }) if stalls < 3 => {
-                            stalls += 1;
-                            on_event(&Event::Warning {
-                                message: format!("{message}; asking again"),
-                            });
-                            continue;
-                        }
-                        Err(e) => {
-                            abort_with_stop(client, &mut calibration);
-                            return Err(e);
-                        }
-                    };
-                    for obs in batch {
-                        match calibration.handle_observation(now(), obs) {
-                            Ok(()) => taken += 1,
-                            Err(ObservationError::Finished) => break,
-                            Err(_) => refused += 1,
-                        }
-                    }
-                    if refused > 10 * count + 100 {
-                        calibration.abort();
-                    }
-                }
+        // A bridge from before the time stamps: the client's clock stands in for the robot's.
+        let reply = match request {
+            LinkRequest::Move { target } => {
+                client
+                    .move_to(target)
+                    .map(|(encoders, _, time)| LinkReply::MoveDone {
+                        time: time.unwrap_or_else(|| link.robot_time(now())),
+                        encoders,
+                    })
             }
-            Command::Stop => stop_and_tell(client),
+            LinkRequest::Sample { count } => client.sample(count).map(|(samples, times)| {
+                let t = link.robot_time(now());
+                LinkReply::Samples(
+                    samples
+                        .into_iter()
+                        .enumerate()
+                        .map(|(k, o)| (times.get(k).copied().unwrap_or(t), o))
+                        .collect(),
+                )
+            }),
+            LinkRequest::Stop => {
+                stop_and_tell(client);
+                continue;
+            }
+        };
+        match reply {
+            Ok(reply) => {
+                link.handle_reply(&mut calibration, now(), reply);
+            }
+            Err(ClientError::Refused { code, message }) => {
+                link.handle_reply(
+                    &mut calibration,
+                    now(),
+                    LinkReply::Refused { code, message },
+                );
+            }
+            Err(e) => {
+                abort_with_stop(client, &mut link, &mut calibration);
+                return Err(e);
+            }
         }
     }
-    while let Some(e) = calibration.poll_event() {
+    while let Some(e) = link.poll_event(&mut calibration) {
         on_event(&e);
+    }
+    // A refused sample ends the command with the bridge's refusal (a refused move with the
+    // aborted run's report).
+    if let Some(LinkStop::SampleRefused { code, message }) = link.stopped() {
+        return Err(ClientError::Refused {
+            code: *code,
+            message: message.clone(),
+        });
     }
     calibration
         .report()

@@ -58,6 +58,11 @@ pub struct RecordedPose {
     /// Every sample received at the pose, oldest first: the stillness gate's wait first,
     /// where it waited, then the samples averaged.
     pub observations: Vec<Observation>,
+    /// The robot's clock when each observation was taken (the `samples` line's stamps, or
+    /// the line's `t` in recordings without them).
+    pub times: Vec<f64>,
+    /// The robot's clock when the move here ended (its `move_done` line's `t`).
+    pub moved_at: Option<f64>,
     /// How many of the last samples the calibration averaged here, when the stored report
     /// says (`None`: no report, or one whose poses do not match the recording's).
     pub averaged: Option<usize>,
@@ -113,6 +118,8 @@ impl Recording {
             reached: None,
             target: None,
             observations: Vec::new(),
+            times: Vec::new(),
+            moved_at: None,
             averaged: None,
         }];
         let mut targets = std::collections::HashMap::new();
@@ -138,8 +145,11 @@ impl Recording {
                     robot = Some(r);
                     session = s;
                 }
-                RecordEvent::Samples { samples, .. } => {
+                RecordEvent::Samples { samples, times, .. } => {
                     if let Some(last) = poses.last_mut() {
+                        let stamps =
+                            (0..samples.len()).map(|k| times.get(k).copied().unwrap_or(line.t));
+                        last.times.extend(stamps);
                         last.observations.extend(samples);
                     }
                 }
@@ -147,6 +157,8 @@ impl Recording {
                     reached: Some(encoders),
                     target: targets.remove(&id),
                     observations: Vec::new(),
+                    times: Vec::new(),
+                    moved_at: Some(line.t),
                     averaged: None,
                 }),
                 RecordEvent::Command {
@@ -278,7 +290,8 @@ enum ReplayStop {
 }
 
 /// The recording as a robot: a move goes to the recorded pose at that target (each pose
-/// used once), a sample is the next recorded observation there.
+/// used once), a sample is the next recorded observation there; its clock is the recorded
+/// robot time of each (the live run's clock, so the method decides as it did live).
 struct Replayed<'a> {
     rec: &'a Recording,
     method: Method,
@@ -286,6 +299,8 @@ struct Replayed<'a> {
     current: usize,
     /// Next observation at the current pose.
     cursor: usize,
+    /// The recorded robot time of the last move's end or sample.
+    clock: f64,
 }
 
 impl VirtualRobot for Replayed<'_> {
@@ -310,7 +325,11 @@ impl VirtualRobot for Replayed<'_> {
         self.used[k] = true;
         self.current = k;
         self.cursor = 0;
-        Ok((poses[k].reached.unwrap_or(target), 1.0))
+        self.clock = poses[k]
+            .moved_at
+            .or_else(|| poses[k].times.first().copied())
+            .unwrap_or(self.clock);
+        Ok((poses[k].reached.unwrap_or(target), 0.0))
     }
 
     fn sample(&mut self) -> Result<(Observation, f64), ReplayStop> {
@@ -319,8 +338,17 @@ impl VirtualRobot for Replayed<'_> {
             pose: self.current,
             have: obs.len(),
         })?;
+        self.clock = self.rec.poses[self.current]
+            .times
+            .get(self.cursor)
+            .copied()
+            .unwrap_or(self.clock);
         self.cursor += 1;
-        Ok((*o, 1.0 / self.rec.robot.imu_rate_hz.max(1.0)))
+        Ok((*o, 0.0))
+    }
+
+    fn clock(&self) -> Option<f64> {
+        Some(self.clock)
     }
 }
 
@@ -340,6 +368,7 @@ pub fn rerun(
         used,
         current: 0,
         cursor: 0,
+        clock: rec.poses[0].times.first().copied().unwrap_or(0.0),
     };
     let driven = drive(&mut calibration, &mut robot, on_event);
     Rerun {
@@ -418,6 +447,7 @@ mod tests {
             self.line(RecordEvent::Samples {
                 id: self.lines.len() as u64,
                 samples: vec![obs],
+                times: vec![self.t],
                 mean: obs.imu,
                 spread: 0.0,
             });

@@ -160,14 +160,12 @@ fn hello_version_check_and_static_files() {
     assert!(ws.alive());
 }
 
-/// KNOWN FAILING since the time-optimal default (issue 18, 2026-12-22): the design's next
-/// pose depends on the robot-seconds left in its budget, counted on the calibration's
-/// clock, which is the CLI's wall clock live (1/20 of the robot's time at `--time-scale
-/// 20`) and a model in the replay (a second per move, the IMU's period per sample); the
-/// replay asks for poses the run never took. The fix: one clock for both, the robot's
-/// (e.g. the bridge's time on each reply, which the recording keeps).
+/// Issue 18: the design's next pose depends on the robot-seconds left in its budget. Live
+/// and replayed, the calibration runs on one clock, the robot's (the bridge's stamps on each
+/// `move_done` and sample, which the recording keeps): at `--time-scale 20` the CLI's wall
+/// clock runs at 1/20 of it, and a replay that modelled the time (a second per move, the
+/// IMU's period per sample) asked for poses the run never took.
 #[test]
-#[ignore = "known failing: the replay's clock is not the live run's (issue 18)"]
 fn replaying_the_default_time_optimal_run_reproduces_it() {
     let bridge = Bridge::start(BIN, &["--time-scale", "20", "--sim-seed", "7"]);
     let out = bridge.calibrate(&["--method", "designed", "--samples", "10", "--json"]);
@@ -179,6 +177,21 @@ fn replaying_the_default_time_optimal_run_reproduces_it() {
     assert!(ok, "{r}");
     assert!(r["stopped_early"].is_null(), "{r}");
     assert_eq!(joints(&r["report"]["offsets"]), found);
+    // One clock: every pose's time, live and replayed, is the robot's stamp.
+    let times = |report: &serde_json::Value| -> Vec<f64> {
+        report["poses"]
+            .as_array()
+            .expect("poses")
+            .iter()
+            .map(|p| p["time"].as_f64().expect("a pose's time"))
+            .collect()
+    };
+    let live = times(&v["report"]);
+    assert!(live.len() >= 3, "{live:?}");
+    assert_eq!(times(&r["report"]), live);
+    // Robot time, not the CLI's wall clock at 1/20 of it: the poses' moves alone take
+    // seconds of robot time.
+    assert!(live[live.len() - 1] - live[0] > 3.0, "{live:?}");
 }
 
 #[test]
@@ -239,7 +252,7 @@ fn full_calibration_over_the_protocol_matches_the_truth() {
         );
     }
     // Re-running `designed` on the recording: see
-    // `replaying_the_default_time_optimal_run_reproduces_it` (ignored: it fails today).
+    // `replaying_the_default_time_optimal_run_reproduces_it`.
     // Another method follows the recording only while it asks for poses it visited.
     let (ok, r) = replay(BIN, &recs[0], &["--method", "systematic"]);
     assert!(!ok, "a replay that stops early fails");

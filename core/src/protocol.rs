@@ -457,6 +457,11 @@ pub enum ServerMessage {
         encoders: Joints,
         /// Whether the head ended within 0.01 rad (plus the encoder tick) of the target.
         reached: bool,
+        /// The robot's clock when the move ended (seconds, the bridge's robot time, the
+        /// recording's `t`): the calibration's clock ([`crate::procedure::LinkDriver`]).
+        /// Absent from bridges before it existed.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        time: Option<f64>,
     },
     /// The answer to `sample`: the samples, their mean and RMS spread per entry.
     Samples {
@@ -464,6 +469,10 @@ pub enum ServerMessage {
         id: u64,
         /// The samples, each with the encoders read with it, oldest first.
         samples: Vec<Observation>,
+        /// The robot's clock when each sample was taken (seconds, the bridge's robot time),
+        /// one per sample: the calibration's clock. Empty from bridges before it existed.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        times: Vec<f64>,
         /// The entry-by-entry mean of the samples (not re-orthonormalised).
         mean: ImuReading,
         /// The RMS over the entries of the samples' standard deviation (0 for one sample).

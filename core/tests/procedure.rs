@@ -173,6 +173,14 @@ fn bad_samples_are_refused_with_their_error_and_lose_nothing() {
         cal.handle_motion_done(0.0, Joints::ZERO),
         Err(ObservationError::NotMoving)
     );
+    // The first refusal is said once; the core asks for the refused samples again itself
+    // (the driver fed more than it was asked for: one command for the one missing).
+    let Some(Event::Warning { message }) = cal.poll_event() else {
+        panic!("a warning for the refused sample")
+    };
+    assert!(message.contains("asking for another"), "{message}");
+    assert_eq!(cal.poll_event(), None, "said once per pose");
+    assert_eq!(cal.poll_command(), Some(Command::Sample { count: 1 }));
     // The good sample still completes the pose.
     cal.handle_observation(0.1, good).unwrap();
     assert_eq!(cal.poses().len(), 1);

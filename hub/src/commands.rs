@@ -241,20 +241,21 @@ impl Hub {
         // The samples taken at rest that no request has used come first.
         let take = count.min(self.rest.samples.len());
         let zero = self.zero;
-        let got: Vec<Observation> = self
+        let (times, got): (Vec<f64>, Vec<Observation>) = self
             .rest
             .samples
             .drain(..take)
-            .map(|(_, mut o)| {
+            .map(|(t, mut o)| {
                 o.encoders = o.encoders + zero;
-                o
+                (t, o)
             })
-            .collect();
+            .unzip();
         self.sampling = Some(PendingSample {
             id,
             session,
             count,
             got,
+            times,
         });
         if take == count {
             return self.finish_sample();
@@ -317,6 +318,7 @@ impl Hub {
             self.record(RecordEvent::Samples {
                 id: s.id,
                 samples: s.got.clone(),
+                times: s.times.clone(),
                 mean,
                 spread,
             });
@@ -328,6 +330,7 @@ impl Hub {
                 mean,
                 spread,
                 samples: s.got,
+                times: s.times,
             },
         );
     }
@@ -338,6 +341,7 @@ impl Hub {
             let mut o = raw;
             o.encoders = o.encoders + self.zero;
             s.got.push(o);
+            s.times.push(t);
             if s.got.len() >= s.count {
                 self.finish_sample();
             }

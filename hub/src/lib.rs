@@ -137,6 +137,8 @@ struct PendingSample {
     session: SessionId,
     count: usize,
     got: Vec<Observation>,
+    /// The robot's clock when each of `got` was taken.
+    times: Vec<f64>,
 }
 
 /// The head at rest: since when, and the samples taken since (at most [`REST_KEPT_S`] of

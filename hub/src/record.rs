@@ -69,6 +69,10 @@ pub enum RecordEvent {
         id: u64,
         /// Every observation returned, oldest first (protocol frame).
         samples: Vec<Observation>,
+        /// The robot's clock when each was taken (as the `samples` reply; empty in
+        /// recordings from before it existed: the line's `t` stands for all).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        times: Vec<f64>,
         /// Their entry-by-entry mean.
         mean: ImuReading,
         /// The RMS over the entries of the samples' standard deviation (0 for one sample).

@@ -130,6 +130,7 @@ impl Hub {
                 id: m.id,
                 encoders,
                 reached,
+                time: Some(self.now),
             },
         );
     }

@@ -123,9 +123,16 @@ impl Protocol {
             },
             ServerMessage::Ack { .. } | ServerMessage::Pong { .. } => return None,
             ServerMessage::MoveDone {
-                encoders, reached, ..
-            } => RobotInput::MoveDone { encoders, reached },
-            ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
+                encoders,
+                reached,
+                time,
+                ..
+            } => RobotInput::MoveDone {
+                encoders,
+                reached,
+                time,
+            },
+            ServerMessage::Samples { samples, times, .. } => RobotInput::Samples { samples, times },
             ServerMessage::Stopped {
                 encoders,
                 reason,

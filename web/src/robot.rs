@@ -47,8 +47,14 @@ pub enum RobotInput {
     MoveDone {
         encoders: Joints,
         reached: bool,
+        /// The robot's clock at the move's end (the bridge's stamp; `None` from older ones).
+        time: Option<f64>,
     },
-    Samples(Vec<Observation>),
+    Samples {
+        samples: Vec<Observation>,
+        /// The robot's clock when each was taken (empty from older bridges).
+        times: Vec<f64>,
+    },
     /// One sample of the continuous IMU stream (the stillness check and the 3D view).
     Imu {
         time: f64,
@@ -212,9 +218,16 @@ impl OfflineRobot {
 fn offline_input(message: ServerMessage) -> Option<RobotInput> {
     Some(match message {
         ServerMessage::MoveDone {
-            encoders, reached, ..
-        } => RobotInput::MoveDone { encoders, reached },
-        ServerMessage::Samples { samples, .. } => RobotInput::Samples(samples),
+            encoders,
+            reached,
+            time,
+            ..
+        } => RobotInput::MoveDone {
+            encoders,
+            reached,
+            time,
+        },
+        ServerMessage::Samples { samples, times, .. } => RobotInput::Samples { samples, times },
         ServerMessage::Stopped {
             encoders,
             reason,
@@ -274,7 +287,7 @@ mod tests {
         let s = r.tick(0.8);
         assert!(
             s.iter()
-                .any(|i| matches!(i, RobotInput::Samples(v) if v.len() == 5))
+                .any(|i| matches!(i, RobotInput::Samples { samples, times } if samples.len() == 5 && times.len() == 5))
         );
     }
 
@@ -307,7 +320,7 @@ mod tests {
         let m = r.tick(2.0);
         assert!(
             m.iter()
-                .any(|i| matches!(i, RobotInput::MoveDone { encoders, reached: true } if (encoders.tilt - 0.6).abs() < 1e-9))
+                .any(|i| matches!(i, RobotInput::MoveDone { encoders, reached: true, time: Some(_) } if (encoders.tilt - 0.6).abs() < 1e-9))
         );
         r.handle(
             2.0,

@@ -1,7 +1,8 @@
 //! A driver loop for robots on virtual time: the simulator, a replayed recording, tests.
-//! Real robots are driven by the bridge and the console, which own their clocks.
+//! It runs the same [`LinkDriver`] as the bridge's client and the console.
 
-use super::{Calibration, CalibrationReport, Command, Event};
+use super::link::{LinkDriver, LinkReply, LinkRequest, LinkStop};
+use super::{Calibration, CalibrationReport, Event, MAX_SAMPLES_PER_COMMAND};
 use crate::{Joints, Observation};
 
 /// A robot a calibration can be driven against without a clock: each action says how long
@@ -19,6 +20,11 @@ pub trait VirtualRobot {
     fn gyro(&mut self) -> Option<[f64; 3]> {
         None
     }
+    /// The robot's own clock after its last move or sample (seconds), where it keeps one (a
+    /// recording does: its time stamps); `None`: the durations returned are summed.
+    fn clock(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Why [`drive`] aborted a run before its method finished.
@@ -31,12 +37,6 @@ pub enum DriveStop<E> {
     /// planners: a bug in the procedure).
     #[error("the procedure asked for nothing")]
     NothingAsked,
-    /// The robot kept sending samples the procedure refused (invalid or moving).
-    #[error("{refused} samples refused")]
-    SamplesRefused {
-        /// How many samples were refused at the pose.
-        refused: usize,
-    },
 }
 
 /// How a driven run ended.
@@ -49,63 +49,71 @@ pub struct Driven<E> {
 }
 
 /// Drives `calibration` against `robot` until it finishes, calling `on_event` for every
-/// event. A robot that cannot go on (or keeps sending refused samples) aborts the run.
+/// event, through the same [`LinkDriver`] as a robot behind a bridge. A robot that cannot go
+/// on aborts the run (the core itself gives up on endless refused samples).
 pub fn drive<R: VirtualRobot>(
     calibration: &mut Calibration,
     robot: &mut R,
     mut on_event: impl FnMut(&Event),
 ) -> Driven<R::Error> {
+    let mut link = LinkDriver::new(MAX_SAMPLES_PER_COMMAND);
     let mut now = 0.0;
     let mut stopped = None;
-    let mut stop = |calibration: &mut Calibration, why: DriveStop<R::Error>| {
-        stopped.get_or_insert(why);
-        calibration.abort();
+    let clock = |robot: &R, now: &mut f64, seconds: f64| {
+        *now = robot.clock().unwrap_or(*now + seconds);
+        *now
     };
     loop {
-        while let Some(event) = calibration.poll_event() {
+        while let Some(event) = link.poll_event(calibration) {
             on_event(&event);
         }
         if calibration.is_finished() {
             break;
         }
-        let Some(command) = calibration.poll_command() else {
-            // Not finished and nothing to do: cannot happen with the built-in planners.
-            stop(calibration, DriveStop::NothingAsked);
+        let Some(request) = link.poll_request(calibration) else {
             continue;
         };
-        match command {
-            Command::MoveTo { target } => match robot.move_to(target) {
-                Ok((reached, seconds)) => {
-                    now += seconds;
-                    let _ = calibration.handle_motion_done(now, reached);
+        match request {
+            LinkRequest::Move { target } => match robot.move_to(target) {
+                Ok((encoders, seconds)) => {
+                    let time = clock(robot, &mut now, seconds);
+                    link.handle_reply(calibration, now, LinkReply::MoveDone { time, encoders });
                 }
-                Err(why) => stop(calibration, DriveStop::Robot(why)),
+                Err(why) => {
+                    stopped.get_or_insert(DriveStop::Robot(why));
+                    link.abort(calibration);
+                }
             },
-            Command::Sample { count } => {
-                let (mut taken, mut refused) = (0, 0);
-                while taken < count && !calibration.has_ended() {
+            LinkRequest::Sample { count } => {
+                // One sample at a time, each with its gyroscope sample first.
+                for _ in 0..count {
                     match robot.sample() {
                         Ok((obs, seconds)) => {
-                            now += seconds;
+                            let time = clock(robot, &mut now, seconds);
                             if let Some(rate) = robot.gyro() {
-                                calibration.handle_gyro(now, rate);
+                                link.handle_reply(calibration, now, LinkReply::Gyro { time, rate });
                             }
-                            match calibration.handle_observation(now, obs) {
-                                Ok(()) => taken += 1,
-                                Err(_) => refused += 1,
-                            }
+                            link.handle_reply(
+                                calibration,
+                                now,
+                                LinkReply::Samples(vec![(time, obs)]),
+                            );
                         }
-                        Err(why) => stop(calibration, DriveStop::Robot(why)),
-                    }
-                    if refused > 10 * count + 100 {
-                        stop(calibration, DriveStop::SamplesRefused { refused });
+                        Err(why) => {
+                            stopped.get_or_insert(DriveStop::Robot(why));
+                            link.abort(calibration);
+                            break;
+                        }
                     }
                 }
             }
-            Command::Stop => {}
+            LinkRequest::Stop => {}
         }
     }
-    while let Some(event) = calibration.poll_event() {
+    if stopped.is_none() && link.stopped() == Some(&LinkStop::NothingAsked) {
+        stopped = Some(DriveStop::NothingAsked);
+    }
+    while let Some(event) = link.poll_event(calibration) {
         on_event(&event);
     }
     let report = calibration

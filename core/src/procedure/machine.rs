@@ -67,6 +67,11 @@ pub struct Calibration {
     gate_got: usize,
     /// Seconds the pose being sampled waited for the head to be still.
     pose_wait: f64,
+    /// Samples the driver was asked for (the [`Command::Sample`]s it polled) and has not
+    /// fed yet, accepted or refused.
+    in_flight: usize,
+    /// Samples refused at this pose (the first one is said in a warning).
+    refused_here: usize,
 }
 
 /// The most samples one [`Command::Sample`] asks for: the bridge protocol's default
@@ -140,6 +145,8 @@ impl Calibration {
             gate_asked: 0,
             gate_got: 0,
             pose_wait: 0.0,
+            in_flight: 0,
+            refused_here: 0,
         };
         if let Some(why) = calibration.planner.refusal() {
             // Refused before anything moves: not even the chain check runs.
@@ -250,6 +257,16 @@ impl Calibration {
         });
     }
 
+    /// Samples of the chunk asked for last that have not been taken (refused, or never
+    /// sent by the driver): once everything asked for has been fed, they are asked again.
+    fn missing(&self) -> usize {
+        match self.state {
+            State::Sampling { .. } => self.requested.saturating_sub(self.acc.len()),
+            State::Settling { .. } => self.gate_asked.saturating_sub(self.gate_got),
+            State::Moving { .. } | State::Done => 0,
+        }
+    }
+
     /// Whether the chain check is running (its poses are not the method's).
     pub fn is_checking_chain(&self) -> bool {
         self.check.is_some()
@@ -268,9 +285,24 @@ impl Calibration {
     /// The next thing the driver must do, if any. A driver polls until `None` before it
     /// looks at [`is_finished`](Self::is_finished): an ended run still owes its
     /// [`Command::Stop`].
+    ///
+    /// A refused sample is not counted: once the driver has fed every sample it was asked
+    /// for, the next command asks for the refused ones again (the driver never re-asks).
     #[must_use = "a command the driver drops never reaches the robot (a dropped Stop leaves the head moving)"]
     pub fn poll_command(&mut self) -> Option<Command> {
-        self.commands.pop_front()
+        if self.commands.is_empty() && self.in_flight == 0 {
+            let missing = self.missing();
+            if missing > 0 {
+                self.commands.push_back(Command::Sample {
+                    count: missing.min(MAX_SAMPLES_PER_COMMAND),
+                });
+            }
+        }
+        let command = self.commands.pop_front()?;
+        if let Command::Sample { count } = command {
+            self.in_flight += count;
+        }
+        Some(command)
     }
 
     /// The next event to show, if any.
@@ -352,14 +384,25 @@ impl Calibration {
             State::Sampling { wanted } => (wanted, false),
             State::Settling { wanted } => (wanted, true),
         };
+        self.in_flight = self.in_flight.saturating_sub(1);
         if let Err(e) = self.validate(&obs) {
             self.rejected += 1;
+            self.refused_here += 1;
             if self.rejected > self.config.max_rejected_samples {
                 let reason = format!(
                     "{} IMU samples refused (last: {e}); check the IMU and its configuration",
                     self.rejected
                 );
                 self.fail(now, reason);
+            } else {
+                if self.refused_here == 1 {
+                    self.events.push_back(Event::Warning {
+                        message: format!(
+                            "IMU sample refused ({e}); asking for another (a run ends after {} refused)",
+                            self.config.max_rejected_samples + 1
+                        ),
+                    });
+                }
             }
             return Err(e.into());
         }
@@ -402,6 +445,15 @@ impl Calibration {
             .validation
             .check_encoders(encoders, &self.config.limits)
         {
+            // The head's state is unknown: the run ends here (with its stop and verdict),
+            // and says why.
+            self.events.push_back(Event::Warning {
+                message: format!("the move's end was refused: {e}; stopping the head"),
+            });
+            self.fail(
+                now,
+                format!("the encoders at the end of the move to ({target:.3}) were refused: {e}"),
+            );
             return Err(e.into());
         }
         self.touch(now);
@@ -482,6 +534,7 @@ impl Calibration {
     }
 
     fn complete_pose(&mut self, now: f64) {
+        (self.in_flight, self.refused_here) = (0, 0);
         let mut m = self.acc.finish().expect("samples were pushed");
         m.wait_s = std::mem::take(&mut self.pose_wait);
         self.acc = PoseAccumulator::new(self.config.imu);

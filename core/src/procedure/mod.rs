@@ -7,7 +7,8 @@
 //!    - [`Command::MoveTo`]: move the joints to the encoder displacement, wait until settled,
 //!      then call `handle_motion_done(now, encoders)` with the encoders actually reached;
 //!    - [`Command::Sample`]: feed that many IMU samples to `handle_observation(now, obs)`
-//!      (a refused sample is not counted; feed another); a pose that needs more than
+//!      (a refused sample is not counted: the procedure asks for it again in a later
+//!      command, and says so once per pose); a pose that needs more than
 //!      [`MAX_SAMPLES_PER_COMMAND`] gets another command once those are fed;
 //!    - [`Command::Stop`]: stop all motion at once.
 //!
@@ -17,6 +18,11 @@
 //! 2. `poll_event()` until `None`, showing each [`Event`] (one [`IterationEvent`] per pose).
 //! 3. While waiting, `poll_timeout()` says when to call `handle_timeout(now)`, which reports a
 //!    stalled IMU stream or a move that never finishes.
+//!
+//! A move's end whose encoders are refused ends the run (a warning, then its stop and a
+//! failed verdict). `now` is the robot's clock: [`LinkDriver`] is the one driver over a
+//! link (the bridge's client and the console run it), stamping each input with the robot's
+//! time from its reply, as a recording keeps it.
 //!
 //! With [`ChainCheckConfig::enabled`], the first poses are the chain check's (small moves
 //! of each joint, see [`ChainCheckConfig`]): it ends with [`Event::ChainCheck`] and its
@@ -31,6 +37,7 @@
 mod check;
 mod determinacy;
 mod drive;
+mod link;
 mod machine;
 mod report;
 mod stillness;
@@ -40,6 +47,7 @@ pub use determinacy::{
     Joint, UNDETERMINED_SIGMA, UndeterminedJoint, determined_part, uncertainty_withheld,
 };
 pub use drive::{DriveStop, Driven, VirtualRobot, drive};
+pub use link::{LinkDriver, LinkReply, LinkRequest, LinkStop, STALLED_RETRIES};
 pub use machine::{Calibration, MAX_SAMPLES_PER_COMMAND};
 pub use report::{CalibrationReport, IterationEvent, SensorEntries};
 pub use stillness::{StillnessConfig, still_from};

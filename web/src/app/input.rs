@@ -4,6 +4,7 @@ use super::{
     App, AppliedZero, Connection, HelloInfo, Level, StopAnswer, VERIFY_SAMPLES, Verify, Waiting,
 };
 use crate::robot::{RobotInput, RobotRequest};
+use headcal_core::procedure::LinkReply;
 use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Observation};
 
@@ -31,7 +32,11 @@ impl App {
                 self.imu.clear();
                 self.say(now, Level::Error, format!("disconnected: {reason}"));
             }
-            RobotInput::MoveDone { encoders, reached } => {
+            RobotInput::MoveDone {
+                encoders,
+                reached,
+                time,
+            } => {
                 self.encoders = encoders;
                 if std::mem::take(&mut self.expect_stray_move_done) && self.waiting != Waiting::Move
                 {
@@ -41,7 +46,7 @@ impl App {
                     self.say(now, Level::Warn, "the move stopped short of its target");
                 }
                 if self.waiting == Waiting::Move {
-                    self.motion_done(now, encoders);
+                    self.motion_done(now, encoders, time);
                 } else if let Some(Verify::Moving { .. }) = self.verify {
                     self.verify = Some(Verify::Sampling {
                         count: VERIFY_SAMPLES,
@@ -51,7 +56,7 @@ impl App {
                     });
                 }
             }
-            RobotInput::Samples(samples) => self.handle_samples(now, samples),
+            RobotInput::Samples { samples, times } => self.handle_samples(now, samples, times),
             RobotInput::Imu {
                 time: _,
                 observation,
@@ -103,7 +108,7 @@ impl App {
                     self.halting = false;
                     if self.waiting == Waiting::Move {
                         self.expect_stray_move_done = true;
-                        self.motion_done(now, encoders);
+                        self.motion_done(now, encoders, None);
                     }
                     self.say(now, Level::Info, format!("head stopped ({reason})"));
                 } else if self.is_busy() {
@@ -282,19 +287,23 @@ impl App {
         self.withdraw_confirmations(now, "the zero was applied (the limits' numbers changed)");
     }
 
-    fn motion_done(&mut self, now: f64, encoders: Joints) {
+    /// The move in flight ended at `encoders`, at `time` on the robot's clock where the
+    /// reply says (else the robot's clock as the link last saw it, run on). A refused end is
+    /// the core's to say: it ends the run with its stop.
+    fn motion_done(&mut self, now: f64, encoders: Joints, time: Option<f64>) {
         self.waiting = Waiting::Nothing;
         let t = self.core_now(now);
         if let Some(c) = self.calibration.as_mut() {
-            if let Err(e) = c.handle_motion_done(t, encoders) {
-                self.say(now, Level::Error, format!("move result refused: {e}"));
-                self.abort(now);
-            }
+            let time = time.unwrap_or_else(|| self.link.robot_time(t));
+            self.link
+                .handle_reply(c, t, LinkReply::MoveDone { time, encoders });
         }
         self.pump(now);
     }
 
-    pub(super) fn handle_samples(&mut self, now: f64, samples: Vec<Observation>) {
+    /// Samples for the calibration (each at the robot's time in `times`, where the reply
+    /// stamps them) or for Verify. The core asks again for the ones it refused.
+    pub(super) fn handle_samples(&mut self, now: f64, samples: Vec<Observation>, times: Vec<f64>) {
         if let Some(obs) = samples.last() {
             self.encoders = obs.encoders;
         }
@@ -304,21 +313,13 @@ impl App {
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
-            let mut refused = 0;
-            for obs in samples {
-                if cal.has_ended() || !cal.is_sampling() {
-                    break;
-                }
-                if cal.handle_observation(t, obs).is_err() {
-                    refused += 1;
-                }
-            }
-            if refused > 0 && cal.is_sampling() && !cal.has_ended() {
-                // The core did not count those: ask for as many again.
-                self.waiting = Waiting::Samples { count: refused };
-                self.outbox
-                    .push_back(RobotRequest::Sample { count: refused });
-            }
+            let at = self.link.robot_time(t);
+            let stamped = samples
+                .into_iter()
+                .enumerate()
+                .map(|(k, o)| (times.get(k).copied().unwrap_or(at), o))
+                .collect();
+            self.link.handle_reply(cal, t, LinkReply::Samples(stamped));
             self.pump(now);
         } else if let Some(Verify::Sampling { .. }) = self.verify {
             self.verify = Some(Verify::Done(self.verify_result(&samples)));

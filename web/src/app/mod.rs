@@ -64,6 +64,9 @@ pub struct App {
     pub form: fields::Form,
     pub run: RunState,
     calibration: Option<Calibration>,
+    /// The calibration's requests to the robot and its replies: the core's one driver over
+    /// a link, as `headcal calibrate --connect` runs it.
+    link: headcal_core::procedure::LinkDriver,
     /// The chain check's move in progress, as the core said it (`None` outside the check).
     check_step: Option<String>,
     waiting: Waiting,
@@ -177,6 +180,9 @@ impl App {
             form: fields::Form::default(),
             run: RunState::Idle,
             calibration: None,
+            link: headcal_core::procedure::LinkDriver::new(
+                headcal_core::procedure::MAX_SAMPLES_PER_COMMAND,
+            ),
             check_step: None,
             waiting: Waiting::Nothing,
             halting: false,

@@ -2,7 +2,8 @@
 
 use super::{App, AppError, Level, RunState, Verify, Waiting, verdict_text};
 use crate::robot::RobotRequest;
-use headcal_core::{Calibration, Command, Event, Verdict};
+use headcal_core::procedure::{LinkDriver, LinkRequest, MAX_SAMPLES_PER_COMMAND};
+use headcal_core::{Calibration, Event, Verdict};
 
 impl App {
     pub(super) fn begin(&mut self, now: f64, run: RunState) -> Result<(), AppError> {
@@ -24,6 +25,7 @@ impl App {
             self.method.to_string()
         };
         self.calibration = Some(Calibration::new(self.method, config));
+        self.link = LinkDriver::new(MAX_SAMPLES_PER_COMMAND);
         self.check_step = None;
         self.iterations.clear();
         self.report = None;
@@ -147,7 +149,7 @@ impl App {
 
     fn end_run(&mut self, now: f64, why: &str) {
         if let Some(c) = self.calibration.as_mut().filter(|c| !c.is_finished()) {
-            c.abort();
+            self.link.abort(c);
             self.waiting = Waiting::Nothing;
             self.halting = false;
             self.end_reason.get_or_insert_with(|| why.to_string());
@@ -214,16 +216,16 @@ impl App {
             if self.waiting != Waiting::Nothing || !may_poll {
                 return;
             }
-            match cal.poll_command() {
-                Some(Command::MoveTo { target }) => {
+            match self.link.poll_request(cal) {
+                Some(LinkRequest::Move { target }) => {
                     self.waiting = Waiting::Move;
                     self.outbox.push_back(RobotRequest::Move { target });
                 }
-                Some(Command::Sample { count }) => {
+                Some(LinkRequest::Sample { count }) => {
                     self.waiting = Waiting::Samples { count };
                     self.outbox.push_back(RobotRequest::Sample { count });
                 }
-                Some(Command::Stop) => self.outbox.push_back(RobotRequest::Stop),
+                Some(LinkRequest::Stop) => self.outbox.push_back(RobotRequest::Stop),
                 None => {
                     self.drain_events(now);
                     return;
@@ -237,7 +239,7 @@ impl App {
             return;
         };
         let mut events = Vec::new();
-        while let Some(e) = cal.poll_event() {
+        while let Some(e) = self.link.poll_event(cal) {
             events.push(e);
         }
         for e in events {
@@ -298,8 +300,8 @@ impl App {
         self.sync_clock(now);
         let core_now = self.core_now(now);
         if let Some(c) = self.calibration.as_mut() {
-            if c.poll_timeout().is_some_and(|t| core_now >= t) {
-                c.handle_timeout(core_now);
+            if self.link.poll_timeout(c).is_some_and(|t| core_now >= t) {
+                self.link.handle_timeout(c, core_now);
             }
         }
         self.pump(now);
