@@ -289,12 +289,15 @@ impl App {
 
     /// The move in flight ended at `encoders`, at `time` on the robot's clock where the
     /// reply says (else the robot's clock as the link last saw it, run on). A refused end is
-    /// the core's to say: it ends the run with its stop.
+    /// the core's to say: it ends the run with its stop. The run's clock is the robot's less
+    /// the page's pauses (a real robot's clock and the page's both run in real time; the
+    /// offline robot runs on the page's): a paused step is not the run's time.
     fn motion_done(&mut self, now: f64, encoders: Joints, time: Option<f64>) {
         self.waiting = Waiting::Nothing;
         let t = self.core_now(now);
+        let shift = self.core_clock.paused_total();
         if let Some(c) = self.calibration.as_mut() {
-            let time = time.unwrap_or_else(|| self.link.robot_time(t));
+            let time = time.map_or_else(|| self.link.robot_time(t), |s| s - shift);
             self.link
                 .handle_reply(c, t, LinkReply::MoveDone { time, encoders });
         }
@@ -310,6 +313,7 @@ impl App {
         if let Waiting::Samples { .. } = self.waiting {
             self.waiting = Waiting::Nothing;
             let t = self.core_now(now);
+            let shift = self.core_clock.paused_total();
             let Some(cal) = self.calibration.as_mut() else {
                 return;
             };
@@ -317,7 +321,7 @@ impl App {
             let stamped = samples
                 .into_iter()
                 .enumerate()
-                .map(|(k, o)| (times.get(k).copied().unwrap_or(at), o))
+                .map(|(k, o)| (times.get(k).map_or(at, |s| s - shift), o))
                 .collect();
             self.link.handle_reply(cal, t, LinkReply::Samples(stamped));
             self.pump(now);

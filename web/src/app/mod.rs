@@ -140,6 +140,11 @@ struct CoreClock {
 }
 
 impl CoreClock {
+    /// Seconds of the pauses that have ended (no reply comes while the clock is stopped).
+    fn paused_total(&self) -> f64 {
+        self.paused_total
+    }
+
     fn at(&self, now: f64) -> f64 {
         now - self.paused_total - self.paused_since.map_or(0.0, |s| (now - s).max(0.0))
     }

@@ -4,13 +4,13 @@
 //! session's `max_samples`.
 
 use super::Pair;
+use headcal_core::procedure::{LinkDriver, LinkReply, LinkRequest};
 use headcal_core::protocol::{ClientMessage, ServerMessage};
-use headcal_core::{
-    Calibration, CalibrationReport, Command, Method, MethodConfig, ObservationError,
-};
+use headcal_core::{Calibration, CalibrationReport, Method, MethodConfig};
 
-/// Runs one calibration by `method` with `config` from session `session` (the controller);
-/// returns its report.
+/// Runs one calibration by `method` with `config` from session `session` (the controller),
+/// through the core's [`LinkDriver`] as the CLI does, on the hub's stamps; returns its
+/// report.
 pub fn calibrate_with(
     p: &mut Pair,
     session: u64,
@@ -18,40 +18,35 @@ pub fn calibrate_with(
     config: MethodConfig,
 ) -> CalibrationReport {
     let mut calibration = Calibration::new(method, config);
+    let mut link = LinkDriver::new(100);
     loop {
-        while calibration.poll_event().is_some() {}
+        while link.poll_event(&mut calibration).is_some() {}
         if calibration.is_finished() {
             break;
         }
-        calibration.handle_timeout(p.now());
-        let Some(command) = calibration.poll_command() else {
-            calibration.abort();
+        link.handle_timeout(&mut calibration, p.now());
+        let Some(request) = link.poll_request(&mut calibration) else {
             continue;
         };
-        match command {
-            Command::MoveTo { target } => {
+        match request {
+            LinkRequest::Move { target } => {
                 let (t, encoders, _) = p.move_to(session, target);
-                let _ = calibration.handle_motion_done(t, encoders);
+                link.handle_reply(
+                    &mut calibration,
+                    t,
+                    LinkReply::MoveDone { time: t, encoders },
+                );
             }
-            Command::Sample { count } => {
-                let (mut taken, mut refused) = (0, 0);
-                while taken < count && !calibration.has_ended() {
-                    assert!(refused <= 10 * count + 100, "every sample refused");
-                    let n = (count - taken).min(100);
-                    let reply = p.request(session, |id| ClientMessage::Sample { id, count: n });
-                    let ServerMessage::Samples { samples, .. } = reply.message else {
-                        panic!("sample refused: {:?}", reply.message);
-                    };
-                    for obs in samples {
-                        match calibration.handle_observation(reply.t, obs) {
-                            Ok(()) => taken += 1,
-                            Err(ObservationError::Finished) => break,
-                            Err(_) => refused += 1,
-                        }
-                    }
-                }
+            LinkRequest::Sample { count } => {
+                let reply = p.request(session, |id| ClientMessage::Sample { id, count });
+                let ServerMessage::Samples { samples, times, .. } = reply.message else {
+                    panic!("sample refused: {:?}", reply.message);
+                };
+                assert_eq!(times.len(), samples.len(), "every sample stamped");
+                let stamped = times.into_iter().zip(samples).collect();
+                link.handle_reply(&mut calibration, reply.t, LinkReply::Samples(stamped));
             }
-            Command::Stop => {
+            LinkRequest::Stop => {
                 p.request(session, |id| ClientMessage::Stop { id });
             }
         }

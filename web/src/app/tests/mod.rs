@@ -3,6 +3,7 @@ use crate::robot::{OfflineRobot, RobotInput};
 use headcal_core::protocol::StatusState;
 
 mod extended;
+mod link;
 mod safety;
 mod technician;
 mod words;
