@@ -12,7 +12,7 @@ use std::net::TcpStream;
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
 
@@ -167,6 +167,58 @@ fn https_serves_the_page_and_plain_http_on_the_tls_port_is_refused_clearly() {
         Err(e) => panic!("unexpected failure: {e}"),
         Ok(_) => panic!("a plain WebSocket upgrade succeeded on the TLS port"),
     }
+}
+
+/// Writes half a request head through TLS (the handshake done), then reads what the
+/// bridge answers until it closes: the answer's text and how long after the connect.
+fn half_head_over_tls(addr: &str, trusted: &CertificateDer<'static>) -> (String, Duration) {
+    let t0 = Instant::now();
+    let mut s = tls_connect(addr, trusted);
+    write!(s, "GET /index.html HTTP/1.1\r\nHost: {addr}\r\n").unwrap();
+    s.flush().unwrap();
+    let mut got = Vec::new();
+    let _ = s.read_to_end(&mut got);
+    (String::from_utf8_lossy(&got).into_owned(), t0.elapsed())
+}
+
+/// A TLS client whose request head is late gets the 408 through TLS, as a plain client does
+/// (the thread edge wrote it; the first tokio edge closed the connection without a word),
+/// and a TLS client evicted by a newcomer gets its 503 likewise.
+#[test]
+fn a_late_or_evicted_tls_request_head_is_answered_through_tls() {
+    let cert = make_cert();
+    let bridge = tls_bridge(&cert, &["--handshake-timeout", "0.6"]);
+    let (text, took) = half_head_over_tls(&bridge.addr, &cert.der);
+    assert!(
+        text.starts_with("HTTP/1.1 408 Request Timeout\r\n"),
+        "{text:?}"
+    );
+    assert!(text.contains("did not come within 600ms"), "{text:?}");
+    assert!(
+        took >= Duration::from_millis(500) && took < SECS(3),
+        "{took:?}"
+    );
+    // One waiting place: the second TLS client takes the first's, which is told why.
+    let bridge = tls_bridge(&cert, &["--max-waiting", "1"]);
+    let first = {
+        let (addr, der) = (bridge.addr.clone(), cert.der.clone());
+        std::thread::spawn(move || half_head_over_tls(&addr, &der))
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let mut second = tls_connect(&bridge.addr, &cert.der);
+    write!(
+        second,
+        "GET /index.html HTTP/1.1\r\nHost: {}\r\n\r\n",
+        bridge.addr
+    )
+    .unwrap();
+    let mut answer = Vec::new();
+    let _ = second.read_to_end(&mut answer);
+    assert!(answer.starts_with(b"HTTP/1.1 "), "the newcomer is served");
+    let (text, took) = first.join().unwrap();
+    assert!(text.starts_with("HTTP/1.1 503"), "{text:?}");
+    assert!(text.contains("waited longest"), "{text:?}");
+    assert!(took < SECS(3), "{took:?}");
 }
 
 #[test]

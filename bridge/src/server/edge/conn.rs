@@ -13,13 +13,12 @@ use hyper::header::{HeaderName, HeaderValue};
 use hyper::upgrade::OnUpgrade;
 use hyper::{Response, StatusCode};
 use hyper_util::rt::{TokioIo, TokioTimer};
-use std::io::{Read, Write};
-use std::net::{Shutdown, TcpStream as StdStream};
+use std::net::TcpStream as StdStream;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
-use tokio::io::{AsyncRead, AsyncWrite};
+use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio_rustls::TlsAcceptor;
 
@@ -40,13 +39,13 @@ pub async fn serve(
     let _ = stream.set_nodelay(true);
     let deadline = tokio::time::Instant::from_std(accepted + shared.deadlines.head);
     match tls {
-        None => exchange(id, stream, raw, deadline, shared, hub, true).await,
+        None => exchange(id, stream, raw, deadline, shared, hub).await,
         Some(acceptor) => {
             let mut first = [0u8; 1];
             match tokio::time::timeout_at(deadline, stream.peek(&mut first)).await {
                 Ok(Ok(1)) if first[0] != 0x16 => {
-                    return answer_raw(
-                        &raw,
+                    return answer_on(
+                        stream,
                         400,
                         "this bridge speaks HTTPS on this port: open https://… (and wss://… for the WebSocket)",
                     )
@@ -56,13 +55,15 @@ pub async fn serve(
                 _ => return,
             }
             if let Ok(Ok(tls)) = tokio::time::timeout_at(deadline, acceptor.accept(stream)).await {
-                exchange(id, tls, raw, deadline, shared, hub, false).await;
+                exchange(id, tls, raw, deadline, shared, hub).await;
             }
         }
     }
 }
 
-/// One request and its answer; an upgrade then goes on as a WebSocket.
+/// One request and its answer; an upgrade then goes on as a WebSocket. A head that does not
+/// come by `deadline` is answered 408, and one evicted by a newcomer 503, on the connection
+/// itself: through TLS when the client speaks TLS (hyper hands the stream back for it).
 async fn exchange<S>(
     id: u64,
     io: S,
@@ -70,7 +71,6 @@ async fn exchange<S>(
     deadline: tokio::time::Instant,
     shared: Arc<Shared>,
     hub: Sender<ToHub>,
-    plain: bool,
 ) where
     S: AsyncRead + AsyncWrite + Unpin + Send + 'static,
 {
@@ -84,7 +84,7 @@ async fn exchange<S>(
             async move { Ok::<_, std::convert::Infallible>(answer) }
         })
     };
-    let conn = hyper::server::conn::http1::Builder::new()
+    let mut conn = hyper::server::conn::http1::Builder::new()
         .keep_alive(false)
         // `Content-Type`, as the thread edge writes them (names are case-insensitive, but
         // people and simple clients read them).
@@ -94,33 +94,31 @@ async fn exchange<S>(
         .header_read_timeout(None)
         .serve_connection(TokioIo::new(io), service)
         .with_upgrades();
-    tokio::pin!(conn);
     let ended = tokio::select! {
         r = &mut conn => Some(r),
         _ = tokio::time::sleep_until(deadline) => None,
     };
     let ended = match ended {
         Some(r) => r,
-        None if got_head.load(Ordering::SeqCst) => conn.await,
+        None if got_head.load(Ordering::SeqCst) => (&mut conn).await,
         None => {
-            if plain {
-                answer_raw(
-                    &raw,
-                    408,
-                    &format!(
-                        "the request head did not come within {:?}",
-                        shared.deadlines.head
-                    ),
-                )
-                .await;
+            // No head yet: hyper has written nothing, so the stream is ours to answer on.
+            if let Some(parts) = conn.into_parts() {
+                let text = format!(
+                    "the request head did not come within {:?}",
+                    shared.deadlines.head
+                );
+                answer_on(parts.io.into_inner(), 408, &text).await;
             }
             return;
         }
     };
     if ended.is_err() && !got_head.load(Ordering::SeqCst) {
-        if plain && shared.door().admission.slot(id) == Some(Slot::Evicted) {
-            answer_raw(
-                &raw,
+        if shared.door().admission.slot(id) == Some(Slot::Evicted)
+            && let Some(parts) = conn.into_parts()
+        {
+            answer_on(
+                parts.io.into_inner(),
                 503,
                 "the bridge has too many connections that have not sent their request; this one waited longest",
             )
@@ -219,35 +217,36 @@ fn error(status: u16, text: &str) -> Response<Full<Bytes>> {
     r
 }
 
-/// An answer written on the plain socket outside hyper (a 408 at the head's deadline, a
-/// 503 to an evicted connection, a 400 to plain HTTP on the TLS port), in one small write,
-/// then the end of our side; what the peer still sends is read and dropped (at most half a
-/// second), so that closing does not reset the connection under the answer.
-async fn answer_raw(raw: &StdStream, status: u16, text: &str) {
+/// An answer written outside hyper (a 408 at the head's deadline, a 503 to an evicted
+/// connection, a 400 to plain HTTP on the TLS port) on `io`, the connection's stream (TLS
+/// when it speaks TLS), then the end of our side (TLS's close_notify, then the TCP FIN); what
+/// the peer still sends is read and dropped (at most half a second), so that closing does
+/// not reset the connection under the answer.
+async fn answer_on<S: AsyncRead + AsyncWrite + Unpin>(mut io: S, status: u16, text: &str) {
     let reason = match status {
         400 => "Bad Request",
         408 => "Request Timeout",
         _ => "Service Unavailable",
     };
     let body = format!("{status}: {text}\n");
-    let _ = (&*raw).write_all(
-        format!(
-            "HTTP/1.1 {status} {reason}\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n{body}",
-            body.len()
-        )
-        .as_bytes(),
+    let answer = format!(
+        "HTTP/1.1 {status} {reason}\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n{body}",
+        body.len()
     );
-    let _ = raw.shutdown(Shutdown::Write);
-    let until = Instant::now() + std::time::Duration::from_millis(500);
+    let linger = std::time::Duration::from_millis(500);
+    let written = tokio::time::timeout(linger, async {
+        io.write_all(answer.as_bytes()).await?;
+        io.shutdown().await
+    })
+    .await;
+    if !matches!(written, Ok(Ok(()))) {
+        return;
+    }
+    let until = tokio::time::Instant::now() + linger;
     let mut sink = [0u8; 4096];
-    while Instant::now() < until {
-        match (&*raw).read(&mut sink) {
-            Ok(0) => break,
-            Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-            }
-            Err(_) => break,
+    while let Ok(Ok(n)) = tokio::time::timeout_at(until, io.read(&mut sink)).await {
+        if n == 0 {
+            break;
         }
     }
 }
