@@ -6,7 +6,7 @@ use serde_json::json;
 
 const BIN: &str = env!("CARGO_BIN_EXE_headcal");
 
-/// With the robot link lost, a `stop` cannot be sent: its answer says so
+/// With the robot link lost, a `stop` cannot be known to arrive: its answer says so
 /// (`stop_confirmed: false`), to the sender and to every other console. (It used to say
 /// `stopped`, "stop requested", as if the head had been stopped.)
 #[test]
@@ -24,7 +24,10 @@ fn a_stop_with_the_robot_link_lost_is_answered_not_confirmed() {
         assert_eq!(answer["type"], "stopped", "{name}: {answer}");
         assert_eq!(answer["stop_confirmed"], false, "{name}: {answer}");
         let reason = answer["reason"].as_str().unwrap_or_default();
-        assert!(reason.contains("NOT delivered"), "{name}: {reason}");
+        assert!(
+            reason.contains("NOT confirmed: the robot link is lost"),
+            "{name}: {reason}"
+        );
     }
     let told = observer.expect(SECS(5), "the controller's stop, told", |m| {
         m["type"] == "stopped" && m["id"].is_null()

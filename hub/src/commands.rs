@@ -26,6 +26,17 @@ impl Hub {
     pub fn handle(&mut self, now: f64, session: SessionId, message: ClientMessage) {
         self.heard(now, session);
         if !self.clients.contains_key(&session) {
+            if let ClientMessage::Stop { .. } = message {
+                // A STOP on its way when its client was cut (it did not read) or left: still
+                // carried out, and everyone told; there is nobody to answer.
+                let who = format!("s{session}");
+                self.say(format!("stop from {who}, whose connection had just ended"));
+                self.stop_head_by(
+                    None,
+                    format!("stopped by {who}, whose connection had just ended"),
+                    Some(who),
+                );
+            }
             return;
         }
         let id = message.id();

@@ -51,7 +51,8 @@ pub enum LinkCommand {
         speed: Joints,
     },
     /// Stop all motion now: answered by [`LinkEvent::Stopped`] once the robot took it, or
-    /// by [`LinkEvent::Lost`] when it could not be sent.
+    /// by [`LinkEvent::StopFailed`] when it could not be sent. Sent also while the link is
+    /// lost: a link may reach the robot on a fresh connection for a stop.
     Stop,
     /// Make the simulated robot show a fault: answered by [`LinkEvent::FaultInjected`].
     Inject {
@@ -90,6 +91,14 @@ pub enum LinkEvent {
     },
     /// The robot took the stop asked for ([`LinkCommand::Stop`]).
     Stopped,
+    /// The stop asked for ([`LinkCommand::Stop`]) could not be carried out: its answer (the
+    /// link is then lost, as with [`LinkEvent::Lost`]). Apart from `Lost`, so that the hub
+    /// knows which stop failed: a poll's failure leaves the stops sent after it waiting for
+    /// their own answers.
+    StopFailed {
+        /// Why, in words.
+        reason: String,
+    },
     /// The move asked for has started.
     MoveStarted,
     /// The robot refused the move (its own limits, a fault, a wrong control mode).

@@ -167,6 +167,9 @@ enum StopWaiter {
     /// Already told, unconfirmed, at its deadline (sent at this time): a late confirmation
     /// is told too.
     Late(f64),
+    /// A stop sent while the link is lost (sent at this time), already told unconfirmed: the
+    /// link may still reach the robot on a fresh connection (YARP's does), which is told.
+    WhileLost(f64),
     /// The stop sent to a link that came back ([`Recovery`]).
     Recovery,
     /// The shutdown's: nobody waits for it.

@@ -41,6 +41,10 @@ impl Hub {
             LinkEvent::Polled => self.check_imu(),
             LinkEvent::Lost { reason } => self.on_link_lost(reason),
             LinkEvent::Stopped => self.on_stopped(),
+            LinkEvent::StopFailed { reason } => {
+                self.on_stop_failed(&reason);
+                self.on_link_lost(reason);
+            }
             LinkEvent::MoveStarted => {
                 if let Some(m) = self.motion.as_mut().filter(|m| !m.started) {
                     m.started = true;

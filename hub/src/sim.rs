@@ -169,7 +169,12 @@ impl SimRobot {
                 },
                 LinkCommand::Stop => match self.head.stop() {
                     Ok(()) => self.hub.handle_link(t, LinkEvent::Stopped),
-                    Err(e) => self.lost(e),
+                    Err(e) => self.hub.handle_link(
+                        t,
+                        LinkEvent::StopFailed {
+                            reason: e.to_string(),
+                        },
+                    ),
                 },
                 LinkCommand::Inject { fault } => {
                     let result = self.head.inject(fault, t).map_err(InjectError::from);

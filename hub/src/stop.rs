@@ -1,6 +1,7 @@
 //! Stops, and what the hub says of them: a stop goes to the link at once, and its `stopped`
 //! answer says what is true: confirmed when the link took it, not confirmed when the link is
-//! lost (nothing could be sent) or did not answer within [`STOP_CONFIRM_S`]. A link that
+//! lost (answered at once; the stop is still handed to the link, and a confirmation told if
+//! it reaches the robot) or did not answer within [`STOP_CONFIRM_S`]. A link that
 //! comes back is stopped first and watched ([`Recovery`]) before the head is called at rest.
 
 use crate::record::RecordEvent;
@@ -35,11 +36,17 @@ impl Hub {
         };
         match (&self.link.lost, &self.link.recovery) {
             (Some(why), None) => {
-                // Nothing can be sent: say so, now.
+                // Nothing is known to reach the robot: say so, now. The stop is still handed
+                // to the link, which may reach the board on a fresh connection (YARP's
+                // opens one for a stop), and a confirmation is told if it comes.
                 let note = format!(
-                    "NOT delivered: the robot link is lost ({why}); the head's state is unknown"
+                    "NOT confirmed: the robot link is lost ({why}); the stop is still tried \
+                     on a fresh connection; the head's state is unknown"
                 );
+                let sent = notice.sent;
                 self.answer_stop(notice, false, Some(note));
+                self.link_commands.push_back(LinkCommand::Stop);
+                self.stops.push_back(StopWaiter::WhileLost(sent));
             }
             _ => {
                 self.link_commands.push_back(LinkCommand::Stop);
@@ -122,6 +129,19 @@ impl Hub {
                 };
                 self.answer_stop(n, true, None);
             }
+            Some(StopWaiter::WhileLost(sent)) => {
+                let after = (self.now - sent) / self.config.scale();
+                let n = StopNotice {
+                    by: None,
+                    reason: format!(
+                        "the stop reached the robot on a fresh connection after {after:.2} s, \
+                         though the robot link is lost"
+                    ),
+                    who: None,
+                    sent,
+                };
+                self.answer_stop(n, true, None);
+            }
             Some(StopWaiter::Recovery) => {
                 if let Some(r) = self.link.recovery.as_mut() {
                     r.stopped = true;
@@ -133,15 +153,34 @@ impl Hub {
         }
     }
 
-    /// The link failed: every stop waiting for it is answered, not confirmed.
+    /// The oldest stop sent to the link could not be carried out: its waiter is answered,
+    /// not confirmed (the link's loss follows, [`Hub::stops_failed`]).
+    pub(crate) fn on_stop_failed(&mut self, why: &str) {
+        if let Some(StopWaiter::Answer(n)) = self.stops.pop_front() {
+            let note =
+                format!("NOT confirmed: the stop failed ({why}); the head's state is unknown");
+            self.answer_stop(n, false, Some(note));
+        }
+    }
+
+    /// The link failed: every stop waiting for it is answered now, not confirmed. Each
+    /// stays in line for its own answer (the link answers its commands in order, so a
+    /// stop sent after a failing poll is still carried out), then told as a confirmation.
     pub(crate) fn stops_failed(&mut self, why: &str) {
-        for w in std::mem::take(&mut self.stops) {
+        let mut due = Vec::new();
+        for w in self.stops.iter_mut() {
             if let StopWaiter::Answer(n) = w {
-                let note = format!(
-                    "NOT confirmed: the robot link failed ({why}); the head's state is unknown"
-                );
-                self.answer_stop(n, false, Some(note));
+                let sent = n.sent;
+                if let StopWaiter::Answer(n) = std::mem::replace(w, StopWaiter::Late(sent)) {
+                    due.push(n);
+                }
             }
+        }
+        for n in due {
+            let note = format!(
+                "NOT confirmed: the robot link failed ({why}); the head's state is unknown"
+            );
+            self.answer_stop(n, false, Some(note));
         }
     }
 

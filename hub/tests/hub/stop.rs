@@ -17,7 +17,7 @@ fn stop_confirmed(m: &ServerMessage) -> Option<bool> {
 }
 
 #[test]
-fn a_stop_with_the_link_lost_says_it_was_not_delivered() {
+fn a_stop_with_the_link_lost_says_it_is_not_confirmed() {
     let mut p = Pair::icub();
     p.controller(1);
     p.join(2, false);
@@ -43,7 +43,10 @@ fn a_stop_with_the_link_lost_says_it_was_not_delivered() {
         let ServerMessage::Stopped { reason, .. } = &stop.message else {
             unreachable!()
         };
-        assert!(reason.contains("NOT delivered"), "{reason}");
+        assert!(
+            reason.contains("NOT confirmed: the robot link is lost"),
+            "{reason}"
+        );
         let told = p
             .take(other, |m| matches!(m, ServerMessage::Stopped { .. }))
             .expect("the other client is told");
@@ -178,4 +181,86 @@ fn a_stop_the_link_does_not_confirm_is_answered_unconfirmed_by_its_deadline() {
         .find(|t| matches!(t.message, ServerMessage::Stopped { .. }))
         .expect("the late confirmation is told");
     assert_eq!(stop_confirmed(&late.message), Some(true));
+}
+
+/// A STOP while the link is lost (a reconnect under way) is answered at once, unconfirmed,
+/// and still handed to the link: YARP's link stops the board on a fresh connection even
+/// while its streams are gone. When the link takes it, every client is told. (The hub used
+/// to send nothing to a lost link: a STOP the board could have received was dropped.)
+#[test]
+fn a_stop_during_a_reconnect_still_goes_to_the_link_and_its_confirmation_is_told() {
+    let mut b = Bench::new();
+    b.hub.join(0.0, 2, "observer".into(), false);
+    b.at(0.01);
+    b.state(Joints::ZERO, false);
+    b.link(LinkEvent::Lost {
+        reason: "the IMU port vanished".into(),
+    });
+    b.commands.clear();
+    b.out.clear();
+    // A reconnect is being tried (the retry's poll is out, unanswered) when the STOP comes.
+    b.at(1.5);
+    assert_eq!(b.commands, vec![LinkCommand::Poll]);
+    b.commands.clear();
+    b.hub.handle(1.6, 2, ClientMessage::Stop { id: 9 });
+    b.drain();
+    assert_eq!(b.commands, vec![LinkCommand::Stop], "handed to the link");
+    let answer = b
+        .out
+        .iter()
+        .find(|t| reply_id(&t.message) == Some(9))
+        .expect("answered at once, not when the link answers");
+    assert_eq!(stop_confirmed(&answer.message), Some(false));
+    b.out.clear();
+    // The reconnect fails (the poll's answer), then the stop reaches the board.
+    b.now = 2.4;
+    b.link(LinkEvent::Lost {
+        reason: "cannot reconnect".into(),
+    });
+    b.link(LinkEvent::Stopped);
+    let told: Vec<_> = b
+        .out
+        .iter()
+        .filter(|t| matches!(t.message, ServerMessage::Stopped { .. }))
+        .collect();
+    assert_eq!(told.len(), 1, "{:?}", b.out);
+    assert_eq!(told[0].to.len(), 2, "every client is told");
+    assert_eq!(stop_confirmed(&told[0].message), Some(true));
+    let ServerMessage::Stopped { reason, .. } = &told[0].message else {
+        unreachable!()
+    };
+    assert!(reason.contains("fresh connection after 0.80 s"), "{reason}");
+    // Still lost: the link comes back only through its recovery (a stop, then stillness).
+    assert!(!b.said_link_ok());
+}
+
+/// A STOP from a client the shell has just cut (its outbox was full: it did not read) or
+/// that left, still on its way: carried out, and everyone told. (The hub used to drop every
+/// message of an unknown session, a STOP too.)
+#[test]
+fn a_stop_from_a_client_just_cut_is_still_carried_out() {
+    let mut b = Bench::new();
+    b.hub.join(0.0, 2, "observer".into(), false);
+    b.at(0.01);
+    b.state(Joints::ZERO, false);
+    b.hub.drop_client(0.02, 1);
+    b.drain();
+    b.commands.clear();
+    b.out.clear();
+    b.hub.handle(0.03, 1, ClientMessage::Stop { id: 4 });
+    b.drain();
+    assert_eq!(b.commands, vec![LinkCommand::Stop]);
+    b.link(LinkEvent::Stopped);
+    let told = b
+        .out
+        .iter()
+        .find(|t| matches!(t.message, ServerMessage::Stopped { .. }))
+        .expect("the others are told");
+    assert_eq!(told.to, vec![2]);
+    assert_eq!(stop_confirmed(&told.message), Some(true));
+    // Other messages of an unknown session are still dropped.
+    b.out.clear();
+    b.hub.handle(0.05, 1, ClientMessage::Ping { id: 5 });
+    b.drain();
+    assert!(b.out.is_empty(), "{:?}", b.out);
 }

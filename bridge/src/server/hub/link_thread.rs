@@ -1,12 +1,13 @@
 //! The robot link's own thread: the link's calls (which may block for seconds on a frozen
-//! board) run there, one after the other, and their answers go back to the robot thread as
-//! [`ToHub::Link`] with the time they came.
+//! board) run there, one after the other, a stop ahead of the jobs waiting before it, and
+//! their answers go back to the robot thread as [`ToHub::Link`] with the time they came.
 
 use super::ToHub;
 use super::clock::Clock;
 use super::shell::Parting;
 use crate::link::HeadLink;
 use headcal_hub::{LinkCommand, LinkEvent};
+use std::collections::VecDeque;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::time::{Duration, Instant};
 
@@ -66,14 +67,38 @@ impl LinkHandle {
 }
 
 /// The link's thread: carries out each job in order, answering the hub's commands with
-/// their events at the time the link returned.
+/// their events at the time the link returned; a stop goes first ([`next_job`]).
 fn link_thread(
     mut link: Box<dyn HeadLink>,
     clock: Clock,
     jobs: Receiver<Job>,
     answers: Sender<ToHub>,
 ) {
-    while let Ok(job) = jobs.recv() {
+    let mut queue = VecDeque::new();
+    loop {
+        if queue.is_empty() {
+            match jobs.recv() {
+                Ok(job) => queue.push_back(job),
+                Err(_) => return,
+            }
+        }
+        queue.extend(jobs.try_iter());
+        let (job, cancelled) = next_job(&mut queue);
+        if cancelled > 0 {
+            let events = (0..cancelled)
+                .map(|_| LinkEvent::MoveRefused {
+                    reason: "not sent: a stop came before the move reached the robot".into(),
+                })
+                .collect();
+            let answer = ToHub::Link {
+                at: clock.now(),
+                poll: false,
+                events,
+            };
+            if answers.send(answer).is_err() {
+                return;
+            }
+        }
         match job {
             Job::Command(command) => {
                 let poll = command == LinkCommand::Poll;
@@ -125,6 +150,36 @@ fn link_thread(
     }
 }
 
+/// Whether `job` stops the head.
+fn is_stop(job: &Job) -> bool {
+    matches!(
+        job,
+        Job::Command(LinkCommand::Stop) | Job::StopUnasked | Job::Halt { .. }
+    )
+}
+
+/// The job to carry out next, taken from `queue` (not empty): the first stop when one is
+/// waiting, ahead of everything queued before it (a poll waits; a move queued before a stop
+/// is never sent, and counted as cancelled: the hub is told it was refused); else the
+/// oldest job. (A call in progress cannot be overtaken: the link is one connection.)
+fn next_job(queue: &mut VecDeque<Job>) -> (Job, usize) {
+    let Some(at) = queue.iter().position(is_stop) else {
+        return (queue.pop_front().expect("a job"), 0);
+    };
+    let mut cancelled = 0;
+    let mut kept = VecDeque::new();
+    for job in queue.drain(..at) {
+        match job {
+            Job::Command(LinkCommand::Move { .. }) => cancelled += 1,
+            other => kept.push_back(other),
+        }
+    }
+    let stop = queue.pop_front().expect("the stop");
+    kept.append(queue);
+    *queue = kept;
+    (stop, cancelled)
+}
+
 /// One command on the link, and what it answers.
 fn carry_out(link: &mut dyn HeadLink, clock: &Clock, command: LinkCommand) -> Vec<LinkEvent> {
     let now = clock.now();
@@ -155,7 +210,7 @@ fn carry_out(link: &mut dyn HeadLink, clock: &Clock, command: LinkCommand) -> Ve
         }],
         LinkCommand::Stop => vec![match link.stop() {
             Ok(()) => LinkEvent::Stopped,
-            Err(e) => LinkEvent::Lost {
+            Err(e) => LinkEvent::StopFailed {
                 reason: e.to_string(),
             },
         }],
