@@ -92,8 +92,8 @@ fn status(ret: &Value) -> Option<String> {
     })
 }
 
-/// What a non-ok status means (`yarp/dev/ReturnValue.h`'s `return_code`, and the `[fail]`
-/// of an unknown method).
+/// What a non-ok status means (`yarp/dev/ReturnValue.h`'s `return_code` of v4.0.0, `err1`
+/// to `err7` and `miss`, and the `[fail]` of an unknown method or an unreadable call).
 pub fn meaning(status: &str) -> &'static str {
     match status {
         "err1" => "return_value_error_generic",
@@ -102,7 +102,12 @@ pub fn meaning(status: &str) -> &'static str {
         "err4" => "return_value_error_deprecated",
         "err5" => "return_value_error_method_failed",
         "err6" => "return_value_error_not_ready: the device lacks the interface or is not ready",
-        "fail" => "YARP 4 answers an unknown method so: this board does not offer the call",
+        "err7" => "return_value_error_input_out_of_bounds: an argument is out of its range",
+        "miss" => "return_value_uninitialized: the device set no return value",
+        "fail" => {
+            "YARP 4 answers so a method this board does not offer, or a call whose arguments \
+             its reader refuses (WireReader::fail)"
+        }
         _ => "not a status this link knows",
     }
 }

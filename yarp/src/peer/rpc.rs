@@ -7,7 +7,7 @@
 
 use super::super::bottle::{Generation, ListStyle, Value};
 use super::robot::{AXES, Robot};
-use super::wire::{Args, read_call};
+use super::wire::{Args, Unread, read_call};
 
 fn v(s: &str) -> Value {
     Value::vocab(s)
@@ -33,8 +33,9 @@ fn axis_of(j: i32) -> Option<usize> {
 }
 
 /// Answers one request (`req` decoded, `body` its bytes): the reply and how its lists are
-/// written, or `None` where the board cannot read the call (4.x: as YARP 4.0.0's
-/// generated reader, [`super::wire`]): it then answers with the carrier's ack alone.
+/// written, or `None` where the board sends no reply (4.x: a call YARP 4.0.0's generated
+/// reader refuses without `reader.fail()`, [`super::wire`]): it then answers with the
+/// carrier's ack alone. A call it refuses with `reader.fail()` is answered `[fail]`.
 pub fn handle(
     generation: Generation,
     req: &[Value],
@@ -45,7 +46,12 @@ pub fn handle(
     match generation {
         Generation::V3 => Some((v3(req, robot, counter), ListStyle::Bottle)),
         Generation::V4 => {
-            let (name, args) = read_call(body, generation)?;
+            let (name, args) = match read_call(body, generation) {
+                Ok(call) => call,
+                // `reader.fail()`'s reply, written as a Bottle writes it (specialised).
+                Err(Unread::Fail) => return Some((vec![v("fail")], ListStyle::Bottle)),
+                Err(Unread::Silent) => return None,
+            };
             let group_call = matches!(name.as_str(), "stopGroupRPC" | "checkMotionDoneGroupRPC");
             if group_call && robot.quirks.unreadable_group_calls {
                 return None;
@@ -268,5 +274,93 @@ mod tests {
         assert_eq!(r.stops(), [2, 2, 2, 0, 0, 0]);
         answer(Generation::V4, &mut r, call("stopAllRPC", vec![]));
         assert_eq!(r.stops(), [3, 3, 3, 1, 1, 1]);
+    }
+
+    /// Little-endian int32 words.
+    fn words(ws: &[i32]) -> Vec<u8> {
+        ws.iter().flat_map(|w| w.to_le_bytes()).collect()
+    }
+
+    /// Every call the link writes to a YARP 4 board, as it writes it, read back by the
+    /// reader that follows YARP 4.0.0's (`super::super::wire`): the method and arguments
+    /// the link meant, nothing refused.
+    #[test]
+    fn every_call_the_link_writes_is_read_as_yarp_4_reads_it() {
+        use crate::board_v4 as b;
+        let cases: Vec<(Vec<Value>, &str, Args)> = vec![
+            (b::get_axes(), "getAxesRPC", Args::None),
+            (b::get_axis_name(1), "getAxisNameRPC", Args::Axis(1)),
+            (b::get_encoders(), "getEncoderAllRPC", Args::None),
+            (
+                b::set_speed(2, 11.5),
+                "setTrajSpeedOneRPC",
+                Args::AxisValue(2, 11.5),
+            ),
+            (
+                b::position_move(0, -7.25),
+                "positionMoveOneRPC",
+                Args::AxisValue(0, -7.25),
+            ),
+            (
+                b::motion_done_group(&[0, 1, 2]),
+                "checkMotionDoneGroupRPC",
+                Args::Axes(vec![0, 1, 2]),
+            ),
+            (
+                b::stop_group(&[0, 1, 2]),
+                "stopGroupRPC",
+                Args::Axes(vec![0, 1, 2]),
+            ),
+            (b::stop_all(), "stopAllRPC", Args::None),
+        ];
+        for (call, name, args) in cases {
+            let bytes = encode(&call, Generation::V4, ListStyle::Wire);
+            assert_eq!(
+                read_call(&bytes, Generation::V4),
+                Ok((name.to_string(), args)),
+                "{bytes:02x?}"
+            );
+        }
+    }
+
+    /// The peer's struct replies, byte for byte as YARP 4.0.0's generated writers write
+    /// them: `writeListHeader(2)`, the status nested (`ReturnValue::write`: LIST, 1,
+    /// VOCAB32, the code), then the field: `return_getEncoderAll::write_val`'s
+    /// `writeListBegin(BOTTLE_TAG_FLOAT64, n)` and raw doubles; `writeBool`'s VOCAB32
+    /// `ok`/`fail`; `writeString` without NUL.
+    #[test]
+    fn struct_replies_are_written_as_yarp_4_writes_them() {
+        let mut r = Robot::new(Joints::ZERO, 0.0, 1);
+        let status = |code: &[u8; 4]| {
+            let mut b = words(&[256, 2, 256, 1, 9]);
+            b.extend(code);
+            b
+        };
+        let got = answer(Generation::V4, &mut r, call("getEncoderAllRPC", vec![]));
+        let mut want = status(b"ok\0\0");
+        want.extend(words(&[256 | 20, AXES as i32]));
+        for d in r.encoders() {
+            want.extend(d.to_le_bytes());
+        }
+        assert_eq!(got, want);
+        let group = || Value::List(vec![Value::Int32(0), Value::Int32(1), Value::Int32(2)]);
+        let got = answer(
+            Generation::V4,
+            &mut r,
+            call("checkMotionDoneGroupRPC", vec![group()]),
+        );
+        let mut want = status(b"ok\0\0");
+        want.extend(words(&[9]));
+        want.extend(b"ok\0\0");
+        assert_eq!(got, want);
+        let got = answer(
+            Generation::V4,
+            &mut r,
+            call("getAxisNameRPC", vec![Value::Int32(1)]),
+        );
+        let mut want = status(b"ok\0\0");
+        want.extend(words(&[4, 6]));
+        want.extend(b"joint1");
+        assert_eq!(got, want);
     }
 }
