@@ -148,6 +148,27 @@ fn imu_port_vanishes_mid_calibration() {
     }
 }
 
+/// A link lost to a vanished stream still stops the board, on a fresh RPC connection: what
+/// the hub relies on when it hands a STOP to a lost link (issue 17; the hub used to send a
+/// lost link nothing).
+#[test]
+fn a_lost_link_still_stops_the_board_on_a_fresh_connection() {
+    for generation in [Generation::V3, Generation::V4] {
+        let mut peer = peer(generation);
+        let mut link = connect(&peer, config_for(&peer)).unwrap();
+        let clock = Clock::new();
+        fail_mid_move(&mut link, &clock, || peer.vanish(PeerPort::Imu));
+        assert!(link.poll(50.0).is_err(), "{generation:?}: still lost");
+        let before = peer.stops();
+        link.stop().expect("the stop reaches the board");
+        let after = peer.stops();
+        assert!(
+            (0..3).all(|a| after[a] > before[a]),
+            "{generation:?}: {before:?} -> {after:?}"
+        );
+    }
+}
+
 #[test]
 fn control_board_vanishes_mid_calibration() {
     let mut peer = peer(Generation::V4);
