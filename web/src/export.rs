@@ -74,7 +74,7 @@ impl<'a> ExportContext<'a> {
     /// The app's result at page time `now`, or `None` without one.
     pub fn of(app: &'a App, now: f64, bridge: Option<&'a str>) -> Option<Self> {
         let report = app.report.as_ref()?;
-        let unix = app.unix_at_zero + now;
+        let unix = app.unix_at_zero() + now;
         Some(ExportContext {
             format: REPORT_FORMAT,
             exported_at: summary::iso_utc(unix),

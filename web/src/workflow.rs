@@ -44,14 +44,14 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
         });
     };
 
-    let conn = match &app.connection {
+    let conn = match app.connection() {
         Connection::Connected {
             controller: true, ..
         } => Some(true),
         Connection::Failed { .. } => Some(false),
         _ => None,
     };
-    push("Connect", conn, app.connection.label());
+    push("Connect", conn, app.connection().label());
 
     let s = app.imu_status(now);
     // Checked before the run started: the head moves during a run and a verify, and the
@@ -116,7 +116,7 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     push(
         "Choose a method",
         started.then_some(true),
-        format!("{} — {}", app.method.name(), app.method.description()),
+        format!("{} — {}", app.method().name(), app.method().description()),
     );
 
     let (run_done, run_detail) = match (&app.report, app.run) {
@@ -173,8 +173,8 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     );
     push(
         "Export",
-        app.exported.then_some(true),
-        if app.exported {
+        app.exported().then_some(true),
+        if app.exported() {
             "report saved".into()
         } else {
             "download or copy the report".into()
@@ -206,7 +206,7 @@ fn applied_words(o: headcal_core::Joints) -> String {
 /// written where, for the panel's last line; `None` until then.
 pub fn completion(app: &App) -> Option<String> {
     let a = app.applied.as_ref()?;
-    app.exported.then(|| {
+    app.exported().then(|| {
         format!(
             "Calibration complete: {} on {} (session {}) at {}; report exported.",
             applied_words(a.offsets),
@@ -322,7 +322,7 @@ mod tests {
         app.apply_zero(t).unwrap();
         until(&mut app, &mut t, &|a, _| a.applied.is_some());
         assert!(completion(&app).is_none(), "not exported yet");
-        app.exported = true;
+        app.mark_exported();
         let s = steps(&app, t);
         assert!(s.iter().all(|x| x.state == StepState::Done), "{s:#?}");
         let done = completion(&app).expect("complete");

@@ -23,6 +23,7 @@ mod binding;
 pub mod error;
 pub mod fields;
 mod input;
+mod link;
 pub mod model;
 mod run;
 mod state;
@@ -47,12 +48,12 @@ use std::collections::VecDeque;
 
 pub struct App {
     pub mode: Mode,
-    pub connection: Connection,
+    connection: Connection,
     pub robot: Option<RobotDescription>,
     /// The IMU preset the robot names (the offline demo's choice, or the bridge's robot
     /// description): with one, the model choice `auto` is what that IMU needs.
     pub preset: Option<ImuPreset>,
-    pub method: Method,
+    method: Method,
     /// The configuration every calibration starts from (robot's limits, IMU, noise).
     pub config: MethodConfig,
     /// Set only through [`App::set_workspace_clear`] (withdrawing it pauses a run).
@@ -88,7 +89,7 @@ pub struct App {
     /// `apply_zero` requests sent and not yet broadcast back: a `zero_applied` status beyond
     /// these came from another console.
     own_applies: u32,
-    pub exported: bool,
+    exported: bool,
     /// Offline: the simulator's truth, shown only once a run has finished.
     hidden_truth: Option<Joints>,
     pub truth_revealed: bool,
@@ -99,21 +100,21 @@ pub struct App {
     /// during a move. The default until a hello says otherwise.
     pub watchdog_s: f64,
     /// A run the bridge says was interrupted before this page connected.
-    pub interrupted: Option<InterruptedRun>,
+    interrupted: Option<InterruptedRun>,
     /// The answer to this page's last STOP, when it came from the bridge.
     pub stop_answer: Option<StopAnswer>,
     /// STOPs pressed on this page and not yet sent: the link matches the bridge's answer
     /// to these (not to the stops a run or a halt sends itself).
-    pub stops_pressed: u32,
+    stops_pressed: u32,
     /// A halted move's own `move_done` may still come after its `stopped`: not news.
     expect_stray_move_done: bool,
     /// The link to the robot was lost since the last connection: the next one says it
     /// observes until the technician takes control.
     link_lost: bool,
     /// When this page last sent the bridge anything (page time), as the live link reports.
-    pub last_sent: Option<f64>,
+    last_sent: Option<f64>,
     /// Unix time (seconds) at page time 0: the wall clock for exports. Set by the shell.
-    pub unix_at_zero: f64,
+    unix_at_zero: f64,
     /// The newest lines said (at most [`LOG_KEPT`]).
     pub log: Vec<LogLine>,
     /// How many lines were ever said: lets a reader tell new lines from old ones even
@@ -220,6 +221,56 @@ impl App {
         if self.log.len() > LOG_KEPT {
             self.log.remove(0);
         }
+    }
+
+    /// The link's state.
+    pub fn connection(&self) -> &Connection {
+        &self.connection
+    }
+
+    /// The method the next run uses.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// Chooses the method the next run uses.
+    pub fn set_method(&mut self, method: Method) {
+        self.method = method;
+    }
+
+    /// Whether the result was exported (downloaded or copied).
+    pub fn exported(&self) -> bool {
+        self.exported
+    }
+
+    /// The result was exported.
+    pub fn mark_exported(&mut self) {
+        self.exported = true;
+    }
+
+    /// Unix time (seconds) at page time 0: the wall clock for exports.
+    pub fn unix_at_zero(&self) -> f64 {
+        self.unix_at_zero
+    }
+
+    /// Sets the wall clock at page time 0 (the shell, once).
+    pub fn set_unix_at_zero(&mut self, unix: f64) {
+        self.unix_at_zero = unix;
+    }
+
+    /// When this page last sent the bridge anything (page time), as the live link reports.
+    pub fn last_sent(&self) -> Option<f64> {
+        self.last_sent
+    }
+
+    /// A run the bridge says was interrupted before this page connected.
+    pub fn interrupted(&self) -> Option<&InterruptedRun> {
+        self.interrupted.as_ref()
+    }
+
+    /// The technician read the note on the interrupted run.
+    pub fn dismiss_interrupted(&mut self) {
+        self.interrupted = None;
     }
 
     /// The next request for the robot, in order.

@@ -1,6 +1,6 @@
 //! Step, Run, Pause, Abort and Stop, and driving the core's calibration between them.
 
-use super::{App, AppError, Level, RunState, Verify, Waiting, verdict_text};
+use super::{App, AppError, Level, Mode, RunState, Verify, Waiting, verdict_text};
 use crate::robot::RobotRequest;
 use headcal_core::{Calibration, Command, Event, Verdict};
 
@@ -136,7 +136,7 @@ impl App {
         self.outbox
             .retain(|r| !matches!(r, RobotRequest::Move { .. } | RobotRequest::Sample { .. }));
         if !self.outbox.contains(&RobotRequest::Stop) {
-            self.outbox.push_back(RobotRequest::Stop);
+            self.outbox.push_front(RobotRequest::Stop);
         }
     }
 
@@ -171,16 +171,19 @@ impl App {
             self.verify = None;
         }
         self.stop_answer = None;
-        if let Some(why) = self.stop_unreachable() {
-            // Nothing carries it: say so where the technician looks, not only in the log.
-            self.not_sent(now, &RobotRequest::Stop, &why);
-            return;
+        let unreachable = self.stop_unreachable();
+        // First out, ahead of anything queued. A live link that is down keeps it for its
+        // next connection; with no robot at all (offline) nothing ever carries it.
+        self.outbox.retain(|r| *r != RobotRequest::Stop);
+        if unreachable.is_none() || self.mode == Mode::Live {
+            self.outbox.push_front(RobotRequest::Stop);
+            self.stops_pressed += 1;
         }
-        if !self.outbox.contains(&RobotRequest::Stop) {
-            self.outbox.push_back(RobotRequest::Stop);
+        match unreachable {
+            // Nothing carries it now: say so where the technician looks, not only in the log.
+            Some(why) => self.not_sent(now, &RobotRequest::Stop, &why),
+            None => self.say(now, Level::Warn, "STOP sent"),
         }
-        self.stops_pressed += 1;
-        self.say(now, Level::Warn, "STOP sent");
     }
 
     /// The calibration's clock runs while a command is in flight or the run goes on.

@@ -176,7 +176,7 @@ pub fn render(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
 }
 
 fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
-    let conn_class = match &app.connection {
+    let conn_class = match app.connection() {
         Connection::Connected {
             controller: true, ..
         } => "hc-pill ok",
@@ -187,10 +187,10 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
         Connection::Failed { .. } => "hc-pill bad",
         Connection::Disconnected => "hc-pill",
     };
-    let mut conn = app.connection.label();
+    let mut conn = app.connection().label();
     if let Connection::Reconnecting {
         retry_at, attempt, ..
-    } = &app.connection
+    } = app.connection()
     {
         let _ = write!(
             conn,
@@ -205,7 +205,7 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.set_attr(
         "conn",
         "data-state",
-        match &app.connection {
+        match app.connection() {
             Connection::Disconnected => "disconnected",
             Connection::Connecting { .. } | Connection::Greeting { .. } => "connecting",
             Connection::Connected { .. } => "connected",
@@ -215,9 +215,9 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     );
     dom.set_text("backend", &format!("3D: {}", info.backend));
 
-    let connected = app.connection.is_connected();
+    let connected = app.connection().is_connected();
     let linking = matches!(
-        app.connection,
+        app.connection(),
         Connection::Connecting { .. } | Connection::Greeting { .. }
     );
     dom.enable(
@@ -239,10 +239,10 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
     dom.enable("watch", busy_link);
     dom.enable(
         "disconnect",
-        (matches!(app.connection, Connection::Disconnected)).then_some("not connected"),
+        (matches!(app.connection(), Connection::Disconnected)).then_some("not connected"),
     );
     let observer = matches!(
-        app.connection,
+        app.connection(),
         Connection::Connected {
             controller: false,
             ..
@@ -280,7 +280,7 @@ fn connection(dom: &Dom, app: &App, now: f64, info: &ViewInfo) {
 fn live_observer(app: &App) -> bool {
     app.mode == Mode::Live
         && matches!(
-            app.connection,
+            app.connection(),
             Connection::Connected {
                 controller: false,
                 ..
@@ -351,7 +351,7 @@ fn controls(dom: &Dom, app: &App, now: f64) {
         (!app.is_calibrating()).then_some("no calibration under way"),
     );
     dom.enable("method", (!idle).then_some("a calibration is under way"));
-    dom.show("designed-opts", app.method == Method::Designed);
+    dom.show("designed-opts", app.method() == Method::Designed);
     for id in ["model", "target-in"] {
         dom.enable(id, (!idle).then_some("a calibration is under way"));
     }
@@ -359,7 +359,7 @@ fn controls(dom: &Dom, app: &App, now: f64) {
         "samples-in",
         (!idle).then_some("a calibration is under way"),
     );
-    dom.set_text("method-desc", app.method.description());
+    dom.set_text("method-desc", app.method().description());
     dom.set_attr("view", "data-run", &format!("{:?}", app.run).to_lowercase());
     let verify_block = app.verify_blocked(now);
     dom.enable("verify", verify_block.as_deref());
@@ -367,8 +367,8 @@ fn controls(dom: &Dom, app: &App, now: f64) {
 }
 
 fn interrupted(dom: &Dom, app: &App) {
-    dom.show("interrupted", app.interrupted.is_some());
-    if let Some(run) = &app.interrupted {
+    dom.show("interrupted", app.interrupted().is_some());
+    if let Some(run) = app.interrupted() {
         dom.set_text("interrupted-text", &summary::interrupted_text(run));
     }
 }

@@ -4,8 +4,9 @@ use super::{Inner, ShellError};
 use crate::app::{AppError, Connection, Level, Mode};
 use crate::basin::BasinJob;
 use crate::dom::{Action, UiEvent};
+use crate::live::SessionError;
 use crate::robot::OfflineRobot;
-use crate::socket::{LiveLink, SocketError};
+use crate::socket::LiveLink;
 use headcal_core::Method;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -75,7 +76,7 @@ impl Inner {
                     Some(l) => l
                         .request_control(now, &token, &mut self.app)
                         .map_err(ShellError::from),
-                    None => Err(SocketError::NotConnected.into()),
+                    None => Err(SessionError::NotConnected.into()),
                 }
             }
             Action::Disconnect => {
@@ -83,12 +84,12 @@ impl Inner {
                     l.disconnect(now, app);
                 }
                 if self.offline.take().is_some() {
-                    app.connection = Connection::Disconnected;
+                    app.set_connection(Connection::Disconnected);
                 }
                 Ok(())
             }
             Action::DismissInterrupted => {
-                app.interrupted = None;
+                app.dismiss_interrupted();
                 Ok(())
             }
             Action::Step => app.step(now).map_err(ShellError::from),
@@ -107,7 +108,7 @@ impl Inner {
             Action::BasinStart => {
                 let half = self.basin_range_deg.to_radians();
                 self.basin = Some(BasinJob::new(
-                    app.method,
+                    app.method(),
                     self.basin_n,
                     half,
                     self.basin_trials,
@@ -167,9 +168,9 @@ impl Inner {
                 if let Some(mut l) = self.live.take() {
                     l.disconnect(now, &mut self.app);
                 }
-                self.app.connection = Connection::Failed {
+                self.app.set_connection(Connection::Failed {
                     reason: e.to_string(),
-                };
+                });
                 Err(e)
             }
         }
@@ -185,7 +186,7 @@ impl Inner {
             "limits" => app.set_limits_confirmed(now, checked),
             "method" => {
                 if let Ok(m) = value.parse::<Method>() {
-                    app.method = m;
+                    app.set_method(m);
                 }
             }
             "log-details" => self.log_details = checked,
@@ -200,7 +201,7 @@ impl Inner {
     }
 
     fn export(&mut self, now: f64, what: Action) -> Result<(), ShellError> {
-        let bridge = self.live.as_ref().map(|l| l.url.clone());
+        let bridge = self.live.as_ref().map(|l| l.url().to_string());
         let zero = super::frame::run_zero(&self.app);
         let ctx = crate::export::ExportContext::of(&self.app, now, bridge.as_deref())
             .ok_or(ShellError::NoReport)?;
@@ -242,7 +243,7 @@ impl Inner {
                 });
             }
         }
-        self.app.exported = true;
+        self.app.mark_exported();
         Ok(())
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::app::AppError;
 use crate::live::BridgeUrlError;
-use crate::socket::SocketError;
+use crate::live::SessionError;
 
 /// A control's failure.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -14,7 +14,7 @@ pub enum ShellError {
     App(#[from] AppError),
     /// The bridge's link refused it.
     #[error(transparent)]
-    Socket(#[from] SocketError),
+    Link(#[from] SessionError),
     /// The bridge address typed cannot be a bridge's socket.
     #[error(transparent)]
     Url(#[from] BridgeUrlError),

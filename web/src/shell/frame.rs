@@ -105,7 +105,8 @@ impl Inner {
                 while let Some(r) = self.app.poll_request() {
                     robot.handle(now, r);
                 }
-                self.app.stops_pressed = 0;
+                // The offline robot answers at once: no answer to match.
+                while self.app.take_pressed_stop() {}
                 for i in robot.tick(now) {
                     self.app.handle(now, i);
                 }
@@ -118,6 +119,9 @@ impl Inner {
             }
             _ => {
                 while let Some(r) = self.app.poll_request() {
+                    if r == crate::robot::RobotRequest::Stop && self.app.take_pressed_stop() {
+                        continue; // said loudly when pressed
+                    }
                     self.app
                         .not_sent(now, &r, "no robot is connected to this page");
                 }

@@ -147,11 +147,11 @@ impl Console {
             Mode::Offline
         });
         if let Some(m) = options.method {
-            app.method = m;
+            app.set_method(m);
         }
         // The wall clock for exports: Unix seconds at page time 0.
-        app.unix_at_zero = js_sys::Date::now() / 1000.0 - perf_now() / 1000.0;
-        view::fill_methods(&dom, app.method);
+        app.set_unix_at_zero(js_sys::Date::now() / 1000.0 - perf_now() / 1000.0);
+        view::fill_methods(&dom, app.method());
         view::fill_models(&dom, &app.form.model);
         app.say(
             0.0,
@@ -283,8 +283,8 @@ impl Console {
         let a = &i.app;
         serde_json::json!({
             "mode": format!("{:?}", a.mode).to_lowercase(),
-            "connection": a.connection.label(),
-            "connected": a.connection.is_connected(),
+            "connection": a.connection().label(),
+            "connected": a.connection().is_connected(),
             "run": format!("{:?}", a.run).to_lowercase(),
             "iterations": a.iterations.len(),
             "calibrating": a.is_calibrating(),
@@ -298,9 +298,9 @@ impl Console {
             "pause_reason": a.pause_reason,
             "end_reason": a.end_reason,
             "status_line": crate::app::summary::status_line(a, i.clock).1,
-            "interrupted": a.interrupted.as_ref().map(crate::app::summary::interrupted_text),
+            "interrupted": a.interrupted().map(crate::app::summary::interrupted_text),
             "stop_answer": a.stop_answer.as_ref().map(|s| format!("{s:?}")),
-            "last_sent": a.last_sent,
+            "last_sent": a.last_sent(),
             "clock": i.clock,
             "robot_moving": i.offline.as_ref().is_some_and(|r| r.is_moving()),
             "backend": i.backend,

@@ -1,6 +1,14 @@
 //! The live link's logic without the socket: the bridge's protocol (`headcal_core::protocol`,
-//! docs/protocol.md) mapped to and from the console's [`RobotRequest`]/[`RobotInput`], and the
-//! reconnect backoff. The WebSocket itself lives in `socket.rs` (wasm only).
+//! docs/protocol.md) mapped to and from the console's [`RobotRequest`]/[`RobotInput`], the
+//! reconnect backoff, and [`LiveSession`], the sans-IO machine that decides everything the
+//! link does (stop ids, control, refusals, reconnect, keep-alive). The WebSocket itself lives
+//! in `socket.rs` (wasm only), a thin shell that carries out what the session asks.
+
+mod session;
+#[cfg(test)]
+mod session_tests;
+
+pub use session::{LinkOutput, LiveSession, SessionError, SocketEvent};
 
 use crate::app::HelloInfo;
 use crate::robot::{RobotInput, RobotRequest};
