@@ -14,11 +14,24 @@ use std::f64::consts::PI;
 const LIMIT_SLACK: f64 = 1e-9;
 
 impl Hub {
-    /// Something arrived from `session` (any frame, valid or not): it feeds the watchdog.
+    /// A message arrived from `session` (valid or not): it feeds the watchdog and the
+    /// control lease.
     pub fn heard(&mut self, now: f64, session: SessionId) {
         self.advance_clock(now);
         if let Some(c) = self.clients.get_mut(&session) {
             c.last_heard = self.now;
+            c.last_alive = self.now;
+        }
+    }
+
+    /// A ping or pong arrived from `session`: its connection is alive (a browser answers
+    /// the bridge's pings by itself, even in a hidden tab whose timers are held back). It
+    /// keeps the control lease, not the watchdog: during a move the controller's own code
+    /// must speak.
+    pub fn alive(&mut self, now: f64, session: SessionId) {
+        self.advance_clock(now);
+        if let Some(c) = self.clients.get_mut(&session) {
+            c.last_alive = self.now;
         }
     }
 

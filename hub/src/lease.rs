@@ -38,6 +38,7 @@ impl Hub {
                 role: Role::Observe,
                 subs: Subscriptions::default(),
                 last_heard: self.now,
+                last_alive: self.now,
             },
         );
         let mut capabilities: Vec<String> = ["imu", "encoders", "motion", "sample", "apply_zero"]
@@ -116,6 +117,7 @@ impl Hub {
         };
         c.role = Role::Control;
         c.last_heard = self.now;
+        c.last_alive = self.now;
         let client = c.name.clone();
         self.controller = Some(session);
         if self.config.record {
@@ -198,7 +200,7 @@ impl Hub {
     /// When the controller's lease ends unless it is heard from.
     pub(crate) fn lease_deadline(&self) -> Option<f64> {
         let c = self.clients.get(&self.controller?)?;
-        Some(c.last_heard + crate::LEASE_WATCHDOGS * self.watchdog_s())
+        Some(c.last_alive.max(c.last_heard) + crate::LEASE_WATCHDOGS * self.watchdog_s())
     }
 
     /// Takes control from a controller silent past its lease: the head is stopped if it
@@ -211,7 +213,7 @@ impl Hub {
             return;
         }
         let reason = format!(
-            "the controller sent nothing for {:.1} s: its lease ({} watchdog periods) expired",
+            "the controller's connection showed no life for {:.1} s: its lease ({} watchdog periods) expired",
             crate::LEASE_WATCHDOGS * self.config.limits.watchdog_s.max(0.05),
             crate::LEASE_WATCHDOGS
         );

@@ -6,7 +6,7 @@
 //! A shell feeds the [`Hub`] what happens and carries out what it asks:
 //!
 //! - inputs, each with the time (seconds of robot time): [`Hub::join`], [`Hub::handle`] (a
-//!   client's message), [`Hub::heard`], [`Hub::leave`], [`Hub::drop_client`],
+//!   client's message), [`Hub::heard`], [`Hub::alive`], [`Hub::leave`], [`Hub::drop_client`],
 //!   [`Hub::handle_link`] (what the robot link reports), [`Hub::tick`];
 //! - outputs: [`Hub::poll_outgoing`] (messages for clients), [`Hub::poll_link_command`] (what
 //!   to do on the robot link), [`Hub::poll_record`] (recording lines), [`Hub::poll_log`]
@@ -54,10 +54,18 @@ pub const RUN_RECENT_S: f64 = 60.0;
 /// request, which takes them oldest first.
 pub const REST_KEPT_S: f64 = 10.0;
 
-/// The control lease, in watchdog periods (`limits.watchdog_s`): a controller that sends
-/// nothing for this long loses control (its head stopped if it moves), so a half-open
-/// connection does not keep control until a write to it fails.
+/// The control lease, in watchdog periods (`limits.watchdog_s`): a controller whose
+/// connection shows no life (no message, no ping or pong, [`Hub::alive`]) for this long loses
+/// control (its head stopped if it moves), so a half-open connection does not keep control
+/// until a write to it fails. The bridge pings every connection well within it
+/// ([`lease_ping_s`]), which a browser answers by itself, so a hidden tab keeps control.
 pub const LEASE_WATCHDOGS: f64 = 10.0;
+/// How often (wall seconds) a bridge should ping each connection so that a live one never
+/// loses the lease: four times per lease, at most every 0.25 s and at least every 15 s.
+pub fn lease_ping_s(limits: &SessionLimits) -> f64 {
+    (LEASE_WATCHDOGS * limits.watchdog_s.max(0.05) / 4.0).clamp(0.25, 15.0)
+}
+
 /// How long (wall seconds) the robot has to confirm a stop before the `stopped` answer
 /// goes out saying it is not confirmed (a STOP is answered within 100 ms, whatever the
 /// robot does).
@@ -116,8 +124,11 @@ struct Client {
     name: String,
     role: Role,
     subs: Subscriptions,
-    /// When the client last sent anything (robot clock).
+    /// When the client last sent a message (robot clock): the watchdog's.
     last_heard: f64,
+    /// When the client's connection last showed life, a message or a ping or pong (robot
+    /// clock): the control lease's.
+    last_alive: f64,
 }
 
 /// A move asked of the link, in raw encoder values.

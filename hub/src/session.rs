@@ -87,8 +87,12 @@ pub enum SessionOutput {
     },
     /// A message for the hub ([`crate::Hub::handle`]); a `stop` is never held back.
     Hub(ClientMessage),
-    /// Something arrived: feed the hub's watchdog ([`crate::Hub::heard`]).
+    /// A message arrived: feed the hub's watchdog and the control lease
+    /// ([`crate::Hub::heard`]).
     Heard,
+    /// A ping or pong arrived (the connection is alive): feed the control lease only
+    /// ([`crate::Hub::alive`]).
+    Alive,
     /// Close the connection (a close frame with this code and reason, then the end).
     Close {
         /// The close code.
@@ -175,6 +179,7 @@ pub struct Session {
     started: f64,
     last_frame: f64,
     last_heard: f64,
+    last_alive: f64,
     out: VecDeque<SessionOutput>,
 }
 
@@ -190,6 +195,7 @@ impl Session {
             started: now,
             last_frame: now,
             last_heard: f64::NEG_INFINITY,
+            last_alive: f64::NEG_INFINITY,
             out: VecDeque::new(),
         }
     }
@@ -245,11 +251,24 @@ impl Session {
             return self.close(CloseCode::Policy, "no hello in time".into());
         }
         self.last_frame = now;
-        if matches!(self.phase, Phase::Joined(_)) && now - self.last_heard >= HEARD_EVERY_S {
-            // Any frame is a sign of life for the watchdog; telling the hub at most every
-            // HEARD_EVERY_S keeps a flood of frames from flooding it too.
-            self.last_heard = now;
-            self.out.push_back(SessionOutput::Heard);
+        // A ping or pong proves the connection alive, not the client's code: a browser
+        // answers the bridge's pings by itself, even in a hidden tab whose timers are held
+        // back. It keeps the control lease, never the watchdog of a move.
+        let control = frame == Frame::Control;
+        let last = if control {
+            &mut self.last_alive
+        } else {
+            &mut self.last_heard
+        };
+        if matches!(self.phase, Phase::Joined(_)) && now - *last >= HEARD_EVERY_S {
+            // Telling the hub at most every HEARD_EVERY_S keeps a flood of frames from
+            // flooding it too.
+            *last = now;
+            self.out.push_back(if control {
+                SessionOutput::Alive
+            } else {
+                SessionOutput::Heard
+            });
         }
         let text = match frame {
             Frame::Text(t) => t,

@@ -109,3 +109,89 @@ fn a_lease_that_expires_while_the_head_moves_stops_it() {
         "{reasons:?}"
     );
 }
+
+/// Issue 17: a console in a hidden tab, whose timers the browser holds back to one a
+/// minute, sends nothing for a minute at a time; its browser still answers the bridge's
+/// WebSocket pings by itself ([`headcal_hub::Hub::alive`]). Those pongs keep its lease, so it
+/// is still in control when it wakes; they never keep a move going: the watchdog stops a
+/// head whose controller's code is silent, pongs or not.
+#[test]
+fn pongs_keep_a_hidden_consoles_lease_but_never_a_move() {
+    let mut p = Pair::icub();
+    p.controller(1);
+    p.join(2, false);
+    let every = headcal_hub::lease_ping_s(&headcal_core::protocol::SessionLimits::default());
+    assert!(
+        every < lease_s() / 2.0,
+        "pings well within the lease: {every} s"
+    );
+    let t0 = p.now();
+    // Three minutes of a hidden tab: a ping once a minute, pongs every `every` seconds.
+    let mut next_pong = t0 + every;
+    let mut next_ping = t0 + 60.0;
+    while p.now() < t0 + 180.0 {
+        let t = next_pong.min(next_ping);
+        p.run_to(t);
+        if t == next_pong {
+            p.robot.hub_mut().alive(t, 1);
+            next_pong += every;
+        } else {
+            p.send(1, |id| ClientMessage::Ping { id });
+            next_ping += 60.0;
+        }
+    }
+    assert_eq!(p.robot.hub().controller(), Some(1), "the lease held");
+    assert!(
+        p.seen(2, |m| matches!(
+            m,
+            ServerMessage::Status {
+                state: StatusState::ControlFree,
+                ..
+            }
+        ))
+        .is_empty()
+    );
+    // A move, then nothing from the page's code but pongs: the watchdog stops the head.
+    p.send(1, |id| ClientMessage::Move {
+        id,
+        target: Joints::new(0.4, 0.0, 0.0),
+    });
+    let start = p.now();
+    let mut t = start;
+    while t < start + 3.0 {
+        t += every.min(0.25);
+        p.run_to(t);
+        p.robot.hub_mut().alive(t, 1);
+    }
+    let dog = p.seen(2, |m| {
+        matches!(
+            m,
+            ServerMessage::Status {
+                state: StatusState::Watchdog,
+                ..
+            }
+        )
+    });
+    assert!(!dog.is_empty(), "the watchdog stopped the move");
+    assert!(
+        dog[0].t - start < 1.5,
+        "within its second: {} s",
+        dog[0].t - start
+    );
+    assert_eq!(
+        p.robot.hub().controller(),
+        Some(1),
+        "and the lease still holds"
+    );
+}
+
+/// Without pongs (a bridge that does not ping, or a connection that is gone), the same
+/// hidden console's minute of silence loses the lease at its end, as before.
+#[test]
+fn without_pongs_a_hidden_console_loses_its_lease() {
+    let mut p = Pair::icub();
+    p.controller(1);
+    let t0 = p.now();
+    p.run_to(t0 + 59.0);
+    assert_eq!(p.robot.hub().controller(), None);
+}

@@ -157,7 +157,8 @@ fn the_token_is_checked_at_the_hello_and_at_request_control() {
 fn an_observer_is_closed_when_idle_and_a_controller_is_left_to_the_lease() {
     let mut s = joined("observe", 0.0);
     s.handle_frame(30.0, Frame::Control);
-    assert_eq!(outputs(&mut s), vec![SessionOutput::Heard]);
+    // A pong keeps the connection (and a lease), not the watchdog.
+    assert_eq!(outputs(&mut s), vec![SessionOutput::Alive]);
     let (deadline, _) = s.poll_timeout().expect("the idle timeout");
     assert_eq!(deadline, 90.0);
     s.handle_timeout(90.0);
@@ -210,7 +211,7 @@ fn the_hub_hears_of_frames_at_most_every_50_ms() {
     let mut heard = Vec::new();
     for k in 0..100 {
         let t = f64::from(k) * 0.01;
-        s.handle_frame(t, Frame::Control);
+        s.handle_frame(t, Frame::Text(r#"{"type":"ping","id":1}"#));
         if outputs(&mut s).contains(&SessionOutput::Heard) {
             heard.push(t);
         }

@@ -32,6 +32,9 @@ struct Pair {
     to_page: VecDeque<SocketEvent>,
     /// Every frame the page sent, in order, with the connection it went on.
     wire: Vec<(SessionId, ClientMessage)>,
+    /// The bridge pings every this many seconds and the browser answers by itself (its
+    /// network stack, whatever the page's timers do); `None`: no pings.
+    pongs_every: Option<f64>,
 }
 
 impl Pair {
@@ -56,6 +59,7 @@ impl Pair {
             reachable: true,
             to_page: VecDeque::new(),
             wire: Vec::new(),
+            pongs_every: Some(headcal_hub::lease_ping_s(&SessionLimits::default())),
         }
     }
 
@@ -174,6 +178,10 @@ impl Pair {
                     self.robot.advance(self.now);
                     self.robot.hub_mut().heard(self.now, id);
                 }
+                SessionOutput::Alive => {
+                    self.robot.advance(self.now);
+                    self.robot.hub_mut().alive(self.now, id);
+                }
                 SessionOutput::Hub(m) => self.robot.handle(self.now, id, m),
                 SessionOutput::Join {
                     client,
@@ -204,6 +212,19 @@ impl Pair {
 
     /// Virtual time passes to `t`: the robot runs, the page's tick comes at `t`.
     fn tick_at(&mut self, t: f64) {
+        if let Some(every) = self.pongs_every {
+            // The browser's pongs between the page's ticks: the page's code runs not.
+            let mut next = (self.now / every).floor() * every + every;
+            while next < t {
+                self.robot.advance(next);
+                self.now = next;
+                if let Some((rules, _)) = self.conn.as_mut() {
+                    rules.handle_frame(next, Frame::Control);
+                }
+                self.bridge_outputs();
+                next += every;
+            }
+        }
         self.robot.advance(t);
         self.now = t;
         if let Some((rules, _)) = self.conn.as_mut() {
@@ -472,4 +493,79 @@ fn control_is_not_retaken_after_a_reconnect_without_a_click() {
             ..
         }
     ));
+}
+
+/// Issue 17: a console in a tab hidden for minutes, whose timers the browser holds back to
+/// one a minute (no worker to keep the ticks, as under a strict content security policy).
+/// The bridge's pings, which the browser answers by itself, keep its lease: it is still in
+/// control when it wakes, and nothing moved meanwhile.
+#[test]
+fn a_hidden_tab_ticking_once_a_minute_keeps_control_through_the_bridges_pings() {
+    let mut p = Pair::connected();
+    let t0 = p.now;
+    for k in 1..=3 {
+        p.tick_at(t0 + 60.0 * k as f64);
+    }
+    assert!(p.robot.hub().controller().is_some(), "the lease held");
+    assert!(matches!(
+        p.app.connection(),
+        Connection::Connected {
+            controller: true,
+            ..
+        }
+    ));
+    assert!(!p.log_has("control lost"), "{:?}", p.app.log);
+    assert!(
+        !p.robot.head().is_moving(),
+        "nothing moved while the tab was hidden"
+    );
+}
+
+/// Without the bridge's pings the same tab loses its lease: it is told why in plain words
+/// when it wakes, observes, and neither moves the head nor asks for control by itself.
+#[test]
+fn a_hidden_tab_that_lost_its_lease_says_so_and_moves_nothing() {
+    let mut p = Pair::connected();
+    p.pongs_every = None;
+    let id = p.conn.as_ref().unwrap().1;
+    let t0 = p.now;
+    let before = p.wire.len();
+    p.tick_at(t0 + 60.0);
+    assert_eq!(p.robot.hub().controller(), None);
+    assert!(matches!(
+        p.app.connection(),
+        Connection::Connected {
+            controller: false,
+            ..
+        }
+    ));
+    let said = p
+        .app
+        .log
+        .iter()
+        .find(|l| l.text.starts_with("control lost"))
+        .map(|l| l.text.clone())
+        .expect("the page says control was lost");
+    assert!(said.contains("60 s"), "{said}");
+    assert!(said.contains("Request control"), "{said}");
+    assert!(
+        !p.log_has("another client controls"),
+        "no other client took it: {:?}",
+        p.app.log
+    );
+    for k in 1..=5 {
+        p.tick_at(t0 + 60.0 + k as f64);
+    }
+    let after: Vec<_> = p.wire[before..]
+        .iter()
+        .filter(|(s, _)| *s == id)
+        .map(|(_, m)| m)
+        .collect();
+    assert!(
+        after
+            .iter()
+            .all(|m| matches!(m, ClientMessage::Ping { .. })),
+        "only pings after the lease ended: {after:?}"
+    );
+    assert_eq!(p.robot.hub().controller(), None);
 }

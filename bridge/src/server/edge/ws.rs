@@ -8,7 +8,10 @@
 //! - The writing task sends the session's replies and the robot thread's messages (its
 //!   bounded outbox, [`super::super::hub::Outbox`]). A peer that does not read holds up only this task:
 //!   the reading task still gets to the next frame. A write that cannot finish within
-//!   [`WRITE_TIMEOUT`] cuts the connection.
+//!   [`WRITE_TIMEOUT`] cuts the connection. It also pings the peer every
+//!   [`headcal_hub::lease_ping_s`]: a browser answers by itself, even in a hidden tab whose
+//!   timers the browser holds back, and the pong keeps the control lease (never a move's
+//!   watchdog).
 
 use super::super::Shared;
 use super::super::admission::{JoinRefused, Joining, Slot};
@@ -48,6 +51,8 @@ enum Item {
     Reply(String),
     /// Write out what tungstenite queued by itself (a pong, the answer to a close frame).
     Flush,
+    /// The lease's ping (the writing task's own timer).
+    Ping,
     Close(CloseCode, Cow<'static, str>),
 }
 
@@ -73,9 +78,10 @@ pub async fn serve(
     let (out_tx, out_rx) = mpsc::channel(OUTBOX_CAPACITY);
     let (item_tx, item_rx) = mpsc::unbounded_channel();
     let writer_kill = kill.try_clone().ok();
-    let writer = tokio::spawn(write_loop(sink, item_rx, out_rx, writer_kill));
-    let d = shared.deadlines;
     let (shared_token, limits) = (shared.options.token.clone(), shared.options.limits);
+    let ping = Duration::from_secs_f64(headcal_hub::lease_ping_s(&limits));
+    let writer = tokio::spawn(write_loop(sink, item_rx, out_rx, writer_kill, ping));
+    let d = shared.deadlines;
     let mut session = Session {
         id,
         shared,
@@ -215,6 +221,9 @@ impl Session {
                 SessionOutput::Heard => {
                     let _ = self.hub.send(ToHub::Heard { session: self.id });
                 }
+                SessionOutput::Alive => {
+                    let _ = self.hub.send(ToHub::Alive { session: self.id });
+                }
                 SessionOutput::Hub(message) => {
                     let _ = self.hub.send(ToHub::Message {
                         session: self.id,
@@ -283,6 +292,7 @@ async fn write_loop(
     mut items: mpsc::UnboundedReceiver<Item>,
     mut hub: mpsc::Receiver<Outgoing>,
     kill: Option<TcpStream>,
+    ping_every: Duration,
 ) {
     let cut = |kill: &Option<TcpStream>| {
         if let Some(k) = kill {
@@ -290,6 +300,8 @@ async fn write_loop(
         }
     };
     let (mut items_open, mut hub_open) = (true, true);
+    let mut ping = tokio::time::interval_at(tokio::time::Instant::now() + ping_every, ping_every);
+    ping.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     while items_open || hub_open {
         let first = tokio::select! {
             biased;
@@ -301,6 +313,7 @@ async fn write_loop(
                 Some(o) => Some(Ok(o)),
                 None => { hub_open = false; None }
             },
+            _ = ping.tick() => Some(Err(Item::Ping)),
         };
         let Some(mut next) = first else { continue };
         let mut closed = None;
@@ -308,6 +321,7 @@ async fn write_loop(
             let message = match next {
                 Err(Item::Reply(s)) => Some(Message::text(s)),
                 Err(Item::Flush) => None,
+                Err(Item::Ping) => Some(Message::Ping(Default::default())),
                 Err(Item::Close(code, why)) => {
                     closed = Some(CLOSE_LINGER);
                     Some(close_frame(code, &why))

@@ -35,8 +35,10 @@ pub enum ToHub {
         session: u64,
         message: headcal_core::protocol::ClientMessage,
     },
-    /// Some frame arrived (feeds the watchdog, valid or not).
+    /// A message arrived (feeds the watchdog and the lease, valid or not).
     Heard { session: u64 },
+    /// A ping or pong arrived (feeds the lease only).
+    Alive { session: u64 },
     /// The link's thread answered a command: its events, at robot time `at`.
     Link {
         at: f64,

@@ -205,6 +205,7 @@ impl Shell {
                 }
             }
             ToHub::Heard { session } => self.hub.heard(now, session),
+            ToHub::Alive { session } => self.hub.alive(now, session),
             ToHub::Link { at, poll, events } => {
                 if poll {
                     self.link.polling = None;
