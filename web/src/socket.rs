@@ -73,6 +73,13 @@ impl Socket {
     }
 
     fn send(&self, message: &ClientMessage) -> Result<(), String> {
+        // A closing socket takes a frame without an error and drops it: not for us.
+        if self.ws.ready_state() != WebSocket::OPEN {
+            return Err(format!(
+                "the socket is closing or closed (state {})",
+                self.ws.ready_state()
+            ));
+        }
         let text = serde_json::to_string(message).map_err(|e| e.to_string())?;
         self.ws
             .send_with_str(&text)

@@ -161,20 +161,27 @@ impl App {
     }
 
     /// The red button: stop all motion now, whatever is going on. An observer's STOP is
-    /// sent too: the bridge decides, and its answer is shown.
+    /// sent too: the bridge decides, and its answer is shown. [`App::press_stop`], then
+    /// [`App::settle_stop`]; the shell carries the STOP out between the two, so that the
+    /// frame leaves before the run's partial report is built.
     pub fn stop_now(&mut self, now: f64) {
-        self.end_run(now, "STOP pressed on this page");
-        if matches!(
-            self.verify,
-            Some(Verify::Moving { .. } | Verify::Sampling { .. })
-        ) {
-            self.verify = None;
-        }
+        self.press_stop(now);
+        self.settle_stop(now);
+    }
+
+    /// The first half of a STOP, quick: the STOP queued ahead of everything (a move or
+    /// sample queued before it never goes), counted as pressed, and said.
+    pub fn press_stop(&mut self, now: f64) {
         self.stop_answer = None;
         let unreachable = self.stop_unreachable();
-        // First out, ahead of anything queued. A live link that is down keeps it for its
-        // next connection; with no robot at all (offline) nothing ever carries it.
-        self.outbox.retain(|r| *r != RobotRequest::Stop);
+        self.outbox.retain(|r| {
+            !matches!(
+                r,
+                RobotRequest::Stop | RobotRequest::Move { .. } | RobotRequest::Sample { .. }
+            )
+        });
+        // A live link that is down keeps it for its next connection; with no robot at all
+        // (offline) nothing ever carries it.
         if unreachable.is_none() || self.mode == Mode::Live {
             self.outbox.push_front(RobotRequest::Stop);
             self.stops_pressed += 1;
@@ -184,6 +191,27 @@ impl App {
             Some(why) => self.not_sent(now, &RobotRequest::Stop, &why),
             None => self.say(now, Level::Warn, "STOP sent"),
         }
+    }
+
+    /// The second half of a STOP: the run ends (the core builds its partial report, which
+    /// may take a while) and a verify in progress is dropped. The core's own stop is not
+    /// sent again when the pressed one went (or is queued) already.
+    pub fn settle_stop(&mut self, now: f64) {
+        let queued = self.outbox.front() == Some(&RobotRequest::Stop);
+        self.end_run(now, "STOP pressed on this page");
+        if matches!(
+            self.verify,
+            Some(Verify::Moving { .. } | Verify::Sampling { .. })
+        ) {
+            self.verify = None;
+        }
+        let mut first = queued;
+        self.outbox.retain(|r| {
+            if *r != RobotRequest::Stop {
+                return true;
+            }
+            std::mem::replace(&mut first, false)
+        });
     }
 
     /// The calibration's clock runs while a command is in flight or the run goes on.

@@ -367,16 +367,9 @@ pub fn iso_utc(unix_s: f64) -> String {
     )
 }
 
-/// An angle difference wrapped to (-180°, 180°] (radians in and out).
-pub fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let w = a - tau * (a / tau).round();
-    if w <= -std::f64::consts::PI {
-        w + tau
-    } else {
-        w
-    }
-}
+/// An angle difference wrapped to (-180°, 180°] (radians in and out): the core's one
+/// wrapping.
+pub use headcal_core::experiment::wrap_angle;
 
 #[cfg(test)]
 mod tests {

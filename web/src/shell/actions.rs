@@ -33,7 +33,10 @@ impl Inner {
         let app = &mut self.app;
         let result: Result<(), ShellError> = match a {
             Action::Stop => {
-                app.stop_now(now);
+                // The frame out first; then the run's end (its partial report takes time).
+                app.press_stop(now);
+                self.send_requests(now);
+                self.app.settle_stop(now);
                 Ok(())
             }
             Action::ModeOffline | Action::ModeLive => {

@@ -21,11 +21,11 @@ impl Inner {
         self.route(now);
     }
 
-    /// The technician's input handled now (a STOP was pressed): the robot's news, then
-    /// every queued event in the order they came, the STOP among them, sent at once.
+    /// The technician's input handled now (a STOP was pressed): every queued event in the
+    /// order they came, the STOP among them, sent at once. The robot's news waits until the
+    /// STOP is out (a pose's samples can cost the core a fit: issue 20, point 3).
     pub(super) fn pressed(&mut self, now_ms: f64) {
         let now = self.clock(now_ms);
-        self.route(now);
         for e in self.dom.drain_events() {
             self.ui(now, e);
         }
@@ -96,6 +96,24 @@ impl Inner {
             }
         }
         self.stats.record(now_ms, work, calibrating);
+    }
+
+    /// Carries the app's requests to the robot, and nothing back (a STOP's first half).
+    pub(super) fn send_requests(&mut self, now: f64) {
+        match (self.app.mode, self.offline.as_mut(), self.live.as_mut()) {
+            (Mode::Offline, Some(robot), _) => {
+                while let Some(r) = self.app.poll_request() {
+                    robot.handle(now, r);
+                }
+            }
+            (Mode::Live, _, Some(link)) => {
+                while let Some(r) = self.app.poll_request() {
+                    link.send(now, &r, &mut self.app);
+                }
+            }
+            // The next route says what no robot carried.
+            _ => {}
+        }
     }
 
     /// Carries requests to the robot and its reports back.

@@ -291,3 +291,33 @@ fn the_chain_checks_verdict_reaches_the_log_and_the_report() {
     let report = app.report.as_ref().unwrap();
     assert!(report.poses.is_empty() && !report.chain_check.as_ref().unwrap().passed);
 }
+
+/// Issue 20, point 3: a STOP's frame is ready before the run's end is worked out (the
+/// core's abort builds the partial report): [`App::press_stop`] queues it and nothing
+/// else, [`App::settle_stop`] ends the run and sends no second stop.
+#[test]
+fn a_stop_is_ready_to_send_before_the_run_ends() {
+    let (mut app, mut robot, mut t) = ready();
+    app.run_all(t).unwrap();
+    drive(&mut app, &mut robot, &mut t, |a, _| {
+        a.iterations.len() >= 2 && a.waiting == Waiting::Move
+    });
+    app.press_stop(t);
+    assert!(app.is_calibrating(), "the run is not ended yet");
+    assert_eq!(app.poll_request(), Some(RobotRequest::Stop));
+    assert!(app.poll_request().is_none());
+    app.settle_stop(t);
+    assert_eq!(app.run, RunState::Finished);
+    assert_eq!(app.report.as_ref().unwrap().verdict, Verdict::Aborted);
+    assert!(
+        app.poll_request().is_none(),
+        "the core's own stop is not sent again"
+    );
+    // Both halves at once: one stop.
+    let (mut app, mut robot, mut t) = ready();
+    app.run_all(t).unwrap();
+    drive(&mut app, &mut robot, &mut t, |a, _| a.iterations.len() >= 2);
+    app.stop_now(t);
+    assert_eq!(app.poll_request(), Some(RobotRequest::Stop));
+    assert!(app.poll_request().is_none());
+}
