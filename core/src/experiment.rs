@@ -227,7 +227,8 @@ fn bound_at_truth(
     ))
 }
 
-/// Wraps an angle to (-π, π].
+/// Wraps an angle to (-π, π]: the one wrapping of the workspace (the fits' pan, the
+/// experiments' errors, the console's differences all use it).
 pub fn wrap_angle(a: f64) -> f64 {
     let w = a.rem_euclid(2.0 * PI);
     if w > PI { w - 2.0 * PI } else { w }

@@ -97,7 +97,9 @@ pub fn estimate_offsets(
     let offsets = Joints::new(x[0], x[1], x[2]);
     Ok(Estimate {
         offsets,
-        psi: model.full_matrix.then(|| wrap(x[3])),
+        psi: model
+            .full_matrix
+            .then(|| crate::experiment::wrap_angle(x[3])),
         covariance: matrix_to_rows(&covariance),
         sigma: Joints::new(
             covariance[(0, 0)].sqrt(),
@@ -223,9 +225,4 @@ fn grid_starts(
         }
     }
     out
-}
-
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    a - t * ((a + std::f64::consts::PI) / t).floor()
 }

@@ -175,7 +175,7 @@ pub fn estimate_extended(
     if !(x.iter().all(|v| v.is_finite()) && n.cost.is_finite()) {
         return Err(FitError::NonFinite);
     }
-    x[14] = wrap(x[14]);
+    x[14] = crate::experiment::wrap_angle(x[14]);
     let n = normal(&x, false);
     let identifiability = Identifiability::of(&n.h, &free);
     if !identifiability.identifiable() {
@@ -213,9 +213,4 @@ pub fn estimate_extended(
 pub(crate) fn covariance(h: &M15) -> Option<M15> {
     let inv = h.cholesky()?.inverse();
     inv.iter().all(|v| v.is_finite()).then_some(inv)
-}
-
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    a - t * ((a + std::f64::consts::PI) / t).floor()
 }
