@@ -15,6 +15,16 @@ use std::time::{Duration, Instant};
 
 /// Presses timed (half Esc, half clicks); the issue asks for at least 50.
 const PRESSES: usize = 50;
+
+/// The presses to time: [`PRESSES`], or `HEADCAL_STOP_PRESSES` for a shorter diagnostic run
+/// (its figures are not the issue's, which wants at least 50; the report says how many).
+fn presses() -> usize {
+    std::env::var("HEADCAL_STOP_PRESSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n >= 2)
+        .unwrap_or(PRESSES)
+}
 /// The issue's target for the 99th percentile (ms): reported, met or not.
 const P99_TARGET_MS: f64 = 100.0;
 /// What the test holds on any machine (ms): a STOP that waited for the next frame took
@@ -24,7 +34,8 @@ const P99_MS: f64 = 250.0;
 /// Records presses of STOP and the `stop` frames sent, on the page's clock.
 const INSTRUMENT: &str = r#"
 if (!window.__stopTiming) {
-  const t = { presses: [], sends: [], frameGapMax: 0, frameGapsOver250: 0, frames: 0 };
+  const t = { presses: [], sends: [], frameGapMax: 0, frameGapsOver250: 0, frames: 0,
+              events: [], longTasks: [] };
   window.__stopTiming = t;
   // The frames' gaps: a STOP that waited for the next frame waited this long.
   let last = performance.now();
@@ -35,6 +46,20 @@ if (!window.__stopTiming) {
     requestAnimationFrame(frame);
   };
   requestAnimationFrame(frame);
+  // What delays a press (the Event Timing API): the wait for the main thread before its
+  // handler ran (input delay) against the handler's own time; and every long task.
+  try {
+    new PerformanceObserver(list => {
+      for (const e of list.getEntries()) {
+        if (e.name === 'keydown' || e.name === 'click' || e.name === 'pointerdown')
+          t.events.push({ name: e.name, start: e.startTime, delay: e.processingStart - e.startTime,
+                          handler: e.processingEnd - e.processingStart, duration: e.duration });
+      }
+    }).observe({ type: 'event', durationThreshold: 16, buffered: true });
+    new PerformanceObserver(list => {
+      for (const e of list.getEntries()) t.longTasks.push({ start: e.startTime, duration: e.duration });
+    }).observe({ type: 'longtask', buffered: true });
+  } catch (e) { t.observerError = String(e); }
   document.addEventListener('keydown', e => {
     if (e.key === 'Escape') t.presses.push(e.timeStamp);
   }, true);
@@ -89,7 +114,8 @@ async fn stop_latency_from_press_to_the_wire_during_runs() {
     );
     js(&c, INSTRUMENT).await;
     let mut latencies = Vec::new();
-    for i in 0..PRESSES {
+    let mut parts = Vec::new();
+    for i in 0..presses() {
         let how = if i % 2 == 0 { "Escape" } else { "stop" };
         confirm(&c).await;
         wait_enabled(&c, "run", 30).await;
@@ -124,7 +150,21 @@ async fn stop_latency_from_press_to_the_wire_during_runs() {
             .copied()
             .find(|&s| s >= pressed)
             .unwrap_or_else(|| panic!("press {i} ({how}): no stop frame sent after it: {t}"));
+        // The Event Timing entry of this press, when it took 16 ms or more.
+        let timing = t["events"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .find(|e| {
+                e["start"]
+                    .as_f64()
+                    .is_some_and(|s| (s - pressed).abs() < 1.0)
+            })
+            .cloned();
+        let delay = timing.as_ref().and_then(|e| e["delay"].as_f64());
+        let handler = timing.as_ref().and_then(|e| e["handler"].as_f64());
         latencies.push((how, sent - pressed));
+        parts.push(json!({ "how": how, "ms": sent - pressed, "input_delay_ms": delay, "handler_ms": handler }));
         // Let the page see the head at rest before the next run.
         tokio::time::sleep(Duration::from_millis(300)).await;
     }
@@ -139,6 +179,19 @@ async fn stop_latency_from_press_to_the_wire_during_runs() {
             .collect()
     };
     let t_end = js(&c, "return window.__stopTiming").await;
+    let max_of = |key: &str| {
+        parts
+            .iter()
+            .filter_map(|p| p[key].as_f64())
+            .fold(0.0f64, f64::max)
+    };
+    let long: Vec<f64> = t_end["longTasks"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e["duration"].as_f64())
+        .collect();
+    let uptime = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let report = json!({
         "presses": ms.len(),
         "backend": backend,
@@ -152,6 +205,13 @@ async fn stop_latency_from_press_to_the_wire_during_runs() {
         "frame_gaps_over_250_ms": t_end["frameGapsOver250"],
         "frames_seen": t_end["frames"],
         "frames": stats(&c).await,
+        "input_delay_ms_max": max_of("input_delay_ms"),
+        "handler_ms_max": max_of("handler_ms"),
+        "long_tasks": long.len(),
+        "long_task_ms_max": long.iter().copied().fold(0.0f64, f64::max),
+        "observer_error": t_end["observerError"],
+        "presses_timed": parts,
+        "loadavg": uptime.trim(),
     });
     println!(
         "stop-latency: p99 {:.1} ms, the {P99_TARGET_MS} ms target {}: {report}",
