@@ -145,19 +145,17 @@ pub fn steps(app: &App, now: f64) -> Vec<WorkflowStep> {
     let (v_done, v_detail) = match &app.verify {
         None => (
             None,
-            "press Verify: moves to the zero pose and checks r33 ≈ 1".to_string(),
+            "press Verify: moves to the zero pose and checks the IMU reads what the fitted model predicts there".to_string(),
         ),
         Some(Verify::Moving { .. }) => (None, "moving to the estimated zero pose…".to_string()),
+        Some(Verify::Settling { .. }) => (
+            None,
+            "at the zero pose: waiting for the head to be still…".to_string(),
+        ),
         Some(Verify::Sampling { count }) => (None, format!("sampling {count} readings…")),
         Some(Verify::Done(r)) => (
             Some(r.pass),
-            format!(
-                "r33 {:.4} · residual {:.4} {} floor {:.4}",
-                r.r33,
-                r.residual,
-                if r.residual <= r.floor { "≤" } else { ">" },
-                r.floor
-            ),
+            r.short(),
         ),
     };
     push("Verify at the zero pose", v_done, v_detail);

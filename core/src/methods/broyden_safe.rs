@@ -16,10 +16,9 @@
 //! designed probes are then the extended model's poses for the head's zero.
 
 use super::broyden::{analytic_jacobian, broyden_update, residual_of};
-use super::extended::verify_extended;
 use super::honest::honest_verdict;
 use super::model_based::{ModelTracker, Probe, ProbeDesign};
-use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
+use super::{MethodConfig, Plan, Planner, Step, verify_estimate};
 use crate::{Joints, Method, PoseMeasurement, Verdict};
 use nalgebra::{Matrix2, Vector2};
 
@@ -311,18 +310,7 @@ impl Planner for SafeBroyden {
                 self.tracker.update(&self.config, poses, true);
                 let last = &poses[poses.len() - 1];
                 let estimate = self.tracker.estimate();
-                let verdict = match estimate.and_then(|e| e.extended.as_deref()) {
-                    Some(ext) if !self.config.model.is_paper() => {
-                        verify_extended(&self.config, last, ext, "broyden-safe")
-                    }
-                    _ => verify_verdict(
-                        &self.config,
-                        last,
-                        estimate.map(|e| e.offsets),
-                        estimate.and_then(|e| e.sigma),
-                        "broyden-safe",
-                    ),
-                };
+                let verdict = verify_estimate(&self.config, last, estimate, "broyden-safe");
                 let mut verdict = honest_verdict(
                     &self.config,
                     self.tracker.estimate(),

@@ -8,10 +8,9 @@
 //! head's zero to `target_sigma` in the fewest robot-seconds, and the run stops at the time
 //! budget if it comes first, saying how far it got.
 
-use super::extended::verify_extended;
 use super::honest::honest_verdict;
 use super::model_based::{ModelTracker, Probe, ProbeDesign};
-use super::{MethodConfig, Plan, Planner, Step, verify_verdict};
+use super::{MethodConfig, Plan, Planner, Step, verify_estimate};
 use crate::{Method, PoseMeasurement, Verdict};
 
 /// Planner of the designed-pose method.
@@ -40,18 +39,7 @@ impl Designed {
     fn final_verdict(&self, poses: &[PoseMeasurement]) -> Verdict {
         let last = &poses[poses.len() - 1];
         let estimate = self.tracker.estimate();
-        let verdict = match estimate.and_then(|e| e.extended.as_deref()) {
-            Some(ext) if !self.config.model.is_paper() => {
-                verify_extended(&self.config, last, ext, "designed")
-            }
-            _ => verify_verdict(
-                &self.config,
-                last,
-                estimate.map(|e| e.offsets),
-                estimate.and_then(|e| e.sigma),
-                "designed",
-            ),
-        };
+        let verdict = verify_estimate(&self.config, last, estimate, "designed");
         let verdict = honest_verdict(&self.config, estimate, poses, verdict, "designed");
         match (&self.stop_note, verdict) {
             (Some(note), Verdict::Converged { reason }) => Verdict::Converged {

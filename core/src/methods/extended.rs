@@ -1,13 +1,13 @@
 //! The model-based methods' use of the extended model: the estimate from every pose (started
 //! from the paper model's global estimate), its bound, and the check at the estimated zero.
 
-use super::{MethodConfig, upright_threshold};
+use super::MethodConfig;
 use crate::estimate::EstimateError;
 use crate::extended::{
     ErrorSources, ExtendedEstimate, ExtendedModel, ExtendedPose, FitError, FitOptions, ModelError,
     PARAMETERS, Parameter, V15, estimate_extended, full_vector, offsets_bound,
 };
-use crate::{Joints, PoseMeasurement, Verdict};
+use crate::{Joints, PoseMeasurement};
 
 /// Why the extended estimate is missing.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -140,35 +140,5 @@ impl MethodConfig {
             c[(1, 1)].sqrt(),
             c[(2, 2)].sqrt(),
         ))
-    }
-}
-
-/// The check at the estimated zero with the extended model: does the up direction the IMU
-/// reads there agree with what the estimate predicts (misalignment, bias and scale applied),
-/// within 3.5 sigma of the samples' noise and the estimate's own uncertainty?
-pub(crate) fn verify_extended(
-    config: &MethodConfig,
-    last: &PoseMeasurement,
-    estimate: &ExtendedEstimate,
-    what: &str,
-) -> Verdict {
-    let model = config.extended_model();
-    let predicted = model.predicted_up(&estimate.vector(), last.encoders);
-    let norm = (last.up_vector() - predicted).norm();
-    let residual_sigma =
-        (config.noise.entry_variance(config.imu) / last.samples.max(1) as f64).sqrt();
-    let threshold = upright_threshold(residual_sigma, Some(estimate.offsets_sigma()));
-    if norm <= threshold {
-        Verdict::Converged {
-            reason: format!(
-                "{what}: the IMU reads at the estimated zero what the extended model predicts (residual {norm:.4} within the noise, threshold {threshold:.4})"
-            ),
-        }
-    } else {
-        Verdict::NotConverged {
-            reason: format!(
-                "{what}: at the estimated zero the IMU disagrees with the extended model (residual {norm:.4} above the noise, threshold {threshold:.4}): an error source the model lacks?"
-            ),
-        }
     }
 }

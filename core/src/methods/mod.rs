@@ -6,6 +6,7 @@ mod broyden;
 mod broyden_safe;
 mod designed;
 mod extended;
+mod final_check;
 mod honest;
 mod model_based;
 mod refuse;
@@ -15,6 +16,8 @@ pub use broyden::PaperBroyden;
 pub use broyden_safe::SafeBroyden;
 pub use designed::Designed;
 pub use extended::ExtendedError;
+pub use final_check::{FinalCheck, final_check};
+pub(crate) use final_check::{verify_estimate, verify_verdict};
 pub use honest::misfit_threshold;
 pub use refuse::Refuse;
 pub use systematic::{MIN_PROBE_POSES, Systematic, default_probe_poses, probe_ring_within};
@@ -488,50 +491,6 @@ pub trait Planner {
 pub fn upright_threshold(residual_sigma: f64, sigma: Option<Joints>) -> f64 {
     let estimate_var = sigma.map_or(0.0, |s| (s.tilt.powi(2) + s.swing.powi(2)) / 2.0);
     3.5 * (residual_sigma.powi(2) + estimate_var).sqrt()
-}
-
-/// The verdict of a final check at the estimated zero: does the IMU read there what the
-/// model predicts at the encoders the head actually reached (a servo sags and stops short:
-/// the reached pose is not the commanded zero) with the estimated `offsets`? Without
-/// offsets, upright is the prediction. The threshold is 3.5 sigma of the residual there
-/// (the sample noise and, where the method has one, the estimate's own uncertainty), which a
-/// correct result exceeds by chance in about 0.2% of runs.
-pub(crate) fn verify_verdict(
-    config: &MethodConfig,
-    last: &PoseMeasurement,
-    offsets: Option<Joints>,
-    sigma: Option<Joints>,
-    what: &str,
-) -> Verdict {
-    let r = config.head.upright_residual(&last.up_vector());
-    let p = offsets.map_or([0.0, 0.0], |o| {
-        config
-            .head
-            .upright_residual(&config.head.up_in_sensor(last.encoders + o))
-    });
-    let norm = (r[0] - p[0]).hypot(r[1] - p[1]);
-    let off_zero = offsets.map_or(0.0, |o| (last.encoders + o).max_abs().to_degrees());
-    let at = if off_zero > 0.01 {
-        format!(" (the head reached {off_zero:.2}° from it; compared with the model there)")
-    } else {
-        String::new()
-    };
-    let samples = last.samples.max(1) as f64;
-    let residual_sigma = (config.noise.entry_variance(config.imu) / samples).sqrt();
-    let threshold = upright_threshold(residual_sigma, sigma);
-    if norm <= threshold {
-        Verdict::Converged {
-            reason: format!(
-                "{what}: the IMU reads at the estimated zero what the model predicts{at}: residual {norm:.4} within the noise, threshold {threshold:.4}"
-            ),
-        }
-    } else {
-        Verdict::NotConverged {
-            reason: format!(
-                "{what}: at the estimated zero the IMU disagrees with the model{at}: residual {norm:.4} above the noise, threshold {threshold:.4}"
-            ),
-        }
-    }
 }
 
 #[cfg(test)]

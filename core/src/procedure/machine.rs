@@ -330,6 +330,13 @@ impl Calibration {
         self.report.as_ref()
     }
 
+    /// The method's latest estimate (after the run, the one its report gives), with its
+    /// extended part when the model has one: what a later check at the zero compares with
+    /// ([`final_check`](crate::methods::final_check)).
+    pub fn estimate(&self) -> Option<&PlanEstimate> {
+        self.estimate.as_ref()
+    }
+
     /// Poses measured so far.
     pub fn poses(&self) -> &[PoseMeasurement] {
         &self.poses

@@ -1,8 +1,6 @@
 //! Everything the robot or its link reports, and what it changes.
 
-use super::{
-    App, AppliedZero, Connection, HelloInfo, Level, StopAnswer, VERIFY_SAMPLES, Verify, Waiting,
-};
+use super::{App, AppliedZero, Connection, HelloInfo, Level, StopAnswer, Verify, Waiting};
 use crate::robot::{RobotInput, RobotRequest};
 use headcal_core::procedure::LinkReply;
 use headcal_core::protocol::StatusState;
@@ -48,12 +46,8 @@ impl App {
                 if self.waiting == Waiting::Move {
                     self.motion_done(now, encoders, time);
                 } else if let Some(Verify::Moving { .. }) = self.verify {
-                    self.verify = Some(Verify::Sampling {
-                        count: VERIFY_SAMPLES,
-                    });
-                    self.outbox.push_back(RobotRequest::Sample {
-                        count: VERIFY_SAMPLES,
-                    });
+                    self.verify = Some(Verify::Settling { since: now });
+                    self.verify_settle(now);
                 }
             }
             RobotInput::Samples { samples, times } => self.handle_samples(now, samples, times),

@@ -337,11 +337,7 @@ impl App {
     }
 
     pub fn is_busy(&self) -> bool {
-        self.is_calibrating()
-            || matches!(
-                self.verify,
-                Some(Verify::Moving { .. } | Verify::Sampling { .. })
-            )
+        self.is_calibrating() || self.verify.as_ref().is_some_and(Verify::in_progress)
     }
 
     pub fn imu_status(&self, now: f64) -> ImuStatus {

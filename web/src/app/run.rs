@@ -106,10 +106,7 @@ impl App {
     /// Pauses a run and stops the head now, because `why` (a confirmation was withdrawn).
     /// A move cut short ends where the head stopped; the run can resume from there.
     pub(super) fn halt(&mut self, now: f64, why: &str) {
-        if matches!(
-            self.verify,
-            Some(Verify::Moving { .. } | Verify::Sampling { .. })
-        ) {
+        if self.verify.as_ref().is_some_and(Verify::in_progress) {
             self.verify = None;
             self.push_stop();
             self.say(
@@ -201,10 +198,7 @@ impl App {
     pub fn settle_stop(&mut self, now: f64) {
         let queued = self.outbox.front() == Some(&RobotRequest::Stop);
         self.end_run(now, "STOP pressed on this page");
-        if matches!(
-            self.verify,
-            Some(Verify::Moving { .. } | Verify::Sampling { .. })
-        ) {
+        if self.verify.as_ref().is_some_and(Verify::in_progress) {
             self.verify = None;
         }
         let mut first = queued;
@@ -325,7 +319,8 @@ impl App {
         }
     }
 
-    /// Called every frame and every keep-alive tick: timeouts, and resuming after a Step.
+    /// Called every frame and every keep-alive tick: timeouts, resuming after a Step, and
+    /// Verify's wait for a still head.
     /// A paused run with nothing in flight has its clock stopped: no stall is reported.
     pub fn tick(&mut self, now: f64) {
         self.sync_clock(now);
@@ -335,6 +330,7 @@ impl App {
                 self.link.handle_timeout(c, core_now);
             }
         }
+        self.verify_settle(now);
         self.pump(now);
     }
 
@@ -346,10 +342,7 @@ impl App {
             self.end_reason = Some(why.clone());
             self.end_run(now, &why);
         }
-        if matches!(
-            self.verify,
-            Some(Verify::Moving { .. } | Verify::Sampling { .. })
-        ) {
+        if self.verify.as_ref().is_some_and(Verify::in_progress) {
             self.verify = None;
         }
     }

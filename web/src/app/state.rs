@@ -86,22 +86,47 @@ pub(crate) enum Waiting {
     Samples { count: usize },
 }
 
-/// The check after calibration: at the estimated zero pose the head must read upright.
+/// The check after calibration: at the estimated zero pose the IMU must read what the
+/// fitted model predicts at the encoders the head reached.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Verify {
+    /// Moving to the estimated zero pose.
     Moving { target: Joints },
+    /// Arrived (page time `since`): waiting, at most [`VERIFY_SETTLE_S`], for the head to be
+    /// still before sampling (a servo head creeps for seconds after a move).
+    Settling { since: f64 },
+    /// Sampling at the zero pose.
     Sampling { count: usize },
+    /// The check's result.
     Done(VerifyResult),
 }
 
+impl Verify {
+    /// Whether the check is under way (moving, settling or sampling).
+    pub fn in_progress(&self) -> bool {
+        !matches!(self, Verify::Done(_))
+    }
+}
+
+/// How long Verify waits at the zero pose for the head to be still before it gives up
+/// (page seconds).
+pub const VERIFY_SETTLE_S: f64 = 30.0;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct VerifyResult {
-    pub r33: f64,
+    /// Norm of the difference between the up direction read and the fitted model's
+    /// prediction at the reached encoders (the core's `final_check`).
     pub residual: f64,
     /// The residual norm a correct calibration stays under here (`upright_threshold`: 3.5
     /// sigma of the samples' noise and the estimate's uncertainty).
     pub floor: f64,
+    /// How far the reached encoders were from the estimated zero (degrees, largest joint).
+    pub off_zero_deg: f64,
+    /// Whether the prediction was the extended model's (misalignment, bias, scale).
+    pub extended: bool,
+    /// Samples averaged.
     pub samples: usize,
+    /// Whether the residual is within the floor.
     pub pass: bool,
 }
 
@@ -111,8 +136,16 @@ impl VerifyResult {
     /// better.
     pub fn summary(&self) -> String {
         format!(
-            "r33 {:.4} · residual {:.4} {} floor {:.4} (this check resolves about {:.1}°)",
-            self.r33,
+            "{} (this check resolves about {:.1}°)",
+            self.short(),
+            self.resolution_deg()
+        )
+    }
+
+    /// The residual against its floor and what it was compared with, in one line.
+    pub fn short(&self) -> String {
+        format!(
+            "residual {:.4} {} floor {:.4} against the {} at the encoders reached ({:.2}° from the zero)",
             self.residual,
             if self.residual <= self.floor {
                 "≤"
@@ -120,7 +153,12 @@ impl VerifyResult {
                 ">"
             },
             self.floor,
-            self.resolution_deg()
+            if self.extended {
+                "fitted extended model"
+            } else {
+                "fitted model"
+            },
+            self.off_zero_deg
         )
     }
 

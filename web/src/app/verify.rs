@@ -1,9 +1,12 @@
-//! After the calibration: move to the estimated zero, check the head reads upright at the
-//! noise floor, and only then apply the zero on the robot.
+//! After the calibration: move to the estimated zero, wait for the head to be still, check
+//! the IMU reads there what the fitted model predicts at the encoders reached (the core's
+//! own final check), and only then apply the zero on the robot.
 
-use super::{App, AppError, Level, Verify, VerifyResult};
+use super::{App, AppError, Level, VERIFY_SAMPLES, VERIFY_SETTLE_S, Verify, VerifyResult};
 use crate::robot::RobotRequest;
 use headcal_core::Observation;
+use headcal_core::imu::PoseAccumulator;
+use headcal_core::methods::{PlanEstimate, final_check};
 
 impl App {
     /// Why Verify may not start now, if it may not: a trusted result of this session and
@@ -24,7 +27,45 @@ impl App {
         if self.is_busy() {
             return Some("busy".into());
         }
-        self.motion_blocked(now)
+        // Not the stillness a run needs before it starts: a servo head creeps for seconds
+        // after a run, and Verify waits for it at the zero pose before it samples.
+        if let Some(why) = self.control_blocked() {
+            return Some(why);
+        }
+        let imu = self.imu_status(now);
+        if !imu.live {
+            return Some("the IMU stream is not live".into());
+        }
+        self.confirmations_missing()
+    }
+
+    /// At the zero pose, each frame: sample once the head is still, or give up after
+    /// [`VERIFY_SETTLE_S`] saying why it is not still.
+    pub(super) fn verify_settle(&mut self, now: f64) {
+        let Some(Verify::Settling { since }) = self.verify else {
+            return;
+        };
+        let status = self.imu_status(now);
+        if status.still {
+            self.verify = Some(Verify::Sampling {
+                count: VERIFY_SAMPLES,
+            });
+            self.outbox.push_back(RobotRequest::Sample {
+                count: VERIFY_SAMPLES,
+            });
+        } else if now - since > VERIFY_SETTLE_S {
+            self.verify = None;
+            let why = status
+                .why_not_still()
+                .unwrap_or_else(|| "it did not settle".into());
+            self.say(
+                now,
+                Level::Error,
+                format!(
+                    "verify not done: the head was not still {VERIFY_SETTLE_S:.0} s after reaching the zero pose ({why}); check the head, then press Verify again"
+                ),
+            );
+        }
     }
 
     /// Moves to the estimated zero pose and samples there: upright, at the noise floor?
@@ -107,28 +148,48 @@ impl App {
         Ok(())
     }
 
+    /// The check on the samples taken at the zero pose: the core's final check (the one the
+    /// methods end with) of this session's estimate, the extended model's when it has one,
+    /// at the mean encoders the head reached.
     pub(super) fn verify_result(&self, samples: &[Observation]) -> VerifyResult {
-        let n = samples.len().max(1);
-        let mut up = nalgebra::Vector3::zeros();
-        for s in samples {
-            up += s.imu.up();
+        let (config, estimate) = match self.calibration.as_ref() {
+            Some(c) => (c.config().clone(), c.estimate().cloned()),
+            None => (self.config.clone(), None),
+        };
+        // A report without its run's estimate (none today) is checked on its offsets.
+        let estimate = estimate.or_else(|| {
+            let r = self.report.as_ref()?;
+            Some(PlanEstimate {
+                offsets: r.offsets?,
+                sigma: r.sigma,
+                psi: r.psi,
+                extended: None,
+                undetermined: Vec::new(),
+                fit: None,
+            })
+        });
+        let mut acc = PoseAccumulator::new(config.imu);
+        for (i, s) in samples.iter().enumerate() {
+            acc.push(s.encoders, &s.imu, i as f64);
         }
-        up /= n as f64;
-        let head = self.config.head;
-        let res = head.upright_residual(&up);
-        let residual = res[0].hypot(res[1]);
-        let r33 = up.z / up.norm().max(1e-12);
-        // The core's own check (3.5 sigma of the residual, the estimate's uncertainty
-        // included): a correct calibration fails it about once in 500.
-        let noise = (self.config.noise.entry_variance(self.config.imu) / n as f64).sqrt();
-        let sigma = self.report.as_ref().and_then(|r| r.sigma);
-        let floor = headcal_core::methods::upright_threshold(noise, sigma);
+        let Some(at) = acc.finish() else {
+            return VerifyResult {
+                residual: f64::NAN,
+                floor: 0.0,
+                off_zero_deg: f64::NAN,
+                extended: false,
+                samples: 0,
+                pass: false,
+            };
+        };
+        let check = final_check(&config, &at, estimate.as_ref());
         VerifyResult {
-            r33,
-            residual,
-            floor,
+            residual: check.residual,
+            floor: check.threshold,
+            off_zero_deg: check.off_zero_deg,
+            extended: check.extended,
             samples: samples.len(),
-            pass: residual <= floor && r33 > 0.99,
+            pass: check.passed(),
         }
     }
 }

@@ -6,6 +6,7 @@ mod extended;
 mod link;
 mod safety;
 mod technician;
+mod verify;
 mod words;
 
 /// Drives app and offline robot together on a fake clock, as the shell does per frame.
@@ -118,13 +119,7 @@ fn step_pauses_after_each_iteration_and_run_finishes_near_truth() {
     }
     // Verify, then apply the zero.
     assert!(app.apply_zero(t).is_err());
-    assert!(
-        app.start_verify(t).is_err(),
-        "the head has just moved: not still yet"
-    );
-    drive(&mut app, &mut robot, &mut t, |a, now| {
-        a.motion_blocked(now).is_none()
-    });
+    // Offered at once: Verify waits at the zero pose for the head to be still.
     app.start_verify(t).unwrap();
     drive(&mut app, &mut robot, &mut t, |a, _| {
         matches!(a.verify, Some(Verify::Done(_)))
