@@ -1,7 +1,7 @@
 //! Everything the robot or its link reports, and what it changes.
 
 use super::{App, AppliedZero, Connection, HelloInfo, Level, StopAnswer, Verify, Waiting};
-use crate::robot::{RobotInput, RobotRequest};
+use crate::robot::RobotInput;
 use headcal_core::procedure::LinkReply;
 use headcal_core::protocol::StatusState;
 use headcal_core::{Joints, Observation};

@@ -94,7 +94,7 @@ fn drive_link(
                 RobotInput::Imu { observation, .. } => {
                     observation.encoders = observation.encoders + Joints::splat(c);
                 }
-                RobotInput::Samples(s) => {
+                RobotInput::Samples { samples: s, .. } => {
                     for o in s.iter_mut() {
                         o.encoders = o.encoders + Joints::splat(c);
                         turned(o, link.turn);
@@ -146,7 +146,7 @@ fn a_converged_extended_fit_passes_verify_on_a_biased_misaligned_head() {
             robot.handle(t, r);
         }
         for i in robot.tick(t) {
-            if let RobotInput::Samples(s) = &i {
+            if let RobotInput::Samples { samples: s, .. } = &i {
                 seen.extend(s.iter().cloned());
             }
             app.handle(t, i);
