@@ -36,6 +36,22 @@ fn stamped(head: &mut SimulatedHead, t: f64, n: usize) -> Vec<(f64, Observation)
         .collect()
 }
 
+/// The designed method, one sample a pose, driven through its first pose: the first sample
+/// answered at `now` with the robot's stamp `t`, the events so far drained. Returns the
+/// machines and the head, and the first move's target, which the link has just asked for.
+fn at_first_move(now: f64, t: f64) -> (Calibration, LinkDriver, SimulatedHead, Joints) {
+    let mut cal = Calibration::new(Method::Designed, config(1));
+    let mut link = LinkDriver::new(100);
+    let mut head = SimulatedHead::new(SimConfig::default());
+    let _ = link.poll_request(&mut cal);
+    link.handle_reply(&mut cal, now, LinkReply::Samples(stamped(&mut head, t, 1)));
+    let _ = events(&mut link, &mut cal);
+    let Some(LinkRequest::Move { target }) = link.poll_request(&mut cal) else {
+        panic!("a move after the first pose")
+    };
+    (cal, link, head, target)
+}
+
 #[test]
 fn a_refused_sample_is_asked_again_by_the_core_and_said_once() {
     let mut cal = Calibration::new(Method::Designed, config(5));
@@ -102,19 +118,7 @@ fn samples_beyond_the_limit_per_request_are_asked_in_turns() {
 
 #[test]
 fn a_refused_motion_done_says_why_stops_the_head_and_fails_the_run() {
-    let mut cal = Calibration::new(Method::Designed, config(1));
-    let mut link = LinkDriver::new(100);
-    let mut head = SimulatedHead::new(SimConfig::default());
-    let _ = link.poll_request(&mut cal);
-    link.handle_reply(
-        &mut cal,
-        0.0,
-        LinkReply::Samples(stamped(&mut head, 1.0, 1)),
-    );
-    let _ = events(&mut link, &mut cal);
-    let Some(LinkRequest::Move { target }) = link.poll_request(&mut cal) else {
-        panic!("a move after the first pose")
-    };
+    let (mut cal, mut link, _head, target) = at_first_move(0.0, 1.0);
     let mut encoders = target;
     encoders.swing = f64::NAN;
     assert!(link.handle_reply(
@@ -143,19 +147,7 @@ fn a_refused_motion_done_says_why_stops_the_head_and_fails_the_run() {
 #[test]
 fn a_stall_is_seen_on_the_robots_clock_whatever_the_drivers() {
     // The robot runs 20 times faster than the driver's clock (`--time-scale 20`).
-    let mut cal = Calibration::new(Method::Designed, config(1));
-    let mut link = LinkDriver::new(100);
-    let mut head = SimulatedHead::new(SimConfig::default());
-    let _ = link.poll_request(&mut cal);
-    link.handle_reply(
-        &mut cal,
-        5.0,
-        LinkReply::Samples(stamped(&mut head, 100.0, 1)),
-    );
-    let _ = events(&mut link, &mut cal);
-    let Some(LinkRequest::Move { target }) = link.poll_request(&mut cal) else {
-        panic!("a move")
-    };
+    let (mut cal, mut link, mut head, target) = at_first_move(5.0, 100.0);
     let reached = head.move_to(target).unwrap();
     link.handle_reply(
         &mut cal,
