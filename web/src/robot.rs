@@ -216,7 +216,46 @@ impl OfflineRobot {
 /// What a message from the hub means to the offline console; `None` for what only a
 /// bridge's other clients need (acks, pongs, the lease) or the reply already said.
 fn offline_input(message: ServerMessage) -> Option<RobotInput> {
+    let message = match robot_news(message) {
+        News::Robot(input) => return Some(input),
+        News::Other(other) => other,
+    };
     Some(match message {
+        ServerMessage::Status {
+            state: StatusState::ControlTaken | StatusState::ControlFree | StatusState::ZeroApplied,
+            ..
+        } => return None,
+        ServerMessage::Status { state, message } => RobotInput::Status { state, message },
+        ServerMessage::Error { message, .. } => RobotInput::Error { message },
+        ServerMessage::Hello { .. }
+        | ServerMessage::Role { .. }
+        | ServerMessage::Ack { .. }
+        | ServerMessage::Pong { .. } => return None,
+        // The robot's news, read by `robot_news` above.
+        ServerMessage::MoveDone { .. }
+        | ServerMessage::Samples { .. }
+        | ServerMessage::Stopped { .. }
+        | ServerMessage::ZeroApplied { .. }
+        | ServerMessage::Imu { .. }
+        | ServerMessage::Encoders { .. }
+        | ServerMessage::Motion { .. } => return None,
+    })
+}
+
+/// A server message sorted by [`robot_news`].
+// Sorted and consumed at once, never stored: its size is a message's.
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum News {
+    /// The robot's own news, as the console reads it.
+    Robot(RobotInput),
+    /// Anything else, handed back for the link to read its own way.
+    Other(ServerMessage),
+}
+
+/// What the robot's own news means to the console, read the same live and offline: a
+/// move's end, samples, a stop, the zero applied, the IMU and encoder streams.
+pub(crate) fn robot_news(message: ServerMessage) -> News {
+    News::Robot(match message {
         ServerMessage::MoveDone {
             encoders,
             reached,
@@ -243,16 +282,7 @@ fn offline_input(message: ServerMessage) -> Option<RobotInput> {
         ServerMessage::Encoders { encoders, .. } | ServerMessage::Motion { encoders, .. } => {
             RobotInput::Encoders(encoders)
         }
-        ServerMessage::Status {
-            state: StatusState::ControlTaken | StatusState::ControlFree | StatusState::ZeroApplied,
-            ..
-        } => return None,
-        ServerMessage::Status { state, message } => RobotInput::Status { state, message },
-        ServerMessage::Error { message, .. } => RobotInput::Error { message },
-        ServerMessage::Hello { .. }
-        | ServerMessage::Role { .. }
-        | ServerMessage::Ack { .. }
-        | ServerMessage::Pong { .. } => return None,
+        other => return News::Other(other),
     })
 }
 

@@ -11,7 +11,7 @@ mod session_tests;
 pub use session::{LinkOutput, LiveSession, SessionError, SocketEvent};
 
 use crate::app::HelloInfo;
-use crate::robot::{RobotInput, RobotRequest};
+use crate::robot::{News, RobotInput, RobotRequest, robot_news};
 use headcal_core::protocol::{
     ClientMessage, PROTOCOL_VERSION, Role, ServerMessage, StreamKind, Subscription,
 };
@@ -115,6 +115,10 @@ impl Protocol {
 
     /// What a server message means to the console; `None` for acks and pongs.
     pub fn decode(&self, message: ServerMessage) -> Option<RobotInput> {
+        let message = match robot_news(message) {
+            News::Robot(input) => return Some(input),
+            News::Other(other) => other,
+        };
         Some(match message {
             ServerMessage::Hello {
                 session,
@@ -130,31 +134,14 @@ impl Protocol {
                 controller: role == Role::Control,
             },
             ServerMessage::Ack { .. } | ServerMessage::Pong { .. } => return None,
-            ServerMessage::MoveDone {
-                encoders,
-                reached,
-                time,
-                ..
-            } => RobotInput::MoveDone {
-                encoders,
-                reached,
-                time,
-            },
-            ServerMessage::Samples { samples, times, .. } => RobotInput::Samples { samples, times },
-            ServerMessage::Stopped {
-                encoders,
-                reason,
-                stop_confirmed,
-                ..
-            } => RobotInput::Stopped {
-                encoders,
-                reason,
-                confirmed: stop_confirmed,
-            },
-            ServerMessage::ZeroApplied { offsets, .. } => RobotInput::ZeroApplied { offsets },
-            ServerMessage::Imu { time, observation } => RobotInput::Imu { time, observation },
-            ServerMessage::Encoders { encoders, .. } => RobotInput::Encoders(encoders),
-            ServerMessage::Motion { encoders, .. } => RobotInput::Encoders(encoders),
+            // The robot's news, read by `robot_news` above.
+            ServerMessage::MoveDone { .. }
+            | ServerMessage::Samples { .. }
+            | ServerMessage::Stopped { .. }
+            | ServerMessage::ZeroApplied { .. }
+            | ServerMessage::Imu { .. }
+            | ServerMessage::Encoders { .. }
+            | ServerMessage::Motion { .. } => return None,
             ServerMessage::Status { state, message } => RobotInput::Status { state, message },
             ServerMessage::Error { code, message, .. } => RobotInput::Error {
                 message: format!(
